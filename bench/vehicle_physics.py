@@ -1,0 +1,66 @@
+"""Vehicle physics speed on one core: vehicle-steps and simulated vehicle-seconds per second.
+
+    python bench/vehicle_physics.py [--counts 1 10 20 50] [--seconds 20]
+
+Vehicles of all three types drive on a flat pad at part throttle with gentle steering, so
+that the tire, powertrain and suspension paths all run. Each count is a fresh model.
+The rows go to stdout; nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import platform
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from maya_mj.vehicle.params import VEHICLE_TYPES, load_vehicle  # noqa: E402
+from maya_mj.vehicle.track import track_fleet  # noqa: E402
+
+
+def measure(count: int, seconds: float) -> dict:
+    types = [load_vehicle(t) for t in VEHICLE_TYPES]
+    vehicles = [(f"v{i}", types[i % len(types)]) for i in range(count)]
+    fleet = track_fleet(vehicles)
+    fleet.throttle[:] = 0.4
+    fleet.steering[:] = 0.05 * np.sin(np.arange(count))
+    fleet.step(200)  # warm up: compile, settle, get rolling
+    steps = int(seconds / fleet.timestep)
+    start = time.perf_counter()
+    fleet.step(steps)
+    wall = time.perf_counter() - start
+    return {
+        "vehicles": count,
+        "us_per_step": wall / steps * 1e6,
+        "vehicle_steps_per_s": count * steps / wall,
+        "vehicle_seconds_per_s": count * steps * fleet.timestep / wall,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--counts", type=int, nargs="+", default=[1, 10, 20, 50])
+    parser.add_argument("--seconds", type=float, default=20.0, help="simulated time per count")
+    args = parser.parse_args()
+    with contextlib.suppress(AttributeError, OSError):  # not every OS pins threads
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"one core used, timestep 5 ms"
+    )
+    print(f"{'vehicles':>8} {'us/step':>9} {'vehicle-steps/s':>16} {'vehicle-s/s':>12}")
+    for count in args.counts:
+        row = measure(count, args.seconds)
+        print(
+            f"{row['vehicles']:>8} {row['us_per_step']:>9.1f} "
+            f"{row['vehicle_steps_per_s']:>16,.0f} {row['vehicle_seconds_per_s']:>12,.0f}"
+        )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,56 @@
+# Medium-duty box truck (12 t), four wheels standing in for its axles. Slow to
+# accelerate, long to stop, governed to 110 km/h.
+name: truck
+chassis:
+  length: 8.5
+  width: 2.5
+  height: 3.4
+  mass: 12000.0
+  inertia: [14000.0, 80000.0, 82000.0]
+  com_height: 1.3
+  drag_area: 5.6            # Cd 0.70 × 8 m²
+  style: box_truck
+geometry:
+  wheelbase: 5.0
+  front_axle: 2.6           # centre of mass to front axle; the loaded rear carries 52 %
+  track_front: 2.05
+  track_rear: 1.85
+wheels:
+  radius: 0.5
+  width: 0.3
+  mass: 150.0
+suspension:
+  travel: 0.3
+  stiffness: 200000.0
+  damping: 30000.0
+  bump_stop_stiffness: 2000000.0
+tire:
+  forward: {extremum_slip: 0.12, extremum_value: 0.85, asymptote_slip: 0.6, asymptote_value: 0.65}
+  sideways: {extremum_slip: 0.16, extremum_value: 0.75, asymptote_slip: 0.5, asymptote_value: 0.6}
+  relaxation_length: 0.5
+  deflection_damping: 0.25
+  rolling_resistance: 0.007
+  load_sensitivity: 0.1
+powertrain:
+  peak_torque: 1200.0       # 7-litre turbo-diesel
+  torque_curve: [[600, 0.6], [1000, 0.9], [1200, 1.0], [1800, 1.0], [2200, 0.85], [2500, 0.7]]
+  idle_rpm: 600.0
+  redline_rpm: 2500.0
+  launch_rpm: 1200.0
+  gear_ratios: [6.0, 3.6, 2.3, 1.6, 1.2, 1.0]
+  reverse_ratio: 5.5
+  final_drive: 3.4
+  efficiency: 0.88
+  upshift_rpm: [1300.0, 2200.0]
+  downshift_rpm: [700.0, 1250.0]
+  shift_time: 0.5
+  drive_split: 0.0
+  engine_brake_torque: 350.0
+  max_speed: 30.6           # 110 km/h governor
+brakes:
+  brake_torque: 9000.0
+  rear_brake_ratio: 0.8
+  handbrake_torque: 20000.0
+steering:
+  max_angle: 0.6
+  max_rate: 0.8

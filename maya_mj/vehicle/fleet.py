@@ -1,0 +1,517 @@
+"""The CPU backend of the vehicle physics: many vehicles in one MjModel, stepped together.
+
+Each physics step is ``mj_step1`` (kinematics and collisions), the shared force kernel
+(:func:`maya_mj.vehicle.dynamics.make_vehicle_step` built with numpy and numba: wheel rays,
+tires, powertrain) reading ``mjData`` and writing the chassis wrenches into
+``xfrc_applied``, then ``mj_step2``. The loop over substeps runs in compiled code that calls
+MuJoCo's C API directly, so Python is entered once per :meth:`Fleet.step`, not per step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import llvmlite.binding
+import mujoco
+import numba
+import numpy as np
+
+from maya_mj.vehicle.dynamics import (
+    GRAVITY,
+    Conditions,
+    Controls,
+    DriveState,
+    Kinematics,
+    RoadSurfaces,
+    Telemetry,
+    VehicleArrays,
+    make_vehicle_step,
+)
+from maya_mj.vehicle.mjcf import ROAD_GROUP, WHEEL_NAMES, suspension_site
+from maya_mj.vehicle.params import DrivingConditions, VehicleParams
+
+_, cast_wheel_rays, suspension_compression, vehicle_step = make_vehicle_step(
+    np, jit=numba.njit(cache=True)
+)
+
+
+def _mujoco_function(name: str) -> numba.types.ExternalFunction:
+    """A MuJoCo C entry point taking (const mjModel*, mjData*), callable from numba.
+
+    The library is loaded into the JIT's symbol table and the function is linked by name,
+    so compiled callers stay cacheable. Pointers travel as uint64 (the same register on every
+    64-bit ABI), so the whole substep loop runs in compiled code.
+    """
+    library = next(Path(mujoco.__file__).parent.glob("libmujoco.so*"))
+    llvmlite.binding.load_library_permanently(str(library))
+    return numba.types.ExternalFunction(
+        name, numba.types.void(numba.types.uint64, numba.types.uint64)
+    )
+
+
+_mj_step1 = _mujoco_function("mj_step1")
+_mj_step2 = _mujoco_function("mj_step2")
+
+# Control name -> (lowest, highest) accepted value.
+CONTROL_RANGES = {
+    "throttle": (-1.0, 1.0),
+    "brake": (0.0, 1.0),
+    "handbrake": (0.0, 1.0),
+    "steering": (-1.0, 1.0),
+}
+
+
+@numba.njit(cache=True)
+def _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr):
+    n = body_id.shape[0]
+    position = np.empty((n, 3))
+    rotation = np.empty((n, 3, 3))
+    velocity = np.empty((n, 3))
+    angular_velocity = np.empty((n, 3))
+    for i in range(n):
+        b, a = body_id[i], dof_adr[i]
+        for r in range(3):
+            position[i, r] = xpos[b, r]
+            velocity[i, r] = qvel[a + r]
+            for c in range(3):
+                rotation[i, r, c] = xmat[b, 3 * r + c]
+        # A free joint's angular velocity is in the body frame; the kernel wants the world's.
+        for r in range(3):
+            angular_velocity[i, r] = (
+                rotation[i, r, 0] * qvel[a + 3]
+                + rotation[i, r, 1] * qvel[a + 4]
+                + rotation[i, r, 2] * qvel[a + 5]
+            )
+    return Kinematics(position, rotation, velocity, angular_velocity)
+
+
+@numba.njit(cache=True)
+def run_substeps(
+    substeps,
+    model_ptr,
+    data_ptr,
+    xpos,
+    xmat,
+    qvel,
+    xfrc_applied,
+    body_id,
+    dof_adr,
+    road,
+    state,
+    controls,
+    params,
+    conditions,
+    dt,
+):
+    """``substeps`` physics steps: mj_step1, the force kernel on mjData's arrays, mj_step2."""
+    telemetry = None
+    for _ in range(substeps):
+        _mj_step1(model_ptr, data_ptr)
+        kin = _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr)
+        force, torque, state, telemetry = vehicle_step(
+            kin, road, state, controls, params, conditions, dt
+        )
+        for i in range(body_id.shape[0]):
+            for r in range(3):
+                xfrc_applied[body_id[i], r] = force[i, r]
+                xfrc_applied[body_id[i], 3 + r] = torque[i, r]
+        _mj_step2(model_ptr, data_ptr)
+    return state, telemetry
+
+
+@numba.njit(cache=True)
+def _pose_compression(xpos, xmat, qvel, body_id, dof_adr, road, p):
+    kin = _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr)
+    rot = kin.rotation
+    mount = [
+        kin.position[:, i : i + 1]
+        + rot[:, i, 0:1] * p.mount_x
+        + rot[:, i, 1:2] * p.mount_y
+        + rot[:, i, 2:3] * p.mount_z
+        for i in range(3)
+    ]
+    down = [-rot[:, i, 2:3] + 0.0 * p.mount_x for i in range(3)]
+    distance, _ = cast_wheel_rays(mount, down, road)
+    return np.minimum(np.maximum(suspension_compression(distance, p), 0.0), p.travel)
+
+
+def road_surfaces(model: mujoco.MjModel, data: mujoco.MjData) -> RoadSurfaces:
+    """The static planes and boxes of ``ROAD_GROUP``: what the suspension rays can hit."""
+    kinds = (int(mujoco.mjtGeom.mjGEOM_PLANE), int(mujoco.mjtGeom.mjGEOM_BOX))
+    ids = [
+        g
+        for g in range(model.ngeom)
+        if model.geom_group[g] == ROAD_GROUP
+        and model.geom_type[g] in kinds
+        and model.body_weldid[model.geom_bodyid[g]] == 0
+    ]
+    if not ids:
+        raise ValueError(
+            f"the model has no road surface: no static plane or box in geom group {ROAD_GROUP}"
+        )
+    mujoco.mj_kinematics(model, data)
+    index = np.asarray(ids)
+    is_box = model.geom_type[index] == int(mujoco.mjtGeom.mjGEOM_BOX)
+    half = model.geom_size[index].copy()
+    half[~is_box, 2] = 0.0
+    return RoadSurfaces(
+        is_box=is_box,
+        position=data.geom_xpos[index].copy(),
+        rotation=data.geom_xmat[index].reshape(-1, 3, 3).copy(),
+        half_size=half,
+    )
+
+
+def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
+    """Stack the parameters of many vehicles into the kernel's arrays."""
+
+    def col(values) -> np.ndarray:
+        return np.asarray(values, dtype=np.float64)[:, None]
+
+    def row(values) -> np.ndarray:
+        return np.asarray(values, dtype=np.float64)
+
+    n_points = max(len(p.powertrain.torque_curve) for p in vehicles)
+
+    def curve_points(p: VehicleParams, axis: int) -> list[float]:
+        points = [pt[axis] for pt in p.powertrain.torque_curve]
+        # Pad by repeating the last point (+1 rpm) so that all curves share one shape.
+        pad = [points[-1] + (k + 1 if axis == 0 else 0) for k in range(n_points - len(points))]
+        return points + pad
+
+    def curve(c) -> list[float]:
+        return [c.extremum_slip, c.extremum_value, c.asymptote_slip, c.asymptote_value]
+
+    def share(p: VehicleParams) -> list[float]:
+        front = p.powertrain.drive_split / 2
+        rear = (1 - p.powertrain.drive_split) / 2
+        return [front, front, rear, rear]
+
+    def brakes(p: VehicleParams) -> list[float]:
+        b = p.brakes.brake_torque
+        return [b, b, b * p.brakes.rear_brake_ratio, b * p.brakes.rear_brake_ratio]
+
+    mounts = [p.wheel_mounts() for p in vehicles]
+    return VehicleArrays(
+        mount_x=row([[m[0] for m in ms] for ms in mounts]),
+        mount_y=row([[m[1] for m in ms] for ms in mounts]),
+        mount_z=col([p.suspension_top() for p in vehicles]),
+        radius=col([p.wheels.radius for p in vehicles]),
+        spin_inertia=col([p.wheel_spin_inertia for p in vehicles]),
+        travel=col([p.suspension.travel for p in vehicles]),
+        stiffness=col([p.suspension.stiffness for p in vehicles]),
+        damping=col([p.suspension.damping for p in vehicles]),
+        bump_stiffness=col([p.suspension.bump_stop_stiffness for p in vehicles]),
+        forward_curve=row([curve(p.tire.forward) for p in vehicles]),
+        sideways_curve=row([curve(p.tire.sideways) for p in vehicles]),
+        relaxation_length=col([p.tire.relaxation_length for p in vehicles]),
+        deflection_damping=col([p.tire.deflection_damping for p in vehicles]),
+        rolling_resistance=col([p.tire.rolling_resistance for p in vehicles]),
+        load_sensitivity=col([p.tire.load_sensitivity for p in vehicles]),
+        nominal_load=col([p.chassis.mass * GRAVITY / 4 for p in vehicles]),
+        peak_torque=row([p.powertrain.peak_torque for p in vehicles]),
+        torque_rpm=row([curve_points(p, 0) for p in vehicles]),
+        torque_fraction=row([curve_points(p, 1) for p in vehicles]),
+        idle_rpm=row([p.powertrain.idle_rpm for p in vehicles]),
+        redline_rpm=row([p.powertrain.redline_rpm for p in vehicles]),
+        launch_rpm=row([p.powertrain.launch_rpm for p in vehicles]),
+        gear_ratios=row([p.powertrain.gear_ratios for p in vehicles]),
+        reverse_ratio=row([p.powertrain.reverse_ratio for p in vehicles]),
+        final_drive=row([p.powertrain.final_drive for p in vehicles]),
+        efficiency=row([p.powertrain.efficiency for p in vehicles]),
+        upshift_rpm=row([p.powertrain.upshift_rpm for p in vehicles]),
+        downshift_rpm=row([p.powertrain.downshift_rpm for p in vehicles]),
+        shift_time=row([p.powertrain.shift_time for p in vehicles]),
+        drive_share=row([share(p) for p in vehicles]),
+        engine_brake_torque=row([p.powertrain.engine_brake_torque for p in vehicles]),
+        max_speed=row([p.powertrain.max_speed for p in vehicles]),
+        brake_torque=row([brakes(p) for p in vehicles]),
+        handbrake_torque=row(
+            [[0, 0, p.brakes.handbrake_torque, p.brakes.handbrake_torque] for p in vehicles]
+        ),
+        steer_max=row([p.steering.max_angle for p in vehicles]),
+        steer_rate=row([p.steering.max_rate for p in vehicles]),
+        wheelbase=row([p.geometry.wheelbase for p in vehicles]),
+        track_front=row([p.geometry.track_front for p in vehicles]),
+        drag_area=row([p.chassis.drag_area for p in vehicles]),
+    )
+
+
+def pack_conditions(conditions: DrivingConditions) -> Conditions:
+    return Conditions(
+        grip_scale=float(conditions.grip_scale),
+        forward_slip_limit=float(conditions.forward_slip_limit),
+        sideway_slip_limit=float(conditions.sideway_slip_limit),
+        anti_lock_brakes=1.0 if conditions.anti_lock_brakes else 0.0,
+        air_density=float(conditions.air_density),
+    )
+
+
+@dataclass(frozen=True)
+class VehicleReadout:
+    """What a vehicle reports at one instant: the paper's vehicle data, and more."""
+
+    name: str
+    position: tuple[float, float, float]  # centre of mass, world frame, m
+    yaw: float  # rad, counter-clockwise from world x
+    velocity: tuple[float, float, float]  # world frame, m/s
+    speed: float  # m/s, along the chassis heading (negative when reversing)
+    acceleration: tuple[float, float, float]  # world frame, m/s²
+    yaw_rate: float  # rad/s
+    tire_angle: tuple[float, ...]  # road-wheel angles FL, FR, RL, RR, rad
+    wheel_speed: tuple[float, ...]  # rad/s
+    forward_slip: tuple[float, ...]
+    sideways_slip: tuple[float, ...]
+    normal_force: tuple[float, ...]  # N
+    engine_rpm: float
+    gear: int  # -1 reverse, 1..6
+    skid: bool
+    throttle: float
+    brake: float
+    handbrake: float
+    steering: float
+    signal_left: bool
+    signal_right: bool
+
+
+class ControlError(ValueError):
+    """A control input is NaN, infinite or out of its range; the message names it."""
+
+
+class Fleet:
+    """Vehicles of any types in one compiled MuJoCo model, with their drive state.
+
+    ``vehicles`` pairs each vehicle body's name in ``model`` with its parameters (the body
+    must have been built by :func:`maya_mj.vehicle.mjcf.add_vehicle`).
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        vehicles: Sequence[tuple[str, VehicleParams]],
+        conditions: DrivingConditions | None = None,
+    ) -> None:
+        if not vehicles:
+            raise ValueError("a fleet needs at least one vehicle")
+        if model.opt.integrator not in (
+            mujoco.mjtIntegrator.mjINT_EULER,
+            mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+        ):
+            raise ValueError("the fleet steps with mj_step1/mj_step2, which RK4 does not allow")
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.names = [name for name, _ in vehicles]
+        self.params = [p for _, p in vehicles]
+        self.conditions = conditions or DrivingConditions()
+        self._index = {name: i for i, name in enumerate(self.names)}
+        if len(self._index) != len(self.names):
+            raise ValueError(f"vehicle names repeat: {self.names}")
+
+        self.body_id = np.array([self._body(name) for name in self.names], dtype=np.int64)
+        self.dof_adr = np.array(
+            [model.jnt_dofadr[model.body_jntadr[b]] for b in self.body_id], dtype=np.int64
+        )
+        for name in self.names:
+            for wheel in WHEEL_NAMES:
+                if (
+                    mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, suspension_site(name, wheel))
+                    < 0
+                ):
+                    raise KeyError(
+                        f"vehicle {name!r} has no suspension site for wheel {wheel}: "
+                        "build it with maya_mj.vehicle.mjcf.add_vehicle"
+                    )
+        self.arrays = pack_params(self.params)
+        self.packed_conditions = pack_conditions(self.conditions)
+        n = len(self.names)
+        self.throttle = np.zeros(n)
+        self.brake = np.zeros(n)
+        self.handbrake = np.zeros(n)
+        self.steering = np.zeros(n)
+        self.signal_left = np.zeros(n, dtype=bool)
+        self.signal_right = np.zeros(n, dtype=bool)
+        self.reset()
+
+    # -- set-up --------------------------------------------------------------------------
+    def _body(self, name: str) -> int:
+        body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if body < 0:
+            raise KeyError(f"vehicle body {name!r} is not in the model")
+        return body
+
+    def reset(self) -> None:
+        """Back to the model's initial pose: wheels still, first gear, springs at their sag."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.road = road_surfaces(self.model, self.data)
+        self._reset_drive_state()
+
+    def _reset_drive_state(self) -> None:
+        n = len(self.names)
+        mujoco.mj_forward(self.model, self.data)
+        compression = self._compression(slice(None))
+        self.state = DriveState(
+            wheel_speed=np.zeros((n, 4)),
+            forward_slip=np.zeros((n, 4)),
+            sideways_slip=np.zeros((n, 4)),
+            compression=compression,
+            steer=np.zeros(n),
+            gear=np.ones(n, dtype=np.int64),
+            shift_timer=np.zeros(n),
+        )
+        self.telemetry: Telemetry | None = None
+
+    def place(
+        self,
+        vehicle: int | str,
+        x: float,
+        y: float,
+        yaw: float,
+        speed: float = 0.0,
+        z: float | None = None,
+    ) -> None:
+        """Put a vehicle at (x, y) with heading ``yaw``, rolling at ``speed`` m/s."""
+        i = self.index(vehicle)
+        p = self.params[i]
+        qadr = self.model.jnt_qposadr[self.model.body_jntadr[self.body_id[i]]]
+        dadr = self.dof_adr[i]
+        height = p.chassis.com_height if z is None else z
+        self.data.qpos[qadr : qadr + 7] = [x, y, height, math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
+        self.data.qvel[dadr : dadr + 6] = [speed * math.cos(yaw), speed * math.sin(yaw), 0, 0, 0, 0]
+        self.state.wheel_speed[i] = speed / p.wheels.radius
+        self.state.forward_slip[i] = 0.0
+        self.state.sideways_slip[i] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        self.state.compression[i] = self._compression(slice(None))[i]
+
+    def _compression(self, which: slice) -> np.ndarray:
+        """Suspension compression of every wheel in the current pose, clamped to the travel."""
+        d = self.data
+        compression = _pose_compression(
+            d.xpos, d.xmat, d.qvel, self.body_id, self.dof_adr, self.road, self.arrays
+        )
+        return compression[which]
+
+    def index(self, vehicle: int | str) -> int:
+        if isinstance(vehicle, str):
+            if vehicle not in self._index:
+                raise KeyError(f"no vehicle named {vehicle!r}; have {self.names}")
+            return self._index[vehicle]
+        if not 0 <= vehicle < len(self.names):
+            raise IndexError(f"vehicle index {vehicle} out of range 0..{len(self.names) - 1}")
+        return vehicle
+
+    # -- controls ------------------------------------------------------------------------
+    def set_controls(
+        self,
+        vehicle: int | str,
+        *,
+        throttle: float | None = None,
+        brake: float | None = None,
+        handbrake: float | None = None,
+        steering: float | None = None,
+        signal_left: bool | None = None,
+        signal_right: bool | None = None,
+    ) -> None:
+        """Set some of a vehicle's controls; the others keep their values.
+
+        Raises :class:`ControlError` naming the vehicle, control and value for NaN, inf or
+        out-of-range input, and then changes nothing.
+        """
+        i = self.index(vehicle)
+        given = {"throttle": throttle, "brake": brake, "handbrake": handbrake, "steering": steering}
+        checked = {}
+        for key, value in given.items():
+            if value is None:
+                continue
+            lo, hi = CONTROL_RANGES[key]
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                number = math.nan
+            if not math.isfinite(number) or not lo <= number <= hi:
+                raise ControlError(
+                    f"vehicle {self.names[i]!r}: {key}={value!r} must be a finite number "
+                    f"in [{lo:g}, {hi:g}]"
+                )
+            checked[key] = number
+        for key, number in checked.items():
+            getattr(self, key)[i] = number
+        if signal_left is not None:
+            self.signal_left[i] = bool(signal_left)
+        if signal_right is not None:
+            self.signal_right[i] = bool(signal_right)
+
+    def controls(self) -> Controls:
+        return Controls(self.throttle, self.brake, self.handbrake, self.steering)
+
+    # -- stepping ------------------------------------------------------------------------
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def step(self, substeps: int = 1) -> None:
+        """Advance ``substeps`` physics steps with the current controls."""
+        if substeps < 1:
+            return
+        d = self.data
+        self.state, self.telemetry = run_substeps(
+            substeps,
+            self.model._address,
+            d._address,
+            d.xpos,
+            d.xmat,
+            d.qvel,
+            d.xfrc_applied,
+            self.body_id,
+            self.dof_adr,
+            self.road,
+            self.state,
+            self.controls(),
+            self.arrays,
+            self.packed_conditions,
+            self.timestep,
+        )
+
+    # -- readout -------------------------------------------------------------------------
+    def readout(self, vehicle: int | str) -> VehicleReadout:
+        i = self.index(vehicle)
+        d, b, a = self.data, self.body_id[i], self.dof_adr[i]
+        xmat = d.xmat[b].reshape(3, 3)
+        velocity = d.qvel[a : a + 3]
+        tel = self.telemetry
+        s = self.state
+
+        def wheels(values: np.ndarray) -> tuple[float, ...]:
+            return tuple(float(v) for v in values[i])
+
+        yaw_rate = float((xmat @ d.qvel[a + 3 : a + 6])[2])
+        return VehicleReadout(
+            name=self.names[i],
+            position=tuple(float(v) for v in d.xpos[b]),
+            yaw=math.atan2(xmat[1, 0], xmat[0, 0]),
+            velocity=tuple(float(v) for v in velocity),
+            speed=float(velocity @ xmat[:, 0]),
+            acceleration=tuple(float(v) for v in d.qacc[a : a + 3]),
+            yaw_rate=yaw_rate,
+            tire_angle=wheels(tel.wheel_angle) if tel else (0.0,) * 4,
+            wheel_speed=wheels(s.wheel_speed),
+            forward_slip=wheels(tel.forward_slip) if tel else (0.0,) * 4,
+            sideways_slip=wheels(tel.sideways_slip) if tel else (0.0,) * 4,
+            normal_force=wheels(tel.normal_force) if tel else (0.0,) * 4,
+            engine_rpm=float(tel.engine_rpm[i]) if tel else self.params[i].powertrain.idle_rpm,
+            gear=int(s.gear[i]),
+            skid=bool(tel.skid[i].any()) if tel else False,
+            throttle=float(self.throttle[i]),
+            brake=float(self.brake[i]),
+            handbrake=float(self.handbrake[i]),
+            steering=float(self.steering[i]),
+            signal_left=bool(self.signal_left[i]),
+            signal_right=bool(self.signal_right[i]),
+        )

@@ -1,0 +1,353 @@
+"""Vehicle parameter sets: the typed form of ``conf/vehicle/*.yaml``.
+
+The YAML files are the single source of a vehicle's numbers. The MJCF body
+(:mod:`maya_mj.vehicle.mjcf`) and the force kernel (:mod:`maya_mj.vehicle.dynamics`) are
+both derived from a :class:`VehicleParams`, so geometry and physics cannot drift apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from maya_mj.paths import CONF_DIR
+
+VEHICLE_TYPES = ("car", "suv", "truck")
+BODY_STYLES = ("sedan", "suv", "box_truck")
+
+
+@dataclass
+class ChassisParams:
+    length: float
+    width: float
+    height: float
+    mass: float
+    inertia: list[float]
+    com_height: float
+    drag_area: float
+    style: str = "sedan"
+
+
+@dataclass
+class GeometryParams:
+    wheelbase: float
+    front_axle: float
+    track_front: float
+    track_rear: float
+
+
+@dataclass
+class WheelParams:
+    radius: float
+    width: float
+    mass: float
+
+
+@dataclass
+class SuspensionParams:
+    travel: float
+    stiffness: float
+    damping: float
+    bump_stop_stiffness: float
+
+
+@dataclass
+class FrictionCurve:
+    """Unity-style slip curve: rises to (extremum_slip, extremum_value), falls to the asymptote."""
+
+    extremum_slip: float
+    extremum_value: float
+    asymptote_slip: float
+    asymptote_value: float
+
+
+@dataclass
+class TireParams:
+    forward: FrictionCurve
+    sideways: FrictionCurve
+    relaxation_length: float
+    deflection_damping: float
+    rolling_resistance: float
+    load_sensitivity: float
+
+
+@dataclass
+class PowertrainParams:
+    peak_torque: float
+    # (rpm, fraction of peak) pairs; typed loosely because OmegaConf rejects ints in nested
+    # float lists, and checked in _validate.
+    torque_curve: list[Any]
+    idle_rpm: float
+    redline_rpm: float
+    launch_rpm: float
+    gear_ratios: list[float]
+    reverse_ratio: float
+    final_drive: float
+    efficiency: float
+    upshift_rpm: list[float]
+    downshift_rpm: list[float]
+    shift_time: float
+    drive_split: float
+    engine_brake_torque: float
+    max_speed: float
+
+
+@dataclass
+class BrakeParams:
+    brake_torque: float
+    rear_brake_ratio: float
+    handbrake_torque: float
+
+
+@dataclass
+class SteeringParams:
+    max_angle: float
+    max_rate: float
+
+
+@dataclass
+class VehicleParams:
+    name: str
+    chassis: ChassisParams
+    geometry: GeometryParams
+    wheels: WheelParams
+    suspension: SuspensionParams
+    tire: TireParams
+    powertrain: PowertrainParams
+    brakes: BrakeParams
+    steering: SteeringParams
+
+    @property
+    def wheel_spin_inertia(self) -> float:
+        """Spin inertia of one wheel, kg·m², as Unity's WheelCollider takes it (a disc)."""
+        return 0.5 * self.wheels.mass * self.wheels.radius**2
+
+    @property
+    def rest_ride_height(self) -> float:
+        """Static sag of the springs under the vehicle's weight, shared evenly by the corners."""
+        load = self.chassis.mass * 9.81 / 4.0
+        return load / self.suspension.stiffness
+
+    def wheel_mounts(self) -> list[tuple[float, float]]:
+        """(x, y) of the four wheel centres in the chassis frame: FL, FR, RL, RR."""
+        g = self.geometry
+        rear = g.front_axle - g.wheelbase
+        return [
+            (g.front_axle, g.track_front / 2),
+            (g.front_axle, -g.track_front / 2),
+            (rear, g.track_rear / 2),
+            (rear, -g.track_rear / 2),
+        ]
+
+    def suspension_top(self) -> float:
+        """Height of the suspension's top (wheel centre at full bump) above the centre of mass.
+
+        Chosen so that at the static sag the wheel centre sits one radius above the road
+        while the centre of mass sits at ``chassis.com_height``.
+        """
+        s = self.suspension
+        return self.wheels.radius + s.travel - self.rest_ride_height - self.chassis.com_height
+
+
+@dataclass
+class DrivingConditions:
+    """Road and driver-aid settings shared by every vehicle, with the paper's option names."""
+
+    traction: float = 0.5
+    forward_slip_limit: float = 0.1
+    sideway_slip_limit: float = 0.1
+    # `traction` scales grip relative to this value, the paper's default, which the tire
+    # curves above are calibrated to (dry asphalt).
+    nominal_traction: float = 0.5
+    # Anti-lock brakes hold braking wheels at forward_slip_limit; the hand brake still locks.
+    anti_lock_brakes: bool = True
+    air_density: float = 1.225
+
+    def __post_init__(self) -> None:
+        _require(0.0 < self.traction <= 1.0, "traction", self.traction, "must be in (0, 1]")
+        for key in ("forward_slip_limit", "sideway_slip_limit"):
+            value = getattr(self, key)
+            _require(0.0 < value < 1.0, key, value, "must be in (0, 1)")
+
+    @property
+    def grip_scale(self) -> float:
+        return self.traction / self.nominal_traction
+
+
+class VehicleConfigError(ValueError):
+    """A vehicle parameter file or value is invalid; the message names file, field and value."""
+
+
+def _require(ok: bool, key: str, value: object, why: str, source: str = "") -> None:
+    if not ok:
+        where = f"{source}: " if source else ""
+        raise VehicleConfigError(f"{where}{key}={value!r} {why}")
+
+
+def vehicle_params(cfg: DictConfig | dict, source: str = "<config>") -> VehicleParams:
+    """Build and validate :class:`VehicleParams` from a config node.
+
+    Unknown or missing keys and wrong types are reported with ``source`` and the key.
+    """
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(VehicleParams), cfg)
+        params: VehicleParams = OmegaConf.to_object(merged)  # type: ignore[assignment]
+    except OmegaConfBaseException as err:
+        raise VehicleConfigError(f"{source}: {err.msg if hasattr(err, 'msg') else err}") from err
+    _validate(params, source)
+    return params
+
+
+def load_vehicle(name_or_path: str | Path) -> VehicleParams:
+    """Load a vehicle type by name (``car``, ``suv``, ``truck``) or from a YAML file."""
+    path = Path(name_or_path)
+    if path.suffix not in (".yaml", ".yml"):
+        path = CONF_DIR / "vehicle" / f"{name_or_path}.yaml"
+        if not path.is_file():
+            known = ", ".join(VEHICLE_TYPES)
+            raise VehicleConfigError(f"unknown vehicle type {str(name_or_path)!r}; known: {known}")
+    if not path.is_file():
+        raise VehicleConfigError(f"{path}: no such vehicle file")
+    return vehicle_params(OmegaConf.load(path), source=str(path))
+
+
+def _validate(p: VehicleParams, source: str) -> None:
+    def positive(key: str, value: float) -> None:
+        _require(value > 0, key, value, "must be positive", source)
+
+    c, g, w, s, t, pt = p.chassis, p.geometry, p.wheels, p.suspension, p.tire, p.powertrain
+    for key in ("length", "width", "height", "mass", "com_height", "drag_area"):
+        positive(f"chassis.{key}", getattr(c, key))
+    _require(
+        len(c.inertia) == 3 and min(c.inertia) > 0,
+        "chassis.inertia",
+        c.inertia,
+        "must be three positive principal moments",
+        source,
+    )
+    _require(
+        c.style in BODY_STYLES, "chassis.style", c.style, f"must be one of {BODY_STYLES}", source
+    )
+    for key in ("wheelbase", "track_front", "track_rear"):
+        positive(f"geometry.{key}", getattr(g, key))
+    _require(
+        0 < g.front_axle < g.wheelbase,
+        "geometry.front_axle",
+        g.front_axle,
+        f"must lie between the axles (0, wheelbase={g.wheelbase})",
+        source,
+    )
+    for key in ("radius", "width", "mass"):
+        positive(f"wheels.{key}", getattr(w, key))
+    for key in ("travel", "stiffness", "damping", "bump_stop_stiffness"):
+        positive(f"suspension.{key}", getattr(s, key))
+    _require(
+        p.rest_ride_height < s.travel,
+        "suspension.stiffness",
+        s.stiffness,
+        f"lets the static sag ({p.rest_ride_height:.3f} m) exceed the travel ({s.travel} m)",
+        source,
+    )
+    for name in ("forward", "sideways"):
+        curve: FrictionCurve = getattr(t, name)
+        _require(
+            0 < curve.extremum_slip < curve.asymptote_slip,
+            f"tire.{name}.asymptote_slip",
+            curve.asymptote_slip,
+            "must exceed a positive extremum_slip",
+            source,
+        )
+        _require(
+            0 < curve.asymptote_value <= curve.extremum_value,
+            f"tire.{name}.asymptote_value",
+            curve.asymptote_value,
+            "must be positive and at most extremum_value",
+            source,
+        )
+    positive("tire.relaxation_length", t.relaxation_length)
+    _require(
+        len(pt.gear_ratios) == 6,
+        "powertrain.gear_ratios",
+        pt.gear_ratios,
+        "must list 6 forward gears",
+        source,
+    )
+    ratios = pt.gear_ratios
+    _require(
+        all(a > b > 0 for a, b in zip(ratios, ratios[1:], strict=False)),
+        "powertrain.gear_ratios",
+        ratios,
+        "must be positive and decreasing",
+        source,
+    )
+    _require(
+        pt.idle_rpm < pt.launch_rpm < pt.redline_rpm,
+        "powertrain.launch_rpm",
+        pt.launch_rpm,
+        "must lie between idle_rpm and redline_rpm",
+        source,
+    )
+    try:
+        pt.torque_curve = [[float(rpm), float(fraction)] for rpm, fraction in pt.torque_curve]
+    except (TypeError, ValueError):
+        _require(
+            False,
+            "powertrain.torque_curve",
+            pt.torque_curve,
+            "must be a list of (rpm, fraction) pairs",
+            source,
+        )
+    rpms = [point[0] for point in pt.torque_curve]
+    _require(
+        len(rpms) >= 2 and all(a < b for a, b in zip(rpms, rpms[1:], strict=False)),
+        "powertrain.torque_curve",
+        pt.torque_curve,
+        "must be at least two (rpm, fraction) points in rising rpm",
+        source,
+    )
+    _require(
+        0 <= pt.drive_split <= 1,
+        "powertrain.drive_split",
+        pt.drive_split,
+        "must be in [0, 1]",
+        source,
+    )
+    # Hysteresis: after an upshift the engine must land above the downshift speed, or the
+    # gearbox would hunt between two gears.
+    step = max(a / b for a, b in zip(ratios, ratios[1:], strict=False))
+    for i, which in enumerate(("zero", "full")):
+        up, down = pt.upshift_rpm[i], pt.downshift_rpm[i]
+        _require(
+            up / step > down,
+            "powertrain.downshift_rpm",
+            pt.downshift_rpm,
+            f"at {which} throttle is not below upshift/ratio step ({up / step:.0f} rpm): "
+            "the gearbox would hunt",
+            source,
+        )
+    for key in ("brake_torque", "handbrake_torque"):
+        positive(f"brakes.{key}", getattr(p.brakes, key))
+    positive("steering.max_angle", p.steering.max_angle)
+    positive("steering.max_rate", p.steering.max_rate)
+    _require(
+        p.suspension_top() > -c.com_height,
+        "chassis.com_height",
+        c.com_height,
+        "puts the suspension mounts below the road",
+        source,
+    )
+
+
+__all__ = [
+    "VEHICLE_TYPES",
+    "DrivingConditions",
+    "FrictionCurve",
+    "VehicleConfigError",
+    "VehicleParams",
+    "load_vehicle",
+    "vehicle_params",
+]

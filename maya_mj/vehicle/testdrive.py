@@ -1,0 +1,412 @@
+"""Test-track manoeuvres that measure a vehicle type's handling and performance.
+
+``python -m maya_mj.vehicle.testdrive vehicle=car maneuver=accel`` runs one manoeuvre and
+prints its figures as JSON on the last line of stdout. ``maneuver=all`` runs every one.
+
+Manoeuvres: ``accel`` (0–100 km/h, 0–80 km/h, top speed, highest gear), ``brake`` (stopping
+distance from 100 km/h), ``skidpad`` (peak steady lateral acceleration on a 40 m circle),
+``step_steer`` (yaw-rate response), ``handbrake_turn`` (rear slip angle reached), ``coast``
+(speed lost over 10 s), ``park`` (creep on a grade with the hand brake) and ``endurance``
+(a 10-minute drive of changing inputs, checked for non-finite state).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from maya_mj.vehicle.fleet import Fleet, VehicleReadout
+from maya_mj.vehicle.params import DrivingConditions, VehicleParams
+from maya_mj.vehicle.track import track_fleet
+
+KMH = 1.0 / 3.6
+G = 9.81
+TRACE_PERIOD = 0.05  # s between trace samples
+SKIDPAD_RADIUS = 40.0
+
+
+@dataclass
+class Trace:
+    """Time series of one run, for plots: sampled every ``TRACE_PERIOD``."""
+
+    columns: dict[str, list[float]] = field(default_factory=dict)
+
+    def add(self, time: float, r: VehicleReadout) -> None:
+        driven = [abs(s) for s in r.forward_slip]
+        row = {
+            "time": time,
+            "speed_kmh": r.speed / KMH,
+            "engine_rpm": r.engine_rpm,
+            "gear": float(r.gear),
+            "forward_slip": max(driven),
+            "sideways_slip": max(abs(s) for s in r.sideways_slip),
+            "x": r.position[0],
+            "y": r.position[1],
+        }
+        for key, value in row.items():
+            self.columns.setdefault(key, []).append(value)
+
+    def array(self, key: str) -> np.ndarray:
+        return np.asarray(self.columns.get(key, []))
+
+
+@dataclass
+class Run:
+    """One vehicle on the track, stepped with a control policy, its trace recorded."""
+
+    fleet: Fleet
+    trace: Trace = field(default_factory=Trace)
+    _next_sample: float = 0.0
+
+    @property
+    def state(self) -> VehicleReadout:
+        return self.fleet.readout(0)
+
+    def drive(
+        self,
+        seconds: float,
+        policy: Callable[[VehicleReadout], dict] | None = None,
+        until: Callable[[VehicleReadout], bool] | None = None,
+    ) -> VehicleReadout:
+        """Step for up to ``seconds``; ``policy`` sets controls each step, ``until`` stops."""
+        fleet = self.fleet
+        steps = int(round(seconds / fleet.timestep))
+        r = self.state
+        for _ in range(steps):
+            if policy is not None:
+                fleet.set_controls(0, **policy(r))
+            fleet.step()
+            r = self.state
+            if fleet.time >= self._next_sample:
+                self.trace.add(fleet.time, r)
+                self._next_sample = fleet.time + TRACE_PERIOD
+            if until is not None and until(r):
+                break
+        return r
+
+
+def _new_run(p: VehicleParams, conditions: DrivingConditions, grade: float = 0.0) -> Run:
+    run = Run(track_fleet([(p.name, p)], grade=grade, conditions=conditions))
+    run.drive(0.5)  # settle on the springs
+    return run
+
+
+def _hold_speed(target: float, gain: float = 0.5) -> Callable[[VehicleReadout], dict]:
+    """Proportional cruise control: throttle or brake on the speed error (m/s)."""
+
+    def policy(r: VehicleReadout) -> dict:
+        u = gain * (target - r.speed)
+        return {"throttle": float(np.clip(u, 0.0, 1.0)), "brake": float(np.clip(-u, 0.0, 1.0))}
+
+    return policy
+
+
+def _rolling_start(run: Run, speed: float) -> None:
+    run.fleet.place(0, 0.0, 0.0, 0.0, speed=speed)
+    run.drive(2.0, _hold_speed(speed))
+
+
+def accel(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
+    run = _new_run(p, conditions)
+    times: dict[float, float] = {}
+    launch_slip: list[float] = []
+    start = run.fleet.time
+    gears, rpms = [], []
+    speeds: list[float] = []
+    driven = [k for k, share in enumerate(_drive_shares(p)) if share > 0]
+
+    def full_throttle(r: VehicleReadout) -> dict:
+        t = run.fleet.time - start
+        for mark in (80.0, 100.0):
+            if mark not in times and r.speed >= mark * KMH:
+                times[mark] = t
+        if t < 2.0:
+            launch_slip.extend(r.forward_slip[k] for k in driven)
+        gears.append(r.gear)
+        if r.speed > 2.0:
+            rpms.append(r.engine_rpm)
+        speeds.append(r.speed)
+        return {"throttle": 1.0, "brake": 0.0}
+
+    # Full throttle until the speed stops rising (or two minutes), then a light cruise at
+    # 100 km/h so the gearbox shows its part-throttle schedule up to top gear.
+    per_step = run.fleet.timestep
+    window = int(5.0 / per_step)
+
+    def flat(_: VehicleReadout) -> bool:
+        return len(speeds) > window and speeds[-1] - speeds[-window] < 0.5 * KMH
+
+    run.drive(120.0, full_throttle, until=flat)
+    top_speed = max(speeds)
+    cruise = run.drive(30.0, _hold_speed(100 * KMH, gain=0.3))
+    gears.append(cruise.gear)
+    figures = {
+        "t_0_80_kmh_s": times.get(80.0),
+        "t_0_100_kmh_s": times.get(100.0),
+        "top_speed_kmh": top_speed / KMH,
+        "max_gear": max(gears),
+        "cruise_100_kmh_gear": cruise.gear,
+        "min_rpm_moving": min(rpms),
+        "max_rpm": max(rpms),
+        "launch_mean_forward_slip": float(np.mean(launch_slip)),
+    }
+    return figures, run.trace
+
+
+def brake(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
+    run = _new_run(p, conditions)
+    _rolling_start(run, 100 * KMH)
+    start = np.array(run.state.position)
+    t0 = run.fleet.time
+    r = run.drive(30.0, lambda _: {"throttle": 0.0, "brake": 1.0}, until=lambda s: s.speed < 0.05)
+    distance = float(np.linalg.norm(np.array(r.position) - start))
+    duration = run.fleet.time - t0
+    figures = {
+        "start_speed_kmh": 100.0,
+        "stopping_distance_m": distance,
+        "stopping_time_s": duration,
+        "mean_deceleration_g": (100 * KMH) ** 2 / (2 * distance) / G,
+    }
+    return figures, run.trace
+
+
+def skidpad(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
+    """Circle of 40 m radius at slowly rising speed; the limit is where the line is lost."""
+    run = _new_run(p, conditions)
+    radius = SKIDPAD_RADIUS
+    centre = np.array([0.0, radius])
+    speed_target = [8.0]
+    lateral: list[float] = []
+    on_line: list[bool] = []
+
+    def policy(r: VehicleReadout) -> dict:
+        pos = np.array(r.position[:2])
+        offset = pos - centre
+        angle = math.atan2(offset[1], offset[0])
+        lookahead = max(6.0, 0.6 * abs(r.speed))
+        target_angle = angle + lookahead / radius
+        target = centre + radius * np.array([math.cos(target_angle), math.sin(target_angle)])
+        # Pure pursuit on the circle, counter-clockwise (turning left).
+        heading = r.yaw
+        to_target = target - pos
+        alpha = math.atan2(to_target[1], to_target[0]) - heading
+        alpha = math.atan2(math.sin(alpha), math.cos(alpha))
+        delta = math.atan2(2 * p.geometry.wheelbase * math.sin(alpha), lookahead)
+        steering = float(np.clip(delta / p.steering.max_angle, -1, 1))
+        speed_target[0] += 0.1 * run.fleet.timestep  # 0.1 m/s per second
+        controls = _hold_speed(speed_target[0], gain=0.8)(r)
+        controls["steering"] = steering
+        lateral.append(abs(r.speed * r.yaw_rate))
+        on_line.append(abs(float(np.linalg.norm(offset)) - radius) < 1.5)
+        return controls
+
+    run.fleet.place(0, 0.0, 0.0, 0.0, speed=8.0)
+    run.drive(400.0, policy, until=lambda _: len(on_line) > 4000 and not all(on_line[-200:]))
+    # Peak of the 1-second running mean, while the car held the line.
+    window = int(1.0 / run.fleet.timestep)
+    acc = np.asarray(lateral)
+    held = np.asarray(on_line)
+    means = np.convolve(acc, np.ones(window) / window, mode="valid")
+    held_all = np.convolve(held.astype(float), np.ones(window), mode="valid") >= window
+    peak = float(np.max(means[held_all])) if held_all.any() else 0.0
+    figures = {
+        "radius_m": radius,
+        "peak_lateral_accel_g": peak / G,
+        "limit_speed_kmh": math.sqrt(peak * radius) / KMH,
+    }
+    return figures, run.trace
+
+
+def step_steer(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
+    """ISO 7401-style step: 80 km/h, the wheel turned to 10 % of its range in one step."""
+    run = _new_run(p, conditions)
+    speed = 80 * KMH
+    _rolling_start(run, speed)
+    yaw_rates: list[float] = []
+    hold = _hold_speed(speed)
+
+    def policy(r: VehicleReadout) -> dict:
+        yaw_rates.append(r.yaw_rate)
+        return {**hold(r), "steering": 0.1}
+
+    t0 = run.fleet.time
+    run.drive(6.0, policy)
+    rates = np.asarray(yaw_rates)
+    times = np.arange(len(rates)) * run.fleet.timestep
+    steady = float(np.mean(rates[times > 4.0]))
+    peak = float(np.max(rates))
+    rise_10 = times[np.argmax(rates >= 0.1 * steady)]
+    rise_90 = times[np.argmax(rates >= 0.9 * steady)]
+    road_angle = 0.1 * p.steering.max_angle
+    del t0
+    figures = {
+        "speed_kmh": speed / KMH,
+        "road_wheel_angle_rad": road_angle,
+        "steady_yaw_rate_rad_s": steady,
+        "yaw_rate_gain_1_s": steady / road_angle,
+        "rise_time_s": float(rise_90 - rise_10),
+        "overshoot_pct": 100.0 * (peak - steady) / steady,
+    }
+    return figures, run.trace
+
+
+def handbrake_turn(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
+    run = _new_run(p, conditions)
+    _rolling_start(run, 50 * KMH)
+    yaw0 = run.state.yaw
+    rear_slip: list[float] = []
+    t0 = run.fleet.time
+
+    def policy(r: VehicleReadout) -> dict:
+        t = run.fleet.time - t0
+        rear_slip.append(max(abs(math.degrees(math.atan(s))) for s in r.sideways_slip[2:]))
+        return {
+            "throttle": 0.0,
+            "steering": 0.6,
+            "handbrake": 1.0 if t < 1.2 else 0.0,
+            "brake": 0.0 if t < 1.2 else 0.5,
+        }
+
+    r = run.drive(6.0, policy, until=lambda s: s.speed < 0.5)
+    heading = math.degrees(math.atan2(math.sin(r.yaw - yaw0), math.cos(r.yaw - yaw0)))
+    figures = {
+        "start_speed_kmh": 50.0,
+        "max_rear_slip_angle_deg": max(rear_slip),
+        "heading_change_deg": abs(heading),
+    }
+    return figures, run.trace
+
+
+def coast(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
+    run = _new_run(p, conditions)
+    _rolling_start(run, 100 * KMH)
+    v0 = run.state.speed
+    r = run.drive(10.0, lambda _: {"throttle": 0.0, "brake": 0.0})
+    figures = {
+        "start_speed_kmh": v0 / KMH,
+        "end_speed_kmh": r.speed / KMH,
+        "speed_lost_kmh": (v0 - r.speed) / KMH,
+    }
+    return figures, run.trace
+
+
+def park(
+    p: VehicleParams, conditions: DrivingConditions, grade: float = 0.05, seconds: float = 60.0
+) -> tuple[dict, Trace]:
+    """Parked on ``grade`` (rise over run) with the hand brake on and nothing else."""
+    run = _new_run(p, conditions, grade=grade)
+    run.fleet.set_controls(0, handbrake=1.0)
+    run.drive(2.0)  # the tires take up the load
+    start = np.array(run.state.position)
+    r = run.drive(seconds)
+    figures = {
+        "grade": grade,
+        "seconds": seconds,
+        "creep_m": float(np.linalg.norm(np.array(r.position) - start)),
+    }
+    return figures, run.trace
+
+
+def endurance(
+    p: VehicleParams, conditions: DrivingConditions, seconds: float = 600.0
+) -> tuple[dict, Trace]:
+    """Ten minutes of changing throttle, brake, steering and hand brake; all must stay finite."""
+    run = _new_run(p, conditions)
+    fleet = run.fleet
+    finite = [True]
+
+    def policy(r: VehicleReadout) -> dict:
+        t = fleet.time
+        finite[0] &= all(math.isfinite(v) for v in (*r.position, *r.velocity, r.engine_rpm))
+        phase = t % 60.0
+        return {
+            "throttle": float(np.clip(0.6 + 0.4 * math.sin(0.21 * t), 0, 1)) if phase < 40 else 0,
+            "brake": 0.8 if 40 <= phase < 46 else 0.0,
+            "handbrake": 1.0 if 52 <= phase < 53 else 0.0,
+            "steering": 0.5 * math.sin(0.13 * t) * math.sin(0.047 * t),
+        }
+
+    r = run.drive(seconds, policy)
+    state_finite = bool(
+        np.all(np.isfinite(fleet.data.qpos)) and all(np.all(np.isfinite(a)) for a in fleet.state)
+    )
+    figures = {
+        "seconds": seconds,
+        "finite": bool(finite[0] and state_finite),
+        "distance_m": float(
+            np.sum(np.hypot(np.diff(run.trace.array("x")), np.diff(run.trace.array("y"))))
+        ),
+        "final_speed_kmh": r.speed / KMH,
+    }
+    return figures, run.trace
+
+
+def _drive_shares(p: VehicleParams) -> list[float]:
+    front, rear = p.powertrain.drive_split / 2, (1 - p.powertrain.drive_split) / 2
+    return [front, front, rear, rear]
+
+
+MANEUVERS: dict[str, Callable[..., tuple[dict, Trace]]] = {
+    "accel": accel,
+    "brake": brake,
+    "skidpad": skidpad,
+    "step_steer": step_steer,
+    "handbrake_turn": handbrake_turn,
+    "coast": coast,
+    "park": park,
+    "endurance": endurance,
+}
+
+
+def run_maneuver(
+    name: str, p: VehicleParams, conditions: DrivingConditions | None = None, **kwargs
+) -> tuple[dict, Trace]:
+    """Run one manoeuvre; returns its figures and the trace of the run."""
+    if name not in MANEUVERS:
+        raise ValueError(f"unknown maneuver {name!r}; known: {', '.join(MANEUVERS)}")
+    figures, trace = MANEUVERS[name](p, conditions or DrivingConditions(), **kwargs)
+    return {"vehicle": p.name, "maneuver": name, **figures}, trace
+
+
+def _to_json(value: object) -> object:
+    if isinstance(value, float):
+        return round(value, 4)
+    if isinstance(value, dict):
+        return {k: _to_json(v) for k, v in value.items()}
+    return value
+
+
+def main() -> None:
+    import hydra
+    from omegaconf import DictConfig
+
+    from maya_mj.paths import CONF_DIR
+    from maya_mj.vehicle.params import vehicle_params
+
+    @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="testdrive")
+    def _run(cfg: DictConfig) -> None:
+        params = vehicle_params(cfg.vehicle, source=f"vehicle={cfg.vehicle.name}")
+        conditions = DrivingConditions(
+            traction=cfg.traction,
+            forward_slip_limit=cfg.forward_slip_limit,
+            sideway_slip_limit=cfg.sideway_slip_limit,
+            anti_lock_brakes=cfg.anti_lock_brakes,
+        )
+        names = list(MANEUVERS) if cfg.maneuver == "all" else [cfg.maneuver]
+        results = {}
+        for name in names:
+            kwargs = {"grade": cfg.grade} if name == "park" else {}
+            figures, _ = run_maneuver(name, params, conditions, **kwargs)
+            results[name] = figures
+        out = results[names[0]] if len(names) == 1 else {"vehicle": params.name, **results}
+        print(json.dumps(_to_json(out)))
+
+    _run()
+
+
+if __name__ == "__main__":
+    main()

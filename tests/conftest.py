@@ -1,0 +1,22 @@
+"""Shared fixtures: vehicle parameter sets and cached manoeuvre results."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+from maya_mj.vehicle.params import DrivingConditions, VehicleParams, load_vehicle
+from maya_mj.vehicle.testdrive import run_maneuver
+
+
+@functools.cache
+def figures(vehicle: str, maneuver: str, traction: float = 0.5) -> dict:
+    """A manoeuvre's figures, run once per session for each (vehicle, manoeuvre, traction)."""
+    result, _ = run_maneuver(maneuver, load_vehicle(vehicle), DrivingConditions(traction=traction))
+    return result
+
+
+@pytest.fixture(scope="session")
+def car() -> VehicleParams:
+    return load_vehicle("car")

@@ -1,0 +1,85 @@
+"""Physics properties of the vehicle model: holding still, determinism, finiteness, bumps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from maya_mj.vehicle.params import DrivingConditions, load_vehicle
+from maya_mj.vehicle.testdrive import endurance, park
+from maya_mj.vehicle.track import track_fleet
+
+
+def test_parked_car_creeps_less_than_a_centimetre_in_a_minute(car):
+    result, _ = park(car, DrivingConditions(), grade=0.0, seconds=60.0)
+    assert result["creep_m"] < 0.01
+
+
+@pytest.mark.parametrize("vehicle", ["car", "suv", "truck"])
+def test_hand_brake_holds_on_a_five_percent_slope(vehicle):
+    result, _ = park(load_vehicle(vehicle), DrivingConditions(), grade=0.05, seconds=60.0)
+    assert result["creep_m"] < 0.01
+
+
+def test_without_the_hand_brake_a_car_rolls_down_the_slope(car):
+    fleet = track_fleet([("car", car)], grade=0.05)
+    x0 = fleet.readout(0).position[0]
+    fleet.step(2000)  # 10 s
+    r = fleet.readout(0)
+    assert r.position[0] < x0 - 1.0, "a 5 % slope must move an unbraked car"
+
+
+def test_the_car_rests_on_its_springs_at_the_configured_ride_height(car):
+    fleet = track_fleet([("car", car)])
+    fleet.step(400)
+    r = fleet.readout(0)
+    assert r.position[2] == pytest.approx(car.chassis.com_height, abs=0.01)
+    assert sum(r.normal_force) == pytest.approx(car.chassis.mass * 9.81, rel=0.01)
+
+
+def test_same_inputs_give_a_bit_identical_trajectory(car):
+    a, _ = endurance(car, DrivingConditions(), seconds=20.0)
+    b, _ = endurance(car, DrivingConditions(), seconds=20.0)
+    assert a == b
+
+    def trajectory() -> np.ndarray:
+        fleet = track_fleet([("car", car)])
+        fleet.set_controls(0, throttle=0.7, steering=0.2)
+        rows = []
+        for _ in range(200):
+            fleet.step(5)
+            rows.append(fleet.data.qpos.copy())
+        return np.array(rows)
+
+    assert np.array_equal(trajectory(), trajectory())
+
+
+def test_nothing_goes_nan_over_a_ten_minute_drive(car):
+    result, _ = endurance(car, DrivingConditions(), seconds=600.0)
+    assert result["finite"]
+    assert result["distance_m"] > 1000.0
+
+
+def test_a_bump_compresses_the_suspension_and_the_car_drives_over_it(car):
+    fleet = track_fleet([("car", car)], bumps=[(20.0, 0.06, 0.5)])
+    fleet.place(0, 0.0, 0.0, 0.0, speed=8.0)
+    front_load = []
+    for _ in range(800):  # 4 s
+        fleet.set_controls(0, throttle=0.2)
+        fleet.step()
+        front_load.append(fleet.telemetry.normal_force[0, 0])
+    r = fleet.readout(0)
+    static = car.chassis.mass * 9.81 / 4
+    assert max(front_load) > 1.3 * static, "the bump must load the front suspension"
+    assert r.position[0] > 25.0 and all(np.isfinite(r.position))
+
+
+def test_mixed_fleet_steps_all_vehicle_types_together():
+    types = [load_vehicle(t) for t in ("car", "suv", "truck")]
+    fleet = track_fleet([(f"v{i}", p) for i, p in enumerate(types)])
+    for i in range(3):
+        fleet.set_controls(i, throttle=0.5)
+    fleet.step(1000)
+    speeds = [fleet.readout(i).speed for i in range(3)]
+    assert all(s > 3.0 for s in speeds)
+    assert speeds[2] < speeds[0], "the truck accelerates slowest"
