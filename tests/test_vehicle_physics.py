@@ -83,3 +83,21 @@ def test_mixed_fleet_steps_all_vehicle_types_together():
     speeds = [fleet.readout(i).speed for i in range(3)]
     assert all(s > 3.0 for s in speeds)
     assert speeds[2] < speeds[0], "the truck accelerates slowest"
+
+
+def test_a_wheel_pushed_below_the_road_meets_its_bump_stop_instead_of_falling_through(car):
+    fleet = track_fleet([("car", car)])
+    # Put the car so low that its suspension tops are 0.1 m below the road surface.
+    fleet.place(0, 0.0, 0.0, 0.0, z=-0.1 - car.suspension_top())
+    fleet.step(1)
+    assert all(n > 5 * car.chassis.mass * 9.81 / 4 for n in fleet.telemetry.normal_force[0])
+    fleet.step(20)
+    assert fleet.readout(0).velocity[2] > 1.0, "the bump stop must push the car back up"
+
+
+def test_a_wheel_off_the_road_edge_carries_no_load(car):
+    fleet = track_fleet([("car", car)])
+    fleet.place(0, 0.0, 0.0, 0.0, z=car.chassis.com_height + 2.0)  # airborne
+    fleet.step(1)
+    assert not fleet.telemetry.contact[0].any()
+    assert np.all(fleet.telemetry.normal_force[0] == 0.0)

@@ -178,7 +178,9 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
 
     @compiled
     def cast_wheel_rays(origin, direction, road):
-        """Distance (V,4) to the nearest road surface along each ray (-1: none) and its normal.
+        """Distance (V,4) to the nearest road surface along each ray and the surface normal.
+
+        A ray that hits nothing reports ``NO_HIT_DISTANCE``.
 
         ``origin`` and ``direction`` are 3-lists of (V,4) arrays. Planes are hit from above
         (their +z side), boxes on any face (slab method). A ray that starts just inside a
@@ -228,15 +230,12 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
             best = xp.where(closer, t, best)
             for i in range(3):
                 normal[i] = xp.where(closer, hit_normal[i], normal[i])
-        distance = xp.where(best < NO_HIT_DISTANCE, best, -1.0)
-        return distance, normal
+        return best, normal
 
     @compiled
     def suspension_compression(ray_distance, p):
-        """Compression (m, > 0 in contact) from the ray distance; a missed ray (-1) is no ground."""
-        reach = p.travel + p.radius
-        distance = xp.where(ray_distance < 0.0, reach + 1.0, ray_distance)
-        return p.travel - (distance - p.radius)
+        """Compression (m, > 0 in contact) from the ray distance (negative: wheel sunk)."""
+        return p.travel - (ray_distance - p.radius)
 
     @compiled
     def ackermann(steer, p):
@@ -355,7 +354,7 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
 
         # Road frame at each patch: the ground normal from the ray (the chassis z axis where
         # the ray found nothing), the wheel's heading laid into the road plane, and its left.
-        hit = ray_distance >= 0.0
+        hit = ray_distance < NO_HIT_DISTANCE
         up = [xp.where(hit, ground_normal[i], ez[i]) for i in range(3)]
         cos_a, sin_a = xp.cos(wheel_angle), xp.sin(wheel_angle)
         aim = [cos_a * ex[i] + sin_a * ey[i] for i in range(3)]

@@ -9,8 +9,10 @@ MuJoCo's C API directly, so Python is entered once per :meth:`Fleet.step`, not p
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +21,7 @@ import mujoco
 import numba
 import numpy as np
 
+from maya_mj.vehicle import dynamics
 from maya_mj.vehicle.dynamics import (
     GRAVITY,
     Conditions,
@@ -33,9 +36,34 @@ from maya_mj.vehicle.dynamics import (
 from maya_mj.vehicle.mjcf import ROAD_GROUP, WHEEL_NAMES, suspension_site
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 
-_, cast_wheel_rays, suspension_compression, vehicle_step = make_vehicle_step(
-    np, jit=numba.njit(cache=True)
-)
+
+@contextlib.contextmanager
+def _physics_cache() -> Iterator[None]:
+    """Cache compiled code in a folder named after a digest of the physics sources.
+
+    numba checks only a function's own file before reusing its cache, so ``run_substeps``
+    would keep an old kernel inlined after an edit of ``dynamics.py``. Keying the folder on
+    both files' contents makes any edit recompile.
+    """
+    sources = [Path(__file__), Path(dynamics.__file__)]
+    digest = hashlib.sha1(b"".join(p.read_bytes() for p in sources)).hexdigest()[:12]
+    previous = numba.config.CACHE_DIR
+    numba.config.CACHE_DIR = str(Path(__file__).parent / "__pycache__" / f"numba-{digest}")
+    try:
+        yield
+    finally:
+        numba.config.CACHE_DIR = previous
+
+
+def _cached(function):
+    with _physics_cache():
+        return numba.njit(cache=True)(function)
+
+
+with _physics_cache():
+    _, cast_wheel_rays, suspension_compression, vehicle_step = make_vehicle_step(
+        np, jit=numba.njit(cache=True)
+    )
 
 
 def _mujoco_function(name: str) -> numba.types.ExternalFunction:
@@ -64,7 +92,7 @@ CONTROL_RANGES = {
 }
 
 
-@numba.njit(cache=True)
+@_cached
 def _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr):
     n = body_id.shape[0]
     position = np.empty((n, 3))
@@ -88,7 +116,7 @@ def _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr):
     return Kinematics(position, rotation, velocity, angular_velocity)
 
 
-@numba.njit(cache=True)
+@_cached
 def run_substeps(
     substeps,
     model_ptr,
@@ -122,7 +150,7 @@ def run_substeps(
     return state, telemetry
 
 
-@numba.njit(cache=True)
+@_cached
 def _pose_compression(xpos, xmat, qvel, body_id, dof_adr, road, p):
     kin = _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr)
     rot = kin.rotation
