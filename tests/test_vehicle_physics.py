@@ -95,7 +95,7 @@ def test_a_wheel_pushed_below_the_road_meets_its_bump_stop_instead_of_falling_th
     assert fleet.readout(0).velocity[2] > 1.0, "the bump stop must push the car back up"
 
 
-def test_a_wheel_off_the_road_edge_carries_no_load(car):
+def test_an_airborne_car_has_no_wheel_contact_and_no_load(car):
     fleet = track_fleet([("car", car)])
     fleet.place(0, 0.0, 0.0, 0.0, z=car.chassis.com_height + 2.0)  # airborne
     fleet.step(1)

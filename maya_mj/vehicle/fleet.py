@@ -36,19 +36,20 @@ from maya_mj.vehicle.dynamics import (
 from maya_mj.vehicle.mjcf import ROAD_GROUP, WHEEL_NAMES, suspension_site
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 
+# numba checks only a function's own file before reusing its cache, so ``run_substeps``
+# would keep an old kernel inlined after an edit of ``dynamics.py``. Naming the cache folder
+# after a digest of both files makes any edit recompile.
+_PHYSICS_DIGEST = hashlib.sha1(
+    b"".join(path.read_bytes() for path in (Path(__file__), Path(dynamics.__file__)))
+).hexdigest()[:12]
+_CACHE_DIR = str(Path(__file__).parent / "__pycache__" / f"numba-{_PHYSICS_DIGEST}")
+
 
 @contextlib.contextmanager
 def _physics_cache() -> Iterator[None]:
-    """Cache compiled code in a folder named after a digest of the physics sources.
-
-    numba checks only a function's own file before reusing its cache, so ``run_substeps``
-    would keep an old kernel inlined after an edit of ``dynamics.py``. Keying the folder on
-    both files' contents makes any edit recompile.
-    """
-    sources = [Path(__file__), Path(dynamics.__file__)]
-    digest = hashlib.sha1(b"".join(p.read_bytes() for p in sources)).hexdigest()[:12]
+    """Route numba's cache to the physics folder while functions are decorated."""
     previous = numba.config.CACHE_DIR
-    numba.config.CACHE_DIR = str(Path(__file__).parent / "__pycache__" / f"numba-{digest}")
+    numba.config.CACHE_DIR = _CACHE_DIR
     try:
         yield
     finally:
@@ -213,11 +214,6 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
     def curve(c) -> list[float]:
         return [c.extremum_slip, c.extremum_value, c.asymptote_slip, c.asymptote_value]
 
-    def share(p: VehicleParams) -> list[float]:
-        front = p.powertrain.drive_split / 2
-        rear = (1 - p.powertrain.drive_split) / 2
-        return [front, front, rear, rear]
-
     def brakes(p: VehicleParams) -> list[float]:
         b = p.brakes.brake_torque
         return [b, b, b * p.brakes.rear_brake_ratio, b * p.brakes.rear_brake_ratio]
@@ -253,7 +249,7 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
         upshift_rpm=row([p.powertrain.upshift_rpm for p in vehicles]),
         downshift_rpm=row([p.powertrain.downshift_rpm for p in vehicles]),
         shift_time=row([p.powertrain.shift_time for p in vehicles]),
-        drive_share=row([share(p) for p in vehicles]),
+        drive_share=row([p.drive_shares() for p in vehicles]),
         engine_brake_torque=row([p.powertrain.engine_brake_torque for p in vehicles]),
         max_speed=row([p.powertrain.max_speed for p in vehicles]),
         brake_torque=row([brakes(p) for p in vehicles]),
@@ -379,7 +375,7 @@ class Fleet:
     def _reset_drive_state(self) -> None:
         n = len(self.names)
         mujoco.mj_forward(self.model, self.data)
-        compression = self._compression(slice(None))
+        compression = self._compression()
         self.state = DriveState(
             wheel_speed=np.zeros((n, 4)),
             forward_slip=np.zeros((n, 4)),
@@ -412,15 +408,15 @@ class Fleet:
         self.state.forward_slip[i] = 0.0
         self.state.sideways_slip[i] = 0.0
         mujoco.mj_forward(self.model, self.data)
-        self.state.compression[i] = self._compression(slice(None))[i]
+        self.state.compression[i] = self._compression()[i]
 
-    def _compression(self, which: slice) -> np.ndarray:
+    def _compression(self) -> np.ndarray:
         """Suspension compression of every wheel in the current pose, clamped to the travel."""
         d = self.data
         compression = _pose_compression(
             d.xpos, d.xmat, d.qvel, self.body_id, self.dof_adr, self.road, self.arrays
         )
-        return compression[which]
+        return compression
 
     def index(self, vehicle: int | str) -> int:
         if isinstance(vehicle, str):

@@ -143,6 +143,12 @@ class VehicleParams:
             (rear, -g.track_rear / 2),
         ]
 
+    def drive_shares(self) -> list[float]:
+        """Share of the gearbox output torque at each wheel (FL, FR, RL, RR): open diffs."""
+        front = self.powertrain.drive_split / 2
+        rear = (1 - self.powertrain.drive_split) / 2
+        return [front, front, rear, rear]
+
     def suspension_top(self) -> float:
         """Height of the suspension's top (wheel centre at full bump) above the centre of mass.
 

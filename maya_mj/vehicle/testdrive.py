@@ -117,7 +117,7 @@ def accel(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]
     start = run.fleet.time
     gears, rpms = [], []
     speeds: list[float] = []
-    driven = [k for k, share in enumerate(_drive_shares(p)) if share > 0]
+    driven = [k for k, share in enumerate(p.drive_shares()) if share > 0]
 
     def full_throttle(r: VehicleReadout) -> dict:
         t = run.fleet.time - start
@@ -233,7 +233,6 @@ def step_steer(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, T
         yaw_rates.append(r.yaw_rate)
         return {**hold(r), "steering": 0.1}
 
-    t0 = run.fleet.time
     run.drive(6.0, policy)
     rates = np.asarray(yaw_rates)
     times = np.arange(len(rates)) * run.fleet.timestep
@@ -242,7 +241,6 @@ def step_steer(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, T
     rise_10 = times[np.argmax(rates >= 0.1 * steady)]
     rise_90 = times[np.argmax(rates >= 0.9 * steady)]
     road_angle = 0.1 * p.steering.max_angle
-    del t0
     figures = {
         "speed_kmh": speed / KMH,
         "road_wheel_angle_rad": road_angle,
@@ -343,11 +341,6 @@ def endurance(
         "final_speed_kmh": r.speed / KMH,
     }
     return figures, run.trace
-
-
-def _drive_shares(p: VehicleParams) -> list[float]:
-    front, rear = p.powertrain.drive_split / 2, (1 - p.powertrain.drive_split) / 2
-    return [front, front, rear, rear]
 
 
 MANEUVERS: dict[str, Callable[..., tuple[dict, Trace]]] = {
