@@ -160,29 +160,36 @@ def test_force_kernel_gives_the_same_answer_on_jax_arrays(car):
     jax.config.update("jax_enable_x64", True)
     import jax.numpy as jnp
 
-    from maya_mj.vehicle.dynamics import Controls, make_vehicle_step
-    from maya_mj.vehicle.fleet import _gather_kinematics, vehicle_step
+    from maya_mj.vehicle.dynamics import Controls, make_batched_vehicle_step
+    from maya_mj.vehicle.fleet import (
+        _gather_kinematics,
+        empty_kinematics,
+        empty_telemetry,
+        vehicle_step,
+    )
+    from maya_mj.vehicle.params import load_vehicle
 
-    fleet = track_fleet([("car", car)])
+    fleet = track_fleet([("car", car), ("truck", load_vehicle("truck"))])
     fleet.set_controls(0, throttle=0.8, steering=0.3, brake=0.1)
+    fleet.set_controls(1, throttle=0.5, steering=-0.2)
     fleet.step(300)
     d = fleet.data
-    kin = _gather_kinematics(d.xpos, d.xmat, d.qvel, fleet.body_id, fleet.dof_adr)
+    kin = empty_kinematics(2)
+    _gather_kinematics(d.xpos, d.xmat, d.qvel, fleet.body_id, fleet.dof_adr, kin)
+    before = jax.tree_util.tree_map(jnp.asarray, (kin, fleet.state, Controls(*fleet.controls())))
+    wrench, telemetry = np.zeros((2, 6)), empty_telemetry(2)
     args = (fleet.road, fleet.state, fleet.controls(), fleet.arrays, fleet.packed_conditions)
-    force, torque, state, _ = vehicle_step(kin, *args, fleet.timestep)
-    _, _, _, jax_step = make_vehicle_step(jnp)
-    to_jax = jax.tree_util.tree_map(
-        jnp.asarray, (kin, fleet.state, Controls(*fleet.controls()), fleet.arrays)
-    )
-    j_force, j_torque, j_state, _ = jax_step(
-        to_jax[0],
-        fleet.road,
-        to_jax[1],
-        to_jax[2],
-        to_jax[3],
-        fleet.packed_conditions,
-        fleet.timestep,
-    )
-    assert np.allclose(force, j_force, rtol=1e-9, atol=1e-6)
-    assert np.allclose(torque, j_torque, rtol=1e-9, atol=1e-6)
-    assert np.allclose(state.wheel_speed, j_state.wheel_speed, rtol=1e-9, atol=1e-9)
+    vehicle_step(kin, *args, fleet.timestep, wrench, telemetry)  # updates fleet.state
+
+    batched_step = make_batched_vehicle_step()
+    road, conditions, dt = fleet.road, fleet.packed_conditions, fleet.timestep
+    j_force, j_torque, j_state, j_tel = jax.jit(
+        lambda k, s, c, p: batched_step(k, road, s, c, p, conditions, dt)
+    )(*before, jax.tree_util.tree_map(jnp.asarray, fleet.arrays))
+    assert np.allclose(wrench[:, :3], j_force, rtol=1e-9, atol=1e-6)
+    assert np.allclose(wrench[:, 3:], j_torque, rtol=1e-9, atol=1e-6)
+    for name in ("wheel_speed", "forward_slip", "sideways_slip", "compression", "steer"):
+        assert np.allclose(getattr(fleet.state, name), getattr(j_state, name), atol=1e-9), name
+    assert np.array_equal(fleet.state.gear, j_state.gear)
+    assert np.allclose(telemetry.engine_rpm, j_tel.engine_rpm, rtol=1e-9)
+    assert np.array_equal(telemetry.contact, j_tel.contact)

@@ -101,3 +101,20 @@ def test_an_airborne_car_has_no_wheel_contact_and_no_load(car):
     fleet.step(1)
     assert not fleet.telemetry.contact[0].any()
     assert np.all(fleet.telemetry.normal_force[0] == 0.0)
+
+
+@pytest.mark.parametrize("vehicle", ["car", "truck"])
+def test_a_three_metre_drop_lands_on_the_bump_stops_without_bouncing(vehicle):
+    params = load_vehicle(vehicle)
+    fleet = track_fleet([(vehicle, params)])
+    fleet.place(0, 0.0, 0.0, 0.0, z=params.chassis.com_height + 3.0)
+    dof = fleet.dof_adr[0] + 2
+    vertical = []
+    for _ in range(600):  # 3 s
+        fleet.step(1)
+        vertical.append(fleet.data.qvel[dof])
+    impact = int(np.argmin(vertical))
+    assert vertical[impact] < -7.0, "it must have fallen about 3 m"
+    assert max(vertical[impact:]) < 0.2 * -vertical[impact], "the bump stop is damped"
+    r = fleet.readout(0)
+    assert r.position[2] == pytest.approx(params.chassis.com_height, abs=0.02)

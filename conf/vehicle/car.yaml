@@ -27,6 +27,7 @@ suspension:
   stiffness: 25000.0        # paper: 25,000 N/m (per wheel)
   damping: 3500.0           # ζ ≈ 0.5 on a 375 kg corner
   bump_stop_stiffness: 250000.0
+  bump_stop_damping: 10000.0  # ζ ≈ 0.5 on the bump stop: a hard landing does not bounce
 tire:
   # Slip-based friction curves (Unity-style): value × load = force, at extremum and
   # asymptote slips. Forward slip is the slip ratio, sideways slip is tan(slip angle).

@@ -24,6 +24,7 @@ suspension:
   stiffness: 36000.0        # keeps the static sag near half the 0.3 m travel
   damping: 5000.0
   bump_stop_stiffness: 360000.0
+  bump_stop_damping: 14000.0
 tire:
   forward: {extremum_slip: 0.12, extremum_value: 0.95, asymptote_slip: 0.6, asymptote_value: 0.72}
   sideways: {extremum_slip: 0.15, extremum_value: 0.85, asymptote_slip: 0.5, asymptote_value: 0.68}

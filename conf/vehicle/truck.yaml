@@ -24,6 +24,7 @@ suspension:
   stiffness: 200000.0
   damping: 30000.0
   bump_stop_stiffness: 2000000.0
+  bump_stop_damping: 77000.0
 tire:
   forward: {extremum_slip: 0.12, extremum_value: 0.85, asymptote_slip: 0.6, asymptote_value: 0.65}
   sideways: {extremum_slip: 0.16, extremum_value: 0.75, asymptote_slip: 0.5, asymptote_value: 0.6}

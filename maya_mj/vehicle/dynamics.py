@@ -1,11 +1,19 @@
 """Vehicle force model: suspension, slip-based tires, powertrain and brakes, as one pure step.
 
-Everything here is a pure function of (kinematics, state, controls, parameters) on arrays
-of shape ``(V,)`` (per vehicle) or ``(V, 4)`` (per wheel, ordered FL, FR, RL, RR). The
-functions are written once against an array namespace ``xp`` and built by
-:func:`make_vehicle_step`: the CPU backend compiles ``make_vehicle_step(numpy)`` with numba,
-and the MJX backend traces ``make_vehicle_step(jax.numpy)`` under ``jit``/``vmap``. The two
-backends therefore share one source of physics.
+The physics is written as *element kernels*: pure functions of scalars for one vehicle
+(:func:`vehicle_drive`: steering, gearbox, engine) and for one wheel of it
+(:func:`wheel_step`: ray, suspension, tire, brakes, wheel spin). They take the whole
+``(V, ...)`` arrays plus the element's indices ``v`` and ``w``, so that each backend maps
+them its own way over the same source:
+
+* the CPU backend (:mod:`maya_mj.vehicle.fleet`) compiles them on
+  :mod:`maya_mj.vehicle.scalar_math` (numpy's names as scalar functions) with
+  numba and loops over vehicles and wheels, writing into preallocated arrays: no array
+  temporaries, so a step costs about half a microsecond per vehicle;
+* the MJX backend uses :func:`make_batched_vehicle_step`, which ``jax.vmap`` s the same
+  kernels built on ``jax.numpy`` over vehicles and wheels.
+
+Wheels are ordered FL, FR, RL, RR.
 
 Model summary (a vehicle engineer's reading of Unity's WheelCollider, which the paper used):
 
@@ -41,7 +49,7 @@ GRAVITY = 9.81
 RPM_PER_RAD_S = 60.0 / (2.0 * 3.141592653589793)
 NUM_GEARS = 6
 NO_HIT_DISTANCE = 1e6
-SUNK_WHEEL_DEPTH = 0.5  # m a ray may start below a surface and still find it
+SUNK_WHEEL_DEPTH = 1.0  # m a ray may start below a surface and still find it (> travel + radius)
 MAX_TRANSIENT_SLIP = 2.0  # past both curves' asymptotes; keeps the state bounded
 # Below this patch speed, kinematic slips are taken relative to it rather than to the
 # vanishing road speed, so that a crawling wheel reads a small slip, not an infinite one.
@@ -54,20 +62,21 @@ class VehicleArrays(NamedTuple):
 
     mount_x: Any  # (V,4) wheel centre in the chassis frame, m
     mount_y: Any  # (V,4)
-    mount_z: Any  # (V,1) suspension top above the centre of mass, m
-    radius: Any  # (V,1)
-    spin_inertia: Any  # (V,1)
-    travel: Any  # (V,1)
-    stiffness: Any  # (V,1)
-    damping: Any  # (V,1)
-    bump_stiffness: Any  # (V,1)
+    mount_z: Any  # (V,) suspension top above the centre of mass, m
+    radius: Any  # (V,)
+    spin_inertia: Any  # (V,)
+    travel: Any  # (V,)
+    stiffness: Any  # (V,)
+    damping: Any  # (V,)
+    bump_stiffness: Any  # (V,)
+    bump_damping: Any  # (V,) damping past the travel, N·s/m
     forward_curve: Any  # (V,4) extremum slip, extremum value, asymptote slip, asymptote value
     sideways_curve: Any  # (V,4)
-    relaxation_length: Any  # (V,1)
-    deflection_damping: Any  # (V,1)
-    rolling_resistance: Any  # (V,1)
-    load_sensitivity: Any  # (V,1)
-    nominal_load: Any  # (V,1) static load of one corner, N
+    relaxation_length: Any  # (V,)
+    deflection_damping: Any  # (V,)
+    rolling_resistance: Any  # (V,)
+    load_sensitivity: Any  # (V,)
+    nominal_load: Any  # (V,) static load of one corner, N
     peak_torque: Any  # (V,)
     torque_rpm: Any  # (V,K) torque-curve breakpoints
     torque_fraction: Any  # (V,K)
@@ -127,7 +136,7 @@ class DriveState(NamedTuple):
     wheel_speed: Any  # (V,4) rad/s
     forward_slip: Any  # (V,4) transient slip ratio
     sideways_slip: Any  # (V,4) transient tan(slip angle)
-    compression: Any  # (V,4) suspension compression, m
+    compression: Any  # (V,4) suspension stroke, m: past the travel while on the bump stop
     steer: Any  # (V,) bicycle-model road-wheel angle, rad
     gear: Any  # (V,) int: -1 reverse, 1..6
     shift_timer: Any  # (V,) s left in the current shift
@@ -153,261 +162,333 @@ class Telemetry(NamedTuple):
     skid: Any  # (V,4) bool
 
 
+class VehicleKernels(NamedTuple):
+    """The element kernels of one array namespace (see the module docstring)."""
+
+    friction_curve: Callable
+    cast_ray: Callable
+    suspension_compression: Callable
+    vehicle_drive: Callable
+    wheel_angle: Callable
+    wheel_step: Callable
+    aero_drag: Callable
+
+
+# Indices into the tuple that :func:`wheel_step` returns.
+WHEEL_OUTPUTS = (
+    "wheel_speed",
+    "forward_slip",
+    "sideways_slip",
+    "compression",
+    "force_x",
+    "force_y",
+    "force_z",
+    "torque_x",
+    "torque_y",
+    "torque_z",
+    "normal_force",
+    "forward_force",
+    "sideways_force",
+    "drive_torque",
+    "kinematic_forward",
+    "kinematic_sideways",
+    "contact",
+    "skid",
+)
+
+
 def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None = None):
-    """Build the vehicle step for an array namespace (``numpy`` or ``jax.numpy``).
+    """Build the element kernels for an array namespace (``numpy`` or ``jax.numpy``).
 
     ``jit`` compiles each function as it is defined (``numba.njit`` for the CPU backend, so
     that the functions can call each other in nopython mode); JAX needs none, since
-    ``jax.jit`` traces through plain Python calls.
-
-    Returns ``(friction_curve, cast_wheel_rays, suspension_compression, vehicle_step)``.
+    ``jax.jit`` traces through plain Python calls. Every kernel works on scalars, so under
+    numba nothing is allocated, and under JAX it is mapped with ``vmap``.
     """
     compiled = jit or (lambda fn: fn)
 
     @compiled
-    def friction_curve(slip, curve):
-        """Force coefficient for |slip|: a cubic rise to the extremum, a smooth fall to the
-        asymptote, then flat. ``curve`` is (..., 4) broadcastable against ``slip``."""
-        xe, ye = curve[:, 0:1], curve[:, 1:2]
-        xa, ya = curve[:, 2:3], curve[:, 3:4]
+    def clamp(x, lo, hi):
+        return xp.minimum(xp.maximum(x, lo), hi)
+
+    @compiled
+    def friction_curve(slip, curve, v):
+        """Force coefficient for |slip| on vehicle ``v``'s curve ``(V, 4)``: a cubic rise to
+        the extremum, a smooth fall to the asymptote, then flat."""
+        xe, ye = curve[v, 0], curve[v, 1]
+        xa, ya = curve[v, 2], curve[v, 3]
         t = xp.minimum(slip / xe, 1.0)
         rise = ye * (1.5 * t - 0.5 * t * t * t)
-        u = xp.minimum(xp.maximum((slip - xe) / (xa - xe), 0.0), 1.0)
+        u = clamp((slip - xe) / (xa - xe), 0.0, 1.0)
         fall = ye + (ya - ye) * (u * u * (3.0 - 2.0 * u))
         return xp.where(slip < xe, rise, fall)
 
     @compiled
-    def cast_wheel_rays(origin, direction, road):
-        """Distance (V,4) to the nearest road surface along each ray and the surface normal.
+    def cast_ray(ox, oy, oz, dx, dy, dz, road):
+        """Distance to the nearest road surface along one ray, and the surface normal there.
 
-        A ray that hits nothing reports ``NO_HIT_DISTANCE``.
-
-        ``origin`` and ``direction`` are 3-lists of (V,4) arrays. Planes are hit from above
-        (their +z side), boxes on any face (slab method). A ray that starts just inside a
-        surface reports a small negative distance, so that a sunk wheel meets its bump stop.
+        A ray that hits nothing reports ``NO_HIT_DISTANCE`` and a zero normal. Planes are hit
+        from above (their +z side), boxes on any face (slab method). A ray that starts just
+        inside a surface reports a small negative distance, so that a sunk wheel meets its
+        bump stop.
         """
-        best = xp.zeros_like(origin[0]) + NO_HIT_DISTANCE
-        normal = [xp.zeros_like(origin[0]) for _ in range(3)]
+        best = NO_HIT_DISTANCE + 0.0 * ox
+        nx, ny, nz = 0.0 * ox, 0.0 * ox, 0.0 * ox
         for k in range(road.is_box.shape[0]):
-            rot = road.rotation[k]
-            rel = [origin[i] - road.position[k, i] for i in range(3)]
-            # Into the geom's frame: o' = R^T (o - p), d' = R^T d.
-            o = [rel[0] * rot[0, j] + rel[1] * rot[1, j] + rel[2] * rot[2, j] for j in range(3)]
-            d = [
-                direction[0] * rot[0, j] + direction[1] * rot[1, j] + direction[2] * rot[2, j]
-                for j in range(3)
-            ]
-            half = road.half_size[k]
+            r = road.rotation[k]
+            px, py, pz = (
+                ox - road.position[k, 0],
+                oy - road.position[k, 1],
+                oz - road.position[k, 2],
+            )
             if road.is_box[k]:
-                t_near = xp.zeros_like(o[0]) - NO_HIT_DISTANCE
-                t_far = xp.zeros_like(o[0]) + NO_HIT_DISTANCE
-                face = [xp.zeros_like(o[0]) for _ in range(3)]
+                t_near = -NO_HIT_DISTANCE + 0.0 * ox
+                t_far = NO_HIT_DISTANCE + 0.0 * ox
+                hx, hy, hz = 0.0 * ox, 0.0 * ox, 0.0 * ox
                 for j in range(3):
-                    safe = xp.where(xp.abs(d[j]) > 1e-12, d[j], 1e-12)
-                    t1 = (-half[j] - o[j]) / safe
-                    t2 = (half[j] - o[j]) / safe
-                    lo = xp.minimum(t1, t2)
-                    hi = xp.maximum(t1, t2)
-                    entry = lo > t_near
+                    # Along the box's axis j: o' = R^T (o - p), d' = R^T d.
+                    o = px * r[0, j] + py * r[1, j] + pz * r[2, j]
+                    d = dx * r[0, j] + dy * r[1, j] + dz * r[2, j]
+                    safe = xp.where(xp.abs(d) > 1e-12, d, 1e-12)
+                    t1 = (-road.half_size[k, j] - o) / safe
+                    t2 = (road.half_size[k, j] - o) / safe
+                    lo, hi = xp.minimum(t1, t2), xp.maximum(t1, t2)
                     # The entry face's outward normal points against the ray.
-                    for i in range(3):
-                        face[i] = xp.where(entry, -xp.sign(safe) * rot[i, j] * 1.0, face[i])
+                    entry = lo > t_near
+                    outward = -xp.sign(safe)
+                    hx = xp.where(entry, outward * r[0, j], hx)
+                    hy = xp.where(entry, outward * r[1, j], hy)
+                    hz = xp.where(entry, outward * r[2, j], hz)
                     t_near = xp.maximum(t_near, lo)
                     t_far = xp.minimum(t_far, hi)
                 t = t_near
                 ok = (t_near <= t_far) & (t_far > 0.0) & (t_near > -SUNK_WHEEL_DEPTH)
-                hit_normal = face
             else:
-                safe = xp.where(d[2] < -1e-12, d[2], -1e-12)
-                t = -o[2] / safe
-                px, py = o[0] + t * d[0], o[1] + t * d[1]
-                inside = ((half[0] <= 0.0) | (xp.abs(px) <= half[0])) & (
-                    (half[1] <= 0.0) | (xp.abs(py) <= half[1])
+                o_x = px * r[0, 0] + py * r[1, 0] + pz * r[2, 0]
+                o_y = px * r[0, 1] + py * r[1, 1] + pz * r[2, 1]
+                o_z = px * r[0, 2] + py * r[1, 2] + pz * r[2, 2]
+                d_x = dx * r[0, 0] + dy * r[1, 0] + dz * r[2, 0]
+                d_y = dx * r[0, 1] + dy * r[1, 1] + dz * r[2, 1]
+                d_z = dx * r[0, 2] + dy * r[1, 2] + dz * r[2, 2]
+                safe = xp.where(d_z < -1e-12, d_z, -1e-12)
+                t = -o_z / safe
+                half_x, half_y = road.half_size[k, 0], road.half_size[k, 1]
+                inside = ((half_x <= 0.0) | (xp.abs(o_x + t * d_x) <= half_x)) & (
+                    (half_y <= 0.0) | (xp.abs(o_y + t * d_y) <= half_y)
                 )
-                ok = (d[2] < -1e-12) & (t > -SUNK_WHEEL_DEPTH) & inside
-                hit_normal = [rot[0, 2] + 0.0 * t, rot[1, 2] + 0.0 * t, rot[2, 2] + 0.0 * t]
+                ok = (d_z < -1e-12) & (t > -SUNK_WHEEL_DEPTH) & inside
+                hx, hy, hz = r[0, 2] + 0.0 * ox, r[1, 2] + 0.0 * ox, r[2, 2] + 0.0 * ox
             closer = ok & (t < best)
             best = xp.where(closer, t, best)
-            for i in range(3):
-                normal[i] = xp.where(closer, hit_normal[i], normal[i])
-        return best, normal
+            nx = xp.where(closer, hx, nx)
+            ny = xp.where(closer, hy, ny)
+            nz = xp.where(closer, hz, nz)
+        return best, nx, ny, nz
 
     @compiled
-    def suspension_compression(ray_distance, p):
+    def suspension_compression(ray_distance, p, v):
         """Compression (m, > 0 in contact) from the ray distance (negative: wheel sunk)."""
-        return p.travel - (ray_distance - p.radius)
+        return p.travel[v] - (ray_distance - p.radius[v])
 
     @compiled
-    def ackermann(steer, p):
-        """Road-wheel angles (V,4): the inner front wheel turns tighter, the rears are fixed."""
-        tan_d = xp.tan(steer)
-        length, half_track = p.wheelbase, 0.5 * p.track_front
-        left = xp.arctan(length * tan_d / (length - half_track * tan_d))
-        right = xp.arctan(length * tan_d / (length + half_track * tan_d))
-        zero = 0.0 * steer
-        return xp.stack((left, right, zero, zero), axis=-1)
-
-    @compiled
-    def gear_ratio(gear, p):
-        ratio = -p.reverse_ratio * (gear < 0)
+    def gear_ratio(gear, p, v):
+        ratio = -p.reverse_ratio[v] * (gear < 0)
         for k in range(NUM_GEARS):
-            ratio = ratio + p.gear_ratios[:, k] * (gear == k + 1)
-        return ratio * p.final_drive
+            ratio = ratio + p.gear_ratios[v, k] * (gear == k + 1)
+        return ratio * p.final_drive[v]
 
     @compiled
-    def engine_torque_fraction(rpm, p):
+    def engine_torque_fraction(rpm, p, v):
         """Piecewise-linear torque curve, held flat past its ends."""
-        fraction = p.torque_fraction[:, 0] + 0.0 * rpm
+        fraction = p.torque_fraction[v, 0] + 0.0 * rpm
         for k in range(p.torque_rpm.shape[1] - 1):
-            r0, r1 = p.torque_rpm[:, k], p.torque_rpm[:, k + 1]
-            f0, f1 = p.torque_fraction[:, k], p.torque_fraction[:, k + 1]
-            w = xp.minimum(xp.maximum((rpm - r0) / (r1 - r0), 0.0), 1.0)
+            r0, r1 = p.torque_rpm[v, k], p.torque_rpm[v, k + 1]
+            f0, f1 = p.torque_fraction[v, k], p.torque_fraction[v, k + 1]
+            w = clamp((rpm - r0) / (r1 - r0), 0.0, 1.0)
             fraction = xp.where(rpm >= r0, f0 + w * (f1 - f0), fraction)
         return fraction
 
     @compiled
-    def powertrain(state, controls, forward_speed, p, dt):
-        """Gear choice and wheel drive torques (V,4) before traction control."""
-        throttle = controls.throttle
+    def vehicle_drive(v, kin, state, controls, p, dt):
+        """Steering and powertrain of vehicle ``v`` for this step.
+
+        Returns ``(steer, left_angle, right_angle, gear, shift_timer, engine_rpm,
+        axle_torque)``: the rate-limited bicycle steer angle, the front wheels' Ackermann
+        angles, the gearbox state, and the torque at the wheels (before the differential's
+        split and traction control).
+        """
+        # Steering: rate-limited, then Ackermann (the inner front wheel turns tighter).
+        target = controls.steering[v] * p.steer_max[v]
+        step = p.steer_rate[v] * dt
+        steer = state.steer[v] + clamp(target - state.steer[v], -step, step)
+        tan_d = xp.tan(steer)
+        length, half_track = p.wheelbase[v], 0.5 * p.track_front[v]
+        left_angle = xp.arctan(length * tan_d / (length - half_track * tan_d))
+        right_angle = xp.arctan(length * tan_d / (length + half_track * tan_d))
+
+        rot, vel = kin.rotation, kin.velocity
+        forward_speed = (
+            vel[v, 0] * rot[v, 0, 0] + vel[v, 1] * rot[v, 1, 0] + vel[v, 2] * rot[v, 2, 0]
+        )
+        throttle = controls.throttle[v]
         pedal = xp.abs(throttle)
-        gear = state.gear
+        gear = state.gear[v]
         gear = xp.where((throttle < 0.0) & (forward_speed < 1.0), -1, gear)
         gear = xp.where((throttle > 0.0) & (gear < 0) & (forward_speed > -1.0), 1, gear)
 
         # Upshift on the faster of road and engine speed (protecting the engine when the
         # wheels spin), downshift on the slower: wheelspin then cannot make the gearbox hunt.
-        ratio = xp.abs(gear_ratio(gear, p))
-        road_rpm = xp.abs(forward_speed) / p.radius[:, 0] * ratio * RPM_PER_RAD_S
-        wheel_rpm = xp.abs(xp.sum(p.drive_share * state.wheel_speed, axis=1)) * ratio
-        wheel_rpm = wheel_rpm * RPM_PER_RAD_S
+        carrier_speed = (
+            p.drive_share[v, 0] * state.wheel_speed[v, 0]
+            + p.drive_share[v, 1] * state.wheel_speed[v, 1]
+            + p.drive_share[v, 2] * state.wheel_speed[v, 2]
+            + p.drive_share[v, 3] * state.wheel_speed[v, 3]
+        )
+        ratio = xp.abs(gear_ratio(gear, p, v))
+        road_rpm = xp.abs(forward_speed) / p.radius[v] * ratio * RPM_PER_RAD_S
+        wheel_rpm = xp.abs(carrier_speed) * ratio * RPM_PER_RAD_S
         # A convex shift map: early, economical shifts at part throttle, late ones (and
         # kick-down) near full throttle.
         map_position = pedal * pedal
-        up = p.upshift_rpm[:, 0] + (p.upshift_rpm[:, 1] - p.upshift_rpm[:, 0]) * map_position
+        up = p.upshift_rpm[v, 0] + (p.upshift_rpm[v, 1] - p.upshift_rpm[v, 0]) * map_position
         down = (
-            p.downshift_rpm[:, 0] + (p.downshift_rpm[:, 1] - p.downshift_rpm[:, 0]) * map_position
+            p.downshift_rpm[v, 0] + (p.downshift_rpm[v, 1] - p.downshift_rpm[v, 0]) * map_position
         )
-        ready = (state.shift_timer <= 0.0) & (gear > 0)
+        ready = (state.shift_timer[v] <= 0.0) & (gear > 0)
         upshift = ready & (xp.maximum(road_rpm, wheel_rpm) > up) & (gear < NUM_GEARS)
         downshift = ready & (xp.minimum(road_rpm, wheel_rpm) < down) & (gear > 1)
         gear = gear + xp.where(upshift, 1, 0) - xp.where(downshift, 1, 0)
-        shifting = upshift | downshift
-        shift_timer = xp.where(shifting, p.shift_time, xp.maximum(state.shift_timer - dt, 0.0))
+        shift_timer = xp.where(
+            upshift | downshift, p.shift_time[v], xp.maximum(state.shift_timer[v] - dt, 0.0)
+        )
 
-        ratio = gear_ratio(gear, p)
-        carrier_speed = xp.sum(p.drive_share * state.wheel_speed, axis=1)
+        ratio = gear_ratio(gear, p, v)
         coupled_rpm = xp.abs(carrier_speed * ratio) * RPM_PER_RAD_S
         # The torque converter lets the engine run up to its stall speed at a standstill.
-        engine_rpm = xp.maximum(coupled_rpm, p.idle_rpm + pedal * (p.launch_rpm - p.idle_rpm))
-        drive = pedal * p.peak_torque * engine_torque_fraction(engine_rpm, p) * p.efficiency
-        drive = xp.where(engine_rpm < p.redline_rpm, drive, 0.0)
+        engine_rpm = xp.maximum(
+            coupled_rpm, p.idle_rpm[v] + pedal * (p.launch_rpm[v] - p.idle_rpm[v])
+        )
+        drive = pedal * p.peak_torque[v] * engine_torque_fraction(engine_rpm, p, v)
+        drive = xp.where(engine_rpm < p.redline_rpm[v], drive * p.efficiency[v], 0.0)
         # Electronic speed limiter, faded over the last 1 m/s.
-        drive = drive * xp.minimum(xp.maximum(p.max_speed - xp.abs(forward_speed), 0.0), 1.0)
+        drive = drive * clamp(p.max_speed[v] - xp.abs(forward_speed), 0.0, 1.0)
         drive = xp.where(shift_timer > 0.0, 0.0, drive)
         # Engine drag with the throttle closed, only while the wheels turn the engine.
-        drag = (1.0 - pedal) * p.engine_brake_torque * xp.minimum(engine_rpm / p.redline_rpm, 1.0)
-        drag = xp.where(coupled_rpm > p.idle_rpm, drag, 0.0) * xp.sign(carrier_speed * ratio)
-        shaft = drive - drag
-        wheel_torque = (shaft * ratio)[:, None] * p.drive_share
-        return wheel_torque, engine_rpm, gear, shift_timer
+        drag = (
+            (1.0 - pedal)
+            * p.engine_brake_torque[v]
+            * xp.minimum(engine_rpm / p.redline_rpm[v], 1.0)
+        )
+        drag = xp.where(coupled_rpm > p.idle_rpm[v], drag, 0.0) * xp.sign(carrier_speed * ratio)
+        axle_torque = (drive - drag) * ratio
+        return steer, left_angle, right_angle, gear, shift_timer, engine_rpm, axle_torque
 
     @compiled
-    def dot3(a, b):
-        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    def wheel_angle(w, left_angle, right_angle):
+        """Road-wheel angle of wheel ``w``: the fronts steer, the rears are fixed."""
+        return xp.where(w == 0, left_angle, xp.where(w == 1, right_angle, 0.0))
 
     @compiled
-    def vehicle_step(kin, road, state, controls, p, cond, dt):
-        """Advance the drive state by ``dt`` and return the chassis wrench.
+    def wheel_step(v, w, kin, road, state, controls, p, cond, dt, angle, axle_torque):
+        """Advance wheel ``w`` of vehicle ``v`` by ``dt``; its share of the chassis wrench.
 
-        ``road`` is the :class:`RoadSurfaces` that the wheels' suspension rays may hit.
-
-        Returns ``(force (V,3), torque (V,3), new_state, telemetry)``: the force and torque
-        about the centre of mass in the world frame, to apply for this physics step.
+        ``angle`` is the wheel's road-wheel angle and ``axle_torque`` the vehicle's drive
+        torque from :func:`vehicle_drive`. Returns the tuple named by ``WHEEL_OUTPUTS``: the
+        wheel's new state, its force on the chassis and that force's torque about the centre
+        of mass (world frame), and its telemetry.
         """
         rot = kin.rotation
-        ex = (rot[:, 0, 0:1], rot[:, 1, 0:1], rot[:, 2, 0:1])
-        ey = (rot[:, 0, 1:2], rot[:, 1, 1:2], rot[:, 2, 1:2])
-        ez = (rot[:, 0, 2:3], rot[:, 1, 2:3], rot[:, 2, 2:3])
+        ex0, ex1, ex2 = rot[v, 0, 0], rot[v, 1, 0], rot[v, 2, 0]
+        ey0, ey1, ey2 = rot[v, 0, 1], rot[v, 1, 1], rot[v, 2, 1]
+        ez0, ez1, ez2 = rot[v, 0, 2], rot[v, 1, 2], rot[v, 2, 2]
+        mx, my, mz = p.mount_x[v, w], p.mount_y[v, w], p.mount_z[v]
+        radius, travel = p.radius[v], p.travel[v]
 
-        # Steering: rate-limited, then Ackermann.
-        target = controls.steering * p.steer_max
-        step = p.steer_rate * dt
-        steer = state.steer + xp.minimum(xp.maximum(target - state.steer, -step), step)
-        wheel_angle = ackermann(steer, p)
-        # Suspension, from a ray cast down the chassis z axis from each suspension top.
-        mount = [
-            kin.position[:, i : i + 1] + ex[i] * p.mount_x + ey[i] * p.mount_y + ez[i] * p.mount_z
-            for i in range(3)
-        ]
-        ray_distance, ground_normal = cast_wheel_rays(
-            mount,
-            [-ez[0] + 0.0 * p.mount_x, -ez[1] + 0.0 * p.mount_x, -ez[2] + 0.0 * p.mount_x],
+        # Suspension, from a ray cast down the chassis z axis from the suspension top.
+        pos = kin.position
+        ray_distance, gx, gy, gz = cast_ray(
+            pos[v, 0] + ex0 * mx + ey0 * my + ez0 * mz,
+            pos[v, 1] + ex1 * mx + ey1 * my + ez1 * mz,
+            pos[v, 2] + ex2 * mx + ey2 * my + ez2 * mz,
+            -ez0,
+            -ez1,
+            -ez2,
             road,
         )
-        compression = suspension_compression(ray_distance, p)
+        compression = suspension_compression(ray_distance, p, v)
         contact = compression > 0.0
-        spring = xp.minimum(xp.maximum(compression, 0.0), p.travel)
-        rate = (spring - state.compression) / dt
-        bump = xp.maximum(compression - p.travel, 0.0)
-        load = p.stiffness * spring + p.damping * rate + p.bump_stiffness * bump
+        # The state keeps the compression into the bump stop too, so that it is damped.
+        stroke = clamp(compression, 0.0, travel + radius)
+        rate = (stroke - state.compression[v, w]) / dt
+        spring = xp.minimum(stroke, travel)
+        bump = stroke - spring
+        load = (
+            p.stiffness[v] * spring
+            + p.damping[v] * rate
+            + (p.bump_stiffness[v] * bump + p.bump_damping[v] * rate) * (bump > 0.0)
+        )
         normal = xp.where(contact, xp.maximum(load, 0.0), 0.0)
 
-        # Road frame at each patch: the ground normal from the ray (the chassis z axis where
+        # Road frame at the patch: the ground normal from the ray (the chassis z axis where
         # the ray found nothing), the wheel's heading laid into the road plane, and its left.
         hit = ray_distance < NO_HIT_DISTANCE
-        up = [xp.where(hit, ground_normal[i], ez[i]) for i in range(3)]
-        cos_a, sin_a = xp.cos(wheel_angle), xp.sin(wheel_angle)
-        aim = [cos_a * ex[i] + sin_a * ey[i] for i in range(3)]
-        along = dot3(aim, up)
-        heading = [aim[i] - along * up[i] for i in range(3)]
-        norm = xp.sqrt(dot3(heading, heading))
-        heading = [heading[i] / norm for i in range(3)]
-        left = [
-            up[1] * heading[2] - up[2] * heading[1],
-            up[2] * heading[0] - up[0] * heading[2],
-            up[0] * heading[1] - up[1] * heading[0],
-        ]
+        up0, up1, up2 = xp.where(hit, gx, ez0), xp.where(hit, gy, ez1), xp.where(hit, gz, ez2)
+        cos_a, sin_a = xp.cos(angle), xp.sin(angle)
+        aim0, aim1, aim2 = (
+            cos_a * ex0 + sin_a * ey0,
+            cos_a * ex1 + sin_a * ey1,
+            cos_a * ex2 + sin_a * ey2,
+        )
+        along = aim0 * up0 + aim1 * up1 + aim2 * up2
+        h0, h1, h2 = aim0 - along * up0, aim1 - along * up1, aim2 - along * up2
+        norm = xp.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        h0, h1, h2 = h0 / norm, h1 / norm, h2 / norm
+        l0, l1, l2 = up1 * h2 - up2 * h1, up2 * h0 - up0 * h2, up0 * h1 - up1 * h0
 
         # Contact patch: below the mount by the ray distance; its velocity in the wheel axes.
-        drop = p.travel + p.radius - compression
-        arm = [ex[i] * p.mount_x + ey[i] * p.mount_y + ez[i] * (p.mount_z - drop) for i in range(3)]
-        w, v = kin.angular_velocity, kin.velocity
-        patch_velocity = [
-            v[:, 0:1] + w[:, 1:2] * arm[2] - w[:, 2:3] * arm[1],
-            v[:, 1:2] + w[:, 2:3] * arm[0] - w[:, 0:1] * arm[2],
-            v[:, 2:3] + w[:, 0:1] * arm[1] - w[:, 1:2] * arm[0],
-        ]
-        vx = dot3(patch_velocity, heading)
-        vy = dot3(patch_velocity, left)
+        low = mz - (travel + radius - compression)
+        a0, a1, a2 = (
+            ex0 * mx + ey0 * my + ez0 * low,
+            ex1 * mx + ey1 * my + ez1 * low,
+            ex2 * mx + ey2 * my + ez2 * low,
+        )
+        vel, omega = kin.velocity, kin.angular_velocity
+        w0, w1, w2 = omega[v, 0], omega[v, 1], omega[v, 2]
+        pv0 = vel[v, 0] + w1 * a2 - w2 * a1
+        pv1 = vel[v, 1] + w2 * a0 - w0 * a2
+        pv2 = vel[v, 2] + w0 * a1 - w1 * a0
+        vx = pv0 * h0 + pv1 * h1 + pv2 * h2
+        vy = pv0 * l0 + pv1 * l1 + pv2 * l2
 
         # Transient slips: exact solution of sigma * ds/dt + |vx| * s = slip velocity.
-        sigma = p.relaxation_length
+        sigma = p.relaxation_length[v]
         decay = xp.abs(vx) / sigma
         keep = xp.exp(-decay * dt)
         gain = xp.where(decay * dt > 1e-9, (1.0 - keep) / xp.maximum(decay, 1e-12), dt) / sigma
-        slip_velocity = state.wheel_speed * p.radius - vx
-        forward_slip = state.forward_slip * keep + slip_velocity * gain
-        sideways_slip = state.sideways_slip * keep - vy * gain
+        speed = state.wheel_speed[v, w]
+        slip_velocity = speed * radius - vx
+        forward_slip = state.forward_slip[v, w] * keep + slip_velocity * gain
+        sideways_slip = state.sideways_slip[v, w] * keep - vy * gain
         forward_slip = xp.where(
-            contact, xp.clip(forward_slip, -MAX_TRANSIENT_SLIP, MAX_TRANSIENT_SLIP), 0.0
+            contact, clamp(forward_slip, -MAX_TRANSIENT_SLIP, MAX_TRANSIENT_SLIP), 0.0
         )
         sideways_slip = xp.where(
-            contact, xp.clip(sideways_slip, -MAX_TRANSIENT_SLIP, MAX_TRANSIENT_SLIP), 0.0
+            contact, clamp(sideways_slip, -MAX_TRANSIENT_SLIP, MAX_TRANSIENT_SLIP), 0.0
         )
 
         # Tire forces: friction curves, carcass damping, friction ellipse.
-        sensitivity = 1.0 - p.load_sensitivity * (normal / p.nominal_load - 1.0)
-        grip = normal * cond.grip_scale * xp.minimum(xp.maximum(sensitivity, 0.6), 1.3)
-        fwd = grip * friction_curve(xp.abs(forward_slip), p.forward_curve) * xp.sign(forward_slip)
-        side = grip * friction_curve(xp.abs(sideways_slip), p.sideways_curve)
+        sensitivity = 1.0 - p.load_sensitivity[v] * (normal / p.nominal_load[v] - 1.0)
+        grip = normal * cond.grip_scale * clamp(sensitivity, 0.6, 1.3)
+        fwd = grip * friction_curve(xp.abs(forward_slip), p.forward_curve, v)
+        fwd = fwd * xp.sign(forward_slip)
+        side = grip * friction_curve(xp.abs(sideways_slip), p.sideways_curve, v)
         side = side * xp.sign(sideways_slip)
-        carcass = p.deflection_damping * normal
+        carcass = p.deflection_damping[v] * normal
         fwd = fwd + carcass * (slip_velocity - xp.abs(vx) * forward_slip)
         side = side - carcass * (vy + xp.abs(vx) * sideways_slip)
-        ellipse = xp.sqrt(
-            (fwd / xp.maximum(grip * p.forward_curve[:, 1:2], 1e-9)) ** 2
-            + (side / xp.maximum(grip * p.sideways_curve[:, 1:2], 1e-9)) ** 2
-        )
+        fwd_usage = fwd / xp.maximum(grip * p.forward_curve[v, 1], 1e-9)
+        side_usage = side / xp.maximum(grip * p.sideways_curve[v, 1], 1e-9)
+        ellipse = xp.sqrt(fwd_usage * fwd_usage + side_usage * side_usage)
         scale = xp.where(ellipse > 1.0, 1.0 / xp.maximum(ellipse, 1e-12), 1.0)
         fwd, side = fwd * scale, side * scale
 
@@ -415,18 +496,18 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         # skid flag use them.
         reference_speed = xp.maximum(xp.abs(vx), SLIP_REFERENCE_SPEED)
         limit = cond.forward_slip_limit
-        road_torque = p.radius * fwd
-        spin_up = (vx + limit * reference_speed) / p.radius
-        spin_down = (vx - limit * reference_speed) / p.radius
-        rolling = p.rolling_resistance * normal * p.radius
+        road_torque = radius * fwd
+        spin_up = (vx + limit * reference_speed) / radius
+        spin_down = (vx - limit * reference_speed) / radius
+        rolling = p.rolling_resistance[v] * normal * radius
 
-        # Powertrain, then traction control: never more drive torque than brings the wheel
-        # to the forward slip limit within this step (a dead-beat limiter, stable at any dt).
-        forward_speed = v[:, 0] * ex[0][:, 0] + v[:, 1] * ex[1][:, 0] + v[:, 2] * ex[2][:, 0]
-        drive, engine_rpm, gear, shift_timer = powertrain(state, controls, forward_speed, p, dt)
-        inertia_rate = p.spin_inertia / dt
-        forward_cap = (spin_up - state.wheel_speed) * inertia_rate + road_torque + rolling
-        reverse_cap = (spin_down - state.wheel_speed) * inertia_rate + road_torque - rolling
+        # Traction control: never more drive torque than brings the wheel to the forward
+        # slip limit within this step (a dead-beat limiter, stable at any dt).
+        drive = axle_torque * p.drive_share[v, w]
+        inertia = p.spin_inertia[v]
+        inertia_rate = inertia / dt
+        forward_cap = (spin_up - speed) * inertia_rate + road_torque + rolling
+        reverse_cap = (spin_down - speed) * inertia_rate + road_torque - rolling
         drive = xp.where(
             drive > 0.0,
             xp.minimum(drive, xp.maximum(forward_cap, 0.0)),
@@ -437,63 +518,134 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         # Brakes, with ABS the same way round: no more brake torque than lets the wheel slow
         # to the slip limit within this step. Below walking pace ABS lets the wheel lock, so
         # that the vehicle stops and holds. The hand brake is never modulated.
-        free_speed = state.wheel_speed + dt * (drive - road_torque) / p.spin_inertia
-        brake = controls.brake[:, None] * p.brake_torque
+        free_speed = speed + dt * (drive - road_torque) / inertia
+        brake = controls.brake[v] * p.brake_torque[v, w]
         rolling_wheel = xp.abs(vx) > ANTI_LOCK_MIN_SPEED
-        anti_lock = xp.where(vx > 0.0, (free_speed - spin_down), (spin_up - free_speed))
+        anti_lock = xp.where(vx > 0.0, free_speed - spin_down, spin_up - free_speed)
         anti_lock = xp.maximum(anti_lock, 0.0) * inertia_rate
         brake = xp.where(
             rolling_wheel & (cond.anti_lock_brakes > 0.0), xp.minimum(brake, anti_lock), brake
         )
-        resist = brake + controls.handbrake[:, None] * p.handbrake_torque + rolling
+        resist = brake + controls.handbrake[v] * p.handbrake_torque[v, w] + rolling
 
         # Wheel spin: the friction torques hold the wheel still unless the rest overcomes them.
-        stop = dt * resist / p.spin_inertia
+        stop = dt * resist / inertia
         wheel_speed = xp.where(
             xp.abs(free_speed) <= stop, 0.0, free_speed - xp.sign(free_speed) * stop
         )
-        kinematic_forward = (wheel_speed * p.radius - vx) / reference_speed
+        kinematic_forward = (wheel_speed * radius - vx) / reference_speed
         kinematic_sideways = vy / reference_speed
-
-        # Chassis wrench: the road pushes along its normal and, in its plane, with the tire.
-        wheel_force = [normal * up[i] + fwd * heading[i] + side * left[i] for i in range(3)]
-        drag = -0.5 * cond.air_density * p.drag_area * xp.sqrt(xp.sum(v * v, axis=1))
-        force = xp.stack(
-            (
-                xp.sum(wheel_force[0], axis=1) + drag * v[:, 0],
-                xp.sum(wheel_force[1], axis=1) + drag * v[:, 1],
-                xp.sum(wheel_force[2], axis=1) + drag * v[:, 2],
-            ),
-            axis=-1,
-        )
-        torque = xp.stack(
-            (
-                xp.sum(arm[1] * wheel_force[2] - arm[2] * wheel_force[1], axis=1),
-                xp.sum(arm[2] * wheel_force[0] - arm[0] * wheel_force[2], axis=1),
-                xp.sum(arm[0] * wheel_force[1] - arm[1] * wheel_force[0], axis=1),
-            ),
-            axis=-1,
-        )
-
         skid = contact & (
             (xp.abs(kinematic_forward) > cond.forward_slip_limit)
             | (xp.abs(kinematic_sideways) > cond.sideway_slip_limit)
         )
-        new_state = DriveState(
-            wheel_speed, forward_slip, sideways_slip, spring, steer, gear, shift_timer
-        )
-        telemetry = Telemetry(
+
+        # The road pushes along its normal and, in its plane, with the tire.
+        f0 = normal * up0 + fwd * h0 + side * l0
+        f1 = normal * up1 + fwd * h1 + side * l1
+        f2 = normal * up2 + fwd * h2 + side * l2
+        return (
+            wheel_speed,
+            forward_slip,
+            sideways_slip,
+            stroke,
+            f0,
+            f1,
+            f2,
+            a1 * f2 - a2 * f1,
+            a2 * f0 - a0 * f2,
+            a0 * f1 - a1 * f0,
             normal,
             fwd,
             side,
-            wheel_angle,
             drive,
-            engine_rpm,
             kinematic_forward,
             kinematic_sideways,
             contact,
             skid,
         )
+
+    @compiled
+    def aero_drag(v, kin, p, cond):
+        """Air drag on vehicle ``v``, against its velocity (world frame)."""
+        vel = kin.velocity
+        v0, v1, v2 = vel[v, 0], vel[v, 1], vel[v, 2]
+        drag = -0.5 * cond.air_density * p.drag_area[v] * xp.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        return drag * v0, drag * v1, drag * v2
+
+    return VehicleKernels(
+        friction_curve,
+        cast_ray,
+        suspension_compression,
+        vehicle_drive,
+        wheel_angle,
+        wheel_step,
+        aero_drag,
+    )
+
+
+def make_batched_vehicle_step():
+    """The whole-fleet step on JAX arrays: the element kernels under ``jax.vmap``.
+
+    Returns ``vehicle_step(kin, road, state, controls, p, cond, dt) -> (force (V,3),
+    torque (V,3), new_state, telemetry)``, pure and traceable under ``jit``. ``road`` must
+    be concrete (numpy): the ray caster unrolls over its surfaces.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    kernels = make_vehicle_step(jnp)
+
+    def vehicle_step(kin, road, state, controls, p, cond, dt):
+        vehicles = jnp.arange(kin.position.shape[0])
+        wheels = jnp.arange(4)
+        drive = jax.vmap(lambda v: kernels.vehicle_drive(v, kin, state, controls, p, dt))(vehicles)
+        steer, left_angle, right_angle, gear, shift_timer, engine_rpm, axle_torque = drive
+
+        def wheel(v, w):
+            angle = kernels.wheel_angle(w, left_angle[v], right_angle[v])
+            return kernels.wheel_step(
+                v, w, kin, road, state, controls, p, cond, dt, angle, axle_torque[v]
+            )
+
+        out = dict(
+            zip(
+                WHEEL_OUTPUTS,
+                jax.vmap(lambda v: jax.vmap(lambda w: wheel(v, w))(wheels))(vehicles),
+                strict=True,
+            )
+        )
+        drag = jax.vmap(lambda v: kernels.aero_drag(v, kin, p, cond))(vehicles)
+        force = jnp.stack(
+            [out[f"force_{a}"].sum(axis=1) + drag[i] for i, a in enumerate("xyz")], axis=-1
+        )
+        torque = jnp.stack([out[f"torque_{a}"].sum(axis=1) for a in "xyz"], axis=-1)
+        new_state = DriveState(
+            out["wheel_speed"],
+            out["forward_slip"],
+            out["sideways_slip"],
+            out["compression"],
+            steer,
+            gear,
+            shift_timer,
+        )
+        angles = jax.vmap(
+            lambda v: jax.vmap(lambda w: kernels.wheel_angle(w, left_angle[v], right_angle[v]))(
+                wheels
+            )
+        )(vehicles)
+        telemetry = Telemetry(
+            out["normal_force"],
+            out["forward_force"],
+            out["sideways_force"],
+            angles,
+            out["drive_torque"],
+            engine_rpm,
+            out["kinematic_forward"],
+            out["kinematic_sideways"],
+            out["contact"],
+            out["skid"],
+        )
         return force, torque, new_state, telemetry
 
-    return friction_curve, cast_wheel_rays, suspension_compression, vehicle_step
+    return vehicle_step

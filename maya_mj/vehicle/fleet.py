@@ -1,10 +1,11 @@
 """The CPU backend of the vehicle physics: many vehicles in one MjModel, stepped together.
 
-Each physics step is ``mj_step1`` (kinematics and collisions), the shared force kernel
-(:func:`maya_mj.vehicle.dynamics.make_vehicle_step` built with numpy and numba: wheel rays,
-tires, powertrain) reading ``mjData`` and writing the chassis wrenches into
-``xfrc_applied``, then ``mj_step2``. The loop over substeps runs in compiled code that calls
-MuJoCo's C API directly, so Python is entered once per :meth:`Fleet.step`, not per step.
+Each physics step is ``mj_step1`` (kinematics and collisions), the shared element kernels
+(:func:`maya_mj.vehicle.dynamics.make_vehicle_step` on numba scalar math: wheel rays, tires,
+powertrain), looped over vehicles and wheels, reading ``mjData`` and writing the chassis
+wrenches into ``xfrc_applied``, then ``mj_step2``. The loop over substeps runs in compiled
+code that calls MuJoCo's C API directly, so Python is entered once per :meth:`Fleet.step`,
+not per step.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import mujoco
 import numba
 import numpy as np
 
-from maya_mj.vehicle import dynamics
+from maya_mj.vehicle import dynamics, scalar_math
 from maya_mj.vehicle.dynamics import (
     GRAVITY,
     Conditions,
@@ -38,9 +39,12 @@ from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 
 # numba checks only a function's own file before reusing its cache, so ``run_substeps``
 # would keep an old kernel inlined after an edit of ``dynamics.py``. Naming the cache folder
-# after a digest of both files makes any edit recompile.
+# after a digest of the physics sources makes any edit recompile.
 _PHYSICS_DIGEST = hashlib.sha1(
-    b"".join(path.read_bytes() for path in (Path(__file__), Path(dynamics.__file__)))
+    b"".join(
+        path.read_bytes()
+        for path in (Path(__file__), Path(dynamics.__file__), Path(scalar_math.__file__))
+    )
 ).hexdigest()[:12]
 _CACHE_DIR = str(Path(__file__).parent / "__pycache__" / f"numba-{_PHYSICS_DIGEST}")
 
@@ -57,14 +61,26 @@ def _physics_cache() -> Iterator[None]:
 
 
 def _cached(function):
+    """Compile a driver of the kernels: cached, and without numba's reference counting.
+
+    The drivers allocate nothing, but with the runtime on, every read of an array out of
+    the parameter tuples is an atomic incref/decref that numba's pruning leaves in the
+    branchy kernels: hundreds per vehicle, which made them 15 times slower. ``_nrt=False``
+    (numba's switch for code that never allocates) removes them; numba refuses to compile
+    a driver that would allocate, so the switch cannot hide a leak.
+    """
     with _physics_cache():
-        return numba.njit(cache=True)(function)
+        return numba.njit(cache=True, _nrt=False)(function)
 
 
 with _physics_cache():
-    _, cast_wheel_rays, suspension_compression, vehicle_step = make_vehicle_step(
-        np, jit=numba.njit(cache=True)
-    )
+    kernels = make_vehicle_step(scalar_math, jit=numba.njit(cache=True, inline="always"))
+_cast_ray = kernels.cast_ray
+_suspension_compression = kernels.suspension_compression
+_vehicle_drive = kernels.vehicle_drive
+_wheel_angle = kernels.wheel_angle
+_wheel_step = kernels.wheel_step
+_aero_drag = kernels.aero_drag
 
 
 def _mujoco_function(name: str) -> numba.types.ExternalFunction:
@@ -94,27 +110,82 @@ CONTROL_RANGES = {
 
 
 @_cached
-def _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr):
-    n = body_id.shape[0]
-    position = np.empty((n, 3))
-    rotation = np.empty((n, 3, 3))
-    velocity = np.empty((n, 3))
-    angular_velocity = np.empty((n, 3))
-    for i in range(n):
+def _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr, kin):
+    """Copy the chassis poses and velocities out of mjData into ``kin`` (preallocated)."""
+    for i in range(body_id.shape[0]):
         b, a = body_id[i], dof_adr[i]
         for r in range(3):
-            position[i, r] = xpos[b, r]
-            velocity[i, r] = qvel[a + r]
+            kin.position[i, r] = xpos[b, r]
+            kin.velocity[i, r] = qvel[a + r]
             for c in range(3):
-                rotation[i, r, c] = xmat[b, 3 * r + c]
+                kin.rotation[i, r, c] = xmat[b, 3 * r + c]
         # A free joint's angular velocity is in the body frame; the kernel wants the world's.
         for r in range(3):
-            angular_velocity[i, r] = (
-                rotation[i, r, 0] * qvel[a + 3]
-                + rotation[i, r, 1] * qvel[a + 4]
-                + rotation[i, r, 2] * qvel[a + 5]
+            kin.angular_velocity[i, r] = (
+                kin.rotation[i, r, 0] * qvel[a + 3]
+                + kin.rotation[i, r, 1] * qvel[a + 4]
+                + kin.rotation[i, r, 2] * qvel[a + 5]
             )
-    return Kinematics(position, rotation, velocity, angular_velocity)
+
+
+def empty_kinematics(n: int) -> Kinematics:
+    return Kinematics(np.zeros((n, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n, 3)))
+
+
+def empty_telemetry(n: int) -> Telemetry:
+    wheels = [np.zeros((n, 4)) for _ in range(8)]
+    return Telemetry(
+        *wheels[:5],
+        np.zeros(n),
+        *wheels[5:7],
+        np.zeros((n, 4), dtype=np.bool_),
+        np.zeros((n, 4), dtype=np.bool_),
+    )
+
+
+@_cached
+def vehicle_step(kin, road, state, controls, p, cond, dt, wrench, tel):
+    """One step of the force kernels for every vehicle, in place.
+
+    Updates ``state`` and ``tel`` (telemetry) and writes each chassis' force and torque
+    about its centre of mass (world frame) into ``wrench`` (V, 6). Vehicle ``v``'s drive
+    reads its wheels' speeds before they are stepped, so the order of updates is the
+    pure kernels' own.
+    """
+    for v in range(kin.position.shape[0]):
+        steer, left, right, gear, shift_timer, rpm, axle_torque = _vehicle_drive(
+            v, kin, state, controls, p, dt
+        )
+        drag = _aero_drag(v, kin, p, cond)
+        for r in range(3):
+            wrench[v, r] = drag[r]
+            wrench[v, 3 + r] = 0.0
+        for w in range(4):
+            angle = _wheel_angle(w, left, right)
+            out = _wheel_step(v, w, kin, road, state, controls, p, cond, dt, angle, axle_torque)
+            state.wheel_speed[v, w] = out[0]
+            state.forward_slip[v, w] = out[1]
+            state.sideways_slip[v, w] = out[2]
+            state.compression[v, w] = out[3]
+            wrench[v, 0] += out[4]
+            wrench[v, 1] += out[5]
+            wrench[v, 2] += out[6]
+            wrench[v, 3] += out[7]
+            wrench[v, 4] += out[8]
+            wrench[v, 5] += out[9]
+            tel.normal_force[v, w] = out[10]
+            tel.forward_force[v, w] = out[11]
+            tel.sideways_force[v, w] = out[12]
+            tel.wheel_angle[v, w] = angle
+            tel.drive_torque[v, w] = out[13]
+            tel.forward_slip[v, w] = out[14]
+            tel.sideways_slip[v, w] = out[15]
+            tel.contact[v, w] = out[16]
+            tel.skid[v, w] = out[17]
+        state.steer[v] = steer
+        state.gear[v] = gear
+        state.shift_timer[v] = shift_timer
+        tel.engine_rpm[v] = rpm
 
 
 @_cached
@@ -128,43 +199,45 @@ def run_substeps(
     xfrc_applied,
     body_id,
     dof_adr,
+    kin,
     road,
     state,
     controls,
     params,
     conditions,
     dt,
+    wrench,
+    telemetry,
 ):
-    """``substeps`` physics steps: mj_step1, the force kernel on mjData's arrays, mj_step2."""
-    telemetry = None
+    """``substeps`` physics steps: mj_step1, the force kernels on mjData's arrays, mj_step2."""
     for _ in range(substeps):
         _mj_step1(model_ptr, data_ptr)
-        kin = _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr)
-        force, torque, state, telemetry = vehicle_step(
-            kin, road, state, controls, params, conditions, dt
-        )
+        _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr, kin)
+        vehicle_step(kin, road, state, controls, params, conditions, dt, wrench, telemetry)
         for i in range(body_id.shape[0]):
-            for r in range(3):
-                xfrc_applied[body_id[i], r] = force[i, r]
-                xfrc_applied[body_id[i], 3 + r] = torque[i, r]
+            for r in range(6):
+                xfrc_applied[body_id[i], r] = wrench[i, r]
         _mj_step2(model_ptr, data_ptr)
-    return state, telemetry
 
 
 @_cached
-def _pose_compression(xpos, xmat, qvel, body_id, dof_adr, road, p):
-    kin = _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr)
-    rot = kin.rotation
-    mount = [
-        kin.position[:, i : i + 1]
-        + rot[:, i, 0:1] * p.mount_x
-        + rot[:, i, 1:2] * p.mount_y
-        + rot[:, i, 2:3] * p.mount_z
-        for i in range(3)
-    ]
-    down = [-rot[:, i, 2:3] + 0.0 * p.mount_x for i in range(3)]
-    distance, _ = cast_wheel_rays(mount, down, road)
-    return np.minimum(np.maximum(suspension_compression(distance, p), 0.0), p.travel)
+def _pose_compression(kin, road, p, out):
+    """Suspension compression of every wheel in the pose ``kin``, clamped to the travel."""
+    for v in range(kin.position.shape[0]):
+        rot = kin.rotation
+        for w in range(4):
+            mx, my, mz = p.mount_x[v, w], p.mount_y[v, w], p.mount_z[v]
+            distance, _, _, _ = _cast_ray(
+                kin.position[v, 0] + rot[v, 0, 0] * mx + rot[v, 0, 1] * my + rot[v, 0, 2] * mz,
+                kin.position[v, 1] + rot[v, 1, 0] * mx + rot[v, 1, 1] * my + rot[v, 1, 2] * mz,
+                kin.position[v, 2] + rot[v, 2, 0] * mx + rot[v, 2, 1] * my + rot[v, 2, 2] * mz,
+                -rot[v, 0, 2],
+                -rot[v, 1, 2],
+                -rot[v, 2, 2],
+                road,
+            )
+            compression = _suspension_compression(distance, p, v)
+            out[v, w] = min(max(compression, 0.0), p.travel[v])
 
 
 def road_surfaces(model: mujoco.MjModel, data: mujoco.MjData) -> RoadSurfaces:
@@ -197,9 +270,6 @@ def road_surfaces(model: mujoco.MjModel, data: mujoco.MjData) -> RoadSurfaces:
 def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
     """Stack the parameters of many vehicles into the kernel's arrays."""
 
-    def col(values) -> np.ndarray:
-        return np.asarray(values, dtype=np.float64)[:, None]
-
     def row(values) -> np.ndarray:
         return np.asarray(values, dtype=np.float64)
 
@@ -222,20 +292,21 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
     return VehicleArrays(
         mount_x=row([[m[0] for m in ms] for ms in mounts]),
         mount_y=row([[m[1] for m in ms] for ms in mounts]),
-        mount_z=col([p.suspension_top() for p in vehicles]),
-        radius=col([p.wheels.radius for p in vehicles]),
-        spin_inertia=col([p.wheel_spin_inertia for p in vehicles]),
-        travel=col([p.suspension.travel for p in vehicles]),
-        stiffness=col([p.suspension.stiffness for p in vehicles]),
-        damping=col([p.suspension.damping for p in vehicles]),
-        bump_stiffness=col([p.suspension.bump_stop_stiffness for p in vehicles]),
+        mount_z=row([p.suspension_top() for p in vehicles]),
+        radius=row([p.wheels.radius for p in vehicles]),
+        spin_inertia=row([p.wheel_spin_inertia for p in vehicles]),
+        travel=row([p.suspension.travel for p in vehicles]),
+        stiffness=row([p.suspension.stiffness for p in vehicles]),
+        damping=row([p.suspension.damping for p in vehicles]),
+        bump_stiffness=row([p.suspension.bump_stop_stiffness for p in vehicles]),
+        bump_damping=row([p.suspension.bump_stop_damping for p in vehicles]),
         forward_curve=row([curve(p.tire.forward) for p in vehicles]),
         sideways_curve=row([curve(p.tire.sideways) for p in vehicles]),
-        relaxation_length=col([p.tire.relaxation_length for p in vehicles]),
-        deflection_damping=col([p.tire.deflection_damping for p in vehicles]),
-        rolling_resistance=col([p.tire.rolling_resistance for p in vehicles]),
-        load_sensitivity=col([p.tire.load_sensitivity for p in vehicles]),
-        nominal_load=col([p.chassis.mass * GRAVITY / 4 for p in vehicles]),
+        relaxation_length=row([p.tire.relaxation_length for p in vehicles]),
+        deflection_damping=row([p.tire.deflection_damping for p in vehicles]),
+        rolling_resistance=row([p.tire.rolling_resistance for p in vehicles]),
+        load_sensitivity=row([p.tire.load_sensitivity for p in vehicles]),
+        nominal_load=row([p.chassis.mass * GRAVITY / 4 for p in vehicles]),
         peak_torque=row([p.powertrain.peak_torque for p in vehicles]),
         torque_rpm=row([curve_points(p, 0) for p in vehicles]),
         torque_fraction=row([curve_points(p, 1) for p in vehicles]),
@@ -374,6 +445,9 @@ class Fleet:
 
     def _reset_drive_state(self) -> None:
         n = len(self.names)
+        self._kinematics = empty_kinematics(n)
+        self._wrench = np.zeros((n, 6))
+        self._telemetry = empty_telemetry(n)
         mujoco.mj_forward(self.model, self.data)
         compression = self._compression()
         self.state = DriveState(
@@ -413,9 +487,9 @@ class Fleet:
     def _compression(self) -> np.ndarray:
         """Suspension compression of every wheel in the current pose, clamped to the travel."""
         d = self.data
-        compression = _pose_compression(
-            d.xpos, d.xmat, d.qvel, self.body_id, self.dof_adr, self.road, self.arrays
-        )
+        _gather_kinematics(d.xpos, d.xmat, d.qvel, self.body_id, self.dof_adr, self._kinematics)
+        compression = np.zeros((len(self.names), 4))
+        _pose_compression(self._kinematics, self.road, self.arrays, compression)
         return compression
 
     def index(self, vehicle: int | str) -> int:
@@ -485,7 +559,7 @@ class Fleet:
         if substeps < 1:
             return
         d = self.data
-        self.state, self.telemetry = run_substeps(
+        run_substeps(
             substeps,
             self.model._address,
             d._address,
@@ -495,13 +569,17 @@ class Fleet:
             d.xfrc_applied,
             self.body_id,
             self.dof_adr,
+            self._kinematics,
             self.road,
             self.state,
             self.controls(),
             self.arrays,
             self.packed_conditions,
             self.timestep,
+            self._wrench,
+            self._telemetry,
         )
+        self.telemetry = self._telemetry
 
     # -- readout -------------------------------------------------------------------------
     def readout(self, vehicle: int | str) -> VehicleReadout:

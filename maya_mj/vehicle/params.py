@@ -53,6 +53,7 @@ class SuspensionParams:
     stiffness: float
     damping: float
     bump_stop_stiffness: float
+    bump_stop_damping: float
 
 
 @dataclass
@@ -249,7 +250,7 @@ def _validate(p: VehicleParams, source: str) -> None:
     )
     for key in ("radius", "width", "mass"):
         positive(f"wheels.{key}", getattr(w, key))
-    for key in ("travel", "stiffness", "damping", "bump_stop_stiffness"):
+    for key in ("travel", "stiffness", "damping", "bump_stop_stiffness", "bump_stop_damping"):
         positive(f"suspension.{key}", getattr(s, key))
     _require(
         p.rest_ride_height < s.travel,
