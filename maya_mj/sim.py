@@ -1,0 +1,425 @@
+"""A traffic world in motion: the scene, its vehicles, their planners and controllers.
+
+Physics steps at the model's time step (5 ms); planning and control run every
+``control_frequency`` × 10 ms; readouts every ``log_frequency`` × 10 ms (the paper's 20:
+5 Hz). Everything random comes from one seeded generator, so a seed is an episode.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from maya_mj.traffic.agent import Agent
+from maya_mj.traffic.control import ControlConfig, VehicleController, default_control
+from maya_mj.traffic.drivers import DriverConfig, sample_driver
+from maya_mj.traffic.planner import Planner, PlannerConfig
+from maya_mj.vehicle.fleet import Fleet
+from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
+from maya_mj.world.hd_map import HDMap
+from maya_mj.world.lanes import Lane, LaneKind, Turn
+from maya_mj.world.scene import SceneModel, build_scene, depot_position
+from maya_mj.world.traffic_lights import LightState
+
+TICK = 0.01  # s: the paper's unit of frequencies
+
+
+@dataclass
+class TrafficConfig:
+    vehicles: int | None = None  # fleet size; None: from density
+    density: float = 6.0  # vehicles per km per lane at the start
+    mix: dict[str, float] = field(default_factory=lambda: {"car": 0.7, "suv": 0.2, "truck": 0.1})
+    spawn_spacing: float = 35.0  # m kept free around a new vehicle
+    ramp_share: float = 0.2  # of highway respawns that enter by the ramp
+    turn_shares: dict[str, float] = field(
+        default_factory=lambda: {"straight": 0.5, "left": 0.25, "right": 0.25}
+    )
+
+
+@dataclass
+class SimConfig:
+    seed: int = 0
+    control_frequency: int = 5  # × 10 ms: planning and control at 20 Hz
+    log_frequency: int = 20  # × 10 ms: readouts at 5 Hz
+    physics_timestep: float = 0.005
+    traffic: TrafficConfig = field(default_factory=TrafficConfig)
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    drivers: DriverConfig = field(default_factory=DriverConfig)
+    control: ControlConfig = field(default_factory=default_control)
+    conditions: DrivingConditions = field(default_factory=DrivingConditions)
+
+    def check(self) -> None:
+        for key in ("control_frequency", "log_frequency"):
+            value = getattr(self, key)
+            if not isinstance(value, int) or value < 1:
+                raise ValueError(f"{key}={value!r} must be a whole number of 10 ms ticks, >= 1")
+        substeps = self.control_frequency * TICK / self.physics_timestep
+        if abs(substeps - round(substeps)) > 1e-9:
+            raise ValueError(
+                f"control_frequency={self.control_frequency} (× 10 ms) must be a whole number "
+                f"of physics steps of {self.physics_timestep} s"
+            )
+        if self.log_frequency % self.control_frequency:
+            raise ValueError(
+                f"log_frequency={self.log_frequency} must be a multiple of control_frequency="
+                f"{self.control_frequency}"
+            )
+
+
+@dataclass(frozen=True)
+class VehicleFrame:
+    """One vehicle at one readout: the dataset schema's per-frame values and the label."""
+
+    uid: int
+    kind: str
+    time: float
+    s: float  # along the road's reference line, m
+    d: float  # across it, positive to the left, m
+    heading: float  # relative to the road's tangent, rad
+    x: float
+    y: float
+    yaw: float
+    speed: float
+    accel: float
+    steer: float
+    throttle: float
+    brake: float
+    handbrake: float
+    signal_left: bool
+    signal_right: bool
+    lane_id: str
+    lane_index: int
+    road: str
+    skid: bool
+    intent: int
+    lane_width: float
+
+
+class Simulation:
+    """A scene with traffic. ``step()`` advances one control period."""
+
+    def __init__(self, hd_map: HDMap, cfg: SimConfig | None = None) -> None:
+        self.cfg = cfg or SimConfig()
+        self.cfg.check()
+        self.map = hd_map
+        self.rng = np.random.default_rng(self.cfg.seed)
+        tc = self.cfg.traffic
+        count = tc.vehicles if tc.vehicles is not None else self._count_from_density()
+        if count < 1:
+            raise ValueError(f"traffic.vehicles={count} must be at least 1")
+        types = {kind: load_vehicle(kind) for kind in VEHICLE_TYPES}
+        kinds = list(tc.mix)
+        unknown = [k for k in kinds if k not in types]
+        if unknown:
+            raise ValueError(
+                f"traffic.mix names unknown vehicle types {unknown}; have {list(types)}"
+            )
+        shares = np.array([tc.mix[k] for k in kinds], dtype=float)
+        chosen = self.rng.choice(len(kinds), size=count, p=shares / shares.sum())
+        vehicles = [(f"vehicle{i}", types[kinds[c]]) for i, c in enumerate(chosen)]
+        self.kinds = [kinds[c] for c in chosen]
+        self.scene: SceneModel = build_scene(hd_map, vehicles, self.cfg.physics_timestep)
+        self.fleet = Fleet(self.scene.model, vehicles, self.cfg.conditions)
+        self.planner = Planner(hd_map, self.cfg.planner, self.rng)
+        self.substeps = round(self.cfg.control_frequency * TICK / self.cfg.physics_timestep)
+        self.control_dt = self.substeps * self.cfg.physics_timestep
+        self.ticks_per_readout = self.cfg.log_frequency // self.cfg.control_frequency
+        self.agents: dict[int, Agent] = {}  # slot -> agent on the map
+        self._next_uid = 0
+        self.tick = 0
+        self.collisions: list[tuple[float, int, int]] = []
+        self.red_light_violations: list[tuple[float, int, str]] = []
+        self.completed_lane_changes: list[dict] = []
+        self._vehicle_geoms = self._collision_geoms()
+        self._spawn_initial()
+
+    # -- set-up --------------------------------------------------------------------------
+    def _count_from_density(self) -> int:
+        lane_km = (
+            sum(lane.length for lane in self.map.lanes.values() if lane.kind == LaneKind.DRIVING)
+            / 1000.0
+        )
+        return max(1, int(round(self.cfg.traffic.density * lane_km)))
+
+    def _collision_geoms(self) -> dict[int, int]:
+        model = self.scene.model
+        slot_of_body = {int(b): i for i, b in enumerate(self.fleet.body_id)}
+        return {
+            g: slot_of_body[int(model.geom_bodyid[g])]
+            for g in range(model.ngeom)
+            if int(model.geom_bodyid[g]) in slot_of_body and model.geom_contype[g]
+        }
+
+    @property
+    def time(self) -> float:
+        return self.tick * self.control_dt
+
+    def _spawn_lanes(self) -> list[Lane]:
+        return [
+            lane
+            for lane in self.map.lanes.values()
+            if lane.kind == LaneKind.DRIVING and lane.length > 40.0
+        ]
+
+    def _spawn_initial(self) -> None:
+        candidates = []
+        for lane in self._spawn_lanes():
+            end = lane.length - (30.0 if lane.stop_line is not None else 60.0)
+            for s in np.arange(15.0, end, self.cfg.traffic.spawn_spacing):
+                candidates.append((lane, float(s)))
+        order = self.rng.permutation(len(candidates))
+        slots = list(range(len(self.kinds)))
+        placed = 0
+        for k in order:
+            if placed == len(slots):
+                break
+            lane, s = candidates[k]
+            self._spawn(slots[placed], lane, s)
+            placed += 1
+        if placed < len(slots):
+            raise ValueError(
+                f"traffic.vehicles={len(slots)} do not fit on the map {self.map.name!r} "
+                f"at spawn_spacing={self.cfg.traffic.spawn_spacing} m (room for {placed})"
+            )
+
+    def _spawn(self, slot: int, lane: Lane, s: float, speed: float | None = None) -> Agent:
+        params = self.fleet.params[slot]
+        driver = sample_driver(self.rng, self.cfg.drivers)
+        controller = VehicleController(
+            self.cfg.control, params.geometry.wheelbase, params.steering.max_angle
+        )
+        x, y = lane.position(s)
+        yaw = float(lane.heading_at(s))
+        if speed is None:
+            speed = lane.speed_limit * driver.speed_factor * 0.85
+        agent = Agent(
+            uid=self._next_uid,
+            slot=slot,
+            name=self.fleet.names[slot],
+            kind=self.kinds[slot],
+            params=params,
+            driver=driver,
+            controller=controller,
+            lane=lane,
+            s=s,
+            x=float(x),
+            y=float(y),
+            yaw=yaw,
+            speed=speed,
+            spawned_at=self.time,
+        )
+        self._next_uid += 1
+        agent.exiting = lane.road == "east" and self.rng.random() < self.cfg.planner.exit_share
+        self._choose_turn(agent)
+        self.fleet.place(slot, float(x), float(y), yaw, speed=speed)
+        self.fleet.throttle[slot] = self.fleet.brake[slot] = self.fleet.steering[slot] = 0.0
+        self.agents[slot] = agent
+        return agent
+
+    def _despawn(self, agent: Agent) -> None:
+        x, y = depot_position(agent.slot)
+        self.fleet.place(agent.slot, x, y, 0.0)
+        self.fleet.throttle[agent.slot] = 0.0
+        self.fleet.brake[agent.slot] = 1.0
+        self.fleet.steering[agent.slot] = 0.0
+        self.fleet.signal_left[agent.slot] = self.fleet.signal_right[agent.slot] = False
+        del self.agents[agent.slot]
+
+    def _respawn(self) -> None:
+        """Fill empty slots at the map's entries when there is room."""
+        free = [slot for slot in range(len(self.kinds)) if slot not in self.agents]
+        if not free:
+            return
+        entries = [
+            lane
+            for lane in self.map.lanes.values()
+            if not lane.predecessors and lane.kind in (LaneKind.DRIVING, LaneKind.ENTRANCE_RAMP)
+        ]
+        ramps = [lane for lane in entries if lane.kind == LaneKind.ENTRANCE_RAMP]
+        mains = [lane for lane in entries if lane.kind == LaneKind.DRIVING]
+        occupancy = self.planner.occupancy(list(self.agents.values()))
+        for slot in free:
+            pool = ramps if ramps and self.rng.random() < self.cfg.traffic.ramp_share else mains
+            lane = pool[int(self.rng.integers(len(pool)))]
+            s = 5.0
+            nearest = min(
+                (abs(other_s - s) for other_s, _ in occupancy.get(lane.id, ())), default=math.inf
+            )
+            if nearest < self.cfg.traffic.spawn_spacing:
+                continue
+            leader_speed = min(
+                (a.speed for other_s, a in occupancy.get(lane.id, ()) if other_s < 120.0),
+                default=None,
+            )
+            agent = self._spawn(slot, lane, s)
+            if leader_speed is not None:
+                agent.speed = min(agent.speed, leader_speed)
+                self.fleet.place(slot, agent.x, agent.y, agent.yaw, speed=agent.speed)
+            occupancy[lane.id].append((s, agent))
+
+    def _choose_turn(self, agent: Agent) -> None:
+        """Pick the movement at the end of the agent's link (urban streets)."""
+        lane = agent.lane
+        siblings = [self.map.lanes[i] for i in self.map.roads[lane.road].lanes]
+        siblings = [x for x in siblings if abs(x.road_station - lane.road_station) < 1.0]
+        turns = {self.map.lanes[c].turn.value for x in siblings for c in x.successors}
+        if (
+            not turns
+            or lane.kind != LaneKind.DRIVING
+            or turns == {Turn.STRAIGHT.value}
+            and len(lane.successors) <= 1
+        ):
+            agent.turn = None
+            return
+        if Turn.U_TURN.value in turns:
+            agent.turn = Turn.U_TURN.value
+            return
+        names = [t for t in self.cfg.traffic.turn_shares if t in turns]
+        weights = np.array([self.cfg.traffic.turn_shares[t] for t in names])
+        agent.turn = names[int(self.rng.choice(len(names), p=weights / weights.sum()))]
+
+    # -- the loop ------------------------------------------------------------------------
+    def step(self) -> None:
+        """One control period: sense, plan, control, then physics."""
+        dt = self.control_dt
+        self._sense(dt)
+        agents = list(self.agents.values())
+        self.planner.plan(agents, self.time, dt)
+        self._control(agents, dt)
+        self.fleet.step(self.substeps)
+        self.tick += 1
+        self._check_collisions()
+        if self.tick % 20 == 0:
+            self._respawn()
+
+    def _sense(self, dt: float) -> None:
+        data, fleet = self.fleet.data, self.fleet
+        for agent in list(self.agents.values()):
+            body, dof = fleet.body_id[agent.slot], fleet.dof_adr[agent.slot]
+            agent.x, agent.y = float(data.xpos[body, 0]), float(data.xpos[body, 1])
+            xmat = data.xmat[body]
+            agent.yaw = math.atan2(xmat[3], xmat[0])
+            agent.speed = float(data.qvel[dof] * xmat[0] + data.qvel[dof + 1] * xmat[3])
+            agent.s, agent.d = agent.lane.centre.project_near(
+                agent.x, agent.y, agent.s + agent.speed * dt
+            )
+            while agent.s > agent.lane.length:
+                if not agent.route:
+                    if not agent.lane.successors:
+                        self._despawn(agent)
+                    break
+                self._enter(agent, self.map.lanes[agent.route.pop(0)])
+            if agent.slot in self.agents and abs(agent.d) > 8.0 + agent.lane.width:
+                # Lost its lane (pushed off by a crash): take it off the map.
+                self._despawn(agent)
+
+    def _enter(self, agent: Agent, lane: Lane) -> None:
+        previous = agent.lane
+        if previous.traffic_light is not None:
+            state = self.map.light_state(previous, self.time)
+            if state is not None and state[0] == LightState.RED:
+                self.red_light_violations.append((self.time, agent.uid, previous.traffic_light))
+        agent.lane = lane
+        agent.s, agent.d = lane.centre.project_near(agent.x, agent.y, 0.0)
+        if lane.kind == LaneKind.DRIVING or lane.kind == LaneKind.EXIT_RAMP:
+            self._choose_turn(agent)
+            if lane.kind == LaneKind.EXIT_RAMP:
+                agent.exiting = False
+
+    def _control(self, agents: list[Agent], dt: float) -> None:
+        fleet, t = self.fleet, self.time
+        for agent in agents:
+            c = agent.controller
+            preview = c.preview_distance(agent.speed)
+            px = agent.x + preview * math.cos(agent.yaw)
+            py = agent.y + preview * math.sin(agent.yaw)
+            lane, hint = agent.lane, agent.s + preview
+            if hint > lane.length and agent.route:
+                lane, hint = self.map.lanes[agent.route[0]], hint - agent.lane.length
+            s_p, d_p = lane.centre.project_near(px, py, hint)
+            ahead = preview / max(agent.speed, 1.0)
+            cross_track = agent.planned_offset(t + ahead) - d_p
+            curvature = float(lane.centre.curvature_at(s_p))
+            fleet.steering[agent.slot] = c.steering(cross_track, curvature, agent.speed, dt)
+            throttle, brake = c.pedals(
+                agent.target_speed
+                if agent.planned_accel >= 0
+                else max(agent.speed + agent.planned_accel * 1.0, 0.0),
+                agent.speed,
+                agent.planned_accel,
+                agent.hold,
+                dt,
+            )
+            fleet.throttle[agent.slot] = throttle
+            fleet.brake[agent.slot] = brake
+            change = agent.lane_change
+            fleet.signal_left[agent.slot] = change is not None and change.direction > 0
+            fleet.signal_right[agent.slot] = change is not None and change.direction < 0
+
+    def _check_collisions(self) -> None:
+        data = self.fleet.data
+        for k in range(data.ncon):
+            contact = data.contact[k]
+            a = self._vehicle_geoms.get(int(contact.geom1))
+            b = self._vehicle_geoms.get(int(contact.geom2))
+            if a is not None and b is not None and a != b and a in self.agents and b in self.agents:
+                pair = (self.agents[a].uid, self.agents[b].uid)
+                if not self.collisions or self.collisions[-1][1:] != pair:
+                    self.collisions.append((self.time, *pair))
+
+    # -- readout -------------------------------------------------------------------------
+    def readout(self) -> list[VehicleFrame]:
+        """Every vehicle on the map now, as the recorder stores it."""
+        frames = []
+        tel = self.fleet.telemetry
+        data = self.fleet.data
+        for agent in self.agents.values():
+            road = self.map.roads[agent.lane.road]
+            s, d = road.reference.project_near(
+                agent.x, agent.y, agent.lane.road_station + agent.s, 30.0
+            )
+            heading = math.remainder(agent.yaw - float(road.reference.heading_at(s)), 2 * math.pi)
+            slot, dof = agent.slot, self.fleet.dof_adr[agent.slot]
+            xmat = data.xmat[self.fleet.body_id[slot]]
+            accel = float(data.qacc[dof] * xmat[0] + data.qacc[dof + 1] * xmat[3])
+            frames.append(
+                VehicleFrame(
+                    uid=agent.uid,
+                    kind=agent.kind,
+                    time=self.time,
+                    s=s,
+                    d=d,
+                    heading=heading,
+                    x=agent.x,
+                    y=agent.y,
+                    yaw=agent.yaw,
+                    speed=agent.speed,
+                    accel=accel,
+                    steer=float(self.fleet.state.steer[slot]),
+                    throttle=float(self.fleet.throttle[slot]),
+                    brake=float(self.fleet.brake[slot]),
+                    handbrake=float(self.fleet.handbrake[slot]),
+                    signal_left=bool(self.fleet.signal_left[slot]),
+                    signal_right=bool(self.fleet.signal_right[slot]),
+                    lane_id=agent.lane.id,
+                    lane_index=agent.lane.index,
+                    road=agent.lane.road,
+                    skid=bool(tel.skid[slot].any()) if tel is not None else False,
+                    intent=int(agent.intent),
+                    lane_width=agent.lane.width,
+                )
+            )
+        return frames
+
+    def run(self, duration: float, on_readout=None, progress=None) -> None:
+        """Step for ``duration`` s, calling ``on_readout(frames)`` at the log rate."""
+        ticks = int(round(duration / self.control_dt))
+        for _ in range(ticks):
+            self.step()
+            if self.tick % self.ticks_per_readout == 0:
+                if on_readout is not None:
+                    on_readout(self.readout())
+                if progress is not None:
+                    progress(self)

@@ -1,0 +1,1 @@
+"""Traffic: driver profiles, the basic path planner (intents and paths) and PID control."""

@@ -1,0 +1,103 @@
+"""PID control that tracks the planner's path and speed: steering, throttle and brake."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass
+class PIDGains:
+    kp: float
+    ki: float
+    kd: float
+    integral_limit: float = 1.0
+
+
+@dataclass
+class PID:
+    """A PID with a clamped integral (anti wind-up) and the derivative on the error."""
+
+    gains: PIDGains
+    integral: float = 0.0
+    previous: float | None = None
+
+    def reset(self) -> None:
+        self.integral, self.previous = 0.0, None
+
+    def __call__(self, error: float, dt: float) -> float:
+        g = self.gains
+        limit = g.integral_limit
+        self.integral = min(max(self.integral + error * dt, -limit), limit)
+        rate = 0.0 if self.previous is None else (error - self.previous) / dt
+        self.previous = error
+        return g.kp * error + g.ki * self.integral + g.kd * rate
+
+
+@dataclass
+class ControlConfig:
+    """Gains and limits; ``steer`` acts on the cross-track error (m) at the preview point,
+    ``speed`` on the speed error (m/s)."""
+
+    steer: PIDGains
+    speed: PIDGains
+    preview_time: float = 0.8  # s ahead where the cross-track error is measured
+    min_preview: float = 6.0  # m
+    accel_feedforward: float = 0.12  # pedal per m/s² of planned acceleration
+
+
+def default_control() -> ControlConfig:
+    return ControlConfig(
+        steer=PIDGains(kp=1.0, ki=0.15, kd=0.15, integral_limit=2.0),
+        speed=PIDGains(kp=0.35, ki=0.08, kd=0.0, integral_limit=3.0),
+    )
+
+
+class VehicleController:
+    """Steering from the cross-track error at a preview point, pedals from the speed error.
+
+    The steering PID adds to a feed-forward of the path's curvature through the bicycle
+    model, so that the PID corrects errors instead of holding the curve.
+    """
+
+    def __init__(self, cfg: ControlConfig, wheelbase: float, max_steer: float) -> None:
+        self.cfg = cfg
+        self.wheelbase = wheelbase
+        self.max_steer = max_steer
+        self.steer_pid = PID(cfg.steer)
+        self.speed_pid = PID(cfg.speed)
+
+    def reset(self) -> None:
+        self.steer_pid.reset()
+        self.speed_pid.reset()
+
+    def preview_distance(self, speed: float) -> float:
+        return max(self.cfg.min_preview, self.cfg.preview_time * abs(speed))
+
+    def steering(
+        self, cross_track_error: float, path_curvature: float, speed: float, dt: float
+    ) -> float:
+        """Normalised steering in [-1, 1]; ``cross_track_error`` > 0 when the path lies left.
+
+        The PID's output is a curvature: with ``kp = 1`` its proportional term is pure
+        pursuit's 2 e / L² for an error ``e`` at preview distance ``L``, which keeps the loop
+        gain the same at every speed. The path's own curvature is fed forward.
+        """
+        preview = self.preview_distance(speed)
+        correction = self.steer_pid(cross_track_error, dt) * 2.0 / (preview * preview)
+        angle = math.atan(self.wheelbase * (path_curvature + correction))
+        return min(max(angle / self.max_steer, -1.0), 1.0)
+
+    def pedals(
+        self, target_speed: float, speed: float, planned_accel: float, hold: bool, dt: float
+    ) -> tuple[float, float]:
+        """(throttle, brake) in [0, 1]. ``hold`` keeps a standing vehicle braked."""
+        if hold and speed < 0.5:
+            self.speed_pid.reset()
+            return 0.0, 0.4
+        effort = (
+            self.speed_pid(target_speed - speed, dt) + self.cfg.accel_feedforward * planned_accel
+        )
+        if effort >= 0.0:
+            return min(effort, 1.0), 0.0
+        return 0.0, min(-effort * 1.3, 1.0)

@@ -1,0 +1,55 @@
+"""Driver profiles: who is at the wheel, sampled per vehicle from a seeded generator."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class DriverProfile:
+    """Parameters of the car-following (IDM) and lane-change (MOBIL) models for one driver.
+
+    ``aggressiveness`` in [0, 1] scales toward shorter headways, harder acceleration and
+    quicker lane changes; ``politeness`` is MOBIL's weight on the other drivers' loss.
+    """
+
+    speed_factor: float  # desired speed over the speed limit
+    aggressiveness: float
+    politeness: float
+    time_headway: float  # s
+    min_gap: float  # m at standstill
+    comfort_accel: float  # m/s²
+    comfort_decel: float  # m/s², positive
+    lane_change_threshold: float  # m/s² of advantage that makes a change worth it
+    lane_change_duration: float  # s, the nominal duration before kinematic limits
+    gap_acceptance: float  # s of oncoming time gap needed for an unprotected left turn
+
+
+@dataclass
+class DriverConfig:
+    speed_factor: tuple[float, float] = (0.85, 1.1)
+    time_headway: tuple[float, float] = (1.2, 2.0)  # at aggressiveness 1 and 0
+    politeness: tuple[float, float] = (0.1, 0.6)
+    lane_change_duration: tuple[float, float] = (3.5, 5.5)  # at aggressiveness 1 and 0
+
+
+def sample_driver(rng: np.random.Generator, cfg: DriverConfig | None = None) -> DriverProfile:
+    cfg = cfg or DriverConfig()
+    a = float(rng.beta(2.0, 2.0))
+    lo, hi = cfg.speed_factor
+    fast, slow = cfg.time_headway
+    quick, calm = cfg.lane_change_duration
+    return DriverProfile(
+        speed_factor=float(lo + (hi - lo) * (0.5 * a + 0.5 * rng.random())),
+        aggressiveness=a,
+        politeness=float(rng.uniform(*cfg.politeness)),
+        time_headway=float(slow + (fast - slow) * a),
+        min_gap=float(2.5 - a),
+        comfort_accel=float(1.2 + 1.0 * a),
+        comfort_decel=float(2.0 + 1.0 * a),
+        lane_change_threshold=float(0.4 - 0.25 * a),
+        lane_change_duration=float(calm + (quick - calm) * a),
+        gap_acceptance=float(8.0 - 2.0 * a),
+    )

@@ -1,0 +1,489 @@
+"""The basic path planner: for every vehicle, an intent, a speed plan and a path.
+
+Layered as in HighwayEnv: the IDM picks the acceleration behind whatever is ahead (a
+vehicle, a red light's stop line, the end of a lane), MOBIL picks discretionary lane
+changes, and the route (exit ramps, turn lanes, acceleration lanes) forces mandatory ones.
+The intent is the term that governs the plan: a lane change while one runs, ``stop`` while
+a stop constraint brakes the vehicle or holds it, ``car_follow`` while a leader does,
+``accelerate``/``decelerate`` while the vehicle closes on a new target speed, and
+``lane_keep`` otherwise. A label is held at least ``min_intent_time`` so that it describes
+a manoeuvre, not a flicker of the car-following term.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+
+import numpy as np
+
+from maya_mj.traffic.agent import Agent, LaneChange
+from maya_mj.traffic.idm import idm_acceleration, interaction_share
+from maya_mj.traffic.intents import Intent
+from maya_mj.world.hd_map import HDMap
+from maya_mj.world.lanes import Lane, LaneKind, Turn
+from maya_mj.world.traffic_lights import LightState
+
+LOOKAHEAD = 150.0  # m along the route that the planner looks for leaders and stops
+PATH_HORIZON = 3.0  # s of planned path kept as way points
+PATH_POINTS = 10
+
+
+@dataclass
+class PlannerConfig:
+    max_lateral_speed: float = 2.8  # m/s during a lane change
+    max_lateral_accel: float = 2.0  # m/s²
+    min_lane_change_time: float = 3.0  # s
+    max_lane_change_time: float = 6.0
+    lane_change_cooldown: float = 6.0  # s after a change before the next discretionary one
+    safe_decel: float = 3.0  # m/s² MOBIL's safety limit for the new follower
+    keep_right_bias: float = 0.15  # m/s² extra incentive needed to move left
+    min_intent_time: float = 1.0  # s
+    follow_enter: float = 0.35  # IDM interaction share that starts car following
+    follow_exit: float = 0.15
+    speed_change_rate: float = 1 / 45  # per s: how often a driver picks a new cruise speed
+    exit_share: float = 0.3  # of highway vehicles that take the exit
+    max_decel: float = 7.0  # m/s² the planner may ask for in an emergency
+    stop_decel: float = 0.6  # m/s²: a stop ahead that needs this much braking is a "stop"
+
+
+@dataclass
+class Obstacle:
+    """Something ahead on the route: its bumper-to-bumper gap and speed."""
+
+    gap: float
+    speed: float
+    vehicle: Agent | None  # None for a stop line or a lane end
+
+
+class Planner:
+    """Plans every vehicle of a traffic world each control tick."""
+
+    def __init__(self, hd_map: HDMap, cfg: PlannerConfig, rng: np.random.Generator) -> None:
+        self.map = hd_map
+        self.cfg = cfg
+        self.rng = rng
+        self._conflicts = _connector_conflicts(hd_map)
+
+    # -- perception ----------------------------------------------------------------------
+    def occupancy(self, agents: list[Agent]) -> dict[str, list[tuple[float, Agent]]]:
+        """Which agents are on which lane, at which station. A vehicle changing lanes is on
+        both lanes until its body has left the source lane."""
+        lanes: dict[str, list[tuple[float, Agent]]] = defaultdict(list)
+        for agent in agents:
+            lanes[agent.lane.id].append((agent.s, agent))
+            change = agent.lane_change
+            if change is not None and abs(agent.d) > 0.5 * agent.params.chassis.width:
+                source = self.map.lanes[change.source]
+                hint = agent.s + agent.lane.road_station - source.road_station
+                s, _ = source.centre.project_near(agent.x, agent.y, hint, 30.0)
+                lanes[source.id].append((s, agent))
+        for entries in lanes.values():
+            entries.sort(key=lambda e: e[0])
+        return lanes
+
+    def route_lanes(self, agent: Agent) -> list[tuple[Lane, float]]:
+        """The lanes ahead with the distance from the agent to each one's start."""
+        lanes = [(agent.lane, -agent.s)]
+        offset = agent.lane.length - agent.s
+        for lane_id in agent.route:
+            if offset > LOOKAHEAD:
+                break
+            lane = self.map.lanes[lane_id]
+            lanes.append((lane, offset))
+            offset += lane.length
+        return lanes
+
+    def leader(
+        self,
+        agent: Agent,
+        occupancy: dict[str, list[tuple[float, Agent]]],
+        lanes: list[tuple[Lane, float]],
+    ) -> Obstacle | None:
+        """The nearest vehicle ahead along ``lanes``."""
+        for k, (lane, offset) in enumerate(lanes):
+            for s, other in occupancy.get(lane.id, ()):
+                if other is agent:
+                    continue
+                distance = offset + s
+                if k == 0 and distance <= 0.0:
+                    continue
+                gap = distance - 0.5 * (agent.length + other.length)
+                return Obstacle(gap, other.speed, other)
+        return None
+
+    def follower(
+        self, agent: Agent, lane: Lane, s: float, occupancy: dict[str, list[tuple[float, Agent]]]
+    ) -> Obstacle | None:
+        """The nearest vehicle behind station ``s`` of ``lane`` (and on its predecessors)."""
+        best = None
+        for other_s, other in occupancy.get(lane.id, ()):
+            if other is agent or other_s >= s:
+                continue
+            best = Obstacle(s - other_s - 0.5 * (agent.length + other.length), other.speed, other)
+        if best is None:
+            for previous in lane.predecessors:
+                entries = [e for e in occupancy.get(previous, ()) if e[1] is not agent]
+                if entries:
+                    other_s, other = entries[-1]
+                    distance = s + self.map.lanes[previous].length - other_s
+                    gap = distance - 0.5 * (agent.length + other.length)
+                    if best is None or gap < best.gap:
+                        best = Obstacle(gap, other.speed, other)
+        return best
+
+    # -- stops ---------------------------------------------------------------------------
+    def stop_ahead(
+        self, agent: Agent, lanes: list[tuple[Lane, float]], agents_on: dict, t: float
+    ) -> Obstacle | None:
+        """A stop line the vehicle must not pass (a red or stoppable yellow light, an
+        unprotected left turn without a gap, a busy junction) or a lane end it must stop at."""
+        speed = max(agent.speed, 0.0)
+        for k, (lane, offset) in enumerate(lanes):
+            end = offset + lane.length  # distance to this lane's end
+            if end < -1.0:
+                continue
+            following = lanes[k + 1][0] if k + 1 < len(lanes) else None
+            if lane.stop_line is not None and following is not None:
+                state = self.map.light_state(lane, t)
+                must_stop = False
+                if state is not None:
+                    light, _ = state
+                    comfortable = speed * speed / (2.0 * agent.driver.comfort_decel * 1.5)
+                    if light == LightState.RED and end > -0.5:
+                        must_stop = True
+                    elif light == LightState.YELLOW and (
+                        end > comfortable or following.turn == Turn.LEFT
+                    ):
+                        must_stop = end > -0.5
+                if not must_stop and end > -0.5 and end < 40.0:
+                    must_stop = self._junction_blocked(agent, following, agents_on, t)
+                if must_stop:
+                    return Obstacle(end - 0.5 * agent.length - 1.0, 0.0, None)
+            if following is None and not self._is_sink(lane):
+                return Obstacle(end - 0.5 * agent.length - 2.0, 0.0, None)
+        return None
+
+    def _is_sink(self, lane: Lane) -> bool:
+        """Lanes whose end leaves the map (the highway's ends, the exit ramp)."""
+        return not lane.successors and lane.kind in (LaneKind.DRIVING, LaneKind.EXIT_RAMP)
+
+    def _junction_blocked(self, agent: Agent, connector: Lane, agents_on: dict, t: float) -> bool:
+        """Whether entering ``connector`` now would cross a vehicle with right of way."""
+        for other_id in self._conflicts.get(connector.id, ()):
+            if agents_on.get(other_id):
+                return True
+        for other_id in connector.yields_to:
+            # Oncoming vehicles on the connector, or arriving at it within the gap.
+            if agents_on.get(other_id):
+                return True
+            approach = self.map.lanes[self.map.lanes[other_id].predecessors[0]]
+            for s, other in agents_on.get(approach.id, ()):
+                time_to_junction = (approach.length - s) / max(other.speed, 1.0)
+                if time_to_junction < agent.driver.gap_acceptance and other.speed > 0.5:
+                    return True
+        return False
+
+    # -- the plan ------------------------------------------------------------------------
+    def desired_speed(self, agent: Agent, lanes: list[tuple[Lane, float]]) -> float:
+        """The speed limit scaled by the driver, lowered ahead of slower lanes (turns,
+        ramps) so that the vehicle arrives at their limit."""
+        own = agent.lane.speed_limit * agent.driver.speed_factor * agent.cruise
+        desired = own
+        for lane, offset in lanes[1:]:
+            limit = lane.speed_limit * min(agent.driver.speed_factor * agent.cruise, 1.0)
+            if limit < desired:
+                reach = max(offset, 0.0)
+                desired = min(
+                    desired,
+                    math.sqrt(limit * limit + 2.0 * agent.driver.comfort_decel * 0.8 * reach),
+                )
+        return desired
+
+    def plan(self, agents: list[Agent], t: float, dt: float) -> None:
+        occupancy = self.occupancy(agents)
+        for agent in agents:
+            self._plan_one(agent, agents, occupancy, t, dt)
+
+    def _plan_one(
+        self, agent: Agent, agents: list[Agent], occupancy: dict, t: float, dt: float
+    ) -> None:
+        cfg = self.cfg
+        self._maybe_new_cruise_speed(agent, dt)
+        self._update_route(agent)
+        if agent.lane_change is not None and agent.lane_change.progress(t) >= 1.0:
+            agent.lane_change = None
+            agent.last_lane_change = t
+        lanes = self.route_lanes(agent)
+        desired = self.desired_speed(agent, lanes)
+        leader = self.leader(agent, occupancy, lanes)
+        if agent.lane_change is not None:
+            # Until the change is done, also keep clear of the source lane's leader.
+            source = self.map.lanes[agent.lane_change.source]
+            hint = agent.s + agent.lane.road_station - source.road_station
+            s_source, _ = source.centre.project_near(agent.x, agent.y, hint, 30.0)
+            other = self.leader(agent, occupancy, [(source, -s_source)])
+            if other is not None and (leader is None or other.gap < leader.gap):
+                leader = other
+        stop = self.stop_ahead(agent, lanes, occupancy, t)
+        speed = max(agent.speed, 0.0)
+        free = idm_acceleration(agent.driver, speed, desired)
+        follow = (
+            idm_acceleration(agent.driver, speed, desired, leader.gap, leader.speed)
+            if leader is not None
+            else free
+        )
+        stopping = (
+            idm_acceleration(agent.driver, speed, desired, max(stop.gap, 0.0), 0.0)
+            if stop is not None
+            else free
+        )
+        accel = max(min(free, follow, stopping), -cfg.max_decel)
+        agent.leader_gap = leader.gap if leader is not None else math.inf
+        agent.leader_speed = leader.speed if leader is not None else 0.0
+        agent.leader_uid = leader.vehicle.uid if leader is not None and leader.vehicle else None
+        agent.hold = stop is not None and stop.gap < 3.0 and speed < 0.5
+        if agent.hold:
+            accel = min(accel, 0.0)
+        agent.planned_accel = accel
+        agent.target_speed = desired
+
+        if agent.lane_change is None:
+            self._consider_lane_change(agent, occupancy, leader, follow, t)
+
+        intent = self._intent(agent, leader, stop, free, follow, stopping, desired, speed, t)
+        if intent != agent.intent:
+            agent.intent = intent
+            agent.intent_since = t
+        agent.path = self._path(agent, lanes, t)
+
+    def _intent(self, agent, leader, stop, free, follow, stopping, desired, speed, t) -> Intent:
+        cfg = self.cfg
+        change = agent.lane_change
+        if change is not None:
+            return Intent.CHANGE_LANE_LEFT if change.direction > 0 else Intent.CHANGE_LANE_RIGHT
+        held = t - agent.intent_since < cfg.min_intent_time and agent.intent not in (
+            Intent.CHANGE_LANE_LEFT,
+            Intent.CHANGE_LANE_RIGHT,
+        )
+        if stop is not None and (
+            agent.hold
+            or stopping < min(free, follow) - 0.3
+            and speed * speed / (2.0 * max(stop.gap, 0.5)) > cfg.stop_decel
+        ):
+            return Intent.STOP
+        if held and agent.intent != Intent.STOP:
+            return agent.intent
+        if leader is not None:
+            share = interaction_share(agent.driver, speed, leader.gap, leader.speed)
+            threshold = cfg.follow_exit if agent.intent == Intent.CAR_FOLLOW else cfg.follow_enter
+            if share > threshold and follow <= free:
+                return Intent.CAR_FOLLOW
+        if desired - speed > 1.5 and agent.planned_accel > 0.2:
+            return Intent.ACCELERATE
+        if speed - desired > 1.0 and agent.planned_accel < -0.2:
+            return Intent.DECELERATE
+        if agent.intent in (Intent.ACCELERATE, Intent.DECELERATE) and abs(desired - speed) > 0.5:
+            return agent.intent
+        return Intent.LANE_KEEP
+
+    def _maybe_new_cruise_speed(self, agent: Agent, dt: float) -> None:
+        if self.rng.random() < self.cfg.speed_change_rate * dt:
+            step = self.rng.uniform(0.12, 0.25) * self.rng.choice([-1.0, 1.0])
+            agent.cruise = float(np.clip(agent.cruise + step, 0.7, 1.15))
+
+    # -- routes --------------------------------------------------------------------------
+    def _update_route(self, agent: Agent) -> None:
+        """Keep the route one or two lanes ahead, choosing each junction's movement."""
+        lane = agent.lane
+        if agent.route and agent.route[0] not in lane.successors:
+            agent.route = []
+        if not agent.route and lane.successors:
+            agent.route = [self._choose_successor(agent, lane)]
+        if agent.route:
+            nxt = self.map.lanes[agent.route[0]]
+            if len(agent.route) < 2 and nxt.successors:
+                agent.route.append(
+                    nxt.successors[0]
+                    if len(nxt.successors) == 1
+                    else self._choose_successor(agent, nxt)
+                )
+
+    def _choose_successor(self, agent: Agent, lane: Lane) -> str:
+        options = [self.map.lanes[s] for s in lane.successors]
+        if agent.turn is not None:
+            for option in options:
+                if option.turn.value == agent.turn:
+                    return option.id
+        if lane.kind == LaneKind.DRIVING and lane.id == "east_0" and not agent.exiting:
+            options = [o for o in options if o.kind != LaneKind.EXIT_RAMP] or options
+        return options[int(self.rng.integers(len(options)))].id
+
+    def wanted_lanes(self, agent: Agent) -> set[str] | None:
+        """The lanes of this road from which the route can go on, if the route demands a
+        lane change (None: any lane will do)."""
+        lane = agent.lane
+        if lane.kind == LaneKind.ENTRANCE_RAMP and lane.left and not lane.successors:
+            return {lane.left}
+        if agent.exiting and lane.road == "east":
+            return {"east_decel"} if lane.id in ("east_0", "east_decel") else {"east_0"}
+        if agent.turn is None:
+            return None
+        siblings = [self.map.lanes[i] for i in self.map.roads[lane.road].lanes]
+        siblings = [x for x in siblings if abs(x.road_station - lane.road_station) < 1.0]
+        able = {
+            x.id
+            for x in siblings
+            if any(self.map.lanes[c].turn.value == agent.turn for c in x.successors)
+        }
+        return able or None
+
+    def _consider_lane_change(self, agent: Agent, occupancy, leader, current_accel, t) -> None:
+        cfg = self.cfg
+        lane = agent.lane
+        speed = max(agent.speed, 0.0)
+        if speed < 3.0 and lane.kind != LaneKind.ENTRANCE_RAMP:
+            return
+        wanted = self.wanted_lanes(agent)
+        mandatory = wanted is not None and lane.id not in wanted
+        if not mandatory and t - agent.last_lane_change < cfg.lane_change_cooldown:
+            return
+        if wanted is not None and not mandatory:
+            return  # in the lane the route needs: stay
+        best = None
+        for direction, neighbour_id in ((1, lane.left), (-1, lane.right)):
+            if neighbour_id is None:
+                continue
+            target = self.map.lanes[neighbour_id]
+            if mandatory and not _toward(self.map, lane, target, wanted):
+                continue
+            s_target, d_target = target.centre.project_near(
+                agent.x, agent.y, agent.s + lane.road_station - target.road_station, 30.0
+            )
+            allowed = (
+                target.change_from <= s_target <= target.change_to and agent.s >= lane.change_from
+            )
+            merging = lane.kind == LaneKind.ENTRANCE_RAMP and 0 <= s_target <= target.length
+            if not (allowed or merging):
+                continue
+            if target.kind == LaneKind.EXIT_RAMP and not agent.exiting:
+                continue
+            if target.kind == LaneKind.ENTRANCE_RAMP:
+                continue
+            # Gaps on the target lane.
+            ahead = self._leader_on(agent, target, s_target, occupancy)
+            behind = self.follower(agent, target, s_target, occupancy)
+            min_gap = agent.driver.min_gap + 1.0
+            if ahead is not None and ahead.gap < min_gap + 0.3 * speed:
+                continue
+            if behind is not None:
+                if behind.gap < min_gap + 0.3 * behind.speed:
+                    continue
+                after = idm_acceleration(
+                    behind.vehicle.driver,
+                    behind.speed,
+                    behind.vehicle.target_speed,
+                    behind.gap,
+                    speed,
+                )
+                if after < -(cfg.safe_decel + (1.0 if mandatory else 0.0)):
+                    continue
+            else:
+                after = 0.0
+            desired = agent.target_speed
+            new_accel = (
+                idm_acceleration(agent.driver, speed, desired, ahead.gap, ahead.speed)
+                if ahead is not None
+                else idm_acceleration(agent.driver, speed, desired)
+            )
+            incentive = new_accel - current_accel + agent.driver.politeness * min(after, 0.0)
+            bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
+            if mandatory or incentive > agent.driver.lane_change_threshold + bias:
+                score = incentive + (100.0 if mandatory else 0.0)
+                if best is None or score > best[0]:
+                    best = (score, direction, target, s_target, d_target)
+        if best is not None:
+            _, direction, target, s_target, d_target = best
+            self._start_lane_change(agent, direction, target, s_target, d_target, t)
+
+    def _leader_on(self, agent: Agent, lane: Lane, s: float, occupancy) -> Obstacle | None:
+        lanes = [(lane, -s)]
+        offset = lane.length - s
+        for nxt in lane.successors[:1]:
+            lanes.append((self.map.lanes[nxt], offset))
+        return self.leader(agent, occupancy, lanes)
+
+    def _start_lane_change(
+        self, agent: Agent, direction: int, target: Lane, s: float, d: float, t: float
+    ) -> None:
+        cfg = self.cfg
+        width = abs(d)
+        duration = max(
+            agent.driver.lane_change_duration * width / 3.5**0 * min(width / 5.0, 1.2),
+            1.875 * width / cfg.max_lateral_speed,
+            math.sqrt(5.77 * width / cfg.max_lateral_accel),
+            cfg.min_lane_change_time,
+        )
+        duration = min(duration, cfg.max_lane_change_time)
+        agent.lane_change = LaneChange(agent.lane.id, target.id, direction, t, duration, d)
+        agent.lane = target
+        agent.s, agent.d = s, d
+        agent.route = []
+        agent.controller.steer_pid.reset()
+
+    # -- path ----------------------------------------------------------------------------
+    def _path(self, agent: Agent, lanes: list[tuple[Lane, float]], t: float) -> np.ndarray:
+        """Way points of the next few seconds: along the route at the planned speed, at the
+        planned lateral offset."""
+        times = np.linspace(0.0, PATH_HORIZON, PATH_POINTS + 1)[1:]
+        speed = max(agent.speed, 0.0)
+        accel = agent.planned_accel
+        travelled = np.maximum(speed * times + 0.5 * accel * times * times, 0.0)
+        if accel < 0 and speed > 0:
+            stop_time = speed / -accel
+            travelled = np.where(times > stop_time, speed * stop_time / 2, travelled)
+        points = np.empty((len(times), 2))
+        for k, (distance, dt_ahead) in enumerate(zip(travelled, times, strict=True)):
+            offset = agent.planned_offset(t + dt_ahead)
+            points[k] = route_position(lanes, distance, offset)
+        return points
+
+
+def route_position(lanes: list[tuple[Lane, float]], distance: float, offset: float) -> np.ndarray:
+    """The point ``distance`` m ahead of the agent along its route lanes (each paired with
+    the distance from the agent to its start), at lateral ``offset``."""
+    for lane, start in lanes[:-1]:
+        if distance - start <= lane.length:
+            return lane.position(distance - start, offset)
+    lane, start = lanes[-1]
+    return lane.position(distance - start, offset)
+
+
+def _toward(hd_map: HDMap, lane: Lane, target: Lane, wanted: set[str]) -> bool:
+    """Whether moving from ``lane`` into ``target`` gets closer to a ``wanted`` lane."""
+    if target.id in wanted:
+        return True
+    indices = [hd_map.lanes[w].index for w in wanted]
+    return min(abs(target.index - i) for i in indices) < min(abs(lane.index - i) for i in indices)
+
+
+def _connector_conflicts(hd_map: HDMap) -> dict[str, list[str]]:
+    """Connectors whose paths cross, other than a left turn and the oncoming traffic it
+    yields to (handled by gap acceptance): a vehicle may not enter while another is on one."""
+    connectors = [lane for lane in hd_map.lanes.values() if lane.kind == LaneKind.CONNECTOR]
+    conflicts: dict[str, list[str]] = defaultdict(list)
+    for i, a in enumerate(connectors):
+        for b in connectors[i + 1 :]:
+            if a.predecessors == b.predecessors or a.successors == b.successors:
+                continue
+            if b.id in a.yields_to or a.id in b.yields_to:
+                continue
+            pa, pb = a.centre.points, b.centre.points
+            if np.linalg.norm(pa.mean(0) - pb.mean(0)) > 60:
+                continue
+            gaps = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=-1)
+            if gaps.min() < 2.5:
+                conflicts[a.id].append(b.id)
+                conflicts[b.id].append(a.id)
+    return dict(conflicts)

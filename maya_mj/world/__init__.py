@@ -1,0 +1,1 @@
+"""The world: the HD map (lanes, markers, roads, traffic lights) and the scenes built on it."""

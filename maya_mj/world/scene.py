@@ -1,0 +1,195 @@
+"""A scene as one MuJoCo model: the ground, the HD map's pavement and paint, traffic lights,
+roadside objects and the vehicles, built with MjSpec.
+
+The ground plane is the only road surface the wheel rays test (``ROAD_GROUP``): the maps are
+flat, and the pavement and paint are thin visual meshes on top of it that nothing collides
+with. Props and light poles do not collide either (traffic keeps off them); the LIDAR sees
+every geom.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from maya_mj.vehicle.mjcf import ROAD_GROUP, add_vehicle
+from maya_mj.vehicle.params import VehicleParams
+from maya_mj.world.hd_map import HDMap
+from maya_mj.world.traffic_lights import LightState
+
+PAVEMENT_RGBA = (0.22, 0.22, 0.24, 1.0)
+PAVED_RGBA = (0.3, 0.3, 0.31, 1.0)
+GRASS_RGBA = (0.32, 0.45, 0.25, 1.0)
+PAINT_RGBA = {"white": (0.95, 0.95, 0.95, 1.0), "yellow": (0.95, 0.78, 0.1, 1.0)}
+LIGHT_RGBA = {
+    LightState.GREEN: (0.1, 0.95, 0.2, 1.0),
+    LightState.YELLOW: (1.0, 0.8, 0.0, 1.0),
+    LightState.RED: (1.0, 0.1, 0.05, 1.0),
+}
+# Where vehicles that are not on the map wait: off to the side, spaced out on the ground.
+DEPOT = (-3000.0, -3000.0)
+DEPOT_SPACING = 20.0
+
+
+def depot_position(k: int) -> tuple[float, float]:
+    return DEPOT[0] + DEPOT_SPACING * (k % 50), DEPOT[1] - DEPOT_SPACING * (k // 50)
+
+
+def _flat_mesh(spec: mujoco.MjSpec, name: str, polygons: Sequence[np.ndarray], z: float) -> bool:
+    """One mesh of many thin slabs, one per polygon (strips or convex polygons)."""
+    vertices, faces = [], []
+    for polygon in polygons:
+        polygon = np.asarray(polygon, dtype=np.float64)
+        if len(polygon) < 3:
+            continue
+        base = len(vertices) // 3
+        m = len(polygon)
+        for top in (z, z - 0.005):
+            for x, y in polygon:
+                vertices += [float(x), float(y), top]
+        if m % 2 == 0 and m > 4:
+            # A strip: right side forward, left side back. Quads between opposite points.
+            half = m // 2
+            for i in range(half - 1):
+                a, b = i, i + 1
+                c, d = m - 1 - (i + 1), m - 1 - i
+                faces += [base + a, base + b, base + c, base + a, base + c, base + d]
+        else:
+            faces += [v for i in range(1, m - 1) for v in (base, base + i, base + i + 1)]
+    if not faces:
+        return False
+    mesh = spec.add_mesh(name=name)
+    mesh.uservert = vertices
+    mesh.userface = faces
+    mesh.inertia = mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL
+    return True
+
+
+def _visual(geom: mujoco.MjsGeom, rgba) -> None:
+    geom.contype = 0
+    geom.conaffinity = 0
+    geom.rgba = list(rgba)
+
+
+@dataclass
+class SceneModel:
+    """The compiled scene and the handles the simulation needs into it."""
+
+    model: mujoco.MjModel
+    hd_map: HDMap
+    vehicles: list[tuple[str, VehicleParams]]
+    light_geoms: dict[str, int]  # traffic light id -> lamp geom id
+
+    def show_lights(self, t: float) -> None:
+        """Colour the lamps for time ``t`` (they are drawn, not simulated)."""
+        for light_id, geom in self.light_geoms.items():
+            state = self.hd_map.traffic_lights[light_id].state_at(t)
+            self.model.geom_rgba[geom] = LIGHT_RGBA[state]
+
+
+def build_scene(
+    hd_map: HDMap,
+    vehicles: Sequence[tuple[str, VehicleParams]],
+    timestep: float = 0.005,
+) -> SceneModel:
+    spec = mujoco.MjSpec()
+    spec.modelname = hd_map.name
+    spec.option.timestep = timestep
+    spec.visual.global_.offwidth = 1920
+    spec.visual.global_.offheight = 1080
+    spec.visual.map.zfar = 5000.0
+    spec.stat.extent = 200.0
+    world = spec.worldbody
+    ground = world.add_geom(
+        name="ground",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 1.0],  # infinite
+        rgba=list(GRASS_RGBA),
+        group=ROAD_GROUP,
+    )
+    ground.conaffinity = 0
+    ground.contype = 0
+    world.add_light(
+        name="sun",
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        pos=[0, 0, 100],
+        dir=[0.3, 0.2, -1],
+    )
+    layers = [
+        ("paved", hd_map.paved_areas, 0.006, PAVED_RGBA),
+        ("pavement", hd_map.road_polygons, 0.01, PAVEMENT_RGBA),
+    ]
+    for color in PAINT_RGBA:
+        pieces = [p for m in hd_map.markers if m.color == color for p in m.polygons]
+        layers.append((f"paint_{color}", pieces, 0.014, PAINT_RGBA[color]))
+    for name, polygons, z, rgba in layers:
+        if _flat_mesh(spec, name, polygons, z):
+            geom = world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name)
+            _visual(geom, rgba)
+
+    for k, prop in enumerate(hd_map.props):
+        x, y = prop.position
+        sx, sy, sz = prop.size
+        if prop.kind == "tree":
+            trunk = world.add_geom(
+                name=f"prop{k}/tree",
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[sx, sz / 2, 0],
+                pos=[x, y, sz / 2],
+            )
+            _visual(trunk, (0.4, 0.28, 0.15, 1.0))
+            crown = world.add_geom(
+                name=f"prop{k}/crown",
+                type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                size=[1.8, 1.8, 2.2],
+                pos=[x, y, sz + 1.2],
+            )
+            _visual(crown, (0.15, 0.42, 0.15, 1.0))
+        elif prop.kind == "post":
+            post = world.add_geom(
+                name=f"prop{k}/post",
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[sx, sz / 2, 0],
+                pos=[x, y, sz / 2],
+            )
+            _visual(post, (0.55, 0.55, 0.58, 1.0))
+        else:
+            barrier = world.add_geom(
+                name=f"prop{k}/{prop.kind}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[sx, sy, sz],
+                pos=[x, y, sz],
+                quat=[math.cos(prop.yaw / 2), 0, 0, math.sin(prop.yaw / 2)],
+            )
+            _visual(barrier, (0.7, 0.7, 0.72, 1.0))
+
+    for light in hd_map.traffic_lights.values():
+        x, y = light.position
+        pole = world.add_geom(
+            name=f"{light.id}/pole",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[0.1, 2.0, 0],
+            pos=[x, y, 2.0],
+        )
+        _visual(pole, (0.2, 0.2, 0.2, 1.0))
+        lamp = world.add_geom(
+            name=f"{light.id}/lamp",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.2, 0.2, 0.5],
+            pos=[x, y, 4.5],
+        )
+        _visual(lamp, LIGHT_RGBA[LightState.RED])
+
+    for k, (name, params) in enumerate(vehicles):
+        x, y = depot_position(k)
+        add_vehicle(spec, params, name, pos=(x, y, 0.0))
+    model = spec.compile()
+    light_geoms = {
+        light_id: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{light_id}/lamp")
+        for light_id in hd_map.traffic_lights
+    }
+    return SceneModel(model, hd_map, list(vehicles), light_geoms)
