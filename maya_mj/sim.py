@@ -303,7 +303,7 @@ class Simulation:
             agent.yaw = math.atan2(xmat[3], xmat[0])
             agent.speed = float(data.qvel[dof] * xmat[0] + data.qvel[dof + 1] * xmat[3])
             agent.s, agent.d = agent.lane.centre.project_near(
-                agent.x, agent.y, agent.s + agent.speed * dt
+                agent.x, agent.y, agent.s + agent.speed * dt, 6.0
             )
             while agent.s > agent.lane.length:
                 if not agent.route:
@@ -338,10 +338,10 @@ class Simulation:
             lane, hint = agent.lane, agent.s + preview
             if hint > lane.length and agent.route:
                 lane, hint = self.map.lanes[agent.route[0]], hint - agent.lane.length
-            s_p, d_p = lane.centre.project_near(px, py, hint)
+            s_p, d_p = lane.centre.project_near(px, py, hint, 6.0)
             ahead = preview / max(agent.speed, 1.0)
             cross_track = agent.planned_offset(t + ahead) - d_p
-            curvature = float(lane.centre.curvature_at(s_p))
+            curvature = lane.centre.curvature_near(s_p)
             fleet.steering[agent.slot] = c.steering(cross_track, curvature, agent.speed, dt)
             throttle, brake = c.pedals(
                 agent.target_speed
@@ -419,6 +419,7 @@ class Simulation:
         for _ in range(ticks):
             self.step()
             if self.tick % self.ticks_per_readout == 0:
+                self.planner.plan_paths(list(self.agents.values()), self.time)
                 if on_readout is not None:
                     on_readout(self.readout())
                 if progress is not None:

@@ -84,7 +84,10 @@ class VehicleController:
         gain the same at every speed. The path's own curvature is fed forward.
         """
         preview = self.preview_distance(speed)
-        correction = self.steer_pid(cross_track_error, dt) * 2.0 / (preview * preview)
+        # On a curve, the heading ray misses the path by L²κ/2 even when the vehicle is on it;
+        # that part is the feed-forward's job, not an error.
+        error = cross_track_error - 0.5 * preview * preview * path_curvature
+        correction = self.steer_pid(error, dt) * 2.0 / (preview * preview)
         angle = math.atan(self.wheelbase * (path_curvature + correction))
         return min(max(angle / self.max_steer, -1.0), 1.0)
 

@@ -28,6 +28,8 @@ from maya_mj.world.traffic_lights import LightState
 LOOKAHEAD = 150.0  # m along the route that the planner looks for leaders and stops
 PATH_HORIZON = 3.0  # s of planned path kept as way points
 PATH_POINTS = 10
+FORK_LENGTH = 15.0  # m over which two branches of a fork still overlap
+STOP_LINE_MARGIN = 2.0  # m between a stopped vehicle's front and its lane's end
 
 
 @dataclass
@@ -45,6 +47,7 @@ class PlannerConfig:
     speed_change_rate: float = 1 / 45  # per s: how often a driver picks a new cruise speed
     exit_share: float = 0.3  # of highway vehicles that take the exit
     max_decel: float = 7.0  # m/s² the planner may ask for in an emergency
+    decision_ticks: int = 10  # control ticks between lane-change decisions
     stop_decel: float = 0.6  # m/s²: a stop ahead that needs this much braking is a "stop"
 
 
@@ -101,16 +104,29 @@ class Planner:
         occupancy: dict[str, list[tuple[float, Agent]]],
         lanes: list[tuple[Lane, float]],
     ) -> Obstacle | None:
-        """The nearest vehicle ahead along ``lanes``."""
+        """The nearest vehicle ahead along ``lanes``.
+
+        Where the route forks, a vehicle that has just taken another branch is still in the
+        way until the branches part (``FORK_LENGTH`` m).
+        """
+        best = None
         for k, (lane, offset) in enumerate(lanes):
-            for s, other in occupancy.get(lane.id, ()):
+            entries = list(occupancy.get(lane.id, ()))
+            if k > 0:
+                for sibling in lanes[k - 1][0].successors:
+                    if sibling != lane.id:
+                        entries += [e for e in occupancy.get(sibling, ()) if e[0] < FORK_LENGTH]
+            for s, other in entries:
                 if other is agent:
                     continue
                 distance = offset + s
                 if k == 0 and distance <= 0.0:
                     continue
                 gap = distance - 0.5 * (agent.length + other.length)
-                return Obstacle(gap, other.speed, other)
+                if best is None or gap < best.gap:
+                    best = Obstacle(gap, other.speed, other)
+            if best is not None:
+                return best
         return None
 
     def follower(
@@ -160,7 +176,7 @@ class Planner:
                 if not must_stop and end > -0.5 and end < 40.0:
                     must_stop = self._junction_blocked(agent, following, agents_on, t)
                 if must_stop:
-                    return Obstacle(end - 0.5 * agent.length - 1.0, 0.0, None)
+                    return Obstacle(end - 0.5 * agent.length - STOP_LINE_MARGIN, 0.0, None)
             if following is None and not self._is_sink(lane):
                 return Obstacle(end - 0.5 * agent.length - 2.0, 0.0, None)
         return None
@@ -175,13 +191,16 @@ class Planner:
             if agents_on.get(other_id):
                 return True
         for other_id in connector.yields_to:
-            # Oncoming vehicles on the connector, or arriving at it within the gap.
+            # Oncoming vehicles on the connector, or headed for it and due within the gap.
+            # A vehicle standing at the line counts: it may go the moment it has green.
             if agents_on.get(other_id):
                 return True
             approach = self.map.lanes[self.map.lanes[other_id].predecessors[0]]
             for s, other in agents_on.get(approach.id, ()):
-                time_to_junction = (approach.length - s) / max(other.speed, 1.0)
-                if time_to_junction < agent.driver.gap_acceptance and other.speed > 0.5:
+                if other.lane is not approach or other.route[:1] != [other_id]:
+                    continue
+                time_to_junction = (approach.length - s) / max(other.speed, 2.0)
+                if time_to_junction < agent.driver.gap_acceptance:
                     return True
         return False
 
@@ -249,14 +268,15 @@ class Planner:
         agent.planned_accel = accel
         agent.target_speed = desired
 
-        if agent.lane_change is None:
+        # Lane changes are considered twice a second, staggered over the vehicles.
+        decide = int(round(t / dt)) % self.cfg.decision_ticks == agent.uid % self.cfg.decision_ticks
+        if agent.lane_change is None and decide:
             self._consider_lane_change(agent, occupancy, leader, follow, t)
 
         intent = self._intent(agent, leader, stop, free, follow, stopping, desired, speed, t)
         if intent != agent.intent:
             agent.intent = intent
             agent.intent_since = t
-        agent.path = self._path(agent, lanes, t)
 
     def _intent(self, agent, leader, stop, free, follow, stopping, desired, speed, t) -> Intent:
         cfg = self.cfg
@@ -359,7 +379,7 @@ class Planner:
             if mandatory and not _toward(self.map, lane, target, wanted):
                 continue
             s_target, d_target = target.centre.project_near(
-                agent.x, agent.y, agent.s + lane.road_station - target.road_station, 30.0
+                agent.x, agent.y, agent.s + lane.road_station - target.road_station, 10.0
             )
             allowed = (
                 target.change_from <= s_target <= target.change_to and agent.s >= lane.change_from
@@ -433,31 +453,38 @@ class Planner:
         agent.controller.steer_pid.reset()
 
     # -- path ----------------------------------------------------------------------------
-    def _path(self, agent: Agent, lanes: list[tuple[Lane, float]], t: float) -> np.ndarray:
-        """Way points of the next few seconds: along the route at the planned speed, at the
-        planned lateral offset."""
+    def plan_paths(self, agents: list[Agent], t: float) -> None:
+        """Way points of the next ``PATH_HORIZON`` s for each agent: along its route at the
+        planned speed and lateral offset. Only the views and trajectory prediction need
+        them, so they are made at the readout rate, not every control tick."""
         times = np.linspace(0.0, PATH_HORIZON, PATH_POINTS + 1)[1:]
-        speed = max(agent.speed, 0.0)
-        accel = agent.planned_accel
-        travelled = np.maximum(speed * times + 0.5 * accel * times * times, 0.0)
-        if accel < 0 and speed > 0:
-            stop_time = speed / -accel
-            travelled = np.where(times > stop_time, speed * stop_time / 2, travelled)
-        points = np.empty((len(times), 2))
-        for k, (distance, dt_ahead) in enumerate(zip(travelled, times, strict=True)):
-            offset = agent.planned_offset(t + dt_ahead)
-            points[k] = route_position(lanes, distance, offset)
-        return points
+        for agent in agents:
+            speed = max(agent.speed, 0.0)
+            accel = agent.planned_accel
+            travelled = speed * times + 0.5 * accel * times * times
+            if accel < 0.0:
+                # Braking: the path ends where the vehicle would stop.
+                stop_time = speed / -accel
+                travelled = np.where(times > stop_time, speed * stop_time / 2, travelled)
+            offsets = np.array([agent.planned_offset(t + dt) for dt in times])
+            agent.path = route_positions(
+                self.route_lanes(agent), np.maximum(travelled, 0.0), offsets
+            )
 
 
-def route_position(lanes: list[tuple[Lane, float]], distance: float, offset: float) -> np.ndarray:
-    """The point ``distance`` m ahead of the agent along its route lanes (each paired with
-    the distance from the agent to its start), at lateral ``offset``."""
-    for lane, start in lanes[:-1]:
-        if distance - start <= lane.length:
-            return lane.position(distance - start, offset)
-    lane, start = lanes[-1]
-    return lane.position(distance - start, offset)
+def route_positions(
+    lanes: list[tuple[Lane, float]], distances: np.ndarray, offsets: np.ndarray
+) -> np.ndarray:
+    """Points ``distances`` m ahead along route ``lanes`` (each paired with the distance
+    from the vehicle to its start), at lateral ``offsets``."""
+    starts = np.array([start for _, start in lanes])
+    which = np.clip(np.searchsorted(starts, distances, side="right") - 1, 0, len(lanes) - 1)
+    points = np.empty((len(distances), 2))
+    for k in np.unique(which):
+        lane, start = lanes[k]
+        mask = which == k
+        points[mask] = lane.position(distances[mask] - start, offsets[mask])
+    return points
 
 
 def _toward(hd_map: HDMap, lane: Lane, target: Lane, wanted: set[str]) -> bool:

@@ -35,6 +35,7 @@ class Polyline:
         self.direction = step / length[:, None]
         self.stations = np.concatenate([[0.0], np.cumsum(length)])
         self._lists: tuple[list, list, list, list] | None = None
+        self._curvature: tuple[list, list] | None = None
         self.length = float(self.stations[-1])
         heading = np.arctan2(self.direction[:, 1], self.direction[:, 0])
         # Heading at each way point: the mean of the adjacent segments' (unwrapped).
@@ -68,6 +69,15 @@ class Polyline:
         s = np.asarray(s, dtype=np.float64)
         ds = 2.0
         return (self.heading_at(s + ds) - self.heading_at(s - ds)) / (2 * ds)
+
+    def curvature_near(self, s: float) -> float:
+        """:meth:`curvature_at` for one station, from a table: the controllers' fast path."""
+        if self._curvature is None:
+            stations = np.arange(0.0, self.length + 1.0, 1.0)
+            self._curvature = (stations.tolist(), self.curvature_at(stations).tolist())
+        stations, values = self._curvature
+        k = min(max(int(s), 0), len(values) - 1)
+        return values[k]
 
     def local_coordinates(self, xy) -> tuple[np.ndarray, np.ndarray]:
         """Frenet ``(s, d)`` of world points ``xy`` (..., 2): the nearest point of the curve.
