@@ -24,6 +24,7 @@ from maya_mj.world.scene import SceneModel, build_scene, depot_position
 from maya_mj.world.traffic_lights import LightState
 
 TICK = 0.01  # s: the paper's unit of frequencies
+EGO_SLOT = 0
 
 
 @dataclass
@@ -95,6 +96,7 @@ class VehicleFrame:
     skid: bool
     intent: int
     lane_width: float
+    lane_offset: float  # m from the current lane's centre (not in the dataset schema)
 
 
 class Simulation:
@@ -131,7 +133,6 @@ class Simulation:
         self.tick = 0
         self.collisions: list[tuple[float, int, int]] = []
         self.red_light_violations: list[tuple[float, int, str]] = []
-        self.completed_lane_changes: list[dict] = []
         self._vehicle_geoms = self._collision_geoms()
         self._spawn_initial()
 
@@ -229,7 +230,7 @@ class Simulation:
 
     def _respawn(self) -> None:
         """Fill empty slots at the map's entries when there is room."""
-        free = [slot for slot in range(len(self.kinds)) if slot not in self.agents]
+        free = [slot for slot in range(len(self.kinds)) if slot not in self.agents]  # ego first
         if not free:
             return
         entries = [
@@ -369,6 +370,55 @@ class Simulation:
                 if not self.collisions or self.collisions[-1][1:] != pair:
                     self.collisions.append((self.time, *pair))
 
+    @property
+    def completed_lane_changes(self) -> list[dict]:
+        return self.planner.completed_lane_changes
+
+    @property
+    def vehicles_seen(self) -> int:
+        return self._next_uid
+
+    @property
+    def ego(self) -> Agent | None:
+        """The ego vehicle: slot 0, whoever drives it now."""
+        return self.agents.get(EGO_SLOT)
+
+    def place_ego(self, x: float, y: float, yaw: float) -> Agent:
+        """Put the ego vehicle at ``(x, y)`` heading ``yaw``, on the lane there."""
+        lane, s, d = self.map.nearest_lane((x, y), heading=yaw)
+        if abs(d) > lane.width:
+            raise ValueError(
+                f"start_position=[{x}, {y}, {yaw}] is {abs(d):.1f} m from the nearest lane "
+                f"({lane.id}); put it on a lane"
+            )
+        if EGO_SLOT in self.agents:
+            del self.agents[EGO_SLOT]
+        agent = self._spawn(EGO_SLOT, lane, min(max(s, 0.0), lane.length))
+        self.fleet.place(EGO_SLOT, x, y, yaw, speed=agent.speed)
+        agent.x, agent.y, agent.yaw = x, y, yaw
+        agent.s, agent.d = lane.centre.project_near(x, y, s)
+        return agent
+
+    def drawn_vehicles(self) -> list:
+        """The vehicles as the skeleton view draws them."""
+        from maya_mj.render.skeleton import DrawnVehicle
+
+        return [
+            DrawnVehicle(
+                uid=a.uid,
+                kind=a.kind,
+                x=a.x,
+                y=a.y,
+                yaw=a.yaw,
+                length=a.params.chassis.length,
+                width=a.params.chassis.width,
+                intent=int(a.intent),
+                path=a.path,
+                ego=a.slot == EGO_SLOT,
+            )
+            for a in self.agents.values()
+        ]
+
     # -- readout -------------------------------------------------------------------------
     def readout(self) -> list[VehicleFrame]:
         """Every vehicle on the map now, as the recorder stores it."""
@@ -409,6 +459,7 @@ class Simulation:
                     skid=bool(tel.skid[slot].any()) if tel is not None else False,
                     intent=int(agent.intent),
                     lane_width=agent.lane.width,
+                    lane_offset=agent.d,
                 )
             )
         return frames

@@ -47,6 +47,8 @@ class PlannerConfig:
     speed_change_rate: float = 1 / 45  # per s: how often a driver picks a new cruise speed
     exit_share: float = 0.3  # of highway vehicles that take the exit
     max_decel: float = 7.0  # m/s² the planner may ask for in an emergency
+    speed_change_accel: float = 0.5  # m/s² that makes a speed change "accelerate"/"decelerate"
+    speed_change_exit: float = 0.25  # m/s² below which it ends
     decision_ticks: int = 10  # control ticks between lane-change decisions
     stop_decel: float = 0.6  # m/s²: a stop ahead that needs this much braking is a "stop"
 
@@ -68,6 +70,7 @@ class Planner:
         self.cfg = cfg
         self.rng = rng
         self._conflicts = _connector_conflicts(hd_map)
+        self.completed_lane_changes: list[dict] = []
 
     # -- perception ----------------------------------------------------------------------
     def occupancy(self, agents: list[Agent]) -> dict[str, list[tuple[float, Agent]]]:
@@ -178,7 +181,13 @@ class Planner:
                 if must_stop:
                     return Obstacle(end - 0.5 * agent.length - STOP_LINE_MARGIN, 0.0, None)
             if following is None and not self._is_sink(lane):
-                return Obstacle(end - 0.5 * agent.length - 2.0, 0.0, None)
+                # A lane that ends (a merge, a dead end without a turn): plan to stop only
+                # once it is time to brake comfortably for it; until then a lane change may
+                # still come.
+                braking = speed * speed / (2.0 * agent.driver.comfort_decel)
+                if end < max(30.0, braking + 10.0):
+                    return Obstacle(end - 0.5 * agent.length - 2.0, 0.0, None)
+                return None
         return None
 
     def _is_sink(self, lane: Lane) -> bool:
@@ -231,7 +240,18 @@ class Planner:
         cfg = self.cfg
         self._maybe_new_cruise_speed(agent, dt)
         self._update_route(agent)
-        if agent.lane_change is not None and agent.lane_change.progress(t) >= 1.0:
+        change = agent.lane_change
+        if change is not None and change.progress(t) >= 1.0:
+            self.completed_lane_changes.append(
+                {
+                    "uid": agent.uid,
+                    "start": change.start_time,
+                    "end": t,
+                    "source": change.source,
+                    "target": change.target,
+                    "direction": change.direction,
+                }
+            )
             agent.lane_change = None
             agent.last_lane_change = t
         lanes = self.route_lanes(agent)
@@ -300,12 +320,18 @@ class Planner:
             threshold = cfg.follow_exit if agent.intent == Intent.CAR_FOLLOW else cfg.follow_enter
             if share > threshold and follow <= free:
                 return Intent.CAR_FOLLOW
-        if desired - speed > 1.5 and agent.planned_accel > 0.2:
+        # A clear change of speed toward a new target, with hysteresis.
+        accel = agent.planned_accel
+        keep = agent.intent == Intent.ACCELERATE
+        if desired - speed > 1.0 and accel > (
+            cfg.speed_change_exit if keep else cfg.speed_change_accel
+        ):
             return Intent.ACCELERATE
-        if speed - desired > 1.0 and agent.planned_accel < -0.2:
+        keep = agent.intent == Intent.DECELERATE
+        if speed - desired > 0.5 and accel < -(
+            cfg.speed_change_exit if keep else cfg.speed_change_accel
+        ):
             return Intent.DECELERATE
-        if agent.intent in (Intent.ACCELERATE, Intent.DECELERATE) and abs(desired - speed) > 0.5:
-            return agent.intent
         return Intent.LANE_KEEP
 
     def _maybe_new_cruise_speed(self, agent: Agent, dt: float) -> None:

@@ -101,8 +101,22 @@ def build_scene(
     spec.option.timestep = timestep
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
-    spec.visual.map.zfar = 5000.0
-    spec.stat.extent = 200.0
+    # Near and far planes in units of the extent: 0.2 m to 1.5 km, a depth range that keeps
+    # the thin pavement layers apart.
+    spec.stat.extent = 100.0
+    spec.visual.map.znear = 0.002
+    spec.visual.map.zfar = 15.0
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    spec.add_texture(
+        name="sky",
+        type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+        rgb1=[0.55, 0.7, 0.9],
+        rgb2=[0.9, 0.93, 0.97],
+        width=256,
+        height=256,
+    )
+
     world = spec.worldbody
     ground = world.add_geom(
         name="ground",
@@ -120,12 +134,12 @@ def build_scene(
         dir=[0.3, 0.2, -1],
     )
     layers = [
-        ("paved", hd_map.paved_areas, 0.006, PAVED_RGBA),
-        ("pavement", hd_map.road_polygons, 0.01, PAVEMENT_RGBA),
+        ("paved", hd_map.paved_areas, 0.02, PAVED_RGBA),
+        ("pavement", hd_map.road_polygons, 0.04, PAVEMENT_RGBA),
     ]
     for color in PAINT_RGBA:
         pieces = [p for m in hd_map.markers if m.color == color for p in m.polygons]
-        layers.append((f"paint_{color}", pieces, 0.014, PAINT_RGBA[color]))
+        layers.append((f"paint_{color}", pieces, 0.06, PAINT_RGBA[color]))
     for name, polygons, z, rgba in layers:
         if _flat_mesh(spec, name, polygons, z):
             geom = world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name)

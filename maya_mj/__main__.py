@@ -1,0 +1,27 @@
+"""``python -m maya_mj scene=highway duration=60 [skeleton=true] [video=out.mp4]``."""
+
+from __future__ import annotations
+
+import sys
+
+import hydra
+from omegaconf import DictConfig
+
+from maya_mj.paths import CONF_DIR
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="maya", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    from maya_mj.runner import RunConfigError, run, summary_json
+    from maya_mj.world.hd_map import HDMapError
+
+    try:
+        summary = run(cfg)
+    except (RunConfigError, HDMapError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
+    print(summary_json(summary))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,62 @@
+"""The 3D view: MuJoCo's offscreen renderer from a camera that chases a vehicle.
+
+Offscreen rendering uses ``MUJOCO_GL=egl`` (Mesa on a CPU machine, the NVIDIA driver on a
+GPU one); :func:`ensure_offscreen_gl` sets it before MuJoCo creates a context.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+
+def ensure_offscreen_gl() -> None:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+
+
+@dataclass
+class ChaseCameraConfig:
+    """The paper's chase camera: 5 m behind, 1.5 m up, looking at 0.5 m above the ground."""
+
+    camera_distance: float = 5.0
+    camera_height: float = 1.5
+    camera_look_at_height: float = 0.5
+    width: int = 960
+    height: int = 540
+
+
+class ChaseCamera:
+    def __init__(self, model: mujoco.MjModel, cfg: ChaseCameraConfig | None = None) -> None:
+        ensure_offscreen_gl()
+        self.cfg = cfg or ChaseCameraConfig()
+        self.renderer = mujoco.Renderer(model, self.cfg.height, self.cfg.width)
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+
+    def render(
+        self, data: mujoco.MjData, x: float, y: float, yaw: float, ground: float = 0.0
+    ) -> np.ndarray:
+        """An RGB frame from behind the vehicle at ``(x, y)`` heading ``yaw``."""
+        cfg = self.cfg
+        rise = cfg.camera_height - cfg.camera_look_at_height
+        cam = self.camera
+        cam.lookat[:] = [x, y, ground + cfg.camera_look_at_height]
+        cam.distance = math.hypot(cfg.camera_distance, rise)
+        cam.azimuth = math.degrees(yaw)
+        cam.elevation = -math.degrees(math.atan2(rise, cfg.camera_distance))
+        self.renderer.update_scene(data, camera=cam)
+        return self.renderer.render()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def __enter__(self) -> ChaseCamera:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,214 @@
+"""Running a scene from a config: build the map and the traffic, step, draw, summarise.
+
+``python -m maya_mj`` (see :mod:`maya_mj.__main__`) is a thin Hydra wrapper around
+:func:`run`, which tests and the data generator call directly.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import math
+import time
+from dataclasses import fields
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from maya_mj.sim import SimConfig, Simulation, TrafficConfig
+from maya_mj.traffic.intents import Intent
+from maya_mj.vehicle.params import DrivingConditions
+from maya_mj.world.hd_map import HDMap
+from maya_mj.world.highway import HighwayConfig, build_highway
+from maya_mj.world.urban import UrbanConfig, build_urban
+
+SCENES = {"highway": (HighwayConfig, build_highway), "urban": (UrbanConfig, build_urban)}
+
+
+class RunConfigError(ValueError):
+    """A bad option; the message names it and says what is allowed."""
+
+
+def build_map(cfg: DictConfig | dict) -> HDMap:
+    """The HD map of the configured scene; its options sit at the config's top level."""
+    name = cfg.get("scene_name")
+    if name not in SCENES:
+        raise RunConfigError(f"scene={name!r} is not a scene; have {sorted(SCENES)}")
+    config_type, builder = SCENES[name]
+    options = {f.name: cfg[f.name] for f in fields(config_type) if f.name in cfg}
+    return builder(config_type(**options))
+
+
+def sim_config(cfg: DictConfig | dict) -> SimConfig:
+    traffic = cfg.get("traffic") or {}
+    if isinstance(traffic, DictConfig):
+        traffic = OmegaConf.to_container(traffic)
+    return SimConfig(
+        seed=int(cfg.get("seed", 0)),
+        control_frequency=cfg.get("control_frequency", 5),
+        log_frequency=cfg.get("log_frequency", 20),
+        traffic=TrafficConfig(**traffic),
+        conditions=DrivingConditions(
+            traction=float(cfg.get("traction", 0.5)),
+            forward_slip_limit=float(cfg.get("forward_slip_limit", 0.1)),
+            sideway_slip_limit=float(cfg.get("sideway_slip_limit", 0.1)),
+        ),
+    )
+
+
+def make_simulation(cfg: DictConfig | dict) -> Simulation:
+    if cfg.get("ego", "planner") != "planner":
+        raise RunConfigError(
+            f"ego={cfg.get('ego')!r}: only ego=planner (the basic planner drives the ego "
+            "vehicle) is available here"
+        )
+    sim = Simulation(build_map(cfg), sim_config(cfg))
+    start = cfg.get("start_position")
+    if start is not None:
+        if len(start) != 3 or not all(math.isfinite(float(v)) for v in start):
+            raise RunConfigError(f"start_position={list(start)!r} must be [x, y, yaw]")
+        sim.place_ego(float(start[0]), float(start[1]), float(start[2]))
+    return sim
+
+
+def run(cfg: DictConfig | dict) -> dict[str, Any]:
+    """Run the configured scene; returns the summary that the CLI prints."""
+    duration = float(cfg.get("duration", 60.0))
+    if not duration > 0:
+        raise RunConfigError(f"duration={duration} must be positive")
+    sim = make_simulation(cfg)
+    view = None if cfg.get("nographics", False) else _make_view(cfg, sim)
+    counts: collections.Counter = collections.Counter()
+    video = None
+    if view is not None and cfg.get("video"):
+        from maya_mj.render.video import VideoWriter
+
+        video = VideoWriter(cfg["video"], fps=1.0 / (cfg.get("video_frequency", 10) * 0.01))
+    frame_ticks = max(1, round(cfg.get("video_frequency", 10) * 0.01 / sim.control_dt))
+    last_frame = None
+    start = time.perf_counter()
+    progress = _progress(cfg, duration)
+    try:
+        ticks = int(round(duration / sim.control_dt))
+        for _ in range(ticks):
+            sim.step()
+            if sim.tick % sim.ticks_per_readout == 0:
+                sim.planner.plan_paths(list(sim.agents.values()), sim.time)
+                for frame in sim.readout():
+                    counts[Intent(frame.intent).label] += 1
+            if (
+                view is not None
+                and (video is not None or cfg.get("frame"))
+                and sim.tick % frame_ticks == 0
+            ):
+                last_frame = view(sim)
+                if video is not None:
+                    video.write(last_frame)
+            if progress is not None:
+                progress.update(sim.time)
+    except BaseException:
+        if video is not None:
+            video.abort()
+        raise
+    finally:
+        if progress is not None:
+            progress.close()
+    if video is not None:
+        video.close()
+    if view is not None and cfg.get("frame"):
+        from maya_mj.render.video import write_image
+
+        write_image(cfg["frame"], last_frame if last_frame is not None else view(sim))
+    wall = time.perf_counter() - start
+    vehicle_seconds = len(sim.kinds) * duration
+    return {
+        "scene": sim.map.name,
+        "seed": sim.cfg.seed,
+        "simulated_s": round(sim.time, 3),
+        "vehicles": len(sim.kinds),
+        "vehicles_seen": sim.vehicles_seen,
+        "readouts_by_intent": dict(sorted(counts.items())),
+        "lane_changes": len(sim.completed_lane_changes),
+        "collisions": len(sim.collisions),
+        "red_light_violations": len(sim.red_light_violations),
+        "wall_s": round(wall, 2),
+        "vehicle_seconds_per_s": round(vehicle_seconds / wall, 1),
+        "video": str(video.path) if video is not None else None,
+    }
+
+
+def _make_view(cfg, sim: Simulation):
+    """A function of the simulation that returns the current frame (BGR)."""
+    if cfg.get("skeleton", False):
+        from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
+
+        view = SkeletonView(
+            sim.map,
+            SkeletonConfig(
+                width=cfg.get("width", 960),
+                height=cfg.get("height", 540),
+                pixels_per_metre=cfg.get("pixels_per_metre", 6.0),
+            ),
+        )
+        return lambda s: view.render(s.drawn_vehicles(), s.time, caption=_caption(s))
+    from maya_mj.render.chase import ChaseCamera, ChaseCameraConfig
+
+    camera = ChaseCamera(
+        sim.scene.model,
+        ChaseCameraConfig(
+            camera_distance=cfg.get("camera_distance", 5.0),
+            camera_height=cfg.get("camera_height", 1.5),
+            camera_look_at_height=cfg.get("camera_look_at_height", 0.5),
+            width=cfg.get("width", 960),
+            height=cfg.get("height", 540),
+        ),
+    )
+
+    def chase(s: Simulation):
+        s.scene.show_lights(s.time)
+        ego = s.ego
+        x, y, yaw = (ego.x, ego.y, ego.yaw) if ego is not None else (0.0, 0.0, 0.0)
+        return camera.render(s.fleet.data, x, y, yaw)[:, :, ::-1].copy()
+
+    return chase
+
+
+def _caption(sim: Simulation) -> str:
+    ego = sim.ego
+    if ego is None:
+        return f"{sim.map.name}  t={sim.time:6.1f}s"
+    return (
+        f"{sim.map.name}  t={sim.time:6.1f}s  ego {ego.speed * 3.6:5.1f} km/h  "
+        f"{Intent(ego.intent).label}"
+    )
+
+
+class _Progress:
+    def __init__(self, duration: float) -> None:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self.bar = Progress(
+            TextColumn("simulating"),
+            BarColumn(),
+            TextColumn("{task.completed:.0f}/{task.total:.0f} s"),
+            TimeRemainingColumn(),
+            transient=True,
+        )
+        self.task = self.bar.add_task("sim", total=duration)
+        self.bar.start()
+
+    def update(self, t: float) -> None:
+        self.bar.update(self.task, completed=t)
+
+    def close(self) -> None:
+        self.bar.stop()
+
+
+def _progress(cfg, duration: float) -> _Progress | None:
+    if not cfg.get("progress", True) or duration < 20:
+        return None
+    return _Progress(duration)
+
+
+def summary_json(summary: dict) -> str:
+    return json.dumps(summary, sort_keys=True)
