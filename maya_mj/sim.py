@@ -322,6 +322,8 @@ class Simulation:
             state = self.map.light_state(previous, self.time)
             if state is not None and state[0] == LightState.RED:
                 self.red_light_violations.append((self.time, agent.uid, previous.traffic_light))
+        # A lane change is planned on one road: it ends where the lane does.
+        self.planner.finish_lane_change(agent, self.time)
         agent.lane = lane
         agent.s, agent.d = lane.centre.project_near(agent.x, agent.y, 0.0)
         if lane.kind == LaneKind.DRIVING or lane.kind == LaneKind.EXIT_RAMP:
@@ -330,7 +332,7 @@ class Simulation:
                 agent.exiting = False
 
     def _control(self, agents: list[Agent], dt: float) -> None:
-        fleet, t = self.fleet, self.time
+        fleet = self.fleet
         for agent in agents:
             c = agent.controller
             preview = c.preview_distance(agent.speed)
@@ -340,10 +342,14 @@ class Simulation:
             if hint > lane.length and agent.route:
                 lane, hint = self.map.lanes[agent.route[0]], hint - agent.lane.length
             s_p, d_p = lane.centre.project_near(px, py, hint, 6.0)
-            ahead = preview / max(agent.speed, 1.0)
-            cross_track = agent.planned_offset(t + ahead) - d_p
-            curvature = lane.centre.curvature_near(s_p)
-            fleet.steering[agent.slot] = c.steering(cross_track, curvature, agent.speed, dt)
+            cross_track = agent.planned_offset(preview) - d_p
+            # The lane's curvature at the preview point, and the lane change's a little
+            # further ahead, to cover the lag of the steering and yaw response.
+            lead = c.cfg.curvature_lead * max(agent.speed, 0.0)
+            curvature = lane.centre.curvature_near(s_p) + agent.planned_curvature(lead)
+            fleet.steering[agent.slot] = c.steering(
+                cross_track, curvature, agent.speed, dt, transient=agent.lane_change is not None
+            )
             throttle, brake = c.pedals(
                 agent.target_speed
                 if agent.planned_accel >= 0

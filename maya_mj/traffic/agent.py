@@ -13,6 +13,9 @@ from maya_mj.traffic.intents import Intent
 from maya_mj.vehicle.params import VehicleParams
 from maya_mj.world.lanes import Lane
 
+MIN_PACE_SPEED = 3.0  # m/s
+FULL_PACE_SPEED = 8.0  # m/s: below this (or the start speed) a lane change's clock slows
+
 
 def quintic(progress: float) -> float:
     """0 → 1 with zero slope and curvature at both ends: the lateral lane-change profile."""
@@ -22,19 +25,40 @@ def quintic(progress: float) -> float:
 
 @dataclass
 class LaneChange:
+    """A lateral move onto ``target`` along a quintic profile over ``duration`` seconds.
+
+    The profile's clock runs in real time while the vehicle moves at 8 m/s or more (or at
+    the speed the change began at, if slower), and proportionally slower below. A merge
+    begun from a standstill (at the end of an acceleration lane) therefore moves across as
+    the vehicle rolls, instead of finishing on the spot.
+    """
+
     source: str
     target: str
     direction: int  # +1 to the left, -1 to the right
     start_time: float
-    duration: float
+    duration: float  # s planned
     start_offset: float  # the vehicle's d on the target lane when the change began
+    start_speed: float
+    elapsed: float = 0.0  # s of profile run so far
 
-    def offset(self, t: float) -> float:
-        """Planned d on the target lane at time ``t``."""
-        return self.start_offset * (1.0 - quintic((t - self.start_time) / self.duration))
+    def advance(self, dt: float, speed: float) -> None:
+        pace_speed = min(max(self.start_speed, MIN_PACE_SPEED), FULL_PACE_SPEED)
+        self.elapsed += dt * min(1.0, max(speed, 0.0) / pace_speed)
 
-    def progress(self, t: float) -> float:
-        return (t - self.start_time) / self.duration
+    def progress(self) -> float:
+        return self.elapsed / self.duration
+
+    def offset(self, ahead: float = 0.0) -> float:
+        """Planned d on the target lane ``ahead`` s of profile from now."""
+        return self.start_offset * (1.0 - quintic((self.elapsed + ahead) / self.duration))
+
+    def lateral_acceleration(self, ahead: float = 0.0) -> float:
+        """Second time derivative of :meth:`offset`."""
+        u = (self.elapsed + ahead) / self.duration
+        if not 0.0 < u < 1.0:
+            return 0.0
+        return -self.start_offset * (60.0 * u - 180.0 * u * u + 120.0 * u**3) / self.duration**2
 
 
 @dataclass
@@ -74,5 +98,17 @@ class Agent:
     def length(self) -> float:
         return self.params.chassis.length
 
-    def planned_offset(self, t: float) -> float:
-        return 0.0 if self.lane_change is None else self.lane_change.offset(t)
+    def planned_offset(self, ahead: float = 0.0) -> float:
+        """Planned d on the current lane ``ahead`` m down the road."""
+        change = self.lane_change
+        if change is None:
+            return 0.0
+        return change.offset(ahead / max(self.speed, MIN_PACE_SPEED))
+
+    def planned_curvature(self, ahead: float = 0.0) -> float:
+        """Curvature of the planned path relative to the lane (a lane change's S-bend)."""
+        change = self.lane_change
+        if change is None:
+            return 0.0
+        speed = max(self.speed, MIN_PACE_SPEED)
+        return change.lateral_acceleration(ahead / speed) / (speed * speed)

@@ -25,10 +25,11 @@ class PID:
     def reset(self) -> None:
         self.integral, self.previous = 0.0, None
 
-    def __call__(self, error: float, dt: float) -> float:
+    def __call__(self, error: float, dt: float, integrate: bool = True) -> float:
         g = self.gains
         limit = g.integral_limit
-        self.integral = min(max(self.integral + error * dt, -limit), limit)
+        if integrate:
+            self.integral = min(max(self.integral + error * dt, -limit), limit)
         rate = 0.0 if self.previous is None else (error - self.previous) / dt
         self.previous = error
         return g.kp * error + g.ki * self.integral + g.kd * rate
@@ -41,14 +42,17 @@ class ControlConfig:
 
     steer: PIDGains
     speed: PIDGains
-    preview_time: float = 0.8  # s ahead where the cross-track error is measured
+    preview_time: float = 0.5  # s ahead where the cross-track error is measured
     min_preview: float = 6.0  # m
     accel_feedforward: float = 0.12  # pedal per m/s² of planned acceleration
+    # s ahead at which the planned path's own curvature (a lane change's S-bend) is fed
+    # forward: it covers the lag of the steering rate limit and the yaw response.
+    curvature_lead: float = 1.4
 
 
 def default_control() -> ControlConfig:
     return ControlConfig(
-        steer=PIDGains(kp=1.0, ki=0.15, kd=0.15, integral_limit=2.0),
+        steer=PIDGains(kp=1.0, ki=0.05, kd=1.0, integral_limit=2.0),
         speed=PIDGains(kp=0.35, ki=0.08, kd=0.0, integral_limit=3.0),
     )
 
@@ -75,19 +79,27 @@ class VehicleController:
         return max(self.cfg.min_preview, self.cfg.preview_time * abs(speed))
 
     def steering(
-        self, cross_track_error: float, path_curvature: float, speed: float, dt: float
+        self,
+        cross_track_error: float,
+        path_curvature: float,
+        speed: float,
+        dt: float,
+        transient: bool = False,
     ) -> float:
         """Normalised steering in [-1, 1]; ``cross_track_error`` > 0 when the path lies left.
 
         The PID's output is a curvature: with ``kp = 1`` its proportional term is pure
         pursuit's 2 e / L² for an error ``e`` at preview distance ``L``, which keeps the loop
-        gain the same at every speed. The path's own curvature is fed forward.
+        gain the same at every speed. The path's own curvature is fed forward. During a
+        ``transient`` (a lane change) the integral is held: it is there to trim steady
+        biases (crosswind-like drift, understeer), and winding it up on the S-bend's lag
+        would throw the vehicle past the new lane's centre.
         """
         preview = self.preview_distance(speed)
         # On a curve, the heading ray misses the path by L²κ/2 even when the vehicle is on it;
         # that part is the feed-forward's job, not an error.
         error = cross_track_error - 0.5 * preview * preview * path_curvature
-        correction = self.steer_pid(error, dt) * 2.0 / (preview * preview)
+        correction = self.steer_pid(error, dt, integrate=not transient) * 2.0 / (preview * preview)
         angle = math.atan(self.wheelbase * (path_curvature + correction))
         return min(max(angle / self.max_steer, -1.0), 1.0)
 

@@ -241,19 +241,11 @@ class Planner:
         self._maybe_new_cruise_speed(agent, dt)
         self._update_route(agent)
         change = agent.lane_change
-        if change is not None and change.progress(t) >= 1.0:
-            self.completed_lane_changes.append(
-                {
-                    "uid": agent.uid,
-                    "start": change.start_time,
-                    "end": t,
-                    "source": change.source,
-                    "target": change.target,
-                    "direction": change.direction,
-                }
-            )
-            agent.lane_change = None
-            agent.last_lane_change = t
+        if change is not None:
+            change.advance(dt, agent.speed)
+            progress = change.progress()
+            if progress >= 1.0 and (abs(agent.d) < 0.5 or progress >= 1.5):
+                self.finish_lane_change(agent, t)
         lanes = self.route_lanes(agent)
         desired = self.desired_speed(agent, lanes)
         leader = self.leader(agent, occupancy, lanes)
@@ -413,6 +405,10 @@ class Planner:
             merging = lane.kind == LaneKind.ENTRANCE_RAMP and 0 <= s_target <= target.length
             if not (allowed or merging):
                 continue
+            if target.length - s_target < speed * cfg.max_lane_change_time and not any(
+                self.map.lanes[n].road == target.road for n in target.successors
+            ):
+                continue  # the target lane would end before the change does
             if target.kind == LaneKind.EXIT_RAMP and not agent.exiting:
                 continue
             if target.kind == LaneKind.ENTRANCE_RAMP:
@@ -443,6 +439,8 @@ class Planner:
                 if ahead is not None
                 else idm_acceleration(agent.driver, speed, desired)
             )
+            if new_accel < -(cfg.safe_decel + (1.0 if mandatory else 0.0)):
+                continue  # it would have to brake hard behind its new leader
             incentive = new_accel - current_accel + agent.driver.politeness * min(after, 0.0)
             bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
             if mandatory or incentive > agent.driver.lane_change_threshold + bias:
@@ -452,6 +450,25 @@ class Planner:
         if best is not None:
             _, direction, target, s_target, d_target = best
             self._start_lane_change(agent, direction, target, s_target, d_target, t)
+
+    def finish_lane_change(self, agent: Agent, t: float) -> None:
+        """End the agent's lane change (it is done, or its lane ended under it)."""
+        change = agent.lane_change
+        if change is None:
+            return
+        self.completed_lane_changes.append(
+            {
+                "uid": agent.uid,
+                "start": change.start_time,
+                "end": t,
+                "planned": change.duration,
+                "source": change.source,
+                "target": change.target,
+                "direction": change.direction,
+            }
+        )
+        agent.lane_change = None
+        agent.last_lane_change = t
 
     def _leader_on(self, agent: Agent, lane: Lane, s: float, occupancy) -> Obstacle | None:
         lanes = [(lane, -s)]
@@ -465,14 +482,17 @@ class Planner:
     ) -> None:
         cfg = self.cfg
         width = abs(d)
+        # A quintic's peak lateral speed is 1.875 w/T and its peak acceleration 5.77 w/T².
         duration = max(
-            agent.driver.lane_change_duration * width / 3.5**0 * min(width / 5.0, 1.2),
+            agent.driver.lane_change_duration,
             1.875 * width / cfg.max_lateral_speed,
             math.sqrt(5.77 * width / cfg.max_lateral_accel),
             cfg.min_lane_change_time,
         )
         duration = min(duration, cfg.max_lane_change_time)
-        agent.lane_change = LaneChange(agent.lane.id, target.id, direction, t, duration, d)
+        agent.lane_change = LaneChange(
+            agent.lane.id, target.id, direction, t, duration, d, max(agent.speed, 0.0)
+        )
         agent.lane = target
         agent.s, agent.d = s, d
         agent.route = []
@@ -492,10 +512,9 @@ class Planner:
                 # Braking: the path ends where the vehicle would stop.
                 stop_time = speed / -accel
                 travelled = np.where(times > stop_time, speed * stop_time / 2, travelled)
-            offsets = np.array([agent.planned_offset(t + dt) for dt in times])
-            agent.path = route_positions(
-                self.route_lanes(agent), np.maximum(travelled, 0.0), offsets
-            )
+            travelled = np.maximum(travelled, 0.0)
+            offsets = np.array([agent.planned_offset(ahead) for ahead in travelled])
+            agent.path = route_positions(self.route_lanes(agent), travelled, offsets)
 
 
 def route_positions(
