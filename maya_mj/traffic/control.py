@@ -43,7 +43,7 @@ class ControlConfig:
     steer: PIDGains
     speed: PIDGains
     preview_time: float = 0.5  # s ahead where the cross-track error is measured
-    min_preview: float = 6.0  # m
+    min_preview: float = 4.0  # m
     accel_feedforward: float = 0.12  # pedal per m/s² of planned acceleration
     # s ahead at which the planned path's own curvature (a lane change's S-bend) is fed
     # forward: it covers the lag of the steering rate limit and the yaw response.

@@ -34,8 +34,8 @@ STOP_LINE_MARGIN = 2.0  # m between a stopped vehicle's front and its lane's end
 
 @dataclass
 class PlannerConfig:
-    max_lateral_speed: float = 2.8  # m/s during a lane change
-    max_lateral_accel: float = 2.0  # m/s²
+    max_lateral_speed: float = 2.2  # m/s during a lane change
+    max_lateral_accel: float = 1.3  # m/s²
     min_lane_change_time: float = 3.0  # s
     max_lane_change_time: float = 6.0
     lane_change_cooldown: float = 6.0  # s after a change before the next discretionary one
@@ -243,8 +243,7 @@ class Planner:
         change = agent.lane_change
         if change is not None:
             change.advance(dt, agent.speed)
-            progress = change.progress()
-            if progress >= 1.0 and (abs(agent.d) < 0.5 or progress >= 1.5):
+            if change.progress() >= 1.0:
                 self.finish_lane_change(agent, t)
         lanes = self.route_lanes(agent)
         desired = self.desired_speed(agent, lanes)
