@@ -39,6 +39,7 @@ class PlannerConfig:
     min_lane_change_time: float = 3.0  # s
     max_lane_change_time: float = 6.0
     lane_change_cooldown: float = 6.0  # s after a change before the next discretionary one
+    accepted_time_gap: float = 1.2  # s to each new neighbour that a lane change needs
     safe_decel: float = 3.0  # m/s² MOBIL's safety limit for the new follower
     keep_right_bias: float = 0.15  # m/s² extra incentive needed to move left
     min_intent_time: float = 1.0  # s
@@ -415,11 +416,14 @@ class Planner:
             # Gaps on the target lane.
             ahead = self._leader_on(agent, target, s_target, occupancy)
             behind = self.follower(agent, target, s_target, occupancy)
+            # Gap acceptance in time: a discretionary change leaves a full time gap to both
+            # new neighbours; a mandatory one (a merge, an exit) accepts half of it.
             min_gap = agent.driver.min_gap + 1.0
-            if ahead is not None and ahead.gap < min_gap + 0.3 * speed:
+            headway = cfg.accepted_time_gap * (0.5 if mandatory else 1.0)
+            if ahead is not None and ahead.gap < min_gap + headway * speed:
                 continue
             if behind is not None:
-                if behind.gap < min_gap + 0.3 * behind.speed:
+                if behind.gap < min_gap + headway * behind.speed:
                     continue
                 after = idm_acceleration(
                     behind.vehicle.driver,

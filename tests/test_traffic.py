@@ -1,0 +1,134 @@
+"""Traffic behaviour a user would notice, each over several seeded 10-minute episodes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from maya_mj.sim import SimConfig, Simulation, TrafficConfig
+from maya_mj.traffic.intents import Intent
+from maya_mj.world.highway import HighwayConfig, build_highway
+from tests.traffic_episodes import episode
+
+SEEDS = [0, 1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow)]
+SCENES = ["highway", "urban"]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("scene", SCENES)
+def test_no_collisions_in_ten_minutes_of_default_traffic(scene, seed):
+    e = episode(scene, seed)
+    assert e.sim.time == pytest.approx(600.0)
+    assert len(e.sim.kinds) >= 20, "default density must put real traffic on the map"
+    assert e.sim.collisions == []
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_no_vehicle_enters_an_intersection_on_red(seed):
+    e = episode("urban", seed)
+    assert e.sim.red_light_violations == []
+    stopped = sum(1 for track in e.tracks.values() for row in track if row[4] == Intent.STOP)
+    assert stopped > 1000, "vehicles must actually be stopping at the lights"
+
+
+def _lane_changes(e):
+    """Each completed lane change with its vehicle's track on the target lane."""
+    for change in e.sim.completed_lane_changes:
+        track = e.tracks[change["uid"]]
+        during = [r for r in track if change["start"] <= r[0] <= change["end"]]
+        after = [r for r in track if change["start"] <= r[0] <= change["end"] + 3.0]
+        yield change, during, [r for r in after if r[1] == change["target"]]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("scene", SCENES)
+def test_lane_changes_take_three_to_six_seconds(scene, seed):
+    e = episode(scene, seed)
+    durations = [
+        change["end"] - change["start"]
+        for change, during, _ in _lane_changes(e)
+        # A change whose vehicle slows below 8 m/s (a merge from a standstill, a jam)
+        # moves across as the vehicle rolls and may take longer, by design.
+        if during and min(r[3] for r in during) >= 8.0 and change["end"] - change["start"] > 1.0
+    ]
+    assert len(durations) >= 50
+    assert min(durations) >= 3.0 and max(durations) <= 6.05
+    planned = [c["planned"] for c in e.sim.completed_lane_changes]
+    assert min(planned) >= 3.0 and max(planned) <= 6.0
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("scene", SCENES)
+def test_lane_change_overshoot_stays_under_thirty_centimetres(scene, seed):
+    e = episode(scene, seed)
+    overshoots = []
+    for _, _, on_target in _lane_changes(e):
+        if len(on_target) > 5:
+            start_side = math.copysign(1.0, on_target[0][2])
+            overshoots.append(max(-start_side * r[2] for r in on_target))
+    assert len(overshoots) >= 50
+    assert max(overshoots) < 0.3
+
+
+@pytest.mark.parametrize("vehicle", ["car", "suv", "truck"])
+def test_lane_keeping_cross_track_error_is_under_twenty_centimetres_rms_at_100_kmh(vehicle):
+    hd_map = build_highway(HighwayConfig(curve_amplitude=20.0, speed_limit=100 / 3.6))
+    sim = Simulation(hd_map, SimConfig(seed=3, traffic=TrafficConfig(vehicles=1, mix={vehicle: 1.0})))
+    sim.cfg.planner.speed_change_rate = 0.0
+    sim.cfg.planner.lane_change_cooldown = math.inf
+    sim.place_ego(*hd_map.lanes["east_1"].position(10.0), 0.0)
+    agent = sim.ego
+    agent.exiting = False
+    agent.driver = type(agent.driver)(**{**agent.driver.__dict__, "speed_factor": 1.0})
+    offsets, speeds = [], []
+    while sim.time < 30.0:
+        sim.step()
+        if sim.time > 10.0:
+            offsets.append(sim.ego.d)
+            speeds.append(sim.ego.speed)
+    assert np.mean(speeds) * 3.6 == pytest.approx(100.0, abs=4.0)
+    assert sim.ego.lane.id == "east_1"
+    assert math.sqrt(np.mean(np.square(offsets))) < 0.2
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("scene", SCENES)
+def test_following_vehicles_keep_a_time_gap_of_at_least_one_second(scene, seed):
+    e = episode(scene, seed)
+    gaps = []
+    for track in e.tracks.values():
+        # Steady following: the same leader for 3 s or more, at speed.
+        run = []
+        for row in [*track, None]:
+            if row is not None and row[4] == Intent.CAR_FOLLOW and row[3] > 5.0 and (
+                not run or row[6] == run[-1][6]
+            ):
+                run.append(row)
+                continue
+            if len(run) >= 60:
+                gaps += [r[5] / r[3] for r in run[20:]]  # once settled behind the leader
+            run = [row] if row is not None and row[4] == Intent.CAR_FOLLOW else []
+    assert len(gaps) > 1000
+    assert np.percentile(gaps, 1) >= 1.0
+    # A mandatory merge (the entrance ramp, an exit) accepts half a gap, so a follower can
+    # find itself briefly closer than 1 s before it has dropped back.
+    assert min(gaps) >= 0.85
+
+
+def test_all_seven_intents_occur():
+    seen = episode("highway", 0).intents | episode("urban", 0).intents
+    assert seen == {int(intent) for intent in Intent}
+
+
+def test_the_same_seed_gives_the_same_episode():
+    def frames(seed):
+        sim = Simulation(build_highway(HighwayConfig()), SimConfig(seed=seed))
+        out = []
+        sim.run(20.0, on_readout=out.extend)
+        return out
+
+    first, again, other = frames(5), frames(5), frames(6)
+    assert first == again
+    assert first != other
