@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: install
-	MUJOCO_GL=egl $(PY) -m maya_mj.vehicle.demo
+	MUJOCO_GL=egl $(PY) -m maya_mj.demo
 
 test: install
 	$(PY) -m pytest -q
@@ -30,6 +30,7 @@ assets: install
 
 bench: install
 	$(PY) bench/vehicle_physics.py
+	$(PY) bench/traffic.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

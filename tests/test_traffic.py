@@ -75,7 +75,9 @@ def test_lane_change_overshoot_stays_under_thirty_centimetres(scene, seed):
 @pytest.mark.parametrize("vehicle", ["car", "suv", "truck"])
 def test_lane_keeping_cross_track_error_is_under_twenty_centimetres_rms_at_100_kmh(vehicle):
     hd_map = build_highway(HighwayConfig(curve_amplitude=20.0, speed_limit=100 / 3.6))
-    sim = Simulation(hd_map, SimConfig(seed=3, traffic=TrafficConfig(vehicles=1, mix={vehicle: 1.0})))
+    sim = Simulation(
+        hd_map, SimConfig(seed=3, traffic=TrafficConfig(vehicles=1, mix={vehicle: 1.0}))
+    )
     sim.cfg.planner.speed_change_rate = 0.0
     sim.cfg.planner.lane_change_cooldown = math.inf
     sim.place_ego(*hd_map.lanes["east_1"].position(10.0), 0.0)
@@ -102,8 +104,11 @@ def test_following_vehicles_keep_a_time_gap_of_at_least_one_second(scene, seed):
         # Steady following: the same leader for 3 s or more, at speed.
         run = []
         for row in [*track, None]:
-            if row is not None and row[4] == Intent.CAR_FOLLOW and row[3] > 5.0 and (
-                not run or row[6] == run[-1][6]
+            if (
+                row is not None
+                and row[4] == Intent.CAR_FOLLOW
+                and row[3] > 5.0
+                and (not run or row[6] == run[-1][6])
             ):
                 run.append(row)
                 continue

@@ -1,0 +1,84 @@
+"""``make demo``: the whole pipeline as far as it is built, on a small default.
+
+Today: a test drive of each vehicle type (``docs/testdrive.png``), then both scenes with
+traffic: a short skeleton-view video and stills of the highway and the urban grid, and a
+frame of the 3D chase camera. Later stages (datasets, training, the table, export,
+inference) join here.
+"""
+
+from __future__ import annotations
+
+from rich.console import Console
+from rich.table import Table
+
+from maya_mj.paths import DOCS_DIR
+from maya_mj.runner import run
+from maya_mj.vehicle import demo as vehicle_demo
+
+
+def traffic_demo(console: Console) -> None:
+    base = {"seed": 0, "progress": False, "width": 960, "height": 540}
+    runs = [
+        (
+            "highway, skeleton video",
+            {
+                "scene_name": "highway",
+                "duration": 12.0,
+                "skeleton": True,
+                "width": 640,
+                "height": 360,
+                "pixels_per_metre": 5.0,
+                "video": str(DOCS_DIR / "skeleton_highway.mp4"),
+                "frame": str(DOCS_DIR / "skeleton_highway.png"),
+            },
+        ),
+        (
+            "urban, skeleton still",
+            {
+                "scene_name": "urban",
+                "duration": 45.0,
+                "skeleton": True,
+                "pixels_per_metre": 3.0,
+                "frame": str(DOCS_DIR / "skeleton_urban.png"),
+            },
+        ),
+        (
+            "highway, 3D chase camera",
+            {
+                "scene_name": "highway",
+                "duration": 6.0,
+                "frame": str(DOCS_DIR / "chase_highway.png"),
+            },
+        ),
+    ]
+    table = Table(title="Traffic runs (written under docs/)")
+    for column in ("run", "simulated s", "vehicles", "lane changes", "collisions"):
+        table.add_column(column, justify="right", no_wrap=True)
+    for title, options in runs:
+        summary = run({**base, **_scene_defaults(options["scene_name"]), **options})
+        table.add_row(
+            title,
+            f"{summary['simulated_s']:.0f}",
+            str(summary["vehicles"]),
+            str(summary["lane_changes"]),
+            str(summary["collisions"]),
+        )
+    console.print(table)
+
+
+def _scene_defaults(name: str) -> dict:
+    from omegaconf import OmegaConf
+
+    from maya_mj.paths import CONF_DIR
+
+    return dict(OmegaConf.load(CONF_DIR / "scene" / f"{name}.yaml"))
+
+
+def main() -> None:
+    console = Console(width=120)
+    vehicle_demo.main()
+    traffic_demo(console)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,110 @@
+"""Running scenes: the MuJoCo model of a scene, the views, and ``python -m maya_mj``."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from maya_mj.paths import ROOT
+from maya_mj.sim import SimConfig, Simulation, TrafficConfig
+from maya_mj.vehicle.fleet import road_surfaces
+from maya_mj.world.highway import HighwayConfig, build_highway
+from maya_mj.world.traffic_lights import LightState
+from maya_mj.world.urban import UrbanConfig, build_urban
+
+
+def maya(*overrides: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    return subprocess.run(
+        [sys.executable, "-m", "maya_mj", "progress=false", *overrides],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=timeout,
+        env=env,
+    )
+
+
+def test_the_scene_is_one_model_with_the_ground_as_its_only_road_surface():
+    sim = Simulation(build_urban(UrbanConfig()), SimConfig(traffic=TrafficConfig(vehicles=4)))
+    model = sim.scene.model
+    assert model.nbody == 1 + 4
+    road = road_surfaces(model, sim.fleet.data)
+    assert road.is_box.shape == (1,), "pavement and paint are visual, the wheels roll on the ground"
+    assert model.ngeom > 300, "markers, lights and props are in the model"
+    sim.scene.show_lights(0.0)
+    rgba = {tuple(model.geom_rgba[g]) for g in sim.scene.light_geoms.values()}
+    assert len(rgba) == 2, "crossing approaches show different colours"
+
+
+def test_lights_in_the_model_follow_the_map():
+    sim = Simulation(build_urban(UrbanConfig()), SimConfig(traffic=TrafficConfig(vehicles=1)))
+    light_id, geom = next(iter(sim.scene.light_geoms.items()))
+    light = sim.map.traffic_lights[light_id]
+    for t in (1.0, light.phases[0].duration + 1.0, light.cycle - 1.0):
+        sim.scene.show_lights(t)
+        red = sim.scene.model.geom_rgba[geom][0] > 0.9 and sim.scene.model.geom_rgba[geom][1] < 0.2
+        assert red == (light.state_at(t) == LightState.RED)
+
+
+def test_start_position_puts_the_ego_vehicle_on_the_lane_there():
+    sim = Simulation(build_highway(HighwayConfig()), SimConfig(traffic=TrafficConfig(vehicles=5)))
+    x, y = sim.map.lanes["west_1"].position(400.0)
+    sim.place_ego(float(x), float(y), np.pi)
+    assert sim.ego.lane.id == "west_1"
+    sim.run(2.0)
+    assert sim.ego.lane.road == "west" and abs(sim.ego.d) < 0.5
+    with pytest.raises(ValueError, match="start_position"):
+        sim.place_ego(0.0, 300.0, 0.0)
+
+
+def test_cli_runs_a_scene_and_prints_its_summary_as_json():
+    out = maya("scene=urban", "duration=5", "nographics=true", "batchmode=true")
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary["scene"] == "urban" and summary["simulated_s"] == pytest.approx(5.0)
+    assert summary["collisions"] == 0 and summary["vehicles"] > 10
+    assert sum(summary["readouts_by_intent"].values()) > 0
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("scene=mars", "Could not find 'scene/mars'"),
+        ("num_lane_left=-1", "num_lane_left=-1"),
+        ("lane_width=9", "lane_width=9"),
+        ("start_position=[1,2]", "start_position"),
+    ],
+)
+def test_a_bad_override_is_a_clear_one_line_error(override, message):
+    out = maya(override, "duration=1", "nographics=true")
+    assert out.returncode != 0
+    assert message in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_skeleton_mode_writes_a_video(tmp_path):
+    video = tmp_path / "run.mp4"
+    out = maya("duration=3", "skeleton=true", f"video={video}", "width=320", "height=180")
+    assert out.returncode == 0, out.stderr
+    assert video.stat().st_size > 1000
+    assert not list(tmp_path.glob(".*partial*")), "no half-written file is left"
+    capture = cv2.VideoCapture(str(video))
+    frames = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
+    assert frames == pytest.approx(30, abs=1)  # 10 Hz for 3 s
+
+
+def test_the_3d_view_renders_the_road_from_the_chase_camera(tmp_path):
+    frame = tmp_path / "chase.png"
+    out = maya("duration=1", f"frame={frame}", "width=320", "height=180")
+    assert out.returncode == 0, out.stderr
+    image = cv2.imread(str(frame))
+    assert image.shape == (180, 320, 3)
+    # Sky above, asphalt below: the picture is not blank.
+    assert image[:30].mean() > image[-30:].mean() + 40
