@@ -33,6 +33,16 @@ traffic:
   vehicles: null           # fleet size; null: from density
   density: 6.0             # vehicles per km of lane
   mix: {car: 0.7, suv: 0.2, truck: 0.1}
+# The basic planner and its PID controllers.
+planner:
+  max_lateral_speed: 2.2   # m/s during a lane change
+  max_lateral_accel: 1.3   # m/s²
+  accepted_time_gap: 1.2   # s a lane change leaves to each new neighbour
+  exit_share: 0.3          # of highway vehicles that take the exit
+control:
+  steer: {kp: 1.0, ki: 0.05, kd: 1.0}   # on the cross-track error at the preview point
+  speed: {kp: 0.35, ki: 0.08, kd: 0.0}  # on the speed error, to throttle or brake
+  preview_time: 0.5        # s ahead where the cross-track error is measured
 progress: true
 
 hydra:

@@ -16,7 +16,9 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from maya_mj.sim import SimConfig, Simulation, TrafficConfig
+from maya_mj.traffic.control import ControlConfig, PIDGains, default_control
 from maya_mj.traffic.intents import Intent
+from maya_mj.traffic.planner import PlannerConfig
 from maya_mj.vehicle.params import DrivingConditions
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.highway import HighwayConfig, build_highway
@@ -45,15 +47,48 @@ def sim_config(cfg: DictConfig | dict) -> SimConfig:
         traffic = OmegaConf.to_container(traffic)
     return SimConfig(
         seed=int(cfg.get("seed", 0)),
+        planner=_options(PlannerConfig, "planner", _plain(cfg.get("planner"))),
+        control=_control_config(_plain(cfg.get("control"))),
         control_frequency=cfg.get("control_frequency", 5),
         log_frequency=cfg.get("log_frequency", 20),
-        traffic=TrafficConfig(**traffic),
+        traffic=_options(TrafficConfig, "traffic", traffic),
         conditions=DrivingConditions(
             traction=float(cfg.get("traction", 0.5)),
             forward_slip_limit=float(cfg.get("forward_slip_limit", 0.1)),
             sideway_slip_limit=float(cfg.get("sideway_slip_limit", 0.1)),
         ),
     )
+
+
+def _options(config_type, prefix: str, options: dict):
+    """``config_type(**options)``, refusing unknown keys by their full name."""
+    known = {f.name for f in fields(config_type)}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise RunConfigError(
+            f"{', '.join(f'{prefix}.{k}' for k in unknown)}: not an option; have {sorted(known)}"
+        )
+    return config_type(**options)
+
+
+def _plain(node) -> dict:
+    if node is None:
+        return {}
+    return OmegaConf.to_container(node) if isinstance(node, DictConfig) else dict(node)
+
+
+def _control_config(options: dict) -> ControlConfig:
+    """The defaults with the configured gains and limits laid over them."""
+    control = default_control()
+    for loop in ("steer", "speed"):
+        if loop in options:
+            gains = getattr(control, loop)
+            setattr(control, loop, PIDGains(**{**gains.__dict__, **options.pop(loop)}))
+    for key, value in options.items():
+        if not hasattr(control, key):
+            raise RunConfigError(f"control.{key} is not a control option")
+        setattr(control, key, value)
+    return control
 
 
 def make_simulation(cfg: DictConfig | dict) -> Simulation:

@@ -65,7 +65,14 @@ def test_start_position_puts_the_ego_vehicle_on_the_lane_there():
 
 
 def test_cli_runs_a_scene_and_prints_its_summary_as_json():
-    out = maya("scene=urban", "duration=5", "nographics=true", "batchmode=true")
+    out = maya(
+        "scene=urban",
+        "duration=5",
+        "nographics=true",
+        "batchmode=true",
+        "control.steer.kp=0.9",
+        "planner.max_lateral_speed=2.0",
+    )
     assert out.returncode == 0, out.stderr
     summary = json.loads(out.stdout.strip().splitlines()[-1])
     assert summary["scene"] == "urban" and summary["simulated_s"] == pytest.approx(5.0)
@@ -80,6 +87,8 @@ def test_cli_runs_a_scene_and_prints_its_summary_as_json():
         ("num_lane_left=-1", "num_lane_left=-1"),
         ("lane_width=9", "lane_width=9"),
         ("start_position=[1,2]", "start_position"),
+        ("+planner.foo=1", "planner.foo: not an option"),
+        ("+control.gain=2", "control.gain is not a control option"),
     ],
 )
 def test_a_bad_override_is_a_clear_one_line_error(override, message):
