@@ -324,12 +324,20 @@ class Simulation:
                 self.red_light_violations.append((self.time, agent.uid, previous.traffic_light))
         # A lane change is planned on one road: it ends where the lane does.
         self.planner.finish_lane_change(agent, self.time)
+        before = self._road_station(agent)
         agent.lane = lane
         agent.s, agent.d = lane.centre.project_near(agent.x, agent.y, 0.0)
+        if lane.road != previous.road:
+            agent.station_offset += before - self._road_station(agent)
         if lane.kind == LaneKind.DRIVING or lane.kind == LaneKind.EXIT_RAMP:
             self._choose_turn(agent)
             if lane.kind == LaneKind.EXIT_RAMP:
                 agent.exiting = False
+
+    def _road_station(self, agent: Agent) -> float:
+        """The agent's s on its road's reference line, without the continuity offset."""
+        reference = self.map.roads[agent.lane.road].reference
+        return reference.project_near(agent.x, agent.y, agent.lane.road_station + agent.s, 30.0)[0]
 
     def _control(self, agents: list[Agent], dt: float) -> None:
         fleet = self.fleet
@@ -432,11 +440,11 @@ class Simulation:
         tel = self.fleet.telemetry
         data = self.fleet.data
         for agent in self.agents.values():
-            road = self.map.roads[agent.lane.road]
-            s, d = road.reference.project_near(
-                agent.x, agent.y, agent.lane.road_station + agent.s, 30.0
-            )
-            heading = math.remainder(agent.yaw - float(road.reference.heading_at(s)), 2 * math.pi)
+            # The dataset's Frenet coordinates: s along the road's reference line, run on
+            # across junctions; d the lane's offset on the road plus the offset in the lane.
+            s = self._road_station(agent) + agent.station_offset
+            d = agent.lane.road_offset + agent.d
+            heading = math.remainder(agent.yaw - float(agent.lane.heading_at(agent.s)), 2 * math.pi)
             slot, dof = agent.slot, self.fleet.dof_adr[agent.slot]
             xmat = data.xmat[self.fleet.body_id[slot]]
             accel = float(data.qacc[dof] * xmat[0] + data.qacc[dof + 1] * xmat[3])

@@ -93,6 +93,9 @@ class Agent:
     leader_uid: int | None = None
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     spawned_at: float = 0.0
+    # Added to the road station so that the recorded s runs on continuously when the route
+    # passes from one road to the next (junctions, ramps).
+    station_offset: float = 0.0
 
     @property
     def length(self) -> float:

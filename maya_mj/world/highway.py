@@ -134,6 +134,7 @@ def build_highway(cfg: HighwayConfig) -> HDMap:
         ),
         width=w,
         road="ramp_in",
+        road_offset=outer,  # continuous d onto the acceleration lane
         kind=LaneKind.ENTRANCE_RAMP,
         speed_limit=cfg.ramp_speed_limit,
         successors=["east_accel"],
@@ -177,6 +178,7 @@ def build_highway(cfg: HighwayConfig) -> HDMap:
         ),
         width=w,
         road="ramp_out",
+        road_offset=outer,
         kind=LaneKind.EXIT_RAMP,
         speed_limit=cfg.ramp_speed_limit,
         predecessors=["east_decel"],

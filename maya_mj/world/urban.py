@@ -196,9 +196,12 @@ def build_urban(cfg: UrbanConfig) -> HDMap:
             centre=centre,
             width=w,
             road=lane_id,
+            # Its own road, at the offset of the lane it leaves (which equals the offset of
+            # the lane it joins): the recorded d stays continuous through the junction.
+            road_offset=a.road_offset,
             kind=kind,
             turn=turn,
-            speed_limit=cfg.speed_limit if turn == Turn.STRAIGHT else min(cfg.speed_limit, 8.0),
+            speed_limit=_turn_speed(centre, cfg.speed_limit),
             successors=[dst],
             predecessors=[src],
         )
@@ -256,6 +259,17 @@ def build_urban(cfg: UrbanConfig) -> HDMap:
     ]
     hd_map.props = _props(cfg, xs, ys, margin)
     return hd_map
+
+
+TURN_LATERAL_ACCEL = 2.0  # m/s² a comfortable turn at an intersection or a bulb
+
+
+def _turn_speed(centre: Polyline, limit: float) -> float:
+    """The street's limit, or less where the path's tightest curve needs it."""
+    curvature = float(np.max(np.abs(centre.curvature_at(centre.stations))))
+    if curvature < 1e-4:
+        return limit
+    return min(limit, math.sqrt(TURN_LATERAL_ACCEL / curvature))
 
 
 def _key(coordinate: float, fixed: float, horizontal: bool, xs, ys) -> tuple[int, int]:

@@ -1,0 +1,1 @@
+"""Batch data collection: episodes of traffic, windowed into labelled sequences, in shards."""

@@ -1,0 +1,151 @@
+"""One episode: a simulator thread and a recorder thread, joined by a FIFO queue.
+
+As in the paper's pipeline, one thread reads the world, plans and controls; it puts each
+readout on a queue. The other records: it appends the frames to each vehicle's track, and
+when the episode ends it cuts the tracks into windows, drops and samples them, and
+serialises the chosen ones.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from maya_mj.generation.scenes import episode_world
+from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
+from maya_mj.record.sequence_example import encode_sequence_example
+from maya_mj.sim import Simulation
+
+_FIELDS = list(FRAME_FEATURES)
+_POSITION = [_FIELDS.index(k) for k in ("s", "d", "x", "y")]
+_ANGLES = [_FIELDS.index(k) for k in ("heading", "yaw")]
+_INTENT = _FIELDS.index("intent")
+_END = object()
+
+
+@dataclass
+class EpisodeResult:
+    records: list[bytes] = field(default_factory=list)
+    candidates: int = 0
+    dropped: Counter = field(default_factory=Counter)  # intent name -> windows dropped
+    frames: Counter = field(default_factory=Counter)  # intent name -> frames recorded
+    lane_change_durations: list[float] = field(default_factory=list)
+    collisions: int = 0
+
+
+def _row(frame) -> list[float]:
+    return [float(getattr(frame, name)) for name in _FIELDS]
+
+
+def run_episode(
+    *,
+    dataset: str,
+    scene: str,
+    variant: str,
+    seed: int,
+    seq_len: int,
+    seconds: float,
+    warmup: float,
+    stride: int,
+    sample_fraction: float,
+    rarity: float,
+    drop_intents: list[str],
+    density: float,
+    rate_hz: float = 5.0,
+) -> EpisodeResult:
+    world = episode_world(scene, variant, seed, density)
+    world.sim_config.log_frequency = int(round(100 / rate_hz))
+    sim = Simulation(world.hd_map, world.sim_config)
+    frames: queue.Queue = queue.Queue(maxsize=64)
+    failure: list[BaseException] = []
+
+    def simulate() -> None:
+        try:
+            ticks = int(round(seconds / sim.control_dt))
+            for _ in range(ticks):
+                sim.step()
+                if sim.tick % sim.ticks_per_readout == 0:
+                    frames.put((sim.tick // sim.ticks_per_readout, sim.readout()))
+        except BaseException as error:  # handed to the recorder's thread, then raised
+            failure.append(error)
+        finally:
+            frames.put(_END)
+
+    tracks: dict[int, list] = defaultdict(list)  # uid -> [(frame index, row)]
+    kinds: dict[int, str] = {}
+    first_frame = int(round(warmup * rate_hz))
+    simulator = threading.Thread(target=simulate, name=f"simulate-{seed}", daemon=True)
+    simulator.start()
+    while (item := frames.get()) is not _END:
+        index, readout = item
+        if index < first_frame:
+            continue
+        for frame in readout:
+            tracks[frame.uid].append((index, _row(frame), frame.lane_width))
+            kinds[frame.uid] = frame.kind
+    simulator.join()
+    if failure:
+        raise failure[0]
+
+    result = EpisodeResult(
+        lane_change_durations=[c["end"] - c["start"] for c in sim.completed_lane_changes],
+        collisions=len(sim.collisions),
+    )
+    rng = np.random.default_rng([seed, 11])
+    dropped_ids = {INTENT_NAMES.index(name) for name in drop_intents}
+    windows = []  # (uid, start frame, rows, lane width)
+    for uid, track in tracks.items():
+        indices = np.array([t[0] for t in track])
+        rows = np.array([t[1] for t in track], dtype=np.float64)
+        for intent in rows[:, _INTENT].astype(int):
+            result.frames[INTENT_NAMES[intent]] += 1
+        # Windows run over consecutive readouts only.
+        breaks = np.flatnonzero(np.diff(indices) != 1) + 1
+        for run in np.split(np.arange(len(track)), breaks):
+            for start in range(0, len(run) - seq_len + 1, stride):
+                window = rows[run[start] : run[start] + seq_len]
+                result.candidates += 1
+                present = set(window[:, _INTENT].astype(int).tolist())
+                hit = present & dropped_ids
+                if hit:
+                    for intent in hit:
+                        result.dropped[INTENT_NAMES[intent]] += 1
+                    continue
+                windows.append((uid, int(indices[run[start]]), window, track[run[start]][2]))
+    if not windows:
+        return result
+    # Favour rare intents: weight each window by its majority class's frequency^-rarity.
+    majority = np.array(
+        [np.bincount(w[2][:, _INTENT].astype(int), minlength=7).argmax() for w in windows]
+    )
+    frequency = np.bincount(majority, minlength=7).astype(float)
+    weights = frequency[majority] ** -rarity
+    keep = max(1, int(round(sample_fraction * len(windows))))
+    chosen = rng.choice(len(windows), size=keep, replace=False, p=weights / weights.sum())
+    for k in np.sort(chosen):
+        uid, start, window, lane_width = windows[k]
+        values = window.copy()
+        if world.position_noise > 0:
+            values[:, _POSITION] += rng.normal(0.0, world.position_noise, (seq_len, len(_POSITION)))
+            values[:, _ANGLES] += rng.normal(0.0, world.heading_noise, (seq_len, len(_ANGLES)))
+        columns = {
+            name: values[:, j] if kind == "float" else values[:, j].astype(np.int64)
+            for j, (name, kind) in enumerate(FRAME_FEATURES.items())
+        }
+        context = {
+            "dataset": dataset,
+            "scene": scene,
+            "seed": seed,
+            "episode": seed,
+            "vehicle_id": uid,
+            "vehicle_type": kinds[uid],
+            "start_frame": start,
+            "rate_hz": rate_hz,
+            "lane_width": lane_width,
+        }
+        result.records.append(encode_sequence_example(context, columns))
+    return result

@@ -1,0 +1,74 @@
+"""The world of one episode: the preset's scene, or for ``variant=realistic`` a randomised one.
+
+The plain presets keep the paper's defaults (6.5 m highway lanes). The realistic variant
+draws, per episode, what varies on real roads and among drivers: lane widths of
+3.25–3.75 m, curvature, the speed limit of the road class, lane-change durations of 3–8 s,
+each driver's desired speed, headway and aggressiveness, and the noise of a positioning
+system on the recorded features (not on the physics).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from maya_mj.sim import SimConfig, TrafficConfig
+from maya_mj.traffic.drivers import DriverConfig
+from maya_mj.traffic.planner import PlannerConfig
+from maya_mj.world.hd_map import HDMap
+from maya_mj.world.highway import HighwayConfig, build_highway
+from maya_mj.world.urban import UrbanConfig, build_urban
+
+HIGHWAY_LIMITS = (27.8, 30.6, 33.3, 36.1)  # m/s: 100, 110, 120, 130 km/h
+URBAN_LIMITS = (11.1, 13.9, 16.7)  # 40, 50, 60 km/h
+
+
+@dataclass
+class EpisodeWorld:
+    hd_map: HDMap
+    sim_config: SimConfig
+    lane_width: float
+    position_noise: float  # m, standard deviation on s, d, x, y
+    heading_noise: float  # rad, on heading and yaw
+
+
+def episode_world(scene: str, variant: str, seed: int, density: float) -> EpisodeWorld:
+    rng = np.random.default_rng([seed, 7])
+    traffic = TrafficConfig(density=density)
+    if variant == "plain":
+        hd_map = (
+            build_highway(HighwayConfig()) if scene == "highway" else build_urban(UrbanConfig())
+        )
+        width = next(iter(hd_map.lanes.values())).width
+        return EpisodeWorld(hd_map, SimConfig(seed=seed, traffic=traffic), width, 0.0, 0.0)
+    width = float(rng.uniform(3.25, 3.75))
+    if scene == "highway":
+        lanes = 3
+        cfg = HighwayConfig(
+            lane_width=width,
+            road_width=2 * lanes * width + 2 * 1.5 + float(rng.uniform(1.0, 4.0)),
+            speed_limit=float(rng.choice(HIGHWAY_LIMITS)),
+            curve_amplitude=float(rng.uniform(0.0, 40.0)),
+            curve_wavelength=float(rng.uniform(700.0, 1400.0)),
+        )
+        hd_map = build_highway(cfg)
+    else:
+        hd_map = build_urban(
+            UrbanConfig(lane_width=width, speed_limit=float(rng.choice(URBAN_LIMITS)))
+        )
+    sim_config = SimConfig(
+        seed=seed,
+        traffic=traffic,
+        drivers=DriverConfig(
+            speed_factor=(0.8, 1.2), time_headway=(1.0, 2.5), lane_change_duration=(3.0, 8.0)
+        ),
+        planner=PlannerConfig(min_lane_change_time=3.0, max_lane_change_time=8.0),
+    )
+    return EpisodeWorld(
+        hd_map,
+        sim_config,
+        width,
+        position_noise=float(rng.uniform(0.05, 0.3)),
+        heading_noise=float(rng.uniform(0.005, 0.02)),
+    )

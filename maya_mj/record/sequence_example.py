@@ -1,0 +1,243 @@
+"""``tf.train.SequenceExample`` without TensorFlow.
+
+Writing: a direct encoder of the protobuf wire format for the messages of TensorFlow's
+public ``example.proto`` and ``feature.proto`` (Features and FeatureLists are maps, float
+and int64 lists are packed), about ten times faster than building messages.
+
+Reading: the same messages as protobuf classes, built at import from descriptors that
+mirror those ``.proto`` files, so that parsing runs in protobuf's C implementation.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping
+
+import numpy as np
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES
+
+# -- encoding ------------------------------------------------------------------------------
+
+
+def _varint(value: int) -> bytes:
+    value &= (1 << 64) - 1  # int64 two's complement, as protobuf encodes negatives
+    out = bytearray()
+    while value >= 0x80:
+        out.append((value & 0x7F) | 0x80)
+        value >>= 7
+    out.append(value)
+    return bytes(out)
+
+
+def _field(number: int, payload: bytes) -> bytes:
+    """A length-delimited field."""
+    return _varint(number << 3 | 2) + _varint(len(payload)) + payload
+
+
+def _feature(kind: str, values) -> bytes:
+    """A ``Feature``: field 1 BytesList, 2 FloatList, 3 Int64List."""
+    if kind == "float":
+        packed = np.asarray(values, dtype="<f4").tobytes()
+        return _field(2, _field(1, packed) if packed else b"")
+    if kind == "int64":
+        packed = b"".join(_varint(int(v)) for v in values)
+        return _field(3, _field(1, packed) if packed else b"")
+    if kind == "bytes":
+        items = [v.encode() if isinstance(v, str) else bytes(v) for v in values]
+        return _field(1, b"".join(_field(1, item) for item in items))
+    raise ValueError(f"unknown feature kind {kind!r}")
+
+
+def _map_entry(key: str, value: bytes) -> bytes:
+    return _field(1, key.encode()) + _field(2, value)
+
+
+# One frame of a float feature list: FeatureList.feature (1) -> Feature.float_list (2) ->
+# FloatList.value (1, packed), one float.
+_FLOAT_FRAME = bytes([0x0A, 0x08, 0x12, 0x06, 0x0A, 0x04])
+
+
+@functools.lru_cache(maxsize=4096)
+def _int64_frame(value: int) -> bytes:
+    """One frame of an int64 feature list (the values repeat: flags, lanes, intents)."""
+    return _field(1, _feature("int64", [value]))
+
+
+def _float_frames(values: np.ndarray) -> bytes:
+    frames = np.empty((len(values), 10), dtype=np.uint8)
+    frames[:, :6] = np.frombuffer(_FLOAT_FRAME, dtype=np.uint8)
+    frames[:, 6:] = np.asarray(values, dtype="<f4").reshape(-1, 1).view(np.uint8)
+    return frames.tobytes()
+
+
+def encode_sequence_example(
+    context: Mapping[str, object], frames: Mapping[str, np.ndarray]
+) -> bytes:
+    """Serialise one window: ``context`` values by :data:`CONTEXT_FEATURES`, ``frames``
+    arrays (one value per frame) by :data:`FRAME_FEATURES`."""
+    context_entries = []
+    for name, kind in CONTEXT_FEATURES.items():
+        if name not in context:
+            raise KeyError(f"context feature {name!r} is missing")
+        context_entries.append(_map_entry(name, _feature(kind, [context[name]])))
+    lists = []
+    length = None
+    for name, kind in FRAME_FEATURES.items():
+        if name not in frames:
+            raise KeyError(f"frame feature {name!r} is missing")
+        values = np.asarray(frames[name])
+        if length is None:
+            length = len(values)
+        elif len(values) != length:
+            raise ValueError(f"frame feature {name!r} has {len(values)} frames, not {length}")
+        if kind == "float":
+            body = _float_frames(values)
+        else:
+            body = b"".join([_int64_frame(v) for v in values.tolist()])
+        lists.append(_map_entry(name, body))
+    context_message = b"".join(_field(1, entry) for entry in context_entries)
+    lists_message = b"".join(_field(1, entry) for entry in lists)
+    return _field(1, context_message) + _field(2, lists_message)
+
+
+# -- decoding ------------------------------------------------------------------------------
+
+
+def _build_classes() -> dict[str, type]:
+    """Message classes equivalent to tensorflow/core/example/{feature,example}.proto."""
+    F = descriptor_pb2.FieldDescriptorProto
+    file = descriptor_pb2.FileDescriptorProto(
+        name="maya_mj/record/tf_example.proto", package="tensorflow", syntax="proto3"
+    )
+
+    def message(name, fields, nested=(), oneofs=()):
+        m = file.message_type.add(name=name)
+        for oneof in oneofs:
+            m.oneof_decl.add(name=oneof)
+        for number, (field_name, kind, label, type_name, oneof, packed) in enumerate(fields, 1):
+            f = m.field.add(name=field_name, number=number, type=kind, label=label)
+            if type_name:
+                f.type_name = type_name
+            if oneof is not None:
+                f.oneof_index = oneof
+            if packed:
+                f.options.packed = True
+        for entry in nested:
+            m.nested_type.append(entry)
+        return m
+
+    def map_entry(name, value_type):
+        entry = descriptor_pb2.DescriptorProto(name=name)
+        entry.field.add(name="key", number=1, type=F.TYPE_STRING, label=F.LABEL_OPTIONAL)
+        entry.field.add(
+            name="value",
+            number=2,
+            type=F.TYPE_MESSAGE,
+            label=F.LABEL_OPTIONAL,
+            type_name=value_type,
+        )
+        entry.options.map_entry = True
+        return entry
+
+    rep, opt = F.LABEL_REPEATED, F.LABEL_OPTIONAL
+    message("BytesList", [("value", F.TYPE_BYTES, rep, None, None, False)])
+    message("FloatList", [("value", F.TYPE_FLOAT, rep, None, None, True)])
+    message("Int64List", [("value", F.TYPE_INT64, rep, None, None, True)])
+    message(
+        "Feature",
+        [
+            ("bytes_list", F.TYPE_MESSAGE, opt, ".tensorflow.BytesList", 0, False),
+            ("float_list", F.TYPE_MESSAGE, opt, ".tensorflow.FloatList", 0, False),
+            ("int64_list", F.TYPE_MESSAGE, opt, ".tensorflow.Int64List", 0, False),
+        ],
+        oneofs=["kind"],
+    )
+    message(
+        "Features",
+        [("feature", F.TYPE_MESSAGE, rep, ".tensorflow.Features.FeatureEntry", None, False)],
+        nested=[map_entry("FeatureEntry", ".tensorflow.Feature")],
+    )
+    message("FeatureList", [("feature", F.TYPE_MESSAGE, rep, ".tensorflow.Feature", None, False)])
+    message(
+        "FeatureLists",
+        [
+            (
+                "feature_list",
+                F.TYPE_MESSAGE,
+                rep,
+                ".tensorflow.FeatureLists.FeatureListEntry",
+                None,
+                False,
+            )
+        ],
+        nested=[map_entry("FeatureListEntry", ".tensorflow.FeatureList")],
+    )
+    message(
+        "SequenceExample",
+        [
+            ("context", F.TYPE_MESSAGE, opt, ".tensorflow.Features", None, False),
+            ("feature_lists", F.TYPE_MESSAGE, opt, ".tensorflow.FeatureLists", None, False),
+        ],
+    )
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(file)
+    return {
+        name: message_factory.GetMessageClass(pool.FindMessageTypeByName(f"tensorflow.{name}"))
+        for name in ("SequenceExample", "Feature")
+    }
+
+
+_CLASSES = _build_classes()
+SequenceExample = _CLASSES["SequenceExample"]
+
+
+class SchemaError(ValueError):
+    """A record parses but does not follow the dataset schema; the message says how."""
+
+
+def _values(feature, kind: str) -> list:
+    if kind == "float":
+        return list(feature.float_list.value)
+    if kind == "int64":
+        return list(feature.int64_list.value)
+    return [v.decode() for v in feature.bytes_list.value]
+
+
+def decode_sequence_example(data: bytes) -> tuple[dict[str, object], dict[str, np.ndarray]]:
+    """``(context, frames)`` of one serialised window, checked against the schema."""
+    message = SequenceExample()
+    try:
+        message.ParseFromString(data)
+    except Exception as error:  # protobuf's DecodeError and friends
+        raise SchemaError(f"not a SequenceExample: {error}") from error
+    context = {}
+    features = message.context.feature
+    for name, kind in CONTEXT_FEATURES.items():
+        if name not in features:
+            raise SchemaError(f"context feature {name!r} is missing")
+        values = _values(features[name], kind)
+        if len(values) != 1:
+            raise SchemaError(f"context feature {name!r} holds {len(values)} {kind} values, not 1")
+        context[name] = values[0]
+    frames = {}
+    lists = message.feature_lists.feature_list
+    length = None
+    for name, kind in FRAME_FEATURES.items():
+        if name not in lists:
+            raise SchemaError(f"frame feature {name!r} is missing")
+        values = []
+        for feature in lists[name].feature:
+            value = _values(feature, kind)
+            if len(value) != 1:
+                raise SchemaError(
+                    f"frame feature {name!r} has a frame with {len(value)} {kind} values"
+                )
+            values.append(value[0])
+        if length is None:
+            length = len(values)
+        elif len(values) != length:
+            raise SchemaError(f"frame feature {name!r} has {len(values)} frames, not {length}")
+        frames[name] = np.asarray(values, dtype=np.float32 if kind == "float" else np.int64)
+    return context, frames
