@@ -30,6 +30,7 @@ _END = object()
 @dataclass
 class EpisodeResult:
     records: list[bytes] = field(default_factory=list)
+    labels: list[np.ndarray] = field(default_factory=list)  # each record's intents
     candidates: int = 0
     dropped: Counter = field(default_factory=Counter)  # intent name -> windows dropped
     frames: Counter = field(default_factory=Counter)  # intent name -> frames recorded
@@ -148,4 +149,5 @@ def run_episode(
             "lane_width": lane_width,
         }
         result.records.append(encode_sequence_example(context, columns))
+        result.labels.append(columns["intent"])
     return result

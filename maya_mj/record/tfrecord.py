@@ -120,6 +120,7 @@ class RecordWriter:
         self._file.flush()
         os.fsync(self._file.fileno())
         self._file.close()
+        os.chmod(self._temp, 0o644)  # mkstemp makes it private; a dataset is for reading
         os.replace(self._temp, self.path)
         return self.path
 

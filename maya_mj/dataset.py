@@ -1,0 +1,169 @@
+"""Dataset tools: ``python -m maya_mj.dataset verify DIR [--repair]`` and ``... stats DIR``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from maya_mj.record.dataset import read_split, verify
+from maya_mj.record.manifest import ManifestError, read_manifest
+from maya_mj.record.schema import INTENT_NAMES
+from maya_mj.record.sequence_example import SchemaError
+from maya_mj.record.tfrecord import CorruptRecordError
+
+
+def split_statistics(folder: Path, split: str) -> dict:
+    """Class histograms (frames, and sequences by majority vote) and transitions."""
+    intents = read_split(folder, split).frames["intent"].astype(int)
+    frames = Counter(INTENT_NAMES[i] for i in intents.ravel())
+    votes = (
+        np.array([np.bincount(row, minlength=7).argmax() for row in intents])
+        if len(intents)
+        else []
+    )
+    sequences = Counter(INTENT_NAMES[i] for i in votes)
+    transitions = Counter()
+    for row in intents:
+        for a, b in zip(row[:-1], row[1:], strict=True):
+            if a != b:
+                transitions[f"{INTENT_NAMES[a]} > {INTENT_NAMES[b]}"] += 1
+    return {
+        "sequences": len(intents),
+        "frames_by_intent": frames,
+        "sequences_by_intent": sequences,
+        "transitions": transitions,
+    }
+
+
+def stats(folder: Path, plot: Path | None) -> dict:
+    from rich.console import Console
+    from rich.table import Table
+
+    manifest = read_manifest(folder)
+    console = Console(width=110)
+    result = {}
+    for split, info in manifest["splits"].items():
+        s = split_statistics(folder, split)
+        result[split] = s
+        table = Table(
+            title=f"{manifest['dataset']} {split}: {s['sequences']:,} sequences"
+            f" of {manifest['seq_len']} frames"
+        )
+        for column in ("intent", "frames", "share", "sequences (majority)", "share "):
+            table.add_column(column, justify="right")
+        total_f = max(sum(s["frames_by_intent"].values()), 1)
+        total_s = max(sum(s["sequences_by_intent"].values()), 1)
+        for name in INTENT_NAMES:
+            f, q = s["frames_by_intent"][name], s["sequences_by_intent"][name]
+            table.add_row(name, f"{f:,}", f"{f / total_f:.1%}", f"{q:,}", f"{q / total_s:.1%}")
+        console.print(table)
+        top = ", ".join(f"{k}: {v:,}" for k, v in s["transitions"].most_common(8))
+        console.print(f"transitions ({sum(s['transitions'].values()):,}): {top}")
+        durations = info["lane_change_durations"]
+        if durations.get("count"):
+            console.print(
+                f"lane changes in the episodes: {durations['count']:,}, median "
+                f"{durations['median']:.2f} s "
+                f"(p10 {durations['p10']:.2f}, p90 {durations['p90']:.2f})"
+            )
+        dropped = info["dropped_windows"]
+        console.print(
+            f"dropped windows: {sum(dropped.values()):,} of {info['candidate_windows']:,} "
+            f"candidates ({', '.join(f'{k}: {v:,}' for k, v in dropped.items()) or 'none'})"
+        )
+    if plot is not None:
+        _plot(manifest, result, folder, plot)
+        console.print(f"plot written to {plot}")
+    return result
+
+
+def _plot(manifest: dict, result: dict, folder: Path, path: Path) -> None:
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    x = np.arange(len(INTENT_NAMES))
+    for k, (split, s) in enumerate(result.items()):
+        total = max(sum(s["sequences_by_intent"].values()), 1)
+        axes[0].bar(
+            x + 0.4 * k - 0.2,
+            [s["sequences_by_intent"][n] / total for n in INTENT_NAMES],
+            0.4,
+            label=split,
+        )
+        total = max(sum(s["frames_by_intent"].values()), 1)
+        axes[1].bar(
+            x + 0.4 * k - 0.2,
+            [s["frames_by_intent"][n] / total for n in INTENT_NAMES],
+            0.4,
+            label=split,
+        )
+    for ax, title in zip(
+        axes[:2], ("sequences by majority intent", "frames by intent"), strict=True
+    ):
+        ax.set_xticks(x, INTENT_NAMES, rotation=35, ha="right")
+        ax.set_title(title)
+        ax.set_ylabel("share")
+        ax.legend()
+    durations = []
+    for shard in manifest["shards"]:
+        side = (folder / shard["file"]).with_suffix(".json")
+        if side.exists():
+            durations += json.loads(side.read_text()).get("lane_change_durations", [])
+    axes[2].hist(durations, bins=30, color="tab:green")
+    axes[2].set_title("lane-change durations in the episodes")
+    axes[2].set_xlabel("s")
+    fig.suptitle(f"dataset {manifest['dataset']} ({manifest['scene']}, {manifest['variant']})")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    fig.savefig(partial, dpi=110)
+    plt.close(fig)
+    partial.replace(path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m maya_mj.dataset", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True)
+    check = commands.add_parser("verify", help="check CRCs, schema and the manifest's checksums")
+    check.add_argument("folder", type=Path)
+    check.add_argument("--repair", action="store_true", help="rewrite shards without bad records")
+    show = commands.add_parser("stats", help="class histograms, transitions, durations, drops")
+    show.add_argument("folder", type=Path)
+    show.add_argument(
+        "--plot", type=Path, default=None, help="where to write the plot (default DIR/stats.png)"
+    )
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "verify":
+            report = verify(args.folder, repair=args.repair)
+            for problem in report.problems:
+                print(problem, file=sys.stderr)
+            if report.repaired:
+                print(
+                    f"repaired {len(report.repaired)} shard(s): skipped {report.skipped} bad "
+                    f"record(s), kept {report.records:,}"
+                )
+            status = "ok" if report.ok else "FAILED"
+            print(
+                f"{status}: {report.files} shard(s), {report.records:,} good record(s), "
+                f"{len(report.problems)} problem(s)"
+            )
+            return 0 if report.ok else 1
+        stats(args.folder, args.plot or args.folder / "stats.png")
+        return 0
+    except (ManifestError, CorruptRecordError, SchemaError, KeyError, OSError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,154 @@
+"""``python -m maya_mj.generate dataset=A out=data/A [scale=0.01] [variant=realistic]``.
+
+Writes ``out/{train,test}/shard-*.tfrecord`` with a sidecar each, then ``manifest.json``.
+A rerun resumes: shards that are complete and verified are skipped. Ctrl-C stops cleanly
+(no partial shard is left) and the same command picks up where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from maya_mj.generation.config import GenerationConfig
+from maya_mj.paths import CONF_DIR
+
+
+def config_from(cfg: DictConfig | dict) -> GenerationConfig:
+    dataset = cfg["dataset"]
+    traffic = cfg.get("traffic") or {}
+    generation = GenerationConfig(
+        name=str(dataset["name"]),
+        scene=str(dataset["scene"]),
+        seq_len=int(dataset["seq_len"]),
+        train_sequences=int(dataset["train_sequences"]),
+        test_sequences=int(dataset["test_sequences"]),
+        out=str(cfg["out"]),
+        scale=float(cfg.get("scale", 1.0)),
+        variant=str(cfg.get("variant", "plain")),
+        seed=int(cfg.get("seed", 0)),
+        executor=str(cfg.get("executor", "local")),
+        workers=cfg.get("workers"),
+        ray_address=cfg.get("ray_address"),
+        shard_sequences=int(cfg.get("shard_sequences", 4000)),
+        episode_seconds=float(cfg.get("episode_seconds", 120.0)),
+        warmup_seconds=float(cfg.get("warmup_seconds", 5.0)),
+        window_stride=int(cfg.get("window_stride", 2)),
+        sample_fraction=float(cfg.get("sample_fraction", 0.35)),
+        rarity=float(cfg.get("rarity", 0.5)),
+        drop_intents=list(cfg.get("drop_intents", ["car_follow"])),
+        density=float(traffic.get("density", 6.0)),
+    )
+    generation.check()
+    return generation
+
+
+def generate(generation: GenerationConfig, progress: bool = True) -> dict:
+    """Write the dataset; returns its manifest."""
+    from maya_mj.generation.executors import run_local, run_ray
+    from maya_mj.generation.shards import completed
+    from maya_mj.record.manifest import build_manifest, write_manifest
+
+    out = Path(generation.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob("*/.shard-*.tmp"):
+        stale.unlink()  # left by a run that was killed outright
+    cfg = {**asdict(generation), "fingerprint": generation.fingerprint()}
+    plan = generation.shards()
+    done = [meta for shard in plan if (meta := completed(out, shard, cfg["fingerprint"]))]
+    finished = {(m["split"], m["index"]) for m in done}
+    todo = [s for s in plan if (s["split"], s["index"]) not in finished]
+    total = sum(s["sequences"] for s in plan)
+    bar = _Progress(total, sum(m["sequences"] for m in done)) if progress else None
+    start = time.perf_counter()
+    try:
+        if todo:
+            if generation.executor == "ray":
+                results = run_ray(
+                    cfg, todo, generation.ray_address, bar.advance if bar else _ignore
+                )
+            else:
+                results = run_local(cfg, todo, generation.workers, bar.advance if bar else _ignore)
+            for meta in results:
+                done.append(meta)
+    finally:
+        if bar is not None:
+            bar.close()
+    manifest = build_manifest(cfg, done)
+    manifest["generation"] = {
+        "shards_reused": len(plan) - len(todo),
+        "shards_written": len(todo),
+        "wall_seconds": round(time.perf_counter() - start, 1),
+    }
+    write_manifest(out, manifest)
+    return manifest
+
+
+def _ignore(_: int) -> None:
+    pass
+
+
+class _Progress:
+    """Sequences written, sequences per second and the time left."""
+
+    def __init__(self, total: int, already: int) -> None:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(
+            TextColumn("generating"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]} seq/s"),
+            TimeRemainingColumn(),
+            transient=True,
+        )
+        self.task = self.bar.add_task("sequences", total=total, completed=already, rate="-")
+        self.start, self.already, self.done = time.perf_counter(), already, already
+        self.bar.start()
+
+    def advance(self, sequences: int) -> None:
+        self.done += sequences
+        elapsed = max(time.perf_counter() - self.start, 1e-9)
+        rate = f"{(self.done - self.already) / elapsed:,.0f}"
+        self.bar.update(self.task, completed=self.done, rate=rate)
+
+    def close(self) -> None:
+        self.bar.stop()
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="generate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        generation = config_from(OmegaConf.to_container(cfg, resolve=True))
+        manifest = generate(generation, progress=bool(cfg.get("progress", True)))
+    except KeyboardInterrupt:
+        print(
+            f"stopped: complete shards are kept in {cfg['out']}; run the same command to resume",
+            file=sys.stderr,
+        )
+        sys.exit(130)
+    except (ValueError, RuntimeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
+    summary = {
+        "out": generation.out,
+        "splits": {k: v["sequences"] for k, v in manifest["splits"].items()},
+        **manifest["generation"],
+    }
+    print(json.dumps(summary, sort_keys=True))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""Where shards run: a local process pool over all cores (the default), or a Ray cluster.
+
+Each worker process runs one shard at a time, and each shard runs its episodes with two
+threads (:mod:`maya_mj.generation.episode`). Workers ignore Ctrl-C and leave on SIGTERM
+through Python's exit path, so that an interrupted shard deletes its temporary file.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sys
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+from maya_mj.generation.shards import generate_shard
+
+
+def _worker_init() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+
+def run_local(
+    cfg: dict, shards: list[dict], workers: int | None, on_sequences: Callable[[int], None]
+) -> Iterator[dict]:
+    """Yield each shard's sidecar as it completes."""
+    context = multiprocessing.get_context("spawn")
+    workers = workers or os.cpu_count() or 1
+    with context.Manager() as manager:
+        progress = manager.Queue()
+        pool = ProcessPoolExecutor(
+            max_workers=min(workers, len(shards)), mp_context=context, initializer=_worker_init
+        )
+        try:
+            pending = {pool.submit(generate_shard, cfg, shard, progress) for shard in shards}
+            while pending:
+                done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                while not progress.empty():
+                    on_sequences(progress.get())
+                for future in done:
+                    yield future.result()
+            while not progress.empty():
+                on_sequences(progress.get())
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.join(timeout=10)
+            raise
+        pool.shutdown(wait=True)
+
+
+def run_ray(
+    cfg: dict, shards: list[dict], address: str | None, on_sequences: Callable[[int], None]
+) -> Iterator[dict]:
+    """The same shards as Ray tasks, one CPU each; ``address=None`` starts a local Ray."""
+    try:
+        import ray
+    except ImportError as error:
+        raise RuntimeError("executor=ray needs Ray: pip install 'maya-seer[ray]'") from error
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(generate_shard)
+        pending = [remote.remote(cfg, shard) for shard in shards]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            meta = ray.get(done[0])
+            on_sequences(meta["sequences"])
+            yield meta
+    except BaseException:
+        for ref in locals().get("pending", []):
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started:
+            ray.shutdown()

@@ -1,0 +1,116 @@
+"""``manifest.json``: what a dataset folder holds, how it was made, and every shard's checksum."""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import tempfile
+from collections import Counter
+from pathlib import Path
+
+from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES, INTENT_NAMES, SCHEMA_VERSION
+
+MANIFEST = "manifest.json"
+
+
+class ManifestError(ValueError):
+    """The manifest is missing, malformed or disagrees with the files."""
+
+
+def build_manifest(config: dict, shards: list[dict]) -> dict:
+    """Aggregate the shards' sidecars into the dataset's manifest."""
+    splits = {}
+    for split in sorted({s["split"] for s in shards}):
+        mine = sorted((s for s in shards if s["split"] == split), key=lambda s: s["index"])
+        totals = {
+            key: Counter()
+            for key in (
+                "sequences_by_intent",
+                "frames_by_intent_in_sequences",
+                "transitions",
+                "dropped_windows",
+                "frames_by_intent_recorded",
+            )
+        }
+        durations = []
+        for s in mine:
+            for key, counter in totals.items():
+                counter.update(s.get(key, {}))
+            durations += s.get("lane_change_durations", [])
+        splits[split] = {
+            "sequences": sum(s["sequences"] for s in mine),
+            "shards": len(mine),
+            "episodes": sum(s["episodes"] for s in mine),
+            "seeds": [s["seeds"] for s in mine],
+            "candidate_windows": sum(s["candidate_windows"] for s in mine),
+            "collisions": sum(s.get("collisions", 0) for s in mine),
+            "lane_change_durations": _summary(durations),
+            **{key: dict(sorted(counter.items())) for key, counter in totals.items()},
+        }
+    return {
+        "schema": "maya_mj.dataset",
+        "schema_version": SCHEMA_VERSION,
+        "dataset": config["name"],
+        "scene": config["scene"],
+        "variant": config["variant"],
+        "seq_len": config["seq_len"],
+        "rate_hz": config["rate_hz"],
+        "sampling": {
+            "window_stride": config["window_stride"],
+            "sample_fraction": config["sample_fraction"],
+            "rarity": config["rarity"],
+            "weighting": "per episode, each window by its majority intent's frequency^-rarity",
+        },
+        "drop_intents": config["drop_intents"],
+        "intents": list(INTENT_NAMES),
+        "context_features": CONTEXT_FEATURES,
+        "frame_features": FRAME_FEATURES,
+        "config": config,
+        "splits": splits,
+        "shards": [
+            {k: s[k] for k in ("file", "split", "index", "sequences", "sha256", "bytes", "seeds")}
+            for s in sorted(shards, key=lambda s: (s["split"], s["index"]))
+        ],
+    }
+
+
+def _summary(durations: list[float]) -> dict:
+    if not durations:
+        return {"count": 0}
+    ordered = sorted(durations)
+    return {
+        "count": len(ordered),
+        "mean": round(statistics.fmean(ordered), 3),
+        "median": round(statistics.median(ordered), 3),
+        "p10": ordered[len(ordered) // 10],
+        "p90": ordered[(9 * len(ordered)) // 10],
+    }
+
+
+def write_manifest(folder: str | os.PathLike, manifest: dict) -> Path:
+    path = Path(folder) / MANIFEST
+    handle, name = tempfile.mkstemp(dir=path.parent, prefix=".manifest.", suffix=".tmp")
+    with os.fdopen(handle, "w") as f:
+        json.dump(manifest, f, indent=1)
+    os.chmod(name, 0o644)
+    os.replace(name, path)
+    return path
+
+
+def read_manifest(folder: str | os.PathLike) -> dict:
+    path = Path(folder) / MANIFEST
+    if not path.exists():
+        raise ManifestError(f"{folder}: no {MANIFEST}; not a dataset folder (or not finished)")
+    try:
+        manifest = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ManifestError(f"{path}: not JSON: {error}") from error
+    if manifest.get("schema") != "maya_mj.dataset":
+        raise ManifestError(f"{path}: not a maya_mj dataset manifest")
+    if manifest.get("schema_version") != SCHEMA_VERSION:
+        raise ManifestError(
+            f"{path}: schema_version={manifest.get('schema_version')!r}, this reader knows "
+            f"{SCHEMA_VERSION}"
+        )
+    return manifest
