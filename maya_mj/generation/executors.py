@@ -13,8 +13,13 @@ import signal
 import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from multiprocessing.managers import SyncManager
 
 from maya_mj.generation.shards import generate_shard
+
+
+def _ignore_interrupts() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _worker_init() -> None:
@@ -29,7 +34,10 @@ def run_local(
     """Yield each shard's sidecar as it completes."""
     context = multiprocessing.get_context("spawn")
     workers = workers or os.cpu_count() or 1
-    with context.Manager() as manager:
+    # The manager carries the workers' progress; it, too, must outlive a Ctrl-C.
+    manager = SyncManager(ctx=context)
+    manager.start(_ignore_interrupts)
+    with manager:
         progress = manager.Queue()
         pool = ProcessPoolExecutor(
             max_workers=min(workers, len(shards)), mp_context=context, initializer=_worker_init
@@ -45,11 +53,14 @@ def run_local(
             while not progress.empty():
                 on_sequences(progress.get())
         except BaseException:
+            # Stop the running shards too: SIGTERM makes each worker exit through Python,
+            # so that its shard's temporary file is deleted.
+            processes = list((pool._processes or {}).values())
             pool.shutdown(wait=False, cancel_futures=True)
-            for process in list(getattr(pool, "_processes", {}).values()):
+            for process in processes:
                 process.terminate()
-            for process in list(getattr(pool, "_processes", {}).values()):
-                process.join(timeout=10)
+            for process in processes:
+                process.join(timeout=30)
             raise
         pool.shutdown(wait=True)
 

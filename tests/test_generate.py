@@ -1,0 +1,222 @@
+"""Dataset generation: presets, shards, resume, cleaning, sampling, the realistic variant,
+and the dataset tools."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from maya_mj.dataset import main as dataset_main
+from maya_mj.generate import config_from, generate
+from maya_mj.paths import ROOT
+from maya_mj.record.dataset import read_split, verify
+from maya_mj.record.manifest import read_manifest
+from maya_mj.record.schema import INTENT_NAMES
+
+TINY = {"scale": 0.002, "shard_sequences": 300, "episode_seconds": 40.0, "progress": False}
+
+
+def config(tmp_path, dataset="A", **overrides):
+    presets = {
+        "A": ("highway", 12, 258_000, 33_000),
+        "B": ("highway", 6, 500_000, 72_000),
+        "C": ("urban", 12, 206_000, 83_000),
+        "D": ("urban", 6, 215_000, 100_000),
+    }
+    scene, seq_len, train, test = presets[dataset]
+    cfg = {
+        "dataset": {
+            "name": dataset,
+            "scene": scene,
+            "seq_len": seq_len,
+            "train_sequences": train,
+            "test_sequences": test,
+        },
+        "out": str(tmp_path / dataset),
+        "workers": 2,
+        **{k: v for k, v in TINY.items() if k != "progress"},
+        **overrides,
+    }
+    return config_from(cfg)
+
+
+@pytest.fixture(scope="module")
+def dataset_a(tmp_path_factory):
+    cfg = config(tmp_path_factory.mktemp("gen"))
+    return cfg, generate(cfg, progress=False)
+
+
+def test_a_preset_at_small_scale_has_its_sizes_shards_and_manifest(dataset_a):
+    cfg, manifest = dataset_a
+    assert manifest["splits"]["train"]["sequences"] == round(258_000 * 0.002)
+    assert manifest["splits"]["test"]["sequences"] == round(33_000 * 0.002)
+    assert manifest["splits"]["train"]["shards"] == 2  # 516 in shards of 300
+    assert manifest["seq_len"] == 12 and manifest["rate_hz"] == 5.0
+    assert manifest["sampling"]["rarity"] == 0.5
+    for shard in manifest["shards"]:
+        assert len(shard["sha256"]) == 64
+    assert verify(cfg.out).ok
+
+
+def test_train_and_test_come_from_disjoint_seeds(dataset_a):
+    cfg, _ = dataset_a
+    train = set(read_split(cfg.out, "train").context["seed"].tolist())
+    test = set(read_split(cfg.out, "test").context["seed"].tolist())
+    assert train and test and not train & test
+
+
+def test_sequences_follow_the_schema_and_car_follow_is_dropped(dataset_a):
+    cfg, manifest = dataset_a
+    train = read_split(cfg.out, "train")
+    assert train.frames["s"].shape == (516, 12)
+    assert set(train.context["vehicle_type"].tolist()) <= {"car", "suv", "truck"}
+    intents = train.frames["intent"]
+    assert INTENT_NAMES.index("car_follow") not in intents
+    dropped = manifest["splits"]["train"]["dropped_windows"]
+    assert dropped["car_follow"] > 0, "every drop is counted"
+    # Lane changes are well represented and some windows hold a transition.
+    lane_change = np.isin(intents, [1, 2]).any(axis=1).mean()
+    assert lane_change > 0.15
+    assert (intents[:, 0] != intents[:, -1]).mean() > 0.05
+    # Frames are consecutive readouts at 5 Hz: speed times 0.2 s is the step in s.
+    step = np.diff(train.frames["s"], axis=1)
+    assert np.median(np.abs(step - 0.2 * train.frames["speed"][:, 1:])) < 0.3
+
+
+def test_rarer_intents_are_favoured_when_asked(tmp_path):
+    balanced = generate(config(tmp_path, rarity=1.0, out=str(tmp_path / "r1")), progress=False)
+    plain = generate(config(tmp_path, rarity=0.0, out=str(tmp_path / "r0")), progress=False)
+
+    def share(manifest, name):
+        counts = manifest["splits"]["train"]["sequences_by_intent"]
+        return counts.get(name, 0) / sum(counts.values())
+
+    assert share(balanced, "lane_keep") < share(plain, "lane_keep")
+    assert balanced["sampling"]["rarity"] == 1.0
+
+
+def test_generation_is_reproducible_and_resumes(tmp_path, dataset_a):
+    cfg, manifest = dataset_a
+    again = generate(config(tmp_path), progress=False)
+    assert [s["sha256"] for s in again["shards"]] == [s["sha256"] for s in manifest["shards"]]
+    # A rerun reuses complete shards and rewrites one that was damaged.
+    damaged = tmp_path / "A" / again["shards"][0]["file"]
+    damaged.write_bytes(damaged.read_bytes()[:-10])
+    resumed = generate(config(tmp_path), progress=False)
+    assert resumed["generation"]["shards_written"] == 1
+    assert resumed["generation"]["shards_reused"] == len(resumed["shards"]) - 1
+    assert resumed["shards"][0]["sha256"] == manifest["shards"][0]["sha256"]
+
+
+def test_the_realistic_variant_randomises_lanes_and_adds_noise(tmp_path):
+    cfg = config(tmp_path, variant="realistic")
+    manifest = generate(cfg, progress=False)
+    train = read_split(cfg.out, "train")
+    widths = np.unique(train.context["lane_width"])
+    assert widths.min() >= 3.25 and widths.max() <= 3.75 and len(widths) > 1
+    assert manifest["variant"] == "realistic"
+    # Position noise: s no longer advances smoothly frame to frame.
+    jerk = np.diff(train.frames["d"], n=2, axis=1)
+    assert np.std(jerk) > 0.05
+
+
+@pytest.mark.parametrize("dataset", ["B", "C", "D"])
+def test_every_preset_generates(tmp_path, dataset):
+    cfg = config(tmp_path, dataset, scale=0.0005)
+    manifest = generate(cfg, progress=False)
+    assert manifest["scene"] == ("highway" if dataset == "B" else "urban")
+    assert read_split(cfg.out, "test").frames["intent"].shape[1] == cfg.seq_len
+
+
+def test_verify_names_a_corrupt_record_and_repair_keeps_the_rest(tmp_path, capsys):
+    cfg = config(tmp_path, scale=0.001)
+    manifest = generate(cfg, progress=False)
+    shard = tmp_path / "A" / manifest["shards"][0]["file"]
+    data = bytearray(shard.read_bytes())
+    data[len(data) // 2] ^= 0x55
+    shard.write_bytes(bytes(data))
+    assert dataset_main(["verify", cfg.out]) == 1
+    err = capsys.readouterr().err
+    assert str(shard) in err and "byte offset" in err
+    total = manifest["splits"]["train"]["sequences"] + manifest["splits"]["test"]["sequences"]
+    assert dataset_main(["verify", cfg.out, "--repair"]) == 0
+    out = capsys.readouterr().out
+    assert "skipped 1 bad record" in out
+    assert dataset_main(["verify", cfg.out]) == 0
+    after = read_manifest(cfg.out)
+    assert after["splits"]["train"]["sequences"] + after["splits"]["test"]["sequences"] == total - 1
+
+
+def test_stats_prints_the_histograms_and_writes_a_plot(dataset_a, tmp_path, capsys):
+    cfg, _ = dataset_a
+    plot = tmp_path / "stats.png"
+    assert dataset_main(["stats", cfg.out, "--plot", str(plot)]) == 0
+    out = capsys.readouterr().out
+    assert "lane_keep" in out and "transitions" in out and "dropped windows" in out
+    assert "lane changes in the episodes" in out
+    assert plot.stat().st_size > 10_000
+
+
+def test_a_folder_that_is_not_a_dataset_is_a_clear_error(tmp_path, capsys):
+    assert dataset_main(["verify", str(tmp_path)]) == 2
+    assert "no manifest.json" in capsys.readouterr().err
+
+
+def test_bad_options_are_refused_by_name(tmp_path):
+    with pytest.raises(ValueError, match="drop_intents names unknown intents"):
+        config(tmp_path, drop_intents=["tailgating"])
+    with pytest.raises(ValueError, match="variant='fancy'"):
+        config(tmp_path, variant="fancy")
+
+
+def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path):
+    out = tmp_path / "A"
+    command = [
+        sys.executable,
+        "-m",
+        "maya_mj.generate",
+        "dataset=A",
+        f"out={out}",
+        "scale=0.004",
+        "shard_sequences=260",
+        "workers=2",
+        "progress=false",
+        "episode_seconds=60",
+    ]
+    process = subprocess.Popen(
+        command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.time() + 300
+    while time.time() < deadline and not list(out.glob("train/*.json")):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130 and "resume" in err
+    assert not list(out.glob("*/.*tmp")), "no partial shard is left"
+    finished = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert finished.returncode == 0, finished.stderr
+    summary = json.loads(finished.stdout.strip().splitlines()[-1])
+    assert summary["shards_reused"] >= 1
+    assert verify(out).ok
+
+
+def test_the_ray_executor_writes_the_same_dataset(tmp_path, dataset_a):
+    pytest.importorskip("ray")
+    os.environ.setdefault("RAY_ENABLE_UV_RUN_RUNTIME_ENV", "0")
+    import ray
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        manifest = generate(config(tmp_path, executor="ray"), progress=False)
+    finally:
+        ray.shutdown()
+    assert [s["sha256"] for s in manifest["shards"]] == [
+        s["sha256"] for s in dataset_a[1]["shards"]
+    ]

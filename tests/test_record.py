@@ -1,0 +1,158 @@
+"""The dataset format: TFRecord framing with CRCs, and SequenceExamples TensorFlow can read."""
+
+from __future__ import annotations
+
+import importlib
+import struct
+import sys
+
+import numpy as np
+import pytest
+
+from maya_mj.paths import ROOT
+from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES
+from maya_mj.record.sequence_example import (
+    SchemaError,
+    decode_sequence_example,
+    encode_sequence_example,
+)
+from maya_mj.record.tfrecord import CorruptRecordError, RecordWriter, masked_crc, read_records, scan
+
+CONTEXT = {
+    "dataset": "A",
+    "scene": "highway",
+    "seed": 12,
+    "episode": 12,
+    "vehicle_id": 3,
+    "vehicle_type": "truck",
+    "start_frame": 40,
+    "rate_hz": 5.0,
+    "lane_width": 6.5,
+}
+
+
+def window(length: int = 12, seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return {
+        name: rng.normal(size=length) * 100 if kind == "float" else rng.integers(-1, 7, length)
+        for name, kind in FRAME_FEATURES.items()
+    }
+
+
+def test_masked_crc_matches_tensorflows_definition():
+    # crc32c("123456789") = 0xE3069283, the standard check value; TFRecord masks it.
+    crc = 0xE3069283
+    assert masked_crc(b"123456789") == (((crc >> 15) | (crc << 17)) + 0xA282EAD8) & 0xFFFFFFFF
+
+
+def test_records_round_trip_and_the_file_appears_only_when_closed(tmp_path):
+    path = tmp_path / "x.tfrecord"
+    with RecordWriter(path) as writer:
+        for k in range(5):
+            writer.write(f"record {k}".encode())
+        assert not path.exists(), "no half-written file under the final name"
+    assert [data for _, data in read_records(path)] == [f"record {k}".encode() for k in range(5)]
+    assert not list(tmp_path.glob(".*tmp"))
+
+
+def test_a_writer_that_fails_leaves_nothing(tmp_path):
+    path = tmp_path / "x.tfrecord"
+    with pytest.raises(RuntimeError), RecordWriter(path) as writer:
+        writer.write(b"one")
+        raise RuntimeError("worker died")
+    assert list(tmp_path.iterdir()) == []
+
+
+def _three_records(tmp_path):
+    path = tmp_path / "shard.tfrecord"
+    with RecordWriter(path) as writer:
+        for k in range(3):
+            writer.write(bytes([k]) * 100)
+    return path, 12 + 100 + 4  # bytes per record
+
+
+def test_a_flipped_byte_is_an_error_that_names_the_file_and_offset(tmp_path):
+    path, size = _three_records(tmp_path)
+    data = bytearray(path.read_bytes())
+    data[size + 12 + 50] ^= 0xFF  # inside the second record's data
+    path.write_bytes(bytes(data))
+    with pytest.raises(
+        CorruptRecordError, match=rf"shard.tfrecord: corrupt record at byte offset {size}: data CRC"
+    ):
+        list(read_records(path))
+    good, problems = scan(path)
+    assert good == [bytes([0]) * 100, bytes([2]) * 100], "the records around it survive"
+    assert [p.offset for p in problems] == [size]
+
+
+def test_a_truncated_file_is_an_error_at_the_last_records_offset(tmp_path):
+    path, size = _three_records(tmp_path)
+    path.write_bytes(path.read_bytes()[: 2 * size + 40])
+    with pytest.raises(CorruptRecordError, match=rf"offset {2 * size}: truncated data"):
+        list(read_records(path))
+
+
+def test_a_bad_length_loses_only_what_follows_it(tmp_path):
+    path, size = _three_records(tmp_path)
+    data = bytearray(path.read_bytes())
+    data[size : size + 8] = struct.pack("<Q", 10**9)
+    path.write_bytes(bytes(data))
+    good, problems = scan(path)
+    assert good == [bytes([0]) * 100]
+    assert problems[0].reason == "length CRC mismatch" and problems[0].offset == size
+
+
+def test_a_sequence_example_round_trips():
+    frames = window()
+    context, decoded = decode_sequence_example(encode_sequence_example(CONTEXT, frames))
+    assert context == CONTEXT
+    for name, kind in FRAME_FEATURES.items():
+        expected = frames[name].astype(np.float32 if kind == "float" else np.int64)
+        assert np.array_equal(decoded[name], expected), name
+
+
+def test_bad_input_names_the_feature():
+    frames = window()
+    with pytest.raises(KeyError, match="'intent'"):
+        encode_sequence_example(CONTEXT, {k: v for k, v in frames.items() if k != "intent"})
+    frames["speed"] = frames["speed"][:5]
+    with pytest.raises(ValueError, match="'speed' has 5 frames"):
+        encode_sequence_example(CONTEXT, frames)
+    with pytest.raises(SchemaError, match="not a SequenceExample|missing"):
+        decode_sequence_example(b"\x0a\xff\xff")
+
+
+@pytest.fixture(scope="module")
+def tensorflow_messages(tmp_path_factory):
+    """TensorFlow's own messages, compiled by protoc from the public .proto files."""
+    protoc = pytest.importorskip("grpc_tools.protoc")
+    out = tmp_path_factory.mktemp("tf_proto")
+    proto_root = ROOT / "tests" / "proto"
+    files = [
+        str(proto_root / "tensorflow/core/example" / f) for f in ("feature.proto", "example.proto")
+    ]
+    assert protoc.main(["protoc", f"-I{proto_root}", f"--python_out={out}", *files]) == 0
+    sys.path.insert(0, str(out))
+    try:
+        return importlib.import_module("tensorflow.core.example.example_pb2")
+    finally:
+        sys.path.remove(str(out))
+
+
+def test_tensorflows_own_messages_parse_our_records(tensorflow_messages):
+    frames = window(length=6, seed=3)
+    message = tensorflow_messages.SequenceExample()
+    message.ParseFromString(encode_sequence_example(CONTEXT, frames))
+    context = message.context.feature
+    assert context["vehicle_type"].bytes_list.value == [b"truck"]
+    assert context["seed"].int64_list.value == [12]
+    assert context["rate_hz"].float_list.value == [5.0]
+    lists = message.feature_lists.feature_list
+    assert set(lists) == set(FRAME_FEATURES)
+    for name, kind in FRAME_FEATURES.items():
+        values = [
+            (f.float_list.value if kind == "float" else f.int64_list.value)[0]
+            for f in lists[name].feature
+        ]
+        assert np.allclose(values, frames[name].astype(np.float32)), name
+    assert set(context) == set(CONTEXT_FEATURES)
