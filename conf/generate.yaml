@@ -18,6 +18,7 @@ warmup_seconds: 5.0        # not recorded: traffic settling after the spawn
 window_stride: 2           # frames between the starts of a vehicle's windows
 sample_fraction: 0.35      # of the candidate windows an episode keeps
 rarity: 0.5                # 0: windows as they come; 1: classes balanced (weight freq^-rarity)
+min_episodes_per_shard: 2  # a shard's sequences come from at least this many episodes
 drop_intents: [car_follow] # the paper drops sequences that contain car follow
 traffic:
   density: 6.0

@@ -1,13 +1,14 @@
 """``make demo``: the whole pipeline as far as it is built, on a small default.
 
-Today: a test drive of each vehicle type (``docs/testdrive.png``), then both scenes with
-traffic: a short skeleton-view video and stills of the highway and the urban grid, and a
-frame of the 3D chase camera. Later stages (datasets, training, the table, export,
-inference) join here.
+Today: a test drive of each vehicle type (``docs/testdrive.png``); both scenes with
+traffic (a short skeleton-view video, stills of the highway and the urban grid, a frame of
+the 3D chase camera); and dataset A at 1 %, verified, with its statistics plotted. Later
+stages (training, the table, export, inference) join here.
 """
 
 from __future__ import annotations
 
+from omegaconf import OmegaConf
 from rich.console import Console
 from rich.table import Table
 
@@ -67,17 +68,36 @@ def traffic_demo(console: Console) -> None:
 
 
 def _scene_defaults(name: str) -> dict:
-    from omegaconf import OmegaConf
-
     from maya_mj.paths import CONF_DIR
 
     return dict(OmegaConf.load(CONF_DIR / "scene" / f"{name}.yaml"))
+
+
+def dataset_demo(console: Console) -> None:
+    """Dataset A at 1 %, verified, with its statistics plotted into docs/."""
+    from maya_mj.dataset import stats
+    from maya_mj.generate import config_from, generate
+    from maya_mj.paths import CONF_DIR, ROOT
+    from maya_mj.record.dataset import verify
+
+    out = ROOT / "data" / "demo_A"
+    dataset = dict(OmegaConf.load(CONF_DIR / "dataset" / "A.yaml"))
+    generation = config_from({"dataset": dataset, "out": str(out), "scale": 0.01})
+    manifest = generate(generation, progress=True)
+    report = verify(out)
+    console.print(
+        f"dataset A at 1 %: {manifest['splits']['train']['sequences']:,} train and "
+        f"{manifest['splits']['test']['sequences']:,} test sequences in {out} "
+        f"({'verified' if report.ok else 'FAILED verification'})"
+    )
+    stats(out, DOCS_DIR / "dataset_A_stats.png")
 
 
 def main() -> None:
     console = Console(width=120)
     vehicle_demo.main()
     traffic_demo(console)
+    dataset_demo(console)
 
 
 if __name__ == "__main__":

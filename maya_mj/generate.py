@@ -42,6 +42,7 @@ def config_from(cfg: DictConfig | dict) -> GenerationConfig:
         window_stride=int(cfg.get("window_stride", 2)),
         sample_fraction=float(cfg.get("sample_fraction", 0.35)),
         rarity=float(cfg.get("rarity", 0.5)),
+        min_episodes_per_shard=int(cfg.get("min_episodes_per_shard", 2)),
         drop_intents=list(cfg.get("drop_intents", ["car_follow"])),
         density=float(traffic.get("density", 6.0)),
     )
@@ -145,6 +146,7 @@ def main(cfg: DictConfig) -> None:
     summary = {
         "out": generation.out,
         "splits": {k: v["sequences"] for k, v in manifest["splits"].items()},
+        "dropped_windows": {k: v["dropped_windows"] for k, v in manifest["splits"].items()},
         **manifest["generation"],
     }
     print(json.dumps(summary, sort_keys=True))

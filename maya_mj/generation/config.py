@@ -34,6 +34,7 @@ class GenerationConfig:
     window_stride: int = 2
     sample_fraction: float = 0.35
     rarity: float = 0.5
+    min_episodes_per_shard: int = 2
     drop_intents: list[str] = field(default_factory=lambda: ["car_follow"])
     density: float = 6.0
     rate_hz: float = 5.0
@@ -53,8 +54,9 @@ class GenerationConfig:
             raise ValueError(f"sample_fraction={self.sample_fraction} must be in (0, 1]")
         if not 0 <= self.rarity <= 1:
             raise ValueError(f"rarity={self.rarity} must be in [0, 1]")
-        if self.window_stride < 1 or self.shard_sequences < 1:
-            raise ValueError("window_stride and shard_sequences must be at least 1")
+        for key in ("window_stride", "shard_sequences", "min_episodes_per_shard"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"{key}={getattr(self, key)} must be at least 1")
         unknown = [i for i in self.drop_intents if i not in INTENT_NAMES]
         if unknown:
             raise ValueError(

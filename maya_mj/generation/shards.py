@@ -15,6 +15,8 @@ import tempfile
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
+
 from maya_mj.record.schema import INTENT_NAMES
 from maya_mj.record.tfrecord import RecordWriter
 
@@ -114,8 +116,15 @@ def generate_shard(cfg: dict, shard: dict, progress=None) -> dict:
                 rate_hz=cfg["rate_hz"],
             )
             seeds.append(seed)
-            take = result.records[: shard["sequences"] - written]
-            for record, labels in zip(take, result.labels, strict=False):
+            # Spread a shard over at least ``min_episodes`` episodes, and take a random
+            # subset of an episode's windows rather than its first vehicles'.
+            # (with 20 % slack, so that episodes a little short of the share still suffice).
+            share = -(-6 * shard["sequences"] // (5 * cfg["min_episodes_per_shard"]))
+            need = min(shard["sequences"] - written, share)
+            pick = np.random.default_rng([seed, 13]).permutation(len(result.records))[:need]
+            take = [result.records[k] for k in sorted(pick)]
+            labels_taken = [result.labels[k] for k in sorted(pick)]
+            for record, labels in zip(take, labels_taken, strict=True):
                 writer.write(record)
                 count_labels(labels, sequence_classes, frame_classes, transitions)
             written += len(take)
