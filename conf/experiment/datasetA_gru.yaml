@@ -1,0 +1,8 @@
+# @package _global_
+# Dataset A, gru cell, s, d and heading.
+defaults:
+  - override /model: gru
+  - override /features: xy_heading
+
+data:
+  name: A

@@ -1,0 +1,8 @@
+# @package _global_
+# Dataset B, gru cell, only s and d (the paper's "lateral and longitude coordinates").
+defaults:
+  - override /model: gru
+  - override /features: xy
+
+data:
+  name: B

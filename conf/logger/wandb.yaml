@@ -1,0 +1,3 @@
+kind: wandb
+project: maya-seer
+mode: offline          # set online (and log in) to sync

@@ -1,0 +1,26 @@
+# python -m seer.train +experiment=datasetA_lstm
+# python -m seer.train -m +experiment=datasetA_lstm model.cell=lstm,gru features=xy,xy_heading
+defaults:
+  - data: default
+  - model: lstm
+  - features: xy_heading
+  - trainer: default
+  - logger: tensorboard
+  - _self_
+
+seed: 0
+resume: false          # continue a killed run from its last checkpoint (in the same run dir)
+optimized_metric: val/macro_f1
+run_dir: ${hydra:runtime.output_dir}
+evaluate: true         # after training, the paper's table on the test split
+paths:
+  data_root: data
+
+hydra:
+  run:
+    dir: outputs/train/${data.name}_${model.cell}_${features.name}
+  sweep:
+    dir: multirun/train/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${data.name}_${model.cell}_${features.name}_T${data.seq_len}
+  job:
+    chdir: false

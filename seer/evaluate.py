@@ -1,0 +1,171 @@
+"""``python -m seer.evaluate ckpt=... data=...``: the paper's Table 3 for a checkpoint.
+
+Precision and recall per intent class, per time step, in percent with the binomial
+standard error, plus the classes the paper left out, the confusion matrix (also a PNG) and
+the majority-vote sequence accuracy. Markdown and JSON go next to the checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from seer.data import IGNORE, ClassMap, load_split
+from seer.metrics import binomial_error, majority_vote
+
+
+def predict(net: torch.nn.Module, x: torch.Tensor, batch_size: int = 4096) -> torch.Tensor:
+    net.eval()
+    out = []
+    with torch.no_grad():
+        for k in range(0, len(x), batch_size):
+            out.append(net(x[k : k + batch_size]).argmax(-1))
+    return torch.cat(out)
+
+
+def scores(predicted: torch.Tensor, labels: torch.Tensor, classes: list[str]) -> dict:
+    """Counts and rates per class over frames, and the sequence accuracy."""
+    n = len(classes)
+    valid = labels != IGNORE
+    p, y = predicted[valid].numpy(), labels[valid].numpy()
+    confusion = np.zeros((n, n), dtype=np.int64)
+    np.add.at(confusion, (y, p), 1)
+    per_class = {}
+    for k, name in enumerate(classes):
+        predicted_k, actual_k, hit = confusion[:, k].sum(), confusion[k].sum(), confusion[k, k]
+        precision = hit / predicted_k if predicted_k else float("nan")
+        recall = hit / actual_k if actual_k else float("nan")
+        per_class[name] = {
+            "precision": 100 * precision,
+            "precision_error": 100 * binomial_error(precision, int(predicted_k)),
+            "recall": 100 * recall,
+            "recall_error": 100 * binomial_error(recall, int(actual_k)),
+            "predicted_frames": int(predicted_k),
+            "labelled_frames": int(actual_k),
+        }
+    vote_true = majority_vote(labels, n)
+    vote_pred = majority_vote(predicted.masked_fill(labels == IGNORE, IGNORE), n)
+    counted = vote_true != IGNORE
+    accuracy = (vote_true[counted] == vote_pred[counted]).float().mean().item()
+    return {
+        "classes": classes,
+        "per_class": per_class,
+        "confusion": confusion.tolist(),
+        "frame_accuracy": float(np.trace(confusion) / max(confusion.sum(), 1) * 100),
+        "sequence_accuracy": 100 * accuracy,
+        "sequences": int(counted.sum()),
+        "frames": int(valid.sum()),
+    }
+
+
+def table_markdown(results: dict[str, dict], title: str) -> str:
+    """The paper's layout: one row per class, precision then recall, one column per cell."""
+    cells = list(results)
+    classes = results[cells[0]]["classes"]
+    head = [
+        "intent",
+        *[f"P {c.upper()} [%]" for c in cells],
+        *[f"R {c.upper()} [%]" for c in cells],
+    ]
+    lines = [f"### {title}", "", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for k, name in enumerate(classes):
+        row = [f"{k} {name}"]
+        for key in ("precision", "recall"):
+            for c in cells:
+                m = results[c]["per_class"][name]
+                row.append(
+                    f"{m[key]:.2f} ± {m[key + '_error']:.2f}" if np.isfinite(m[key]) else "–"
+                )
+        lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    lines.append(
+        "Sequence accuracy (majority vote): "
+        + ", ".join(f"{c.upper()} {results[c]['sequence_accuracy']:.2f} %" for c in cells)
+    )
+    return "\n".join(lines) + "\n"
+
+
+def confusion_png(result: dict, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    matrix = np.asarray(result["confusion"], dtype=float)
+    share = matrix / np.maximum(matrix.sum(1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    image = ax.imshow(share, cmap="Blues", vmin=0, vmax=1)
+    names = result["classes"]
+    ax.set_xticks(range(len(names)), names, rotation=35, ha="right")
+    ax.set_yticks(range(len(names)), names)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("labelled")
+    for i in range(len(names)):
+        for j in range(len(names)):
+            ax.text(
+                j,
+                i,
+                f"{share[i, j]:.2f}",
+                ha="center",
+                va="center",
+                color="white" if share[i, j] > 0.5 else "black",
+                fontsize=8,
+            )
+    fig.colorbar(image, ax=ax, fraction=0.046)
+    ax.set_title(title)
+    fig.tight_layout()
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    fig.savefig(partial, dpi=110)
+    plt.close(fig)
+    partial.replace(path)
+
+
+def evaluate_checkpoint(ckpt: str | Path, data_dir: str | Path, split: str = "test") -> dict:
+    from seer.module import IntentModule
+
+    ckpt = Path(ckpt)
+    if not ckpt.is_file():
+        raise FileNotFoundError(f"ckpt={ckpt}: no such checkpoint")
+    module = IntentModule.load_from_checkpoint(ckpt, map_location="cpu")
+    features, classes = list(module.hparams.features), list(module.hparams.classes)
+    x, y, _ = load_split(data_dir, split, features, ClassMap.from_config(classes))
+    result = scores(predict(module.net, x), y, classes)
+    result.update(
+        {
+            "checkpoint": str(ckpt),
+            "data": str(data_dir),
+            "split": split,
+            "cell": module.hparams.cell,
+            "features": features,
+        }
+    )
+    stem = ckpt.with_suffix("")
+    title = f"{Path(data_dir).name} ({split}), {', '.join(features)}"
+    (stem.parent / f"{stem.name}.evaluation.json").write_text(json.dumps(result, indent=1))
+    (stem.parent / f"{stem.name}.evaluation.md").write_text(
+        table_markdown({module.hparams.cell: result}, title)
+    )
+    confusion_png(result, stem.parent / f"{stem.name}.confusion.png", title)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    if "ckpt" not in args or "data" not in args:
+        print("usage: python -m seer.evaluate ckpt=PATH data=DIR [split=test]", file=sys.stderr)
+        return 2
+    try:
+        result = evaluate_checkpoint(args["ckpt"], args["data"], args.get("split", "test"))
+    except (FileNotFoundError, ValueError, KeyError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(table_markdown({result["cell"]: result}, f"{args['data']} ({result['split']})"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

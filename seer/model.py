@@ -1,0 +1,82 @@
+"""SeerNet: a fully connected embedding with ReLU, an LSTM or GRU, and a linear layer to
+logits at every time step (the paper's Fig. 5).
+
+The network takes raw physical features in the dataset's units. Normalisation is inside it,
+so that the exported model needs nothing beside it: ``s`` and ``d`` are first taken
+relative to the window's first frame (the reference line is arbitrary; the motion is what
+matters, and this makes the model exactly invariant to offsets in them), then every
+feature is standardised with statistics from the training split, stored as buffers.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+RELATIVE_FEATURES = ("s", "d", "x", "y")  # positions: only their change within a window counts
+
+
+class FeatureNormalizer(nn.Module):
+    def __init__(self, features: list[str]) -> None:
+        super().__init__()
+        self.features = list(features)
+        mask = torch.tensor([name in RELATIVE_FEATURES for name in features], dtype=torch.bool)
+        self.register_buffer("relative", mask)
+        self.register_buffer("mean", torch.zeros(len(features)))
+        self.register_buffer("std", torch.ones(len(features)))
+
+    def relative_to_start(self, x: torch.Tensor) -> torch.Tensor:
+        start = x[:, :1, :] * self.relative.to(x.dtype)
+        return x - start
+
+    @torch.no_grad()
+    def fit(self, x: torch.Tensor) -> None:
+        """Statistics of the (relative) features over all frames of ``x`` (N, T, F)."""
+        flat = self.relative_to_start(x).reshape(-1, x.shape[-1]).double()
+        self.mean.copy_(flat.mean(0).float())
+        self.std.copy_(flat.std(0).clamp_min(1e-6).float())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (self.relative_to_start(x) - self.mean) / self.std
+
+
+class SeerNet(nn.Module):
+    def __init__(
+        self,
+        features: list[str],
+        num_classes: int,
+        cell: str = "lstm",
+        hidden_size: int = 128,
+        embedding_size: int = 64,
+        num_layers: int = 1,
+        dropout: float = 0.0,
+    ) -> None:
+        super().__init__()
+        if cell not in ("lstm", "gru"):
+            raise ValueError(f"model.cell={cell!r} must be lstm or gru")
+        self.features = list(features)
+        self.num_classes = num_classes
+        self.cell = cell
+        self.normalizer = FeatureNormalizer(features)
+        self.embedding = nn.Sequential(nn.Linear(len(features), embedding_size), nn.ReLU())
+        rnn = nn.LSTM if cell == "lstm" else nn.GRU
+        self.rnn = rnn(
+            embedding_size,
+            hidden_size,
+            num_layers=num_layers,
+            batch_first=True,
+            dropout=dropout if num_layers > 1 else 0.0,
+        )
+        self.dropout = nn.Dropout(dropout)
+        self.head = nn.Linear(hidden_size, num_classes)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Logits (B, T, C) for raw features ``x`` (B, T, F)."""
+        if x.dim() != 3 or x.shape[-1] != len(self.features):
+            raise ValueError(
+                f"expected input (batch, time, {len(self.features)} features: "
+                f"{', '.join(self.features)}), got shape {list(x.shape)}"
+            )
+        h = self.embedding(self.normalizer(x))
+        out, _ = self.rnn(h)
+        return self.head(self.dropout(out))

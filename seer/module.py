@@ -1,0 +1,111 @@
+"""The LightningModule: softmax cross entropy over every time step, AdamW with a cosine
+schedule, and torchmetrics for per-class precision/recall, macro-F1 and the majority-vote
+sequence accuracy."""
+
+from __future__ import annotations
+
+import lightning as L
+import torch
+from torch import nn
+
+from seer.data import IGNORE
+from seer.metrics import frame_metrics, majority_vote, sequence_accuracy
+from seer.model import SeerNet
+
+
+class IntentModule(L.LightningModule):
+    def __init__(
+        self,
+        features: list[str],
+        classes: list[str],
+        cell: str = "lstm",
+        hidden_size: int = 128,
+        embedding_size: int = 64,
+        num_layers: int = 1,
+        dropout: float = 0.0,
+        lr: float = 3e-3,
+        weight_decay: float = 1e-4,
+        warmup_epochs: float = 0.5,
+        class_weights: list[float] | None = None,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        self.classes = list(classes)
+        self.net = SeerNet(
+            features, len(classes), cell, hidden_size, embedding_size, num_layers, dropout
+        )
+        weights = torch.tensor(class_weights, dtype=torch.float32) if class_weights else None
+        self.loss = nn.CrossEntropyLoss(weight=weights, ignore_index=IGNORE)
+        n = len(classes)
+        self.val_frames = frame_metrics(n)
+        self.test_frames = frame_metrics(n)
+        self.val_sequences = sequence_accuracy(n)
+        self.test_sequences = sequence_accuracy(n)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)
+
+    def _step(self, batch):
+        x, y = batch
+        logits = self(x)
+        loss = self.loss(logits.reshape(-1, logits.shape[-1]), y.reshape(-1))
+        return loss, logits, y
+
+    def training_step(self, batch, batch_idx):
+        loss, _, _ = self._step(batch)
+        self.log("train/loss", loss, prog_bar=True, on_step=True, on_epoch=True)
+        return loss
+
+    def _evaluate(self, batch, frames, sequences, prefix: str) -> None:
+        loss, logits, y = self._step(batch)
+        predicted = logits.argmax(-1)
+        frames.update(predicted.reshape(-1), y.reshape(-1))
+        n = len(self.classes)
+        sequences.update(
+            majority_vote(predicted.masked_fill(y == IGNORE, IGNORE), n), majority_vote(y, n)
+        )
+        self.log(f"{prefix}/loss", loss, prog_bar=prefix == "val")
+
+    def _log_epoch(self, frames, sequences, prefix: str) -> dict:
+        values = frames.compute()
+        self.log(f"{prefix}/macro_f1", values["macro_f1"], prog_bar=True)
+        self.log(f"{prefix}/sequence_accuracy", sequences.compute())
+        for k, name in enumerate(self.classes):
+            self.log(f"{prefix}/precision/{name}", values["precision"][k])
+            self.log(f"{prefix}/recall/{name}", values["recall"][k])
+        frames.reset()
+        sequences.reset()
+        return values
+
+    def validation_step(self, batch, batch_idx):
+        self._evaluate(batch, self.val_frames, self.val_sequences, "val")
+
+    def on_validation_epoch_end(self) -> None:
+        self._log_epoch(self.val_frames, self.val_sequences, "val")
+
+    def test_step(self, batch, batch_idx):
+        self._evaluate(batch, self.test_frames, self.test_sequences, "test")
+
+    def on_test_epoch_end(self) -> None:
+        self._log_epoch(self.test_frames, self.test_sequences, "test")
+
+    def configure_optimizers(self):
+        optimizer = torch.optim.AdamW(
+            self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
+        )
+        total = max(int(self.trainer.estimated_stepping_batches), 1)
+        warmup = min(
+            max(1, int(total * self.hparams.warmup_epochs / max(self.trainer.max_epochs or 1, 1))),
+            total,
+        )
+        scheduler = torch.optim.lr_scheduler.OneCycleLR(
+            optimizer,
+            max_lr=self.hparams.lr,
+            total_steps=total,
+            pct_start=warmup / total,
+            anneal_strategy="cos",
+        )
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": scheduler, "interval": "step"},
+        }

@@ -1,0 +1,118 @@
+"""``python -m seer.train +experiment=datasetA_lstm`` (Hydra; ``-m`` sweeps).
+
+Trains SeerNet with Lightning, checkpoints on validation macro-F1 (and the last epoch, so
+that ``resume=true`` continues a killed run), evaluates the best checkpoint on the test
+split in the paper's table format, and returns the optimised metric for sweepers.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from maya_mj.paths import CONF_DIR
+
+
+def make_logger(cfg: DictConfig, run_dir: Path):
+    from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger, WandbLogger
+
+    kind = cfg.logger.kind
+    if kind == "tensorboard":
+        return TensorBoardLogger(save_dir=str(run_dir), name="tensorboard", version="")
+    if kind == "csv":
+        return CSVLogger(save_dir=str(run_dir), name="csv", version="")
+    if kind == "wandb":
+        os.environ.setdefault("WANDB_MODE", cfg.logger.get("mode", "offline"))
+        return WandbLogger(
+            project=cfg.logger.project, save_dir=str(run_dir), mode=os.environ["WANDB_MODE"]
+        )
+    raise ValueError(f"logger.kind={kind!r} must be tensorboard, csv or wandb")
+
+
+def train(cfg: DictConfig) -> float:
+    import lightning as L
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    from seer.data import IntentDataModule
+    from seer.module import IntentModule
+
+    warnings.filterwarnings("ignore", ".*does not have many workers.*")
+    L.seed_everything(cfg.seed, workers=True)
+    run_dir = Path(cfg.run_dir)
+    data = IntentDataModule(
+        data_dir=cfg.data.dir,
+        features=list(cfg.features.columns),
+        classes=OmegaConf.to_container(cfg.data.classes),
+        batch_size=cfg.data.batch_size,
+        val_fraction=cfg.data.val_fraction,
+        num_workers=cfg.data.num_workers,
+        seed=cfg.seed,
+    )
+    if cfg.data.seq_len is not None and int(cfg.data.seq_len) != data.seq_len:
+        raise ValueError(
+            f"data.seq_len={cfg.data.seq_len}, but {cfg.data.dir} holds sequences of "
+            f"{data.seq_len} frames"
+        )
+    model = {k: v for k, v in OmegaConf.to_container(cfg.model).items()}
+    module = IntentModule(
+        features=list(cfg.features.columns), classes=data.class_map.names, **model
+    )
+    module.net.normalizer.fit(data.train_features())
+    checkpoints = run_dir / "checkpoints"
+    best = ModelCheckpoint(
+        dirpath=checkpoints,
+        filename="best",
+        monitor=cfg.optimized_metric,
+        mode="max",
+        save_last=True,
+    )
+    trainer_cfg = OmegaConf.to_container(cfg.trainer)
+    trainer = L.Trainer(
+        **{k: v for k, v in trainer_cfg.items() if v is not None},
+        callbacks=[best],
+        logger=make_logger(cfg, run_dir),
+        default_root_dir=str(run_dir),
+    )
+    last = checkpoints / "last.ckpt"
+    resume_from = str(last) if cfg.resume and last.exists() else None
+    trainer.fit(module, datamodule=data, ckpt_path=resume_from)
+    metric = float(trainer.callback_metrics.get(cfg.optimized_metric, float("nan")))
+    summary = {
+        "optimized_metric": cfg.optimized_metric,
+        "value": metric,
+        "data": cfg.data.name,
+        "cell": cfg.model.cell,
+        "features": cfg.features.name,
+        "seq_len": data.seq_len,
+        "epochs": trainer.current_epoch,
+        "best_checkpoint": best.best_model_path,
+    }
+    if cfg.evaluate and not cfg.trainer.fast_dev_run and best.best_model_path:
+        from seer.evaluate import evaluate_checkpoint, table_markdown
+
+        result = evaluate_checkpoint(best.best_model_path, cfg.data.dir)
+        summary["test"] = {
+            k: result[k] for k in ("per_class", "sequence_accuracy", "frame_accuracy")
+        }
+        print(
+            table_markdown(
+                {cfg.model.cell: result}, f"dataset {cfg.data.name}, {cfg.features.name}"
+            )
+        )
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
+    return metric
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    return train(cfg)
+
+
+if __name__ == "__main__":
+    main()
