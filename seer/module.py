@@ -93,11 +93,11 @@ class IntentModule(L.LightningModule):
         optimizer = torch.optim.AdamW(
             self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
         )
-        total = max(int(self.trainer.estimated_stepping_batches), 1)
-        warmup = min(
-            max(1, int(total * self.hparams.warmup_epochs / max(self.trainer.max_epochs or 1, 1))),
-            total,
-        )
+        total = int(self.trainer.estimated_stepping_batches)
+        epochs = max(self.trainer.max_epochs or 1, 1)
+        warmup = max(2, int(total * self.hparams.warmup_epochs / epochs))
+        if total < warmup + 2:  # a smoke run of a few steps: no schedule to speak of
+            return optimizer
         scheduler = torch.optim.lr_scheduler.OneCycleLR(
             optimizer,
             max_lr=self.hparams.lr,

@@ -34,7 +34,7 @@ def make_logger(cfg: DictConfig, run_dir: Path):
     raise ValueError(f"logger.kind={kind!r} must be tensorboard, csv or wandb")
 
 
-def train(cfg: DictConfig) -> float:
+def train(cfg: DictConfig, callbacks: list | None = None) -> float:
     import lightning as L
     from lightning.pytorch.callbacks import ModelCheckpoint
 
@@ -65,21 +65,27 @@ def train(cfg: DictConfig) -> float:
     module.net.normalizer.fit(data.train_features())
     checkpoints = run_dir / "checkpoints"
     best = ModelCheckpoint(
+        dirpath=checkpoints, filename="best", monitor=cfg.optimized_metric, mode="max"
+    )
+    # Every finished epoch, whatever its score: what resume=true continues from.
+    last = ModelCheckpoint(
         dirpath=checkpoints,
-        filename="best",
-        monitor=cfg.optimized_metric,
-        mode="max",
-        save_last=True,
+        filename="last",
+        monitor=None,
+        save_top_k=1,
+        every_n_epochs=1,
+        save_on_train_epoch_end=True,
+        enable_version_counter=False,
     )
     trainer_cfg = OmegaConf.to_container(cfg.trainer)
     trainer = L.Trainer(
         **{k: v for k, v in trainer_cfg.items() if v is not None},
-        callbacks=[best],
+        callbacks=[best, last, *(callbacks or [])],
         logger=make_logger(cfg, run_dir),
         default_root_dir=str(run_dir),
     )
-    last = checkpoints / "last.ckpt"
-    resume_from = str(last) if cfg.resume and last.exists() else None
+    last_path = checkpoints / "last.ckpt"
+    resume_from = str(last_path) if cfg.resume and last_path.exists() else None
     trainer.fit(module, datamodule=data, ckpt_path=resume_from)
     metric = float(trainer.callback_metrics.get(cfg.optimized_metric, float("nan")))
     summary = {

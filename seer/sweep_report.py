@@ -1,0 +1,68 @@
+"""``python -m seer.sweep_report DIR``: one table of every run of a Hydra sweep.
+
+Reads each run's ``summary.json`` (written by :mod:`seer.train`) under ``DIR`` and prints
+a Markdown table, best first; writes it to ``DIR/sweep_report.md`` and ``.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+
+def collect(folder: Path) -> list[dict]:
+    runs = []
+    for path in sorted(folder.rglob("summary.json")):
+        summary = json.loads(path.read_text())
+        summary["run"] = str(path.parent.relative_to(folder))
+        runs.append(summary)
+    return sorted(runs, key=lambda r: -(r["value"] if r["value"] == r["value"] else -1e9))
+
+
+def report(runs: list[dict]) -> str:
+    classes = []
+    for r in runs:
+        for name in r.get("test", {}).get("per_class", {}):
+            if name not in classes:
+                classes.append(name)
+    head = ["run", "data", "T", "cell", "features", "val macro-F1", "seq. acc. [%]"]
+    head += [f"P/R {name} [%]" for name in classes]
+    lines = ["| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
+    for r in runs:
+        test = r.get("test", {})
+        row = [
+            r["run"],
+            str(r["data"]),
+            str(r["seq_len"]),
+            r["cell"],
+            r["features"],
+            f"{r['value']:.4f}",
+            f"{test['sequence_accuracy']:.2f}" if test else "–",
+        ]
+        for name in classes:
+            m = test.get("per_class", {}).get(name)
+            row.append(f"{m['precision']:.1f} / {m['recall']:.1f}" if m else "–")
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print("usage: python -m seer.sweep_report DIR", file=sys.stderr)
+        return 2
+    folder = Path(argv[0])
+    runs = collect(folder) if folder.is_dir() else []
+    if not runs:
+        print(f"error: {folder}: no runs (no summary.json below it)", file=sys.stderr)
+        return 2
+    table = report(runs)
+    print(table)
+    (folder / "sweep_report.md").write_text(table)
+    (folder / "sweep_report.json").write_text(json.dumps(runs, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

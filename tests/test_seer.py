@@ -1,0 +1,190 @@
+"""seer: every experiment config runs, training learns, checkpoints resume, reports print."""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from maya_mj.generate import config_from, generate
+from maya_mj.paths import CONF_DIR
+from seer.evaluate import evaluate_checkpoint
+from seer.model import SeerNet
+from seer.sweep_report import main as sweep_report
+from seer.train import train
+
+EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
+PRESETS = {"A": ("highway", 12), "B": ("highway", 6), "C": ("urban", 12), "D": ("urban", 6)}
+
+
+@functools.cache
+def tiny_dataset(root: str, name: str, scale: float = 0.001) -> str:
+    scene, seq_len = PRESETS[name]
+    out = Path(root) / name
+    generate(
+        config_from(
+            {
+                "dataset": {
+                    "name": name,
+                    "scene": scene,
+                    "seq_len": seq_len,
+                    "train_sequences": 258_000,
+                    "test_sequences": 33_000,
+                },
+                "out": str(out),
+                "scale": scale,
+                "episode_seconds": 40.0,
+                "shard_sequences": 1000,
+            }
+        ),
+        progress=False,
+    )
+    return str(out.parent)
+
+
+@pytest.fixture(scope="module")
+def data_root(tmp_path_factory):
+    return str(tmp_path_factory.mktemp("seer_data"))
+
+
+def compose_train(data_root: str, run_dir: Path, *overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(
+            config_name="train",
+            overrides=[
+                f"paths.data_root={data_root}",
+                f"run_dir={run_dir}",
+                *overrides,
+            ],
+        )
+
+
+def run(cfg, run_dir: Path):
+    cfg.run_dir = str(run_dir)
+    return train(cfg)
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_every_experiment_config_trains_a_few_steps(experiment, data_root, tmp_path):
+    name = experiment.split("_")[0].removeprefix("dataset")
+    root = tiny_dataset(data_root, name)
+    cfg = compose_train(
+        root,
+        tmp_path,
+        f"+experiment={experiment}",
+        "trainer.fast_dev_run=2",
+        "logger=csv",
+        "trainer.enable_progress_bar=false",
+    )
+    assert cfg.data.name == name
+    assert cfg.model.cell == ("gru" if "_gru" in experiment else "lstm")
+    assert list(cfg.features.columns) == (
+        ["s", "d"] if experiment.endswith("_xy") else ["s", "d", "heading"]
+    )
+    value = run(cfg, tmp_path)
+    assert np.isfinite(value) or np.isnan(value)  # fast_dev_run logs but does not checkpoint
+    assert (tmp_path / "summary.json").exists()
+
+
+def test_a_short_training_clearly_beats_the_majority_class(data_root, tmp_path):
+    root = tiny_dataset(data_root, "A", 0.004)
+    cfg = compose_train(
+        root,
+        tmp_path,
+        "+experiment=datasetA_lstm",
+        "trainer.max_epochs=12",
+        "logger=csv",
+        "trainer.enable_progress_bar=false",
+        "data.batch_size=64",
+    )
+    run(cfg, tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    test = summary["test"]
+    labelled = {k: v["labelled_frames"] for k, v in test["per_class"].items()}
+    majority = max(labelled.values()) / sum(labelled.values()) * 100
+    assert test["frame_accuracy"] > majority + 10, (test["frame_accuracy"], majority)
+    for name in ("change_lane_left", "change_lane_right"):
+        assert test["per_class"][name]["recall"] > 50
+    # The evaluation files sit next to the checkpoint.
+    best = Path(summary["best_checkpoint"])
+    for suffix in (".evaluation.md", ".evaluation.json", ".confusion.png"):
+        assert best.with_name(best.stem + suffix).exists()
+
+
+class Killed(RuntimeError):
+    pass
+
+
+class KillAtEpoch(L.Callback):
+    def __init__(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def on_train_epoch_start(self, trainer, module) -> None:
+        if trainer.current_epoch == self.epoch:
+            raise Killed(f"killed at the start of epoch {self.epoch}")
+
+
+def test_a_killed_run_resumes_from_its_last_checkpoint(data_root, tmp_path):
+    root = tiny_dataset(data_root, "A")
+    options = [
+        "+experiment=datasetA_gru",
+        "logger=csv",
+        "trainer.enable_progress_bar=false",
+        "evaluate=false",
+        "trainer.max_epochs=4",
+    ]
+    with pytest.raises(Killed):
+        train(compose_train(root, tmp_path, *options), callbacks=[KillAtEpoch(2)])
+    killed = torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=False)
+    run(compose_train(root, tmp_path, *options, "resume=true"), tmp_path)
+    done = torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=False)
+    steps_per_epoch = killed["global_step"] // 2
+    assert done["global_step"] == 4 * steps_per_epoch, "two finished epochs kept, two more run"
+    assert done["epoch"] > killed["epoch"]
+
+
+def test_the_model_ignores_offsets_in_s_and_d():
+    net = SeerNet(["s", "d", "heading"], 5)
+    x = torch.randn(3, 12, 3)
+    shifted = x.clone()
+    shifted[..., 0] += 417.0
+    shifted[..., 1] -= 9.5
+    assert torch.allclose(net(x), net(shifted), atol=1e-5)
+    with pytest.raises(ValueError, match="3 features"):
+        net(torch.randn(2, 12, 4))
+
+
+def test_evaluation_refuses_a_missing_checkpoint(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such checkpoint"):
+        evaluate_checkpoint(tmp_path / "nope.ckpt", tmp_path)
+
+
+def test_sweep_report_tables_every_run(tmp_path, capsys):
+    for k, (cell, value) in enumerate([("lstm", 0.8), ("gru", 0.9)]):
+        run_dir = tmp_path / f"{k}_A_{cell}"
+        run_dir.mkdir()
+        (run_dir / "summary.json").write_text(
+            json.dumps(
+                {
+                    "optimized_metric": "val/macro_f1",
+                    "value": value,
+                    "data": "A",
+                    "cell": cell,
+                    "features": "xy_heading",
+                    "seq_len": 12,
+                    "epochs": 3,
+                    "best_checkpoint": "",
+                }
+            )
+        )
+    assert sweep_report([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert out.index("gru") < out.index("lstm"), "best first"
+    assert (tmp_path / "sweep_report.md").exists()
+    assert sweep_report([str(tmp_path / "empty")]) == 2
