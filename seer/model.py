@@ -4,8 +4,9 @@ logits at every time step (the paper's Fig. 5).
 The network takes raw physical features in the dataset's units. Normalisation is inside it,
 so that the exported model needs nothing beside it: ``s`` and ``d`` are first taken
 relative to the window's first frame (the reference line is arbitrary; the motion is what
-matters, and this makes the model exactly invariant to offsets in them), then every
-feature is standardised with statistics from the training split, stored as buffers.
+matters, and this makes the model exactly invariant to offsets in them) and given a second
+channel with their change per frame; then every channel is standardised with statistics
+from the training split, stored as buffers.
 """
 
 from __future__ import annotations
@@ -17,27 +18,45 @@ RELATIVE_FEATURES = ("s", "d", "x", "y")  # positions: only their change within 
 
 
 class FeatureNormalizer(nn.Module):
+    """Raw features (B, T, F) to standardised inputs (B, T, F + R).
+
+    Each position feature (``s``, ``d``, ``x``, ``y``: R of them) gives two channels: its
+    value relative to the window's first frame, and its change since the previous frame.
+    The second makes speed and lateral velocity plain to see (their change, acceleration),
+    which a position on a scale of tens of metres hides. Other features pass as they are.
+    """
+
     def __init__(self, features: list[str]) -> None:
         super().__init__()
         self.features = list(features)
-        mask = torch.tensor([name in RELATIVE_FEATURES for name in features], dtype=torch.bool)
+        relative = [k for k, name in enumerate(features) if name in RELATIVE_FEATURES]
+        self.register_buffer("relative_index", torch.tensor(relative, dtype=torch.long))
+        mask = torch.zeros(len(features))
+        mask[relative] = 1.0
         self.register_buffer("relative", mask)
-        self.register_buffer("mean", torch.zeros(len(features)))
-        self.register_buffer("std", torch.ones(len(features)))
+        width = len(features) + len(relative)
+        self.register_buffer("mean", torch.zeros(width))
+        self.register_buffer("std", torch.ones(width))
 
-    def relative_to_start(self, x: torch.Tensor) -> torch.Tensor:
-        start = x[:, :1, :] * self.relative.to(x.dtype)
-        return x - start
+    @property
+    def width(self) -> int:
+        return int(self.mean.numel())
+
+    def channels(self, x: torch.Tensor) -> torch.Tensor:
+        rel = x - x[:, :1, :] * self.relative
+        moving = x.index_select(2, self.relative_index)
+        step = torch.cat([torch.zeros_like(moving[:, :1]), moving[:, 1:] - moving[:, :-1]], dim=1)
+        return torch.cat([rel, step], dim=2)
 
     @torch.no_grad()
     def fit(self, x: torch.Tensor) -> None:
-        """Statistics of the (relative) features over all frames of ``x`` (N, T, F)."""
-        flat = self.relative_to_start(x).reshape(-1, x.shape[-1]).double()
+        """Statistics of the channels over all frames of ``x`` (N, T, F)."""
+        flat = self.channels(x).reshape(-1, self.width).double()
         self.mean.copy_(flat.mean(0).float())
         self.std.copy_(flat.std(0).clamp_min(1e-6).float())
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return (self.relative_to_start(x) - self.mean) / self.std
+        return (self.channels(x) - self.mean) / self.std
 
 
 class SeerNet(nn.Module):
@@ -58,7 +77,7 @@ class SeerNet(nn.Module):
         self.num_classes = num_classes
         self.cell = cell
         self.normalizer = FeatureNormalizer(features)
-        self.embedding = nn.Sequential(nn.Linear(len(features), embedding_size), nn.ReLU())
+        self.embedding = nn.Sequential(nn.Linear(self.normalizer.width, embedding_size), nn.ReLU())
         rnn = nn.LSTM if cell == "lstm" else nn.GRU
         self.rnn = rnn(
             embedding_size,
