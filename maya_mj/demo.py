@@ -2,8 +2,9 @@
 
 Today: a test drive of each vehicle type (``docs/testdrive.png``); both scenes with
 traffic (a short skeleton-view video, stills of the highway and the urban grid, a frame of
-the 3D chase camera); and dataset A at 1 %, verified, with its statistics plotted. Later
-stages (training, the table, export, inference) join here.
+the 3D chase camera); dataset A at 1 %, verified, with its statistics plotted; and a brief
+training of the seer net on it, which prints the paper's table. Export and inference join
+here later.
 """
 
 from __future__ import annotations
@@ -93,11 +94,38 @@ def dataset_demo(console: Console) -> None:
     stats(out, DOCS_DIR / "dataset_A_stats.png")
 
 
+def training_demo(console: Console) -> None:
+    """A brief training of the seer net on the demo dataset, and the paper's table."""
+    from hydra import compose, initialize_config_dir
+
+    from maya_mj.paths import CONF_DIR, ROOT
+    from seer.train import train
+
+    run_dir = ROOT / "outputs" / "demo_train"
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(
+            config_name="train",
+            overrides=[
+                "+experiment=datasetA_lstm",
+                f"paths.data_root={ROOT / 'data'}",
+                "data.name=demo_A",
+                f"run_dir={run_dir}",
+                "trainer.max_epochs=12",
+                "trainer.enable_progress_bar=false",
+                "logger=csv",
+            ],
+        )
+    console.print("training the seer net (LSTM, s, d, heading) on dataset A at 1 % ...")
+    value = train(cfg)
+    console.print(f"validation macro-F1 {value:.3f}; checkpoints and the table in {run_dir}")
+
+
 def main() -> None:
     console = Console(width=120)
     vehicle_demo.main()
     traffic_demo(console)
     dataset_demo(console)
+    training_demo(console)
 
 
 if __name__ == "__main__":

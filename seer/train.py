@@ -65,7 +65,11 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
     module.net.normalizer.fit(data.train_features())
     checkpoints = run_dir / "checkpoints"
     best = ModelCheckpoint(
-        dirpath=checkpoints, filename="best", monitor=cfg.optimized_metric, mode="max"
+        dirpath=checkpoints,
+        filename="best",
+        monitor=cfg.optimized_metric,
+        mode="max",
+        enable_version_counter=False,
     )
     # Every finished epoch, whatever its score: what resume=true continues from.
     last = ModelCheckpoint(

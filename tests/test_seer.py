@@ -188,3 +188,28 @@ def test_sweep_report_tables_every_run(tmp_path, capsys):
     assert out.index("gru") < out.index("lstm"), "best first"
     assert (tmp_path / "sweep_report.md").exists()
     assert sweep_report([str(tmp_path / "empty")]) == 2
+
+
+def test_results_page_puts_our_runs_beside_the_paper(tmp_path):
+    from seer.results import collect, render
+
+    result = {
+        "data": "data/A",
+        "cell": "lstm",
+        "features": ["s", "d", "heading"],
+        "split": "test",
+        "frames": 1200,
+        "sequences": 100,
+        "sequence_accuracy": 93.0,
+        "per_class": {
+            name: {"precision": 95.0, "precision_error": 0.5, "recall": 96.0, "recall_error": 0.4}
+            for name in ("lane_keep", "change_lane_right", "change_lane_left", "accelerate")
+        },
+    }
+    run = tmp_path / "A_lstm"
+    run.mkdir()
+    (run / "best.evaluation.json").write_text(json.dumps(result))
+    page = render(collect(tmp_path))
+    assert "## Dataset A, xy_heading, LSTM" in page
+    assert "| lane_keep | 95.00 ± 0.50 | 99.36 | 96.00 ± 0.40 | 98.36 |" in page
+    assert "| accelerate | 95.00 ± 0.50 |  |" in page, "the paper has no accelerate row"
