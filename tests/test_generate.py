@@ -184,7 +184,7 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path):
         "maya_mj.generate",
         "dataset=A",
         f"out={out}",
-        "scale=0.004",
+        "scale=0.02",
         "shard_sequences=260",
         "workers=2",
         "progress=false",
