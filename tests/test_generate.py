@@ -184,14 +184,21 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path):
         "maya_mj.generate",
         "dataset=A",
         f"out={out}",
-        "scale=0.02",
+        "scale=0.008",
         "shard_sequences=260",
         "workers=2",
         "progress=false",
         "episode_seconds=60",
     ]
+    # A shell that starts jobs in the background leaves SIGINT ignored in them; a person at
+    # a terminal does not: restore the default, as pressing Ctrl-C would find it.
     process = subprocess.Popen(
-        command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        command,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.default_int_handler),
     )
     deadline = time.time() + 300
     while time.time() < deadline and not list(out.glob("train/*.json")):

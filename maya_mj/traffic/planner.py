@@ -48,8 +48,12 @@ class PlannerConfig:
     speed_change_rate: float = 1 / 45  # per s: how often a driver picks a new cruise speed
     exit_share: float = 0.3  # of highway vehicles that take the exit
     max_decel: float = 7.0  # m/s² the planner may ask for in an emergency
-    speed_change_accel: float = 0.5  # m/s² that makes a speed change "accelerate"/"decelerate"
-    speed_change_exit: float = 0.25  # m/s² below which it ends
+    # A speed change is "accelerate"/"decelerate" from this planned acceleration (m/s²) on,
+    # until it falls below the exit value: gentler ones are lane keeping. 1.0 rather than
+    # 0.5 leaves out IDM's slow creep toward the cruise speed, which the recorded positions
+    # can barely show (it took lane keep's precision from 79.5 % to 87.6 % on A at 10 %).
+    speed_change_accel: float = 1.0
+    speed_change_exit: float = 0.5
     decision_ticks: int = 10  # control ticks between lane-change decisions
     stop_decel: float = 0.6  # m/s²: a stop ahead that needs this much braking is a "stop"
 
