@@ -16,7 +16,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from maya_mj.generation.config import GenerationConfig
+from maya_mj.generation.config import GenerationConfig, simulator_digest
 from maya_mj.paths import CONF_DIR
 
 
@@ -60,7 +60,11 @@ def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob("*/.shard-*.tmp"):
         stale.unlink()  # left by a run that was killed outright
-    cfg = {**asdict(generation), "fingerprint": generation.fingerprint()}
+    cfg = {
+        **asdict(generation),
+        "fingerprint": generation.fingerprint(),
+        "simulator": simulator_digest(),  # the code that wrote the shards
+    }
     plan = generation.shards()
     done = [meta for shard in plan if (meta := completed(out, shard, cfg["fingerprint"]))]
     finished = {(m["split"], m["index"]) for m in done}

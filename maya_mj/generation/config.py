@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -110,4 +111,20 @@ class GenerationConfig:
                 "test_sequences",
             )
         }
+        shaping["simulator"] = simulator_digest()
         return hashlib.sha256(json.dumps(shaping, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@functools.cache
+def simulator_digest() -> str:
+    """A digest of the simulator's code and vehicle/scene configs: a shard written by other
+    code (other physics, other labels) is not reused."""
+    from maya_mj.paths import CONF_DIR, ROOT
+
+    files = sorted((ROOT / "maya_mj").rglob("*.py")) + sorted(CONF_DIR.glob("vehicle/*.yaml"))
+    files += sorted(CONF_DIR.glob("scene/*.yaml"))
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.relative_to(ROOT).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
