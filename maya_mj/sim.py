@@ -212,7 +212,10 @@ class Simulation:
             spawned_at=self.time,
         )
         self._next_uid += 1
-        agent.exiting = lane.road == "east" and self.rng.random() < self.cfg.planner.exit_share
+        agent.exiting = (
+            bool(self.planner.exit_lanes(lane.road))
+            and self.rng.random() < self.cfg.planner.exit_share
+        )
         self._choose_turn(agent)
         self.fleet.place(slot, float(x), float(y), yaw, speed=speed)
         self.fleet.throttle[slot] = self.fleet.brake[slot] = self.fleet.steering[slot] = 0.0

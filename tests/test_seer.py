@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 
 import lightning as L
-import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
@@ -88,7 +87,7 @@ def test_every_experiment_config_trains_a_few_steps(experiment, data_root, tmp_p
         ["s", "d"] if experiment.endswith("_xy") else ["s", "d", "heading"]
     )
     value = run(cfg, tmp_path)
-    assert np.isfinite(value) or np.isnan(value)  # fast_dev_run logs but does not checkpoint
+    assert 0.0 <= value <= 1.0, "the validation macro-F1 of the smoke run is returned"
     assert (tmp_path / "summary.json").exists()
 
 

@@ -237,11 +237,9 @@ class Planner:
     def plan(self, agents: list[Agent], t: float, dt: float) -> None:
         occupancy = self.occupancy(agents)
         for agent in agents:
-            self._plan_one(agent, agents, occupancy, t, dt)
+            self._plan_one(agent, occupancy, t, dt)
 
-    def _plan_one(
-        self, agent: Agent, agents: list[Agent], occupancy: dict, t: float, dt: float
-    ) -> None:
+    def _plan_one(self, agent: Agent, occupancy: dict, t: float, dt: float) -> None:
         cfg = self.cfg
         self._maybe_new_cruise_speed(agent, dt)
         self._update_route(agent)
@@ -358,9 +356,15 @@ class Planner:
             for option in options:
                 if option.turn.value == agent.turn:
                     return option.id
-        if lane.kind == LaneKind.DRIVING and lane.id == "east_0" and not agent.exiting:
-            options = [o for o in options if o.kind != LaneKind.EXIT_RAMP] or options
         return options[int(self.rng.integers(len(options)))].id
+
+    def exit_lanes(self, road: str) -> list[Lane]:
+        """The lanes of ``road`` that lead off it (deceleration lanes of an exit ramp)."""
+        return [
+            self.map.lanes[i]
+            for i in self.map.roads[road].lanes
+            if self.map.lanes[i].kind == LaneKind.EXIT_RAMP
+        ]
 
     def wanted_lanes(self, agent: Agent) -> set[str] | None:
         """The lanes of this road from which the route can go on, if the route demands a
@@ -368,8 +372,14 @@ class Planner:
         lane = agent.lane
         if lane.kind == LaneKind.ENTRANCE_RAMP and lane.left and not lane.successors:
             return {lane.left}
-        if agent.exiting and lane.road == "east":
-            return {"east_decel"} if lane.id in ("east_0", "east_decel") else {"east_0"}
+        if agent.exiting:
+            exits = self.exit_lanes(lane.road)
+            if exits:
+                if lane in exits:
+                    return {lane.id}
+                # Into the exit lane from the lane beside it; toward that lane from further.
+                beside = {e.id for e in exits if e.left == lane.id}
+                return beside or {e.left for e in exits if e.left}
         if agent.turn is None:
             return None
         siblings = [self.map.lanes[i] for i in self.map.roads[lane.road].lanes]

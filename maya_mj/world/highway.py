@@ -188,7 +188,7 @@ def build_highway(cfg: HighwayConfig) -> HDMap:
         lanes[lane.id] = lane
     roads["ramp_in"] = Road("ramp_in", ramp_in.centre, ["ramp_in"])
     roads["ramp_out"] = Road("ramp_out", ramp_out.centre, ["ramp_out"])
-    roads["east"].lanes.insert(0, "east_accel")
+    roads["east"].lanes[:0] = ["east_accel", "east_decel"]  # right of east_0, one after the other
 
     hd_map = HDMap(name="highway", lanes=lanes, roads=roads)
     hd_map.derive_geometry(cfg.num_lanes_segments)

@@ -222,6 +222,3 @@ class Lane:
 
     def local_coordinates(self, xy) -> tuple[np.ndarray, np.ndarray]:
         return self.centre.local_coordinates(xy)
-
-    def on_lane(self, s: float, d: float, margin: float = 0.0) -> bool:
-        return -margin <= s <= self.length + margin and abs(d) <= self.width / 2
