@@ -188,9 +188,7 @@ class Simulation:
     def _spawn(self, slot: int, lane: Lane, s: float, speed: float | None = None) -> Agent:
         params = self.fleet.params[slot]
         driver = sample_driver(self.rng, self.cfg.drivers)
-        controller = VehicleController(
-            self.cfg.control, params.geometry.wheelbase, params.steering.max_angle
-        )
+        controller = VehicleController(self.cfg.control, params)
         x, y = lane.position(s)
         yaw = float(lane.heading_at(s))
         if speed is None:
@@ -361,15 +359,7 @@ class Simulation:
             fleet.steering[agent.slot] = c.steering(
                 cross_track, curvature, agent.speed, dt, transient=agent.lane_change is not None
             )
-            throttle, brake = c.pedals(
-                agent.target_speed
-                if agent.planned_accel >= 0
-                else max(agent.speed + agent.planned_accel * 1.0, 0.0),
-                agent.speed,
-                agent.planned_accel,
-                agent.hold,
-                dt,
-            )
+            throttle, brake = c.pedals(agent.planned_accel, agent.speed, agent.hold, dt)
             fleet.throttle[agent.slot] = throttle
             fleet.brake[agent.slot] = brake
             change = agent.lane_change

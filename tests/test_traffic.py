@@ -53,7 +53,9 @@ def test_lane_changes_take_three_to_six_seconds(scene, seed):
         # moves across as the vehicle rolls and may take longer, by design.
         if during and min(r[3] for r in during) >= 8.0 and change["end"] - change["start"] > 1.0
     ]
-    assert len(durations) >= 50
+    # Urban traffic pulls away from lights at the planned 1-2 m/s², so most of its lane
+    # changes start below 8 m/s; ten minutes still give a few dozen above.
+    assert len(durations) >= (50 if scene == "highway" else 30)
     assert min(durations) >= 3.0 and max(durations) <= 6.05
     planned = [c["planned"] for c in e.sim.completed_lane_changes]
     assert min(planned) >= 3.0 and max(planned) <= 6.0

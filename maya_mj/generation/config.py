@@ -115,13 +115,21 @@ class GenerationConfig:
         return hashlib.sha256(json.dumps(shaping, sort_keys=True).encode()).hexdigest()[:16]
 
 
+DATA_SHAPING_PACKAGES = ("vehicle", "world", "traffic", "generation", "record")
+
+
 @functools.cache
 def simulator_digest() -> str:
-    """A digest of the simulator's code and vehicle/scene configs: a shard written by other
-    code (other physics, other labels) is not reused."""
+    """A digest of the code that shapes the data (physics, world, traffic, the loop, the
+    recorder) and of the vehicle/scene configs: a shard written by other code (other
+    physics, other labels) is not reused. Views, sensors and I/O do not count."""
     from maya_mj.paths import CONF_DIR, ROOT
 
-    files = sorted((ROOT / "maya_mj").rglob("*.py")) + sorted(CONF_DIR.glob("vehicle/*.yaml"))
+    package = ROOT / "maya_mj"
+    files = [package / "sim.py"]
+    for part in DATA_SHAPING_PACKAGES:
+        files += sorted((package / part).rglob("*.py"))
+    files += sorted(CONF_DIR.glob("vehicle/*.yaml"))
     files += sorted(CONF_DIR.glob("scene/*.yaml"))
     digest = hashlib.sha256()
     for path in files:

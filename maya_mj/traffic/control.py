@@ -5,6 +5,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from maya_mj.vehicle.params import VehicleParams
+
+GRAVITY = 9.81
+AIR_DENSITY = 1.225  # kg/m³, as in DrivingConditions
+
 
 @dataclass
 class PIDGains:
@@ -38,13 +45,16 @@ class PID:
 @dataclass
 class ControlConfig:
     """Gains and limits; ``steer`` acts on the cross-track error (m) at the preview point,
-    ``speed`` on the speed error (m/s)."""
+    ``speed`` on the error (m/s) to the reference speed and returns m/s²."""
 
     steer: PIDGains
     speed: PIDGains
     preview_time: float = 0.5  # s ahead where the cross-track error is measured
     min_preview: float = 4.0  # m
-    accel_feedforward: float = 0.12  # pedal per m/s² of planned acceleration
+    # The reference speed integrates the planned acceleration; it is kept within this
+    # much (m/s) of the actual speed, so that a plan the vehicle cannot follow (a truck
+    # on full throttle) does not wind up a debt that it would later repay with a lurch.
+    reference_window: float = 1.0
     # s ahead at which the planned path's own curvature (a lane change's S-bend) is fed
     # forward: it covers the lag of the steering rate limit and the yaw response.
     curvature_lead: float = 1.4
@@ -53,27 +63,139 @@ class ControlConfig:
 def default_control() -> ControlConfig:
     return ControlConfig(
         steer=PIDGains(kp=1.0, ki=0.05, kd=1.0, integral_limit=2.0),
-        speed=PIDGains(kp=0.35, ki=0.08, kd=0.0, integral_limit=3.0),
+        speed=PIDGains(kp=1.0, ki=0.3, kd=0.0, integral_limit=2.0),
     )
 
 
-class VehicleController:
-    """Steering from the cross-track error at a preview point, pedals from the speed error.
+@dataclass(frozen=True)
+class LongitudinalModel:
+    """The vehicle's pedals-to-acceleration map, inverted: the pedals' feed-forward.
 
-    The steering PID adds to a feed-forward of the path's curvature through the bicycle
-    model, so that the PID corrects errors instead of holding the curve.
+    The planner asks for an acceleration; a speed PID alone would turn a large speed gap
+    into full throttle and make the vehicle's motion disagree with the plan (and with the
+    intent label the plan carries). Inverting the steady-state force balance instead,
+    drive or brake force = m a + air drag + rolling resistance, in the engaged gear, gives
+    pedals that realise the planned acceleration; the PID only trims what the model leaves
+    out (engine braking, shifts, slopes).
+
+    The shift points depend on the throttle, so a throttle computed for the engaged gear
+    would make the gearbox hunt: a downshift lowers the throttle needed, which brings on an
+    upshift, which raises it again. The throttle is therefore the one of the gear that the
+    shift map settles in for this speed and force, whichever gear is engaged.
     """
 
-    def __init__(self, cfg: ControlConfig, wheelbase: float, max_steer: float) -> None:
+    mass: float  # kg, chassis and wheels
+    radius: float  # m, wheel
+    overall_ratios: tuple[float, ...]  # gear × final drive, first gear first
+    peak_drive: float  # N·m at the engine, times the driveline efficiency
+    torque_curve: tuple[tuple[float, ...], tuple[float, ...]]  # rpm, fraction of peak
+    launch_rpm: float
+    redline_rpm: float
+    upshift_rpm: tuple[float, float]  # at zero and full throttle, as in the gearbox
+    downshift_rpm: tuple[float, float]
+    brake_force: float  # N at full pedal, all wheels
+    drag_coefficient: float  # N per (m/s)²: ½ ρ Cd A
+    rolling_force: float  # N
+    max_speed: float  # m/s, the electronic limiter
+
+    @classmethod
+    def from_params(cls, p: VehicleParams) -> LongitudinalModel:
+        pt, b = p.powertrain, p.brakes
+        mass = p.chassis.mass + 4.0 * p.wheels.mass
+        radius = p.wheels.radius
+        return cls(
+            mass=mass,
+            radius=radius,
+            overall_ratios=tuple(ratio * pt.final_drive for ratio in pt.gear_ratios),
+            peak_drive=pt.peak_torque * pt.efficiency,
+            torque_curve=(
+                tuple(float(point[0]) for point in pt.torque_curve),
+                tuple(float(point[1]) for point in pt.torque_curve),
+            ),
+            launch_rpm=pt.launch_rpm,
+            redline_rpm=pt.redline_rpm,
+            upshift_rpm=(pt.upshift_rpm[0], pt.upshift_rpm[1]),
+            downshift_rpm=(pt.downshift_rpm[0], pt.downshift_rpm[1]),
+            brake_force=2.0 * b.brake_torque * (1.0 + b.rear_brake_ratio) / radius,
+            drag_coefficient=0.5 * AIR_DENSITY * p.chassis.drag_area,
+            rolling_force=p.tire.rolling_resistance * mass * GRAVITY,
+            max_speed=pt.max_speed,
+        )
+
+    def engine_rpm(self, speed: float, gear: int) -> float:
+        return abs(speed) / self.radius * self.overall_ratios[gear - 1] * 60.0 / (2.0 * math.pi)
+
+    def full_throttle_force(self, speed: float, gear: int) -> float:
+        """N at the contact patches at full throttle in ``gear`` (0 past the redline)."""
+        rpm = max(self.engine_rpm(speed, gear), self.launch_rpm)
+        if rpm >= self.redline_rpm:
+            return 0.0
+        fraction = float(np.interp(rpm, *self.torque_curve))
+        return self.peak_drive * fraction * self.overall_ratios[gear - 1] / self.radius
+
+    def _shift_point(self, points: tuple[float, float], throttle: float) -> float:
+        return points[0] + (points[1] - points[0]) * throttle * throttle
+
+    def _holds(self, speed: float, gear: int, throttle: float) -> bool:
+        rpm = self.engine_rpm(speed, gear)
+        top = len(self.overall_ratios)
+        return (gear == top or rpm <= self._shift_point(self.upshift_rpm, throttle)) and (
+            gear == 1 or rpm >= self._shift_point(self.downshift_rpm, throttle)
+        )
+
+    def resistance(self, speed: float) -> float:
+        """N of air drag and rolling resistance at ``speed``."""
+        return self.drag_coefficient * speed * speed + (self.rolling_force if speed > 0.1 else 0.0)
+
+    def max_accel(self, speed: float) -> float:
+        """m/s² that full throttle gives at ``speed`` on the level, after the kick-down to
+        the best gear (0 near the limiter)."""
+        if speed >= self.max_speed - 1.0:
+            return 0.0
+        best = max(
+            self.full_throttle_force(speed, g) for g in range(1, len(self.overall_ratios) + 1)
+        )
+        return max(best - self.resistance(speed), 0.0) / self.mass
+
+    def pedals(self, accel: float, speed: float) -> tuple[float, float]:
+        """(throttle, brake) in [0, 1] that give ``accel`` (m/s²) at ``speed``.
+
+        The throttle is the one that the gear the gearbox settles in needs: the highest
+        gear that holds at that throttle (the shift map upshifts early at part throttle).
+        """
+        force = self.mass * accel + self.resistance(max(speed, 0.0))
+        if force < 0.0:
+            return 0.0, min(-force / self.brake_force, 1.0)
+        for gear in range(len(self.overall_ratios), 0, -1):
+            full = self.full_throttle_force(speed, gear)
+            if full > force and self._holds(speed, gear, force / full):
+                return force / full, 0.0
+        return 1.0, 0.0
+
+
+class VehicleController:
+    """Steering from the cross-track error at a preview point, pedals from the planned
+    acceleration.
+
+    The steering PID adds to a feed-forward of the path's curvature through the bicycle
+    model, so that the PID corrects errors instead of holding the curve. The pedals come
+    from the inverted longitudinal model, and a speed PID keeps the vehicle on a reference
+    speed that integrates the planned acceleration.
+    """
+
+    def __init__(self, cfg: ControlConfig, params: VehicleParams) -> None:
         self.cfg = cfg
-        self.wheelbase = wheelbase
-        self.max_steer = max_steer
+        self.wheelbase = params.geometry.wheelbase
+        self.max_steer = params.steering.max_angle
+        self.longitudinal = LongitudinalModel.from_params(params)
         self.steer_pid = PID(cfg.steer)
         self.speed_pid = PID(cfg.speed)
+        self.reference_speed: float | None = None
 
     def reset(self) -> None:
         self.steer_pid.reset()
         self.speed_pid.reset()
+        self.reference_speed = None
 
     def preview_distance(self, speed: float) -> float:
         return max(self.cfg.min_preview, self.cfg.preview_time * abs(speed))
@@ -104,15 +226,17 @@ class VehicleController:
         return min(max(angle / self.max_steer, -1.0), 1.0)
 
     def pedals(
-        self, target_speed: float, speed: float, planned_accel: float, hold: bool, dt: float
+        self, planned_accel: float, speed: float, hold: bool, dt: float
     ) -> tuple[float, float]:
         """(throttle, brake) in [0, 1]. ``hold`` keeps a standing vehicle braked."""
         if hold and speed < 0.5:
             self.speed_pid.reset()
+            self.reference_speed = None
             return 0.0, 0.4
-        effort = (
-            self.speed_pid(target_speed - speed, dt) + self.cfg.accel_feedforward * planned_accel
-        )
-        if effort >= 0.0:
-            return min(effort, 1.0), 0.0
-        return 0.0, min(-effort * 1.3, 1.0)
+        window = self.cfg.reference_window
+        reference = speed if self.reference_speed is None else self.reference_speed
+        reference = max(reference + planned_accel * dt, 0.0)
+        reference = min(max(reference, speed - window), speed + window)
+        self.reference_speed = reference
+        accel = planned_accel + self.speed_pid(reference - speed, dt)
+        return self.longitudinal.pedals(accel, speed)

@@ -222,7 +222,10 @@ class Planner:
     def desired_speed(self, agent: Agent, lanes: list[tuple[Lane, float]]) -> float:
         """The speed limit scaled by the driver, lowered ahead of slower lanes (turns,
         ramps) so that the vehicle arrives at their limit."""
-        own = agent.lane.speed_limit * agent.driver.speed_factor * agent.cruise
+        own = min(
+            agent.lane.speed_limit * agent.driver.speed_factor * agent.cruise,
+            agent.controller.longitudinal.max_speed - 1.0,
+        )
         desired = own
         for lane, offset in lanes[1:]:
             limit = lane.speed_limit * min(agent.driver.speed_factor * agent.cruise, 1.0)
@@ -272,7 +275,10 @@ class Planner:
             if stop is not None
             else free
         )
-        accel = max(min(free, follow, stopping), -cfg.max_decel)
+        # What the engine can give at this speed: a plan the vehicle cannot follow would
+        # carry an ``accelerate`` label that its motion does not show.
+        capability = agent.controller.longitudinal.max_accel(speed)
+        accel = min(max(min(free, follow, stopping), -cfg.max_decel), capability)
         agent.leader_gap = leader.gap if leader is not None else math.inf
         agent.leader_speed = leader.speed if leader is not None else 0.0
         agent.leader_uid = leader.vehicle.uid if leader is not None and leader.vehicle else None
