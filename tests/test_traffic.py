@@ -139,3 +139,33 @@ def test_the_same_seed_gives_the_same_episode():
     first, again, other = frames(5), frames(5), frames(6)
     assert first == again
     assert first != other
+
+
+def _realised_accelerations(e, intent: Intent, span: float = 0.4) -> np.ndarray:
+    """Speed change over ``2 span`` seconds around each control tick labelled ``intent``."""
+    out = []
+    for track in e.tracks.values():
+        rows = np.array([(r[0], r[3], r[4]) for r in track])
+        if len(rows) < 20:
+            continue
+        k = max(int(round(span / np.diff(rows[:, 0]).mean())), 1)
+        inner = rows[k:-k]
+        accel = (rows[2 * k :, 1] - rows[: -2 * k, 1]) / (rows[2 * k :, 0] - rows[: -2 * k, 0])
+        out.append(accel[inner[:, 2] == intent])
+    return np.concatenate(out)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_speed_intents_show_in_the_motion(seed):
+    """The labels describe what the vehicle does: an ``accelerate`` vehicle speeds up at
+    about its planned rate, a lane-keeping one holds its speed, a ``decelerate`` one slows.
+    (With a speed PID alone, full throttle on a speed gap and plans the engine could not
+    follow gave accelerate frames a median of 0.3 m/s²; and hunting gears, less.)"""
+    e = episode("highway", seed)
+    accelerate = _realised_accelerations(e, Intent.ACCELERATE)
+    keep = _realised_accelerations(e, Intent.LANE_KEEP)
+    decelerate = _realised_accelerations(e, Intent.DECELERATE)
+    assert len(accelerate) > 500 and len(decelerate) > 100
+    assert np.median(accelerate) > 0.6
+    assert np.percentile(keep, 95) < 0.9 and abs(np.median(keep)) < 0.2
+    assert np.median(decelerate) < -0.5
