@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint assets bench clean
+.PHONY: install demo test lint assets bench results clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -31,6 +31,15 @@ assets: install
 bench: install
 	$(PY) bench/vehicle_physics.py
 	$(PY) bench/traffic.py
+
+# The paper's Table 3 at full scale: datasets A-D, every experiment, then docs/RESULTS.md.
+# About an hour on a 2-core machine; rerunning reuses finished shards.
+EXPERIMENTS := $(basename $(notdir $(wildcard conf/experiment/*.yaml)))
+results: install
+	for d in A B C D; do $(PY) -m maya_mj.generate dataset=$$d || exit 1; done
+	for e in $(EXPERIMENTS); do \
+		$(PY) -m seer.train +experiment=$$e trainer.enable_progress_bar=false || exit 1; done
+	$(PY) -m seer.results
 
 clean:
 	rm -rf $(VENV) .pytest_cache

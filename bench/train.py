@@ -18,7 +18,9 @@ import time
 from pathlib import Path
 
 import lightning as L
+import numpy as np
 import torch
+from torch.utils.data import DataLoader, TensorDataset
 
 from seer.data import IntentDataModule
 from seer.evaluate import predict, scores
@@ -61,6 +63,30 @@ class BarClock(L.Callback):
             trainer.should_stop = True
 
 
+class PackedData(L.LightningDataModule):
+    """The splits of a ``bench/pack_dataset.py`` file, served as IntentDataModule does."""
+
+    def __init__(self, path: Path, batch_size: int) -> None:
+        super().__init__()
+        packed = np.load(path)
+        self.meta = json.loads(str(packed["meta"]))
+        self.seq_len, self.rate_hz = self.meta["seq_len"], self.meta["rate_hz"]
+        self.batch_size = batch_size
+
+        def split(name: str) -> TensorDataset:
+            x = torch.from_numpy(packed[f"x_{name}"])
+            return TensorDataset(x, torch.from_numpy(packed[f"y_{name}"].astype(np.int64)))
+
+        self._train, self._test = split("train"), split("test")
+
+    def train_features(self) -> torch.Tensor:
+        return self._train.tensors[0]
+
+    def train_dataloader(self) -> DataLoader:
+        generator = torch.Generator().manual_seed(0)
+        return DataLoader(self._train, self.batch_size, shuffle=True, generator=generator)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default="data/A")
@@ -68,15 +94,24 @@ def main() -> None:
     parser.add_argument("--cell", default="lstm")
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--accelerator", default="auto")
+    parser.add_argument(
+        "--packed", type=Path, help="an .npz from bench/pack_dataset.py instead of --data"
+    )
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
     L.seed_everything(0)
     features = ["s", "d", "heading"]
     classes = ["lane_keep", "change_lane_right", "change_lane_left", "decelerate", "accelerate"]
-    data = IntentDataModule(args.data, features, classes, batch_size=args.batch_size)
-    data.setup()
+    if args.packed:
+        data = PackedData(args.packed, args.batch_size)
+        args.data = data.meta["data"]
+    else:
+        data = IntentDataModule(args.data, features, classes, batch_size=args.batch_size)
+        data.setup()
     x_test, y_test = data._test.tensors
-    module = IntentModule(features, classes, cell=args.cell)
+    module = IntentModule(
+        features, classes, cell=args.cell, seq_len=data.seq_len, rate_hz=data.rate_hz
+    )
     module.net.normalizer.fit(data.train_features())
     clock = BarClock(x_test, y_test, classes)
     trainer = L.Trainer(

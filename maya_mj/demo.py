@@ -3,8 +3,9 @@
 Today: a test drive of each vehicle type (``docs/testdrive.png``); both scenes with
 traffic (a short skeleton-view video, stills of the highway and the urban grid, a frame of
 the 3D chase camera); dataset A at 1 %, verified, with its statistics plotted; and a brief
-training of the seer net on it, which prints the paper's table. Export and inference join
-here later.
+training of the seer net on it, which prints the paper's table; the trained net exported to
+TorchScript (and ONNX), run back over the test split from the exported file, and streamed
+frame by frame through the per-vehicle predictor.
 """
 
 from __future__ import annotations
@@ -94,7 +95,7 @@ def dataset_demo(console: Console) -> None:
     stats(out, DOCS_DIR / "dataset_A_stats.png")
 
 
-def training_demo(console: Console) -> None:
+def training_demo(console: Console):
     """A brief training of the seer net on the demo dataset, and the paper's table."""
     from hydra import compose, initialize_config_dir
 
@@ -118,6 +119,35 @@ def training_demo(console: Console) -> None:
     console.print("training the seer net (LSTM, s, d, heading) on dataset A at 1 % ...")
     value = train(cfg)
     console.print(f"validation macro-F1 {value:.3f}; checkpoints and the table in {run_dir}")
+    return run_dir / "checkpoints" / "best.ckpt"
+
+
+def inference_demo(console: Console, ckpt) -> None:
+    """Export the demo model, evaluate the exported file, and stream a test episode."""
+    import numpy as np
+
+    from maya_mj.paths import ROOT
+    from maya_mj.record.dataset import read_split
+    from seer.evaluate import table_markdown
+    from seer.export import export
+    from seer.infer import StreamingPredictor, evaluate_exported
+
+    data = ROOT / "data" / "demo_A"
+    written = export(ckpt, ROOT / "outputs" / "demo_model.pt", "onnx")
+    console.print("exported " + " and ".join(str(p) for p in written))
+    result = evaluate_exported(written[0], data)
+    console.print(table_markdown({"lstm": result}, "demo_A (test), from the exported model"))
+    # Ten test windows streamed frame by frame, one vehicle id each: after the last frame,
+    # each vehicle's streamed intent is its window's majority vote.
+    windows = read_split(data, "test")
+    stream = StreamingPredictor(written[0])
+    x = np.stack([windows.frames[f][:10] for f in stream.predictor.features], -1)
+    ids = [f"vehicle-{k}" for k in range(len(x))]
+    for t in range(x.shape[1]):
+        state = stream.update(ids, x[:, t])
+    same = (state.intent == stream.predictor(x).intent).mean() * 100
+    names = ", ".join(state.classes[k] for k in state.intent)
+    console.print(f"streamed {len(ids)} vehicles: {names} ({same:.0f} % as in one batch)")
 
 
 def main() -> None:
@@ -125,7 +155,7 @@ def main() -> None:
     vehicle_demo.main()
     traffic_demo(console)
     dataset_demo(console)
-    training_demo(console)
+    inference_demo(console, training_demo(console))
 
 
 if __name__ == "__main__":

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -153,18 +154,25 @@ def evaluate_checkpoint(ckpt: str | Path, data_dir: str | Path, split: str = "te
     return result
 
 
+def print_table(evaluation: Callable[[], dict], data: str) -> int:
+    """Run ``evaluation`` and print its table: the exit code of a command line, where bad
+    input is one line on stderr and code 2, not a traceback."""
+    try:
+        result = evaluation()
+    except (FileNotFoundError, ValueError, KeyError, RuntimeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(table_markdown({result["cell"]: result}, f"{data} ({result['split']})"))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
     if "ckpt" not in args or "data" not in args:
         print("usage: python -m seer.evaluate ckpt=PATH data=DIR [split=test]", file=sys.stderr)
         return 2
-    try:
-        result = evaluate_checkpoint(args["ckpt"], args["data"], args.get("split", "test"))
-    except (FileNotFoundError, ValueError, KeyError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    print(table_markdown({result["cell"]: result}, f"{args['data']} ({result['split']})"))
-    return 0
+    split = args.get("split", "test")
+    return print_table(lambda: evaluate_checkpoint(args["ckpt"], args["data"], split), args["data"])
 
 
 if __name__ == "__main__":

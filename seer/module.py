@@ -27,7 +27,12 @@ class IntentModule(L.LightningModule):
         weight_decay: float = 1e-4,
         warmup_epochs: float = 0.5,
         class_weights: list[float] | None = None,
+        seq_len: int | None = None,
+        rate_hz: float | None = None,
+        config: dict | None = None,
     ) -> None:
+        """``seq_len``, ``rate_hz`` and ``config`` (the training config) ride along in the
+        checkpoint for the exported model's ``meta.json``."""
         super().__init__()
         self.save_hyperparameters()
         self.classes = list(classes)

@@ -34,6 +34,15 @@ def make_logger(cfg: DictConfig, run_dir: Path):
     raise ValueError(f"logger.kind={kind!r} must be tensorboard, csv or wandb")
 
 
+def plain_config(cfg: DictConfig) -> dict:
+    """The training config as plain data, resolved where it can be (outside a Hydra run,
+    ``${hydra:...}`` cannot)."""
+    try:
+        return OmegaConf.to_container(cfg, resolve=True)
+    except Exception:  # noqa: BLE001 - an unresolvable interpolation: keep it as written
+        return OmegaConf.to_container(cfg, resolve=False)
+
+
 def train(cfg: DictConfig, callbacks: list | None = None) -> float:
     import lightning as L
     from lightning.pytorch.callbacks import ModelCheckpoint
@@ -60,7 +69,12 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
         )
     model = {k: v for k, v in OmegaConf.to_container(cfg.model).items()}
     module = IntentModule(
-        features=list(cfg.features.columns), classes=data.class_map.names, **model
+        features=list(cfg.features.columns),
+        classes=data.class_map.names,
+        seq_len=data.seq_len,
+        rate_hz=data.rate_hz,
+        config=plain_config(cfg),
+        **model,
     )
     module.net.normalizer.fit(data.train_features())
     checkpoints = run_dir / "checkpoints"

@@ -20,3 +20,9 @@ def figures(vehicle: str, maneuver: str, traction: float = 0.5) -> dict:
 @pytest.fixture(scope="session")
 def car() -> VehicleParams:
     return load_vehicle("car")
+
+
+@pytest.fixture(scope="session")
+def data_root(tmp_path_factory) -> str:
+    """Where the tiny seer datasets of ``seer_data.tiny_dataset`` go, shared by the session."""
+    return str(tmp_path_factory.mktemp("seer_data"))

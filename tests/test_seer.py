@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import json
 from pathlib import Path
 
@@ -10,8 +9,8 @@ import lightning as L
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
+from seer_data import tiny_dataset
 
-from maya_mj.generate import config_from, generate
 from maya_mj.paths import CONF_DIR
 from seer.evaluate import evaluate_checkpoint
 from seer.model import SeerNet
@@ -19,37 +18,6 @@ from seer.sweep_report import main as sweep_report
 from seer.train import train
 
 EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
-PRESETS = {"A": ("highway", 12), "B": ("highway", 6), "C": ("urban", 12), "D": ("urban", 6)}
-
-
-@functools.cache
-def tiny_dataset(root: str, name: str, scale: float = 0.001) -> str:
-    scene, seq_len = PRESETS[name]
-    out = Path(root) / name
-    generate(
-        config_from(
-            {
-                "dataset": {
-                    "name": name,
-                    "scene": scene,
-                    "seq_len": seq_len,
-                    "train_sequences": 258_000,
-                    "test_sequences": 33_000,
-                },
-                "out": str(out),
-                "scale": scale,
-                "episode_seconds": 40.0,
-                "shard_sequences": 1000,
-            }
-        ),
-        progress=False,
-    )
-    return str(out.parent)
-
-
-@pytest.fixture(scope="module")
-def data_root(tmp_path_factory):
-    return str(tmp_path_factory.mktemp("seer_data"))
 
 
 def compose_train(data_root: str, run_dir: Path, *overrides: str):

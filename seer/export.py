@@ -1,0 +1,197 @@
+"""``python -m seer.export ckpt=... out=model.pt [format=torchscript|onnx]``.
+
+Writes the exported model of the contract in ``DESIGN.md``: a TorchScript archive whose
+``forward(x[B, T, F]) -> logits[B, T, C]`` takes raw features in the dataset's units
+(the normalisation, and the choice and order of the features, are inside it), with
+``meta.json`` inside the archive. ``format=onnx`` writes ``model.onnx`` beside it too, with
+the same ``meta.json`` in its metadata, checked against onnxruntime.
+
+TorchScript stays because C++ users load it through libtorch; PyTorch now marks
+``torch.jit`` deprecated, so its warnings are kept to this module and ``seer.infer``, and
+ONNX is ready as the path forward.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import sys
+import tempfile
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from seer.model import SeerNet
+
+META_FILE = "meta.json"
+META_KEYS = ("features", "classes", "rate_hz", "seq_len", "config")
+FORMATS = ("torchscript", "onnx")
+
+
+class SeerModelError(ValueError):
+    """A file that is not a usable seer model, with what is wrong with it."""
+
+
+@contextlib.contextmanager
+def quiet_jit() -> Iterator[None]:
+    """Silence PyTorch's deprecation warnings for ``torch.jit`` (kept for C++ users)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=DeprecationWarning, message=r".*torch\.jit.*")
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.jit.*")
+        yield
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` that becomes ``path`` only if the block succeeds."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def load_checkpoint(ckpt: str | Path) -> tuple[SeerNet, dict]:
+    """The trained network (eval mode, CPU) and its ``meta.json`` from a Lightning checkpoint."""
+    from seer.module import IntentModule
+
+    ckpt = Path(ckpt)
+    if not ckpt.is_file():
+        raise FileNotFoundError(f"ckpt={ckpt}: no such checkpoint")
+    try:
+        module = IntentModule.load_from_checkpoint(ckpt, map_location="cpu")
+    except Exception as error:  # noqa: BLE001 - any unpickling failure means the same
+        raise SeerModelError(f"{ckpt}: not a seer training checkpoint ({error})") from error
+    h = module.hparams
+    meta = {
+        "features": list(h.features),
+        "classes": list(h.classes),
+        "rate_hz": h.get("rate_hz"),
+        "seq_len": h.get("seq_len"),
+        "config": h.get("config")
+        or {k: v for k, v in h.items() if k not in ("features", "classes", "config")},
+    }
+    return module.net.eval(), meta
+
+
+def export_torchscript(net: SeerNet, meta: dict, out: str | Path) -> Path:
+    """Script ``net`` and save it with ``meta.json`` inside; returns the path."""
+    out = Path(out)
+    with quiet_jit():
+        scripted = torch.jit.script(net.cpu().eval())
+        with atomic_path(out) as tmp:
+            torch.jit.save(scripted, str(tmp), _extra_files={META_FILE: json.dumps(meta)})
+    return out
+
+
+def export_onnx(net: SeerNet, meta: dict, out: str | Path) -> Path:
+    """ONNX with dynamic batch and time axes, ``meta.json`` in the metadata, and a check
+    against onnxruntime on a random batch; returns the path."""
+    import onnx
+
+    out = Path(out)
+    example = example_input(net.features, batch=3, time=5)
+    batch, time = torch.export.Dim("batch", min=1), torch.export.Dim("time", min=1)
+    onnx_log = logging.getLogger("torch.onnx")
+    level = onnx_log.level
+    onnx_log.setLevel(logging.ERROR)  # "torchvision is not installed" and the like
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        program = torch.onnx.export(
+            net.cpu().eval(),
+            (example,),
+            dynamo=True,
+            input_names=["x"],
+            output_names=["logits"],
+            dynamic_shapes={"x": {0: batch, 1: time}},
+            verbose=False,
+        )
+    onnx_log.setLevel(level)
+    model = program.model_proto
+    # The exporter's shape inference pins the output's time axis to the example's length
+    # (the graph itself is dynamic): name both axes as the input does.
+    dims = model.graph.output[0].type.tensor_type.shape.dim
+    for dim, name in zip(dims[:2], ("batch", "time"), strict=True):
+        dim.Clear()
+        dim.dim_param = name
+    entry = model.metadata_props.add()
+    entry.key, entry.value = META_FILE, json.dumps(meta)
+    with atomic_path(out) as tmp:
+        onnx.save(model, str(tmp))
+        check_onnx(net, tmp)
+    return out
+
+
+def check_onnx(net: SeerNet, path: str | Path, atol: float = 1e-5) -> None:
+    """onnxruntime and eager PyTorch agree on random batches of a few shapes."""
+    import onnxruntime as ort
+
+    options = ort.SessionOptions()
+    options.log_severity_level = 3
+    session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+    for batch, time in ((1, 1), (4, 12), (7, 6)):
+        x = example_input(net.features, batch, time, seed=batch * 100 + time)
+        with torch.no_grad():
+            expected = net(x).numpy()
+        got = session.run(None, {"x": x.numpy()})[0]
+        if got.shape != expected.shape or not np.allclose(got, expected, atol=atol, rtol=0):
+            raise RuntimeError(
+                f"{path}: onnxruntime disagrees with PyTorch for B={batch}, T={time} "
+                f"(max |diff| {np.abs(got - expected).max():.2e})"
+            )
+
+
+def example_input(features: list[str], batch: int, time: int, seed: int = 0) -> torch.Tensor:
+    """Plausible raw features: ``s`` advancing at ~25 m/s, ``d`` and ``heading`` near 0."""
+    g = torch.Generator().manual_seed(seed)
+    x = torch.randn(batch, time, len(features), generator=g) * 0.1
+    for k, name in enumerate(features):
+        if name == "s":
+            x[:, :, k] += 300.0 + 5.0 * torch.arange(time)
+        elif name in ("speed", "x"):
+            x[:, :, k] += 25.0
+    return x
+
+
+def export(ckpt: str | Path, out: str | Path, fmt: str = "torchscript") -> list[Path]:
+    """Export the checkpoint; ``fmt="onnx"`` writes ``<out>.onnx`` beside the archive."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format={fmt!r} must be one of {', '.join(FORMATS)}")
+    net, meta = load_checkpoint(ckpt)
+    written = [export_torchscript(net, meta, out)]
+    if fmt == "onnx":
+        written.append(export_onnx(net, meta, Path(out).with_suffix(".onnx")))
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    if "ckpt" not in args:
+        print(
+            "usage: python -m seer.export ckpt=PATH [out=model.pt] [format=torchscript|onnx]",
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        written = export(
+            args["ckpt"], args.get("out", "model.pt"), args.get("format", "torchscript")
+        )
+    except (FileNotFoundError, ValueError, RuntimeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

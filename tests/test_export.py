@@ -1,0 +1,253 @@
+"""Export and inference: TorchScript and ONNX agree with the trained network, the model
+keeps its contract, streams of frames work per vehicle, and C++ gives Python's numbers."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import warnings
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+import pytest
+import torch
+from seer_data import tiny_dataset
+from test_seer import compose_train
+
+from seer.evaluate import evaluate_checkpoint, table_markdown
+from seer.export import SeerModelError, export, load_checkpoint
+from seer.export import main as export_main
+from seer.infer import Predictor, StreamingPredictor, evaluate_exported, load_model
+from seer.infer import main as infer_main
+from seer.train import train
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def trained(data_root, tmp_path_factory):
+    """A briefly trained LSTM on the tiny dataset A, exported to TorchScript and ONNX."""
+    root = tiny_dataset(data_root, "A")
+    run_dir = tmp_path_factory.mktemp("export_run")
+    cfg = compose_train(
+        root,
+        run_dir,
+        "+experiment=datasetA_lstm",
+        "trainer.max_epochs=2",
+        "logger=csv",
+        "trainer.enable_progress_bar=false",
+        "evaluate=false",
+    )
+    cfg.run_dir = str(run_dir)
+    train(cfg)
+    ckpt = run_dir / "checkpoints" / "best.ckpt"
+    out = run_dir / "model.pt"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        written = export(ckpt, out, "onnx")
+    net, _ = load_checkpoint(ckpt)
+    return {
+        "ckpt": ckpt,
+        "model": out,
+        "onnx": written[1],
+        "net": net,
+        "data": Path(root) / "A",
+        "warnings": caught,
+    }
+
+
+def grid_windows(batch: int, time: int, seed: int) -> torch.Tensor:
+    """Raw (s, d, heading) windows on a 1/1024 grid: sums with integer offsets are exact in
+    float32, so that an offset's effect can be asserted bit for bit."""
+    g = torch.Generator().manual_seed(seed)
+    s = 200.0 + torch.cumsum(torch.rand(batch, time, generator=g) * 6.0, 1)
+    d = torch.randn(batch, time, generator=g).cumsum(1) * 0.2
+    heading = torch.randn(batch, time, generator=g) * 0.05
+    return (torch.stack([s, d, heading], -1) * 1024).round() / 1024
+
+
+def test_meta_json_sits_inside_the_archive(trained):
+    with zipfile.ZipFile(trained["model"]) as archive:
+        names = [n for n in archive.namelist() if n.endswith("extra/meta.json")]
+        assert names, "meta.json is one of the archive's extra files"
+        meta = json.loads(archive.read(names[0]))
+    assert meta["features"] == ["s", "d", "heading"]
+    assert meta["classes"] == [
+        "lane_keep",
+        "change_lane_right",
+        "change_lane_left",
+        "decelerate",
+        "accelerate",
+    ]
+    assert meta["seq_len"] == 12 and meta["rate_hz"] == 5.0
+    assert meta["config"]["model"]["cell"] == "lstm"
+
+
+@pytest.mark.parametrize("batch,time", [(1, 1), (1, 12), (10, 12), (33, 7), (4, 40)])
+def test_eager_torchscript_and_onnx_agree(trained, batch, time):
+    x = grid_windows(batch, time, seed=batch * 1000 + time)
+    with torch.no_grad():
+        eager = trained["net"](x).numpy()
+    scripted = Predictor(trained["model"]).logits(x).numpy()
+    session = ort.InferenceSession(str(trained["onnx"]), providers=["CPUExecutionProvider"])
+    onnx_out = session.run(None, {"x": x.numpy()})[0]
+    assert scripted.shape == eager.shape == onnx_out.shape == (batch, time, 5)
+    np.testing.assert_allclose(scripted, eager, atol=1e-5, rtol=0)
+    np.testing.assert_allclose(onnx_out, eager, atol=1e-5, rtol=0)
+
+
+def test_onnx_carries_the_same_meta(trained):
+    import onnx
+
+    props = {p.key: p.value for p in onnx.load(str(trained["onnx"])).metadata_props}
+    _, meta = load_model(trained["model"])
+    assert json.loads(props["meta.json"]) == meta
+
+
+def test_offsets_in_s_and_d_change_nothing(trained):
+    model, _ = load_model(trained["model"])
+    x = grid_windows(16, 12, seed=7)
+    shifted = x.clone()
+    shifted[..., 0] += 4096.0
+    shifted[..., 1] -= 13.0
+    with torch.no_grad():
+        assert torch.equal(model(x), model(shifted))
+        moved = x.clone()
+        moved[:, 6:, 1] += 1.0  # a real lateral move is not an offset: it does change them
+        assert not torch.equal(model(x), model(moved))
+
+
+def test_a_wrong_feature_count_is_a_clear_error(trained):
+    predictor = Predictor(trained["model"])
+    with pytest.raises(ValueError, match=r"3 features: s, d, heading.*\[2, 12, 4\]"):
+        predictor(torch.zeros(2, 12, 4))
+    model, _ = load_model(trained["model"])
+    with pytest.raises(Exception, match="3 features"):
+        model(torch.zeros(2, 12, 2))
+
+
+def test_files_that_are_not_seer_models_are_refused(trained, tmp_path):
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"\x00not a model at all" * 10)
+    with pytest.raises(SeerModelError, match="not a TorchScript archive"):
+        Predictor(junk)
+    bare = tmp_path / "bare.pt"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.jit.save(torch.jit.script(torch.nn.Linear(3, 5)), str(bare))
+    with pytest.raises(SeerModelError, match="without meta.json"):
+        Predictor(bare)
+    with pytest.raises(FileNotFoundError, match="no such model"):
+        Predictor(tmp_path / "missing.pt")
+    assert infer_main([str(junk), f"data={trained['data']}"]) == 2
+    assert export_main([f"ckpt={junk}", f"out={tmp_path / 'x.pt'}"]) == 2
+    assert not (tmp_path / "x.pt").exists(), "a failed export leaves no file behind"
+
+
+def test_export_and_loading_keep_torch_jit_warnings_out_of_sight(trained, tmp_path):
+    jit_warnings = [w for w in trained["warnings"] if "torch.jit" in str(w.message)]
+    assert not jit_warnings
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        Predictor(trained["model"])(grid_windows(2, 12, seed=1))
+    assert not [w for w in caught if "jit" in str(w.message)]
+
+
+def test_predictor_returns_probabilities_and_the_majority_vote(trained):
+    x = grid_windows(8, 12, seed=3)
+    result = Predictor(trained["model"])(x)
+    assert result.probabilities.shape == (8, 12, 5)
+    np.testing.assert_allclose(result.probabilities.sum(-1), 1.0, atol=1e-5)
+    frames = result.frame_intent
+    for b in range(8):
+        counts = np.bincount(frames[b], minlength=5)
+        assert result.intent[b] == int(np.argmax(counts))
+    assert result.intent_names[0] in result.classes
+
+
+def test_streaming_predictor_follows_each_vehicle_over_its_last_frames(trained):
+    predictor = Predictor(trained["model"])
+    stream = StreamingPredictor(predictor, window=12)
+    tracks = {uid: grid_windows(1, 30, seed=uid)[0] for uid in (5, 9, 11)}
+    for t in range(30):
+        ids = [5, 9] if t < 20 else [5, 11]  # 9 leaves at 20; 11 arrives at 20
+        state = stream.update(ids, np.stack([tracks[uid][t].numpy() for uid in ids]))
+        for k, uid in enumerate(ids):
+            start = 0 if uid != 11 else 20
+            seen = t - start + 1
+            window = tracks[uid][max(start, t - 11) : t + 1][None]
+            expected = predictor(window)
+            assert state.frames[k] == min(seen, 12)
+            assert state.intent[k] == expected.intent[0], (uid, t)
+            np.testing.assert_allclose(
+                state.probabilities[k], expected.probabilities[0, -1], atol=1e-6
+            )
+    assert sorted(stream.vehicles) == [5, 11], "a vehicle missing from a frame is forgotten"
+    state = stream.update([9], tracks[9][:1].numpy())
+    assert state.frames[0] == 1, "a returning id starts empty"
+    with pytest.raises(ValueError, match="twice"):
+        stream.update([1, 1], np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="3 features"):
+        stream.update([1], np.zeros((1, 4)))
+
+
+def test_streaming_predictor_grows_with_the_traffic(trained):
+    stream = StreamingPredictor(trained["model"])
+    ids = list(range(100))
+    state = stream.update(ids, np.zeros((100, 3)))
+    assert len(stream) == 100 and len(state.intent) == 100
+    assert stream.update([], np.zeros((0, 3))).intent.shape == (0,)
+    assert len(stream) == 0
+
+
+def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys):
+    from_ckpt = evaluate_checkpoint(trained["ckpt"], trained["data"])
+    from_export = evaluate_exported(trained["model"], trained["data"])
+    assert from_export["confusion"] == from_ckpt["confusion"]
+    assert infer_main([str(trained["model"]), f"data={trained['data']}"]) == 0
+    out = capsys.readouterr().out
+    title = f"{trained['data']} (test)"
+    assert out.strip() == table_markdown({"lstm": from_ckpt}, title).strip()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="needs cmake and a C++17 compiler")
+def test_cpp_program_matches_python(trained, tmp_path):
+    build = tmp_path / "build"
+    prefix = torch.utils.cmake_prefix_path
+    subprocess.run(
+        ["cmake", "-S", str(ROOT / "cpp"), "-B", str(build), f"-DCMAKE_PREFIX_PATH={prefix}"],
+        check=True,
+        capture_output=True,
+    )
+    subprocess.run(["cmake", "--build", str(build), "-j2"], check=True, capture_output=True)
+    x = grid_windows(10, 12, seed=11)
+    torch.save(x, tmp_path / "in.pt")
+    run = subprocess.run(
+        [
+            str(build / "seer_infer"),
+            str(trained["model"]),
+            str(tmp_path / "in.pt"),
+            "--out",
+            str(tmp_path / "out.pt"),
+            "--threads",
+            "1",
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    logits = torch.load(tmp_path / "out.pt")
+    expected = Predictor(trained["model"])(x)
+    np.testing.assert_allclose(logits.numpy(), Predictor(trained["model"]).logits(x), atol=1e-5)
+    lines = run.stdout.strip().splitlines()
+    assert [line.split()[1] for line in lines] == expected.intent_names
+    refused = subprocess.run(
+        [str(build / "seer_infer"), str(tmp_path / "in.pt"), str(tmp_path / "in.pt")],
+        capture_output=True,
+        text=True,
+    )
+    assert refused.returncode == 2 and "not a TorchScript archive" in refused.stderr
