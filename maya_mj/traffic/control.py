@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import bisect
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -11,6 +13,7 @@ from maya_mj.vehicle.params import VehicleParams
 
 GRAVITY = 9.81
 AIR_DENSITY = 1.225  # kg/m³, as in DrivingConditions
+ENVELOPE_STEP = 0.5  # m/s between the rows of LongitudinalModel.best_force
 
 
 @dataclass
@@ -97,13 +100,16 @@ class LongitudinalModel:
     drag_coefficient: float  # N per (m/s)²: ½ ρ Cd A
     rolling_force: float  # N
     max_speed: float  # m/s, the electronic limiter
+    # N at full throttle in the best gear, every ENVELOPE_STEP m/s from 0: the planner asks
+    # for it once per vehicle and tick, so it is tabulated.
+    best_force: tuple[float, ...] = ()
 
     @classmethod
     def from_params(cls, p: VehicleParams) -> LongitudinalModel:
         pt, b = p.powertrain, p.brakes
         mass = p.chassis.mass + 4.0 * p.wheels.mass
         radius = p.wheels.radius
-        return cls(
+        model = cls(
             mass=mass,
             radius=radius,
             overall_ratios=tuple(ratio * pt.final_drive for ratio in pt.gear_ratios),
@@ -121,6 +127,10 @@ class LongitudinalModel:
             rolling_force=p.tire.rolling_resistance * mass * GRAVITY,
             max_speed=pt.max_speed,
         )
+        gears = range(1, len(model.overall_ratios) + 1)
+        speeds = np.arange(0.0, pt.max_speed + 2 * ENVELOPE_STEP, ENVELOPE_STEP)
+        best = tuple(max(model.full_throttle_force(float(v), g) for g in gears) for v in speeds)
+        return dataclasses.replace(model, best_force=best)
 
     def engine_rpm(self, speed: float, gear: int) -> float:
         return abs(speed) / self.radius * self.overall_ratios[gear - 1] * 60.0 / (2.0 * math.pi)
@@ -130,7 +140,10 @@ class LongitudinalModel:
         rpm = max(self.engine_rpm(speed, gear), self.launch_rpm)
         if rpm >= self.redline_rpm:
             return 0.0
-        fraction = float(np.interp(rpm, *self.torque_curve))
+        rpms, fractions = self.torque_curve
+        k = min(max(bisect.bisect_right(rpms, rpm), 1), len(rpms) - 1)
+        w = min(max((rpm - rpms[k - 1]) / (rpms[k] - rpms[k - 1]), 0.0), 1.0)
+        fraction = fractions[k - 1] + w * (fractions[k] - fractions[k - 1])
         return self.peak_drive * fraction * self.overall_ratios[gear - 1] / self.radius
 
     def _shift_point(self, points: tuple[float, float], throttle: float) -> float:
@@ -152,9 +165,9 @@ class LongitudinalModel:
         the best gear (0 near the limiter)."""
         if speed >= self.max_speed - 1.0:
             return 0.0
-        best = max(
-            self.full_throttle_force(speed, g) for g in range(1, len(self.overall_ratios) + 1)
-        )
+        x = max(speed, 0.0) / ENVELOPE_STEP
+        k = min(int(x), len(self.best_force) - 2)
+        best = self.best_force[k] + (x - k) * (self.best_force[k + 1] - self.best_force[k])
         return max(best - self.resistance(speed), 0.0) / self.mass
 
     def pedals(self, accel: float, speed: float) -> tuple[float, float]:
