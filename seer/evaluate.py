@@ -28,13 +28,14 @@ def predict(net: torch.nn.Module, x: torch.Tensor, batch_size: int = 4096) -> to
     return torch.cat(out)
 
 
-def scores(predicted: torch.Tensor, labels: torch.Tensor, classes: list[str]) -> dict:
-    """Counts and rates per class over frames, and the sequence accuracy."""
-    n = len(classes)
-    valid = labels != IGNORE
-    p, y = predicted[valid].numpy(), labels[valid].numpy()
-    confusion = np.zeros((n, n), dtype=np.int64)
-    np.add.at(confusion, (y, p), 1)
+# From this frame of a window on (0-based), the net has seen two changes of position: a
+# speed and its change. The paper saw its predictions settle about 3 frames in.
+SETTLED_FRAME = 2
+
+
+def per_class_rates(confusion: np.ndarray, classes: list[str]) -> dict:
+    """Precision and recall (percent, ± binomial error) per class of a confusion matrix
+    (rows: labels, columns: predictions)."""
     per_class = {}
     for k, name in enumerate(classes):
         predicted_k, actual_k, hit = confusion[:, k].sum(), confusion[k].sum(), confusion[k, k]
@@ -48,6 +49,20 @@ def scores(predicted: torch.Tensor, labels: torch.Tensor, classes: list[str]) ->
             "predicted_frames": int(predicted_k),
             "labelled_frames": int(actual_k),
         }
+    return per_class
+
+
+def scores(predicted: torch.Tensor, labels: torch.Tensor, classes: list[str]) -> dict:
+    """Counts and rates per class over frames, also per frame of the window (the first
+    frames of a window carry no motion yet), and the sequence accuracy."""
+    n = len(classes)
+    valid = labels != IGNORE
+    frame = torch.arange(labels.shape[1]).expand_as(labels)
+    p, y, t = predicted[valid].numpy(), labels[valid].numpy(), frame[valid].numpy()
+    by_frame = np.zeros((labels.shape[1], n, n), dtype=np.int64)
+    np.add.at(by_frame, (t, y, p), 1)
+    confusion = by_frame.sum(0)
+    per_class = per_class_rates(confusion, classes)
     vote_true = majority_vote(labels, n)
     vote_pred = majority_vote(predicted.masked_fill(labels == IGNORE, IGNORE), n)
     counted = vote_true != IGNORE
@@ -56,6 +71,9 @@ def scores(predicted: torch.Tensor, labels: torch.Tensor, classes: list[str]) ->
         "classes": classes,
         "per_class": per_class,
         "confusion": confusion.tolist(),
+        "confusion_by_frame": by_frame.tolist(),
+        "settled_frame": SETTLED_FRAME,
+        "per_class_settled": per_class_rates(by_frame[SETTLED_FRAME:].sum(0), classes),
         "frame_accuracy": float(np.trace(confusion) / max(confusion.sum(), 1) * 100),
         "sequence_accuracy": 100 * accuracy,
         "sequences": int(counted.sum()),
@@ -83,6 +101,22 @@ def table_markdown(results: dict[str, dict], title: str) -> str:
                 )
         lines.append("| " + " | ".join(row) + " |")
     lines.append("")
+    settled = [c for c in cells if "per_class_settled" in results[c]]
+    if settled:
+        frame = results[settled[0]]["settled_frame"]
+        lines.append(
+            f"From frame {frame + 1} of each window on (once two position changes are "
+            "seen), precision / recall: "
+            + "; ".join(
+                f"{c.upper()} "
+                + ", ".join(
+                    f"{name} {m['precision']:.2f} / {m['recall']:.2f}"
+                    for name, m in results[c]["per_class_settled"].items()
+                )
+                for c in settled
+            )
+        )
+        lines.append("")
     lines.append(
         "Sequence accuracy (majority vote): "
         + ", ".join(f"{c.upper()} {results[c]['sequence_accuracy']:.2f} %" for c in cells)

@@ -50,8 +50,14 @@ FEATURE_SETS = {("s", "d"): "xy", ("s", "d", "heading"): "xy_heading"}
 
 
 def collect(runs: Path) -> dict:
+    """The newest evaluation of each (dataset, features, cell); a training run's checkpoint
+    evaluation wins over a benchmark's final scores."""
     cells = {}
-    for path in sorted(runs.rglob("*.evaluation.json")):
+    paths = sorted(
+        runs.rglob("*.evaluation.json"),
+        key=lambda path: (path.name != "final.evaluation.json", path.stat().st_mtime),
+    )
+    for path in paths:
         result = json.loads(path.read_text())
         dataset = Path(result["data"]).name
         if dataset not in {d for d, _ in PAPER}:
@@ -88,25 +94,87 @@ def render(cells: dict) -> str:
             f"{result['frames']:,} test frames, {result['sequences']:,} sequences; "
             f"majority-vote sequence accuracy {result['sequence_accuracy']:.2f} %.",
             "",
-            "| intent | precision (ours) | precision (paper) | recall (ours) | recall (paper) |",
-            "| --- | ---: | ---: | ---: | ---: |",
+            "| intent | precision (ours) | precision (paper) | recall (ours) | recall (paper) "
+            f"| P / R from frame {result.get('settled_frame', 2) + 1} on |",
+            "| --- | ---: | ---: | ---: | ---: | ---: |",
         ]
+        settled = result.get("per_class_settled", {})
         for name, m in result["per_class"].items():
             p_paper, r_paper = paper.get(name, {}).get(cell, (None, None))
+            later = settled.get(name)
             out.append(
                 f"| {name} | {_rate(m, 'precision')} | "
                 f"{'' if p_paper is None else f'{p_paper:.2f}'} | "
                 f"{_rate(m, 'recall')} | "
-                f"{'' if r_paper is None else f'{r_paper:.2f}'} |"
+                f"{'' if r_paper is None else f'{r_paper:.2f}'} | "
+                + (f"{later['precision']:.2f} / {later['recall']:.2f} |" if later else " |")
             )
         out.append("")
     return "\n".join(out) + "\n"
 
 
+def by_frame_png(cells: dict, path: Path) -> bool:
+    """Per-frame precision and recall across the window, one panel per dataset (its
+    xy_heading LSTM run): where in a window the errors sit. False if no run has them."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    runs = {
+        dataset: result
+        for (dataset, features, cell), (result, _) in sorted(cells.items())
+        if features == "xy_heading" and cell == "lstm" and "confusion_by_frame" in result
+    }
+    if not runs:
+        return False
+    fig, axes = plt.subplots(1, len(runs), figsize=(4.2 * len(runs), 3.6), squeeze=False)
+    for ax, (dataset, result) in zip(axes[0], runs.items(), strict=True):
+        by_frame = np.asarray(result["confusion_by_frame"], dtype=float)
+        frames = np.arange(1, len(by_frame) + 1)
+        for k, name in enumerate(result["classes"]):
+            predicted, labelled = by_frame[:, :, k].sum(1), by_frame[:, k, :].sum(1)
+            hits = by_frame[:, k, k]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                ax.plot(frames, 100 * hits / predicted, "-o", ms=3, label=f"{name} P")
+                ax.plot(
+                    frames,
+                    100 * hits / labelled,
+                    "--",
+                    color=ax.lines[-1].get_color(),
+                    label=f"{name} R",
+                )
+        ax.set(
+            title=f"dataset {dataset}, LSTM, s, d, heading",
+            xlabel="frame of the window",
+            ylabel="%",
+            ylim=(0, 101),
+        )
+        ax.grid(alpha=0.3)
+    axes[0][-1].legend(fontsize=7, loc="lower right", ncol=2)
+    fig.tight_layout()
+    partial = path.with_name(f".{path.name}.partial.png")
+    fig.savefig(partial, dpi=110)
+    plt.close(fig)
+    partial.replace(path)
+    return True
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     runs = Path(argv[0]) if argv else ROOT / "outputs" / "train"
-    text = render(collect(runs))
+    cells = collect(runs)
+    text = render(cells)
+    if by_frame_png(cells, DOCS_DIR / "precision_by_frame.png"):
+        text += (
+            "\n## Where in the window the errors sit\n\n"
+            "Precision (solid) and recall (dashed) at each frame of the window. The first\n"
+            "frames carry no motion yet: the net sees positions relative to the window's\n"
+            "first frame, so at frame 1 it knows only the heading and at frame 2 one speed;\n"
+            "accelerate and decelerate need a change of speed, and until then their frames\n"
+            "read as lane keep.\n\n![precision and recall by frame](precision_by_frame.png)\n"
+        )
     path = DOCS_DIR / "RESULTS.md"
     partial = path.with_name(".RESULTS.md.partial")
     partial.write_text(text)

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import lightning as L
+import numpy as np
 import pytest
 import torch
 from hydra import compose, initialize_config_dir
@@ -180,3 +181,18 @@ def test_results_page_puts_our_runs_beside_the_paper(tmp_path):
     assert "## Dataset A, xy_heading, LSTM" in page
     assert "| lane_keep | 95.00 ± 0.50 | 99.36 | 96.00 ± 0.40 | 98.36 |" in page
     assert "| accelerate | 95.00 ± 0.50 |  |" in page, "the paper has no accelerate row"
+
+
+def test_scores_split_the_window_by_frame():
+    from seer.evaluate import scores
+
+    classes = ["lane_keep", "accelerate"]
+    labels = torch.tensor([[1, 1, 1, 1], [0, 0, 0, -100]])
+    # Frames 0-1 of the accelerating window read as lane keep, as they must without motion.
+    predicted = torch.tensor([[0, 0, 1, 1], [0, 0, 0, 1]])
+    result = scores(predicted, labels, classes)
+    by_frame = np.asarray(result["confusion_by_frame"])
+    assert by_frame.shape == (4, 2, 2) and (by_frame.sum(0) == result["confusion"]).all()
+    assert result["per_class"]["lane_keep"]["precision"] == pytest.approx(60.0)
+    settled = result["per_class_settled"]
+    assert settled["lane_keep"]["precision"] == 100.0 and settled["accelerate"]["recall"] == 100.0
