@@ -22,6 +22,24 @@ video_frequency: 10        # × 10 ms between video frames (10 Hz)
 camera_distance: 5.0       # m behind the ego vehicle
 camera_height: 1.5         # m
 camera_look_at_height: 0.5 # m
+# Sensors on the ego vehicle, and the paper's dumps to files (frequencies × 10 ms).
+dump_png: false            # the three cameras' images, with the ground truth as JSON
+dump_lidar: false          # LIDAR scans as .npz (points, distance, what each ray hit)
+dump_hd_map: false         # the HD map with the traffic lights' states, as JSON
+dump_png_frequency: 500
+dump_lidar_frequency: 500
+dump_hd_map_frequency: 5000
+dump_dir: dumps
+lidar_format: npz          # or npy: the points alone
+no_bbox: false             # leave the vehicles' boxes off the images
+no_vehicle_name: false     # leave their names off
+cameras: {width: 640, height: 480}  # the ego's three cameras (the chase view is width/height)
+lidar:
+  rays: 10000
+  channels: 25
+  horizontal_fov: 360.0    # degrees
+  vertical_fov: [-25.0, 5.0]
+  range: 100.0             # m
 # Rates, in the paper's units of 10 ms.
 log_frequency: 20          # readouts: 5 Hz
 control_frequency: 5       # planning and control: 20 Hz
@@ -41,7 +59,7 @@ planner:
   exit_share: 0.3          # of highway vehicles that take the exit
 control:
   steer: {kp: 1.0, ki: 0.05, kd: 1.0}   # on the cross-track error at the preview point
-  speed: {kp: 0.35, ki: 0.08, kd: 0.0}  # on the speed error, to throttle or brake
+  speed: {kp: 1.0, ki: 0.3, kd: 0.0}    # m/s² on the error to the reference speed, added to the plan
   preview_time: 0.5        # s ahead where the cross-track error is measured
 progress: true
 

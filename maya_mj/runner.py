@@ -120,6 +120,7 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
 
         video = VideoWriter(cfg["video"], fps=1.0 / (cfg.get("video_frequency", 10) * 0.01))
     frame_ticks = max(1, round(cfg.get("video_frequency", 10) * 0.01 / sim.control_dt))
+    dumper = _make_dumper(cfg, sim)
     last_frame = None
     start = time.perf_counter()
     progress = _progress(cfg, duration)
@@ -139,6 +140,8 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
                 last_frame = view(sim)
                 if video is not None:
                     video.write(last_frame)
+            if dumper is not None:
+                dumper.update()
             if progress is not None:
                 progress.update(sim.time)
     except BaseException:
@@ -148,6 +151,8 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
     finally:
         if progress is not None:
             progress.close()
+        if dumper is not None:
+            dumper.sensors.close()
     if video is not None:
         video.close()
     if view is not None and cfg.get("frame"):
@@ -169,7 +174,47 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
         "wall_s": round(wall, 2),
         "vehicle_seconds_per_s": round(vehicle_seconds / wall, 1),
         "video": str(video.path) if video is not None else None,
+        "dumped_files": len(dumper.written) if dumper is not None else 0,
     }
+
+
+def _make_dumper(cfg, sim: Simulation):
+    """The sensors and the dump writer, if any ``dump_*`` option is on."""
+    if not (cfg.get("dump_png") or cfg.get("dump_lidar") or cfg.get("dump_hd_map")):
+        return None
+    from maya_mj.sensors.lidar import LidarConfig
+    from maya_mj.sensors.suite import DumpConfig, Dumper, EgoSensors, SensorConfig
+
+    lidar, cameras = _plain(cfg.get("lidar", {})), _plain(cfg.get("cameras", {}))
+    if "vertical_fov" in lidar:
+        lidar["vertical_fov"] = tuple(float(v) for v in lidar["vertical_fov"])
+    sensors = SensorConfig(
+        lidar=_options(LidarConfig, "lidar", lidar),
+        camera_width=int(cameras.get("width", 640)),
+        camera_height=int(cameras.get("height", 480)),
+        cameras=bool(cfg.get("dump_png")),
+        no_bbox=bool(cfg.get("no_bbox", False)),
+        no_vehicle_name=bool(cfg.get("no_vehicle_name", False)),
+    )
+    dump = DumpConfig(
+        out=str(cfg.get("dump_dir", "dumps")),
+        **{
+            key: cfg.get(key, getattr(DumpConfig, key))
+            for key in (
+                "dump_png",
+                "dump_lidar",
+                "dump_hd_map",
+                "dump_png_frequency",
+                "dump_lidar_frequency",
+                "dump_hd_map_frequency",
+                "lidar_format",
+            )
+        },
+    )
+    try:
+        return Dumper(EgoSensors(sim, sensors), dump)
+    except ValueError as error:
+        raise RunConfigError(str(error)) from error
 
 
 def _make_view(cfg, sim: Simulation):
