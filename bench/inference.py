@@ -49,6 +49,14 @@ def windows(batch: int, time_steps: int) -> torch.Tensor:
     return x
 
 
+def real_windows(path: Path) -> torch.Tensor:
+    """The test windows of a packed dataset (s and d relative to each window's start)."""
+    import numpy as np
+
+    with np.load(path) as packed:
+        return torch.from_numpy(packed["x_test"])
+
+
 def median_us(call, repeat: int, warmup: int = 20) -> float:
     for _ in range(warmup):
         call()
@@ -113,6 +121,9 @@ def main() -> None:
     parser.add_argument("--cpp", type=Path, default=Path("build/cpp/seer_infer"))
     parser.add_argument("--repeat", type=int, default=2000)
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/inference.json"))
+    parser.add_argument(
+        "--windows", type=Path, help="a bench/pack_dataset.py file: its test windows check bf16"
+    )
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp())
     model = args.model or default_model(folder)
@@ -154,6 +165,21 @@ def main() -> None:
                     break
                 print(f"  CUDA {label} batch {batch:>9,}: {rates[batch] / 1e6:8.2f} M sequences/s")
             results[f"cuda_throughput_{label.split()[0]}"] = {str(k): v for k, v in rates.items()}
+        # Does bf16 change the answers? The same frames through both paths.
+        x = windows(65_536, 12) if args.windows is None else real_windows(args.windows)
+        x = x.to("cuda")
+        with torch.inference_mode():
+            exact = cuda.model(x)
+            with torch.autocast("cuda", dtype=torch.bfloat16):
+                mixed = cuda.model(x).float()
+        results["bf16_same_class_share"] = float(
+            (exact.argmax(-1) == mixed.argmax(-1)).float().mean()
+        )
+        results["bf16_max_logit_error"] = float((exact - mixed).abs().max())
+        print(
+            f"  bf16 vs fp32: same class on {100 * results['bf16_same_class_share']:.3f} % of "
+            f"frames, largest logit difference {results['bf16_max_logit_error']:.3f}"
+        )
 
     print("\n| measure | value |\n| --- | ---: |")
     for key, value in results.items():

@@ -40,6 +40,16 @@ lidar:
   horizontal_fov: 360.0    # degrees
   vertical_fov: [-25.0, 5.0]
   range: 100.0             # m
+# Streams out and the control port in: tcp://127.0.0.1:PORT or shm://NAME (docs/STREAMS.md).
+log_port: null             # every vehicle's state at each readout (log_frequency)
+log_port_lidar: null       # the ego's LIDAR scans
+log_port_image: null       # the ego's camera images with the ground truth
+log_port_hd_map: null      # the HD map and the lights' states
+control_port: null         # the ego's controls from an outside driver
+realtime: false            # pace the simulation to the wall clock (for outside drivers)
+log_lidar_frequency: 100   # × 10 ms
+log_image_frequency: 100
+log_hd_map_frequency: 5000
 # Rates, in the paper's units of 10 ms.
 log_frequency: 20          # readouts: 5 Hz
 control_frequency: 5       # planning and control: 20 Hz

@@ -120,14 +120,24 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
 
         video = VideoWriter(cfg["video"], fps=1.0 / (cfg.get("video_frequency", 10) * 0.01))
     frame_ticks = max(1, round(cfg.get("video_frequency", 10) * 0.01 / sim.control_dt))
-    dumper = _make_dumper(cfg, sim)
+    sensors = _make_sensors(cfg, sim)
+    dumper = _make_dumper(cfg, sensors)
+    streams = _make_streams(cfg, sim, sensors)
     last_frame = None
     start = time.perf_counter()
     progress = _progress(cfg, duration)
     try:
         ticks = int(round(duration / sim.control_dt))
         for _ in range(ticks):
+            if streams is not None:
+                streams.before_step()
             sim.step()
+            if streams is not None:
+                streams.after_step()
+            if cfg.get("realtime", False):  # pace the world to the wall clock
+                ahead = start + sim.time - time.perf_counter()
+                if ahead > 0:
+                    time.sleep(ahead)
             if sim.tick % sim.ticks_per_readout == 0:
                 sim.planner.plan_paths(list(sim.agents.values()), sim.time)
                 for frame in sim.readout():
@@ -151,8 +161,10 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
     finally:
         if progress is not None:
             progress.close()
-        if dumper is not None:
-            dumper.sensors.close()
+        if streams is not None:
+            streams.close()
+        if sensors is not None:
+            sensors.close()
     if video is not None:
         video.close()
     if view is not None and cfg.get("frame"):
@@ -175,15 +187,40 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
         "vehicle_seconds_per_s": round(vehicle_seconds / wall, 1),
         "video": str(video.path) if video is not None else None,
         "dumped_files": len(dumper.written) if dumper is not None else 0,
+        "streams": streams.stats() if streams is not None else {},
     }
 
 
-def _make_dumper(cfg, sim: Simulation):
-    """The sensors and the dump writer, if any ``dump_*`` option is on."""
-    if not (cfg.get("dump_png") or cfg.get("dump_lidar") or cfg.get("dump_hd_map")):
+STREAM_OPTIONS = (
+    "log_port",
+    "log_port_lidar",
+    "log_port_image",
+    "log_port_hd_map",
+    "control_port",
+    "log_frequency",
+    "log_lidar_frequency",
+    "log_image_frequency",
+    "log_hd_map_frequency",
+)
+DUMP_OPTIONS = (
+    "dump_png",
+    "dump_lidar",
+    "dump_hd_map",
+    "dump_png_frequency",
+    "dump_lidar_frequency",
+    "dump_hd_map_frequency",
+    "lidar_format",
+)
+
+
+def _make_sensors(cfg, sim: Simulation):
+    """The ego's sensors, if a dump or a stream needs them (cameras only for images)."""
+    lidar_use = cfg.get("dump_lidar") or cfg.get("log_port_lidar")
+    image_use = cfg.get("dump_png") or cfg.get("log_port_image")
+    if not (lidar_use or image_use):
         return None
     from maya_mj.sensors.lidar import LidarConfig
-    from maya_mj.sensors.suite import DumpConfig, Dumper, EgoSensors, SensorConfig
+    from maya_mj.sensors.suite import EgoSensors, SensorConfig
 
     lidar, cameras = _plain(cfg.get("lidar", {})), _plain(cfg.get("cameras", {}))
     if "vertical_fov" in lidar:
@@ -192,29 +229,43 @@ def _make_dumper(cfg, sim: Simulation):
         lidar=_options(LidarConfig, "lidar", lidar),
         camera_width=int(cameras.get("width", 640)),
         camera_height=int(cameras.get("height", 480)),
-        cameras=bool(cfg.get("dump_png")),
+        cameras=bool(image_use),
         no_bbox=bool(cfg.get("no_bbox", False)),
         no_vehicle_name=bool(cfg.get("no_vehicle_name", False)),
     )
-    dump = DumpConfig(
-        out=str(cfg.get("dump_dir", "dumps")),
-        **{
-            key: cfg.get(key, getattr(DumpConfig, key))
-            for key in (
-                "dump_png",
-                "dump_lidar",
-                "dump_hd_map",
-                "dump_png_frequency",
-                "dump_lidar_frequency",
-                "dump_hd_map_frequency",
-                "lidar_format",
-            )
-        },
-    )
     try:
-        return Dumper(EgoSensors(sim, sensors), dump)
+        return EgoSensors(sim, sensors)
     except ValueError as error:
         raise RunConfigError(str(error)) from error
+
+
+def _make_dumper(cfg, sensors):
+    """The dump writer, if any ``dump_*`` option is on."""
+    if not (cfg.get("dump_png") or cfg.get("dump_lidar") or cfg.get("dump_hd_map")):
+        return None
+    from maya_mj.sensors.suite import DumpConfig, Dumper
+
+    if sensors is None:  # dump_hd_map alone
+        raise RunConfigError("dump_hd_map needs dump_lidar or dump_png as well, for now")
+    options = {key: cfg[key] for key in DUMP_OPTIONS if cfg.get(key) is not None}
+    try:
+        return Dumper(sensors, DumpConfig(out=str(cfg.get("dump_dir", "dumps")), **options))
+    except ValueError as error:
+        raise RunConfigError(str(error)) from error
+
+
+def _make_streams(cfg, sim: Simulation, sensors):
+    """The streaming ports and the control port, if any is configured."""
+    from maya_mj.io.streams import StreamConfig, Streams
+
+    options = {key: cfg[key] for key in STREAM_OPTIONS if cfg.get(key) is not None}
+    streams = StreamConfig(**options)
+    if not streams.any:
+        return None
+    try:
+        return Streams(sim, streams, sensors)
+    except (ValueError, OSError) as error:
+        raise RunConfigError(f"streams: {error}") from error
 
 
 def _make_view(cfg, sim: Simulation):

@@ -129,6 +129,9 @@ class Simulation:
         self.control_dt = self.substeps * self.cfg.physics_timestep
         self.ticks_per_readout = self.cfg.log_frequency // self.cfg.control_frequency
         self.agents: dict[int, Agent] = {}  # slot -> agent on the map
+        # Set by an outside driver (the control port): the ego's controls, in place of its
+        # planner's. Any object with the fields of maya_mj.io.client.Controls.
+        self.ego_controls = None
         self._next_uid = 0
         self.tick = 0
         self.collisions: list[tuple[float, int, int]] = []
@@ -343,6 +346,9 @@ class Simulation:
     def _control(self, agents: list[Agent], dt: float) -> None:
         fleet = self.fleet
         for agent in agents:
+            if agent.slot == EGO_SLOT and self.ego_controls is not None:
+                self._apply_ego_controls()
+                continue
             c = agent.controller
             preview = c.preview_distance(agent.speed)
             px = agent.x + preview * math.cos(agent.yaw)
@@ -365,6 +371,16 @@ class Simulation:
             change = agent.lane_change
             fleet.signal_left[agent.slot] = change is not None and change.direction > 0
             fleet.signal_right[agent.slot] = change is not None and change.direction < 0
+
+    def _apply_ego_controls(self) -> None:
+        """An outside driver's controls (the control port) in place of the ego's planner."""
+        fleet, c = self.fleet, self.ego_controls
+        fleet.throttle[EGO_SLOT] = c.throttle
+        fleet.brake[EGO_SLOT] = c.brake
+        fleet.handbrake[EGO_SLOT] = c.handbrake
+        fleet.steering[EGO_SLOT] = c.steering
+        fleet.signal_left[EGO_SLOT] = c.signal_left
+        fleet.signal_right[EGO_SLOT] = c.signal_right
 
     def _check_collisions(self) -> None:
         data = self.fleet.data

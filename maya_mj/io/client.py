@@ -1,0 +1,196 @@
+"""The Python client of maya_mj's streams and control port.
+
+    from maya_mj.io.client import Subscriber, ControlClient
+    with Subscriber("tcp://127.0.0.1:5555") as vehicles:
+        message = vehicles.receive()          # Message(type, arrays, meta)
+    ControlClient("tcp://127.0.0.1:5560").send(throttle=0.3, steering=-0.1)
+
+Both take ``tcp://HOST:PORT`` or ``shm://NAME``, as the simulator's ``log_port*`` and
+``control_port`` options do.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import time
+from dataclasses import dataclass
+
+from maya_mj.io.protocol import Message, MessageType, ProtocolError, encode
+from maya_mj.io.shm import RingError, RingReader, RingWriter
+from maya_mj.io.tcp import read_frame
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    scheme: str  # "tcp" or "shm"
+    host: str = ""
+    port: int = 0
+    name: str = ""
+
+    @property
+    def url(self) -> str:
+        return f"tcp://{self.host}:{self.port}" if self.scheme == "tcp" else f"shm://{self.name}"
+
+
+def parse_url(url: str) -> Endpoint:
+    """``tcp://HOST:PORT`` or ``shm://NAME``; anything else is an error naming the URL."""
+    if not isinstance(url, str):
+        raise ValueError(f"{url!r}: an endpoint is a string, tcp://HOST:PORT or shm://NAME")
+    if url.startswith("tcp://"):
+        host, _, port = url[len("tcp://") :].rpartition(":")
+        if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+            raise ValueError(f"{url!r}: expected tcp://HOST:PORT with a port in 0..65535")
+        return Endpoint("tcp", host=host, port=int(port))
+    if url.startswith("shm://"):
+        name = url[len("shm://") :]
+        if not name or "/" in name or len(name) > 200:
+            raise ValueError(f"{url!r}: expected shm://NAME, a plain name")
+        return Endpoint("shm", name=name)
+    raise ValueError(f"{url!r}: expected tcp://HOST:PORT or shm://NAME")
+
+
+class Subscriber:
+    """Receives the messages of one stream."""
+
+    def __init__(self, url: str, timeout: float = 10.0) -> None:
+        self.endpoint = parse_url(url)
+        self.timeout = timeout
+        self._sock: socket.socket | None = None
+        self._ring: RingReader | None = None
+        if self.endpoint.scheme == "tcp":
+            self._sock = socket.create_connection(
+                (self.endpoint.host, self.endpoint.port), timeout=timeout
+            )
+        else:
+            deadline = time.monotonic() + timeout
+            while True:
+                try:
+                    self._ring = RingReader(self.endpoint.name)
+                    break
+                except RingError:
+                    if time.monotonic() > deadline:
+                        raise
+                    time.sleep(0.01)
+
+    def receive(self, timeout: float | None = None) -> Message:
+        """The next message; TimeoutError if none comes within ``timeout`` s."""
+        timeout = self.timeout if timeout is None else timeout
+        if self._sock is not None:
+            self._sock.settimeout(timeout)
+            try:
+                return read_frame(self._sock)
+            except TimeoutError:
+                raise TimeoutError(f"{self.endpoint.url}: nothing within {timeout} s") from None
+        deadline = time.monotonic() + timeout
+        while True:
+            got = self._ring.poll()
+            if got is not None:
+                message, _ = got
+                # Copy out of the ring: a caller may keep the message as long as it likes.
+                message.arrays = {k: v.copy() for k, v in message.arrays.items()}
+                if self._ring.valid():
+                    return message
+                continue
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{self.endpoint.url}: nothing within {timeout} s")
+            time.sleep(0.0005)
+
+    def close(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+        if self._ring is not None:
+            self._ring.close()
+
+    def __enter__(self) -> Subscriber:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+CONTROL_FIELDS = {
+    "throttle": (-1.0, 1.0),  # negative: reverse
+    "brake": (0.0, 1.0),
+    "handbrake": (0.0, 1.0),
+    "steering": (-1.0, 1.0),  # positive: left
+}
+SIGNAL_FIELDS = ("signal_left", "signal_right")
+
+
+@dataclass
+class Controls:
+    throttle: float = 0.0
+    brake: float = 0.0
+    handbrake: float = 0.0
+    steering: float = 0.0
+    signal_left: bool = False
+    signal_right: bool = False
+
+
+def control_message(controls: Controls) -> Message:
+    return Message(MessageType.CONTROL, {}, dict(controls.__dict__))
+
+
+def parse_control(message: Message) -> Controls:
+    """The controls of a CONTROL message; a field missing, not a number, out of range or
+    unknown is a ProtocolError naming it."""
+    if message.type != MessageType.CONTROL:
+        raise ProtocolError(f"the control port takes CONTROL messages, not {message.type.name}")
+    meta = message.meta
+    unknown = sorted(set(meta) - set(CONTROL_FIELDS) - set(SIGNAL_FIELDS))
+    if unknown:
+        raise ProtocolError(f"control: unknown fields {unknown}")
+    values = {}
+    for name, (low, high) in CONTROL_FIELDS.items():
+        value = meta.get(name, 0.0)
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
+            raise ProtocolError(f"control.{name}={value!r} is not a finite number")
+        if not low <= value <= high:
+            raise ProtocolError(f"control.{name}={value} is outside [{low}, {high}]")
+        values[name] = float(value)
+    for name in SIGNAL_FIELDS:
+        value = meta.get(name, False)
+        if not isinstance(value, bool):
+            raise ProtocolError(f"control.{name}={value!r} must be true or false")
+        values[name] = value
+    return Controls(**values)
+
+
+class ControlClient:
+    """Sends the ego vehicle's controls to the simulator's control port."""
+
+    def __init__(self, url: str, timeout: float = 10.0) -> None:
+        self.endpoint = parse_url(url)
+        self._sock: socket.socket | None = None
+        self._ring: RingWriter | None = None
+        if self.endpoint.scheme == "tcp":
+            self._sock = socket.create_connection(
+                (self.endpoint.host, self.endpoint.port), timeout=timeout
+            )
+            self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        else:
+            self._ring = RingWriter(self.endpoint.name, slots=4, slot_bytes=4096)
+
+    def send(self, **controls) -> None:
+        frame = encode(control_message(Controls(**controls)))
+        if self._sock is not None:
+            self._sock.sendall(frame)
+        else:
+            self._ring.publish(frame)
+
+    def close(self) -> None:
+        if self._sock is not None:
+            self._sock.close()
+        if self._ring is not None:
+            self._ring.close()
+
+    def __enter__(self) -> ControlClient:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,171 @@
+"""Shared-memory transport: a ring of fixed-size slots that one writer fills and any number
+of readers follow, without copying and without locks.
+
+Layout of the segment ``NAME``::
+
+    header (64 bytes): magic b"MAYARING", u32 version, u32 slots, u64 slot_bytes,
+                       u64 next sequence number (written last)
+    slots × slot_bytes: u64 stamp, u32 frame length, 4 pad bytes, then the frame
+
+Each slot is a seqlock. The writer sets the slot's stamp to ``2 seq + 1`` (odd: being
+written), copies the frame, then sets it to ``2 seq + 2``, then bumps the header's next
+sequence. A reader of sequence ``seq`` checks the stamp is ``2 seq + 2`` before and after it
+looks, so a frame overwritten under it is detected, never returned torn. Readers never
+write to the segment: one that dies leaves nothing behind, and the writer never waits for
+anyone. A reader that falls more than ``slots`` behind skips ahead and counts the frames it
+missed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import struct
+from dataclasses import dataclass
+from multiprocessing import resource_tracker, shared_memory
+
+from maya_mj.io.protocol import LENGTH, MAX_MESSAGE_BYTES, Message, ProtocolError, decode
+
+RING_MAGIC = b"MAYARING"
+RING_VERSION = 1
+RING_HEADER = struct.Struct("<8sIIQQ")  # magic, version, slots, slot_bytes, next_seq
+HEADER_BYTES = 64
+SLOT_HEADER = struct.Struct("<QI4x")  # stamp, frame length
+NEXT_SEQ_OFFSET = 24
+
+
+class RingError(RuntimeError):
+    """A segment that is not a maya_mj ring, or a frame that does not fit one."""
+
+
+_CREATED_HERE: set[str] = set()  # rings this process writes (and will unlink)
+
+
+def _attach(name: str) -> shared_memory.SharedMemory:
+    shm = shared_memory.SharedMemory(name=name)
+    # Python < 3.13 registers an attached segment with the resource tracker, which would
+    # unlink it when this (reader) process exits: it is the writer's to remove.
+    if name not in _CREATED_HERE:
+        with contextlib.suppress(Exception):  # not tracked on this platform
+            resource_tracker.unregister(shm._name, "shared_memory")  # noqa: SLF001
+    return shm
+
+
+class RingWriter:
+    """Creates the ring ``name`` (replacing a stale one) and publishes frames into it."""
+
+    def __init__(self, name: str, slots: int = 16, slot_bytes: int = 8 << 20) -> None:
+        if slots < 2:
+            raise RingError(f"shm://{name}: slots={slots} must be at least 2")
+        if not 64 <= slot_bytes <= MAX_MESSAGE_BYTES + SLOT_HEADER.size + LENGTH.size:
+            raise RingError(f"shm://{name}: slot_bytes={slot_bytes} is out of range")
+        self.name, self.slots, self.slot_bytes = name, slots, slot_bytes
+        size = HEADER_BYTES + slots * slot_bytes
+        try:
+            self._shm = shared_memory.SharedMemory(name=name, create=True, size=size)
+        except FileExistsError:
+            stale = shared_memory.SharedMemory(name=name)  # tracked: unlink untracks it
+            stale.close()
+            stale.unlink()
+            self._shm = shared_memory.SharedMemory(name=name, create=True, size=size)
+        _CREATED_HERE.add(name)
+        self._buf = self._shm.buf
+        self._seq = 0
+        RING_HEADER.pack_into(self._buf, 0, RING_MAGIC, RING_VERSION, slots, slot_bytes, 0)
+        self.written = 0
+
+    @property
+    def url(self) -> str:
+        return f"shm://{self.name}"
+
+    def publish(self, frame: bytes) -> None:
+        """Put one frame (length prefix included, as :func:`protocol.encode` gives it)."""
+        room = self.slot_bytes - SLOT_HEADER.size
+        if len(frame) > room:
+            raise RingError(
+                f"shm://{self.name}: a frame of {len(frame)} bytes does not fit a slot of "
+                f"{room}; make slot_bytes larger"
+            )
+        seq = self._seq
+        base = HEADER_BYTES + (seq % self.slots) * self.slot_bytes
+        SLOT_HEADER.pack_into(self._buf, base, 2 * seq + 1, len(frame))
+        start = base + SLOT_HEADER.size
+        self._buf[start : start + len(frame)] = frame
+        SLOT_HEADER.pack_into(self._buf, base, 2 * seq + 2, len(frame))
+        self._seq = seq + 1
+        struct.pack_into("<Q", self._buf, NEXT_SEQ_OFFSET, self._seq)
+        self.written += 1
+
+    def close(self) -> None:
+        self._buf = None
+        self._shm.close()
+        with contextlib.suppress(FileNotFoundError):
+            self._shm.unlink()
+        _CREATED_HERE.discard(self.name)
+
+
+@dataclass
+class RingStats:
+    received: int = 0
+    missed: int = 0  # frames overwritten before this reader got to them
+
+
+class RingReader:
+    """Follows the ring ``name`` from its newest frame on."""
+
+    def __init__(self, name: str) -> None:
+        try:
+            self._shm = _attach(name)
+        except FileNotFoundError:
+            raise RingError(f"shm://{name}: no such ring (is the simulator running?)") from None
+        self.name = name
+        self._buf = self._shm.buf
+        magic, version, slots, slot_bytes, next_seq = RING_HEADER.unpack_from(self._buf, 0)
+        if magic != RING_MAGIC or version != RING_VERSION:
+            raise RingError(f"shm://{name}: not a maya_mj ring (version {version})")
+        self.slots, self.slot_bytes = slots, slot_bytes
+        self.next = next_seq
+        self.stats = RingStats()
+
+    def _head(self) -> int:
+        return struct.unpack_from("<Q", self._buf, NEXT_SEQ_OFFSET)[0]
+
+    def poll(self) -> tuple[Message, memoryview] | None:
+        """The next message, or None if there is none yet. The message's arrays are views
+        into the ring: check :meth:`valid` (or copy them) before trusting them later."""
+        head = self._head()
+        if self.next >= head:
+            return None
+        if head - self.next > self.slots - 1:  # lapped: skip to the oldest still whole
+            skipped = head - (self.slots - 1) - self.next
+            self.stats.missed += skipped
+            self.next += skipped
+        seq = self.next
+        base = HEADER_BYTES + (seq % self.slots) * self.slot_bytes
+        stamp, length = SLOT_HEADER.unpack_from(self._buf, base)
+        if stamp != 2 * seq + 2:
+            self.stats.missed += 1
+            self.next += 1
+            return None
+        start = base + SLOT_HEADER.size
+        frame = self._buf[start : start + length]
+        self.next += 1
+        if length < LENGTH.size:
+            raise ProtocolError(f"shm://{self.name}: frame {seq} is {length} bytes long")
+        message = decode(frame[LENGTH.size :])
+        if SLOT_HEADER.unpack_from(self._buf, base)[0] != stamp:
+            self.stats.missed += 1
+            return None
+        self.stats.received += 1
+        self._last = (base, stamp)
+        return message, frame
+
+    def valid(self) -> bool:
+        """Whether the views of the last message are still the frame they were."""
+        base, stamp = self._last
+        return SLOT_HEADER.unpack_from(self._buf, base)[0] == stamp
+
+    def close(self) -> None:
+        self._buf = None
+        # Views into the ring may still be alive; the mapping then goes with them.
+        with contextlib.suppress(BufferError):
+            self._shm.close()

@@ -1,0 +1,277 @@
+"""The simulator's side of the streams: what goes out on each port, and when.
+
+- ``log_port``: every vehicle's state each ``log_frequency`` × 10 ms (the readout rate),
+  one array per field, one row per vehicle.
+- ``log_port_lidar``: the ego's LIDAR scan each ``log_lidar_frequency`` × 10 ms.
+- ``log_port_image``: the ego's three camera images and the ground truth (in meta) each
+  ``log_image_frequency`` × 10 ms.
+- ``log_port_hd_map``: the HD map with the lights' states each
+  ``log_hd_map_frequency`` × 10 ms, and once when a reader's first frame goes out.
+- ``control_port``: CONTROL messages in; the newest valid one drives the ego vehicle in
+  place of its planner.
+
+Each port takes ``tcp://HOST:PORT`` or ``shm://NAME``. Drop policy: a TCP reader gets its
+own queue of ``queue_frames`` frames; when it is full the oldest is dropped. A shared-memory
+ring of ``ring_slots`` slots is overwritten in turn, and a reader that falls behind skips
+ahead; both count what was dropped. Nothing on any port can stall the simulation.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from maya_mj.io.client import Controls, parse_control, parse_url
+from maya_mj.io.protocol import Message, MessageType, ProtocolError, encode
+from maya_mj.io.shm import RingError, RingReader, RingWriter
+from maya_mj.io.tcp import TcpPublisher, TcpReceiver
+
+log = logging.getLogger(__name__)
+
+KINDS = ("car", "suv", "truck")
+# VehicleFrame fields sent as arrays, with their wire dtypes.
+VEHICLE_FIELDS = {
+    "uid": np.int64,
+    "s": np.float64,
+    "d": np.float64,
+    "heading": np.float32,
+    "x": np.float64,
+    "y": np.float64,
+    "yaw": np.float32,
+    "speed": np.float32,
+    "accel": np.float32,
+    "steer": np.float32,
+    "throttle": np.float32,
+    "brake": np.float32,
+    "handbrake": np.float32,
+    "signal_left": np.bool_,
+    "signal_right": np.bool_,
+    "lane_index": np.int32,
+    "lane_offset": np.float32,  # m left of the lane's centre line
+    "skid": np.bool_,
+    "intent": np.int8,
+}
+
+
+@dataclass
+class StreamConfig:
+    log_port: str | None = None
+    log_port_lidar: str | None = None
+    log_port_image: str | None = None
+    log_port_hd_map: str | None = None
+    control_port: str | None = None
+    log_frequency: int = 20  # × 10 ms
+    log_lidar_frequency: int = 100
+    log_image_frequency: int = 100
+    log_hd_map_frequency: int = 5000
+    queue_frames: int = 8
+    ring_slots: int = 16
+    ring_slot_bytes: int = 8 << 20
+
+    @property
+    def any(self) -> bool:
+        return any(
+            (
+                self.log_port,
+                self.log_port_lidar,
+                self.log_port_image,
+                self.log_port_hd_map,
+                self.control_port,
+            )
+        )
+
+
+def vehicles_message(sim) -> Message:
+    frames = sim.readout()
+    arrays = {
+        name: np.array([getattr(f, name) for f in frames], dtype=dtype)
+        for name, dtype in VEHICLE_FIELDS.items()
+    }
+    arrays["kind"] = np.array([KINDS.index(f.kind) for f in frames], dtype=np.uint8)
+    meta = {
+        "time": sim.time,
+        "scene": sim.map.name,
+        "kinds": list(KINDS),
+        "lane_ids": [f.lane_id for f in frames],
+        "ego": sim.ego.uid if sim.ego is not None else None,
+    }
+    return Message(MessageType.VEHICLES, arrays, meta)
+
+
+def lidar_message(sensors) -> Message:
+    scan = sensors.scan()
+    arrays = {
+        "points": scan.points,
+        "distance": scan.distance,
+        "kind": scan.kind,
+        "vehicle": scan.vehicle,
+        "ray": scan.ray,
+        "origin": scan.origin,
+        "rotation": scan.rotation,
+    }
+    return Message(MessageType.LIDAR, arrays, {"time": sensors.sim.time})
+
+
+def image_message(sensors) -> Message:
+    images, truths = sensors.images()
+    meta = {"time": sensors.sim.time, "vehicles": [t.to_json() for t in truths]}
+    return Message(MessageType.IMAGE, dict(images), meta)
+
+
+def map_message(sim) -> Message:
+    from maya_mj.sensors.suite import map_snapshot
+
+    return Message(MessageType.HD_MAP, {}, map_snapshot(sim))
+
+
+def open_publisher(url: str, cfg: StreamConfig):
+    endpoint = parse_url(url)
+    if endpoint.scheme == "tcp":
+        return TcpPublisher(endpoint.host, endpoint.port, cfg.queue_frames)
+    return RingWriter(endpoint.name, cfg.ring_slots, cfg.ring_slot_bytes)
+
+
+class _ShmControl:
+    """Reads CONTROL frames from a ring that the client creates (it is the ring's writer)."""
+
+    def __init__(self, name: str, on_message) -> None:
+        self.name, self.on_message = name, on_message
+        self.reader: RingReader | None = None
+        self.rejected = 0
+
+    def poll(self) -> None:
+        if self.reader is None:
+            try:
+                self.reader = RingReader(self.name)
+                self.reader.next = 0
+            except RingError:
+                return
+        while True:
+            try:
+                got = self.reader.poll()
+            except ProtocolError as error:
+                self.rejected += 1
+                log.warning("shm://%s: dropped a control frame: %s", self.name, error)
+                continue
+            if got is None:
+                return
+            try:
+                self.on_message(got[0])
+            except ProtocolError as error:
+                self.rejected += 1
+                log.warning("shm://%s: dropped a control message: %s", self.name, error)
+
+    def close(self) -> None:
+        if self.reader is not None:
+            self.reader.close()
+
+
+class Streams:
+    """Publishes the configured streams after each simulation step and applies the newest
+    control message to the ego vehicle."""
+
+    def __init__(self, sim, cfg: StreamConfig, sensors=None) -> None:
+        self.sim, self.cfg, self.sensors = sim, cfg, sensors
+        self.publishers = {}
+        for kind, url in (
+            ("vehicles", cfg.log_port),
+            ("lidar", cfg.log_port_lidar),
+            ("image", cfg.log_port_image),
+            ("hd_map", cfg.log_port_hd_map),
+        ):
+            if url:
+                self.publishers[kind] = open_publisher(url, cfg)
+        if ("lidar" in self.publishers or "image" in self.publishers) and sensors is None:
+            raise ValueError("streams: the LIDAR and image ports need the ego's sensors")
+        self._due = dict.fromkeys(self.publishers, 0.0)
+        self._period = {
+            "vehicles": cfg.log_frequency * 0.01,
+            "lidar": cfg.log_lidar_frequency * 0.01,
+            "image": cfg.log_image_frequency * 0.01,
+            "hd_map": cfg.log_hd_map_frequency * 0.01,
+        }
+        self._control_lock = threading.Lock()
+        self._latest: Controls | None = None
+        self.controls_received = 0
+        self.control = None
+        if cfg.control_port:
+            endpoint = parse_url(cfg.control_port)
+            if endpoint.scheme == "tcp":
+                self.control = TcpReceiver(self._on_control, endpoint.host, endpoint.port)
+            else:
+                self.control = _ShmControl(endpoint.name, self._on_control)
+        self._map_clients = 0
+
+    def _on_control(self, message: Message) -> None:
+        controls = parse_control(message)
+        with self._control_lock:
+            self._latest = controls
+            self.controls_received += 1
+
+    @property
+    def urls(self) -> dict[str, str]:
+        out = {kind: p.url for kind, p in self.publishers.items()}
+        if self.control is not None:
+            out["control"] = (
+                self.control.url
+                if isinstance(self.control, TcpReceiver)
+                else f"shm://{self.control.name}"
+            )
+        return out
+
+    def before_step(self) -> None:
+        """Apply the newest control message (if any came) to the ego."""
+        if isinstance(self.control, _ShmControl):
+            self.control.poll()
+        with self._control_lock:
+            if self._latest is not None:
+                self.sim.ego_controls = self._latest
+
+    def after_step(self) -> None:
+        t = self.sim.time
+        for kind, publisher in self.publishers.items():
+            fresh_reader = (
+                kind == "hd_map"
+                and isinstance(publisher, TcpPublisher)
+                and publisher.stats.clients > self._map_clients
+            )
+            if t >= self._due[kind] - 1e-9 or fresh_reader:
+                self._due[kind] = t + self._period[kind]
+                if kind == "hd_map" and isinstance(publisher, TcpPublisher):
+                    self._map_clients = publisher.stats.clients
+                publisher.publish(encode(self._message(kind)))
+
+    def _message(self, kind: str) -> Message:
+        if kind == "vehicles":
+            return vehicles_message(self.sim)
+        if kind == "lidar":
+            return lidar_message(self.sensors)
+        if kind == "image":
+            return image_message(self.sensors)
+        return map_message(self.sim)
+
+    def stats(self) -> dict:
+        out = {}
+        for kind, publisher in self.publishers.items():
+            if isinstance(publisher, TcpPublisher):
+                s = publisher.stats
+                out[kind] = {"sent": s.sent, "dropped": s.dropped, "clients": s.clients}
+            else:
+                out[kind] = {"written": publisher.written}
+        if self.control is not None:
+            rejected = (
+                self.control.stats.rejected
+                if isinstance(self.control, TcpReceiver)
+                else self.control.rejected
+            )
+            out["control"] = {"received": self.controls_received, "rejected": rejected}
+        return out
+
+    def close(self) -> None:
+        for publisher in self.publishers.values():
+            publisher.close()
+        if self.control is not None:
+            self.control.close()
