@@ -251,3 +251,23 @@ def test_cpp_program_matches_python(trained, tmp_path):
         text=True,
     )
     assert refused.returncode == 2 and "not a TorchScript archive" in refused.stderr
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_cuda_predictors_match_the_cpu(trained):
+    cpu = Predictor(trained["model"])
+    x = grid_windows(10, 12, seed=5)
+    expected = cpu.logits(x).numpy()
+    plain = Predictor(trained["model"], "cuda")
+    np.testing.assert_allclose(plain.logits(x).cpu().numpy(), expected, atol=1e-4)
+    graphed = Predictor(trained["model"], "cuda", cuda_graph=True)
+    for _ in range(3):  # replays of the captured graph, new data each time
+        x = grid_windows(10, 12, seed=int(torch.randint(0, 1000, ()).item()))
+        np.testing.assert_allclose(
+            graphed.logits(x).cpu().numpy(), cpu.logits(x).numpy(), atol=1e-4
+        )
+    stream = StreamingPredictor(plain)
+    track = grid_windows(3, 12, seed=9)
+    for t in range(12):
+        state = stream.update([1, 2, 3], track[:, t].numpy())
+    np.testing.assert_array_equal(state.intent, cpu(track).intent)

@@ -94,7 +94,7 @@ class Subscriber:
                 continue
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{self.endpoint.url}: nothing within {timeout} s")
-            time.sleep(0.0005)
+            time.sleep(0.0001)  # a wake-up every ~0.1 ms: latency over idle CPU
 
     def close(self) -> None:
         if self._sock is not None:

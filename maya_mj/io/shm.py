@@ -19,9 +19,11 @@ missed.
 from __future__ import annotations
 
 import contextlib
+import mmap
+import os
 import struct
 from dataclasses import dataclass
-from multiprocessing import resource_tracker, shared_memory
+from multiprocessing import shared_memory
 
 from maya_mj.io.protocol import LENGTH, MAX_MESSAGE_BYTES, Message, ProtocolError, decode
 
@@ -37,17 +39,25 @@ class RingError(RuntimeError):
     """A segment that is not a maya_mj ring, or a frame that does not fit one."""
 
 
-_CREATED_HERE: set[str] = set()  # rings this process writes (and will unlink)
+class _ReadOnlySegment:
+    """A shared-memory segment mapped read-only, outside multiprocessing's resource
+    tracker: a reader has nothing to clean up and must never unlink the writer's ring
+    (``SharedMemory`` before Python 3.13 would register it, and its tracker unlink it)."""
 
+    def __init__(self, name: str) -> None:
+        import _posixshmem
 
-def _attach(name: str) -> shared_memory.SharedMemory:
-    shm = shared_memory.SharedMemory(name=name)
-    # Python < 3.13 registers an attached segment with the resource tracker, which would
-    # unlink it when this (reader) process exits: it is the writer's to remove.
-    if name not in _CREATED_HERE:
-        with contextlib.suppress(Exception):  # not tracked on this platform
-            resource_tracker.unregister(shm._name, "shared_memory")  # noqa: SLF001
-    return shm
+        fd = _posixshmem.shm_open("/" + name, os.O_RDONLY, mode=0o600)
+        try:
+            size = os.fstat(fd).st_size
+            self._mmap = mmap.mmap(fd, size, mmap.MAP_SHARED, mmap.PROT_READ)
+        finally:
+            os.close(fd)
+        self.buf = memoryview(self._mmap)
+
+    def close(self) -> None:
+        self.buf.release()
+        self._mmap.close()
 
 
 class RingWriter:
@@ -67,7 +77,6 @@ class RingWriter:
             stale.close()
             stale.unlink()
             self._shm = shared_memory.SharedMemory(name=name, create=True, size=size)
-        _CREATED_HERE.add(name)
         self._buf = self._shm.buf
         self._seq = 0
         RING_HEADER.pack_into(self._buf, 0, RING_MAGIC, RING_VERSION, slots, slot_bytes, 0)
@@ -100,7 +109,6 @@ class RingWriter:
         self._shm.close()
         with contextlib.suppress(FileNotFoundError):
             self._shm.unlink()
-        _CREATED_HERE.discard(self.name)
 
 
 @dataclass
@@ -114,7 +122,7 @@ class RingReader:
 
     def __init__(self, name: str) -> None:
         try:
-            self._shm = _attach(name)
+            self._shm = _ReadOnlySegment(name)
         except FileNotFoundError:
             raise RingError(f"shm://{name}: no such ring (is the simulator running?)") from None
         self.name = name

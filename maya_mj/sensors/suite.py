@@ -16,7 +16,6 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import mujoco
 import numpy as np
 
@@ -168,6 +167,8 @@ def _tire_angles(params, steer: float) -> tuple[float, float]:
 
 def draw_boxes(image: np.ndarray, truths: list[VehicleTruth], camera: str, cfg) -> np.ndarray:
     """The visible vehicles' image boxes and names on a copy of ``image``."""
+    import cv2
+
     out = np.ascontiguousarray(image).copy()
     for t in truths:
         box = t.images.get(camera)
@@ -252,6 +253,8 @@ class Dumper:
             self.dump_hd_map()
 
     def dump_png(self) -> None:
+        import cv2
+
         images, truths = self.sensors.images()
         stamp = self._stamp()
         for name, image in images.items():
