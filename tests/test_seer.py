@@ -196,3 +196,16 @@ def test_scores_split_the_window_by_frame():
     assert result["per_class"]["lane_keep"]["precision"] == pytest.approx(60.0)
     settled = result["per_class_settled"]
     assert settled["lane_keep"]["precision"] == 100.0 and settled["accelerate"]["recall"] == 100.0
+
+
+@pytest.mark.parametrize("logger", ["tensorboard", "csv", "wandb"])
+def test_every_logger_can_be_made_from_a_fresh_install(logger, tmp_path, monkeypatch):
+    """The default logger is TensorBoard: its writer must be installed, not assumed."""
+    from seer.train import make_logger
+
+    monkeypatch.setenv("WANDB_MODE", "offline")
+    monkeypatch.setenv("WANDB_DIR", str(tmp_path))
+    cfg = compose_train(str(tmp_path), tmp_path, f"logger={logger}")
+    made = make_logger(cfg, tmp_path)
+    made.log_metrics({"x": 1.0}, step=0)
+    made.finalize("success")
