@@ -406,6 +406,20 @@ class Simulation:
         """The ego vehicle: slot 0, whoever drives it now."""
         return self.agents.get(EGO_SLOT)
 
+    def place_vehicle(self, lane_id: str, s: float, speed: float) -> Agent:
+        """Move the non-ego vehicle farthest from the ego to station ``s`` of a lane, at
+        ``speed``: to script a scenario around the ego."""
+        if lane_id not in self.map.lanes:
+            raise ValueError(f"place_vehicle: no lane {lane_id!r}")
+        ego = self.ego
+        others = [a for a in self.agents.values() if a.slot != EGO_SLOT]
+        if not others:
+            raise ValueError("place_vehicle: there is no other vehicle to move")
+        far = max(others, key=lambda a: math.hypot(a.x - ego.x, a.y - ego.y) if ego else a.uid)
+        self._despawn(far)
+        lane = self.map.lanes[lane_id]
+        return self._spawn(far.slot, lane, min(max(s, 0.0), lane.length), speed)
+
     def place_ego(self, x: float, y: float, yaw: float) -> Agent:
         """Put the ego vehicle at ``(x, y)`` heading ``yaw``, on the lane there."""
         lane, s, d = self.map.nearest_lane((x, y), heading=yaw)

@@ -500,6 +500,20 @@ class Planner:
             lanes.append((self.map.lanes[nxt], offset))
         return self.leader(agent, occupancy, lanes)
 
+    def force_lane_change(self, agent: Agent, direction: int, t: float) -> bool:
+        """Start a lane change of ``agent`` to its left (``direction`` 1) or right (-1) now,
+        whatever its gaps: a scripted manoeuvre (a cut-in). False if there is no lane."""
+        neighbour = agent.lane.left if direction > 0 else agent.lane.right
+        if agent.lane_change is not None or neighbour is None:
+            return False
+        target = self.map.lanes[neighbour]
+        hint = agent.s + agent.lane.road_station - target.road_station
+        s_target, d_target = target.centre.project_near(agent.x, agent.y, hint, 10.0)
+        self._start_lane_change(agent, direction, target, s_target, d_target, t)
+        agent.intent = Intent.CHANGE_LANE_LEFT if direction > 0 else Intent.CHANGE_LANE_RIGHT
+        agent.intent_since = t
+        return True
+
     def _start_lane_change(
         self, agent: Agent, direction: int, target: Lane, s: float, d: float, t: float
     ) -> None:
