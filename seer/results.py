@@ -161,11 +161,47 @@ def by_frame_png(cells: dict, path: Path) -> bool:
     return True
 
 
+def shortfalls(cells: dict) -> str:
+    """Every cell of the paper's table that a run of ours misses, and a count of those met."""
+    met, short = 0, []
+    for (dataset, features, cell), (result, _) in sorted(cells.items()):
+        for name, paper_cells in PAPER.get((dataset, features), {}).items():
+            if cell not in paper_cells or name not in result["per_class"]:
+                continue
+            ours = result["per_class"][name]
+            for key, theirs in zip(("precision", "recall"), paper_cells[cell], strict=True):
+                if ours[key] >= theirs:
+                    met += 1
+                else:
+                    short.append(
+                        f"{dataset} {features} {cell.upper()} {name} {key}: "
+                        f"{ours[key]:.2f} < {theirs:.2f}"
+                    )
+    lines = [
+        "## Against the paper",
+        "",
+        f"{met} of {met + len(short)} of the paper's cells met or beaten; short:",
+        "",
+        *[f"- {line}" for line in short],
+        "",
+        "Lane keep's shortfall is the frames of accelerate and decelerate that it absorbs",
+        "(the paper's table leaves those two classes out): a change of speed cannot show in",
+        "the first frames of a window, since the net sees positions relative to the window's",
+        "start, and the accelerate label (from 1 m/s² planned, held down to 0.5) borders on",
+        "the gentle speed-ups that stay lane keep. The urban lane changes are slower (below",
+        "8 m/s a lane change moves across as the vehicle rolls) and start from stops and",
+        "turns, so fewer of their first frames are recognised. The last column of each table",
+        "above scores the frames from the third on, where most of the gap closes.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     runs = Path(argv[0]) if argv else ROOT / "outputs" / "train"
     cells = collect(runs)
-    text = render(cells)
+    text = render(cells) + ("\n" + shortfalls(cells) if cells else "")
     if by_frame_png(cells, DOCS_DIR / "precision_by_frame.png"):
         text += (
             "\n## Where in the window the errors sit\n\n"

@@ -181,6 +181,11 @@ def test_results_page_puts_our_runs_beside_the_paper(tmp_path):
     assert "## Dataset A, xy_heading, LSTM" in page
     assert "| lane_keep | 95.00 ± 0.50 | 99.36 | 96.00 ± 0.40 | 98.36 |" in page
     assert "| accelerate | 95.00 ± 0.50 |  |" in page, "the paper has no accelerate row"
+    from seer.results import shortfalls
+
+    summary = shortfalls(collect(tmp_path))
+    assert "2 of 6 of the paper's cells met or beaten" in summary
+    assert "- A xy_heading LSTM lane_keep precision: 95.00 < 99.36" in summary
 
 
 def test_scores_split_the_window_by_frame():
