@@ -81,6 +81,10 @@ def scores(predicted: torch.Tensor, labels: torch.Tensor, classes: list[str]) ->
     }
 
 
+def _percent(value: float) -> str:
+    return f"{value:.2f}" if np.isfinite(value) else "–"
+
+
 def table_markdown(results: dict[str, dict], title: str) -> str:
     """The paper's layout: one row per class, precision then recall, one column per cell."""
     cells = list(results)
@@ -110,7 +114,7 @@ def table_markdown(results: dict[str, dict], title: str) -> str:
             + "; ".join(
                 f"{c.upper()} "
                 + ", ".join(
-                    f"{name} {m['precision']:.2f} / {m['recall']:.2f}"
+                    f"{name} {_percent(m['precision'])} / {_percent(m['recall'])}"
                     for name, m in results[c]["per_class_settled"].items()
                 )
                 for c in settled
