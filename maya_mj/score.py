@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.io.client import Controls
+from maya_mj.observation import observe
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation, TrafficConfig
 
 COMFORT_STEP = 0.25  # s between the speed samples that the jerk is taken from
@@ -158,8 +159,6 @@ def _road_of(sim: Simulation) -> str | None:
 
 def run_scenario(scenario: Scenario, planner: Callable | None) -> dict:
     """One scenario with ``planner`` (None: the basic planner) driving the ego."""
-    from maya_mj.envs import observe
-
     sim = _build(scenario)
     start = sim.time
     ego_uid = sim.ego.uid
