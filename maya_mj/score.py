@@ -29,10 +29,10 @@ import json
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
+from maya_mj.files import write_atomic
 from maya_mj.io.client import Controls
 from maya_mj.observation import observe
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation, TrafficConfig
@@ -265,10 +265,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(table(rows, planner))
     if "out" in args:
-        path = Path(args["out"])
-        partial = path.with_name(f".{path.name}.partial")
-        partial.write_text(json.dumps({"planner": planner, "scenarios": rows}, indent=1))
-        partial.replace(path)
+        write_atomic(args["out"], json.dumps({"planner": planner, "scenarios": rows}, indent=1))
     return 0
 
 

@@ -16,9 +16,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
-import os
 import sys
-import tempfile
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -26,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from maya_mj.files import atomic_path
 from seer.model import SeerNet
 
 META_FILE = "meta.json"
@@ -44,20 +43,6 @@ def quiet_jit() -> Iterator[None]:
         warnings.filterwarnings("ignore", category=DeprecationWarning, message=r".*torch\.jit.*")
         warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.jit.*")
         yield
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """A temporary path beside ``path`` that becomes ``path`` only if the block succeeds."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def load_checkpoint(ckpt: str | Path) -> tuple[SeerNet, dict]:

@@ -11,6 +11,7 @@ import json
 import sys
 from pathlib import Path
 
+from maya_mj.files import atomic_path, write_atomic
 from maya_mj.paths import DOCS_DIR, ROOT
 
 # Xing & Xiao (2017), Table 3: (dataset, features) -> class -> cell -> (precision, recall).
@@ -154,10 +155,9 @@ def by_frame_png(cells: dict, path: Path) -> bool:
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7, loc="lower right", ncol=2)
     fig.tight_layout()
-    partial = path.with_name(f".{path.name}.partial.png")
-    fig.savefig(partial, dpi=110)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
-    partial.replace(path)
     return True
 
 
@@ -212,9 +212,7 @@ def main(argv: list[str] | None = None) -> int:
             "read as lane keep.\n\n![precision and recall by frame](precision_by_frame.png)\n"
         )
     path = DOCS_DIR / "RESULTS.md"
-    partial = path.with_name(".RESULTS.md.partial")
-    partial.write_text(text)
-    partial.replace(path)
+    write_atomic(path, text)
     print(f"wrote {path} from {runs}")
     return 0
 

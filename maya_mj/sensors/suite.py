@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from maya_mj.files import write_atomic
 from maya_mj.sensors import classify_geoms
 from maya_mj.sensors.cameras import CameraConfig, CameraPose, CameraRig, default_cameras
 from maya_mj.sensors.ground_truth import GroundTruth, VehicleTruth
@@ -212,19 +211,6 @@ class DumpConfig:
             raise ValueError(f"lidar_format={self.lidar_format!r} must be npz or npy")
 
 
-def _atomic_write(path: Path, payload: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(payload)
-        os.chmod(tmp, 0o644)  # mkstemp's 0600 would hide the dumps from other users
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 class Dumper:
     """Writes the ego's sensors to files as the simulation runs: call :meth:`update` after
     every simulation step."""
@@ -262,11 +248,11 @@ class Dumper:
             if not ok:
                 raise RuntimeError(f"could not encode the {name} camera image")
             path = self.out / "images" / f"{stamp}_{name}.png"
-            _atomic_write(path, png.tobytes())
+            write_atomic(path, png.tobytes())
             self.written.append(path)
         truth = {"time": self.sensors.sim.time, "vehicles": [t.to_json() for t in truths]}
         path = self.out / "images" / f"{stamp}_ground_truth.json"
-        _atomic_write(path, json.dumps(truth).encode())
+        write_atomic(path, json.dumps(truth).encode())
         self.written.append(path)
 
     def dump_lidar(self) -> None:
@@ -287,10 +273,10 @@ class Dumper:
                 time=np.float64(self.sensors.sim.time),
             )
         path = self.out / "lidar" / f"{self._stamp()}.{self.cfg.lidar_format}"
-        _atomic_write(path, buffer.getvalue())
+        write_atomic(path, buffer.getvalue())
         self.written.append(path)
 
     def dump_hd_map(self) -> None:
         path = self.out / "hd_map" / f"{self._stamp()}.json"
-        _atomic_write(path, json.dumps(map_snapshot(self.sensors.sim)).encode())
+        write_atomic(path, json.dumps(map_snapshot(self.sensors.sim)).encode())
         self.written.append(path)

@@ -1,0 +1,34 @@
+"""Files written whole or not at all: a reader never finds half of one under its name."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path beside ``path`` that becomes ``path`` only if the block succeeds;
+    for writers that want a file name (``torch.jit.save``, ``savefig``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would hide the file from other users
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def write_atomic(path: str | os.PathLike, payload: bytes | str) -> Path:
+    """Write ``payload`` (text as UTF-8) to ``path`` through a temporary file."""
+    data = payload.encode() if isinstance(payload, str) else payload
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
