@@ -1,9 +1,9 @@
-"""``python -m maya_mj.score [planner=basic|module:function] [scenarios=...] [out=score.json]``
+"""``python -m maya_mj.score [planner=basic|module:function|port] [scenarios=...] [out=score.json]``
 
 A fixed, seeded suite of scenarios for scoring ego planners, after the paper's aim of a
 standard testing and scoring system:
 
-- **cut_in**: on the highway, a car in the next lane pulls in 12 m ahead of the ego;
+- **cut_in**: on the highway, a slower car in the next lane pulls in 25 m ahead of the ego;
 - **merge**: the ego joins the highway from the entrance ramp;
 - **unprotected_left**: in town, the ego turns left across oncoming traffic;
 - **red_light**: in town, the ego comes up to a signal that is red when it gets there;
@@ -13,8 +13,12 @@ The planner under test drives the ego through its controls; the rest of the traf
 basic planner's. ``planner=basic`` scores the basic planner itself (the baseline row).
 ``planner=module:function`` names a Python callable ``function(observation, info) ->
 dict(throttle=, brake=, handbrake=, steering=, signal_left=, signal_right=)``, called every
-control tick with the observation of ``maya_mj.envs`` (``ego``, ``vehicles``, ``map``).
-An outside process on the control port can be scored by a callable that relays to it.
+control tick with the observation of ``maya_mj.envs`` (``ego``, ``vehicles``, ``map``);
+``info`` holds ``time``, ``scenario`` and ``sim`` (the live simulation, to read only).
+``planner=port log_port=tcp://... control_port=tcp://...`` scores an outside process, a
+client of the vehicle stream and the control port (``maya_mj.io.client``), in lockstep: the
+simulation waits at every tick for its answer (:mod:`maya_mj.io.lockstep`), so the score
+does not depend on how fast it is.
 
 Each scenario reports collisions, red-light violations, lane violations (seconds more than
 0.3 m beyond the lane's edge line while not signalling), time off the road (seconds more
@@ -34,6 +38,7 @@ import numpy as np
 
 from maya_mj.files import write_atomic
 from maya_mj.io.client import Controls
+from maya_mj.io.lockstep import LockstepPlanner, RemotePlannerError
 from maya_mj.observation import observe
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation, TrafficConfig
 
@@ -57,8 +62,8 @@ class Scenario:
 
 
 def _cut_in(sim: Simulation, state: dict) -> None:
-    """At 2 s, put a car 12 m ahead in the lane to the ego's left, 2 m/s slower; at 3 s it
-    pulls in front of the ego whatever the gap."""
+    """At 2 s, put a car 25 m ahead in the lane to the ego's left, at its speed and slowing
+    to 5 m/s under the ego's speed; at 3 s it pulls in front of the ego whatever the gap."""
     ego = sim.ego
     if ego is None:
         return
@@ -66,7 +71,10 @@ def _cut_in(sim: Simulation, state: dict) -> None:
         hint = ego.s + ego.lane.road_station
         left = sim.map.lanes[ego.lane.left]
         s_left, _ = left.centre.project_near(ego.x, ego.y, hint - left.road_station, 20.0)
-        state["cutter"] = sim.place_vehicle(left.id, s_left + 12.0, max(ego.speed - 2.0, 5.0))
+        cutter = sim.place_vehicle(left.id, s_left + 25.0, ego.speed)
+        # It slows to 6 m/s under the ego's speed: a planner that does not brake hits it.
+        cutter.cruise = max(ego.speed - 6.0, 5.0) / (left.speed_limit * cutter.driver.speed_factor)
+        state["cutter"] = cutter
     cutter = state.get("cutter")
     if cutter is not None and not state.get("cut") and sim.time >= 3.0:
         state["cut"] = sim.planner.force_lane_change(cutter, -1, sim.time)
@@ -173,7 +181,7 @@ def run_scenario(scenario: Scenario, planner: Callable | None) -> dict:
             break
         if planner is not None:
             observation = observe(sim, num_vehicles=8, map_points=12)
-            info = {"time": sim.time, "scenario": scenario.name}
+            info = {"time": sim.time, "scenario": scenario.name, "sim": sim}
             sim.ego_controls = Controls(**planner(observation, info))
         sim.step()
         ego = sim.agents.get(EGO_SLOT)
@@ -209,12 +217,22 @@ def run_scenario(scenario: Scenario, planner: Callable | None) -> dict:
     }
 
 
-def load_planner(name: str) -> Callable | None:
+def load_planner(name: str, ports: dict[str, str] | None = None) -> Callable | None:
+    """The planner named ``basic``, ``module:function`` or ``port`` (with ``ports``'s
+    ``log_port`` and ``control_port``)."""
     if name == "basic":
         return None
+    if name == "port":
+        ports = ports or {}
+        missing = [k for k in ("log_port", "control_port") if not ports.get(k)]
+        if missing:
+            raise ValueError(
+                f"planner=port needs {' and '.join(f'{k}=tcp://HOST:PORT' for k in missing)}"
+            )
+        return LockstepPlanner(ports["log_port"], ports["control_port"])
     module, _, function = name.partition(":")
     if not module or not function:
-        raise ValueError(f"planner={name!r}: expected basic or module:function")
+        raise ValueError(f"planner={name!r}: expected basic, port or module:function")
     try:
         planner = getattr(importlib.import_module(module), function)
     except (ImportError, AttributeError) as error:
@@ -224,13 +242,23 @@ def load_planner(name: str) -> Callable | None:
     return planner
 
 
-def score(planner_name: str = "basic", names: list[str] | None = None) -> list[dict]:
-    planner = load_planner(planner_name)
+def score(
+    planner: str | Callable | None = "basic",
+    names: list[str] | None = None,
+    ports: dict[str, str] | None = None,
+) -> list[dict]:
+    """Run the suite (or the scenarios ``names``) with a planner or a planner's name."""
     chosen = [s for s in SUITE if names is None or s.name in names]
     if names is not None and len(chosen) != len(set(names)):
         known = [s.name for s in SUITE]
         raise ValueError(f"scenarios={names}: have {known}")
-    return [run_scenario(s, planner) for s in chosen]
+    if isinstance(planner, str):
+        planner = load_planner(planner, ports)
+    try:
+        return [run_scenario(s, planner) for s in chosen]
+    finally:
+        if hasattr(planner, "close"):
+            planner.close()
 
 
 def table(rows: list[dict], planner: str) -> str:
@@ -258,9 +286,10 @@ def main(argv: list[str] | None = None) -> int:
     args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
     planner = args.get("planner", "basic")
     names = args["scenarios"].split(",") if "scenarios" in args else None
+    ports = {k: args[k] for k in ("log_port", "control_port") if k in args}
     try:
-        rows = score(planner, names)
-    except ValueError as error:
+        rows = score(planner, names, ports)
+    except (ValueError, RemotePlannerError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(table(rows, planner))
