@@ -1,4 +1,5 @@
-"""``python -m maya_mj.generate dataset=A out=data/A [scale=0.01] [variant=realistic]``.
+"""``python -m maya_mj.generate dataset=A out=data/A [scale=0.01] [variant=realistic]
+[backend=mjx]``.
 
 Writes ``out/{train,test}/shard-*.tfrecord`` with a sidecar each, then ``manifest.json``.
 A rerun resumes: shards that are complete and verified are skipped. Ctrl-C stops cleanly
@@ -45,6 +46,8 @@ def config_from(cfg: DictConfig | dict) -> GenerationConfig:
         min_episodes_per_shard=int(cfg.get("min_episodes_per_shard", 2)),
         drop_intents=list(cfg.get("drop_intents", ["car_follow"])),
         density=float(traffic.get("density", 6.0)),
+        backend=str(cfg.get("backend", "cpu")),
+        ramp_traffic=bool(cfg.get("ramp_traffic", True)),
     )
     generation.check()
     return generation
@@ -74,7 +77,11 @@ def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     start = time.perf_counter()
     try:
         if todo:
-            if generation.executor == "ray":
+            if generation.backend == "mjx":
+                from maya_mj.backends.mjx.generate import generate_shards
+
+                results = generate_shards(cfg, todo, bar.advance if bar else _ignore)
+            elif generation.executor == "ray":
                 results = run_ray(
                     cfg, todo, generation.ray_address, bar.advance if bar else _ignore
                 )

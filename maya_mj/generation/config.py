@@ -39,8 +39,19 @@ class GenerationConfig:
     drop_intents: list[str] = field(default_factory=lambda: ["car_follow"])
     density: float = 6.0
     rate_hz: float = 5.0
+    backend: str = "cpu"  # cpu: maya_mj.sim on a process pool; mjx: batched worlds in JAX
+    ramp_traffic: bool = True  # highway traffic enters and leaves by the ramps too
 
     def check(self) -> None:
+        if self.backend not in ("cpu", "mjx"):
+            raise ValueError(f"backend={self.backend!r} must be cpu or mjx")
+        if self.backend == "mjx" and (self.scene, self.variant) != ("highway", "plain"):
+            raise ValueError(
+                f"backend=mjx models the plain highway's straight carriageways; "
+                f"dataset.scene={self.scene!r} variant={self.variant!r} needs backend=cpu"
+            )
+        if self.backend == "mjx" and self.ramp_traffic:
+            raise ValueError("backend=mjx has no ramps: add ramp_traffic=false")
         if self.scene not in ("highway", "urban"):
             raise ValueError(f"dataset.scene={self.scene!r} must be highway or urban")
         if self.variant not in ("plain", "realistic"):
@@ -115,7 +126,7 @@ class GenerationConfig:
         return hashlib.sha256(json.dumps(shaping, sort_keys=True).encode()).hexdigest()[:16]
 
 
-DATA_SHAPING_PACKAGES = ("vehicle", "world", "traffic", "generation", "record")
+DATA_SHAPING_PACKAGES = ("vehicle", "world", "traffic", "generation", "record", "backends")
 
 
 @functools.cache

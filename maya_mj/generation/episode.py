@@ -57,8 +57,9 @@ def run_episode(
     drop_intents: list[str],
     density: float,
     rate_hz: float = 5.0,
+    ramp_traffic: bool = True,
 ) -> EpisodeResult:
-    world = episode_world(scene, variant, seed, density)
+    world = episode_world(scene, variant, seed, density, ramp_traffic)
     world.sim_config.log_frequency = int(round(100 / rate_hz))
     sim = Simulation(world.hd_map, world.sim_config)
     frames: queue.Queue = queue.Queue(maxsize=64)
@@ -96,6 +97,44 @@ def run_episode(
         lane_change_durations=[c["end"] - c["start"] for c in sim.completed_lane_changes],
         collisions=len(sim.collisions),
     )
+    return record_tracks(
+        result,
+        tracks,
+        kinds,
+        dataset=dataset,
+        scene=scene,
+        seed=seed,
+        seq_len=seq_len,
+        stride=stride,
+        sample_fraction=sample_fraction,
+        rarity=rarity,
+        drop_intents=drop_intents,
+        rate_hz=rate_hz,
+        position_noise=world.position_noise,
+        heading_noise=world.heading_noise,
+    )
+
+
+def record_tracks(
+    result: EpisodeResult,
+    tracks: dict[int, list],
+    kinds: dict[int, str],
+    *,
+    dataset: str,
+    scene: str,
+    seed: int,
+    seq_len: int,
+    stride: int,
+    sample_fraction: float,
+    rarity: float,
+    drop_intents: list[str],
+    rate_hz: float,
+    position_noise: float = 0.0,
+    heading_noise: float = 0.0,
+) -> EpisodeResult:
+    """Cut one episode's tracks (uid -> [(readout index, row of FRAME_FEATURES, lane
+    width)]) into windows, drop and sample them, and serialise the chosen ones into
+    ``result``. Every backend's episodes end here, so their records are alike."""
     rng = np.random.default_rng([seed, 11])
     dropped_ids = {INTENT_NAMES.index(name) for name in drop_intents}
     windows = []  # (uid, start frame, rows, lane width)
@@ -130,9 +169,9 @@ def run_episode(
     for k in np.sort(chosen):
         uid, start, window, lane_width = windows[k]
         values = window.copy()
-        if world.position_noise > 0:
-            values[:, _POSITION] += rng.normal(0.0, world.position_noise, (seq_len, len(_POSITION)))
-            values[:, _ANGLES] += rng.normal(0.0, world.heading_noise, (seq_len, len(_ANGLES)))
+        if position_noise > 0:
+            values[:, _POSITION] += rng.normal(0.0, position_noise, (seq_len, len(_POSITION)))
+            values[:, _ANGLES] += rng.normal(0.0, heading_noise, (seq_len, len(_ANGLES)))
         columns = {
             name: values[:, j] if kind == "float" else values[:, j].astype(np.int64)
             for j, (name, kind) in enumerate(FRAME_FEATURES.items())

@@ -33,15 +33,22 @@ class EpisodeWorld:
     heading_noise: float  # rad, on heading and yaw
 
 
-def episode_world(scene: str, variant: str, seed: int, density: float) -> EpisodeWorld:
+def episode_world(
+    scene: str, variant: str, seed: int, density: float, ramp_traffic: bool = True
+) -> EpisodeWorld:
+    """``ramp_traffic=False`` keeps the highway's traffic off its ramps (no entries, no
+    exits): the scope of the MJX backend, for comparing the two."""
     rng = np.random.default_rng([seed, 7])
-    traffic = TrafficConfig(density=density)
+    traffic = TrafficConfig(density=density, ramp_share=0.2 if ramp_traffic else 0.0)
+    planner = PlannerConfig() if ramp_traffic else PlannerConfig(exit_share=0.0)
     if variant == "plain":
         hd_map = (
             build_highway(HighwayConfig()) if scene == "highway" else build_urban(UrbanConfig())
         )
         width = next(iter(hd_map.lanes.values())).width
-        return EpisodeWorld(hd_map, SimConfig(seed=seed, traffic=traffic), width, 0.0, 0.0)
+        return EpisodeWorld(
+            hd_map, SimConfig(seed=seed, traffic=traffic, planner=planner), width, 0.0, 0.0
+        )
     width = float(rng.uniform(3.25, 3.75))
     if scene == "highway":
         lanes = 3
@@ -63,7 +70,9 @@ def episode_world(scene: str, variant: str, seed: int, density: float) -> Episod
         drivers=DriverConfig(
             speed_factor=(0.8, 1.2), time_headway=(1.0, 2.5), lane_change_duration=(3.0, 8.0)
         ),
-        planner=PlannerConfig(min_lane_change_time=3.0, max_lane_change_time=8.0),
+        planner=PlannerConfig(
+            min_lane_change_time=3.0, max_lane_change_time=8.0, exit_share=planner.exit_share
+        ),
     )
     return EpisodeWorld(
         hd_map,

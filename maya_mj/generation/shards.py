@@ -81,80 +81,131 @@ def count_labels(labels, sequences: Counter, frames: Counter, transitions: Count
             transitions[f"{INTENT_NAMES[a]}>{INTENT_NAMES[b]}"] += 1
 
 
+class ShardFiller:
+    """Writes one shard from episodes as they come, until its quota is met.
+
+    A shard's sequences come from at least ``min_episodes_per_shard`` episodes, a random
+    subset of each episode's windows rather than its first vehicles'. Backends differ only
+    in how they produce episodes: the CPU one runs them one by one
+    (:func:`generate_shard`), the MJX one many at once, for many shards.
+    """
+
+    def __init__(self, cfg: dict, shard: dict) -> None:
+        self.cfg, self.shard = cfg, shard
+        self.path = shard_path(cfg["out"], shard)
+        self.frames, self.dropped = Counter(), Counter()
+        self.sequence_classes, self.frame_classes, self.transitions = (
+            Counter(),
+            Counter(),
+            Counter(),
+        )
+        self.durations: list[float] = []
+        self.seeds: list[int] = []
+        self.candidates = self.collisions = self.written = 0
+        self._reserved = 0  # seeds handed out by next_seed
+        self.writer = RecordWriter(self.path)
+
+    @property
+    def done(self) -> bool:
+        return self.written >= self.shard["sequences"]
+
+    def next_seed(self) -> int:
+        """The next unused seed of the shard's range (episodes may run ahead of ``add``)."""
+        if self._reserved >= MAX_EPISODES_PER_SHARD:
+            raise RuntimeError(
+                f"shard {self.path} did not reach {self.shard['sequences']} sequences"
+            )
+        self._reserved += 1
+        return self.shard["first_seed"] + self._reserved - 1
+
+    def add(self, seed: int, result) -> int:
+        """Take what the shard still needs from one episode; returns the count taken."""
+        cfg, shard = self.cfg, self.shard
+        self.seeds.append(seed)
+        # (with 20 % slack, so that episodes a little short of the share still suffice).
+        share = -(-6 * shard["sequences"] // (5 * cfg["min_episodes_per_shard"]))
+        need = min(shard["sequences"] - self.written, share)
+        pick = sorted(np.random.default_rng([seed, 13]).permutation(len(result.records))[:need])
+        for k in pick:
+            self.writer.write(result.records[k])
+            count_labels(
+                result.labels[k], self.sequence_classes, self.frame_classes, self.transitions
+            )
+        self.written += len(pick)
+        self.frames.update(result.frames)
+        self.dropped.update(result.dropped)
+        self.candidates += result.candidates
+        self.collisions += result.collisions
+        self.durations += result.lane_change_durations
+        return len(pick)
+
+    def abort(self) -> None:
+        """Drop the half-written shard: nothing of it is left under its name."""
+        self.writer.abort()
+
+    def finish(self) -> dict:
+        """Close the shard (renamed into place) and write its sidecar."""
+        self.writer.close()
+        path, shard, seeds = self.path, self.shard, self.seeds
+        meta = {
+            "file": str(path.relative_to(self.cfg["out"])),
+            "split": shard["split"],
+            "index": shard["index"],
+            "sequences": self.written,
+            "seeds": [seeds[0], seeds[-1]],
+            "episodes": len(seeds),
+            "fingerprint": self.cfg["fingerprint"],
+            "sha256": sha256_of(path),
+            "bytes": path.stat().st_size,
+            "sequences_by_intent": dict(self.sequence_classes),
+            "frames_by_intent_in_sequences": dict(self.frame_classes),
+            "transitions": dict(self.transitions),
+            "candidate_windows": self.candidates,
+            "dropped_windows": dict(self.dropped),
+            "frames_by_intent_recorded": dict(self.frames),
+            "lane_change_durations": [round(d, 2) for d in self.durations],
+            "collisions": self.collisions,
+        }
+        write_json(sidecar_path(path), meta)
+        return meta
+
+
+def episode_options(cfg: dict) -> dict:
+    """The options of :func:`maya_mj.generation.episode.run_episode` from a config."""
+    return {
+        "dataset": cfg["name"],
+        "scene": cfg["scene"],
+        "variant": cfg["variant"],
+        "seq_len": cfg["seq_len"],
+        "seconds": cfg["episode_seconds"],
+        "warmup": cfg["warmup_seconds"],
+        "stride": cfg["window_stride"],
+        "sample_fraction": cfg["sample_fraction"],
+        "rarity": cfg["rarity"],
+        "drop_intents": cfg["drop_intents"],
+        "density": cfg["density"],
+        "rate_hz": cfg["rate_hz"],
+        "ramp_traffic": cfg["ramp_traffic"],
+    }
+
+
 def generate_shard(cfg: dict, shard: dict, progress=None) -> dict:
-    """Write one shard: run episodes from its first seed until its quota is met.
+    """Write one shard on the CPU backend: run episodes from its first seed until its quota
+    is met.
 
     ``cfg`` is the generation config as a dict (it crosses process boundaries);
     ``progress``, if given, is a queue that receives the sequence count of each episode.
     """
     from maya_mj.generation.episode import run_episode
 
-    path = shard_path(cfg["out"], shard)
-    frames, dropped = Counter(), Counter()
-    sequence_classes, frame_classes, transitions = Counter(), Counter(), Counter()
-    durations, seeds = [], []
-    candidates = collisions = 0
-    written = 0
-    with RecordWriter(path) as writer:
-        for episode in range(MAX_EPISODES_PER_SHARD):
-            if written >= shard["sequences"]:
-                break
-            seed = shard["first_seed"] + episode
-            result = run_episode(
-                dataset=cfg["name"],
-                scene=cfg["scene"],
-                variant=cfg["variant"],
-                seed=seed,
-                seq_len=cfg["seq_len"],
-                seconds=cfg["episode_seconds"],
-                warmup=cfg["warmup_seconds"],
-                stride=cfg["window_stride"],
-                sample_fraction=cfg["sample_fraction"],
-                rarity=cfg["rarity"],
-                drop_intents=cfg["drop_intents"],
-                density=cfg["density"],
-                rate_hz=cfg["rate_hz"],
-            )
-            seeds.append(seed)
-            # Spread a shard over at least ``min_episodes`` episodes, and take a random
-            # subset of an episode's windows rather than its first vehicles'.
-            # (with 20 % slack, so that episodes a little short of the share still suffice).
-            share = -(-6 * shard["sequences"] // (5 * cfg["min_episodes_per_shard"]))
-            need = min(shard["sequences"] - written, share)
-            pick = np.random.default_rng([seed, 13]).permutation(len(result.records))[:need]
-            take = [result.records[k] for k in sorted(pick)]
-            labels_taken = [result.labels[k] for k in sorted(pick)]
-            for record, labels in zip(take, labels_taken, strict=True):
-                writer.write(record)
-                count_labels(labels, sequence_classes, frame_classes, transitions)
-            written += len(take)
-            frames.update(result.frames)
-            dropped.update(result.dropped)
-            candidates += result.candidates
-            collisions += result.collisions
-            durations += result.lane_change_durations
+    filler = ShardFiller(cfg, shard)
+    try:
+        while not filler.done:
+            seed = filler.next_seed()
+            taken = filler.add(seed, run_episode(seed=seed, **episode_options(cfg)))
             if progress is not None:
-                progress.put(len(take))
-        else:
-            raise RuntimeError(f"shard {path} did not reach {shard['sequences']} sequences")
-    meta = {
-        "file": str(path.relative_to(cfg["out"])),
-        "split": shard["split"],
-        "index": shard["index"],
-        "sequences": written,
-        "seeds": [seeds[0], seeds[-1]],
-        "episodes": len(seeds),
-        "fingerprint": cfg["fingerprint"],
-        "sha256": sha256_of(path),
-        "bytes": path.stat().st_size,
-        "sequences_by_intent": dict(sequence_classes),
-        "frames_by_intent_in_sequences": dict(frame_classes),
-        "transitions": dict(transitions),
-        "candidate_windows": candidates,
-        "dropped_windows": dict(dropped),
-        "frames_by_intent_recorded": dict(frames),
-        "lane_change_durations": [round(d, 2) for d in durations],
-        "collisions": collisions,
-    }
-    write_json(sidecar_path(path), meta)
-    return meta
+                progress.put(taken)
+    except BaseException:
+        filler.abort()
+        raise
+    return filler.finish()

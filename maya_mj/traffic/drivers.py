@@ -38,18 +38,30 @@ class DriverConfig:
 def sample_driver(rng: np.random.Generator, cfg: DriverConfig | None = None) -> DriverProfile:
     cfg = cfg or DriverConfig()
     a = float(rng.beta(2.0, 2.0))
+    speed_draw = rng.random()
+    politeness = float(rng.uniform(*cfg.politeness))
+    return DriverProfile(
+        **{k: float(v) for k, v in profile_from_draws(a, speed_draw, politeness, cfg).items()}
+    )
+
+
+def profile_from_draws(aggressiveness, speed_draw, politeness, cfg: DriverConfig) -> dict:
+    """A driver's fields from their draws (an aggressiveness from Beta(2, 2), a uniform
+    draw for the speed factor, and a politeness), as plain arithmetic: the same formulas
+    serve numpy scalars here and JAX arrays in :mod:`maya_mj.backends.mjx`."""
+    a = aggressiveness
     lo, hi = cfg.speed_factor
     fast, slow = cfg.time_headway
     quick, calm = cfg.lane_change_duration
-    return DriverProfile(
-        speed_factor=float(lo + (hi - lo) * (0.5 * a + 0.5 * rng.random())),
-        aggressiveness=a,
-        politeness=float(rng.uniform(*cfg.politeness)),
-        time_headway=float(slow + (fast - slow) * a),
-        min_gap=float(2.5 - a),
-        comfort_accel=float(1.2 + 1.0 * a),
-        comfort_decel=float(2.0 + 1.0 * a),
-        lane_change_threshold=float(0.4 - 0.25 * a),
-        lane_change_duration=float(calm + (quick - calm) * a),
-        gap_acceptance=float(8.0 - 2.0 * a),
-    )
+    return {
+        "speed_factor": lo + (hi - lo) * (0.5 * a + 0.5 * speed_draw),
+        "aggressiveness": a,
+        "politeness": politeness,
+        "time_headway": slow + (fast - slow) * a,
+        "min_gap": 2.5 - a,
+        "comfort_accel": 1.2 + 1.0 * a,
+        "comfort_decel": 2.0 + 1.0 * a,
+        "lane_change_threshold": 0.4 - 0.25 * a,
+        "lane_change_duration": calm + (quick - calm) * a,
+        "gap_acceptance": 8.0 - 2.0 * a,
+    }

@@ -1,0 +1,113 @@
+"""MJX backend throughput: vehicle-steps per second as the number of worlds grows.
+
+    python bench/mjx_rollout.py [--worlds 1,16,256,1024,4096,16384] [--vehicles 20]
+        [--seconds 10] [--plot docs/mjx_rollout.png] [--cpu-rate VEHICLE_S_PER_S]
+
+Each world is the highway's main carriageways with ``--vehicles`` vehicles of all three
+types; a vehicle-step is one 5 ms physics step of one vehicle, with its share of planning
+(20 Hz) and control included. The first chunk (compilation) is not timed. ``--cpu-rate``
+puts the CPU backend's simulated vehicle-seconds per second per core (bench/traffic.py) on
+the plot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from maya_mj.backends.mjx.world import World, WorldConfig
+from maya_mj.world.highway import HighwayConfig, build_highway
+
+
+def measure(world: World, worlds: int, seconds: float, chunk: int) -> dict:
+    step = world.make_rollout(chunk)
+    states = world.init_many(np.arange(worlds))
+    states, frames = step(states)  # compile and warm up
+    jax.block_until_ready(frames)
+    chunks = max(1, int(round(seconds / (chunk * world.readout_dt))))
+    t0 = time.perf_counter()
+    for _ in range(chunks):
+        states, frames = step(states)
+    jax.block_until_ready(frames)
+    wall = time.perf_counter() - t0
+    simulated = chunks * chunk * world.readout_dt
+    vehicles = worlds * world.cfg.vehicles
+    steps = vehicles * simulated / world.cfg.physics_timestep
+    active = float(np.asarray(frames["active"]).mean())
+    memory = (jax.devices()[0].memory_stats() or {}).get("peak_bytes_in_use")
+    return {
+        "peak_bytes": memory,
+        "worlds": worlds,
+        "vehicles": vehicles,
+        "wall_s": wall,
+        "vehicle_steps_per_s": steps / wall,
+        "vehicle_seconds_per_s": vehicles * simulated / wall,
+        "active_share": active,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--worlds", default="1,16,256,1024,4096,16384")
+    parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--chunk", type=int, default=25, help="readouts per jitted call")
+    parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rollout.json"))
+    parser.add_argument("--plot", type=Path)
+    parser.add_argument("--cpu-rate", type=float, help="CPU backend vehicle-s/s per core")
+    args = parser.parse_args()
+    device = jax.devices()[0]
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
+        f"JAX {jax.__version__} on {device.device_kind}"
+    )
+    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=args.vehicles))
+    rows = []
+    for n in [int(w) for w in args.worlds.split(",")]:
+        try:
+            row = measure(world, n, args.seconds, args.chunk)
+        except Exception as error:  # out of memory: report where the curve ends
+            print(f"  {n} worlds: {str(error).splitlines()[0][:200]}")
+            break
+        rows.append(row)
+        print(
+            f"  {n:>6} worlds: {row['vehicle_steps_per_s'] / 1e6:8.2f} M vehicle-steps/s, "
+            f"{row['vehicle_seconds_per_s']:12,.0f} vehicle-s/s ({row['wall_s']:.1f} s wall)"
+            + (f", peak {row['peak_bytes'] / 2**30:.2f} GiB" if row["peak_bytes"] else "")
+        )
+    out = {"device": device.device_kind, "vehicles_per_world": args.vehicles, "rows": rows}
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(out, indent=1))
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        ax.loglog(
+            [r["worlds"] for r in rows],
+            [r["vehicle_seconds_per_s"] for r in rows],
+            "o-",
+            label=f"MJX, {device.device_kind}",
+        )
+        if args.cpu_rate:
+            ax.axhline(args.cpu_rate, color="grey", ls="--", label="CPU backend, one core")
+        ax.set_xlabel(f"worlds of {args.vehicles} vehicles")
+        ax.set_ylabel("simulated vehicle-seconds per second")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        args.plot.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(args.plot, dpi=120)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,14 @@
+"""The MJX backend: whole traffic worlds batched on the GPU (or CPU JAX), in pure JAX.
+
+:mod:`.physics` steps the vehicles (the CPU backend's force kernels and ``mjx.step``),
+:mod:`.traffic` plans and controls them (the basic planner and PID controllers on arrays),
+:mod:`.world` spawns, steps and reads out N worlds under ``jit``/``vmap``/``scan``.
+
+JAX runs in double precision here, as MuJoCo's C engine does: in single precision the
+positions of vehicles hundreds of metres from the origin drift from the CPU backend's by
+about 10 cm in 5 s, twice the agreement that the backends promise.
+"""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
