@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.stats import ks_2samp
+from tqdm import tqdm
 
 from maya_mj.record.schema import INTENT_NAMES
 from maya_mj.world.highway import HighwayConfig, build_highway
@@ -50,7 +51,7 @@ def cpu_tracks(seeds, seconds, vehicles):
     from maya_mj.traffic.planner import PlannerConfig
 
     tracks = {}
-    for seed in seeds:
+    for seed in tqdm(seeds, desc="CPU backend episodes"):
         cfg = SimConfig(
             seed=int(seed),
             traffic=TrafficConfig(vehicles=vehicles, ramp_share=0.0),
@@ -73,7 +74,8 @@ def mjx_tracks(seeds, seconds, vehicles):
     world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=vehicles))
     tracks = {}
     first = int(round(WARMUP / world.readout_dt))
-    for start, frames in rollout(world, np.asarray(seeds), WARMUP + seconds):
+    chunks = rollout(world, np.asarray(seeds), WARMUP + seconds)
+    for start, frames in tqdm(chunks, desc="MJX backend chunks of 5 s"):
         for r in range(frames["active"].shape[0]):
             if start + r < first:
                 continue
@@ -99,12 +101,14 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_equivalence.json"))
     args = parser.parse_args()
     seeds = list(range(args.seeds))
+    # The MJX rollout first: XLA's thread pool deadlocked here (every thread in a futex
+    # wait) when it started after 100 CPU-backend episodes in the same process.
     t0 = time.time()
-    cpu = statistics(cpu_tracks(seeds, args.seconds, args.vehicles))
-    t1 = time.time()
     mjx = statistics(mjx_tracks(seeds, args.seconds, args.vehicles))
+    t1 = time.time()
+    cpu = statistics(cpu_tracks(seeds, args.seconds, args.vehicles))
     t2 = time.time()
-    print(f"# {args.seeds} seeds x {args.seconds:g} s; CPU {t1 - t0:.0f} s, MJX {t2 - t1:.0f} s")
+    print(f"# {args.seeds} seeds x {args.seconds:g} s; MJX {t1 - t0:.0f} s, CPU {t2 - t1:.0f} s")
     print("| quantity | CPU | MJX | KS statistic | p |\n| --- | --- | --- | --- | --- |")
     rows = {}
 

@@ -12,6 +12,8 @@ start_position: null       # [x, y, yaw] places the ego vehicle
 # Views: the skeleton (top-down debug) view, or the 3D chase camera.
 skeleton: false
 video: null                # write the run to this .mp4
+predict: null              # an exported seer model (seer.export): its intents, paths and risk zones live
+predict_device: cpu        # cpu or cuda
 frame: null                # write the last frame to this .png
 batchmode: false           # no window, no prompts (there is never a window: offscreen only)
 nographics: false          # render nothing at all

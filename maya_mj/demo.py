@@ -5,10 +5,14 @@ traffic (a short skeleton-view video, stills of the highway and the urban grid, 
 the 3D chase camera); dataset A at 1 %, verified, with its statistics plotted; and a brief
 training of the seer net on it, which prints the paper's table; the trained net exported to
 TorchScript (and ONNX), run back over the test split from the exported file, and streamed
-frame by frame through the per-vehicle predictor.
+frame by frame through the per-vehicle predictor; then the exported net in the simulation
+loop, as a skeleton video of its intents, predicted paths and risk boxes
+(``outputs/demo_online.mp4``).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 from omegaconf import OmegaConf
 from rich.console import Console
@@ -122,7 +126,7 @@ def training_demo(console: Console):
     return run_dir / "checkpoints" / "best.ckpt"
 
 
-def inference_demo(console: Console, ckpt) -> None:
+def inference_demo(console: Console, ckpt) -> Path:
     """Export the demo model, evaluate the exported file, and stream a test episode."""
     import numpy as np
 
@@ -148,6 +152,29 @@ def inference_demo(console: Console, ckpt) -> None:
     same = (state.intent == stream.predictor(x).intent).mean() * 100
     names = ", ".join(state.classes[k] for k in state.intent)
     console.print(f"streamed {len(ids)} vehicles: {names} ({same:.0f} % as in one batch)")
+    return written[0]
+
+
+def online_demo(console: Console, model) -> None:
+    """The exported net in the simulation loop: a skeleton video with its intents (green
+    arrows), predicted paths and risk boxes, and the run's online scores."""
+    from maya_mj.paths import ROOT
+
+    video = ROOT / "outputs" / "demo_online.mp4"
+    console.print("seer in the loop on the highway for 30 s (skeleton view) ...")
+    summary = run(
+        {
+            "scene_name": "highway", "duration": 30.0, "predict": str(model),
+            "skeleton": True, "video": str(video), "progress": False,
+        }
+    )  # fmt: skip
+    online = summary["online"]
+    console.print(
+        f"wrote {video}: lane changes detected {online['lane_changes_detected']}, latency "
+        f"median {online['latency_median_s']} s, false alarms {online['false_alarms']}, "
+        f"path errors ADE {online['ade_m']:.2f} m / FDE {online['fde_m']:.2f} m, "
+        f"risk warnings {online['warnings']}"
+    )
 
 
 def main() -> None:
@@ -155,7 +182,8 @@ def main() -> None:
     vehicle_demo.main()
     traffic_demo(console)
     dataset_demo(console)
-    inference_demo(console, training_demo(console))
+    model = inference_demo(console, training_demo(console))
+    online_demo(console, model)
 
 
 if __name__ == "__main__":

@@ -112,7 +112,8 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
     if not duration > 0:
         raise RunConfigError(f"duration={duration} must be positive")
     sim = make_simulation(cfg)
-    view = None if cfg.get("nographics", False) else _make_view(cfg, sim)
+    online = _make_online(cfg, sim)
+    view = None if cfg.get("nographics", False) else _make_view(cfg, sim, online)
     counts: collections.Counter = collections.Counter()
     video = None
     if view is not None and cfg.get("video"):
@@ -142,6 +143,8 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
                 sim.planner.plan_paths(list(sim.agents.values()), sim.time)
                 for frame in sim.readout():
                     counts[Intent(frame.intent).label] += 1
+                if online is not None:
+                    online.update()
             if (
                 view is not None
                 and (video is not None or cfg.get("frame"))
@@ -188,6 +191,11 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
         "video": str(video.path) if video is not None else None,
         "dumped_files": len(dumper.written) if dumper is not None else 0,
         "streams": streams.stats() if streams is not None else {},
+        "online": (
+            {k: v for k, v in online.metrics.summary().items() if k != "latencies_s"}
+            if online is not None
+            else None
+        ),
     }
 
 
@@ -268,7 +276,20 @@ def _make_streams(cfg, sim: Simulation, sensors):
         raise RunConfigError(f"streams: {error}") from error
 
 
-def _make_view(cfg, sim: Simulation):
+def _make_online(cfg, sim: Simulation):
+    """seer in the loop (``predict=model.pt``), or None."""
+    model = cfg.get("predict")
+    if not model:
+        return None
+    from maya_mj.online import OnlinePredictor
+
+    try:
+        return OnlinePredictor(sim, model, device=str(cfg.get("predict_device", "cpu")))
+    except (OSError, RuntimeError) as error:
+        raise RunConfigError(f"predict={model}: {error}") from error
+
+
+def _make_view(cfg, sim: Simulation, online=None):
     """A function of the simulation that returns the current frame (BGR)."""
     if cfg.get("skeleton", False):
         from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
@@ -281,6 +302,10 @@ def _make_view(cfg, sim: Simulation):
                 pixels_per_metre=cfg.get("pixels_per_metre", 6.0),
             ),
         )
+        if online is not None:
+            return lambda s: view.render(
+                online.drawn_vehicles(), s.time, caption=_caption(s), risk_zones=online.zones
+            )
         return lambda s: view.render(s.drawn_vehicles(), s.time, caption=_caption(s))
     from maya_mj.render.chase import ChaseCamera, ChaseCameraConfig
 

@@ -11,8 +11,8 @@ import json
 import sys
 from pathlib import Path
 
-from maya_mj.files import atomic_path, write_atomic
-from maya_mj.paths import DOCS_DIR, ROOT
+from maya_mj.files import atomic_path
+from maya_mj.paths import ROOT
 
 # Xing & Xiao (2017), Table 3: (dataset, features) -> class -> cell -> (precision, recall).
 PAPER = {
@@ -198,23 +198,13 @@ def shortfalls(cells: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``python -m seer.results [RUNS_DIR]``: :mod:`seer.report` without re-rendering its
+    pictures (the tables, the plots from the runs, and the online section if evaluated)."""
+    from seer.report import main as report
+
     argv = sys.argv[1:] if argv is None else argv
-    runs = Path(argv[0]) if argv else ROOT / "outputs" / "train"
-    cells = collect(runs)
-    text = render(cells) + ("\n" + shortfalls(cells) if cells else "")
-    if by_frame_png(cells, DOCS_DIR / "precision_by_frame.png"):
-        text += (
-            "\n## Where in the window the errors sit\n\n"
-            "Precision (solid) and recall (dashed) at each frame of the window. The first\n"
-            "frames carry no motion yet: the net sees positions relative to the window's\n"
-            "first frame, so at frame 1 it knows only the heading and at frame 2 one speed;\n"
-            "accelerate and decelerate need a change of speed, and until then their frames\n"
-            "read as lane keep.\n\n![precision and recall by frame](precision_by_frame.png)\n"
-        )
-    path = DOCS_DIR / "RESULTS.md"
-    write_atomic(path, text)
-    print(f"wrote {path} from {runs}")
-    return 0
+    runs = argv[0] if argv else str(ROOT / "outputs" / "train")
+    return report([f"runs={runs}", "pictures=false"])
 
 
 if __name__ == "__main__":

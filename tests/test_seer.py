@@ -214,3 +214,29 @@ def test_every_logger_can_be_made_from_a_fresh_install(logger, tmp_path, monkeyp
     made = make_logger(cfg, tmp_path)
     made.log_metrics({"x": 1.0}, step=0)
     made.finalize("success")
+
+
+def test_the_report_adds_the_online_figures_and_their_histogram(tmp_path):
+    from seer.report import main as report
+
+    online = {
+        "model": "m.pt", "scene": "highway", "episodes": 2, "seconds": 60.0, "confirm": 2,
+        "lane_changes_detected": 40, "lane_changes_missed": 1, "latency_median_s": 0.35,
+        "latency_p90_s": 0.5, "latencies_s": [0.3, 0.35, 0.5], "false_alarms": 1,
+        "lane_keep_hours": 2.0, "false_alarms_per_vehicle_hour": 0.5, "ade_m": 0.5,
+        "fde_m": 1.1, "paths_scored": 900, "warnings": 10, "warning_precision": 0.2,
+        "near_conflicts": 4, "warning_recall": 0.75,
+        "scripted": [{"scenario": "cut_in", "closest_distance_m": 9.4, "conflict_time_s": 4.3,
+                      "warned": True, "warning_lead_s": 1.7}],
+    }  # fmt: skip
+    (tmp_path / "online.json").write_text(json.dumps(online))
+    docs = tmp_path / "docs"
+    code = report(
+        [f"runs={tmp_path / 'runs'}", f"online={tmp_path / 'online.json'}", "pictures=false",
+         f"docs={docs}"]
+    )  # fmt: skip
+    page = (docs / "RESULTS.md").read_text()
+    assert code == 0 and (docs / "detection_latency.png").stat().st_size > 1000
+    assert "| detection latency, median | 0.35 s | ≤ 0.40 s |" in page
+    assert "| warning recall (warned within 3 s before) | 75.0 % | |" in page
+    assert "| cut_in | 9.40 m | 4.3 s | yes | 1.70 s |" in page

@@ -26,6 +26,7 @@ PAINT = {"white": (235, 235, 235), "yellow": (40, 200, 240)}
 VEHICLE = {"car": (230, 160, 60), "suv": (200, 110, 170), "truck": (70, 140, 230)}
 EGO = (60, 220, 255)
 PATH = (255, 200, 80)
+RISK = (0, 230, 255)  # yellow
 LIGHT = {
     LightState.GREEN: (60, 220, 60),
     LightState.YELLOW: (0, 210, 255),
@@ -134,6 +135,7 @@ class SkeletonView:
         t: float,
         centre: tuple[float, float] | None = None,
         caption: str = "",
+        risk_zones: list | None = None,
     ) -> np.ndarray:
         """One frame (BGR, ``height`` × ``width``) centred on ``centre`` (world metres)."""
         cfg = self.cfg
@@ -172,6 +174,8 @@ class SkeletonView:
             )
         for v in vehicles:
             self._vehicle(frame, v, px)
+        for zone in risk_zones or ():
+            self._risk_zone(frame, zone, px)
         if caption:
             cv2.putText(
                 frame,
@@ -243,6 +247,18 @@ class SkeletonView:
                 1,
                 cv2.LINE_AA,
             )
+
+    def _risk_zone(self, frame: np.ndarray, zone, px) -> None:
+        """A yellow warning box on the road where two predicted paths meet
+        (:class:`maya_mj.online.RiskZone`)."""
+        c, s = math.cos(zone.yaw), math.sin(zone.yaw)
+        half = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * np.array(zone.size) / 2
+        corners = np.array(zone.centre) + half @ np.array([[c, s], [-s, c]])
+        pts = np.round(px(corners) * 4).astype(np.int32)
+        overlay = frame.copy()
+        cv2.fillPoly(overlay, [pts], RISK, cv2.LINE_AA, shift=2)
+        cv2.addWeighted(overlay, 0.35, frame, 0.65, 0, dst=frame)
+        cv2.polylines(frame, [pts], True, RISK, 2, cv2.LINE_AA, shift=2)
 
     def _intent_arrow(self, frame: np.ndarray, v: DrawnVehicle, px, intent: int) -> None:
         """A green arrow for a predicted intent: ahead, bent left or right, short or long."""

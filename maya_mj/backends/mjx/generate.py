@@ -110,7 +110,7 @@ def run_episodes(world: World, cfg: dict, seeds: list[int], pool=None) -> list[E
     the worlds in parallel while the next chunk of readouts comes in."""
     chunks = list(rollout(world, np.asarray(seeds), cfg["episode_seconds"]))
     frames = {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
-    collisions = np.asarray(world.last_states["collisions"])
+    collisions = world.last_collisions
     jobs = [
         (cfg, seed, {k: v[:, w] for k, v in frames.items()}, int(collisions[w]),
          world.readout_dt, world.types)

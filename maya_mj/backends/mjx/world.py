@@ -498,21 +498,45 @@ class World:
         return jax.jit(jax.vmap(self.init))(jnp.asarray(seeds))
 
 
+CPU_GROUP = 32  # worlds per call on CPU JAX (see rollout)
+
+
 def rollout(world: World, seeds, seconds: float, chunk_readouts: int = 25):
     """Yield ``(first readout index, frames)`` chunks of numpy arrays for every world of
-    ``seeds``, over ``seconds`` of simulated time. The next chunk is dispatched before the
-    last one is copied to the host, so the GPU keeps stepping while the host records."""
+    ``seeds``, over ``seconds`` of simulated time.
+
+    On an accelerator all worlds step in one call, and the next chunk is dispatched before
+    the last one is copied to the host, so the device keeps stepping while the host
+    records. On CPU JAX the worlds go in groups of ``CPU_GROUP``, each chunk finished
+    before the next: with about 100 worlds in one call (or one chunk run ahead), XLA's CPU
+    runtime stalled with every thread waiting (JAX 0.10.2).
+    """
+    seeds = np.asarray(seeds)
     total = int(round(seconds / world.readout_dt))
     step = world.make_rollout(chunk_readouts)
-    states = world.init_many(seeds)
+    ahead = jax.devices()[0].platform != "cpu"
+    groups = [seeds] if ahead else np.array_split(seeds, -(-len(seeds) // CPU_GROUP))
+    states = [world.init_many(group) for group in groups]
     done = 0
     pending = None
     while done < total:
-        states, frames = step(states)
+        outputs = [step(state) for state in states] if ahead else []
+        if not ahead:
+            for state in states:
+                out = step(state)
+                jax.block_until_ready(out)
+                outputs.append(out)
+        states = [o[0] for o in outputs]
+        frames = [o[1] for o in outputs]
         if pending is not None:
-            yield pending[0], jax.tree.map(np.asarray, pending[1])
+            yield pending[0], _gather(pending[1])
         pending = (done, frames)
         done += chunk_readouts
     if pending is not None:
-        yield pending[0], jax.tree.map(np.asarray, pending[1])
-    world.last_states = states
+        yield pending[0], _gather(pending[1])
+    world.last_collisions = np.concatenate([np.asarray(s["collisions"]) for s in states])
+
+
+def _gather(frames: list[dict]) -> dict:
+    """Groups' frames (readouts, worlds, vehicles) side by side, on the host."""
+    return {k: np.concatenate([np.asarray(f[k]) for f in frames], axis=1) for k in frames[0]}

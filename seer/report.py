@@ -1,0 +1,206 @@
+"""``python -m seer.report [runs=outputs/train] [online=outputs/online/highway.json]
+[pictures=true] [docs=docs]``: regenerate ``docs/RESULTS.md`` from real runs.
+
+- the paper's Table 3 beside ours for every trained dataset, cell and feature set, and the
+  cells we miss (:mod:`seer.results`), with confusion matrices;
+- online prediction in the loop (``python -m maya_mj.online``): the lane-change detection
+  latency and its histogram, false alarms per vehicle-hour, the predicted paths' average
+  and final displacement errors, and the risk warnings' precision and recall, with the
+  scripted conflicts;
+- pictures: a skeleton-view frame with predictions and a risk box, and a dash camera frame
+  with the LIDAR's points drawn over it (rendered here, with MuJoCo under EGL).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from maya_mj.files import atomic_path, write_atomic
+from maya_mj.paths import DOCS_DIR, ROOT
+from seer import results
+
+TARGETS = {"latency_median_s": 0.4, "false_alarms_per_vehicle_hour": 1.0}
+
+
+def _fmt(value, digits: int = 2, unit: str = "") -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}{unit}"
+
+
+def latency_png(latencies: list[float], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.0, 3.4))
+    bins = np.arange(0.0, max(latencies + [1.0]) + 0.2, 0.1)
+    ax.hist(latencies, bins=bins, color="#3a7", edgecolor="white")
+    ax.axvline(np.median(latencies), color="k", ls="--", label="median")
+    ax.axvline(0.4, color="#c33", ls=":", label="target 0.4 s")
+    ax.set_xlabel("signal onset to detection, s")
+    ax.set_ylabel("lane changes")
+    ax.legend()
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+
+
+def online_section(online: dict) -> str:
+    out = [
+        "## Online prediction in the loop",
+        "",
+        f"From `python -m maya_mj.online` with `{online['model']}`: {online['episodes']} "
+        f"seeded {online['scene']} episodes of {online['seconds']:g} s, every vehicle at "
+        f"every readout (5 Hz), features without the signal lights. A vehicle's online "
+        f"intent is the net's prediction at its newest frame, held for "
+        f"{online['confirm']} readout(s) before it is shown.",
+        "",
+        "| measure | ours | target |",
+        "| --- | ---: | ---: |",
+        f"| lane changes detected / missed | {online['lane_changes_detected']} / "
+        f"{online['lane_changes_missed']} | |",
+        f"| detection latency, median | {_fmt(online['latency_median_s'])} s | ≤ 0.40 s |",
+        f"| detection latency, 90th percentile | {_fmt(online['latency_p90_s'])} s | |",
+        f"| false alarms per vehicle-hour of lane keeping | "
+        f"{_fmt(online['false_alarms_per_vehicle_hour'])} ({online['false_alarms']} in "
+        f"{online['lane_keep_hours']:.2f} h) | < 1 |",
+        f"| predicted path, average displacement error (3 s) | {_fmt(online['ade_m'])} m | |",
+        f"| predicted path, final displacement error (at 3 s) | {_fmt(online['fde_m'])} m | |",
+        f"| risk warnings (pair-readouts) | {online['warnings']} | |",
+        f"| warning precision (a near-conflict of the pair within 3 s) | "
+        f"{_fmt(100 * online['warning_precision'] if online['warning_precision'] is not None else None, 1, ' %')} | |",  # noqa: E501
+        f"| near-conflicts (TTC < 1.5 s) | {online['near_conflicts']} | |",
+        f"| warning recall (warned within 3 s before) | "
+        f"{_fmt(100 * online['warning_recall'] if online['warning_recall'] is not None else None, 1, ' %')} | |",  # noqa: E501
+        "",
+        "![detection latency](detection_latency.png)",
+        "",
+        "Scripted conflicts (the scoring suite's scenarios, the basic planner driving the "
+        "ego, a partner placed to conflict with it): the conflict is the ego's closest "
+        "approach to the partner; a risk zone must name that pair before it.",
+        "",
+        "| scenario | closest distance | at | warned | lead time |",
+        "| --- | ---: | ---: | --- | ---: |",
+    ]
+    for row in online["scripted"]:
+        out.append(
+            f"| {row['scenario']} | {_fmt(row['closest_distance_m'])} m | "
+            f"{row['conflict_time_s']} s "
+            f"| {'yes' if row['warned'] else 'no'} | {_fmt(row['warning_lead_s'])} s |"
+        )
+    return "\n".join(out) + "\n"
+
+
+def skeleton_picture(model: str, path: Path) -> bool:
+    """A skeleton frame of the close cut-in with online intents, paths and a risk box."""
+    from maya_mj.online import SCRIPTS, OnlinePredictor
+    from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
+    from maya_mj.render.video import write_image
+    from maya_mj.score import SUITE, _build
+
+    scenario = next(s for s in SUITE if s.name == "cut_in")
+    sim = _build(scenario)
+    online = OnlinePredictor(sim, model)
+    view = SkeletonView(sim.map, SkeletonConfig(width=960, height=420, pixels_per_metre=7.0))
+    best, state = None, {}
+    for _ in range(int(scenario.duration / sim.control_dt)):
+        SCRIPTS["cut_in"](sim, state)
+        sim.step()
+        if sim.tick % sim.ticks_per_readout == 0:
+            online.update()
+            if online.zones and sim.ego is not None:
+                best = view.render(
+                    online.drawn_vehicles(), sim.time, caption=f"cut-in t={sim.time:.1f}s",
+                    risk_zones=online.zones,
+                )  # fmt: skip
+                break
+    if best is None:
+        return False
+    write_image(path, best)
+    return True
+
+
+def camera_lidar_picture(path: Path) -> None:
+    """The dash camera with the LIDAR's hits drawn over it, coloured by distance."""
+    import cv2
+
+    from maya_mj.render.video import write_image
+    from maya_mj.sensors.suite import EgoSensors, SensorConfig
+    from maya_mj.sim import SimConfig, Simulation
+    from maya_mj.world.highway import HighwayConfig, build_highway
+
+    sim = Simulation(build_highway(HighwayConfig()), SimConfig(seed=3))
+    for _ in range(200):
+        sim.step()
+    sensors = EgoSensors(sim, SensorConfig(camera_width=960, camera_height=540))
+    try:
+        frames, poses = sensors.cameras.render(sim.fleet.data, sensors.body)
+        scan = sensors.scan()
+        world = scan.points.astype(np.float64) @ scan.rotation.T + scan.origin
+        name = next(n for n in frames if "dash" in n or "front" in n)
+        pose = poses[name]
+        pixels, depth = pose.project(world)
+        image = frames[name][:, :, ::-1].copy()
+        keep = (depth > 0.5) & (pixels[:, 0] >= 0) & (pixels[:, 0] < pose.width)
+        keep &= (pixels[:, 1] >= 0) & (pixels[:, 1] < pose.height)
+        colours = cv2.applyColorMap(
+            np.clip(255 * (1 - scan.distance[keep] / 60.0), 0, 255).astype(np.uint8)[:, None],
+            cv2.COLORMAP_JET,
+        )[:, 0]
+        for (u, v), c in zip(pixels[keep].astype(int), colours, strict=True):
+            cv2.circle(image, (int(u), int(v)), 2, tuple(int(x) for x in c), -1)
+        write_image(path, image)
+    finally:
+        sensors.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    runs = Path(args.get("runs", ROOT / "outputs" / "train"))
+    online_path = Path(args.get("online", ROOT / "outputs" / "online" / "highway.json"))
+    pictures = args.get("pictures", "true").lower() != "false"
+    docs = Path(args.get("docs", DOCS_DIR))
+    docs.mkdir(parents=True, exist_ok=True)
+    cells = results.collect(runs)
+    text = results.render(cells) + ("\n" + results.shortfalls(cells) if cells else "")
+    if results.by_frame_png(cells, docs / "precision_by_frame.png"):
+        text += "\n![precision and recall by frame](precision_by_frame.png)\n"
+    confusions = []
+    for (dataset, features, cell), (_, path) in sorted(cells.items()):
+        png = path.parent / f"{path.name.split('.')[0]}.confusion.png"
+        if features == "xy_heading" and cell == "lstm" and png.exists():
+            target = docs / f"confusion_{dataset}_{cell}_{features}.png"
+            shutil.copyfile(png, target)
+            confusions.append(f"![confusion {dataset}]({target.name})")
+    if confusions:
+        text += "\n## Confusion matrices (LSTM, s/d/heading)\n\n" + "\n".join(confusions) + "\n"
+    if online_path.exists():
+        online = json.loads(online_path.read_text())
+        if online["latencies_s"]:
+            latency_png(online["latencies_s"], docs / "detection_latency.png")
+        text += "\n" + online_section(online)
+        if pictures and skeleton_picture(online["model"], docs / "online_skeleton.png"):
+            text += "\n![online prediction with a risk box](online_skeleton.png)\n"
+    else:
+        text += (
+            "\nNo online evaluation yet: "
+            f"`python -m maya_mj.online model=M.pt out={online_path}`.\n"
+        )
+    if pictures:
+        camera_lidar_picture(docs / "camera_lidar.png")
+        text += "\n## Sensors\n\nThe dash camera with the LIDAR's hits (red: near).\n\n"
+        text += "![dash camera with LIDAR](camera_lidar.png)\n"
+    path = docs / "RESULTS.md"
+    write_atomic(path, text)
+    print(f"wrote {path} from {runs} and {online_path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
