@@ -21,6 +21,7 @@ precision and recall against real near-conflicts (time to collision under 1.5 s)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import defaultdict, deque
 from dataclasses import dataclass, field
@@ -376,8 +377,6 @@ class OnlinePredictor:
 
     def drawn_vehicles(self) -> list:
         """The simulation's vehicles with their online intents and predicted paths."""
-        import dataclasses
-
         return [
             dataclasses.replace(
                 v, predicted=self.shown.get(v.uid), path=self.paths.get(v.uid, v.path)
@@ -407,24 +406,31 @@ def run_episode(model: str | Path, scene: str, seed: int, seconds: float,
 
 def _place_merge_partner(sim, state: dict) -> None:
     """Once the ego is on the acceleration lane, a car on the lane beside it, 20 m back and
-    3 m/s faster, comes up alongside as the ego merges."""
+    3 m/s faster, comes up alongside; as it draws level the ego merges into it (a forced
+    lane change: the basic planner alone would wait for the gap)."""
     ego = sim.ego
-    if "partner" not in state and ego is not None and ego.lane.id == "east_accel":
+    if ego is None:
+        return
+    if "partner" not in state and ego.lane.id == "east_accel":
         station = ego.s + ego.lane.road_station
-        state["partner"] = sim.place_vehicle("east_0", station - 20.0, ego.speed + 3.0)
+        partner = sim.place_vehicle("east_0", station - 20.0, ego.speed + 3.0)
+        partner.last_lane_change = sim.time + 1e6  # it keeps its lane (no MOBIL move away)
+        state["partner"] = partner
+    partner = state.get("partner")
+    if partner is not None and not state.get("merged") and ego.lane.id == "east_accel":
+        behind = (ego.s + ego.lane.road_station) - (partner.s + partner.lane.road_station)
+        if behind < 8.0:
+            state["merged"] = sim.planner.force_lane_change(ego, 1, sim.time)
 
 
 def _place_oncoming(sim, state: dict) -> None:
-    """As the ego nears its left turn, an oncoming car timed to reach the junction with it."""
+    """As the ego starts its left turn across the junction, an oncoming car enters the
+    junction going straight on (placed at the start of its connector, so neither had a
+    chance to yield to the other): their paths cross."""
     ego = sim.ego
-    if "partner" in state or ego is None or ego.lane.id != "h0_e1_1":
+    if "partner" in state or ego is None or ego.lane.id != "h0_e1_1>v1_n1_1":
         return
-    to_line = ego.lane.length - ego.s
-    if to_line < 45.0:
-        oncoming = sim.map.lanes["h0_w0_1"]
-        speed = 12.0
-        arrive = to_line / max(ego.speed, 3.0)
-        state["partner"] = sim.place_vehicle(oncoming.id, oncoming.length - speed * arrive, speed)
+    state["partner"] = sim.place_vehicle("h0_w0_1>h0_w1_1", 0.0, 10.0)
 
 
 def _close_cut_in(sim, state: dict) -> None:
@@ -520,6 +526,7 @@ def evaluate(model: str | Path, episodes: int = 10, seconds: float = 120.0,
         "episodes": episodes,
         "seconds": seconds,
         "confirm": (cfg or OnlineConfig()).confirm,
+        "sure": (cfg or OnlineConfig()).sure,
         "lane_changes_detected": len(latencies),
         "lane_changes_missed": total("lane_changes_missed"),
         "latency_median_s": float(np.median(latencies)) if latencies else None,

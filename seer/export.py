@@ -102,6 +102,17 @@ def export_onnx(net: SeerNet, meta: dict, out: str | Path) -> Path:
         )
     onnx_log.setLevel(level)
     model = program.model_proto
+    pinned = [
+        d.dim_value for d in model.graph.input[0].type.tensor_type.shape.dim[:2] if d.dim_value
+    ]
+    if pinned:
+        # Seen with torch 2.13: every ONNX export after the first in one process comes out
+        # with the time axis fixed at the example's length (caches that dynamo.reset and
+        # compiler.reset do not clear). Refuse it rather than write a model that breaks.
+        raise SeerModelError(
+            f"{out}: torch.onnx fixed the input's axes at {pinned} (an export after the first "
+            "in this process); export to ONNX from a fresh process"
+        )
     # The exporter's shape inference pins the output's time axis to the example's length
     # (the graph itself is dynamic): name both axes as the input does.
     dims = model.graph.output[0].type.tensor_type.shape.dim

@@ -58,8 +58,9 @@ def online_section(online: dict) -> str:
         f"From `python -m maya_mj.online` with `{online['model']}`: {online['episodes']} "
         f"seeded {online['scene']} episodes of {online['seconds']:g} s, every vehicle at "
         f"every readout (5 Hz), features without the signal lights. A vehicle's online "
-        f"intent is the net's prediction at its newest frame, held for "
-        f"{online['confirm']} readout(s) before it is shown.",
+        f"intent is the net's prediction at its newest frame, shown at once when the net gives "
+        f"it a probability of {online.get('sure', 0.9):g} or more, otherwise once it has held "
+        f"for {online['confirm']} readouts.",
         "",
         "| measure | ours | target |",
         "| --- | ---: | ---: |",
@@ -78,6 +79,11 @@ def online_section(online: dict) -> str:
         f"| near-conflicts (TTC < 1.5 s) | {online['near_conflicts']} | |",
         f"| warning recall (warned within 3 s before) | "
         f"{_fmt(100 * online['warning_recall'] if online['warning_recall'] is not None else None, 1, ' %')} | |",  # noqa: E501
+        "",
+        "A warning is a pair-readout whose predicted paths (current speed and acceleration, "
+        "the online intent's lateral move) meet within 2 s. In random traffic the basic "
+        "planner keeps its gaps, so near-conflicts are rare and brief; each of the warning "
+        "figures above rests on that handful.",
         "",
         "![detection latency](detection_latency.png)",
         "",
@@ -185,7 +191,9 @@ def main(argv: list[str] | None = None) -> int:
         if online["latencies_s"]:
             latency_png(online["latencies_s"], docs / "detection_latency.png")
         text += "\n" + online_section(online)
-        if pictures and skeleton_picture(online["model"], docs / "online_skeleton.png"):
+        if pictures:
+            skeleton_picture(online["model"], docs / "online_skeleton.png")
+        if (docs / "online_skeleton.png").exists():
             text += "\n![online prediction with a risk box](online_skeleton.png)\n"
     else:
         text += (
@@ -194,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     if pictures:
         camera_lidar_picture(docs / "camera_lidar.png")
+    if (docs / "camera_lidar.png").exists():
         text += "\n## Sensors\n\nThe dash camera with the LIDAR's hits (red: near).\n\n"
         text += "![dash camera with LIDAR](camera_lidar.png)\n"
     path = docs / "RESULTS.md"

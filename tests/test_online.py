@@ -8,7 +8,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from test_export import trained  # noqa: F401  (the fixture: a briefly trained, exported net)
+from seer_data import tiny_dataset
+from test_seer import compose_train
 
 from maya_mj.online import (
     OnlineConfig,
@@ -66,6 +67,23 @@ def test_displacement_errors_compare_each_path_with_where_the_vehicle_went():
 
 
 @pytest.fixture(scope="module")
+def model(data_root, tmp_path_factory):
+    """A briefly trained LSTM on the tiny dataset A, exported to TorchScript."""
+    from seer.export import export
+    from seer.train import train
+
+    run_dir = tmp_path_factory.mktemp("online_run")
+    cfg = compose_train(
+        tiny_dataset(data_root, "A"), run_dir, "+experiment=datasetA_lstm",
+        "trainer.max_epochs=1", "logger=csv", "trainer.enable_progress_bar=false",
+        "evaluate=false",
+    )  # fmt: skip
+    cfg.run_dir = str(run_dir)
+    train(cfg)
+    return export(run_dir / "checkpoints" / "best.ckpt", run_dir / "model.pt")[0]
+
+
+@pytest.fixture(scope="module")
 def highway_sim():
     sim = Simulation(build_highway(HighwayConfig()), SimConfig(seed=1))
     for _ in range(40):
@@ -107,11 +125,11 @@ def test_paths_that_claim_the_same_road_raise_a_risk_zone_and_apart_ones_do_not(
     assert bumper_gap(a, beside[2]) == math.inf
 
 
-def test_the_simulator_runs_seer_in_the_loop_and_draws_it(trained, tmp_path):  # noqa: F811
+def test_the_simulator_runs_seer_in_the_loop_and_draws_it(model, tmp_path):
     video = tmp_path / "online.mp4"
     summary = run(
         {
-            "scene_name": "highway", "duration": 8.0, "predict": str(trained["model"]),
+            "scene_name": "highway", "duration": 8.0, "predict": str(model),
             "skeleton": True, "video": str(video), "frame": str(tmp_path / "last.png"),
             "progress": False,
         }
