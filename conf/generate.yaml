@@ -10,7 +10,7 @@ scale: 1.0                 # 1: the paper's sizes; 0.01: a quick set
 variant: plain             # plain: the paper's defaults; realistic: randomised roads and drivers
 seed: 0                    # the dataset's seed: train and test seed ranges derive from it
 backend: cpu               # cpu: maya_mj.sim on all cores; mjx: batched worlds on the GPU (plain highway)
-ramp_traffic: true         # highway traffic uses the ramps; false for backend=mjx (it has none)
+ramp_traffic: null         # highway traffic uses the ramps; null: yes on cpu, no on mjx (it has none)
 executor: local            # local: a process pool over all cores; ray: a Ray cluster
 workers: null              # local processes; null: one per core
 ray_address: null          # executor=ray: null starts a local Ray instance

@@ -47,10 +47,17 @@ def config_from(cfg: DictConfig | dict) -> GenerationConfig:
         drop_intents=list(cfg.get("drop_intents", ["car_follow"])),
         density=float(traffic.get("density", 6.0)),
         backend=str(cfg.get("backend", "cpu")),
-        ramp_traffic=bool(cfg.get("ramp_traffic", True)),
+        ramp_traffic=_ramp_traffic(cfg),
     )
     generation.check()
     return generation
+
+
+def _ramp_traffic(cfg) -> bool:
+    """Whether highway traffic uses the ramps; unset, the backend decides (the MJX backend
+    has none)."""
+    value = cfg.get("ramp_traffic")
+    return str(cfg.get("backend", "cpu")) != "mjx" if value is None else bool(value)
 
 
 def generate(generation: GenerationConfig, progress: bool = True) -> dict:

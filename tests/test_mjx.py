@@ -126,7 +126,8 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
     from maya_mj.record.dataset import read_split, verify
     from maya_mj.record.schema import INTENT_NAMES
 
-    cfg = config(tmp_path, "A", backend="mjx", ramp_traffic=False)
+    cfg = config(tmp_path, "A", backend="mjx")  # no ramp traffic: the backend's default
+    assert not cfg.ramp_traffic
     manifest = generate(cfg, progress=False)
     assert manifest["splits"]["train"]["sequences"] == 516
     assert verify(cfg.out).ok
@@ -142,6 +143,6 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
     assert np.median(np.abs(step - 0.2 * train.frames["speed"][:, 1:])) < 0.3
     # The MJX backend refuses what it does not model, naming the option.
     with pytest.raises(ValueError, match="ramp_traffic=false"):
-        config(tmp_path, "A", backend="mjx")
+        config(tmp_path, "A", backend="mjx", ramp_traffic=True)
     with pytest.raises(ValueError, match="backend=mjx models the plain highway"):
         config(tmp_path, "C", backend="mjx", ramp_traffic=False)

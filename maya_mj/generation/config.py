@@ -51,7 +51,10 @@ class GenerationConfig:
                 f"dataset.scene={self.scene!r} variant={self.variant!r} needs backend=cpu"
             )
         if self.backend == "mjx" and self.ramp_traffic:
-            raise ValueError("backend=mjx has no ramps: add ramp_traffic=false")
+            raise ValueError(
+                "backend=mjx has no ramps: ramp_traffic=true needs backend=cpu "
+                "(or set ramp_traffic=false)"
+            )
         if self.scene not in ("highway", "urban"):
             raise ValueError(f"dataset.scene={self.scene!r} must be highway or urban")
         if self.variant not in ("plain", "realistic"):
