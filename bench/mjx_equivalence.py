@@ -21,11 +21,11 @@ import numpy as np
 from scipy.stats import ks_2samp
 from tqdm import tqdm
 
+from maya_mj.backends.mjx.generate import lane_change_durations
 from maya_mj.record.schema import INTENT_NAMES
 from maya_mj.world.highway import HighwayConfig, build_highway
 
 WARMUP = 10.0
-LANE_CHANGES = (1, 2)
 
 
 def statistics(tracks: dict) -> dict:
@@ -35,12 +35,7 @@ def statistics(tracks: dict) -> dict:
     for (episode, _), (intents, speeds) in tracks.items():
         mean_speed.append(float(np.mean(speeds)))
         per_episode.setdefault(episode, []).append(intents)
-        changing = np.isin(intents, LANE_CHANGES).astype(int)
-        edges = np.diff(np.concatenate([[0], changing, [0]]))
-        starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-        for a, b in zip(starts, ends, strict=True):
-            if a > 0 and b < len(intents):  # whole changes only
-                durations.append((b - a) * 0.2)
+        durations += lane_change_durations(intents, 0.2)  # whole changes only
     for name_id, name in enumerate(INTENT_NAMES):
         shares[name] = [float(np.mean(np.concatenate(v) == name_id)) for v in per_episode.values()]
     return {"mean_speed": mean_speed, "lane_change_s": durations, "shares": shares}

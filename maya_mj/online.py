@@ -31,7 +31,7 @@ import numpy as np
 
 from maya_mj.traffic.agent import FULL_PACE_SPEED
 from maya_mj.traffic.intents import Intent
-from maya_mj.traffic.planner import route_positions
+from maya_mj.traffic.planner import distance_ahead, route_positions
 
 LANE_CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
 # Typical realised motion of each class, measured on the CPU backend's data (dataset A):
@@ -76,11 +76,7 @@ def predict_path(agent, intent: int, sim, cfg: OnlineConfig, accel: float = 0.0)
     times = np.arange(1, int(round(cfg.horizon / cfg.step)) + 1) * cfg.step
     speed = max(agent.speed, 0.0)
     accel = CLASS_ACCELERATION.get(int(intent), float(np.clip(accel, -6.0, 2.0)))
-    travelled = speed * times + 0.5 * accel * times * times
-    if accel < 0.0 and speed > 0.0:
-        stop = speed / -accel
-        travelled = np.where(times > stop, speed * stop / 2, travelled)
-    travelled = np.maximum(travelled, 0.0)
+    travelled = distance_ahead(speed, accel, times)
     d = agent.d
     target = d
     if int(intent) in LANE_CHANGES and agent.lane_change is None:

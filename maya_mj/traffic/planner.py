@@ -542,16 +542,19 @@ class Planner:
         them, so they are made at the readout rate, not every control tick."""
         times = np.linspace(0.0, PATH_HORIZON, PATH_POINTS + 1)[1:]
         for agent in agents:
-            speed = max(agent.speed, 0.0)
-            accel = agent.planned_accel
-            travelled = speed * times + 0.5 * accel * times * times
-            if accel < 0.0:
-                # Braking: the path ends where the vehicle would stop.
-                stop_time = speed / -accel
-                travelled = np.where(times > stop_time, speed * stop_time / 2, travelled)
-            travelled = np.maximum(travelled, 0.0)
+            travelled = distance_ahead(max(agent.speed, 0.0), agent.planned_accel, times)
             offsets = np.array([agent.planned_offset(ahead) for ahead in travelled])
             agent.path = route_positions(self.route_lanes(agent), travelled, offsets)
+
+
+def distance_ahead(speed: float, accel: float, times: np.ndarray) -> np.ndarray:
+    """Metres travelled after ``times`` s from ``speed`` at a constant ``accel``; when
+    braking, the distance stops growing where the vehicle would stop."""
+    travelled = speed * times + 0.5 * accel * times * times
+    if accel < 0.0:
+        stop_time = speed / -accel
+        travelled = np.where(times > stop_time, speed * stop_time / 2, travelled)
+    return np.maximum(travelled, 0.0)
 
 
 def route_positions(
