@@ -2,6 +2,7 @@
 
     python bench/mjx_rollout.py [--worlds 1,16,256,1024,4096,16384] [--vehicles 20]
         [--seconds 10] [--plot docs/mjx_rollout.png] [--cpu-rate VEHICLE_S_PER_S]
+    python bench/mjx_rollout.py --from-json run.json --plot docs/mjx_rollout.png
 
 Each world is the highway's main carriageways with ``--vehicles`` vehicles of all three
 types; a vehicle-step is one 5 ms physics step of one vehicle, with its share of planning
@@ -62,7 +63,11 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rollout.json"))
     parser.add_argument("--plot", type=Path)
     parser.add_argument("--cpu-rate", type=float, help="CPU backend vehicle-s/s per core")
+    parser.add_argument("--from-json", type=Path, help="only draw --plot from a saved run")
     args = parser.parse_args()
+    if args.from_json:
+        plot(json.loads(args.from_json.read_text()), args.cpu_rate, args.plot)
+        return
     device = jax.devices()[0]
     print(
         f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
@@ -77,36 +82,48 @@ def main() -> None:
             print(f"  {n} worlds: {str(error).splitlines()[0][:200]}")
             break
         rows.append(row)
+        save(args.json, device.device_kind, args.vehicles, rows)  # a cut-short run keeps rows
         print(
             f"  {n:>6} worlds: {row['vehicle_steps_per_s'] / 1e6:8.2f} M vehicle-steps/s, "
             f"{row['vehicle_seconds_per_s']:12,.0f} vehicle-s/s ({row['wall_s']:.1f} s wall)"
             + (f", peak {row['peak_bytes'] / 2**30:.2f} GiB" if row["peak_bytes"] else "")
         )
-    out = {"device": device.device_kind, "vehicles_per_world": args.vehicles, "rows": rows}
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(out, indent=1))
-    if args.plot:
-        import matplotlib
+    if args.plot and rows:
+        plot(json.loads(args.json.read_text()), args.cpu_rate, args.plot)
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
 
-        fig, ax = plt.subplots(figsize=(6.4, 4.0))
-        ax.loglog(
-            [r["worlds"] for r in rows],
-            [r["vehicle_seconds_per_s"] for r in rows],
-            "o-",
-            label=f"MJX, {device.device_kind}",
-        )
-        if args.cpu_rate:
-            ax.axhline(args.cpu_rate, color="grey", ls="--", label="CPU backend, one core")
-        ax.set_xlabel(f"worlds of {args.vehicles} vehicles")
-        ax.set_ylabel("simulated vehicle-seconds per second")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
-        fig.tight_layout()
-        args.plot.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(args.plot, dpi=120)
+def save(path: Path, device: str, vehicles: int, rows: list[dict]) -> None:
+    out = {"device": device, "vehicles_per_world": vehicles, "rows": rows}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(out, indent=1))
+    tmp.replace(path)
+
+
+def plot(result: dict, cpu_rate: float | None, path: Path) -> None:
+    """Throughput against the number of worlds, log-log, with the CPU backend's line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = result["rows"]
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    ax.loglog(
+        [r["worlds"] for r in rows],
+        [r["vehicle_seconds_per_s"] for r in rows],
+        "o-",
+        label=f"MJX, {result['device']}",
+    )
+    if cpu_rate:
+        ax.axhline(cpu_rate, color="grey", ls="--", label="CPU backend, one core")
+    ax.set_xlabel(f"worlds of {result['vehicles_per_world']} vehicles")
+    ax.set_ylabel("simulated vehicle-seconds per second")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
 
 
 if __name__ == "__main__":

@@ -11,12 +11,16 @@ lag by half a window.
 From the online intent and the vehicle's kinematics, :func:`predict_path` extends the path
 ``horizon`` s ahead along the lane (the paper's blue dots): a lane change moves across to
 the next lane's centre over a typical duration, acceleration and deceleration take the
-class's typical rate. Two predicted paths that claim the same spot of road at the same
-time (their footprints overlap) raise a :class:`RiskZone` (the skeleton view's yellow box).
+class's typical rate, and the vehicle brakes (up to a comfortable limit) for the vehicle
+ahead in line with it. The predictor reads only what a perception stack would: where the
+vehicles are and how they move, never the planner's decisions. Two predicted paths that
+claim the same spot of road at the same time (their footprints overlap) raise a
+:class:`RiskZone` (the skeleton view's yellow box).
 
 :class:`OnlineMetrics` scores all three as the run goes: lane-change detection latency and
 false alarms, the paths' average and final displacement errors, and the warnings'
-precision and recall against real near-conflicts (time to collision under 1.5 s).
+precision and recall against real near-conflicts (time to collision under 1.5 s), both
+counted as events. :class:`StressTraffic` is random traffic where such conflicts happen.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ LANE_CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
 LANE_CHANGE_SECONDS = 4.5
 CLASS_ACCELERATION = {int(Intent.ACCELERATE): 0.9, int(Intent.DECELERATE): -0.9}
 NEAR_CONFLICT_TTC = 1.5  # s
+STANDSTILL_GAP = 1.0  # m a predicted path keeps to the vehicle ahead when it must stop
 
 
 @dataclass
@@ -49,7 +54,11 @@ class OnlineConfig:
     step: float = 0.2  # s between the path's points (the readout period)
     risk_margin: float = 0.5  # m added around each footprint in the conflict test
     risk_range: float = 80.0  # m: pairs farther apart are not tested
-    warn_within: float = 2.0  # s: a meeting further ahead than this raises no warning
+    warn_within: float = 3.0  # s: a meeting further ahead than this raises no warning
+    # m/s²: the hardest a predicted path brakes for the vehicle ahead. A conflict that
+    # only harder braking avoids is a risk (a deceleration rate to avoid a crash above
+    # 3 m/s², the usual threshold of traffic-conflict studies and MOBIL's safe limit).
+    brake: float = 3.0
 
 
 @dataclass(frozen=True)
@@ -68,34 +77,145 @@ def quintic(u: np.ndarray) -> np.ndarray:
     return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
 
 
-def predict_path(agent, intent: int, sim, cfg: OnlineConfig, accel: float = 0.0) -> np.ndarray:
+@dataclass(frozen=True)
+class Leader:
+    """The vehicle ahead of a follower, as seen from the follower."""
+
+    gap: float  # m, bumper to bumper
+    speed: float  # m/s along the follower's heading
+    accel: float  # m/s²
+
+
+def physical_lane(agent) -> tuple[str, float]:
+    """The lane the vehicle is in by where it is (its nearest lane centre), with that
+    centre's offset from the planner's lane. The planner moves a vehicle onto its target
+    lane the moment it decides to change; a predictor must not learn the decision so."""
+    width = agent.lane.width
+    if agent.lane_change is None or abs(agent.d) <= 0.5 * width:
+        return agent.lane.id, 0.0
+    return agent.lane_change.source, math.copysign(width, agent.d)
+
+
+def lateral_target(agent, intent: int, sim, origin: str | None = None) -> float:
+    """Where across the planner's lane (the route's) the vehicle heads under ``intent``:
+    the centre of the lane beside ``origin`` (default: the lane it is in) for a lane
+    change, else the centre of the lane it is in."""
+    here, centre = physical_lane(agent)
+    if int(intent) not in LANE_CHANGES:
+        return centre
+    start = sim.map.lanes[origin or here]
+    goal = start.left if int(intent) == int(Intent.CHANGE_LANE_LEFT) else start.right
+    width = agent.lane.width
+    beside = {agent.lane.id: 0.0, agent.lane.left: width, agent.lane.right: -width}
+    return beside.get(goal, centre) if goal is not None else centre
+
+
+def predict_path(
+    agent,
+    intent: int,
+    sim,
+    cfg: OnlineConfig,
+    accel: float = 0.0,
+    leader: Leader | None = None,
+    origin: str | None = None,
+) -> np.ndarray:
     """(K, 2) world points every ``step`` s over the horizon, for ``agent`` under
     ``intent``: along its route at its speed and current acceleration ``accel`` (the
-    class's typical one for accelerate and decelerate), moving across to the neighbour
-    lane for a lane change."""
+    class's typical one for accelerate and decelerate), braking for ``leader``, never
+    harder than ``cfg.brake``; across, to the lane beside ``origin`` (the lane where the shown lane
+    change began; by default the one it is in) for a lane change, else to the centre of
+    the lane it is in."""
     times = np.arange(1, int(round(cfg.horizon / cfg.step)) + 1) * cfg.step
     speed = max(agent.speed, 0.0)
-    accel = CLASS_ACCELERATION.get(int(intent), float(np.clip(accel, -6.0, 2.0)))
-    travelled = distance_ahead(speed, accel, times)
-    d = agent.d
-    target = d
-    if int(intent) in LANE_CHANGES and agent.lane_change is None:
-        side = 1.0 if int(intent) == int(Intent.CHANGE_LANE_LEFT) else -1.0
-        if (agent.lane.left if side > 0 else agent.lane.right) is not None:
-            target = side * agent.lane.width
-    elif agent.lane_change is not None:
-        target = 0.0  # already on its way: it ends on its (new) lane's centre
-    if target != d:
-        # Move across over what is left of a typical lane change: the part already done
-        # shows as the offset from the lane centre.
-        # The planner's lane-change clock slows below 8 m/s: a vehicle waiting at the end
-        # of an acceleration lane moves across only as it rolls.
-        pace = min(1.0, max(speed, 0.3) / FULL_PACE_SPEED)
-        remaining = LANE_CHANGE_SECONDS * max(1.0 - abs(d) / agent.lane.width, 0.25) / pace
-        offsets = d + (target - d) * quintic(times / remaining)
+    # Braking harder than ``brake`` (an emergency stop now) is not assumed to go on: the
+    # conflict it is avoiding is the risk to flag.
+    accel = CLASS_ACCELERATION.get(int(intent), float(np.clip(accel, -cfg.brake, 2.0)))
+    travelled = travel_behind(speed, accel, times, leader, cfg.brake)
+    width, d = agent.lane.width, agent.d
+    target = lateral_target(agent, intent, sim, origin)
+    if int(intent) in LANE_CHANGES:
+        # Move across over what is left of a typical lane change, on the planner's
+        # lane-change clock, which slows below 8 m/s: a vehicle braking at the end of an
+        # acceleration lane moves across only as it rolls.
+        speeds = np.diff(travelled, prepend=0.0) / cfg.step
+        clock = np.cumsum(np.minimum(1.0, np.maximum(speeds, 0.3) / FULL_PACE_SPEED)) * cfg.step
+        left = float(np.clip(abs(target - d) / width, 0.05, 1.0))
+        offsets = d + (target - d) * quintic(clock / (LANE_CHANGE_SECONDS * left))
     else:
-        offsets = np.full_like(times, d) * np.exp(-times / 2.0)  # settles to the centre
+        offsets = target + (d - target) * np.exp(-times / 2.0)  # settles to the centre
     return route_positions(sim.planner.route_lanes(agent), travelled, offsets)
+
+
+def travel_behind(speed: float, accel: float, times: np.ndarray, leader: Leader | None,
+                  brake: float, substep: float = 0.05) -> np.ndarray:  # fmt: skip
+    """Metres travelled after ``times`` s at ``accel``, but no faster than stopping short
+    (``STANDSTILL_GAP``) of ``leader`` allows: closing at ``dv`` with ``gap`` left takes
+    ``dv² / 2 gap`` of braking, of which the follower gives at most ``brake``. The leader
+    goes on at its own constant acceleration."""
+    if leader is None:
+        return distance_ahead(speed, accel, times)
+    n = int(round(times[-1] / substep))
+    fine = np.arange(1, n + 1) * substep
+    lead_accel = float(np.clip(leader.accel, -6.0, 2.0))
+    lead_s = leader.gap + distance_ahead(max(leader.speed, 0.0), lead_accel, fine)
+    lead_v = np.maximum(leader.speed + lead_accel * fine, 0.0)
+    s, v = 0.0, speed
+    out = np.empty(n)
+    for i in range(n):
+        ahead = (lead_s[i - 1] if i else leader.gap) - s - STANDSTILL_GAP
+        closing = v - (lead_v[i - 1] if i else max(leader.speed, 0.0))
+        a, stops_short = accel, ahead < 0.5
+        if closing > 0.0:
+            needed = closing * closing / (2.0 * max(ahead, 0.1))
+            a = max(min(accel, -needed), -brake)
+            stops_short = needed <= brake
+        if ahead < 0.5:
+            a = min(a, 0.0)  # stopped short of it: no creeping on until it moves away
+        v_next = max(v + a * substep, 0.0)
+        s += 0.5 * (v + v_next) * substep
+        v = v_next
+        if stops_short and s > lead_s[i] - STANDSTILL_GAP:
+            # Braking it can give stops it at the standstill gap (the explicit step
+            # would creep on behind a stopped car).
+            s, v = max(lead_s[i] - STANDSTILL_GAP, out[i - 1] if i else 0.0), min(v, lead_v[i])
+        out[i] = s
+    index = np.clip(np.round(times / substep).astype(int) - 1, 0, n - 1)
+    return out[index]
+
+
+def _in_line(va, vb, reach: float = 60.0, lateral: float = 0.0) -> tuple[float, float] | None:
+    """(along, gap) of ``vb`` in ``va``'s frame when it is within ``reach`` ahead
+    (along > 0) or behind and their footprints overlap sideways (with 0.3 m to spare;
+    ``va``'s footprint widened by ``lateral`` m to the left, or right if negative);
+    ``gap`` is bumper to bumper. None for vehicles beside each other or far away."""
+    ca, sa = math.cos(va.yaw), math.sin(va.yaw)
+    dx, dy = vb.x - va.x, vb.y - va.y
+    along = dx * ca + dy * sa
+    across = -dx * sa + dy * ca
+    if abs(along) > reach:
+        return None
+    half = 0.5 * (va.params.chassis.width + vb.params.chassis.width) + 0.3
+    if not min(0.0, lateral) - half <= across <= max(0.0, lateral) + half:
+        return None
+    return along, abs(along) - 0.5 * (va.length + vb.length)
+
+
+def leaders(agents: dict, accel: dict, shifts: dict | None = None) -> dict[int, Leader]:
+    """Each vehicle's nearest vehicle ahead in line with it, from where the vehicles are
+    (what a perception stack sees). A vehicle moving ``shifts[uid]`` m across (a
+    predicted lane change, + to the left) also keeps clear of those in the lane it moves
+    to: its line is the corridor it sweeps."""
+    out: dict[int, Leader] = {}
+    for a, va in agents.items():
+        shift = (shifts or {}).get(a, 0.0)
+        for b, vb in agents.items():
+            hit = None if a == b else _in_line(va, vb, lateral=shift)
+            if hit is None or hit[0] <= 0.0:
+                continue
+            if a not in out or hit[1] < out[a].gap:
+                speed = vb.speed * math.cos(vb.yaw - va.yaw)
+                out[a] = Leader(hit[1], speed, accel.get(b, 0.0))
+    return out
 
 
 def _footprints_meet(a: np.ndarray, b: np.ndarray, ha, hb, size_a, size_b, margin) -> np.ndarray:
@@ -157,38 +277,118 @@ def risk_zones(paths: dict, agents: dict, cfg: OnlineConfig) -> list[RiskZone]:
 
 
 def bumper_gap(a, b) -> float:
-    """Bumper-to-bumper gap (m) between two vehicles whose footprints overlap sideways
-    (with 0.3 m to spare) in ``a``'s frame; infinite for vehicles side by side."""
-    c, s = math.cos(a.yaw), math.sin(a.yaw)
-    dx, dy = b.x - a.x, b.y - a.y
-    across = -dx * s + dy * c
-    if abs(across) > 0.5 * (a.params.chassis.width + b.params.chassis.width) + 0.3:
-        return math.inf
-    return abs(dx * c + dy * s) - 0.5 * (a.length + b.length)
+    """Bumper-to-bumper gap (m) between two vehicles in line (see :func:`_in_line`);
+    infinite for vehicles side by side."""
+    hit = _in_line(a, b, reach=math.inf)
+    return math.inf if hit is None else hit[1]
 
 
-def near_conflicts(agents: dict) -> set[tuple[int, int]]:
-    """Pairs with a time to collision under ``NEAR_CONFLICT_TTC``: one closing on the
-    other from behind while their footprints overlap sideways (with 0.3 m to spare)."""
+def _overlap_times(offset: float, rate: float, reach: float) -> tuple[float, float]:
+    """When ``|offset + rate t| <= reach``: an interval of t (empty when start > end)."""
+    if abs(rate) < 1e-9:
+        return (-math.inf, math.inf) if abs(offset) <= reach else (math.inf, -math.inf)
+    t1, t2 = (-reach - offset) / rate, (reach - offset) / rate
+    return min(t1, t2), max(t1, t2)
+
+
+def time_to_collision(va, vb) -> float:
+    """Seconds until the footprints of ``va`` and ``vb`` (0.3 m to spare sideways) first
+    overlap if both hold their velocities, in ``va``'s frame: the later of the times they
+    come level along and across, while both overlaps last (0 if they overlap now,
+    infinite if never). Across counts: a car cutting in closes sideways as well."""
+    ca, sa = math.cos(va.yaw), math.sin(va.yaw)
+    dx, dy = vb.x - va.x, vb.y - va.y
+    ux = vb.speed * math.cos(vb.yaw) - va.speed * ca
+    uy = vb.speed * math.sin(vb.yaw) - va.speed * sa
+    along = _overlap_times(dx * ca + dy * sa, ux * ca + uy * sa, 0.5 * (va.length + vb.length))
+    across = _overlap_times(
+        -dx * sa + dy * ca,
+        -ux * sa + uy * ca,
+        0.5 * (va.params.chassis.width + vb.params.chassis.width) + 0.3,
+    )
+    start, end = max(along[0], across[0], 0.0), min(along[1], across[1])
+    return start if start <= end else math.inf
+
+
+def near_conflicts(agents: dict, reach: float = 60.0) -> set[tuple[int, int]]:
+    """Pairs whose time to collision is under ``NEAR_CONFLICT_TTC``, seen from each of
+    the two (a vehicle turned across its lane, a lane change stalled in a queue, does not
+    line up with the traffic beside it in its own frame)."""
     out = set()
     items = sorted(agents.items())
     for i, (a, va) in enumerate(items):
-        ca, sa = math.cos(va.yaw), math.sin(va.yaw)
         for b, vb in items[i + 1 :]:
-            dx, dy = vb.x - va.x, vb.y - va.y
-            along = dx * ca + dy * sa
-            across = -dx * sa + dy * ca
-            if abs(along) > 60.0:
+            if math.hypot(vb.x - va.x, vb.y - va.y) > reach:
                 continue
-            half_w = 0.5 * (va.params.chassis.width + vb.params.chassis.width) + 0.3
-            if abs(across) > half_w:
-                continue
-            gap = abs(along) - 0.5 * (va.length + vb.length)
-            ahead, behind = (vb, va) if along > 0 else (va, vb)
-            closing = behind.speed - ahead.speed * math.cos(ahead.yaw - behind.yaw)
-            if gap <= 0.0 or (closing > 0.0 and gap / closing < NEAR_CONFLICT_TTC):
-                out.add((min(a, b), max(a, b)))
+            if max(time_to_collision(va, vb), time_to_collision(vb, va)) < NEAR_CONFLICT_TTC:
+                out.add((a, b))
     return out
+
+
+@dataclass
+class RiskScore:
+    """Risk warnings against near-conflicts, both counted as events, for the warnings of
+    one horizon (``within`` s: zones whose paths meet later are left out).
+
+    A warning event opens when a pair is warned with no warning for it in the last
+    ``window`` s, and lasts until ``window`` s have passed since its last warning; it is
+    confirmed if the pair comes into near-conflict meanwhile. A near-conflict's onset is
+    warned if it falls in a warning event of its pair; its lead is the time since that
+    event opened.
+    """
+
+    within: float  # s
+    window: float  # s
+    warnings: int = 0
+    warnings_confirmed: int = 0
+    conflicts: int = 0  # near-conflict onsets
+    conflicts_warned: int = 0
+    leads: list[float] = field(default_factory=list)  # s, warned conflicts
+
+    def __post_init__(self) -> None:
+        self._open: dict[tuple[int, int], list] = {}  # pair -> [onset, last, confirmed]
+
+    def update(self, t: float, zones: list[RiskZone], now: set, before: set) -> None:
+        """One readout: its zones, and the pairs in near-conflict ``now`` and ``before``."""
+        for pair in {z.uids for z in zones if z.time <= self.within + 1e-9}:
+            event = self._open.get(pair)
+            if event is None or t - event[1] > self.window:
+                self._close(pair)
+                self._open[pair] = [t, t, False]
+                self.warnings += 1
+            else:
+                event[1] = t
+        for pair in now:
+            event = self._open.get(pair)
+            if event is not None and t - event[1] <= self.window:
+                event[2] = True
+                if pair not in before:
+                    self.conflicts_warned += 1
+                    self.leads.append(t - event[0])
+        self.conflicts += len(now - before)
+        for pair in [p for p, e in self._open.items() if t - e[1] > self.window]:
+            self._close(pair)
+
+    def _close(self, pair: tuple[int, int]) -> None:
+        event = self._open.pop(pair, None)
+        if event is not None and event[2]:
+            self.warnings_confirmed += 1
+
+    def summary(self) -> dict:
+        # Events still open count as what they are so far (confirmed or not).
+        confirmed = self.warnings_confirmed + sum(e[2] for e in self._open.values())
+        return {
+            "warnings": self.warnings,
+            "warnings_confirmed": confirmed,
+            "warning_precision": confirmed / self.warnings if self.warnings else None,
+            "near_conflicts": self.conflicts,
+            "near_conflicts_warned": self.conflicts_warned,
+            "warning_recall": self.conflicts_warned / self.conflicts if self.conflicts else None,
+            "warning_leads_s": [round(v, 2) for v in self.leads],
+        }
+
+
+WARNING_HORIZONS = (1.0, 1.5, 2.0, 2.5, 3.0)  # s, scored side by side
 
 
 @dataclass
@@ -203,18 +403,16 @@ class OnlineMetrics:
     lane_keep_seconds: float = 0.0
     ade: list[float] = field(default_factory=list)
     fde: list[float] = field(default_factory=list)
-    warned_pairs: dict = field(default_factory=dict)  # pair -> last warning time
-    warnings: int = 0
-    warnings_confirmed: int = 0
-    conflicts: int = 0
-    conflicts_warned: int = 0
+    warn_within: float = 3.0  # s: the warnings scored in the main figures
 
     def __post_init__(self) -> None:
+        window = self.horizon_steps * self.readout_dt
+        horizons = sorted({*WARNING_HORIZONS, self.warn_within})
+        self.risk = {w: RiskScore(w, window) for w in horizons if w <= self.warn_within}
         self._open: dict[int, tuple[float, int]] = {}  # uid -> (onset, direction intent)
         self._alarm: dict[int, bool] = {}
         self._paths: dict[int, deque] = defaultdict(deque)  # uid -> [(t, path)]
         self._history: dict[int, dict[int, np.ndarray]] = defaultdict(dict)  # uid -> step -> xy
-        self._pending_warnings: list[tuple[float, tuple[int, int]]] = []
         self._in_conflict: set[tuple[int, int]] = set()
 
     def update(self, t: float, step: int, agents: dict, truth: dict, shown: dict, paths: dict,
@@ -262,28 +460,11 @@ class OnlineMetrics:
                     error = np.hypot(*(np.array(actual) - path[: self.horizon_steps]).T)
                     self.ade.append(float(error.mean()))
                     self.fde.append(float(error[-1]))
-        # Risk warnings against near-conflicts: a warning is confirmed when its pair has a
-        # near-conflict within the horizon; a near-conflict's onset is warned if a warning
-        # for its pair came within the horizon before it.
-        horizon = self.horizon_steps * dt
-        for zone in zones:
-            self._pending_warnings.append((t, zone.uids))
-            self.warned_pairs[zone.uids] = t
-            self.warnings += 1
+        # Risk warnings against near-conflicts (see RiskScore), for each warning horizon.
         now = near_conflicts(agents)
-        for pair in now - self._in_conflict:
-            self.conflicts += 1
-            last = self.warned_pairs.get(pair)
-            if last is not None and t - last <= horizon:
-                self.conflicts_warned += 1
+        for score in self.risk.values():
+            score.update(t, zones, now, self._in_conflict)
         self._in_conflict = now
-        still = []
-        for when, pair in self._pending_warnings:
-            if pair in now:
-                self.warnings_confirmed += 1
-            elif t - when < horizon:
-                still.append((when, pair))
-        self._pending_warnings = still
 
     def summary(self) -> dict:
         lat = np.array(self.latencies)
@@ -299,10 +480,8 @@ class OnlineMetrics:
             "ade_m": float(np.mean(self.ade)) if self.ade else None,
             "fde_m": float(np.mean(self.fde)) if self.fde else None,
             "paths_scored": len(self.ade),
-            "warnings": self.warnings,
-            "warning_precision": self.warnings_confirmed / self.warnings if self.warnings else None,
-            "near_conflicts": self.conflicts,
-            "warning_recall": self.conflicts_warned / self.conflicts if self.conflicts else None,
+            **self.risk[self.warn_within].summary(),
+            "risk_by_horizon": {str(w): r.summary() for w, r in self.risk.items()},
             "latencies_s": [round(v, 2) for v in self.latencies],
         }
 
@@ -331,11 +510,14 @@ class OnlinePredictor:
             )
         self._classes = [int(Intent[c.upper()]) for c in self.stream.predictor.classes]
         self._candidate: dict[int, tuple[int, int]] = {}  # uid -> (intent, readouts held)
+        self._origin: dict[int, tuple[int, str]] = {}  # uid -> (shown change, lane it began)
         self.shown: dict[int, int] = {}
         self.paths: dict[int, np.ndarray] = {}
         self.zones: list[RiskZone] = []
         readout_dt = sim.control_dt * sim.ticks_per_readout
-        self.metrics = OnlineMetrics(readout_dt, int(round(self.cfg.horizon / self.cfg.step)))
+        self.metrics = OnlineMetrics(
+            readout_dt, int(round(self.cfg.horizon / self.cfg.step)), self.cfg.warn_within
+        )
 
     def update(self) -> None:
         import torch
@@ -353,6 +535,7 @@ class OnlinePredictor:
         for uid in [u for u in self._candidate if u not in newest]:
             del self._candidate[uid]
             self.shown.pop(uid, None)
+            self._origin.pop(uid, None)
         for uid, intent in newest.items():
             held = self._candidate.get(uid)
             count = held[1] + 1 if held is not None and held[0] == intent else 1
@@ -361,8 +544,29 @@ class OnlinePredictor:
                 self.shown[uid] = intent
         agents = {a.uid: a for a in sim.agents.values()}
         accel = {f.uid: f.accel for f in frames}
+        # Where each shown lane change began: its target stays the lane beside that one
+        # after the vehicle has crossed the line.
+        for uid in uids:
+            if self.shown[uid] not in LANE_CHANGES or uid not in agents:
+                self._origin.pop(uid, None)
+            elif self._origin.get(uid, (None, None))[0] != self.shown[uid]:
+                self._origin[uid] = (self.shown[uid], physical_lane(agents[uid])[0])
+        origin = {uid: lane for uid, (_, lane) in self._origin.items()}
+        shifts = {
+            uid: lateral_target(agents[uid], self.shown[uid], sim, origin.get(uid)) - agents[uid].d
+            for uid in origin
+        }
+        ahead = leaders(agents, accel, shifts)
         self.paths = {
-            uid: predict_path(agents[uid], self.shown[uid], sim, self.cfg, accel[uid])
+            uid: predict_path(
+                agents[uid],
+                self.shown[uid],
+                sim,
+                self.cfg,
+                accel[uid],
+                ahead.get(uid),
+                origin.get(uid),
+            )  # fmt: skip
             for uid in uids
             if uid in agents
         }
@@ -385,19 +589,73 @@ class OnlinePredictor:
 SCRIPTED = ("cut_in", "merge", "unprotected_left")
 
 
+@dataclass(frozen=True)
+class StressTraffic:
+    """Random traffic where real near-conflicts happen, to score the risk warnings on.
+
+    In plain traffic the drivers behind a lane change react at its driver's decision, so
+    conflicts hardly ever arise. Here they notice a changing vehicle only once its body
+    is in their lane (``PlannerConfig.lane_change_notice="body"``), and at random times an
+    inattentive driver changes lanes whatever the gap: in front of a faster vehicle
+    ``gap`` m behind it in the next lane, closing at ``closing`` m/s or more.
+    """
+
+    cut_ins_per_minute: float = 6.0
+    gap: tuple[float, float] = (3.0, 15.0)  # m, bumper to bumper
+    closing: float = 3.0  # m/s
+
+
+def _inattentive_cut_in(sim, stress: StressTraffic, rng: np.random.Generator) -> bool:
+    """Start one inattentive lane change (see :class:`StressTraffic`), if any vehicle has
+    such a vehicle behind it in the next lane."""
+    from maya_mj.world.lanes import LaneKind
+
+    occupancy = sim.planner.occupancy(list(sim.agents.values()))
+    candidates = []
+    for agent in sim.agents.values():
+        if agent.lane_change is not None or agent.lane.kind != LaneKind.DRIVING:
+            continue
+        for direction, neighbour in ((1, agent.lane.left), (-1, agent.lane.right)):
+            if neighbour is None or sim.map.lanes[neighbour].kind != LaneKind.DRIVING:
+                continue
+            lane = sim.map.lanes[neighbour]
+            hint = agent.s + agent.lane.road_station - lane.road_station
+            s_lane, _ = lane.centre.project_near(agent.x, agent.y, hint, 10.0)
+            behind = sim.planner.follower(agent, lane, s_lane, occupancy)
+            if (
+                behind is not None
+                and stress.gap[0] < behind.gap < stress.gap[1]
+                and behind.speed > agent.speed + stress.closing
+            ):
+                candidates.append((agent, direction))
+    if not candidates:
+        return False
+    agent, direction = candidates[rng.integers(len(candidates))]
+    return sim.planner.force_lane_change(agent, direction, sim.time)
+
+
 def run_episode(model: str | Path, scene: str, seed: int, seconds: float,
-                cfg: OnlineConfig | None = None) -> dict:  # fmt: skip
-    """One seeded episode of random traffic with seer in the loop; its metrics."""
+                cfg: OnlineConfig | None = None,
+                stress: StressTraffic | None = None) -> dict:  # fmt: skip
+    """One seeded episode of random traffic (``stress``: of stress traffic) with seer in
+    the loop; its metrics."""
     from maya_mj.runner import build_map
     from maya_mj.sim import SimConfig, Simulation
+    from maya_mj.traffic.planner import PlannerConfig
 
-    sim = Simulation(build_map({"scene_name": scene}), SimConfig(seed=seed))
+    notice = "body" if stress is not None else "decision"
+    sim_cfg = SimConfig(seed=seed, planner=PlannerConfig(lane_change_notice=notice))
+    sim = Simulation(build_map({"scene_name": scene}), sim_cfg)
     online = OnlinePredictor(sim, model, cfg)
+    rng = np.random.default_rng([seed, 1])
+    cut_ins = 0
     for _ in range(int(round(seconds / sim.control_dt))):
+        if stress is not None and rng.random() < stress.cut_ins_per_minute * sim.control_dt / 60:
+            cut_ins += _inattentive_cut_in(sim, stress, rng)
         sim.step()
         if sim.tick % sim.ticks_per_readout == 0:
             online.update()
-    return online.metrics.summary()
+    return {**online.metrics.summary(), "cut_ins": cut_ins}
 
 
 def _place_merge_partner(sim, state: dict) -> None:
@@ -430,19 +688,19 @@ def _place_oncoming(sim, state: dict) -> None:
 
 
 def _close_cut_in(sim, state: dict) -> None:
-    """At 2 s a car 12 m ahead in the lane to the ego's left, 3 m/s slower and slowing
-    to 8 m/s under the ego's speed, pulls in at once: closer than the scoring suite's."""
+    """The ego keeps its lane. At 2 s a car 12 m ahead in the lane to its left, at its
+    speed, pulls in at once and slows to 8 m/s under the ego's speed: closer than the
+    scoring suite's cut-in."""
     ego = sim.ego
     if ego is None or not ego.lane.left:
         return
-    if "partner" not in state and sim.time >= 2.0:
+    ego.last_lane_change = sim.time + 1e6  # no overtaking out of the way
+    if "partner" not in state and sim.time >= 2.0 and ego.lane_change is None:
         left = sim.map.lanes[ego.lane.left]
         s_left, _ = left.centre.project_near(ego.x, ego.y, ego.s + ego.lane.road_station, 20.0)
-        cutter = sim.place_vehicle(left.id, s_left + 12.0, max(ego.speed - 3.0, 5.0))
+        cutter = sim.place_vehicle(left.id, s_left + 12.0, ego.speed)
         cutter.cruise = max(ego.speed - 8.0, 5.0) / (left.speed_limit * cutter.driver.speed_factor)
         state["partner"] = cutter
-    cutter = state.get("partner")
-    if cutter is not None and not state.get("cut") and sim.time >= 2.5:
         state["cut"] = sim.planner.force_lane_change(cutter, -1, sim.time)
 
 
@@ -457,12 +715,16 @@ def scripted_warning(model: str | Path, name: str, cfg: OnlineConfig | None = No
     """Does a scripted conflict raise the warning before it? The scoring suite's scene and
     ego with a conflict partner placed for it (a car cutting in close; a car coming up
     beside the merge; an oncoming car timed to the left turn); the conflict is the ego's
-    closest approach to the partner, and a risk zone naming the pair must come before."""
+    closest approach to the partner, and a risk zone naming the pair must come before.
+    Drivers notice a lane change once the changer's body is in their lane."""
     from maya_mj.score import SUITE, _build
     from maya_mj.sim import EGO_SLOT
 
     scenario = next(s for s in SUITE if s.name == name)
     sim = _build(scenario)
+    # The drivers react to what they see, not to the other driver's decision (with which
+    # a conflict would hardly arise): see StressTraffic.
+    sim.planner.cfg = dataclasses.replace(sim.planner.cfg, lane_change_notice="body")
     online = OnlinePredictor(sim, model, cfg)
     ego_uid = sim.ego.uid
     state: dict = {}
@@ -496,9 +758,36 @@ def scripted_warning(model: str | Path, name: str, cfg: OnlineConfig | None = No
     }
 
 
+RISK_KEYS = ("warnings", "warnings_confirmed", "near_conflicts", "near_conflicts_warned")
+
+
+def _risk_totals(runs: list[dict], by_horizon: bool = True) -> dict:
+    """The risk warnings' counts, precision and recall over ``runs`` (and per warning
+    horizon)."""
+    total = {key: sum(r[key] for r in runs) for key in RISK_KEYS}
+    out = {
+        **total,
+        "warning_precision": total["warnings_confirmed"] / total["warnings"]
+        if total["warnings"]
+        else None,
+        "warning_recall": total["near_conflicts_warned"] / total["near_conflicts"]
+        if total["near_conflicts"]
+        else None,
+        "warning_leads_s": [v for r in runs for v in r["warning_leads_s"]],
+    }
+    if by_horizon and runs:
+        out["risk_by_horizon"] = {
+            h: _risk_totals([r["risk_by_horizon"][h] for r in runs], by_horizon=False)
+            for h in runs[0]["risk_by_horizon"]
+        }
+    return out
+
+
 def evaluate(model: str | Path, episodes: int = 10, seconds: float = 120.0,
-             scene: str = "highway", cfg: OnlineConfig | None = None) -> dict:  # fmt: skip
-    """Random traffic over ``episodes`` seeds and the scripted scenarios."""
+             scene: str = "highway", cfg: OnlineConfig | None = None,
+             stress: StressTraffic | None = StressTraffic()) -> dict:  # fmt: skip
+    """Random traffic over ``episodes`` seeds, as many of stress traffic (its risk
+    figures under ``"stress"``; ``stress=None`` skips it), and the scripted scenarios."""
     from tqdm import tqdm
 
     runs = [run_episode(model, scene, seed, seconds, cfg)
@@ -513,16 +802,16 @@ def evaluate(model: str | Path, episodes: int = 10, seconds: float = 120.0,
         w = total(weight)
         return sum((r[key] or 0) * r[weight] for r in runs) / w if w else None
 
-    warnings, conflicts = total("warnings"), total("near_conflicts")
-    confirmed = sum((r["warning_precision"] or 0) * r["warnings"] for r in runs)
-    warned = sum((r["warning_recall"] or 0) * r["near_conflicts"] for r in runs)
-    return {
+    cfg = cfg or OnlineConfig()
+    result = {
         "model": str(model),
         "scene": scene,
         "episodes": episodes,
         "seconds": seconds,
-        "confirm": (cfg or OnlineConfig()).confirm,
-        "sure": (cfg or OnlineConfig()).sure,
+        "confirm": cfg.confirm,
+        "sure": cfg.sure,
+        "brake": cfg.brake,
+        "warn_within": cfg.warn_within,
         "lane_changes_detected": len(latencies),
         "lane_changes_missed": total("lane_changes_missed"),
         "latency_median_s": float(np.median(latencies)) if latencies else None,
@@ -534,17 +823,24 @@ def evaluate(model: str | Path, episodes: int = 10, seconds: float = 120.0,
         "ade_m": weighted("ade_m", "paths_scored"),
         "fde_m": weighted("fde_m", "paths_scored"),
         "paths_scored": total("paths_scored"),
-        "warnings": warnings,
-        "warning_precision": confirmed / warnings if warnings else None,
-        "near_conflicts": conflicts,
-        "warning_recall": warned / conflicts if conflicts else None,
+        **_risk_totals(runs),
         "scripted": [scripted_warning(model, name, cfg) for name in SCRIPTED],
     }
+    if stress is not None:
+        stressed = [run_episode(model, scene, seed, seconds, cfg, stress)
+                    for seed in tqdm(range(episodes), desc="stress episodes")]  # fmt: skip
+        result["stress"] = {
+            **dataclasses.asdict(stress),
+            "cut_ins": sum(r["cut_ins"] for r in stressed),
+            **_risk_totals(stressed),
+        }
+    return result
 
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m maya_mj.online model=M.pt [episodes=10] [seconds=120] [confirm=2]
-    [out=outputs/online/highway.json]``"""
+    [cut_ins=6] [out=outputs/online/highway.json]``; ``cut_ins=0`` skips the stress
+    traffic (its inattentive lane changes per minute)."""
     import json
     import sys
 
@@ -555,6 +851,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: model=PATH (an exported seer model) is needed", file=sys.stderr)
         return 2
     cfg = OnlineConfig(confirm=int(args.get("confirm", 2)))
+    rate = float(args.get("cut_ins", StressTraffic.cut_ins_per_minute))
     try:
         result = evaluate(
             args["model"],
@@ -562,6 +859,7 @@ def main(argv: list[str] | None = None) -> int:
             float(args.get("seconds", 120.0)),
             args.get("scene", "highway"),
             cfg,
+            StressTraffic(cut_ins_per_minute=rate) if rate > 0 else None,
         )
     except (OSError, ValueError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -73,19 +73,10 @@ def online_section(online: dict) -> str:
         f"{online['lane_keep_hours']:.2f} h) | < 1 |",
         f"| predicted path, average displacement error (3 s) | {_fmt(online['ade_m'])} m | |",
         f"| predicted path, final displacement error (at 3 s) | {_fmt(online['fde_m'])} m | |",
-        f"| risk warnings (pair-readouts) | {online['warnings']} | |",
-        f"| warning precision (a near-conflict of the pair within 3 s) | "
-        f"{_fmt(100 * online['warning_precision'] if online['warning_precision'] is not None else None, 1, ' %')} | |",  # noqa: E501
-        f"| near-conflicts (TTC < 1.5 s) | {online['near_conflicts']} | |",
-        f"| warning recall (warned within 3 s before) | "
-        f"{_fmt(100 * online['warning_recall'] if online['warning_recall'] is not None else None, 1, ' %')} | |",  # noqa: E501
-        "",
-        "A warning is a pair-readout whose predicted paths (current speed and acceleration, "
-        "the online intent's lateral move) meet within 2 s. In random traffic the basic "
-        "planner keeps its gaps, so near-conflicts are rare and brief; each of the warning "
-        "figures above rests on that handful.",
         "",
         "![detection latency](detection_latency.png)",
+        "",
+        *_risk_table(online),
         "",
         "Scripted conflicts (the scoring suite's scenarios, the basic planner driving the "
         "ego, a partner placed to conflict with it): the conflict is the ego's closest "
@@ -101,6 +92,79 @@ def online_section(online: dict) -> str:
             f"| {'yes' if row['warned'] else 'no'} | {_fmt(row['warning_lead_s'])} s |"
         )
     return "\n".join(out) + "\n"
+
+
+def _percent(value: float | None) -> str:
+    return _fmt(100 * value if value is not None else None, 1, " %")
+
+
+def _risk_table(online: dict) -> list[str]:
+    """The risk warnings in random traffic and, where it ran, in stress traffic."""
+    stress = online.get("stress")
+    columns = [online] + ([stress] if stress else [])
+    head = "| risk warnings | random traffic |" + (" stress traffic |" if stress else "")
+    rule = "| --- | ---: |" + (" ---: |" if stress else "")
+
+    def row(name: str, cell) -> str:
+        return f"| {name} | " + " | ".join(cell(c) for c in columns) + " |"
+
+    leads = [c.get("warning_leads_s") or [] for c in columns]
+    out = [
+        head,
+        rule,
+        row("warnings (events)", lambda c: str(c["warnings"])),
+        row(
+            "of them followed by a near-conflict of the pair",
+            lambda c: str(c.get("warnings_confirmed", "–")),
+        ),  # noqa: E501
+        row("warning precision", lambda c: _percent(c["warning_precision"])),
+        row("near-conflicts (TTC < 1.5 s)", lambda c: str(c["near_conflicts"])),
+        row("of them warned before", lambda c: str(c.get("near_conflicts_warned", "–"))),
+        row("warning recall", lambda c: _percent(c["warning_recall"])),
+        "| warning lead time, median | "
+        + " | ".join(_fmt(float(np.median(v)) if v else None, 2, " s") for v in leads)
+        + " |",
+        "",
+        f"A warning is a pair whose predicted paths meet (footprints with 0.5 m to spare) "
+        f"within {online.get('warn_within', 3.0):g} s; a pair warned again within the 3 s "
+        "horizon is the same warning. The paths hold each vehicle's speed and acceleration "
+        "(the class's typical one for accelerate and decelerate), brake for the vehicle "
+        f"ahead in line (up to {online.get('brake', 3.0):g} m/s²; a conflict that only "
+        "harder braking avoids is a risk) and take the online intent's lateral move. A "
+        "near-conflict is a time to collision under 1.5 s with both holding their "
+        "velocities, sideways closing included; a warning is confirmed if its pair comes "
+        "into near-conflict while it lasts, and a near-conflict is warned if a warning of "
+        "its pair came first.",
+    ]
+    horizons = (stress or {}).get("risk_by_horizon")
+    if horizons:
+        out += [
+            "",
+            "The stress traffic's warnings by how far ahead the paths meet (the operating "
+            f"point above is {online.get('warn_within', 3.0):g} s):",
+            "",
+            "| paths meet within | warnings | precision | recall | lead time, median |",
+            "| ---: | ---: | ---: | ---: | ---: |",
+        ]
+        for within, score in horizons.items():
+            lead = score.get("warning_leads_s") or []
+            out.append(
+                f"| {float(within):g} s | {score['warnings']} | "
+                f"{_percent(score['warning_precision'])} | {_percent(score['warning_recall'])} "
+                f"| {_fmt(float(np.median(lead)) if lead else None, 2, ' s')} |"
+            )
+    if stress:
+        out += [
+            "",
+            "In random traffic the drivers behind a lane change react at its driver's "
+            "decision, so near-conflicts hardly arise. The stress traffic has the same "
+            "seeds, but drivers notice a lane change only once the changer's body is in "
+            f"their lane, and {stress['cut_ins_per_minute']:g} times a minute an "
+            "inattentive driver changes lanes in front of a vehicle "
+            f"{stress['gap'][0]:g}-{stress['gap'][1]:g} m behind it that closes at "
+            f"{stress['closing']:g} m/s or more ({stress['cut_ins']} such cut-ins).",
+        ]
+    return out
 
 
 def skeleton_picture(model: str, path: Path) -> bool:

@@ -12,12 +12,18 @@ from seer_data import tiny_dataset
 from test_seer import compose_train
 
 from maya_mj.online import (
+    STANDSTILL_GAP,
+    Leader,
     OnlineConfig,
     OnlineMetrics,
+    RiskZone,
     bumper_gap,
+    leaders,
     near_conflicts,
     predict_path,
     risk_zones,
+    time_to_collision,
+    travel_behind,
 )
 from maya_mj.runner import RunConfigError, run
 from maya_mj.sim import SimConfig, Simulation
@@ -64,6 +70,49 @@ def test_displacement_errors_compare_each_path_with_where_the_vehicle_went():
         path = np.array([[x + 5.0 * k, 1.0] for k in (1, 2, 3)])  # 1 m off to the side
         metrics.update(step * 0.2, step, {1: _vehicle(x, 0.0, 25.0)}, truth, truth, {1: path}, [])
     assert metrics.ade and np.allclose(metrics.ade, 1.0) and np.allclose(metrics.fde, 1.0)
+
+
+def test_warnings_and_near_conflicts_are_counted_as_events():
+    metrics = OnlineMetrics(readout_dt=0.2, horizon_steps=5)  # a 1 s horizon
+    a, far, close = _vehicle(0.0, 0.0, 20.0), _vehicle(40.0, 0.0, 20.0), _vehicle(8.0, 0.0, 10.0)
+    zone = RiskZone((1, 2), (0.0, 0.0), 1.0, (5.0, 2.0), 0.0)
+    # Warned for three readouts in a row (one event), then a near-conflict 0.4 s later.
+    for step, (b, zones) in enumerate(
+        [(far, [zone]), (far, [zone]), (far, [zone]), (far, []), (close, []), (far, [])]
+    ):
+        metrics.update(step * 0.2, step, {1: a, 2: b}, {}, {}, {}, zones)
+    # A second warning long after, of paths that meet 2 s out, that nothing follows.
+    later = RiskZone((1, 2), (0.0, 0.0), 2.0, (5.0, 2.0), 0.0)
+    for step in range(20, 30):
+        metrics.update(step * 0.2, step, {1: a, 2: far}, {}, {}, {}, [later] if step == 20 else [])
+    summary = metrics.summary()
+    assert summary["warnings"] == 2 and summary["warnings_confirmed"] == 1
+    assert summary["risk_by_horizon"]["1.0"]["warnings"] == 1  # only meetings within 1 s
+    assert summary["risk_by_horizon"]["1.0"]["warning_precision"] == 1.0
+    assert summary["near_conflicts"] == 1 and summary["near_conflicts_warned"] == 1
+    assert summary["warning_leads_s"] == [pytest.approx(0.8)]
+
+
+def test_a_predicted_path_brakes_for_the_vehicle_ahead_up_to_the_limit():
+    times = np.arange(1, 16) * 0.2
+    stopped = Leader(gap=12.0, speed=0.0, accel=0.0)
+    # 8 m/s, 12 m behind a stopped car: 2.9 m/s² stops it short.
+    gentle = travel_behind(8.0, 0.9, times, stopped, brake=3.0)
+    assert gentle[-1] <= 12.0 - STANDSTILL_GAP + 0.05 and np.all(np.diff(gentle) >= 0)
+    # 20 m/s would need 18 m/s²: braking at 3 m/s² it runs into it (a conflict).
+    assert travel_behind(20.0, 0.0, times, stopped, brake=3.0)[-1] > 12.0
+    # Far behind a faster car, or alone: its own acceleration.
+    free = travel_behind(20.0, 0.5, times, None, brake=3.0)
+    assert np.allclose(travel_behind(20.0, 0.5, times, Leader(30.0, 25.0, 0.0), 3.0), free)
+
+
+def test_leaders_are_the_nearest_vehicles_ahead_in_line():
+    behind, ahead, further = _vehicle(0, 0, 20), _vehicle(20, 0.5, 15), _vehicle(40, 0, 15)
+    beside = _vehicle(5, 6.5, 20)
+    found = leaders({1: behind, 2: ahead, 3: further, 4: beside}, {2: -1.0})
+    assert set(found) == {1, 2}
+    assert found[1] == Leader(pytest.approx(20.0 - 4.6), pytest.approx(15.0), -1.0)
+    assert found[2].gap == pytest.approx(20.0 - 4.6) and found[2].accel == 0.0
 
 
 @pytest.fixture(scope="module")
@@ -125,6 +174,18 @@ def test_paths_that_claim_the_same_road_raise_a_risk_zone_and_apart_ones_do_not(
     assert bumper_gap(a, beside[2]) == math.inf
 
 
+def test_time_to_collision_counts_a_car_closing_sideways():
+    ego = _vehicle(0.0, 0.0, 25.0)
+    yaw = -math.asin(1.5 / 20.0)  # 1.5 m/s toward the ego's lane
+    cutting_in = _vehicle(8.0, 3.0, 20.0, yaw=yaw)
+    # Level along after (8 - 4.6) / (25 - 19.94) s, across after (3 - 2.2) / 1.5 s.
+    assert time_to_collision(ego, cutting_in) == pytest.approx(3.4 / (25 - 20 * math.cos(yaw)))
+    assert near_conflicts({1: ego, 2: cutting_in}) == {(1, 2)}
+    staying = _vehicle(8.0, 3.0, 20.0)
+    assert time_to_collision(ego, staying) == math.inf
+    assert near_conflicts({1: ego, 2: staying}) == set()
+
+
 def test_the_simulator_runs_seer_in_the_loop_and_draws_it(model, tmp_path):
     video = tmp_path / "online.mp4"
     summary = run(
@@ -141,3 +202,35 @@ def test_the_simulator_runs_seer_in_the_loop_and_draws_it(model, tmp_path):
     json.dumps(summary)  # the CLI prints it
     with pytest.raises(RunConfigError, match="predict=.*nowhere.pt"):
         run({"scene_name": "highway", "duration": 1.0, "predict": str(tmp_path / "nowhere.pt")})
+
+
+@pytest.mark.parametrize("notice", ["decision", "body"])
+def test_drivers_see_a_lane_change_at_the_decision_or_once_its_body_is_in_their_lane(notice):
+    from maya_mj.traffic.planner import PlannerConfig
+
+    cfg = SimConfig(seed=3, planner=PlannerConfig(lane_change_notice=notice))
+    sim = Simulation(build_highway(HighwayConfig()), cfg)
+    changer = sim.place_vehicle("east_1", 500.0, 25.0)
+    assert sim.planner.force_lane_change(changer, -1, sim.time)  # into east_0
+
+    def on_target():
+        occupancy = sim.planner.occupancy(list(sim.agents.values()))
+        return any(other is changer for _, other in occupancy.get("east_0", ()))
+
+    assert on_target() == (notice == "decision")
+    while abs(changer.d) > 0.5 * (changer.lane.width + changer.params.chassis.width) - 0.2:
+        sim.step()
+    assert on_target()
+    with pytest.raises(ValueError, match="lane_change_notice='mind'"):
+        PlannerConfig(lane_change_notice="mind")
+
+
+def test_stress_traffic_cuts_in_and_counts_the_risk_of_it(model):
+    from maya_mj.online import StressTraffic, run_episode
+
+    stress = StressTraffic(cut_ins_per_minute=60.0)
+    summary = run_episode(model, "highway", seed=0, seconds=30.0, stress=stress)
+    assert summary["cut_ins"] > 3
+    assert summary["near_conflicts"] >= summary["near_conflicts_warned"] >= 0
+    assert summary["warnings"] >= summary["warnings_confirmed"]
+    assert len(summary["warning_leads_s"]) == summary["near_conflicts_warned"]

@@ -224,8 +224,16 @@ def test_the_report_adds_the_online_figures_and_their_histogram(tmp_path):
         "lane_changes_detected": 40, "lane_changes_missed": 1, "latency_median_s": 0.35,
         "latency_p90_s": 0.5, "latencies_s": [0.3, 0.35, 0.5], "false_alarms": 1,
         "lane_keep_hours": 2.0, "false_alarms_per_vehicle_hour": 0.5, "ade_m": 0.5,
-        "fde_m": 1.1, "paths_scored": 900, "warnings": 10, "warning_precision": 0.2,
-        "near_conflicts": 4, "warning_recall": 0.75,
+        "fde_m": 1.1, "paths_scored": 900, "warnings": 10, "warnings_confirmed": 2,
+        "warning_precision": 0.2, "near_conflicts": 4, "near_conflicts_warned": 3,
+        "warning_recall": 0.75, "warning_leads_s": [0.4, 0.6, 1.0],
+        "stress": {"cut_ins_per_minute": 6.0, "gap": [3.0, 15.0], "closing": 3.0,
+                   "cut_ins": 50, "warnings": 30, "warnings_confirmed": 15,
+                   "warning_precision": 0.5, "near_conflicts": 20, "near_conflicts_warned": 16,
+                   "warning_recall": 0.8, "warning_leads_s": [0.8] * 16,
+                   "risk_by_horizon": {"1.0": {"warnings": 12, "warning_precision": 0.9,
+                                               "warning_recall": 0.4,
+                                               "warning_leads_s": [0.2]}}},
         "scripted": [{"scenario": "cut_in", "closest_distance_m": 9.4, "conflict_time_s": 4.3,
                       "warned": True, "warning_lead_s": 1.7}],
     }  # fmt: skip
@@ -238,5 +246,8 @@ def test_the_report_adds_the_online_figures_and_their_histogram(tmp_path):
     page = (docs / "RESULTS.md").read_text()
     assert code == 0 and (docs / "detection_latency.png").stat().st_size > 1000
     assert "| detection latency, median | 0.35 s | ≤ 0.40 s |" in page
-    assert "| warning recall (warned within 3 s before) | 75.0 % | |" in page
+    assert "| warning recall | 75.0 % | 80.0 % |" in page
+    assert "| warning lead time, median | 0.60 s | 0.80 s |" in page
+    assert "(50 such cut-ins)" in page
+    assert "| 1 s | 12 | 90.0 % | 40.0 % | 0.20 s |" in page
     assert "| cut_in | 9.40 m | 4.3 s | yes | 1.70 s |" in page

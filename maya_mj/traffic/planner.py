@@ -56,6 +56,17 @@ class PlannerConfig:
     speed_change_exit: float = 0.5
     decision_ticks: int = 10  # control ticks between lane-change decisions
     stop_decel: float = 0.6  # m/s²: a stop ahead that needs this much braking is a "stop"
+    # When the drivers of a lane see a vehicle changing into it: at its driver's decision
+    # (as if they read its mind, or its signal at once: no conflicts arise) or only once
+    # its body enters their lane (drivers who miss the signal; the online risk check's
+    # stress traffic, where real near-conflicts happen).
+    lane_change_notice: str = "decision"
+
+    def __post_init__(self) -> None:
+        if self.lane_change_notice not in ("decision", "body"):
+            raise ValueError(
+                f"lane_change_notice={self.lane_change_notice!r} must be decision or body"
+            )
 
 
 @dataclass
@@ -80,11 +91,17 @@ class Planner:
     # -- perception ----------------------------------------------------------------------
     def occupancy(self, agents: list[Agent]) -> dict[str, list[tuple[float, Agent]]]:
         """Which agents are on which lane, at which station. A vehicle changing lanes is on
-        both lanes until its body has left the source lane."""
+        both lanes until its body has left the source lane (and, with
+        ``lane_change_notice="body"``, on the target lane only once its body is in it)."""
         lanes: dict[str, list[tuple[float, Agent]]] = defaultdict(list)
         for agent in agents:
-            lanes[agent.lane.id].append((agent.s, agent))
             change = agent.lane_change
+            if (
+                change is None
+                or self.cfg.lane_change_notice == "decision"
+                or abs(agent.d) < 0.5 * (agent.lane.width + agent.params.chassis.width)
+            ):
+                lanes[agent.lane.id].append((agent.s, agent))
             if change is not None and abs(agent.d) > 0.5 * agent.params.chassis.width:
                 source = self.map.lanes[change.source]
                 hint = agent.s + agent.lane.road_station - source.road_station
