@@ -397,13 +397,13 @@ class OnlineMetrics:
 
     readout_dt: float
     horizon_steps: int
+    warn_within: float = 3.0  # s: the warnings scored in the main figures
     latencies: list[float] = field(default_factory=list)  # s, per detected lane change
     missed: int = 0  # lane changes that ended undetected
     false_alarms: int = 0
     lane_keep_seconds: float = 0.0
     ade: list[float] = field(default_factory=list)
     fde: list[float] = field(default_factory=list)
-    warn_within: float = 3.0  # s: the warnings scored in the main figures
 
     def __post_init__(self) -> None:
         window = self.horizon_steps * self.readout_dt
@@ -516,7 +516,9 @@ class OnlinePredictor:
         self.zones: list[RiskZone] = []
         readout_dt = sim.control_dt * sim.ticks_per_readout
         self.metrics = OnlineMetrics(
-            readout_dt, int(round(self.cfg.horizon / self.cfg.step)), self.cfg.warn_within
+            readout_dt,
+            int(round(self.cfg.horizon / self.cfg.step)),
+            warn_within=self.cfg.warn_within,
         )
 
     def update(self) -> None:
@@ -711,20 +713,27 @@ SCRIPTS = {
 }
 
 
+def build_scripted(name: str):
+    """The scoring suite's scenario ``name`` and its simulation, ready for its script
+    (``SCRIPTS[name]``). The drivers react to what they see, not to another driver's
+    decision (with which a conflict would hardly arise): see :class:`StressTraffic`."""
+    from maya_mj.score import SUITE, _build
+
+    scenario = next(s for s in SUITE if s.name == name)
+    sim = _build(scenario)
+    sim.planner.cfg = dataclasses.replace(sim.planner.cfg, lane_change_notice="body")
+    return scenario, sim
+
+
 def scripted_warning(model: str | Path, name: str, cfg: OnlineConfig | None = None) -> dict:
     """Does a scripted conflict raise the warning before it? The scoring suite's scene and
     ego with a conflict partner placed for it (a car cutting in close; a car coming up
     beside the merge; an oncoming car timed to the left turn); the conflict is the ego's
     closest approach to the partner, and a risk zone naming the pair must come before.
     Drivers notice a lane change once the changer's body is in their lane."""
-    from maya_mj.score import SUITE, _build
     from maya_mj.sim import EGO_SLOT
 
-    scenario = next(s for s in SUITE if s.name == name)
-    sim = _build(scenario)
-    # The drivers react to what they see, not to the other driver's decision (with which
-    # a conflict would hardly arise): see StressTraffic.
-    sim.planner.cfg = dataclasses.replace(sim.planner.cfg, lane_change_notice="body")
+    scenario, sim = build_scripted(name)
     online = OnlinePredictor(sim, model, cfg)
     ego_uid = sim.ego.uid
     state: dict = {}

@@ -169,13 +169,11 @@ def _risk_table(online: dict) -> list[str]:
 
 def skeleton_picture(model: str, path: Path) -> bool:
     """A skeleton frame of the close cut-in with online intents, paths and a risk box."""
-    from maya_mj.online import SCRIPTS, OnlinePredictor
+    from maya_mj.online import SCRIPTS, OnlinePredictor, build_scripted
     from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
     from maya_mj.render.video import write_image
-    from maya_mj.score import SUITE, _build
 
-    scenario = next(s for s in SUITE if s.name == "cut_in")
-    sim = _build(scenario)
+    scenario, sim = build_scripted("cut_in")
     online = OnlinePredictor(sim, model)
     view = SkeletonView(sim.map, SkeletonConfig(width=960, height=420, pixels_per_metre=7.0))
     best, state = None, {}
