@@ -54,7 +54,9 @@ class OnlineConfig:
     step: float = 0.2  # s between the path's points (the readout period)
     risk_margin: float = 0.5  # m added around each footprint in the conflict test
     risk_range: float = 80.0  # m: pairs farther apart are not tested
-    warn_within: float = 3.0  # s: a meeting further ahead than this raises no warning
+    # s: a meeting further ahead than this raises no warning. 2.5 s balances precision
+    # and recall in stress traffic, a near-conflict warned 1 s ahead (median; docs/RESULTS.md).
+    warn_within: float = 2.5
     # m/s²: the hardest a predicted path brakes for the vehicle ahead. A conflict that
     # only harder braking avoids is a risk (a deceleration rate to avoid a crash above
     # 3 m/s², the usual threshold of traffic-conflict studies and MOBIL's safe limit).
@@ -245,9 +247,12 @@ def _headings(points: np.ndarray, yaw: float) -> np.ndarray:
     return heading
 
 
-def risk_zones(paths: dict, agents: dict, cfg: OnlineConfig) -> list[RiskZone]:
-    """Every pair whose predicted paths (including where they stand now) meet."""
+def risk_zones(paths: dict, agents: dict, cfg: OnlineConfig,
+               within: float | None = None) -> list[RiskZone]:  # fmt: skip
+    """Every pair whose predicted paths (including where they stand now) meet within
+    ``within`` s (default ``cfg.warn_within``)."""
     uids = sorted(paths)
+    steps = int(round((cfg.warn_within if within is None else within) / cfg.step)) + 1
     zones = []
     for i, a in enumerate(uids):
         pa = np.vstack([[agents[a].x, agents[a].y], paths[a]])
@@ -262,8 +267,7 @@ def risk_zones(paths: dict, agents: dict, cfg: OnlineConfig) -> list[RiskZone]:
                 (agents[b].length, agents[b].params.chassis.width),
                 cfg.risk_margin,
             )  # fmt: skip
-            within = int(round(cfg.warn_within / cfg.step)) + 1
-            if meet[:within].any():
+            if meet[:steps].any():
                 k = int(np.argmax(meet))
                 centre = 0.5 * (pa[k] + pb[k])
                 size = (
@@ -397,7 +401,7 @@ class OnlineMetrics:
 
     readout_dt: float
     horizon_steps: int
-    warn_within: float = 3.0  # s: the warnings scored in the main figures
+    warn_within: float = 2.5  # s: the warnings scored in the main figures
     latencies: list[float] = field(default_factory=list)  # s, per detected lane change
     missed: int = 0  # lane changes that ended undetected
     false_alarms: int = 0
@@ -408,7 +412,9 @@ class OnlineMetrics:
     def __post_init__(self) -> None:
         window = self.horizon_steps * self.readout_dt
         horizons = sorted({*WARNING_HORIZONS, self.warn_within})
-        self.risk = {w: RiskScore(w, window) for w in horizons if w <= self.warn_within}
+        self.risk = {
+            w: RiskScore(w, window) for w in horizons if w <= window + 1e-9 or w == self.warn_within
+        }
         self._open: dict[int, tuple[float, int]] = {}  # uid -> (onset, direction intent)
         self._alarm: dict[int, bool] = {}
         self._paths: dict[int, deque] = defaultdict(deque)  # uid -> [(t, path)]
@@ -572,10 +578,13 @@ class OnlinePredictor:
             for uid in uids
             if uid in agents
         }
-        self.zones = risk_zones(self.paths, agents, self.cfg)
+        # Meetings over the whole horizon are scored (each warning horizon apart); those
+        # within warn_within are the warnings shown.
+        every = risk_zones(self.paths, agents, self.cfg, within=self.cfg.horizon)
+        self.zones = [z for z in every if z.time <= self.cfg.warn_within + 1e-9]
         truth = {f.uid: f.intent for f in frames}
         self.metrics.update(sim.time, sim.tick // sim.ticks_per_readout, agents, truth,
-                            self.shown, self.paths, self.zones)  # fmt: skip
+                            self.shown, self.paths, every)  # fmt: skip
 
     def drawn_vehicles(self) -> list:
         """The simulation's vehicles with their online intents and predicted paths."""
@@ -661,21 +670,23 @@ def run_episode(model: str | Path, scene: str, seed: int, seconds: float,
 
 
 def _place_merge_partner(sim, state: dict) -> None:
-    """Once the ego is on the acceleration lane, a car on the lane beside it, 20 m back and
-    3 m/s faster, comes up alongside; as it draws level the ego merges into it (a forced
-    lane change: the basic planner alone would wait for the gap)."""
+    """Once the ego is on the acceleration lane, a car on the lane beside it, 40 m back and
+    6 m/s faster, comes up from behind; 2 s before it would reach the ego, the ego merges
+    in front of it (a forced lane change: the basic planner alone would wait for the
+    gap)."""
     ego = sim.ego
     if ego is None:
         return
     if "partner" not in state and ego.lane.id == "east_accel":
         station = ego.s + ego.lane.road_station
-        partner = sim.place_vehicle("east_0", station - 20.0, ego.speed + 3.0)
+        partner = sim.place_vehicle("east_0", station - 40.0, ego.speed + 6.0)
         partner.last_lane_change = sim.time + 1e6  # it keeps its lane (no MOBIL move away)
         state["partner"] = partner
     partner = state.get("partner")
     if partner is not None and not state.get("merged") and ego.lane.id == "east_accel":
         behind = (ego.s + ego.lane.road_station) - (partner.s + partner.lane.road_station)
-        if behind < 8.0:
+        gap = behind - 0.5 * (ego.length + partner.length)
+        if gap < 2.0 * max(partner.speed - ego.speed, 0.1):
             state["merged"] = sim.planner.force_lane_change(ego, 1, sim.time)
 
 

@@ -126,7 +126,7 @@ def _risk_table(online: dict) -> list[str]:
         + " |",
         "",
         f"A warning is a pair whose predicted paths meet (footprints with 0.5 m to spare) "
-        f"within {online.get('warn_within', 3.0):g} s; a pair warned again within the 3 s "
+        f"within {online.get('warn_within', 2.5):g} s; a pair warned again within the 3 s "
         "horizon is the same warning. The paths hold each vehicle's speed and acceleration "
         "(the class's typical one for accelerate and decelerate), brake for the vehicle "
         f"ahead in line (up to {online.get('brake', 3.0):g} m/s²; a conflict that only "
@@ -141,7 +141,7 @@ def _risk_table(online: dict) -> list[str]:
         out += [
             "",
             "The stress traffic's warnings by how far ahead the paths meet (the operating "
-            f"point above is {online.get('warn_within', 3.0):g} s):",
+            f"point above is {online.get('warn_within', 2.5):g} s):",
             "",
             "| paths meet within | warnings | precision | recall | lead time, median |",
             "| ---: | ---: | ---: | ---: | ---: |",
@@ -168,7 +168,8 @@ def _risk_table(online: dict) -> list[str]:
 
 
 def skeleton_picture(model: str, path: Path) -> bool:
-    """A skeleton frame of the close cut-in with online intents, paths and a risk box."""
+    """A skeleton frame of the close cut-in with online intents, paths and the risk box of
+    the cut-in's pair."""
     from maya_mj.online import SCRIPTS, OnlinePredictor, build_scripted
     from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
     from maya_mj.render.video import write_image
@@ -182,7 +183,9 @@ def skeleton_picture(model: str, path: Path) -> bool:
         sim.step()
         if sim.tick % sim.ticks_per_readout == 0:
             online.update()
-            if online.zones and sim.ego is not None:
+            partner = state.get("partner")
+            pair = {sim.ego.uid, partner.uid} if sim.ego and partner else None
+            if pair and any(set(zone.uids) == pair for zone in online.zones):
                 best = view.render(
                     online.drawn_vehicles(), sim.time, caption=f"cut-in t={sim.time:.1f}s",
                     risk_zones=online.zones,

@@ -234,3 +234,21 @@ def test_stress_traffic_cuts_in_and_counts_the_risk_of_it(model):
     assert summary["near_conflicts"] >= summary["near_conflicts_warned"] >= 0
     assert summary["warnings"] >= summary["warnings_confirmed"]
     assert len(summary["warning_leads_s"]) == summary["near_conflicts_warned"]
+
+
+@pytest.mark.parametrize("name", ["cut_in", "merge"])
+def test_the_scripted_conflicts_come_to_a_near_conflict(name):
+    """The scripts make real conflicts (drivers see a lane change once it is under way):
+    the ego and its partner come within the near-conflict time to collision."""
+    from maya_mj.online import SCRIPTS, build_scripted
+
+    scenario, sim = build_scripted(name)
+    state: dict = {}
+    met = False
+    while sim.time < scenario.duration and not met:
+        SCRIPTS[name](sim, state)
+        sim.step()
+        partner = state.get("partner")
+        if partner is not None and sim.ego is not None and partner.slot in sim.agents:
+            met = bool(near_conflicts({1: sim.ego, 2: partner}))
+    assert met
