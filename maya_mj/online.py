@@ -870,13 +870,24 @@ def main(argv: list[str] | None = None) -> int:
     if "model" not in args:
         print("error: model=PATH (an exported seer model) is needed", file=sys.stderr)
         return 2
-    cfg = OnlineConfig(confirm=int(args.get("confirm", 2)))
-    rate = float(args.get("cut_ins", StressTraffic.cut_ins_per_minute))
+
+    def number(key: str, kind: type, default, least: float):
+        try:
+            value = kind(args.get(key, default))
+        except ValueError:
+            value = None
+        if value is None or value < least:
+            print(f"error: {key}={args[key]!r} must be a number >= {least:g}", file=sys.stderr)
+            raise SystemExit(2)
+        return value
+
+    cfg = OnlineConfig(confirm=number("confirm", int, 2, 1))
+    rate = number("cut_ins", float, StressTraffic.cut_ins_per_minute, 0)
     try:
         result = evaluate(
             args["model"],
-            int(args.get("episodes", 10)),
-            float(args.get("seconds", 120.0)),
+            number("episodes", int, 10, 1),
+            number("seconds", float, 120.0, 1),
             args.get("scene", "highway"),
             cfg,
             StressTraffic(cut_ins_per_minute=rate) if rate > 0 else None,

@@ -252,3 +252,13 @@ def test_the_scripted_conflicts_come_to_a_near_conflict(name):
         if partner is not None and sim.ego is not None and partner.slot in sim.agents:
             met = bool(near_conflicts({1: sim.ego, 2: partner}))
     assert met
+
+
+@pytest.mark.parametrize("bad", ["episodes=ten", "cut_ins=-1", "confirm=0", "seconds=abc"])
+def test_the_evaluation_cli_names_a_bad_option(bad, capsys):
+    from maya_mj.online import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["model=m.pt", bad])
+    assert stop.value.code == 2
+    assert f"error: {bad.split('=')[0]}=" in capsys.readouterr().err
