@@ -124,9 +124,9 @@ def predict_path(
     """(K, 2) world points every ``step`` s over the horizon, for ``agent`` under
     ``intent``: along its route at its speed and current acceleration ``accel`` (the
     class's typical one for accelerate and decelerate), braking for ``leader``, never
-    harder than ``cfg.brake``; across, to the lane beside ``origin`` (the lane where the shown lane
-    change began; by default the one it is in) for a lane change, else to the centre of
-    the lane it is in."""
+    harder than ``cfg.brake``; across, to the lane beside ``origin`` (the lane where the
+    shown lane change began; by default the one it is in) for a lane change, else to the
+    centre of the lane it is in."""
     times = np.arange(1, int(round(cfg.horizon / cfg.step)) + 1) * cfg.step
     speed = max(agent.speed, 0.0)
     # Braking harder than ``brake`` (an emergency stop now) is not assumed to go on: the
@@ -278,13 +278,6 @@ def risk_zones(paths: dict, agents: dict, cfg: OnlineConfig,
                 zones.append(RiskZone((a, b), (float(centre[0]), float(centre[1])), k * cfg.step,
                                       (float(size[0]), float(size[1])), agents[a].yaw))  # fmt: skip
     return zones
-
-
-def bumper_gap(a, b) -> float:
-    """Bumper-to-bumper gap (m) between two vehicles in line (see :func:`_in_line`);
-    infinite for vehicles side by side."""
-    hit = _in_line(a, b, reach=math.inf)
-    return math.inf if hit is None else hit[1]
 
 
 def _overlap_times(offset: float, rate: float, reach: float) -> tuple[float, float]:

@@ -17,7 +17,6 @@ from maya_mj.online import (
     OnlineConfig,
     OnlineMetrics,
     RiskZone,
-    bumper_gap,
     leaders,
     near_conflicts,
     predict_path,
@@ -171,7 +170,6 @@ def test_paths_that_claim_the_same_road_raise_a_risk_zone_and_apart_ones_do_not(
     # Ground truth: a near-conflict is a time to collision under 1.5 s.
     assert near_conflicts({1: a, 2: _vehicle(20.0, 0.0, 10.0)}) == {(1, 2)}  # 15.4 m at 15 m/s
     assert near_conflicts({1: a, 2: b}) == set()  # 25.4 m: 1.7 s
-    assert bumper_gap(a, beside[2]) == math.inf
 
 
 def test_time_to_collision_counts_a_car_closing_sideways():
