@@ -567,7 +567,7 @@ class OnlinePredictor:
                 accel[uid],
                 ahead.get(uid),
                 origin.get(uid),
-            )  # fmt: skip
+            )
             for uid in uids
             if uid in agents
         }
