@@ -82,12 +82,13 @@ def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     total = sum(s["sequences"] for s in plan)
     bar = _Progress(total, sum(m["sequences"] for m in done)) if progress else None
     start = time.perf_counter()
+    timings: dict = {}
     try:
         if todo:
             if generation.backend == "mjx":
                 from maya_mj.backends.mjx.generate import generate_shards
 
-                results = generate_shards(cfg, todo, bar.advance if bar else _ignore)
+                results = generate_shards(cfg, todo, bar.advance if bar else _ignore, timings)
             elif generation.executor == "ray":
                 results = run_ray(
                     cfg, todo, generation.ray_address, bar.advance if bar else _ignore
@@ -104,6 +105,7 @@ def generate(generation: GenerationConfig, progress: bool = True) -> dict:
         "shards_reused": len(plan) - len(todo),
         "shards_written": len(todo),
         "wall_seconds": round(time.perf_counter() - start, 1),
+        **{k: round(v, 1) if isinstance(v, float) else v for k, v in timings.items()},
     }
     write_manifest(out, manifest)
     return manifest

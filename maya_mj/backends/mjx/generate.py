@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 
@@ -105,10 +106,15 @@ def record_world(
     )
 
 
-def run_episodes(world: World, cfg: dict, seeds: list[int], pool=None) -> list[EpisodeResult]:
+def run_episodes(
+    world: World, cfg: dict, seeds: list[int], pool=None, timings: dict | None = None
+) -> list[EpisodeResult]:
     """One episode per seed, all as one batch of worlds; ``pool`` (an executor) records
-    the worlds in parallel while the next chunk of readouts comes in."""
+    the worlds in parallel once their readouts are in. ``timings`` (if given) adds up the
+    seconds spent on the rollout (compilation included) and on recording."""
+    start = time.perf_counter()
     chunks = list(rollout(world, np.asarray(seeds), cfg["episode_seconds"]))
+    rolled = time.perf_counter()
     frames = {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
     collisions = world.last_collisions
     jobs = [
@@ -117,12 +123,24 @@ def run_episodes(world: World, cfg: dict, seeds: list[int], pool=None) -> list[E
         for w, seed in enumerate(seeds)
     ]  # fmt: skip
     if pool is None:
-        return [record_world(*job) for job in jobs]
-    return list(pool.map(record_world, *zip(*jobs, strict=True)))
+        results = [record_world(*job) for job in jobs]
+    else:
+        results = list(pool.map(record_world, *zip(*jobs, strict=True)))
+    if timings is not None:
+        timings["rounds"] = timings.get("rounds", 0) + 1
+        timings["worlds"] = timings.get("worlds", 0) + len(seeds)
+        timings["rollout_seconds"] = timings.get("rollout_seconds", 0.0) + rolled - start
+        timings["recording_seconds"] = (
+            timings.get("recording_seconds", 0.0) + time.perf_counter() - rolled
+        )
+    return results
 
 
-def generate_shards(cfg: dict, shards: list[dict], advance: Callable[[int], None]) -> list[dict]:
-    """Write ``shards`` (the generation plan's) on the MJX backend; their sidecars."""
+def generate_shards(
+    cfg: dict, shards: list[dict], advance: Callable[[int], None], timings: dict | None = None
+) -> list[dict]:
+    """Write ``shards`` (the generation plan's) on the MJX backend; their sidecars.
+    ``timings`` (if given) gets the rounds, worlds and seconds of :func:`run_episodes`."""
     world = highway_world(cfg)
     fillers = [ShardFiller(cfg, shard) for shard in shards]
     # Recording is Python; it runs on every core, in fresh processes (JAX does not fork).
@@ -133,7 +151,7 @@ def generate_shards(cfg: dict, shards: list[dict], advance: Callable[[int], None
     try:
         while unfinished := [f for f in fillers if not f.done]:
             batch = [(f, f.next_seed()) for f in unfinished for _ in range(per_round)]
-            results = run_episodes(world, cfg, [seed for _, seed in batch], pool)
+            results = run_episodes(world, cfg, [seed for _, seed in batch], pool, timings)
             for (filler, seed), result in zip(batch, results, strict=True):
                 if not filler.done:  # a shard that is full leaves the rest unused
                     advance(filler.add(seed, result))
