@@ -133,7 +133,7 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
     assert verify(cfg.out).ok
     # Where the time went: every episode of every shard was one world of some round.
     spent = manifest["generation"]
-    episodes = sum(len(shard["seeds"]) for shard in manifest["shards"])
+    episodes = sum(last - first + 1 for first, last in (s["seeds"] for s in manifest["shards"]))
     assert spent["rounds"] >= 1 and spent["worlds"] >= episodes
     assert spent["rollout_seconds"] > 0 and spent["recording_seconds"] > 0
     train = read_split(cfg.out, "train")

@@ -127,12 +127,10 @@ def run_episodes(
     else:
         results = list(pool.map(record_world, *zip(*jobs, strict=True)))
     if timings is not None:
-        timings["rounds"] = timings.get("rounds", 0) + 1
-        timings["worlds"] = timings.get("worlds", 0) + len(seeds)
-        timings["rollout_seconds"] = timings.get("rollout_seconds", 0.0) + rolled - start
-        timings["recording_seconds"] = (
-            timings.get("recording_seconds", 0.0) + time.perf_counter() - rolled
-        )
+        spent = {"rounds": 1, "worlds": len(seeds), "rollout_seconds": rolled - start,
+                 "recording_seconds": time.perf_counter() - rolled}  # fmt: skip
+        for key, value in spent.items():
+            timings[key] = timings.get(key, 0) + value
     return results
 
 
