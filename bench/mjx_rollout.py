@@ -24,6 +24,7 @@ import jax
 import numpy as np
 
 from maya_mj.backends.mjx.world import World, WorldConfig
+from maya_mj.files import save_figure
 from maya_mj.world.highway import HighwayConfig, build_highway
 
 
@@ -122,8 +123,7 @@ def plot(result: dict, cpu_rate: float | None, path: Path) -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
 
 
 if __name__ == "__main__":

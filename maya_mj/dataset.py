@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maya_mj.files import save_figure
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.manifest import ManifestError, read_manifest
 from maya_mj.record.schema import INTENT_NAMES
@@ -123,11 +124,8 @@ def _plot(manifest: dict, result: dict, folder: Path, path: Path) -> None:
     axes[2].set_xlabel("s")
     fig.suptitle(f"dataset {manifest['dataset']} ({manifest['scene']}, {manifest['variant']})")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
-    fig.savefig(partial, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
-    partial.replace(path)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -32,3 +32,12 @@ def write_atomic(path: str | os.PathLike, payload: bytes | str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     return Path(path)
+
+
+def save_figure(figure, path: str | os.PathLike, dpi: int = 110) -> Path:
+    """Save a matplotlib figure through a temporary file, in the format its suffix names
+    (the temporary name's ``.tmp`` would otherwise decide it)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        figure.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+    return path

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from maya_mj.files import save_figure
 from seer.data import IGNORE, ClassMap, load_split
 from seer.metrics import binomial_error, majority_vote
 
@@ -157,10 +158,8 @@ def confusion_png(result: dict, path: Path, title: str) -> None:
     fig.colorbar(image, ax=ax, fraction=0.046)
     ax.set_title(title)
     fig.tight_layout()
-    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
-    fig.savefig(partial, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
-    partial.replace(path)
 
 
 def evaluate_checkpoint(ckpt: str | Path, data_dir: str | Path, split: str = "test") -> dict:

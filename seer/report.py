@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.files import atomic_path, write_atomic
+from maya_mj.files import save_figure, write_atomic
 from maya_mj.paths import DOCS_DIR, ROOT
 from seer import results
 
@@ -46,8 +46,7 @@ def latency_png(latencies: list[float], path: Path) -> None:
     ax.set_ylabel("lane changes")
     ax.legend()
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 

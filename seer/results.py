@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from maya_mj.files import atomic_path
+from maya_mj.files import save_figure
 from maya_mj.paths import ROOT
 
 # Xing & Xiao (2017), Table 3: (dataset, features) -> class -> cell -> (precision, recall).
@@ -155,8 +155,7 @@ def by_frame_png(cells: dict, path: Path) -> bool:
         ax.grid(alpha=0.3)
     axes[0][-1].legend(fontsize=7, loc="lower right", ncol=2)
     fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
+    save_figure(fig, path)
     plt.close(fig)
     return True
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
+from maya_mj.files import write_atomic
 from maya_mj.record.schema import INTENT_NAMES
 from maya_mj.record.tfrecord import RecordWriter
 
@@ -40,12 +40,7 @@ def sha256_of(path: Path) -> str:
 
 
 def write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(handle, "w") as f:
-        json.dump(data, f, indent=1, sort_keys=True)
-    os.chmod(name, 0o644)
-    os.replace(name, path)
+    write_atomic(path, json.dumps(data, indent=1, sort_keys=True))
 
 
 def completed(out: str | os.PathLike, shard: dict, fingerprint: str) -> dict | None:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import json
 import os
 import statistics
-import tempfile
 from collections import Counter
 from pathlib import Path
 
+from maya_mj.files import write_atomic
 from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES, INTENT_NAMES, SCHEMA_VERSION
 
 MANIFEST = "manifest.json"
@@ -90,12 +90,7 @@ def _summary(durations: list[float]) -> dict:
 
 def write_manifest(folder: str | os.PathLike, manifest: dict) -> Path:
     path = Path(folder) / MANIFEST
-    handle, name = tempfile.mkstemp(dir=path.parent, prefix=".manifest.", suffix=".tmp")
-    with os.fdopen(handle, "w") as f:
-        json.dump(manifest, f, indent=1)
-    os.chmod(name, 0o644)
-    os.replace(name, path)
-    return path
+    return write_atomic(path, json.dumps(manifest, indent=1))
 
 
 def read_manifest(folder: str | os.PathLike) -> dict:

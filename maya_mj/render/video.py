@@ -8,6 +8,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from maya_mj.files import write_atomic
+
 
 class VideoWriter:
     """Frames (BGR uint8) to an MP4 file; the file appears under its name only on close."""
@@ -57,10 +59,9 @@ class VideoWriter:
 
 
 def write_image(path: str | os.PathLike, image_bgr: np.ndarray) -> Path:
+    """Encode in the format the suffix names, then write the file whole."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
-    if not cv2.imwrite(str(partial), image_bgr):
-        raise OSError(f"cannot write image {path}")
-    os.replace(partial, path)
-    return path
+    ok, encoded = cv2.imencode(path.suffix or ".png", image_bgr)
+    if not ok:
+        raise OSError(f"cannot write image {path}: OpenCV cannot encode {path.suffix!r}")
+    return write_atomic(path, encoded.tobytes())

@@ -241,15 +241,13 @@ class Dumper:
     def dump_png(self) -> None:
         import cv2
 
+        from maya_mj.render.video import write_image
+
         images, truths = self.sensors.images()
         stamp = self._stamp()
         for name, image in images.items():
-            ok, png = cv2.imencode(".png", cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
-            if not ok:
-                raise RuntimeError(f"could not encode the {name} camera image")
             path = self.out / "images" / f"{stamp}_{name}.png"
-            write_atomic(path, png.tobytes())
-            self.written.append(path)
+            self.written.append(write_image(path, cv2.cvtColor(image, cv2.COLOR_RGB2BGR)))
         truth = {"time": self.sensors.sim.time, "vehicles": [t.to_json() for t in truths]}
         path = self.out / "images" / f"{stamp}_ground_truth.json"
         write_atomic(path, json.dumps(truth).encode())

@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
+from maya_mj.files import save_figure  # noqa: E402
 from maya_mj.paths import DOCS_DIR  # noqa: E402
 from maya_mj.vehicle.params import VEHICLE_TYPES, load_vehicle  # noqa: E402
 from maya_mj.vehicle.testdrive import run_maneuver  # noqa: E402
@@ -71,10 +72,7 @@ def main() -> None:
     axes[0].set_title("Full-throttle test drive from standstill")
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_name(args.out.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    tmp.replace(args.out)
+    save_figure(fig, args.out)
     console.print(table)
     console.print(f"plot written to {args.out}")
 

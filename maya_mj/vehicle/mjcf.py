@@ -21,6 +21,7 @@ from pathlib import Path
 
 import mujoco
 
+from maya_mj.files import write_atomic
 from maya_mj.paths import ASSETS_DIR
 from maya_mj.vehicle.params import VEHICLE_TYPES, VehicleParams, load_vehicle
 
@@ -238,12 +239,7 @@ def write_assets() -> list[Path]:
     written = []
     for vehicle_type in VEHICLE_TYPES:
         path = asset_path(vehicle_type)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        xml = vehicle_showroom(load_vehicle(vehicle_type)).to_xml()
-        tmp = path.with_suffix(".xml.tmp")
-        tmp.write_text(xml)
-        tmp.replace(path)
-        written.append(path)
+        written.append(write_atomic(path, vehicle_showroom(load_vehicle(vehicle_type)).to_xml()))
     return written
 
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from maya_mj.files import write_atomic
 from maya_mj.world.lanes import Lane, LaneKind, Polyline, Turn
 from maya_mj.world.traffic_lights import LightState, TrafficLight
 
@@ -222,12 +222,7 @@ class HDMap:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the JSON form atomically: a reader never sees half a map."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as f:
-            f.write(self.to_json())
-        os.replace(f.name, path)
-        return path
+        return write_atomic(path, self.to_json())
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "<dict>") -> HDMap:
