@@ -8,30 +8,14 @@ split in the paper's table format, and returns the optimised metric for sweepers
 from __future__ import annotations
 
 import json
-import os
 import warnings
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from maya_mj.files import write_atomic
 from maya_mj.paths import CONF_DIR
-
-
-def make_logger(cfg: DictConfig, run_dir: Path):
-    from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger, WandbLogger
-
-    kind = cfg.logger.kind
-    if kind == "tensorboard":
-        return TensorBoardLogger(save_dir=str(run_dir), name="tensorboard", version="")
-    if kind == "csv":
-        return CSVLogger(save_dir=str(run_dir), name="csv", version="")
-    if kind == "wandb":
-        os.environ.setdefault("WANDB_MODE", cfg.logger.get("mode", "offline"))
-        return WandbLogger(
-            project=cfg.logger.project, save_dir=str(run_dir), mode=os.environ["WANDB_MODE"]
-        )
-    raise ValueError(f"logger.kind={kind!r} must be tensorboard, csv or wandb")
 
 
 def plain_config(cfg: DictConfig) -> dict:
@@ -45,9 +29,11 @@ def plain_config(cfg: DictConfig) -> dict:
 
 def train(cfg: DictConfig, callbacks: list | None = None) -> float:
     import lightning as L
+    import torch
     from lightning.pytorch.callbacks import ModelCheckpoint
 
     from seer.data import IntentDataModule
+    from seer.loggers import make_logger
     from seer.module import IntentModule
 
     warnings.filterwarnings("ignore", ".*does not have many workers.*")
@@ -95,15 +81,20 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
         save_on_train_epoch_end=True,
         enable_version_counter=False,
     )
+    last_path = checkpoints / "last.ckpt"
+    resume_from = str(last_path) if cfg.resume and last_path.exists() else None
+    resume_step = None
+    if resume_from:
+        resume_step = int(
+            torch.load(resume_from, map_location="cpu", weights_only=False)["global_step"]
+        )
     trainer_cfg = OmegaConf.to_container(cfg.trainer)
     trainer = L.Trainer(
         **{k: v for k, v in trainer_cfg.items() if v is not None},
         callbacks=[best, last, *(callbacks or [])],
-        logger=make_logger(cfg, run_dir),
+        logger=make_logger(cfg, run_dir, resume_step),
         default_root_dir=str(run_dir),
     )
-    last_path = checkpoints / "last.ckpt"
-    resume_from = str(last_path) if cfg.resume and last_path.exists() else None
     trainer.fit(module, datamodule=data, ckpt_path=resume_from)
     metric = float(trainer.callback_metrics.get(cfg.optimized_metric, float("nan")))
     summary = {
@@ -128,8 +119,7 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
                 {cfg.model.cell: result}, f"dataset {cfg.data.name}, {cfg.features.name}"
             )
         )
-    run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / "summary.json").write_text(json.dumps(summary, indent=1))
+    write_atomic(run_dir / "summary.json", json.dumps(summary, indent=1))
     return metric
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -115,6 +116,10 @@ def test_a_killed_run_resumes_from_its_last_checkpoint(data_root, tmp_path):
     steps_per_epoch = killed["global_step"] // 2
     assert done["global_step"] == 4 * steps_per_epoch, "two finished epochs kept, two more run"
     assert done["epoch"] > killed["epoch"]
+    with open(tmp_path / "csv" / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    validated = [int(r["epoch"]) for r in rows if r.get("val/macro_f1")]
+    assert validated == [0, 1, 2, 3], "the killed part's epochs stay in the log, once each"
 
 
 def test_the_model_ignores_offsets_in_s_and_d():
@@ -206,7 +211,7 @@ def test_scores_split_the_window_by_frame():
 @pytest.mark.parametrize("logger", ["tensorboard", "csv", "wandb"])
 def test_every_logger_can_be_made_from_a_fresh_install(logger, tmp_path, monkeypatch):
     """The default logger is TensorBoard: its writer must be installed, not assumed."""
-    from seer.train import make_logger
+    from seer.loggers import make_logger
 
     monkeypatch.setenv("WANDB_MODE", "offline")
     monkeypatch.setenv("WANDB_DIR", str(tmp_path))
