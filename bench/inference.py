@@ -24,6 +24,7 @@ from pathlib import Path
 
 import torch
 
+from maya_mj.files import write_atomic
 from seer.export import export_torchscript
 from seer.infer import Predictor
 from seer.model import SeerNet
@@ -189,8 +190,7 @@ def main() -> None:
         elif isinstance(value, dict):
             for batch, v in value.items():
                 print(f"| {key} (batch {int(batch):,}) | {v:,.0f} sequences/s |")
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(results, indent=1))
+    write_atomic(args.json, json.dumps(results, indent=1))
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from scipy.stats import ks_2samp
 from tqdm import tqdm
 
 from maya_mj.backends.mjx.generate import lane_change_durations
+from maya_mj.files import write_atomic
 from maya_mj.record.schema import INTENT_NAMES
 from maya_mj.world.highway import HighwayConfig, build_highway
 
@@ -125,8 +126,7 @@ def main() -> None:
     row("lane change duration, s", cpu["lane_change_s"], mjx["lane_change_s"])
     for name in INTENT_NAMES:
         row(f"episode share of {name}", cpu["shares"][name], mjx["shares"][name])
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(rows, indent=1))
+    write_atomic(args.json, json.dumps(rows, indent=1))
 
 
 if __name__ == "__main__":

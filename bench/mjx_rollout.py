@@ -24,7 +24,7 @@ import jax
 import numpy as np
 
 from maya_mj.backends.mjx.world import World, WorldConfig
-from maya_mj.files import save_figure
+from maya_mj.files import save_figure, write_atomic
 from maya_mj.world.highway import HighwayConfig, build_highway
 
 
@@ -95,10 +95,7 @@ def main() -> None:
 
 def save(path: Path, device: str, vehicles: int, rows: list[dict]) -> None:
     out = {"device": device, "vehicles_per_world": vehicles, "rows": rows}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(out, indent=1))
-    tmp.replace(path)
+    write_atomic(path, json.dumps(out, indent=1))
 
 
 def plot(result: dict, cpu_rate: float | None, path: Path) -> None:

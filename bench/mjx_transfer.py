@@ -14,6 +14,7 @@ import argparse
 import json
 from pathlib import Path
 
+from maya_mj.files import write_atomic
 from seer.data import ClassMap, load_split
 from seer.evaluate import predict, scores
 from seer.module import IntentModule
@@ -50,8 +51,7 @@ def main() -> None:
     for label, a, b in rows:
         a, b = (v[0] if isinstance(v, list | tuple) else v for v in (a, b))
         print(f"| {label} | {a:.2f} | {b:.2f} | {b - a:+.2f} |")
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(results, indent=1))
+    write_atomic(args.json, json.dumps(results, indent=1))
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, TensorDataset
 
+from maya_mj.files import write_atomic
 from seer.data import IntentDataModule
 from seer.evaluate import predict, scores
 from seer.module import IntentModule
@@ -153,8 +154,7 @@ def main() -> None:
         }
     )
     out = Path("outputs/train") / f"bench_{Path(args.data).name}_{args.cell}_xy_heading"
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "final.evaluation.json").write_text(json.dumps(result, indent=1))
+    write_atomic(out / "final.evaluation.json", json.dumps(result, indent=1))
     print(f"scores written to {out / 'final.evaluation.json'}")
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from maya_mj.files import save_figure
+from maya_mj.files import save_figure, write_atomic
 from seer.data import IGNORE, ClassMap, load_split
 from seer.metrics import binomial_error, majority_vote
 
@@ -183,9 +183,10 @@ def evaluate_checkpoint(ckpt: str | Path, data_dir: str | Path, split: str = "te
     )
     stem = ckpt.with_suffix("")
     title = f"{Path(data_dir).name} ({split}), {', '.join(features)}"
-    (stem.parent / f"{stem.name}.evaluation.json").write_text(json.dumps(result, indent=1))
-    (stem.parent / f"{stem.name}.evaluation.md").write_text(
-        table_markdown({module.hparams.cell: result}, title)
+    write_atomic(stem.parent / f"{stem.name}.evaluation.json", json.dumps(result, indent=1))
+    write_atomic(
+        stem.parent / f"{stem.name}.evaluation.md",
+        table_markdown({module.hparams.cell: result}, title),
     )
     confusion_png(result, stem.parent / f"{stem.name}.confusion.png", title)
     return result

@@ -10,6 +10,8 @@ import json
 import sys
 from pathlib import Path
 
+from maya_mj.files import write_atomic
+
 
 def collect(folder: Path) -> list[dict]:
     runs = []
@@ -59,8 +61,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     table = report(runs)
     print(table)
-    (folder / "sweep_report.md").write_text(table)
-    (folder / "sweep_report.json").write_text(json.dumps(runs, indent=1))
+    write_atomic(folder / "sweep_report.md", table)
+    write_atomic(folder / "sweep_report.json", json.dumps(runs, indent=1))
     return 0
 
 
