@@ -18,13 +18,14 @@ integrates with the same time step and integrator.
 
 from __future__ import annotations
 
+import contextlib
+import io
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
 
 from maya_mj.vehicle.dynamics import (
     Conditions,
@@ -36,6 +37,11 @@ from maya_mj.vehicle.dynamics import (
     make_batched_vehicle_step,
 )
 from maya_mj.vehicle.params import VehicleParams
+
+# MJX prints to stdout that MuJoCo Warp is missing; this backend is the JAX one, which
+# needs no Warp, and the commands' stdout is theirs (tables, JSON).
+with contextlib.redirect_stdout(io.StringIO()):
+    from mujoco import mjx
 
 
 class BodyModel(NamedTuple):
