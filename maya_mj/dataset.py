@@ -134,6 +134,12 @@ def main(argv: list[str] | None = None) -> int:
     check = commands.add_parser("verify", help="check CRCs, schema and the manifest's checksums")
     check.add_argument("folder", type=Path)
     check.add_argument("--repair", action="store_true", help="rewrite shards without bad records")
+    check.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes that check shards (default: one a CPU for a large dataset)",
+    )
     show = commands.add_parser("stats", help="class histograms, transitions, durations, drops")
     show.add_argument("folder", type=Path)
     show.add_argument(
@@ -142,7 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == "verify":
-            report = verify(args.folder, repair=args.repair)
+            if args.workers is not None and args.workers < 1:
+                parser.error(f"--workers {args.workers}: must be at least 1")
+            report = verify(args.folder, repair=args.repair, workers=args.workers)
             for problem in report.problems:
                 print(problem, file=sys.stderr)
             if report.repaired:

@@ -142,6 +142,9 @@ def test_verify_names_a_corrupt_record_and_repair_keeps_the_rest(tmp_path, capsy
     data = bytearray(shard.read_bytes())
     data[len(data) // 2] ^= 0x55
     shard.write_bytes(bytes(data))
+    serial, parallel = verify(cfg.out, workers=1), verify(cfg.out, workers=2)
+    assert not parallel.ok and parallel.problems == serial.problems != []
+    assert parallel.records == serial.records > 0
     assert dataset_main(["verify", cfg.out]) == 1
     err = capsys.readouterr().err
     assert str(shard) in err and "byte offset" in err

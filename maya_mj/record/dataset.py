@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import hashlib
+import multiprocessing
 import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -71,58 +73,110 @@ class VerifyReport:
         return not self.unresolved
 
 
-def verify(folder: str | os.PathLike, repair: bool = False) -> VerifyReport:
+@dataclass
+class ShardCheck:
+    """What checking one shard found: small, so that a worker process can send it back."""
+
+    records: int = 0  # good records that follow the schema
+    problems: list[str] = field(default_factory=list)
+    damaged: bool = False  # holds records that ``repair`` would drop
+
+
+def _schema_errors(records: list[bytes]) -> list[tuple[int, SchemaError]]:
+    errors = []
+    for k, data in enumerate(records):
+        try:
+            decode_sequence_example(data)
+        except SchemaError as error:
+            errors.append((k, error))
+    return errors
+
+
+def check_shard(path: Path, sha256: str) -> ShardCheck:
+    """Every record's framing, CRCs and schema, and the file's checksum."""
+    if not path.exists():
+        return ShardCheck(problems=[f"{path}: missing"])
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    good, problems = scan(path)
+    bad_schema = _schema_errors(good)
+    found = [str(p) for p in problems] + [f"{path}: record {k}: {e}" for k, e in bad_schema]
+    if digest != sha256 and not found:
+        found.append(f"{path}: checksum differs from the manifest's")
+    return ShardCheck(len(good) - len(bad_schema), found, bool(problems or bad_schema))
+
+
+# Below this much data, starting worker processes costs more than it saves.
+PARALLEL_BYTES = 32 << 20
+
+
+def _check_shards(folder: Path, shards: list[dict], workers: int | None) -> list[ShardCheck]:
+    paths = [folder / s["file"] for s in shards]
+    sums = [s["sha256"] for s in shards]
+    if workers is None:
+        large = sum(s.get("bytes", 0) for s in shards) >= PARALLEL_BYTES
+        workers = len(os.sched_getaffinity(0)) if large else 1
+    workers = min(workers, len(shards))
+    if workers <= 1:
+        return list(map(check_shard, paths, sums))
+    # spawn, not fork: the caller may be a multithreaded JAX or torch process
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        return list(pool.map(check_shard, paths, sums))
+
+
+def _repair_shard(path: Path, entry: dict) -> int:
+    """Rewrite the shard with its good records only (through a temporary file) and update
+    its manifest entry; returns how many records were dropped."""
+    good, _ = scan(path)
+    bad = {k for k, _ in _schema_errors(good)}
+    keep = [data for k, data in enumerate(good) if k not in bad]
+    with RecordWriter(path) as writer:
+        for data in keep:
+            writer.write(data)
+    lost = entry["sequences"] - len(keep)
+    entry["sequences"] = len(keep)
+    entry["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    entry["bytes"] = path.stat().st_size
+    return max(lost, 0)
+
+
+def verify(
+    folder: str | os.PathLike, repair: bool = False, workers: int | None = None
+) -> VerifyReport:
     """Check every shard against the manifest's checksum, every record's CRCs and schema.
 
-    With ``repair``, a shard with bad records is rewritten without them (through a
-    temporary file); every good record is kept, and the manifest's checksum is updated.
+    Shards are checked in ``workers`` processes (default: one a CPU for a dataset of more
+    than ``PARALLEL_BYTES``, else in this process). With ``repair``, a shard with bad
+    records is rewritten without them (through a temporary file); every good record is
+    kept, and the manifest's checksum is updated.
     """
     folder = Path(folder)
     manifest = read_manifest(folder)
-    report = VerifyReport()
-    changed = False
-    for entry in manifest["shards"]:
-        path = folder / entry["file"]
-        report.files += 1
-        if not path.exists():
-            report.problems.append(f"{path}: missing")
-            report.unresolved.append(f"{path}: missing")
-            continue
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
-        good, problems = scan(path)
-        bad_schema = []
-        for k, data in enumerate(good):
-            try:
-                decode_sequence_example(data)
-            except SchemaError as error:
-                bad_schema.append((k, error))
-        report.records += len(good) - len(bad_schema)
-        found = [str(p) for p in problems] + [f"{path}: record {k}: {e}" for k, e in bad_schema]
-        if digest != entry["sha256"] and not found:
-            found.append(f"{path}: checksum differs from the manifest's")
-        report.problems += found
-        if not (repair and (problems or bad_schema)):
-            report.unresolved += found
-        if repair and (problems or bad_schema):
-            keep = [d for k, d in enumerate(good) if k not in {i for i, _ in bad_schema}]
-            lost = entry["sequences"] - len(keep)
-            with RecordWriter(path) as writer:
-                for data in keep:
-                    writer.write(data)
-            report.skipped += max(lost, 0)
-            entry["sequences"] = len(keep)
-            entry["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
-            entry["bytes"] = path.stat().st_size
+    shards = manifest["shards"]
+    report = VerifyReport(files=len(shards))
+    for entry, check in zip(shards, _check_shards(folder, shards, workers), strict=True):
+        report.records += check.records
+        report.problems += check.problems
+        if repair and check.damaged:
+            path = folder / entry["file"]
+            report.skipped += _repair_shard(path, entry)
             report.repaired.append(str(path))
-            changed = True
-    if changed:
+        else:
+            report.unresolved += check.problems
+    if report.repaired:
         for split, info in manifest["splits"].items():
-            info["sequences"] = sum(
-                s["sequences"] for s in manifest["shards"] if s["split"] == split
-            )
+            info["sequences"] = sum(s["sequences"] for s in shards if s["split"] == split)
         manifest.setdefault("repairs", []).append({"skipped_records": report.skipped})
         write_manifest(folder, manifest)
     return report
 
 
-__all__ = ["CorruptRecordError", "Sequences", "VerifyReport", "read_split", "verify"]
+__all__ = [
+    "CorruptRecordError",
+    "Sequences",
+    "ShardCheck",
+    "VerifyReport",
+    "check_shard",
+    "read_split",
+    "verify",
+]

@@ -197,12 +197,13 @@ class SchemaError(ValueError):
     """A record parses but does not follow the dataset schema; the message says how."""
 
 
+_LIST = {"float": "float_list", "int64": "int64_list", "bytes": "bytes_list"}
+
+
 def _values(feature, kind: str) -> list:
-    if kind == "float":
-        return list(feature.float_list.value)
-    if kind == "int64":
-        return list(feature.int64_list.value)
-    return [v.decode() for v in feature.bytes_list.value]
+    if kind == "bytes":
+        return [v.decode() for v in feature.bytes_list.value]
+    return list(getattr(feature, _LIST[kind]).value)
 
 
 def decode_sequence_example(data: bytes) -> tuple[dict[str, object], dict[str, np.ndarray]]:
@@ -228,8 +229,9 @@ def decode_sequence_example(data: bytes) -> tuple[dict[str, object], dict[str, n
         if name not in lists:
             raise SchemaError(f"frame feature {name!r} is missing")
         values = []
+        field = _LIST[kind]  # frame features are numbers; the hot loop of every reader
         for feature in lists[name].feature:
-            value = _values(feature, kind)
+            value = getattr(feature, field).value
             if len(value) != 1:
                 raise SchemaError(
                     f"frame feature {name!r} has a frame with {len(value)} {kind} values"
