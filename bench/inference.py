@@ -184,7 +184,11 @@ def main() -> None:
 
     print("\n| measure | value |\n| --- | ---: |")
     for key, value in results.items():
-        if isinstance(value, float):
+        if key == "bf16_same_class_share":
+            print(f"| {key} | {100 * value:.3f} % of frames |")
+        elif key == "bf16_max_logit_error":
+            print(f"| {key} | {value:.4f} |")
+        elif isinstance(value, float):
             unit = "µs" if key.endswith("_us") else "sequences/s"
             print(f"| {key} | {value:,.1f} {unit} |")
         elif isinstance(value, dict):
