@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import os
+import warnings
 from pathlib import Path
 
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger, WandbLogger
@@ -32,7 +33,9 @@ class ResumableCSVLogger(CSVLogger):
                 reader = csv.DictReader(f)
                 fields = list(reader.fieldnames or [])
                 kept = [row for row in reader if float(row["step"]) < self._resume_step]
-        writer = super().experiment  # removes metrics.csv
+        with warnings.catch_warnings():  # its "will be deleted" is not so here: kept below
+            warnings.filterwarnings("ignore", ".*Previous log files in this directory.*")
+            writer = super().experiment  # removes metrics.csv
         if fields:
             with open(path, "w", newline="") as f:
                 out = csv.DictWriter(f, fieldnames=fields)
