@@ -114,7 +114,7 @@ def _check_shards(folder: Path, shards: list[dict], workers: int | None) -> list
     sums = [s["sha256"] for s in shards]
     if workers is None:
         large = sum(s.get("bytes", 0) for s in shards) >= PARALLEL_BYTES
-        workers = len(os.sched_getaffinity(0)) if large else 1
+        workers = (os.cpu_count() or 1) if large else 1
     workers = min(workers, len(shards))
     if workers <= 1:
         return list(map(check_shard, paths, sums))
