@@ -7,9 +7,8 @@ Prints XLA's cost analysis of one control tick as this device's build compiles i
 and bytes accessed after its fusion, per vehicle; XLA counts the body of the tick's
 10-substep ``scan`` once), then runs one rollout chunk of ``--readouts`` readouts under
 ``jax.profiler`` and sums the device kernels' time by kernel name from the Perfetto
-trace. It answers the question that
-bench/mjx_rollout.py leaves open: which kernels move the bytes, and how many kernels a
-substep launches.
+trace. It answers the question that bench/mjx_rollout.py leaves open: which kernels
+move the bytes, and how many kernels a substep launches.
 """
 
 from __future__ import annotations
