@@ -6,9 +6,10 @@
 Prints XLA's cost analysis of one control tick as this device's build compiles it (FLOPs
 and bytes accessed after its fusion, per vehicle; XLA counts the body of the tick's
 10-substep ``scan`` once), then runs one rollout chunk of ``--readouts`` readouts under
-``jax.profiler`` and sums the device kernels' time by kernel name from the Perfetto
-trace. It answers the question that bench/mjx_rollout.py leaves open: which kernels
-move the bytes, and how many kernels a substep launches.
+``jax.profiler`` and sums the GPU kernels' time by kernel name from the Perfetto trace
+(on CPU JAX there are no kernel rows, so only the cost analysis is printed). It answers
+the question that bench/mjx_rollout.py leaves open: which kernels move the bytes, and how
+many kernels a substep launches.
 """
 
 from __future__ import annotations
@@ -37,23 +38,47 @@ def cost(compiled) -> dict:
     return {key: float(analysis.get(key, 0.0)) for key in ("flops", "bytes accessed")}
 
 
-def device_kernels(trace: dict) -> tuple[str, dict[str, list[float]]]:
-    """Durations (µs) of the trace's events by name, for the process that ran the device
-    work: the GPU's streams where there is one, else the busiest process (CPU JAX)."""
-    names = {
-        e["pid"]: e.get("args", {}).get("name", "")
-        for e in trace["traceEvents"]
-        if e.get("ph") == "M" and e.get("name") == "process_name"
+def gpu_kernels(trace: dict) -> tuple[str, dict[str, list[float]]] | None:
+    """Durations (µs) of the GPU's kernels by name, from its streams' rows of the trace;
+    None where the trace has no GPU (CPU JAX, whose rows are nested host events, so
+    their times do not add up to a kernel time)."""
+    meta = [e for e in trace["traceEvents"] if e.get("ph") == "M"]
+    gpus = {
+        e["pid"]: e["args"]["name"]
+        for e in meta
+        if e.get("name") == "process_name" and "GPU" in e.get("args", {}).get("name", "")
     }
-    by_process: dict[int, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    if not gpus:
+        return None
+    pid = min(gpus)
+    streams = {
+        e["tid"]
+        for e in meta
+        if e.get("name") == "thread_name"
+        and e["pid"] == pid
+        and e.get("args", {}).get("name", "").startswith("Stream")
+    }
+    kernels: dict[str, list[float]] = defaultdict(list)
     for e in trace["traceEvents"]:
-        if e.get("ph") == "X" and "dur" in e:
-            by_process[e["pid"]][e["name"]].append(float(e["dur"]))
-    if not by_process:
-        raise SystemExit("the profiler trace holds no timed events")
-    gpus = [pid for pid in by_process if "GPU" in names.get(pid, "")]
-    pid = gpus[0] if gpus else max(by_process, key=lambda p: sum(map(len, by_process[p].values())))
-    return names.get(pid, str(pid)), by_process[pid]
+        if e.get("ph") == "X" and e.get("pid") == pid and (not streams or e.get("tid") in streams):
+            kernels[e["name"]].append(float(e["dur"]))
+    return gpus[pid], kernels
+
+
+def kernel_table(kernels: dict[str, list[float]], substeps: int, wall: float, top: int) -> dict:
+    """The kernel count, total kernel time and the ``top`` kernels by time."""
+    total = sum(sum(d) for d in kernels.values())
+    ranked = sorted(kernels.items(), key=lambda kv: -sum(kv[1]))[:top]
+    rows = [
+        {"kernel": name, "calls": len(d), "total_us": sum(d), "share": sum(d) / total}
+        for name, d in ranked
+    ]
+    return {
+        "kernels": sum(len(d) for d in kernels.values()),
+        "kernel_time_us": total,
+        "wall_s": wall,
+        "top": rows,
+    }
 
 
 def read_trace(log_dir: Path) -> dict:
@@ -87,41 +112,35 @@ def main() -> None:
     )
     states, frames = step(states)  # compile and warm up outside the trace
     jax.block_until_ready(frames)
-    with tempfile.TemporaryDirectory() as log_dir:
-        t0 = time.perf_counter()
-        with jax.profiler.trace(log_dir, create_perfetto_trace=True):
-            states, frames = step(states)
-            jax.block_until_ready(frames)
-        wall = time.perf_counter() - t0
-        process, kernels = device_kernels(read_trace(Path(log_dir)))
-    total = sum(sum(d) for d in kernels.values())
-    launches = sum(len(d) for d in kernels.values())
-    print(
-        f"{process}: {launches:,} events, {launches / substeps:.0f} a substep; "
-        f"{total / 1e3:.1f} ms of kernel time in {wall * 1e3:.0f} ms wall "
-        f"({total / substeps:.0f} µs a substep)"
-    )
-    ranked = sorted(kernels.items(), key=lambda kv: -sum(kv[1]))
-    rows = []
-    for name, durations in ranked[: args.top]:
-        share = sum(durations) / total
-        rows.append(
-            {"kernel": name, "calls": len(durations), "total_us": sum(durations), "share": share}
-        )
-        mean = np.mean(durations)
-        print(f"  {share:6.1%} {len(durations):>7} calls  {mean:9.1f} µs  {name[:90]}")
     out = {
         "device": device.device_kind,
         "worlds": args.worlds,
         "vehicles_per_world": args.vehicles,
         "substeps": substeps,
         "tick_cost_per_vehicle": counted,
-        "process": process,
-        "events": launches,
-        "kernel_time_us": total,
-        "wall_s": wall,
-        "top": rows,
     }
+    with tempfile.TemporaryDirectory() as log_dir:
+        t0 = time.perf_counter()
+        with jax.profiler.trace(log_dir, create_perfetto_trace=True):
+            states, frames = step(states)
+            jax.block_until_ready(frames)
+        wall = time.perf_counter() - t0
+        found = gpu_kernels(read_trace(Path(log_dir)))
+    if found is None:
+        print(f"no GPU in the profiler trace ({wall * 1e3:.0f} ms wall): no kernel times")
+    else:
+        process, kernels = found
+        out.update(kernel_table(kernels, substeps, wall, args.top), process=process)
+        print(
+            f"{process}: {out['kernels']:,} kernels, {out['kernels'] / substeps:.0f} a substep; "
+            f"{out['kernel_time_us'] / 1e3:.1f} ms of kernel time in {wall * 1e3:.0f} ms wall "
+            f"({out['kernel_time_us'] / substeps:.0f} µs a substep)"
+        )
+        for row in out["top"]:
+            print(
+                f"  {row['share']:6.1%} {row['calls']:>7} calls  "
+                f"{row['total_us'] / row['calls']:9.1f} µs  {row['kernel'][:90]}"
+            )
     write_atomic(args.json, json.dumps(out, indent=1))
 
 

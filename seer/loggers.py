@@ -4,12 +4,15 @@ unless told otherwise), chosen by ``logger=...``."""
 from __future__ import annotations
 
 import csv
+import io
 import os
 import warnings
 from pathlib import Path
 
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger, WandbLogger
 from omegaconf import DictConfig
+
+from maya_mj.files import write_atomic
 
 
 class ResumableCSVLogger(CSVLogger):
@@ -37,10 +40,11 @@ class ResumableCSVLogger(CSVLogger):
             warnings.filterwarnings("ignore", ".*Previous log files in this directory.*")
             writer = super().experiment  # removes metrics.csv
         if fields:
-            with open(path, "w", newline="") as f:
-                out = csv.DictWriter(f, fieldnames=fields)
-                out.writeheader()
-                out.writerows(kept)
+            text = io.StringIO(newline="")
+            out = csv.DictWriter(text, fieldnames=fields)
+            out.writeheader()
+            out.writerows(kept)
+            write_atomic(path, text.getvalue())
             writer.metrics_keys = fields
         return writer
 
