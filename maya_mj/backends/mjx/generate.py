@@ -2,10 +2,10 @@
 
 Each episode seed is one world. A round runs a few seeds for every unfinished shard as
 one rollout, streams its readouts back in chunks while the device keeps stepping, cuts
-each world's tracks into windows with the CPU backend's own recorder
-(:func:`maya_mj.generation.episode.record_tracks`) and hands them to the shards'
-:class:`maya_mj.generation.shards.ShardFiller` s, so the schema, sampling and sidecars are
-the CPU backend's.
+each world's tracks into windows with the CPU backend's own recorder (through
+:mod:`maya_mj.generation.batched`, in processes that start while the device steps) and
+hands them to the shards' :class:`maya_mj.generation.shards.ShardFiller` s, so the
+schema, sampling and sidecars are the CPU backend's.
 """
 
 from __future__ import annotations
@@ -20,16 +20,12 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from maya_mj.backends.mjx.world import World, WorldConfig, rollout
-from maya_mj.generation.episode import EpisodeResult, record_tracks
+from maya_mj.generation.batched import ready, record_world
+from maya_mj.generation.episode import EpisodeResult
 from maya_mj.generation.shards import ShardFiller
-from maya_mj.record.schema import FRAME_FEATURES
-from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.planner import PlannerConfig
 from maya_mj.world.highway import HighwayConfig, build_highway
 from maya_mj.world.lanes import LaneKind
-
-_FIELDS = list(FRAME_FEATURES)
-_LANE_CHANGE = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
 
 
 def highway_world(cfg: dict) -> World:
@@ -47,62 +43,6 @@ def highway_world(cfg: dict) -> World:
             ticks_per_readout=ticks,
             planner=PlannerConfig(exit_share=0.0),
         ),
-    )
-
-
-def tracks_of(frames: dict[str, np.ndarray], world_index: int, first_readout: int):
-    """``(tracks, kinds)`` of one world from stacked readouts (readouts, worlds, vehicles):
-    uid -> [(readout index, row of FRAME_FEATURES, lane width)], in readout order."""
-    active = frames["active"][:, world_index]
-    readout, slot = np.nonzero(active)
-    keep = readout >= first_readout
-    readout, slot = readout[keep], slot[keep]
-    uids = frames["uid"][:, world_index][readout, slot]
-    rows = np.stack([frames[k][:, world_index][readout, slot] for k in _FIELDS], axis=1)
-    widths = frames["lane_width"][:, world_index][readout, slot]
-    kinds_of = frames["kind"][:, world_index][readout, slot]
-    order = np.lexsort((readout, uids))
-    tracks: dict[int, list] = {}
-    kinds: dict[int, int] = {}
-    for k in order:
-        uid = int(uids[k])
-        tracks.setdefault(uid, []).append((int(readout[k]), rows[k].astype(float), widths[k]))
-        kinds[uid] = int(kinds_of[k])
-    return tracks, kinds
-
-
-def lane_change_durations(intents: np.ndarray, dt: float) -> list[float]:
-    """Durations of whole lane changes in one vehicle's intent sequence (readout steps)."""
-    changing = np.isin(intents, _LANE_CHANGE).astype(int)
-    edges = np.diff(np.concatenate([[0], changing, [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return [(b - a) * dt for a, b in zip(starts, ends, strict=True) if a > 0 and b < len(intents)]
-
-
-def record_world(
-    cfg: dict, seed: int, frames: dict, collisions: int, readout_dt: float, types: list[str]
-) -> EpisodeResult:
-    """One world's episode, from its readouts (readouts, vehicles), to records."""
-    first = int(round(cfg["warmup_seconds"] / readout_dt))
-    tracks, kind_ids = tracks_of({k: v[:, None] for k, v in frames.items()}, 0, first)
-    durations = []
-    for track in tracks.values():
-        intents = np.array([t[1][_FIELDS.index("intent")] for t in track])
-        durations += lane_change_durations(intents, readout_dt)
-    result = EpisodeResult(lane_change_durations=durations, collisions=collisions)
-    return record_tracks(
-        result,
-        tracks,
-        {uid: types[k] for uid, k in kind_ids.items()},
-        dataset=cfg["name"],
-        scene=cfg["scene"],
-        seed=seed,
-        seq_len=cfg["seq_len"],
-        stride=cfg["window_stride"],
-        sample_fraction=cfg["sample_fraction"],
-        rarity=cfg["rarity"],
-        drop_intents=cfg["drop_intents"],
-        rate_hz=cfg["rate_hz"],
     )
 
 
@@ -142,9 +82,11 @@ def generate_shards(
     world = highway_world(cfg)
     fillers = [ShardFiller(cfg, shard) for shard in shards]
     # Recording is Python; it runs on every core, in fresh processes (JAX does not fork).
-    pool = ProcessPoolExecutor(
-        max_workers=min(os.cpu_count() or 1, 16), mp_context=multiprocessing.get_context("spawn")
-    )
+    # They start now, so that they are ready by the time the first round's readouts are.
+    workers = min(os.cpu_count() or 1, 16)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    for _ in range(workers):
+        pool.submit(ready)
     per_round = max(2, math.ceil(1.25 * cfg["min_episodes_per_shard"]))
     try:
         while unfinished := [f for f in fillers if not f.done]:

@@ -1,0 +1,79 @@
+"""Records from a batch of worlds' readouts, as the MJX backend streams them back.
+
+This module imports no JAX, on purpose: the MJX backend records its worlds in spawned
+processes while the device keeps stepping, and a process that imports only this starts in
+a second, where one that imports JAX takes several.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from maya_mj.generation.episode import EpisodeResult, record_tracks
+from maya_mj.record.schema import FRAME_FEATURES
+from maya_mj.traffic.intents import Intent
+
+_FIELDS = list(FRAME_FEATURES)
+_LANE_CHANGE = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
+
+
+def tracks_of(frames: dict[str, np.ndarray], world_index: int, first_readout: int):
+    """``(tracks, kinds)`` of one world from stacked readouts (readouts, worlds, vehicles):
+    uid -> [(readout index, row of FRAME_FEATURES, lane width)], in readout order."""
+    active = frames["active"][:, world_index]
+    readout, slot = np.nonzero(active)
+    keep = readout >= first_readout
+    readout, slot = readout[keep], slot[keep]
+    uids = frames["uid"][:, world_index][readout, slot]
+    rows = np.stack([frames[k][:, world_index][readout, slot] for k in _FIELDS], axis=1)
+    widths = frames["lane_width"][:, world_index][readout, slot]
+    kinds_of = frames["kind"][:, world_index][readout, slot]
+    order = np.lexsort((readout, uids))
+    tracks: dict[int, list] = {}
+    kinds: dict[int, int] = {}
+    for k in order:
+        uid = int(uids[k])
+        tracks.setdefault(uid, []).append((int(readout[k]), rows[k].astype(float), widths[k]))
+        kinds[uid] = int(kinds_of[k])
+    return tracks, kinds
+
+
+def lane_change_durations(intents: np.ndarray, dt: float) -> list[float]:
+    """Durations of whole lane changes in one vehicle's intent sequence (readout steps)."""
+    changing = np.isin(intents, _LANE_CHANGE).astype(int)
+    edges = np.diff(np.concatenate([[0], changing, [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(b - a) * dt for a, b in zip(starts, ends, strict=True) if a > 0 and b < len(intents)]
+
+
+def record_world(
+    cfg: dict, seed: int, frames: dict, collisions: int, readout_dt: float, types: list[str]
+) -> EpisodeResult:
+    """One world's episode, from its readouts (readouts, vehicles), to records."""
+    first = int(round(cfg["warmup_seconds"] / readout_dt))
+    tracks, kind_ids = tracks_of({k: v[:, None] for k, v in frames.items()}, 0, first)
+    durations = []
+    for track in tracks.values():
+        intents = np.array([t[1][_FIELDS.index("intent")] for t in track])
+        durations += lane_change_durations(intents, readout_dt)
+    result = EpisodeResult(lane_change_durations=durations, collisions=collisions)
+    return record_tracks(
+        result,
+        tracks,
+        {uid: types[k] for uid, k in kind_ids.items()},
+        dataset=cfg["name"],
+        scene=cfg["scene"],
+        seed=seed,
+        seq_len=cfg["seq_len"],
+        stride=cfg["window_stride"],
+        sample_fraction=cfg["sample_fraction"],
+        rarity=cfg["rarity"],
+        drop_intents=cfg["drop_intents"],
+        rate_hz=cfg["rate_hz"],
+    )
+
+
+def ready() -> bool:
+    """A no-op a process pool runs once per worker, so that its workers start (and import
+    this module) before the first readouts arrive."""
+    return True
