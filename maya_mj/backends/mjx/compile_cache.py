@@ -1,0 +1,48 @@
+"""A persistent cache of compiled rollouts, so that a second run skips XLA's compilation.
+
+Compiling a rollout takes tens of seconds: 16 s of a 64 s run of 1 % of dataset A on two
+CPU cores. JAX can keep the executables on disk, keyed by the program, its shapes, the
+device and JAX's version, so that an entry is never used for anything but what made it.
+The cache lives in ``$XDG_CACHE_HOME/maya_mj/jax`` (``~/.cache/maya_mj/jax``), bounded
+with least-recently-used eviction; JAX's own settings override it:
+``JAX_COMPILATION_CACHE_DIR`` picks another place, ``JAX_ENABLE_COMPILATION_CACHE=false``
+turns it off.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import warnings
+from pathlib import Path
+
+import jax
+
+MAX_BYTES = 2 << 30
+
+
+def default_cache_dir() -> Path:
+    """Where compiled rollouts are kept unless JAX is told otherwise."""
+    root = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(root) / "maya_mj" / "jax"
+
+
+def use_compile_cache() -> Path | None:
+    """Point JAX at the persistent cache; the directory in use, or None when it is off.
+
+    A cache that cannot be made (a read-only home, say) warns and leaves compilation as
+    it was: it is worth seconds, never a failed run."""
+    if not jax.config.jax_enable_compilation_cache:
+        return None
+    if jax.config.jax_compilation_cache_dir:  # the user's own place and size
+        return Path(jax.config.jax_compilation_cache_dir)
+    path = default_cache_dir()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        warnings.warn(f"no compilation cache at {path}: {error}", stacklevel=2)
+        return None
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    if importlib.util.find_spec("filelock"):  # JAX bounds a cache only under a file lock
+        jax.config.update("jax_compilation_cache_max_size", MAX_BYTES)
+    return path
