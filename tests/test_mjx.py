@@ -151,3 +151,15 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
         config(tmp_path, "A", backend="mjx", ramp_traffic=True)
     with pytest.raises(ValueError, match="backend=mjx models the plain highway"):
         config(tmp_path, "C", backend="mjx", ramp_traffic=False)
+
+
+def test_the_recording_workers_import_no_jax():
+    """The MJX backend records in spawned processes while the device steps; one that
+    imported JAX would start in seconds instead of one."""
+    import subprocess
+    import sys
+
+    probe = "import sys, maya_mj.generation.batched; print('jax' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "False"
