@@ -65,7 +65,7 @@ def gpu_kernels(trace: dict) -> tuple[str, dict[str, list[float]]] | None:
     return gpus[pid], kernels
 
 
-def kernel_table(kernels: dict[str, list[float]], substeps: int, wall: float, top: int) -> dict:
+def kernel_table(kernels: dict[str, list[float]], wall: float, top: int) -> dict:
     """The kernel count, total kernel time and the ``top`` kernels by time."""
     total = sum(sum(d) for d in kernels.values())
     ranked = sorted(kernels.items(), key=lambda kv: -sum(kv[1]))[:top]
@@ -130,7 +130,7 @@ def main() -> None:
         print(f"no GPU in the profiler trace ({wall * 1e3:.0f} ms wall): no kernel times")
     else:
         process, kernels = found
-        out.update(kernel_table(kernels, substeps, wall, args.top), process=process)
+        out.update(kernel_table(kernels, wall, args.top), process=process)
         print(
             f"{process}: {out['kernels']:,} kernels, {out['kernels'] / substeps:.0f} a substep; "
             f"{out['kernel_time_us'] / 1e3:.1f} ms of kernel time in {wall * 1e3:.0f} ms wall "
