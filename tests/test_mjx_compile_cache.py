@@ -5,13 +5,13 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
+from maya_mj.paths import ROOT
+
 pytest.importorskip("jax")
 
-ROOT = Path(__file__).resolve().parents[1]
 PROBE = """
 import jax, jax.numpy as jnp
 events = []

@@ -1,8 +1,9 @@
 """A persistent cache of compiled rollouts, so that a second run skips XLA's compilation.
 
-Compiling a rollout takes tens of seconds: 16 s of a 64 s run of 1 % of dataset A on two
-CPU cores. JAX can keep the executables on disk, keyed by the program, its shapes, the
-device and JAX's version, so that an entry is never used for anything but what made it.
+Compiling a rollout takes tens of seconds: 17.6 s of a 63 s run of 1 % of dataset A on
+two CPU cores (docs/BENCHMARKS.md). JAX can keep the executables on disk, keyed by the
+program, its shapes, the device and JAX's version, so that an entry is never used for
+anything but what made it.
 The cache lives in ``$XDG_CACHE_HOME/maya_mj/jax`` (``~/.cache/maya_mj/jax``), bounded
 with least-recently-used eviction; JAX's own settings override it:
 ``JAX_COMPILATION_CACHE_DIR`` picks another place, ``JAX_ENABLE_COMPILATION_CACHE=false``
