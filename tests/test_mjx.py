@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -65,6 +67,19 @@ def test_the_mjx_physics_follows_the_cpu_backend_within_5_cm_and_half_a_kmh_over
     )
     assert position_error.max() < 0.05, position_error
     assert 3.6 * speed_error.max() < 0.5, speed_error
+
+
+def test_the_chassis_step_factors_its_mass_matrix_without_a_linear_algebra_library():
+    """MJX's dense mass matrix goes through LAPACK on CPU and cuSOLVER/cuBLAS on a GPU: a
+    third of the GPU's kernel time for a 6x6 matrix, and a batched CPU call that hung. The
+    sparse factorisation is plain JAX that XLA fuses; it must stay so."""
+    params = [load_vehicle(kind) for kind in ("car", "suv", "truck")]
+    body = physics.body_model(params, 0.005, 0)
+    data = physics.initial_bodies(body, 3)
+    step = jax.jit(jax.vmap(physics.mjx.step, in_axes=(body.in_axes, 0)))
+    module = step.lower(body.model, data).as_text()
+    library_calls = sorted(set(re.findall(r"custom_call @(\w+)", module)))
+    assert library_calls == [], library_calls  # dense: lapack_dpotrf_ffi, lapack_dtrsm_ffi
 
 
 @pytest.fixture(scope="module")

@@ -57,6 +57,10 @@ def body_model(params: list[VehicleParams], timestep: float, integrator: int) ->
     spec = mujoco.MjSpec()
     spec.option.timestep = timestep
     spec.option.integrator = integrator
+    # MJX factors a dense mass matrix with cuSOLVER's batched Cholesky and solves with
+    # cuBLAS's triangular solves, which took 30 % of the GPU's kernel time at 16k worlds
+    # for a 6x6 matrix; the sparse path is elementwise JAX that XLA fuses.
+    spec.option.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE
     body = spec.worldbody.add_body(name="chassis")
     body.add_freejoint(name="free")
     body.explicitinertial = True
