@@ -93,19 +93,26 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--worlds", type=int, default=16384)
     parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument(
+        "--mass-matrix", choices=["dense", "sparse"], help="default: the backend's measured best"
+    )
     parser.add_argument("--readouts", type=int, default=5, help="readouts in the profiled chunk")
     parser.add_argument("--top", type=int, default=15)
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_profile.json"))
     args = parser.parse_args()
     device = jax.devices()[0]
-    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=args.vehicles))
+    config = WorldConfig(vehicles=args.vehicles, mass_matrix=args.mass_matrix)
+    world = World(build_highway(HighwayConfig()), config)
     step = world.make_rollout(args.readouts)
     states = world.init_many(np.arange(args.worlds))
     vehicles = args.worlds * args.vehicles
     tick = jax.jit(jax.vmap(world.tick)).lower(states).compile()
     counted = {key: value / vehicles for key, value in cost(tick).items()}
     substeps = args.readouts * world.cfg.ticks_per_readout * world.cfg.substeps
-    print(f"# {device.device_kind}, JAX {jax.__version__}: {args.worlds} worlds x {args.vehicles}")
+    print(
+        f"# {device.device_kind}, JAX {jax.__version__}: {args.worlds} worlds x {args.vehicles}, "
+        f"{world.mass_matrix} mass matrix"
+    )
     print(
         f"cost analysis of one control tick, per vehicle (substep counted once): "
         f"{counted['flops']:,.0f} FLOPs, {counted['bytes accessed']:,.0f} bytes accessed"
@@ -116,6 +123,7 @@ def main() -> None:
         "device": device.device_kind,
         "worlds": args.worlds,
         "vehicles_per_world": args.vehicles,
+        "mass_matrix": world.mass_matrix,
         "substeps": substeps,
         "tick_cost_per_vehicle": counted,
     }

@@ -59,6 +59,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--worlds", default="1,16,256,1024,4096,16384")
     parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument(
+        "--mass-matrix", choices=["dense", "sparse"], help="default: the backend's measured best"
+    )
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--chunk", type=int, default=25, help="readouts per jitted call")
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rollout.json"))
@@ -70,11 +73,12 @@ def main() -> None:
         plot(json.loads(args.from_json.read_text()), args.cpu_rate, args.plot)
         return
     device = jax.devices()[0]
+    config = WorldConfig(vehicles=args.vehicles, mass_matrix=args.mass_matrix)
+    world = World(build_highway(HighwayConfig()), config)
     print(
         f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
-        f"JAX {jax.__version__} on {device.device_kind}"
+        f"JAX {jax.__version__} on {device.device_kind}; {world.mass_matrix} mass matrix"
     )
-    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=args.vehicles))
     rows = []
     for n in [int(w) for w in args.worlds.split(",")]:
         try:
@@ -83,7 +87,9 @@ def main() -> None:
             print(f"  {n} worlds: {str(error).splitlines()[0][:200]}")
             break
         rows.append(row)
-        save(args.json, device.device_kind, args.vehicles, rows)  # a cut-short run keeps rows
+        save(
+            args.json, device.device_kind, args.vehicles, world.mass_matrix, rows
+        )  # a cut-short run keeps rows
         print(
             f"  {n:>6} worlds: {row['vehicle_steps_per_s'] / 1e6:8.2f} M vehicle-steps/s, "
             f"{row['vehicle_seconds_per_s']:12,.0f} vehicle-s/s ({row['wall_s']:.1f} s wall)"
@@ -93,8 +99,9 @@ def main() -> None:
         plot(json.loads(args.json.read_text()), args.cpu_rate, args.plot)
 
 
-def save(path: Path, device: str, vehicles: int, rows: list[dict]) -> None:
-    out = {"device": device, "vehicles_per_world": vehicles, "rows": rows}
+def save(path: Path, device: str, vehicles: int, mass_matrix: str, rows: list[dict]) -> None:
+    out = {"device": device, "vehicles_per_world": vehicles, "mass_matrix": mass_matrix,
+           "rows": rows}  # fmt: skip
     write_atomic(path, json.dumps(out, indent=1))
 
 

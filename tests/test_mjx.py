@@ -69,17 +69,45 @@ def test_the_mjx_physics_follows_the_cpu_backend_within_5_cm_and_half_a_kmh_over
     assert 3.6 * speed_error.max() < 0.5, speed_error
 
 
-def test_the_chassis_step_factors_its_mass_matrix_without_a_linear_algebra_library():
-    """MJX's dense mass matrix goes through LAPACK on CPU and cuSOLVER/cuBLAS on a GPU: a
-    third of the GPU's kernel time for a 6x6 matrix, and a batched CPU call that hung. The
-    sparse factorisation is plain JAX that XLA fuses; it must stay so."""
+def _chassis_step(mass_matrix: str | None):
     params = [load_vehicle(kind) for kind in ("car", "suv", "truck")]
-    body = physics.body_model(params, 0.005, 0)
-    data = physics.initial_bodies(body, 3)
-    step = jax.jit(jax.vmap(physics.mjx.step, in_axes=(body.in_axes, 0)))
-    module = step.lower(body.model, data).as_text()
-    library_calls = sorted(set(re.findall(r"custom_call @(\w+)", module)))
-    assert library_calls == [], library_calls  # dense: lapack_dpotrf_ffi, lapack_dtrsm_ffi
+    body = physics.body_model(params, 0.005, 0, mass_matrix)
+    return body, jax.jit(jax.vmap(physics.mjx.step, in_axes=(body.in_axes, 0)))
+
+
+@pytest.mark.parametrize(
+    "mass_matrix, calls", [(None, set()), ("dense", {"lapack_dpotrf_ffi", "lapack_dtrsm_ffi"})]
+)
+def test_on_cpu_jax_the_chassis_mass_matrix_is_factored_without_lapack(mass_matrix, calls):
+    """A dense mass matrix goes through jaxlib's batched LAPACK on CPU, which hung at 3,000
+    vehicles on two cores; CPU JAX's default layout is plain JAX that XLA fuses."""
+    body, step = _chassis_step(mass_matrix)
+    module = step.lower(body.model, physics.initial_bodies(body, 3)).as_text()
+    assert set(re.findall(r"custom_call @(\w+)", module)) == calls
+
+
+def test_the_dense_and_sparse_mass_matrices_move_the_chassis_alike():
+    pushed = []
+    for layout in ("dense", "sparse"):
+        body, step = _chassis_step(layout)
+        data = physics.place(
+            physics.initial_bodies(body, 3),
+            *(jnp.zeros(3),) * 3,
+            jnp.full(3, 0.5),
+            jnp.full(3, 10.0),
+        )
+        wrench = jnp.array([[900.0, 150.0, -20.0, 40.0, -60.0, 300.0]] * 3)
+        data = data.replace(xfrc_applied=data.xfrc_applied.at[:, 1].set(wrench))
+        for _ in range(200):  # 1 s
+            data = step(body.model, data)
+        pushed.append(np.asarray(data.qpos))
+    assert np.abs(pushed[0][:, 0]).min() > 5.0  # they moved
+    np.testing.assert_allclose(pushed[0], pushed[1], rtol=0, atol=1e-9)
+
+
+def test_an_unknown_mass_matrix_layout_is_refused_by_name():
+    with pytest.raises(ValueError, match="mass_matrix='banded'"):
+        _chassis_step("banded")
 
 
 @pytest.fixture(scope="module")

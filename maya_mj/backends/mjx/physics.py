@@ -52,15 +52,37 @@ class BodyModel(NamedTuple):
     timestep: float
 
 
-def body_model(params: list[VehicleParams], timestep: float, integrator: int) -> BodyModel:
-    """One free body, with ``len(params)`` sets of mass and inertia (one per vehicle)."""
+MASS_MATRIX_LAYOUTS = {
+    "dense": mujoco.mjtJacobian.mjJAC_DENSE,
+    "sparse": mujoco.mjtJacobian.mjJAC_SPARSE,
+}
+
+
+def default_mass_matrix() -> str:
+    """The mass-matrix layout measured best on the JAX backend in use.
+
+    A dense matrix is factored and solved by library calls: LAPACK on CPU, where jaxlib's
+    batched Cholesky hung at 3,000 vehicles on two cores, so CPU JAX takes the sparse
+    layout, plain JAX that XLA fuses. On a GPU the dense layout goes to cuSOLVER and
+    cuBLAS, 30 % of the kernel time at 16k worlds; but the dataset-A target was measured
+    with it, so it stays until sparse is timed there (docs/BENCHMARKS.md).
+    """
+    return "sparse" if jax.default_backend() == "cpu" else "dense"
+
+
+def body_model(
+    params: list[VehicleParams], timestep: float, integrator: int, mass_matrix: str | None = None
+) -> BodyModel:
+    """One free body, with ``len(params)`` sets of mass and inertia (one per vehicle).
+    ``mass_matrix``: "dense" or "sparse" (:data:`MASS_MATRIX_LAYOUTS`); None takes
+    :func:`default_mass_matrix`. Both give the same motion to rounding."""
+    layout = mass_matrix or default_mass_matrix()
+    if layout not in MASS_MATRIX_LAYOUTS:
+        raise ValueError(f"mass_matrix={layout!r}: have {sorted(MASS_MATRIX_LAYOUTS)}")
     spec = mujoco.MjSpec()
     spec.option.timestep = timestep
     spec.option.integrator = integrator
-    # MJX factors a dense mass matrix with cuSOLVER's batched Cholesky and solves with
-    # cuBLAS's triangular solves, which took 30 % of the GPU's kernel time at 16k worlds
-    # for a 6x6 matrix; the sparse path is elementwise JAX that XLA fuses.
-    spec.option.jacobian = mujoco.mjtJacobian.mjJAC_SPARSE
+    spec.option.jacobian = MASS_MATRIX_LAYOUTS[layout]
     body = spec.worldbody.add_body(name="chassis")
     body.add_freejoint(name="free")
     body.explicitinertial = True

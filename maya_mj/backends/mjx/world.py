@@ -49,6 +49,8 @@ class WorldConfig:
     ticks_per_readout: int = 4  # 5 Hz
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     drivers: DriverConfig = field(default_factory=DriverConfig)
+    # "dense" or "sparse" (physics.MASS_MATRIX_LAYOUTS); None: the backend's measured best
+    mass_matrix: str | None = None
 
 
 def straight_lanes(hd_map: HDMap) -> tuple[traffic.Lanes, list[str]]:
@@ -110,7 +112,8 @@ class World:
         self.com_height = jnp.asarray([p.chassis.com_height for p in params])
         self.wheelbase = jnp.asarray([p.geometry.wheelbase for p in params])
         self.max_steer = jnp.asarray([p.steering.max_angle for p in params])
-        self.body = physics.body_model(params, self.cfg.physics_timestep, 0)
+        self.mass_matrix = self.cfg.mass_matrix or physics.default_mass_matrix()
+        self.body = physics.body_model(params, self.cfg.physics_timestep, 0, self.mass_matrix)
         self.conditions = pack_conditions(DrivingConditions())
         self.road = physics.scene_road(hd_map, params[0], self.cfg.physics_timestep)
         self.kernels = make_vehicle_step(jnp)
