@@ -87,9 +87,8 @@ def main() -> None:
             print(f"  {n} worlds: {str(error).splitlines()[0][:200]}")
             break
         rows.append(row)
-        save(
-            args.json, device.device_kind, args.vehicles, world.mass_matrix, rows
-        )  # a cut-short run keeps rows
+        # saved after each row, so that a cut-short run keeps the rows it has
+        save(args.json, device.device_kind, args.vehicles, world.mass_matrix, rows)
         print(
             f"  {n:>6} worlds: {row['vehicle_steps_per_s'] / 1e6:8.2f} M vehicle-steps/s, "
             f"{row['vehicle_seconds_per_s']:12,.0f} vehicle-s/s ({row['wall_s']:.1f} s wall)"

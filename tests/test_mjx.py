@@ -90,11 +90,9 @@ def test_the_dense_and_sparse_mass_matrices_move_the_chassis_alike():
     pushed = []
     for layout in ("dense", "sparse"):
         body, step = _chassis_step(layout)
+        zero = jnp.zeros(3)
         data = physics.place(
-            physics.initial_bodies(body, 3),
-            *(jnp.zeros(3),) * 3,
-            jnp.full(3, 0.5),
-            jnp.full(3, 10.0),
+            physics.initial_bodies(body, 3), zero, zero, zero, jnp.full(3, 0.5), jnp.full(3, 10.0)
         )
         wrench = jnp.array([[900.0, 150.0, -20.0, 40.0, -60.0, 300.0]] * 3)
         data = data.replace(xfrc_applied=data.xfrc_applied.at[:, 1].set(wrench))
