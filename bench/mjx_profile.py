@@ -111,7 +111,7 @@ def main() -> None:
     substeps = args.readouts * world.cfg.ticks_per_readout * world.cfg.substeps
     print(
         f"# {device.device_kind}, JAX {jax.__version__}: {args.worlds} worlds x {args.vehicles}, "
-        f"{world.mass_matrix} mass matrix"
+        f"{world.body.mass_matrix} mass matrix"
     )
     print(
         f"cost analysis of one control tick, per vehicle (substep counted once): "
@@ -123,7 +123,7 @@ def main() -> None:
         "device": device.device_kind,
         "worlds": args.worlds,
         "vehicles_per_world": args.vehicles,
-        "mass_matrix": world.mass_matrix,
+        "mass_matrix": world.body.mass_matrix,
         "substeps": substeps,
         "tick_cost_per_vehicle": counted,
     }

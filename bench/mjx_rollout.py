@@ -77,7 +77,7 @@ def main() -> None:
     world = World(build_highway(HighwayConfig()), config)
     print(
         f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
-        f"JAX {jax.__version__} on {device.device_kind}; {world.mass_matrix} mass matrix"
+        f"JAX {jax.__version__} on {device.device_kind}; {world.body.mass_matrix} mass matrix"
     )
     rows = []
     for n in [int(w) for w in args.worlds.split(",")]:
@@ -88,7 +88,7 @@ def main() -> None:
             break
         rows.append(row)
         # saved after each row, so that a cut-short run keeps the rows it has
-        save(args.json, device.device_kind, args.vehicles, world.mass_matrix, rows)
+        save(args.json, device.device_kind, args.vehicles, world.body.mass_matrix, rows)
         print(
             f"  {n:>6} worlds: {row['vehicle_steps_per_s'] / 1e6:8.2f} M vehicle-steps/s, "
             f"{row['vehicle_seconds_per_s']:12,.0f} vehicle-s/s ({row['wall_s']:.1f} s wall)"

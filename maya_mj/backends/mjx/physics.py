@@ -50,6 +50,7 @@ class BodyModel(NamedTuple):
     model: Any  # mjx.Model of one free body
     in_axes: Any  # the model's in_axes: body_mass and body_inertia batched
     timestep: float
+    mass_matrix: str  # the layout MJX factors: a key of MASS_MATRIX_LAYOUTS
 
 
 MASS_MATRIX_LAYOUTS = {
@@ -101,7 +102,7 @@ def body_model(
         }
     )
     axes = jax.tree.map(lambda _: None, model).tree_replace({"body_mass": 0, "body_inertia": 0})
-    return BodyModel(model, axes, timestep)
+    return BodyModel(model, axes, timestep, layout)
 
 
 def initial_bodies(body: BodyModel, n: int) -> Any:
