@@ -11,6 +11,8 @@ $(STAMP): pyproject.toml
 	# The CPU wheel of torch on this machine; a plain `torch` would pull a multi-GB CUDA build.
 	$(PY) -m pip install -q torch==2.13.0
 	$(PY) -m pip install -q -e '.[dev]'
+	# CommonRoad's reader, without its protobuf==3.20 pin (pyproject.toml says why).
+	$(PY) -m pip install -q --no-deps commonroad-io==2026.1
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -1,8 +1,10 @@
-"""Dataset tools: ``python -m maya_mj.dataset verify DIR [--repair]`` and ``... stats DIR``."""
+"""Dataset tools: ``python -m maya_mj.dataset verify DIR [--repair]``, ``... stats DIR`` and
+``... import-commonroad DIR out=OUT [rate_hz=5] [seq_len=12] [key=value ...]``."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections import Counter
 from pathlib import Path
@@ -10,6 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.files import save_figure
+from maya_mj.realdata.importer import ImportConfig, import_commonroad
+from maya_mj.realdata.labels import LabelRules
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.manifest import ManifestError, read_manifest
 from maya_mj.record.schema import INTENT_NAMES
@@ -128,6 +132,69 @@ def _plot(manifest: dict, result: dict, folder: Path, path: Path) -> None:
     plt.close(fig)
 
 
+IMPORT_HELP = """\
+options (key=value):
+  out=OUT              the dataset folder to write (required)
+  rate_hz=5            frames per second (the recording's rate or below)
+  seq_len=12           frames per window
+  test_fraction=0.5    share of the tracks in the test split
+  name=NAME            the dataset's name (default: the source's)
+  shard_sequences=4000 windows per shard file
+  max_gap_s=0.5        a longer gap in a track's states splits it
+  overwrite=false      replace an existing dataset at OUT
+  labels.FIELD=VALUE   a labelling threshold (maya_mj.realdata.labels.LabelRules):
+""" + "\n".join(f"    labels.{f.name}={f.default}" for f in dataclasses.fields(LabelRules))
+
+
+def import_options(source: Path, options: list[str]) -> ImportConfig:
+    """The importer's config from ``key=value`` options; unknown keys are errors."""
+    values, rules = {}, {}
+    fields = {f.name: f.type for f in dataclasses.fields(ImportConfig)}
+    rule_names = {f.name for f in dataclasses.fields(LabelRules)}
+    for option in options:
+        key, sep, value = option.partition("=")
+        if not sep:
+            raise ValueError(f"{option!r}: options are key=value")
+        if key.startswith("labels."):
+            if key[7:] not in rule_names:
+                raise ValueError(f"{key}: no such labelling threshold; have {sorted(rule_names)}")
+            rules[key[7:]] = float(value)
+        elif key in {"out", "name"}:
+            values[key] = Path(value) if key == "out" else value
+        elif key in {"seq_len", "shard_sequences"}:
+            values[key] = int(value)
+        elif key in {"rate_hz", "test_fraction", "max_gap_s"}:
+            values[key] = float(value)
+        elif key == "overwrite":
+            values[key] = value.lower() in {"1", "true", "yes"}
+        else:
+            raise ValueError(f"{key}: no such option; have {sorted(set(fields) - {'source'})}")
+    if "out" not in values:
+        raise ValueError("out=OUT is required: the dataset folder to write")
+    return ImportConfig(source=source, labels=LabelRules(**rules), **values)
+
+
+def import_command(source: Path, options: list[str]) -> int:
+    from rich.progress import Progress
+
+    cfg = import_options(source, options)
+    with Progress(transient=True) as bar:
+        task = bar.add_task("reading scenarios", total=None)
+        manifest = import_commonroad(cfg, lambda k, n: bar.update(task, completed=k, total=n))
+    tracks, events = manifest["tracks"], manifest["lane_changes"]
+    for path, why in manifest["source"]["skipped_files"].items():
+        print(f"skipped {path}: {why}", file=sys.stderr)
+    splits = ", ".join(f"{k} {v['sequences']:,}" for k, v in manifest["splits"].items())
+    print(
+        f"wrote {cfg.out}: {len(manifest['source']['recordings'])} recording(s), "
+        f"{tracks['count']:,} tracks ({tracks['vehicle_hours']:.2f} vehicle-hours), "
+        f"{events['all']['count']} lane changes "
+        f"({events['change_lane_left']['count']} left, {events['change_lane_right']['count']} "
+        f"right); windows: {splits}"
+    )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m maya_mj.dataset", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True)
@@ -145,8 +212,18 @@ def main(argv: list[str] | None = None) -> int:
     show.add_argument(
         "--plot", type=Path, default=None, help="where to write the plot (default DIR/stats.png)"
     )
+    real = commands.add_parser(
+        "import-commonroad",
+        help="real recordings (CommonRoad scenarios) into a dataset folder",
+        description=IMPORT_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    real.add_argument("source", type=Path, help="a CommonRoad .xml file or a folder of them")
+    real.add_argument("options", nargs="*", help="key=value: out=OUT (required), ...")
     args = parser.parse_args(argv)
     try:
+        if args.command == "import-commonroad":
+            return import_command(args.source, args.options)
         if args.command == "verify":
             if args.workers is not None and args.workers < 1:
                 parser.error(f"--workers {args.workers}: must be at least 1")
@@ -166,7 +243,15 @@ def main(argv: list[str] | None = None) -> int:
             return 0 if report.ok else 1
         stats(args.folder, args.plot or args.folder / "stats.png")
         return 0
-    except (ManifestError, CorruptRecordError, SchemaError, KeyError, OSError) as error:
+    except (
+        ManifestError,
+        CorruptRecordError,
+        SchemaError,
+        KeyError,
+        OSError,
+        ValueError,
+        ImportError,
+    ) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
 

@@ -1,0 +1,385 @@
+"""CommonRoad recordings into a dataset folder, with the generator's schema and manifest.
+
+``python -m maya_mj.dataset import-commonroad DIR out=OUT [rate_hz=5] [seq_len=12] ...``
+
+Each vehicle's track is stitched across the windows of its recording, resampled to
+``rate_hz`` on the recording's own clock (no rate above the recording's is made up), placed
+on the lanelet graph for its Frenet features and labelled
+(:mod:`~maya_mj.realdata.labels`). Every window of ``seq_len`` consecutive frames is
+written (stride 1, none sampled away), so whole tracks can be put back together from the
+records for event scoring (:mod:`seer.events`): by ``episode`` (the recording),
+``vehicle_id`` and ``start_frame`` (frames on the recording's clock at ``rate_hz``).
+
+A track's windows all go to one split, chosen by a hash of recording and vehicle, and its
+``seed`` is the same hash, so ``seer``'s validation split holds out whole tracks too.
+Features that recordings don't carry (controls, signal lights, skid) are written as zeros
+and listed as ``absent_features`` in the manifest; ``seer`` refuses to train on them.
+
+The folder is built under a temporary name and renamed into place when complete.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import zlib
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from maya_mj.generation.shards import count_labels, sha256_of
+from maya_mj.realdata.labels import LabelRules, LaneChange, label_track
+from maya_mj.realdata.lanes import LaneGraph, wrap_angle
+from maya_mj.realdata.scenario import (
+    NoTrajectoriesError,
+    Recording,
+    ScenarioError,
+    group_recordings,
+    read_scenario,
+)
+from maya_mj.record.manifest import build_manifest, write_manifest
+from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
+from maya_mj.record.sequence_example import encode_sequence_example
+from maya_mj.record.tfrecord import RecordWriter
+
+# What a trajectory recording can't carry: the vehicle's own controls and lamps.
+ABSENT_FEATURES = ("steer", "throttle", "brake", "handbrake", "signal_left", "signal_right", "skid")
+
+
+@dataclass
+class ImportConfig:
+    source: Path  # a CommonRoad file, or a folder searched for *.xml
+    out: Path
+    rate_hz: float = 5.0
+    seq_len: int = 12
+    test_fraction: float = 0.5  # of the tracks, by a hash of recording and vehicle
+    name: str = ""  # the dataset's name; default: the source's
+    shard_sequences: int = 4000
+    max_gap_s: float = 0.5  # a track with a longer gap in its recorded states is split there
+    overwrite: bool = False
+    labels: LabelRules = field(default_factory=LabelRules)
+
+    def check(self) -> None:
+        if self.rate_hz <= 0:
+            raise ValueError(f"rate_hz={self.rate_hz}: must be positive")
+        if self.seq_len < 1:
+            raise ValueError(f"seq_len={self.seq_len}: must be at least 1")
+        if not 0.0 <= self.test_fraction <= 1.0:
+            raise ValueError(f"test_fraction={self.test_fraction}: must be in [0, 1]")
+        if self.shard_sequences < 1:
+            raise ValueError(f"shard_sequences={self.shard_sequences}: must be at least 1")
+        if not self.source.exists():
+            raise FileNotFoundError(f"{self.source}: no such file or folder")
+        if (self.out / "manifest.json").exists() and not self.overwrite:
+            raise FileExistsError(
+                f"out={self.out}: already holds a dataset (overwrite=true replaces it)"
+            )
+
+
+@dataclass
+class TrackFrames:
+    """One track at the model's rate: its frames on the recording's clock and the features."""
+
+    recording: int
+    vehicle_id: int
+    kind: str
+    first_frame: int
+    columns: dict[str, np.ndarray]
+    lane_width: float
+    lane_changes: list[LaneChange]
+
+    def __len__(self) -> int:
+        return len(self.columns["intent"])
+
+
+def track_key(recording: str, vehicle_id: int) -> int:
+    """A stable 31-bit id of a track (split, seed)."""
+    return zlib.crc32(f"{recording}/{vehicle_id}".encode()) & 0x7FFFFFFF
+
+
+def _resample(steps: np.ndarray, dt: float, rate_hz: float, values: dict[str, np.ndarray]):
+    """The values on the recording's clock at ``rate_hz``: frame k at time k / rate_hz."""
+    times = steps * dt
+    first, last = int(np.ceil(times[0] * rate_hz - 1e-6)), int(np.floor(times[-1] * rate_hz + 1e-6))
+    frames = np.arange(first, last + 1)
+    grid = frames / rate_hz
+    return frames, {name: np.interp(grid, times, v) for name, v in values.items()}
+
+
+def _pieces(steps: np.ndarray, max_gap: int) -> list[np.ndarray]:
+    """Index runs of a track without gaps over ``max_gap`` steps."""
+    breaks = np.flatnonzero(np.diff(steps) > max_gap) + 1
+    return np.split(np.arange(len(steps)), breaks)
+
+
+def recording_tracks(recording: Recording, index: int, cfg: ImportConfig) -> list[TrackFrames]:
+    """Every usable track of one recording at the model's rate, placed and labelled."""
+    source_rate = 1.0 / recording.dt
+    if cfg.rate_hz > source_rate + 1e-9:
+        raise ValueError(
+            f"rate_hz={cfg.rate_hz:g}: above the {source_rate:g} Hz of {recording.files[0]}; "
+            "frames are not made up"
+        )
+    graph = LaneGraph(recording.lanelets)
+    max_gap = max(1, int(round(cfg.max_gap_s / recording.dt)))
+    out = []
+    for track in recording.tracks:
+        for piece in _pieces(track.steps, max_gap):
+            if len(piece) < 2:
+                continue
+            steps, xy = track.steps[piece], track.xy[piece]
+            values = {"x": xy[:, 0], "y": xy[:, 1], "yaw": np.unwrap(track.yaw[piece])}
+            if track.speed is not None:
+                values["speed"] = track.speed[piece]
+            frames, v = _resample(steps, recording.dt, cfg.rate_hz, values)
+            if len(frames) < cfg.seq_len:
+                continue
+            points = np.column_stack([v["x"], v["y"]])
+            if "speed" not in v:  # from the positions, as a tracker would
+                v["speed"] = np.linalg.norm(np.gradient(points, axis=0), axis=1) * cfg.rate_hz
+            placement = graph.place(points, wrap_angle(v["yaw"]))
+            placed = placement.lanelet >= 0
+            edges = np.diff(np.r_[0, placed.astype(int), 0])
+            for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+                if b - a < cfg.seq_len:
+                    continue
+                run = slice(a, b)
+                side = placement.side[run].copy()
+                side[0] = 0  # the run's first lanelet is where it starts, not a switch
+                d, speed = placement.d[run], v["speed"][run]
+                intents, changes = label_track(side, d, speed, cfg.rate_hz, cfg.labels)
+                columns = {name: np.zeros(b - a) for name in FRAME_FEATURES}
+                columns.update(
+                    s=placement.s[run],
+                    d=d,
+                    heading=placement.heading[run],
+                    x=v["x"][run],
+                    y=v["y"][run],
+                    yaw=wrap_angle(v["yaw"][run]),
+                    speed=speed,
+                    accel=np.gradient(speed) * cfg.rate_hz,
+                    lane_index=placement.lane_index[run],
+                    intent=intents,
+                )
+                out.append(
+                    TrackFrames(
+                        index,
+                        track.vehicle_id,
+                        track.kind,
+                        int(frames[a]),
+                        columns,
+                        float(np.nanmedian(placement.lane_width[run])),
+                        changes,
+                    )
+                )
+    return out
+
+
+def _source_files(source: Path) -> list[Path]:
+    files = sorted(source.rglob("*.xml")) if source.is_dir() else [source]
+    if not files:
+        raise ScenarioError(f"{source}: no CommonRoad files (*.xml) in it")
+    return files
+
+
+class _SplitWriter:
+    """One split's shards, each closed (renamed into place) when full."""
+
+    def __init__(self, folder: Path, split: str, per_shard: int) -> None:
+        self.folder, self.split, self.per_shard = folder, split, per_shard
+        self.shards: list[dict] = []
+        self._writer = None
+
+    def _open(self) -> None:
+        index = len(self.shards)
+        path = self.folder / self.split / f"shard-{index:05d}.tfrecord"
+        self._writer = RecordWriter(path)
+        self.shards.append(
+            {
+                "file": str(path.relative_to(self.folder)),
+                "split": self.split,
+                "index": index,
+                "sequences": 0,
+                "episodes": 0,
+                "seeds": [],
+                "candidate_windows": 0,
+                "sequences_by_intent": Counter(),
+                "frames_by_intent_in_sequences": Counter(),
+                "transitions": Counter(),
+                "frames_by_intent_recorded": Counter(),
+                "lane_change_durations": [],
+            }
+        )
+
+    def write(self, record: bytes, labels: np.ndarray, seed: int) -> None:
+        if self._writer is None:
+            self._open()
+        shard = self.shards[-1]
+        self._writer.write(record)
+        shard["sequences"] += 1
+        shard["candidate_windows"] += 1
+        shard["seeds"].append(seed)
+        count_labels(
+            labels,
+            shard["sequences_by_intent"],
+            shard["frames_by_intent_in_sequences"],
+            shard["transitions"],
+        )
+        if shard["sequences"] >= self.per_shard:
+            self.close()
+
+    def add_track(self, track: TrackFrames, rate_hz: float) -> None:
+        """What the manifest says of a whole track (counted in the shard being written)."""
+        if self._writer is None:
+            self._open()
+        shard = self.shards[-1]
+        shard["episodes"] += 1
+        shard["frames_by_intent_recorded"].update(
+            INTENT_NAMES[int(i)] for i in track.columns["intent"]
+        )
+        shard["lane_change_durations"] += [c.frames / rate_hz for c in track.lane_changes]
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+            shard = self.shards[-1]
+            path = self.folder / shard["file"]
+            seeds = shard["seeds"]
+            shard["seeds"] = [min(seeds), max(seeds)] if seeds else []
+            shard["sha256"], shard["bytes"] = sha256_of(path), path.stat().st_size
+
+    def abort(self) -> None:
+        if self._writer is not None:
+            self._writer.abort()
+
+
+def _summary(values: list[float]) -> dict:
+    if not values:
+        return {"count": 0}
+    a = np.asarray(values)
+    return {
+        "count": len(a),
+        "mean": round(float(a.mean()), 3),
+        **{f"p{q}": round(float(np.percentile(a, q)), 3) for q in (10, 50, 90)},
+    }
+
+
+def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
+    """Import ``cfg.source`` into ``cfg.out``; returns the manifest.
+
+    ``progress``, if given, is called with (files read, files in all) as files are read.
+    """
+    cfg.check()
+    files = _source_files(cfg.source)
+    windows, skipped_files = [], {}
+    for k, path in enumerate(files):
+        try:
+            windows.append(read_scenario(path))
+        except NoTrajectoriesError as error:
+            if len(files) == 1:
+                raise
+            skipped_files[str(path.relative_to(cfg.source))] = str(error).split(": ", 1)[1]
+        if progress is not None:
+            progress(k + 1, len(files))
+    recordings = group_recordings(windows)
+    name = cfg.name or cfg.source.stem
+    cfg.out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{cfg.out.name}.partial-", dir=cfg.out.parent))
+    writers = {s: _SplitWriter(staging, s, cfg.shard_sequences) for s in ("train", "test")}
+    changes, skipped_users, tracks_by_split = [], Counter(), Counter()
+    frames = 0
+    try:
+        for index, recording in enumerate(recordings):
+            skipped_users.update(recording.skipped)
+            for track in recording_tracks(recording, index, cfg):
+                key = track_key(recording.name, track.vehicle_id)
+                split = "test" if (key % 10_000) / 10_000 < cfg.test_fraction else "train"
+                writer = writers[split]
+                writer.add_track(track, cfg.rate_hz)
+                tracks_by_split[split] += 1
+                frames += len(track)
+                changes += [(c, recording.name) for c in track.lane_changes]
+                for start in range(len(track) - cfg.seq_len + 1):
+                    columns = {n: v[start : start + cfg.seq_len] for n, v in track.columns.items()}
+                    columns = {
+                        n: v.astype(np.int64) if FRAME_FEATURES[n] == "int64" else v
+                        for n, v in columns.items()
+                    }
+                    context = {
+                        "dataset": name,
+                        "scene": recording.name,
+                        "seed": key,
+                        "episode": index,
+                        "vehicle_id": track.vehicle_id,
+                        "vehicle_type": track.kind,
+                        "start_frame": track.first_frame + start,
+                        "rate_hz": cfg.rate_hz,
+                        "lane_width": track.lane_width,
+                    }
+                    writer.write(encode_sequence_example(context, columns), columns["intent"], key)
+        for writer in writers.values():
+            writer.close()
+        shards = [s for w in writers.values() for s in w.shards]
+        if not shards:
+            raise ScenarioError(
+                f"{cfg.source}: no track of {cfg.seq_len} frames at {cfg.rate_hz:g} Hz"
+            )
+        config = {
+            "name": name,
+            "scene": "recorded",
+            "variant": "real",
+            "seq_len": cfg.seq_len,
+            "rate_hz": cfg.rate_hz,
+            "window_stride": 1,
+            "sample_fraction": 1.0,
+            "rarity": 0.0,
+            "drop_intents": [],
+            "source": str(cfg.source),
+            "test_fraction": cfg.test_fraction,
+            "max_gap_s": cfg.max_gap_s,
+            "labels": asdict(cfg.labels),
+        }
+        manifest = build_manifest(config, shards)
+        manifest["absent_features"] = list(ABSENT_FEATURES)
+        manifest["source"] = {
+            "format": "commonroad",
+            "files": len(files),
+            "skipped_files": skipped_files,
+            "recordings": [
+                {"episode": k, "name": r.name, "files": len(r.files), "dt": r.dt}
+                for k, r in enumerate(recordings)
+            ],
+            "road_users_left_out": dict(skipped_users),
+        }
+        manifest["tracks"] = {
+            "count": sum(tracks_by_split.values()),
+            "by_split": dict(tracks_by_split),
+            "frames": frames,
+            "vehicle_hours": round(frames / cfg.rate_hz / 3600, 3),
+        }
+        manifest["lane_changes"] = {
+            name: {
+                "count": len(mine),
+                "duration_s": _summary([c.frames / cfg.rate_hz for c in mine]),
+                "peak_lateral_speed": _summary([c.peak_lateral_speed for c in mine]),
+                "displacement": _summary([abs(c.displacement) for c in mine]),
+            }
+            for name, mine in (
+                ("all", [c for c, _ in changes]),
+                (INTENT_NAMES[1], [c for c, _ in changes if c.direction == 1]),
+                (INTENT_NAMES[2], [c for c, _ in changes if c.direction == 2]),
+            )
+        }
+        write_manifest(staging, manifest)
+        if cfg.out.exists():
+            shutil.rmtree(cfg.out)
+        staging.rename(cfg.out)
+        return manifest
+    except BaseException:
+        for writer in writers.values():
+            writer.abort()
+        shutil.rmtree(staging, ignore_errors=True)
+        raise

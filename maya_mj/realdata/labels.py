@@ -1,0 +1,178 @@
+"""Intent labels of a recorded track, read off its motion with documented thresholds.
+
+Real recordings carry no intents, so they are read off the motion afterwards, with the
+whole track in view (labelling may look ahead; the model may not).
+
+- **Lane change** (left or right): the vehicle's centre passes from its lanelet into a
+  same-direction neighbour (:meth:`~maya_mj.realdata.lanes.LaneGraph.side_of`) and stays
+  there for ``min_stay_s`` (or until the track ends). The label runs back from that
+  crossing to the start of the lateral motion and forward to its end: the frames around it
+  whose smoothed lateral speed toward the new lane is at least ``onset_lateral_speed``, at
+  most ``max_half_duration_s`` each way. The lateral displacement over that span must be at
+  least ``min_lateral_displacement`` toward the new lane: a lanelet switch with no lateral
+  motion (a merge lane's end drawn across the vehicle's path, a tracked centre wobbling on
+  the marking) is not a lane change.
+- **Stop**: standing (smoothed speed under ``stop_speed``), and the braking that ends in
+  it, back to where the deceleration eases under ``stop_braking``, at most
+  ``stop_horizon_s`` before. The simulator's planner calls braking for a stop ``stop``.
+- **Accelerate / decelerate**: the simulator's definition, a clear change of speed: the
+  smoothed acceleration passes ``speed_change_accel`` (1 m/s², the planner's
+  ``speed_change_accel``) and the label holds until it falls under ``speed_change_exit``
+  (0.5 m/s²).
+- Everything else is lane keep. Car following can't be told from the motion alone and is
+  never labelled. Where labels overlap, a lane change wins over stop, stop over a change of
+  speed, as in the planner.
+
+Smoothing (a centred moving average over ``smoothing_s``) is for the labels only; the
+recorded features keep their noise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from maya_mj.record.schema import INTENT_NAMES
+
+LANE_KEEP, RIGHT, LEFT, DECELERATE, ACCELERATE, _, STOP = range(len(INTENT_NAMES))
+
+
+@dataclass(frozen=True)
+class LabelRules:
+    """The thresholds of the labelling rules (see the module's docstring)."""
+
+    smoothing_s: float = 1.0  # s, centred moving average before differentiating
+    onset_lateral_speed: float = 0.25  # m/s toward the new lane: where a change starts/ends
+    max_half_duration_s: float = 5.0  # s at most before and after the crossing
+    min_lateral_displacement: float = 1.0  # m toward the new lane over the labelled span
+    min_stay_s: float = 1.0  # s in the new lane before any lanelet switch back
+    speed_change_accel: float = 1.0  # m/s², a change of speed starts (the planner's)
+    speed_change_exit: float = 0.5  # m/s², and ends
+    stop_speed: float = 0.5  # m/s, standing
+    stop_braking: float = 0.3  # m/s² of deceleration before standing that is a stop
+    stop_horizon_s: float = 5.0  # s at most of braking labelled stop
+
+    def __post_init__(self) -> None:
+        for name, value in asdict(self).items():
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"labels.{name}={value!r}: must be a finite number >= 0")
+        if self.speed_change_exit > self.speed_change_accel:
+            raise ValueError(
+                f"labels.speed_change_exit={self.speed_change_exit} is above "
+                f"labels.speed_change_accel={self.speed_change_accel}"
+            )
+
+
+@dataclass(frozen=True)
+class LaneChange:
+    """One labelled lane change, in frames of its track (``end`` inclusive)."""
+
+    start: int
+    crossing: int  # the first frame in the new lanelet
+    end: int
+    direction: int  # RIGHT or LEFT
+    displacement: float  # m of smoothed d over the span, signed (left positive)
+    peak_lateral_speed: float  # m/s, smoothed
+
+    @property
+    def frames(self) -> int:
+        return self.end - self.start + 1
+
+
+def smooth(values: np.ndarray, frames: int) -> np.ndarray:
+    """Centred moving average over ``frames`` (odd), the ends padded with the end values."""
+    half = max(frames, 1) // 2
+    if half == 0 or len(values) < 2:
+        return values.astype(float)
+    padded = np.pad(values.astype(float), half, mode="edge")
+    return np.convolve(padded, np.ones(2 * half + 1) / (2 * half + 1), mode="valid")
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``(first, last)`` of each run of True."""
+    edges = np.diff(np.r_[0, mask.astype(int), 0])
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
+
+
+def lane_changes(
+    side: np.ndarray, d: np.ndarray, rate_hz: float, rules: LabelRules
+) -> list[LaneChange]:
+    """The lane changes of a track: ``side`` marks each frame's lanelet switch into it (+1
+    left, -1 right, 0 none); ``d`` is continuous across lanelets."""
+    n = len(d)
+    window = int(round(rules.smoothing_s * rate_hz)) | 1
+    d_smooth = smooth(d, window)
+    lateral_speed = np.gradient(d_smooth) * rate_hz if n > 1 else np.zeros(n)
+    stay = int(round(rules.min_stay_s * rate_hz))
+    reach = int(round(rules.max_half_duration_s * rate_hz))
+    switches = np.flatnonzero(side != 0)
+    found = []
+    for j, crossing in enumerate(switches):
+        following = switches[j + 1] if j + 1 < len(switches) else n
+        if following - crossing < stay and following < n:
+            continue  # back (or on again) at once: a wobble on the marking
+        sign = int(side[crossing])
+        toward = sign * lateral_speed
+        start = crossing
+        while (
+            start > 0
+            and crossing - start < reach
+            and toward[start - 1] >= rules.onset_lateral_speed
+        ):
+            start -= 1
+        end = crossing
+        while (
+            end < n - 1 and end - crossing < reach and toward[end + 1] >= rules.onset_lateral_speed
+        ):
+            end += 1
+        start = min(start, crossing - 1) if crossing > 0 else 0
+        displacement = float(d_smooth[end] - d_smooth[start])
+        if sign * displacement < rules.min_lateral_displacement:
+            continue
+        found.append(
+            LaneChange(
+                int(start),
+                int(crossing),
+                int(end),
+                LEFT if sign > 0 else RIGHT,
+                displacement,
+                float(toward[start : end + 1].max()),
+            )
+        )
+    return found
+
+
+def label_track(
+    side: np.ndarray, d: np.ndarray, speed: np.ndarray, rate_hz: float, rules: LabelRules
+) -> tuple[np.ndarray, list[LaneChange]]:
+    """Each frame's intent id (N,) and the lane changes it holds."""
+    n = len(speed)
+    window = int(round(rules.smoothing_s * rate_hz)) | 1
+    speed_smooth = smooth(speed, window)
+    accel = np.gradient(speed_smooth) * rate_hz if n > 1 else np.zeros(n)
+    intents = np.full(n, LANE_KEEP, dtype=np.int64)
+    # A change of speed, with the planner's hysteresis.
+    state = LANE_KEEP
+    for k in range(n):
+        if state == ACCELERATE and accel[k] < rules.speed_change_exit:
+            state = LANE_KEEP
+        if state == DECELERATE and accel[k] > -rules.speed_change_exit:
+            state = LANE_KEEP
+        if state == LANE_KEEP:
+            if accel[k] > rules.speed_change_accel:
+                state = ACCELERATE
+            elif accel[k] < -rules.speed_change_accel:
+                state = DECELERATE
+        intents[k] = state
+    standing = speed_smooth < rules.stop_speed
+    horizon = int(round(rules.stop_horizon_s * rate_hz))
+    for first, last in _runs(standing):
+        begin = first
+        while begin > 0 and first - begin < horizon and accel[begin - 1] < -rules.stop_braking:
+            begin -= 1
+        intents[begin : last + 1] = STOP
+    changes = lane_changes(side, d, rate_hz, rules)
+    for change in changes:
+        intents[change.start : change.end + 1] = change.direction
+    return intents, changes

@@ -1,0 +1,313 @@
+"""CommonRoad scenario files into plain tracks and lanelets, and recordings stitched whole.
+
+``commonroad-io`` parses the XML. Only its XML reader is imported: the package's protobuf
+reader needs protobuf 3.20, which the rest of this project (ONNX, W&B) has left behind, so
+the package is installed without its dependency pins (see the Makefile) and its protobuf
+modules are never loaded.
+
+A CommonRoad file is one window of a recording. Drone recordings such as MONA cut a
+session into consecutive windows whose benchmark ids carry the window's first and last
+time step (``C-DEU_MONAWest-2_1040_T-1119``: steps 1040 to 1119) and whose vehicles keep
+their ids; :func:`group_recordings` stitches those into one long recording. Files whose id
+carries no step range (NGSIM's ``USA_Lanker-1_10_T-1``) are recordings of their own.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections import Counter, defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+
+# Road users that drive in lanes; pedestrians, bicycles and the like are left out (counted).
+MOTOR_VEHICLES = {
+    "car": "car",
+    "taxi": "car",
+    "priorityVehicle": "car",
+    "truck": "truck",
+    "bus": "truck",
+    "motorcycle": "motorcycle",
+}
+# A vehicle whose recorded positions never spread more than this (m) is parked.
+PARKED_SPREAD = 1.0
+
+
+class ScenarioError(ValueError):
+    """A file is not a usable CommonRoad scenario; the message names the file."""
+
+
+class NoTrajectoriesError(ScenarioError):
+    """The file's vehicles carry occupancy sets, not recorded trajectories (CommonRoad's
+    set-based prediction benchmarks, the ``_S-`` twins of ``_T-`` files)."""
+
+
+@dataclass(frozen=True)
+class Lanelet:
+    """One lanelet: its centre line and bounds (M, 2) and its neighbours in the graph.
+
+    ``left``/``right`` are the adjacent lanelets that run in the same direction; CommonRoad's
+    opposite-direction neighbours are not places a lane change goes to.
+    """
+
+    id: int
+    centre: np.ndarray
+    left_bound: np.ndarray
+    right_bound: np.ndarray
+    successors: tuple[int, ...] = ()
+    predecessors: tuple[int, ...] = ()
+    left: int | None = None
+    right: int | None = None
+
+
+@dataclass
+class VehicleTrack:
+    """One vehicle's recorded states: time steps of the recording, centre positions (m),
+    orientation (rad, counter-clockwise from x) and speed (m/s, None if not recorded)."""
+
+    vehicle_id: int
+    kind: str
+    length: float
+    width: float
+    steps: np.ndarray
+    xy: np.ndarray
+    yaw: np.ndarray
+    speed: np.ndarray | None
+
+
+@dataclass
+class ScenarioWindow:
+    """What one file holds."""
+
+    path: Path
+    benchmark_id: str
+    session: tuple[str, ...]  # country, map and map id: the windows of one site share it
+    first_step: int | None  # the window's first step in its session, if the id carries one
+    dt: float
+    lanelets: dict[int, Lanelet]
+    tracks: list[VehicleTrack]
+    skipped: Counter = field(default_factory=Counter)  # road users left out, by reason
+
+
+@dataclass
+class Recording:
+    """One continuous recording: a site's stitched windows, or a single file."""
+
+    name: str
+    files: list[Path]
+    dt: float
+    lanelets: dict[int, Lanelet]
+    tracks: list[VehicleTrack]
+    skipped: Counter = field(default_factory=Counter)
+
+
+def _reader():
+    try:
+        from commonroad.common.reader.file_reader_xml import XMLFileReader
+    except ImportError as error:
+        raise ImportError(
+            "reading CommonRoad files needs commonroad-io: pip install 'maya-seer[commonroad]' "
+            "&& pip install --no-deps commonroad-io==2026.1 (make install does both)"
+        ) from error
+    return XMLFileReader
+
+
+def _check_root(path: Path) -> None:
+    try:
+        for _, element in ElementTree.iterparse(path, events=("start",)):
+            if element.tag != "commonRoad":
+                raise ScenarioError(
+                    f"{path}: not a CommonRoad scenario (its root element is <{element.tag}>)"
+                )
+            return
+    except ElementTree.ParseError as error:
+        raise ScenarioError(f"{path}: not a CommonRoad scenario (not XML: {error})") from None
+    raise ScenarioError(f"{path}: not a CommonRoad scenario (empty file)")
+
+
+def _lanelets(path: Path, network) -> dict[int, Lanelet]:
+    lanelets = {}
+    for lanelet in network.lanelets:
+        left = lanelet.adj_left if lanelet.adj_left_same_direction else None
+        right = lanelet.adj_right if lanelet.adj_right_same_direction else None
+        lanelets[lanelet.lanelet_id] = Lanelet(
+            id=lanelet.lanelet_id,
+            centre=np.asarray(lanelet.center_vertices, dtype=float),
+            left_bound=np.asarray(lanelet.left_vertices, dtype=float),
+            right_bound=np.asarray(lanelet.right_vertices, dtype=float),
+            successors=tuple(lanelet.successor or ()),
+            predecessors=tuple(lanelet.predecessor or ()),
+            left=left,
+            right=right,
+        )
+    if not lanelets:
+        raise ScenarioError(f"{path}: the scenario has no lanelets: no lanes to place vehicles in")
+    for lanelet in lanelets.values():
+        named = {
+            "successor": lanelet.successors,
+            "predecessor": lanelet.predecessors,
+            "left neighbour": (lanelet.left,) if lanelet.left is not None else (),
+            "right neighbour": (lanelet.right,) if lanelet.right is not None else (),
+        }
+        for relation, ids in named.items():
+            for other in ids:
+                if other not in lanelets:
+                    raise ScenarioError(
+                        f"{path}: lanelet {lanelet.id} names {relation} {other}, "
+                        "which the file does not define"
+                    )
+    return lanelets
+
+
+def _track(obstacle) -> VehicleTrack | None:
+    states = [obstacle.initial_state, *obstacle.prediction.trajectory.state_list]
+    states = [s for s in states if getattr(s, "position", None) is not None]
+    if len(states) < 2:
+        return None
+    speeds = [getattr(s, "velocity", None) for s in states]
+    shape = obstacle.obstacle_shape
+    return VehicleTrack(
+        vehicle_id=int(obstacle.obstacle_id),
+        kind=MOTOR_VEHICLES[obstacle.obstacle_type.value],
+        length=float(getattr(shape, "length", 4.5)),
+        width=float(getattr(shape, "width", 1.8)),
+        steps=np.array([int(s.time_step) for s in states]),
+        xy=np.array([np.asarray(s.position, dtype=float)[:2] for s in states]),
+        yaw=np.array([float(s.orientation) for s in states]),
+        speed=None if any(v is None for v in speeds) else np.array(speeds, dtype=float),
+    )
+
+
+def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
+    """One CommonRoad file's lanelets and moving vehicles.
+
+    Raises :class:`ScenarioError`, naming the file, for a file that is not CommonRoad, a
+    lanelet graph that refers to a lanelet it lacks, or a scenario with no moving vehicle.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such file")
+    _check_root(path)
+    # commonroad-io warns of every deprecated intersection field of the 2020a format.
+    reader = _reader()
+    log = logging.getLogger("commonroad.common.reader.file_reader_xml")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        scenario, _ = reader(str(path)).open()
+    except Exception as error:  # commonroad-io's own failures, whatever their type
+        raise ScenarioError(f"{path}: commonroad-io could not read it: {error}") from error
+    finally:
+        log.setLevel(level)
+    lanelets = _lanelets(path, scenario.lanelet_network)
+    tracks, skipped, set_based = [], Counter(), 0
+    for obstacle in scenario.dynamic_obstacles:
+        kind = obstacle.obstacle_type.value
+        if not hasattr(obstacle.prediction, "trajectory"):
+            set_based += 1
+            continue
+        if kind not in MOTOR_VEHICLES:
+            skipped[f"not a motor vehicle ({kind})"] += 1
+            continue
+        track = _track(obstacle)
+        if track is None:
+            skipped["fewer than two recorded states"] += 1
+        elif np.ptp(track.xy, axis=0).max() < PARKED_SPREAD:
+            skipped["parked (never moves)"] += 1
+        else:
+            tracks.append(track)
+    if not tracks:
+        if set_based:
+            raise NoTrajectoriesError(
+                f"{path}: its {set_based} vehicles carry set-based predictions, "
+                "not recorded trajectories"
+            )
+        raise ScenarioError(f"{path}: no moving vehicles ({sum(skipped.values())} left out)")
+    sid = scenario.scenario_id
+    ranged = sid.prediction_id is not None and int(sid.prediction_id) > int(sid.configuration_id)
+    return ScenarioWindow(
+        path=path,
+        benchmark_id=str(sid),
+        session=(str(sid.country_id), str(sid.map_name), str(sid.map_id)),
+        first_step=int(sid.configuration_id) if ranged else None,
+        dt=float(scenario.dt),
+        lanelets=lanelets,
+        tracks=tracks,
+        skipped=skipped,
+    )
+
+
+def _stitch(tracks: list[VehicleTrack]) -> VehicleTrack:
+    """One vehicle's pieces from consecutive windows, by time step (first piece wins a step
+    recorded twice)."""
+    tracks = sorted(tracks, key=lambda t: t.steps[0])
+    steps = np.concatenate([t.steps for t in tracks])
+    _, first = np.unique(steps, return_index=True)
+    keep = np.sort(first)
+
+    def joined(name: str) -> np.ndarray | None:
+        parts = [getattr(t, name) for t in tracks]
+        return None if any(p is None for p in parts) else np.concatenate(parts)[keep]
+
+    head = tracks[0]
+    return VehicleTrack(
+        head.vehicle_id,
+        head.kind,
+        head.length,
+        head.width,
+        steps[keep],
+        joined("xy"),
+        joined("yaw"),
+        joined("speed"),
+    )
+
+
+def group_recordings(windows: list[ScenarioWindow]) -> list[Recording]:
+    """Stitch the windows of each session into one recording; the rest stand alone.
+
+    Windows stitch when their ids carry step ranges, they share the site and the time step,
+    and their lanelet graphs name the same lanelets.
+    """
+    sessions: dict[tuple, list[ScenarioWindow]] = defaultdict(list)
+    recordings = []
+    for window in windows:
+        if window.first_step is None:
+            recordings.append(
+                Recording(
+                    window.benchmark_id,
+                    [window.path],
+                    window.dt,
+                    window.lanelets,
+                    window.tracks,
+                    window.skipped,
+                )
+            )
+        else:
+            key = (*window.session, window.dt, tuple(sorted(window.lanelets)))
+            sessions[key].append(window)
+    for key, members in sessions.items():
+        members.sort(key=lambda w: w.first_step)
+        pieces: dict[int, list[VehicleTrack]] = defaultdict(list)
+        skipped = Counter()
+        for window in members:
+            skipped.update(window.skipped)
+            for track in window.tracks:
+                shifted = VehicleTrack(
+                    **{**track.__dict__, "steps": track.steps + window.first_step}
+                )
+                pieces[track.vehicle_id].append(shifted)
+        name = "_".join(key[:3])
+        recordings.append(
+            Recording(
+                name,
+                [w.path for w in members],
+                members[0].dt,
+                members[0].lanelets,
+                [_stitch(p) for _, p in sorted(pieces.items())],
+                skipped,
+            )
+        )
+    return sorted(recordings, key=lambda r: r.name)

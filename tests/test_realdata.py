@@ -1,0 +1,210 @@
+"""Real recordings in: CommonRoad files the tests write themselves import with the expected
+features and labels, windows of one recording stitch, and bad files get named errors."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("commonroad")
+
+from commonroad_files import (  # noqa: E402
+    LANE_WIDTH,
+    Vehicle,
+    quintic_lane_change,
+    straight_vehicle,
+    write_scenario,
+)
+
+from maya_mj.dataset import main as dataset_main  # noqa: E402
+from maya_mj.realdata.importer import ImportConfig, import_commonroad  # noqa: E402
+from maya_mj.realdata.labels import LabelRules, label_track  # noqa: E402
+from maya_mj.realdata.scenario import ScenarioError, read_scenario  # noqa: E402
+from maya_mj.record.dataset import read_split, verify  # noqa: E402
+from maya_mj.record.schema import INTENT_NAMES  # noqa: E402
+
+LEFT = INTENT_NAMES.index("change_lane_left")
+RIGHT = INTENT_NAMES.index("change_lane_right")
+CHANGE_START, CHANGE_SECONDS = 6.0, 5.0
+
+
+def tracks(folder) -> dict[int, dict[str, np.ndarray]]:
+    """Each vehicle's frames put back together from its stride-1 windows (both splits)."""
+    out = {}
+    manifest = json.loads((folder / "manifest.json").read_text())
+    for split in manifest["splits"]:
+        data = read_split(folder, split)
+        order = np.lexsort((data.context["start_frame"], data.context["vehicle_id"]))
+        for vid in np.unique(data.context["vehicle_id"]):
+            rows = order[data.context["vehicle_id"][order] == vid]
+            out[int(vid)] = {
+                name: np.r_[values[rows[0]], values[rows[1:], -1]]
+                for name, values in data.frames.items()
+            }
+            out[int(vid)]["start_frame"] = data.context["start_frame"][rows]
+    return out
+
+
+@pytest.fixture(scope="module")
+def two_lane(tmp_path_factory):
+    """A scripted left lane change, a lane keeper, and a drift over the marking that is
+    too small to be a lane change; imported at 5 Hz from 10 Hz."""
+    folder = tmp_path_factory.mktemp("commonroad")
+    changer = straight_vehicle(
+        101, 20.0, y=lambda t: quintic_lane_change(t, CHANGE_START, CHANGE_SECONDS)
+    )
+    keeper = straight_vehicle(102, 20.0, speed=25.0, x0=60.0)
+    # 0.6 m over 6 s, from 0.3 m right of the marking to 0.3 m left of it, and it stays.
+    drifter = straight_vehicle(
+        103, 20.0, speed=18.0, x0=30.0, y=lambda t: 1.45 + 0.6 * np.clip((t - 5) / 6, 0, 1)
+    )
+    write_scenario(folder / "ZAM_Test-1_1_T-1.xml", [changer, keeper, drifter])
+    out = tmp_path_factory.mktemp("imported") / "real"
+    manifest = import_commonroad(ImportConfig(folder, out, test_fraction=0.5))
+    return out, manifest
+
+
+def test_a_scripted_lane_change_imports_with_its_label_and_features(two_lane):
+    out, manifest = two_lane
+    changer = tracks(out)[101]
+    times = np.arange(len(changer["intent"])) / 5.0  # 5 Hz from the recording's start
+    labelled = times[changer["intent"] == LEFT]
+    crossing = CHANGE_START + CHANGE_SECONDS / 2
+    assert labelled.min() < crossing < labelled.max()
+    # From the start of the lateral motion to its end (the quintic's lateral speed passes
+    # 0.25 m/s 0.6 s after its start and before its end).
+    assert CHANGE_START <= labelled.min() <= CHANGE_START + 1.2
+    assert CHANGE_START + CHANGE_SECONDS - 1.2 <= labelled.max() <= CHANGE_START + CHANGE_SECONDS
+    assert not np.any(changer["intent"] == RIGHT)
+    assert set(changer["intent"][times < CHANGE_START - 0.5]) == {0}
+    # d is continuous across the lanelets: it rises by a lane width, with no jump.
+    assert changer["d"][-1] - changer["d"][0] == pytest.approx(LANE_WIDTH, abs=0.05)
+    assert np.abs(np.diff(changer["d"])).max() < 0.4
+    assert np.all(np.diff(changer["s"]) == pytest.approx(20.0 / 5, abs=0.05))
+    assert list(np.unique(changer["lane_index"])) == [0, 1]
+    assert changer["lane_index"][0] == 0 and changer["lane_index"][-1] == 1
+    assert np.abs(changer["heading"]).max() < 0.1
+    assert changer["speed"] == pytest.approx(20.0)
+    assert changer["x"][:3] == pytest.approx([10.0, 14.0, 18.0])
+    assert manifest["lane_changes"]["change_lane_left"]["count"] == 1
+    assert manifest["lane_changes"]["change_lane_right"]["count"] == 0
+
+
+def test_lane_keeping_and_a_small_drift_are_lane_keep(two_lane):
+    out, _ = two_lane
+    imported = tracks(out)
+    assert set(imported[102]["intent"]) == {0}
+    drifter = imported[103]
+    assert drifter["lane_index"][0] == 0 and drifter["lane_index"][-1] == 1  # it did cross
+    assert set(drifter["intent"]) == {0}  # but 0.6 m is no lane change
+
+
+def test_an_imported_dataset_has_the_generators_manifest_and_verifies(two_lane):
+    out, manifest = two_lane
+    assert verify(out).ok
+    assert manifest["schema"] == "maya_mj.dataset" and manifest["variant"] == "real"
+    assert manifest["rate_hz"] == 5.0 and manifest["seq_len"] == 12
+    assert {"throttle", "signal_left", "steer"} <= set(manifest["absent_features"])
+    assert manifest["tracks"]["count"] == 3
+    # 20 s at 5 Hz is 101 frames a track; every window of 12 frames is written.
+    windows = sum(s["sequences"] for s in manifest["splits"].values())
+    assert windows == 3 * (101 - 12 + 1)
+    imported = tracks(out)
+    assert all(np.all(np.diff(t["start_frame"]) == 1) for t in imported.values())
+    assert all(t["throttle"].max() == 0 for t in imported.values())
+
+
+def test_consecutive_windows_of_a_recording_stitch_into_one_track(tmp_path):
+    source = tmp_path / "site"
+    source.mkdir()
+    dt = 0.2
+    whole = straight_vehicle(107, 31.8, dt=dt)  # 160 steps at 5 Hz
+    for first in (1, 81):  # the windows' first steps, as MONA's names give them
+        part = slice(first - 1, first + 79)
+        piece = Vehicle(107, whole.x[part], whole.y[part], whole.speed[part])
+        write_scenario(
+            source / f"DEU_Site-2_{first}_T-{first + 79}.xml",
+            [piece],
+            dt=dt,
+            benchmark_id=f"DEU_Site-2_{first}_T-{first + 79}",
+        )
+    manifest = import_commonroad(ImportConfig(source, tmp_path / "out"))
+    assert [r["files"] for r in manifest["source"]["recordings"]] == [2]
+    assert manifest["tracks"]["count"] == 1
+    track = tracks(tmp_path / "out")[107]
+    assert len(track["intent"]) == 160
+    assert np.diff(track["x"]) == pytest.approx(20.0 * dt)
+
+
+def test_labels_extend_to_the_lateral_motion_and_follow_the_planners_speed_changes():
+    rate = 5.0
+    times = np.arange(0, 20, 1 / rate)
+    d = quintic_lane_change(times, 6.0, 5.0, width=-3.5)  # to the right
+    side = np.zeros(len(times), dtype=int)
+    side[np.argmax(d < -1.75)] = -1
+    speed = np.r_[np.full(30, 10.0), 10.0 + 2.0 * np.arange(1, 21) / rate, np.full(50, 18.0)]
+    intents, changes = label_track(side, d, speed, rate, LabelRules())
+    assert len(changes) == 1 and changes[0].direction == RIGHT
+    assert changes[0].peak_lateral_speed == pytest.approx(1.875 * 3.5 / 5, rel=0.1)
+    accelerate = INTENT_NAMES.index("accelerate")
+    # 2 m/s² from 6 s to 10 s: accelerate while it lasts (the lane change wins the frames
+    # it shares), give or take the half second of smoothing.
+    accelerating = times[intents == accelerate]
+    assert len(accelerating) >= 3
+    assert accelerating.min() >= 5.4 and accelerating.max() <= 10.6
+    stop = INTENT_NAMES.index("stop")
+    braking = np.r_[np.full(25, 10.0), np.linspace(10.0, 0.0, 26)[1:], np.zeros(50)]
+    intents, _ = label_track(np.zeros(100, dtype=int), np.zeros(100), braking, rate, LabelRules())
+    assert np.all(intents[55:] == stop)  # standing
+    assert intents[45] == stop  # braking into it, within the stop horizon
+    assert intents[10] == 0
+
+
+def test_a_file_that_is_not_commonroad_gets_an_error_that_names_it(tmp_path):
+    text = tmp_path / "notes.xml"
+    text.write_text("just some text")
+    with pytest.raises(ScenarioError, match="notes.xml: not a CommonRoad scenario"):
+        read_scenario(text)
+    other = tmp_path / "map.xml"
+    other.write_text("<?xml version='1.0'?><osm><node/></osm>")
+    with pytest.raises(ScenarioError, match=r"map.xml: not a CommonRoad .*<osm>"):
+        read_scenario(other)
+
+
+def test_a_scenario_without_moving_vehicles_or_with_a_missing_lanelet_is_refused(tmp_path):
+    empty = write_scenario(tmp_path / "empty.xml", [])
+    with pytest.raises(ScenarioError, match="empty.xml: no moving vehicles"):
+        read_scenario(empty)
+    parked = write_scenario(tmp_path / "parked.xml", [straight_vehicle(101, 5.0, speed=0.0)])
+    with pytest.raises(ScenarioError, match="parked.xml: no moving vehicles"):
+        read_scenario(parked)
+    broken = write_scenario(
+        tmp_path / "broken.xml", [straight_vehicle(101, 5.0)], missing_successor=True
+    )
+    with pytest.raises(ScenarioError, match="broken.xml: lanelet 1 names successor 99"):
+        read_scenario(broken)
+
+
+def test_the_command_line_reports_bad_input_in_one_line_and_writes_nothing(tmp_path, capsys):
+    source = tmp_path / "in"
+    source.mkdir()
+    write_scenario(source / "ZAM_Good-1_1_T-1.xml", [straight_vehicle(101, 10.0)])
+    (source / "ZAM_Bad-1_1_T-1.xml").write_text("<commonRoad><broken")
+    out = tmp_path / "out"
+    assert dataset_main(["import-commonroad", str(source), f"out={out}"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and "ZAM_Bad-1_1_T-1.xml" in error
+    assert not out.exists() and list(tmp_path.iterdir()) == [source]  # no partial folder
+    assert dataset_main(["import-commonroad", str(source), "rate_hz=5"]) == 2
+    assert "out=OUT is required" in capsys.readouterr().err
+    good = source / "ZAM_Good-1_1_T-1.xml"
+    assert dataset_main(["import-commonroad", str(good), f"out={out}", "rate_hz=20"]) == 2
+    assert "rate_hz=20: above the 10 Hz" in capsys.readouterr().err
+    assert dataset_main(["import-commonroad", str(good), f"out={out}", "labels.bogus=1"]) == 2
+    assert "labels.bogus" in capsys.readouterr().err
+    assert dataset_main(["import-commonroad", str(good), f"out={out}"]) == 0
+    assert "1 tracks" in capsys.readouterr().out
+    assert dataset_main(["import-commonroad", str(good), f"out={out}"]) == 2  # no overwrite
+    assert "overwrite=true" in capsys.readouterr().err
