@@ -16,9 +16,9 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, TensorDataset
 
-from maya_mj.record.dataset import read_split
 from maya_mj.record.manifest import read_manifest
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
+from seer.tracks import read_splits
 
 IGNORE = -100  # frames whose intent the class map leaves out: no loss, no metric
 
@@ -53,13 +53,21 @@ class ClassMap:
 
 
 def load_split(folder: str | Path, split: str, features: list[str], class_map: ClassMap):
-    """``(x (N, T, F) float32, y (N, T) int64, seeds (N,))`` of one split."""
+    """``(x (N, T, F) float32, y (N, T) int64, seeds (N,))`` of one split (``all``: every
+    split). Features that the dataset marks absent (a real recording's throttle) are refused:
+    their zeros are not measurements."""
     unknown = [f for f in features if f not in FRAME_FEATURES or f == "intent"]
     if unknown:
         raise ValueError(
             f"features {unknown} are not in the dataset schema; have {list(FRAME_FEATURES)}"
         )
-    data = read_split(folder, split)
+    absent = [f for f in features if f in read_manifest(folder).get("absent_features", [])]
+    if absent:
+        raise ValueError(
+            f"{folder}: features {absent} are absent from this dataset's recordings "
+            "(its manifest's absent_features); choose features it carries"
+        )
+    data = read_splits(folder, split)
     if len(data) == 0:
         raise ValueError(f"{folder}: split {split!r} is empty")
     x = np.stack([data.frames[name].astype(np.float32) for name in features], axis=-1)

@@ -1,8 +1,13 @@
-"""``python -m seer.evaluate ckpt=... data=...``: the paper's Table 3 for a checkpoint.
+"""``python -m seer.evaluate ckpt=... data=...`` (or ``model=model.pt``): the paper's Table 3.
 
 Precision and recall per intent class, per time step, in percent with the binomial
 standard error, plus the classes the paper left out, the confusion matrix (also a PNG) and
-the majority-vote sequence accuracy. Markdown and JSON go next to the checkpoint.
+the majority-vote sequence accuracy. For a dataset with lane changes whose tracks can be
+put back together (real recordings keep every window), the lane-change event scores of
+:mod:`seer.events` come beside it: detection before the crossing, anticipation, wrong
+direction and false alarms per vehicle-hour, with a plot of the detection rate against the
+time before the crossing. Markdown, JSON and PNGs go next to the checkpoint (or to
+``out=PATH.json``).
 """
 
 from __future__ import annotations
@@ -17,7 +22,9 @@ import torch
 
 from maya_mj.files import save_figure, write_atomic
 from seer.data import IGNORE, ClassMap, load_split
+from seer.events import plot_detection_curves
 from seer.metrics import binomial_error, majority_vote
+from seer.tracks import event_scores
 
 
 def predict(net: torch.nn.Module, x: torch.Tensor, batch_size: int = 4096) -> torch.Tensor:
@@ -129,6 +136,57 @@ def table_markdown(results: dict[str, dict], title: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def events_markdown(events: dict | None) -> str:
+    """The lane-change event scores as a few lines (empty when there are none)."""
+    if not events:
+        return ""
+    q = events["anticipation_quantiles_s"]
+
+    def seconds(value) -> str:
+        return "–" if value is None else f"{value:.2f} s"
+
+    def share(value) -> str:
+        return "–" if value is None else f"{100 * value:.1f} %"
+
+    def rate(value) -> str:
+        return "–" if value is None else f"{value:.1f}"
+
+    per_direction = "; ".join(
+        f"{name.replace('change_lane_', '')}: {m['detected']}/{m['lane_changes']} detected"
+        for name, m in events["by_direction"].items()
+    )
+    return (
+        f"Lane-change events ({events['lane_changes']} lane changes, "
+        f"{events['lane_keep_hours']:.2f} vehicle-hours of lane keeping; decisions held "
+        f"{events.get('min_hold', 1)} frame(s)):\n\n"
+        f"- detected in the right direction before the crossing: "
+        f"{share(events['detection_rate'])} ({per_direction})\n"
+        f"- anticipation: median {seconds(events['anticipation_median_s'])} "
+        f"(p10 {seconds(q['p10'])}, p25 {seconds(q['p25'])}, p75 {seconds(q['p75'])}, "
+        f"p90 {seconds(q['p90'])})\n"
+        f"- wrong direction first: {share(events['wrong_direction_rate'])}\n"
+        f"- false alarms: {events['false_alarms']} "
+        f"({rate(events['false_alarms_per_hour'])} per vehicle-hour of lane keeping)\n"
+    )
+
+
+def write_evaluation(result: dict, json_path: Path, title: str) -> None:
+    """The JSON, Markdown and PNGs of one evaluation: ``X.evaluation.json`` beside
+    ``X.evaluation.md``, ``X.confusion.png`` and, with events, ``X.detection.png``."""
+    stem = json_path.parent / json_path.name.removesuffix(".json").removesuffix(".evaluation")
+    write_atomic(json_path, json.dumps(result, indent=1))
+    write_atomic(
+        stem.parent / f"{stem.name}.evaluation.md",
+        table_markdown({result["cell"]: result}, title) + "\n" + events_markdown(result["events"]),
+    )
+    confusion_png(result, stem.parent / f"{stem.name}.confusion.png", title)
+    if result["events"]:
+        from seer.events import EventScores
+
+        scores = EventScores(**{k: v for k, v in result["events"].items() if k != "min_hold"})
+        plot_detection_curves({title: scores}, stem.parent / f"{stem.name}.detection.png")
+
+
 def confusion_png(result: dict, path: Path, title: str) -> None:
     import matplotlib
 
@@ -162,34 +220,57 @@ def confusion_png(result: dict, path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def evaluate_checkpoint(ckpt: str | Path, data_dir: str | Path, split: str = "test") -> dict:
+def evaluate(
+    logits: Callable[[torch.Tensor], torch.Tensor],
+    data_dir: str | Path,
+    split: str,
+    features: list[str],
+    classes: list[str],
+    seq_len: int,
+    min_hold: int = 1,
+) -> dict:
+    """Table 3's scores and, where the data has lane changes on whole tracks, the event
+    scores (``result["events"]``, None otherwise) of any model given by its ``logits``."""
+    x, y, _ = load_split(data_dir, split, features, ClassMap.from_config(classes))
+    with torch.inference_mode():
+        predicted = torch.cat(
+            [logits(x[k : k + 8192]).argmax(-1).cpu() for k in range(0, len(x), 8192)]
+        )
+    result = scores(predicted, y, classes)
+    events = event_scores(logits, data_dir, split, features, classes, seq_len, min_hold)
+    result["events"] = None if events is None else {**events.to_dict(), "min_hold": min_hold}
+    result.update({"data": str(data_dir), "split": split, "features": features})
+    return result
+
+
+def evaluate_checkpoint(
+    ckpt: str | Path,
+    data_dir: str | Path,
+    split: str = "test",
+    out: str | Path | None = None,
+    min_hold: int = 1,
+) -> dict:
     from seer.module import IntentModule
 
     ckpt = Path(ckpt)
     if not ckpt.is_file():
         raise FileNotFoundError(f"ckpt={ckpt}: no such checkpoint")
     module = IntentModule.load_from_checkpoint(ckpt, map_location="cpu")
+    module.net.eval()
     features, classes = list(module.hparams.features), list(module.hparams.classes)
-    x, y, _ = load_split(data_dir, split, features, ClassMap.from_config(classes))
-    result = scores(predict(module.net, x), y, classes)
-    result.update(
-        {
-            "checkpoint": str(ckpt),
-            "data": str(data_dir),
-            "split": split,
-            "cell": module.hparams.cell,
-            "features": features,
-        }
-    )
-    stem = ckpt.with_suffix("")
+    seq_len = int(module.hparams.get("seq_len") or load_seq_len(data_dir))
+    result = evaluate(module.net, data_dir, split, features, classes, seq_len, min_hold)
+    result.update({"checkpoint": str(ckpt), "cell": module.hparams.cell})
     title = f"{Path(data_dir).name} ({split}), {', '.join(features)}"
-    write_atomic(stem.parent / f"{stem.name}.evaluation.json", json.dumps(result, indent=1))
-    write_atomic(
-        stem.parent / f"{stem.name}.evaluation.md",
-        table_markdown({module.hparams.cell: result}, title),
-    )
-    confusion_png(result, stem.parent / f"{stem.name}.confusion.png", title)
+    stem = ckpt.with_suffix("")
+    write_evaluation(result, Path(out or stem.parent / f"{stem.name}.evaluation.json"), title)
     return result
+
+
+def load_seq_len(data_dir: str | Path) -> int:
+    from maya_mj.record.manifest import read_manifest
+
+    return int(read_manifest(data_dir)["seq_len"])
 
 
 def print_table(evaluation: Callable[[], dict], data: str) -> int:
@@ -201,16 +282,44 @@ def print_table(evaluation: Callable[[], dict], data: str) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(table_markdown({result["cell"]: result}, f"{data} ({result['split']})"))
+    print(events_markdown(result.get("events")))
     return 0
+
+
+USAGE = (
+    "usage: python -m seer.evaluate ckpt=PATH|model=MODEL.pt data=DIR [split=test|train|all] "
+    "[min_hold=1] [out=PATH.json] [device=cpu]"
+)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
-    if "ckpt" not in args or "data" not in args:
-        print("usage: python -m seer.evaluate ckpt=PATH data=DIR [split=test]", file=sys.stderr)
+    if ("ckpt" in args) == ("model" in args) or "data" not in args:
+        print(USAGE, file=sys.stderr)
         return 2
-    split = args.get("split", "test")
-    return print_table(lambda: evaluate_checkpoint(args["ckpt"], args["data"], split), args["data"])
+    split, out = args.get("split", "test"), args.get("out")
+    try:
+        min_hold = int(args.get("min_hold", 1))
+    except ValueError:
+        print(f"error: min_hold={args['min_hold']!r}: not a whole number", file=sys.stderr)
+        return 2
+    if "model" in args:
+        from seer.infer import evaluate_exported
+
+        def run() -> dict:
+            result = evaluate_exported(
+                args["model"], args["data"], split, args.get("device", "cpu"), min_hold
+            )
+            if out:
+                title = f"{Path(args['data']).name} ({split}), {Path(args['model']).name}"
+                write_evaluation(result, Path(out), title)
+            return result
+
+        return print_table(run, args["data"])
+    return print_table(
+        lambda: evaluate_checkpoint(args["ckpt"], args["data"], split, out, min_hold),
+        args["data"],
+    )
 
 
 if __name__ == "__main__":

@@ -246,27 +246,31 @@ class StreamingPredictor:
 
 
 def evaluate_exported(
-    model: str | Path, data_dir: str | Path, split: str = "test", device: str = "cpu"
+    model: str | Path,
+    data_dir: str | Path,
+    split: str = "test",
+    device: str = "cpu",
+    min_hold: int = 1,
 ) -> dict:
-    """The ``seer.evaluate`` result for an exported model on a dataset split."""
-    from seer.data import ClassMap, load_split
-    from seer.evaluate import scores
+    """The ``seer.evaluate`` result (the event scores included) for an exported model."""
+    from seer.evaluate import evaluate
 
     predictor = Predictor(model, device)
-    classes = predictor.classes
-    x, y, _ = load_split(data_dir, split, predictor.features, ClassMap.from_config(classes))
-    predicted = torch.cat(
-        [predictor.logits(x[k : k + 8192]).argmax(-1).cpu() for k in range(0, len(x), 8192)]
+    seq_len = int(predictor.seq_len or 12)
+    result = evaluate(
+        predictor.logits,
+        data_dir,
+        split,
+        predictor.features,
+        predictor.classes,
+        seq_len,
+        min_hold,
     )
-    result = scores(predicted, y, classes)
     result.update(
         {
             "model": str(model),
-            "data": str(data_dir),
-            "split": split,
             "cell": predictor.meta["config"].get("model", {}).get("cell")
             or predictor.meta["config"].get("cell", "model"),
-            "features": predictor.features,
         }
     )
     return result

@@ -210,7 +210,8 @@ def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys
     assert infer_main([str(trained["model"]), f"data={trained['data']}"]) == 0
     out = capsys.readouterr().out
     title = f"{trained['data']} (test)"
-    assert out.strip() == table_markdown({"lstm": from_ckpt}, title).strip()
+    assert out.startswith(table_markdown({"lstm": from_ckpt}, title))
+    assert from_export["events"] == from_ckpt["events"]
 
 
 @pytest.mark.slow

@@ -208,3 +208,27 @@ def test_the_command_line_reports_bad_input_in_one_line_and_writes_nothing(tmp_p
     assert "1 tracks" in capsys.readouterr().out
     assert dataset_main(["import-commonroad", str(good), f"out={out}"]) == 2  # no overwrite
     assert "overwrite=true" in capsys.readouterr().err
+
+
+def test_seer_scores_events_on_an_imported_recording_and_refuses_absent_features(two_lane):
+    import torch
+
+    from seer.data import ClassMap, load_split
+    from seer.evaluate import evaluate
+
+    out, _ = two_lane
+    classes = ["lane_keep", "change_lane_right", "change_lane_left"]
+    with pytest.raises(ValueError, match=r"\['throttle'\] are absent"):
+        load_split(out, "test", ["d", "throttle"], ClassMap.from_config(classes))
+
+    def lateral_speed_rule(x: torch.Tensor) -> torch.Tensor:
+        """Left from 0.5 m/s of lateral speed: a causal rule in place of a trained net."""
+        speed = torch.diff(x[..., 0], dim=1, prepend=x[:, :1, 0]) * 5.0
+        return torch.stack([torch.zeros_like(speed), -speed, speed - 0.5], -1) * 10
+
+    result = evaluate(lateral_speed_rule, out, "all", ["d"], classes, seq_len=12)
+    events = result["events"]
+    assert events["lane_changes"] == 1 and events["detected"] == 1
+    # The quintic passes 0.5 m/s 1.0 s after its start, 1.5 s before the crossing at 8.5 s.
+    assert events["anticipation_median_s"] == pytest.approx(1.4, abs=0.21)
+    assert events["false_alarms"] == 0 and events["wrong_direction"] == 0
