@@ -34,12 +34,12 @@ bench: install
 	$(PY) bench/vehicle_physics.py
 	$(PY) bench/traffic.py
 
-# The paper's Table 3 at full scale: datasets A-D, every experiment, online prediction in
+# The paper's Table 3 at full scale (its plain presets): datasets A-D, every experiment, online prediction in
 # the loop, then docs/RESULTS.md.
 # About an hour on a 2-core machine; rerunning reuses finished shards.
 EXPERIMENTS := $(basename $(notdir $(wildcard conf/experiment/*.yaml)))
 results: install
-	for d in A B C D; do $(PY) -m maya_mj.generate dataset=$$d || exit 1; done
+	for d in A B C D; do $(PY) -m maya_mj.generate dataset=$$d variant=plain || exit 1; done
 	for e in $(EXPERIMENTS); do \
 		$(PY) -m seer.train +experiment=$$e trainer.enable_progress_bar=false || exit 1; done
 	$(PY) -m seer.export ckpt=outputs/train/A_lstm_xy_heading/checkpoints/best.ckpt out=outputs/online/A_lstm.pt

@@ -33,6 +33,7 @@ def run(scale: float, workers: int | None, out: str) -> tuple[float, int]:
             "out": out,
             "scale": scale,
             "workers": workers,
+            "variant": "plain",  # the figures in docs/BENCHMARKS.md are the paper's preset
         }
     )
     start = time.perf_counter()

@@ -1,13 +1,16 @@
-# python -m maya_mj.generate dataset=A out=data/A [scale=0.01] [variant=realistic]
+# python -m maya_mj.generate dataset=A out=data/A [scale=0.01] [variant=plain]
 defaults:
   - dataset: A
+  - realism: calibrated
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
   - _self_
 
 out: data/${dataset.name}
 scale: 1.0                 # 1: the paper's sizes; 0.01: a quick set
-variant: plain             # plain: the paper's defaults; realistic: randomised roads and drivers
+variant: null              # realistic: roads, drivers and a tracker calibrated on real traffic
+                           # (conf/realism/); plain: the paper's presets. null: realistic,
+                           # but plain on backend=mjx (the only one it models)
 seed: 0                    # the dataset's seed: train and test seed ranges derive from it
 backend: cpu               # cpu: maya_mj.sim on all cores; mjx: batched worlds on the GPU (plain highway)
 ramp_traffic: null         # highway traffic uses the ramps; null: yes on cpu, no on mjx (it has none)

@@ -10,6 +10,7 @@ defaults:
 
 seed: 0
 resume: false          # continue a killed run from its last checkpoint (in the same run dir)
+init_from: null        # fine-tune: start from this checkpoint's network (same features, classes)
 optimized_metric: val/macro_f1
 run_dir: ${hydra:runtime.output_dir}
 evaluate: true         # after training, the paper's table on the test split

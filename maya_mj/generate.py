@@ -1,4 +1,4 @@
-"""``python -m maya_mj.generate dataset=A out=data/A [scale=0.01] [variant=realistic]
+"""``python -m maya_mj.generate dataset=A out=data/A [scale=0.01] [variant=plain]
 [backend=mjx]``.
 
 Writes ``out/{train,test}/shard-*.tfrecord`` with a sidecar each, then ``manifest.json``.
@@ -18,6 +18,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from maya_mj.generation.config import GenerationConfig, simulator_digest
+from maya_mj.generation.realism import Realism
 from maya_mj.paths import CONF_DIR
 
 
@@ -32,7 +33,7 @@ def config_from(cfg: DictConfig | dict) -> GenerationConfig:
         test_sequences=int(dataset["test_sequences"]),
         out=str(cfg["out"]),
         scale=float(cfg.get("scale", 1.0)),
-        variant=str(cfg.get("variant", "plain")),
+        variant=_variant(cfg),
         seed=int(cfg.get("seed", 0)),
         executor=str(cfg.get("executor", "local")),
         workers=cfg.get("workers"),
@@ -48,9 +49,17 @@ def config_from(cfg: DictConfig | dict) -> GenerationConfig:
         density=float(traffic.get("density", 6.0)),
         backend=str(cfg.get("backend", "cpu")),
         ramp_traffic=_ramp_traffic(cfg),
+        realism=Realism.from_dict(cfg.get("realism")).to_dict(),
     )
     generation.check()
     return generation
+
+
+def _variant(cfg) -> str:
+    """The realistic variant unless told otherwise; the MJX backend models only the plain
+    highway, so there it defaults to plain."""
+    value = cfg.get("variant")
+    return str(value) if value else ("plain" if cfg.get("backend") == "mjx" else "realistic")
 
 
 def _ramp_traffic(cfg) -> bool:

@@ -16,9 +16,9 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, TensorDataset
 
+from maya_mj.record.dataset import read_splits
 from maya_mj.record.manifest import read_manifest
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
-from seer.tracks import read_splits
 
 IGNORE = -100  # frames whose intent the class map leaves out: no loss, no metric
 

@@ -24,7 +24,7 @@ from maya_mj.files import save_figure, write_atomic
 from seer.data import IGNORE, ClassMap, load_split
 from seer.events import plot_detection_curves
 from seer.metrics import binomial_error, majority_vote
-from seer.tracks import event_scores
+from seer.tracks import predict_tracks
 
 
 def predict(net: torch.nn.Module, x: torch.Tensor, batch_size: int = 4096) -> torch.Tensor:
@@ -158,7 +158,8 @@ def events_markdown(events: dict | None) -> str:
     return (
         f"Lane-change events ({events['lane_changes']} lane changes, "
         f"{events['lane_keep_hours']:.2f} vehicle-hours of lane keeping; decisions held "
-        f"{events.get('min_hold', 1)} frame(s)):\n\n"
+        f"{events.get('min_hold', 1)} frame(s), lane changes from a probability of "
+        f"{events.get('threshold', 0.0):g}):\n\n"
         f"- detected in the right direction before the crossing: "
         f"{share(events['detection_rate'])} ({per_direction})\n"
         f"- anticipation: median {seconds(events['anticipation_median_s'])} "
@@ -183,7 +184,8 @@ def write_evaluation(result: dict, json_path: Path, title: str) -> None:
     if result["events"]:
         from seer.events import EventScores
 
-        scores = EventScores(**{k: v for k, v in result["events"].items() if k != "min_hold"})
+        decision = ("min_hold", "threshold")
+        scores = EventScores(**{k: v for k, v in result["events"].items() if k not in decision})
         plot_detection_curves({title: scores}, stem.parent / f"{stem.name}.detection.png")
 
 
@@ -228,17 +230,23 @@ def evaluate(
     classes: list[str],
     seq_len: int,
     min_hold: int = 1,
+    threshold: float = 0.0,
 ) -> dict:
     """Table 3's scores and, where the data has lane changes on whole tracks, the event
-    scores (``result["events"]``, None otherwise) of any model given by its ``logits``."""
+    scores (``result["events"]``, None otherwise) of any model given by its ``logits``;
+    ``min_hold`` and ``threshold`` shape the online decisions
+    (:meth:`seer.tracks.TrackPredictions.scores`)."""
     x, y, _ = load_split(data_dir, split, features, ClassMap.from_config(classes))
     with torch.inference_mode():
         predicted = torch.cat(
             [logits(x[k : k + 8192]).argmax(-1).cpu() for k in range(0, len(x), 8192)]
         )
     result = scores(predicted, y, classes)
-    events = event_scores(logits, data_dir, split, features, classes, seq_len, min_hold)
-    result["events"] = None if events is None else {**events.to_dict(), "min_hold": min_hold}
+    events = predict_tracks(logits, data_dir, split, features, classes, seq_len).scores(
+        min_hold, threshold
+    )
+    decision = {"min_hold": min_hold, "threshold": threshold}
+    result["events"] = None if events is None else {**events.to_dict(), **decision}
     result.update({"data": str(data_dir), "split": split, "features": features})
     return result
 
@@ -249,6 +257,7 @@ def evaluate_checkpoint(
     split: str = "test",
     out: str | Path | None = None,
     min_hold: int = 1,
+    threshold: float = 0.0,
 ) -> dict:
     from seer.module import IntentModule
 
@@ -259,7 +268,7 @@ def evaluate_checkpoint(
     module.net.eval()
     features, classes = list(module.hparams.features), list(module.hparams.classes)
     seq_len = int(module.hparams.get("seq_len") or load_seq_len(data_dir))
-    result = evaluate(module.net, data_dir, split, features, classes, seq_len, min_hold)
+    result = evaluate(module.net, data_dir, split, features, classes, seq_len, min_hold, threshold)
     result.update({"checkpoint": str(ckpt), "cell": module.hparams.cell})
     title = f"{Path(data_dir).name} ({split}), {', '.join(features)}"
     stem = ckpt.with_suffix("")
@@ -288,7 +297,7 @@ def print_table(evaluation: Callable[[], dict], data: str) -> int:
 
 USAGE = (
     "usage: python -m seer.evaluate ckpt=PATH|model=MODEL.pt data=DIR [split=test|train|all] "
-    "[min_hold=1] [out=PATH.json] [device=cpu]"
+    "[min_hold=1] [threshold=0] [out=PATH.json] [device=cpu]"
 )
 
 
@@ -300,15 +309,22 @@ def main(argv: list[str] | None = None) -> int:
     split, out = args.get("split", "test"), args.get("out")
     try:
         min_hold = int(args.get("min_hold", 1))
-    except ValueError:
-        print(f"error: min_hold={args['min_hold']!r}: not a whole number", file=sys.stderr)
+        threshold = float(args.get("threshold", 0.0))
+    except ValueError as error:
+        print(f"error: min_hold and threshold are numbers ({error})", file=sys.stderr)
+        return 2
+    if min_hold < 1 or not 0.0 <= threshold <= 1.0:
+        print(
+            f"error: min_hold={min_hold} must be >= 1, threshold={threshold} in [0, 1]",
+            file=sys.stderr,
+        )
         return 2
     if "model" in args:
         from seer.infer import evaluate_exported
 
         def run() -> dict:
             result = evaluate_exported(
-                args["model"], args["data"], split, args.get("device", "cpu"), min_hold
+                args["model"], args["data"], split, args.get("device", "cpu"), min_hold, threshold
             )
             if out:
                 title = f"{Path(args['data']).name} ({split}), {Path(args['model']).name}"
@@ -317,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return print_table(run, args["data"])
     return print_table(
-        lambda: evaluate_checkpoint(args["ckpt"], args["data"], split, out, min_hold),
+        lambda: evaluate_checkpoint(args["ckpt"], args["data"], split, out, min_hold, threshold),
         args["data"],
     )
 

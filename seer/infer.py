@@ -251,6 +251,7 @@ def evaluate_exported(
     split: str = "test",
     device: str = "cpu",
     min_hold: int = 1,
+    threshold: float = 0.0,
 ) -> dict:
     """The ``seer.evaluate`` result (the event scores included) for an exported model."""
     from seer.evaluate import evaluate
@@ -265,6 +266,7 @@ def evaluate_exported(
         predictor.classes,
         seq_len,
         min_hold,
+        threshold,
     )
     result.update(
         {

@@ -270,6 +270,12 @@ def main(argv: list[str] | None = None) -> int:
         text += "\n## Sensors\n\nThe dash camera with the LIDAR's hits (red: near).\n\n"
         text += "![dash camera with LIDAR](camera_lidar.png)\n"
     path = docs / "RESULTS.md"
+    # The real-traffic section is seer.real_traffic's: carried over as it stands.
+    from seer.real_traffic import END, START
+
+    before = path.read_text() if path.exists() else ""
+    if START in before and END in before:
+        text += "\n" + before[before.index(START) : before.index(END) + len(END)] + "\n"
     write_atomic(path, text)
     print(f"wrote {path} from {runs} and {online_path}")
     return 0

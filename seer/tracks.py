@@ -1,12 +1,9 @@
-"""Whole vehicle tracks put back together from a split's windows, and a model run over them
-online, for the event scores of :mod:`seer.events`.
+"""A model run online over whole vehicle tracks, for the event scores of :mod:`seer.events`.
 
-A dataset stores windows; a window's context says whose they are (``episode``,
-``vehicle_id``) and where they start (``start_frame``). Windows of one vehicle that overlap
-or touch chain into one track, frame by frame. Real recordings imported with
-``maya_mj.dataset import-commonroad`` keep every window, so their tracks come back whole;
-a generated dataset samples its windows, so its tracks come back in pieces, as long as its
-windows happen to chain.
+The tracks are put back together from a split's windows
+(:func:`maya_mj.record.dataset.chain_windows`): real recordings imported with
+``maya_mj.dataset import-commonroad`` keep every window, so their tracks come back whole; a
+generated dataset samples its windows, so its tracks come back in pieces.
 
 The online decision at a frame comes from the frames up to it only: the model's output at
 the newest frame of the window that ends there (the first frames of a track, before a whole
@@ -23,75 +20,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from maya_mj.record.dataset import Sequences, read_split
+from maya_mj.record.dataset import Track, chain_windows, read_splits
 from maya_mj.record.manifest import read_manifest
 from maya_mj.record.schema import INTENT_NAMES
 from seer.events import EventScores, online_decisions, score_tracks
-
-
-@dataclass
-class Track:
-    """One vehicle's consecutive frames: every schema feature, (N,) each."""
-
-    episode: int
-    vehicle_id: int
-    first_frame: int
-    frames: dict[str, np.ndarray]
-
-    def __len__(self) -> int:
-        return len(self.frames["intent"])
-
-
-def read_splits(folder: str | Path, split: str) -> Sequences:
-    """One split, or every split of the dataset for ``split="all"``."""
-    if split != "all":
-        return read_split(folder, split)
-    parts = [read_split(folder, name) for name in read_manifest(folder)["splits"]]
-    return Sequences(
-        frames={k: np.concatenate([p.frames[k] for p in parts]) for k in parts[0].frames},
-        context={k: np.concatenate([p.context[k] for p in parts]) for k in parts[0].context},
-    )
-
-
-def chain_windows(data: Sequences) -> list[Track]:
-    """The tracks that a split's windows make up (earlier windows win a shared frame)."""
-    context = data.context
-    if len(data) == 0:
-        return []
-    length = data.frames["intent"].shape[1]
-    order = np.lexsort((context["start_frame"], context["vehicle_id"], context["episode"]))
-    tracks: list[Track] = []
-    group: list[int] = []
-
-    def close() -> None:
-        if not group:
-            return
-        first = int(context["start_frame"][group[0]])
-        last = int(context["start_frame"][group[-1]]) + length
-        frames = {}
-        for name, values in data.frames.items():
-            column = np.empty(last - first, dtype=values.dtype)
-            for row in reversed(group):  # earlier windows written last, so they win
-                at = int(context["start_frame"][row]) - first
-                column[at : at + length] = values[row]
-            frames[name] = column
-        row = group[0]
-        tracks.append(
-            Track(int(context["episode"][row]), int(context["vehicle_id"][row]), first, frames)
-        )
-
-    end = None
-    key = None
-    for row in order:
-        this_key = (context["episode"][row], context["vehicle_id"][row])
-        start = int(context["start_frame"][row])
-        if this_key != key or end is None or start > end:
-            close()
-            group = []
-        group.append(int(row))
-        key, end = this_key, start + length
-    close()
-    return tracks
 
 
 def online_probabilities(
@@ -138,24 +70,48 @@ def class_intents(classes: list[str]) -> np.ndarray:
     return np.array([INTENT_NAMES.index(c) if c in INTENT_NAMES else -1 for c in classes])
 
 
-def event_scores(
+@dataclass
+class TrackPredictions:
+    """A model's online class probabilities on every track of a split."""
+
+    tracks: list[Track]
+    probabilities: list[np.ndarray]  # per track (N, C)
+    intents: np.ndarray  # the intent id of each class
+    rate_hz: float
+
+    def scores(self, min_hold: int = 1, threshold: float = 0.0) -> EventScores | None:
+        """Event scores of the decisions: the most likely class, where a lane change counts
+        only at a probability of ``threshold`` or more, each new decision taking effect once
+        it has held for ``min_hold`` frames (:func:`seer.events.online_decisions`). None
+        when the tracks hold no lane change."""
+        truth = [t.frames["intent"].astype(int) for t in self.tracks]
+        if not any(np.isin(i, (1, 2)).any() for i in truth):
+            return None
+        changes = np.flatnonzero(np.isin(self.intents, (1, 2)))
+        decisions = []
+        for p in self.probabilities:
+            if threshold > 0 and changes.size:
+                p = p.copy()
+                unsure = p[:, changes].max(1) < threshold
+                p[np.ix_(unsure, changes)] = 0.0
+            decisions.append(self.intents[online_decisions(p, min_hold)])
+        d = (t.frames["d"] for t in self.tracks)
+        return score_tracks(zip(truth, d, decisions, strict=True), self.rate_hz)
+
+
+def predict_tracks(
     logits: Callable[[torch.Tensor], torch.Tensor],
     folder: str | Path,
     split: str,
     features: list[str],
     classes: list[str],
     seq_len: int,
-    min_hold: int = 1,
-) -> EventScores | None:
-    """Lane-change event scores of a model on a split's tracks; None without lane changes."""
+) -> TrackPredictions:
+    """Run a model online over every track of a split (``all``: every split)."""
     tracks = chain_windows(read_splits(folder, split))
-    truth = [t.frames["intent"].astype(int) for t in tracks]
-    if not any(np.isin(i, (1, 2)).any() for i in truth):
-        return None
-    rate_hz = float(read_manifest(folder)["rate_hz"])
-    intents = class_intents(classes)
-    probabilities = online_probabilities(logits, tracks, features, seq_len)
-    decisions = [intents[online_decisions(p, min_hold)] for p in probabilities]
-    return score_tracks(
-        zip(truth, (t.frames["d"] for t in tracks), decisions, strict=True), rate_hz
+    return TrackPredictions(
+        tracks,
+        online_probabilities(logits, tracks, features, seq_len),
+        class_intents(classes),
+        float(read_manifest(folder)["rate_hz"]),
     )

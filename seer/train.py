@@ -27,6 +27,23 @@ def plain_config(cfg: DictConfig) -> dict:
         return OmegaConf.to_container(cfg, resolve=False)
 
 
+def start_from(module, ckpt: Path) -> None:
+    """Fine-tuning: the network of ``ckpt`` (its normalisation included) as the start of
+    ``module`` (an :class:`~seer.module.IntentModule`), for the same features and classes."""
+    from seer.module import IntentModule
+
+    if not ckpt.is_file():
+        raise FileNotFoundError(f"init_from={ckpt}: no such checkpoint")
+    source = IntentModule.load_from_checkpoint(ckpt, map_location="cpu")
+    for key in ("features", "classes", "cell", "hidden_size", "embedding_size", "num_layers"):
+        if source.hparams[key] != module.hparams[key]:
+            raise ValueError(
+                f"init_from={ckpt}: its {key} {source.hparams[key]!r} differ from this "
+                f"run's {module.hparams[key]!r}"
+            )
+    module.net.load_state_dict(source.net.state_dict())
+
+
 def train(cfg: DictConfig, callbacks: list | None = None) -> float:
     import lightning as L
     import torch
@@ -63,6 +80,8 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
         **model,
     )
     module.net.normalizer.fit(data.train_features())
+    if cfg.get("init_from"):
+        start_from(module, Path(cfg.init_from))
     checkpoints = run_dir / "checkpoints"
     best = ModelCheckpoint(
         dirpath=checkpoints,

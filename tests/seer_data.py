@@ -27,6 +27,9 @@ def tiny_dataset(root: str, name: str, scale: float = 0.001) -> str:
                     "test_sequences": 33_000,
                 },
                 "out": str(out),
+                # The paper's preset: these sets test the training machinery, which its
+                # regular lane changes let a few epochs show (realism: test_realism.py).
+                "variant": "plain",
                 "scale": scale,
                 "episode_seconds": 40.0,
                 "shard_sequences": 1000,

@@ -115,16 +115,27 @@ def test_generation_is_reproducible_and_resumes(tmp_path, dataset_a):
     assert resumed["shards"][0]["sha256"] == manifest["shards"][0]["sha256"]
 
 
-def test_the_realistic_variant_randomises_lanes_and_adds_noise(tmp_path):
+def test_the_realistic_variant_randomises_lanes_and_adds_a_trackers_noise(tmp_path):
     cfg = config(tmp_path, variant="realistic")
     manifest = generate(cfg, progress=False)
     train = read_split(cfg.out, "train")
     widths = np.unique(train.context["lane_width"])
-    assert widths.min() >= 3.25 and widths.max() <= 3.75 and len(widths) > 1
+    assert widths.min() >= 3.5 and widths.max() <= 3.75 and len(widths) > 1
     assert manifest["variant"] == "realistic"
-    # Position noise: s no longer advances smoothly frame to frame.
+    assert manifest["config"]["realism"]["lateral_wander"] == [0.25, 0.75]
+    # The tracker's jitter: d no longer moves smoothly frame to frame, but only by
+    # centimetres (tests/test_realism.py checks it against the real recordings).
     jerk = np.diff(train.frames["d"], n=2, axis=1)
-    assert np.std(jerk) > 0.05
+    assert 0.002 < np.median(np.abs(jerk)) < 0.1
+
+
+def test_the_default_variant_is_realistic_and_plain_stays_the_papers(tmp_path):
+    assert config(tmp_path).variant == "realistic"
+    assert config(tmp_path, backend="mjx").variant == "plain"  # all that MJX models
+    plain = generate(config(tmp_path, variant="plain", scale=0.001), progress=False)
+    train = read_split(tmp_path / "A", "train")
+    assert plain["variant"] == "plain" and set(train.context["lane_width"]) == {6.5}
+    assert np.abs(np.diff(train.frames["heading"], axis=1)).max() < 0.2
 
 
 @pytest.mark.parametrize("dataset", ["B", "C", "D"])

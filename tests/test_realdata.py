@@ -232,3 +232,6 @@ def test_seer_scores_events_on_an_imported_recording_and_refuses_absent_features
     # The quintic passes 0.5 m/s 1.0 s after its start, 1.5 s before the crossing at 8.5 s.
     assert events["anticipation_median_s"] == pytest.approx(1.4, abs=0.21)
     assert events["false_alarms"] == 0 and events["wrong_direction"] == 0
+    # A lane change decided only from a probability it never reaches is never announced.
+    unsure = evaluate(lateral_speed_rule, out, "all", ["d"], classes, 12, threshold=0.999999)
+    assert unsure["events"]["detected"] == 0 and unsure["events"]["threshold"] == 0.999999

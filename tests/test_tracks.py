@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import torch
 
-from maya_mj.record.dataset import Sequences
+from maya_mj.record.dataset import Sequences, chain_windows
 from maya_mj.record.schema import FRAME_FEATURES
 from seer.events import score_tracks
-from seer.tracks import chain_windows, online_probabilities
+from seer.tracks import online_probabilities
 
 T = 4
 

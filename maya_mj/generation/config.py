@@ -8,6 +8,7 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 
+from maya_mj.generation.realism import Realism
 from maya_mj.record.schema import INTENT_NAMES
 
 SEEDS_PER_SHARD = 100_000  # episode seeds reserved for each shard
@@ -24,7 +25,7 @@ class GenerationConfig:
     test_sequences: int
     out: str
     scale: float = 1.0
-    variant: str = "plain"
+    variant: str = "realistic"  # or "plain", the paper's presets
     seed: int = 0
     executor: str = "local"
     workers: int | None = None
@@ -41,6 +42,8 @@ class GenerationConfig:
     rate_hz: float = 5.0
     backend: str = "cpu"  # cpu: maya_mj.sim on a process pool; mjx: batched worlds in JAX
     ramp_traffic: bool = True  # highway traffic enters and leaves by the ramps too
+    # The realistic variant's ranges (conf/realism/calibrated.yaml); plain ignores them.
+    realism: dict = field(default_factory=lambda: Realism().to_dict())
 
     def check(self) -> None:
         if self.backend not in ("cpu", "mjx"):
@@ -48,7 +51,8 @@ class GenerationConfig:
         if self.backend == "mjx" and (self.scene, self.variant) != ("highway", "plain"):
             raise ValueError(
                 f"backend=mjx models the plain highway's straight carriageways; "
-                f"dataset.scene={self.scene!r} variant={self.variant!r} needs backend=cpu"
+                f"dataset.scene={self.scene!r} variant={self.variant!r} needs backend=cpu "
+                "(or variant=plain)"
             )
         if self.backend == "mjx" and self.ramp_traffic:
             raise ValueError(
@@ -59,6 +63,7 @@ class GenerationConfig:
             raise ValueError(f"dataset.scene={self.scene!r} must be highway or urban")
         if self.variant not in ("plain", "realistic"):
             raise ValueError(f"variant={self.variant!r} must be plain or realistic")
+        Realism.from_dict(self.realism)
         if self.executor not in ("local", "ray"):
             raise ValueError(f"executor={self.executor!r} must be local or ray")
         if not self.scale > 0:

@@ -15,14 +15,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from maya_mj.generation.realism import MeasurementNoise, Realism
 from maya_mj.generation.scenes import episode_world
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
 from maya_mj.record.sequence_example import encode_sequence_example
 from maya_mj.sim import Simulation
 
 _FIELDS = list(FRAME_FEATURES)
-_POSITION = [_FIELDS.index(k) for k in ("s", "d", "x", "y")]
-_ANGLES = [_FIELDS.index(k) for k in ("heading", "yaw")]
 _INTENT = _FIELDS.index("intent")
 _END = object()
 
@@ -58,8 +57,9 @@ def run_episode(
     density: float,
     rate_hz: float = 5.0,
     ramp_traffic: bool = True,
+    realism: dict | None = None,
 ) -> EpisodeResult:
-    world = episode_world(scene, variant, seed, density, ramp_traffic)
+    world = episode_world(scene, variant, seed, density, ramp_traffic, Realism.from_dict(realism))
     world.sim_config.log_frequency = int(round(100 / rate_hz))
     sim = Simulation(world.hd_map, world.sim_config)
     frames: queue.Queue = queue.Queue(maxsize=64)
@@ -94,7 +94,11 @@ def run_episode(
         raise failure[0]
 
     result = EpisodeResult(
-        lane_change_durations=[c["end"] - c["start"] for c in sim.completed_lane_changes],
+        lane_change_durations=[
+            c["end"] - c["start"]
+            for c in sim.completed_lane_changes
+            if not (c["aborted"] or c["returning"])
+        ],
         collisions=len(sim.collisions),
     )
     return record_tracks(
@@ -110,8 +114,7 @@ def run_episode(
         rarity=rarity,
         drop_intents=drop_intents,
         rate_hz=rate_hz,
-        position_noise=world.position_noise,
-        heading_noise=world.heading_noise,
+        noise=world.noise,
     )
 
 
@@ -129,18 +132,21 @@ def record_tracks(
     rarity: float,
     drop_intents: list[str],
     rate_hz: float,
-    position_noise: float = 0.0,
-    heading_noise: float = 0.0,
+    noise: MeasurementNoise | None = None,
 ) -> EpisodeResult:
     """Cut one episode's tracks (uid -> [(readout index, row of FRAME_FEATURES, lane
     width)]) into windows, drop and sample them, and serialise the chosen ones into
-    ``result``. Every backend's episodes end here, so their records are alike."""
+    ``result``. Every backend's episodes end here, so their records are alike. ``noise``
+    is the tracker's, applied to each whole track before it is cut."""
     rng = np.random.default_rng([seed, 11])
+    noise_rng = np.random.default_rng([seed, 17])
     dropped_ids = {INTENT_NAMES.index(name) for name in drop_intents}
     windows = []  # (uid, start frame, rows, lane width)
     for uid, track in tracks.items():
         indices = np.array([t[0] for t in track])
         rows = np.array([t[1] for t in track], dtype=np.float64)
+        if noise is not None:
+            rows = noise.apply(rows, noise_rng)
         for intent in rows[:, _INTENT].astype(int):
             result.frames[INTENT_NAMES[intent]] += 1
         # Windows run over consecutive readouts only.
@@ -167,11 +173,7 @@ def record_tracks(
     keep = max(1, int(round(sample_fraction * len(windows))))
     chosen = rng.choice(len(windows), size=keep, replace=False, p=weights / weights.sum())
     for k in np.sort(chosen):
-        uid, start, window, lane_width = windows[k]
-        values = window.copy()
-        if position_noise > 0:
-            values[:, _POSITION] += rng.normal(0.0, position_noise, (seq_len, len(_POSITION)))
-            values[:, _ANGLES] += rng.normal(0.0, heading_noise, (seq_len, len(_ANGLES)))
+        uid, start, values, lane_width = windows[k]
         columns = {
             name: values[:, j] if kind == "float" else values[:, j].astype(np.int64)
             for j, (name, kind) in enumerate(FRAME_FEATURES.items())

@@ -1,10 +1,11 @@
 """The world of one episode: the preset's scene, or for ``variant=realistic`` a randomised one.
 
 The plain presets keep the paper's defaults (6.5 m highway lanes). The realistic variant
-draws, per episode, what varies on real roads and among drivers: lane widths of
-3.25–3.75 m, curvature, the speed limit of the road class, lane-change durations of 3–8 s,
-each driver's desired speed, headway and aggressiveness, and the noise of a positioning
-system on the recorded features (not on the physics).
+draws, per episode, what varies on real roads and among drivers, in the ranges of
+:class:`~maya_mj.generation.realism.Realism` (calibrated on real recordings): lane widths,
+curvature, the speed limit of the road class, how dense the traffic is, each driver's
+desired speed, headway, lane-change duration and lateral wander, aborted lane changes, and
+the tracker's noise on the recorded features (not on the physics).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from maya_mj.generation.realism import MeasurementNoise, Realism, episode_noise
 from maya_mj.sim import SimConfig, TrafficConfig
 from maya_mj.traffic.drivers import DriverConfig
 from maya_mj.traffic.planner import PlannerConfig
@@ -29,15 +31,20 @@ class EpisodeWorld:
     hd_map: HDMap
     sim_config: SimConfig
     lane_width: float
-    position_noise: float  # m, standard deviation on s, d, x, y
-    heading_noise: float  # rad, on heading and yaw
+    noise: MeasurementNoise  # on the recorded features
 
 
 def episode_world(
-    scene: str, variant: str, seed: int, density: float, ramp_traffic: bool = True
+    scene: str,
+    variant: str,
+    seed: int,
+    density: float,
+    ramp_traffic: bool = True,
+    realism: Realism | None = None,
 ) -> EpisodeWorld:
     """``ramp_traffic=False`` keeps the highway's traffic off its ramps (no entries, no
-    exits): the scope of the MJX backend, for comparing the two."""
+    exits): the scope of the MJX backend, for comparing the two. ``realism`` gives the
+    realistic variant's ranges (default: the calibrated ones)."""
     rng = np.random.default_rng([seed, 7])
     traffic = TrafficConfig(density=density, ramp_share=0.2 if ramp_traffic else 0.0)
     planner = PlannerConfig() if ramp_traffic else PlannerConfig(exit_share=0.0)
@@ -47,9 +54,13 @@ def episode_world(
         )
         width = next(iter(hd_map.lanes.values())).width
         return EpisodeWorld(
-            hd_map, SimConfig(seed=seed, traffic=traffic, planner=planner), width, 0.0, 0.0
+            hd_map,
+            SimConfig(seed=seed, traffic=traffic, planner=planner),
+            width,
+            MeasurementNoise(),
         )
-    width = float(rng.uniform(3.25, 3.75))
+    realism = realism or Realism()
+    width = float(rng.uniform(*realism.lane_width))
     if scene == "highway":
         lanes = 3
         cfg = HighwayConfig(
@@ -64,20 +75,28 @@ def episode_world(
         hd_map = build_urban(
             UrbanConfig(lane_width=width, speed_limit=float(rng.choice(URBAN_LIMITS)))
         )
+    traffic = TrafficConfig(
+        density=density * float(rng.uniform(*realism.density_factor)),
+        ramp_share=traffic.ramp_share,
+    )
+    fast, calm = realism.time_headway
+    quick, slow = realism.lane_change_duration
     sim_config = SimConfig(
         seed=seed,
         traffic=traffic,
         drivers=DriverConfig(
-            speed_factor=(0.8, 1.2), time_headway=(1.0, 2.5), lane_change_duration=(3.0, 8.0)
+            speed_factor=realism.speed_factor,
+            time_headway=(fast, calm),
+            lane_change_duration=(quick, slow),
+            lateral_wander=realism.lateral_wander,
         ),
         planner=PlannerConfig(
-            min_lane_change_time=3.0, max_lane_change_time=8.0, exit_share=planner.exit_share
+            min_lane_change_time=3.0,
+            max_lane_change_time=realism.max_lane_change_time,
+            exit_share=planner.exit_share,
+            lane_change_jitter=realism.lane_change_jitter,
+            lane_change_abort_share=realism.lane_change_abort_share,
+            wander_time=realism.wander_time,
         ),
     )
-    return EpisodeWorld(
-        hd_map,
-        sim_config,
-        width,
-        position_noise=float(rng.uniform(0.05, 0.3)),
-        heading_noise=float(rng.uniform(0.005, 0.02)),
-    )
+    return EpisodeWorld(hd_map, sim_config, width, episode_noise(realism, rng))

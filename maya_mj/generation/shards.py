@@ -181,6 +181,7 @@ def episode_options(cfg: dict) -> dict:
         "density": cfg["density"],
         "rate_hz": cfg["rate_hz"],
         "ramp_traffic": cfg["ramp_traffic"],
+        "realism": cfg.get("realism"),
     }
 
 

@@ -60,6 +60,75 @@ def read_split(folder: str | os.PathLike, split: str) -> Sequences:
 
 
 @dataclass
+class Track:
+    """One vehicle's consecutive frames: every schema feature, (N,) each."""
+
+    episode: int
+    vehicle_id: int
+    first_frame: int
+    frames: dict[str, np.ndarray]
+
+    def __len__(self) -> int:
+        return len(self.frames["intent"])
+
+
+def read_splits(folder: str | os.PathLike, split: str) -> Sequences:
+    """One split, or every split of the dataset for ``split="all"``."""
+    if split != "all":
+        return read_split(folder, split)
+    parts = [read_split(folder, name) for name in read_manifest(folder)["splits"]]
+    return Sequences(
+        frames={k: np.concatenate([p.frames[k] for p in parts]) for k in parts[0].frames},
+        context={k: np.concatenate([p.context[k] for p in parts]) for k in parts[0].context},
+    )
+
+
+def chain_windows(data: Sequences) -> list[Track]:
+    """The tracks that a split's windows make up (earlier windows win a shared frame).
+
+    A window's context says whose it is (``episode``, ``vehicle_id``) and where it starts
+    (``start_frame``); windows of one vehicle that overlap or touch chain into one track.
+    """
+    context = data.context
+    if len(data) == 0:
+        return []
+    length = data.frames["intent"].shape[1]
+    order = np.lexsort((context["start_frame"], context["vehicle_id"], context["episode"]))
+    tracks: list[Track] = []
+    group: list[int] = []
+
+    def close() -> None:
+        if not group:
+            return
+        first = int(context["start_frame"][group[0]])
+        last = int(context["start_frame"][group[-1]]) + length
+        frames = {}
+        for name, values in data.frames.items():
+            column = np.empty(last - first, dtype=values.dtype)
+            for row in reversed(group):  # earlier windows written last, so they win
+                at = int(context["start_frame"][row]) - first
+                column[at : at + length] = values[row]
+            frames[name] = column
+        row = group[0]
+        tracks.append(
+            Track(int(context["episode"][row]), int(context["vehicle_id"][row]), first, frames)
+        )
+
+    end = None
+    key = None
+    for row in order:
+        this_key = (context["episode"][row], context["vehicle_id"][row])
+        start = int(context["start_frame"][row])
+        if this_key != key or end is None or start > end:
+            close()
+            group = []
+        group.append(int(row))
+        key, end = this_key, start + length
+    close()
+    return tracks
+
+
+@dataclass
 class VerifyReport:
     files: int = 0
     records: int = 0  # good records
@@ -174,6 +243,9 @@ def verify(
 __all__ = [
     "CorruptRecordError",
     "Sequences",
+    "Track",
+    "chain_windows",
+    "read_splits",
     "ShardCheck",
     "VerifyReport",
     "check_shard",

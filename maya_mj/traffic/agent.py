@@ -41,6 +41,8 @@ class LaneChange:
     start_offset: float  # the vehicle's d on the target lane when the change began
     start_speed: float
     elapsed: float = 0.0  # s of profile run so far
+    abort_at: float | None = None  # the progress at which the driver gives it up, if they do
+    returning: bool = False  # the way back of an aborted change: lane keeping, to the labels
 
     def advance(self, dt: float, speed: float) -> None:
         pace_speed = min(max(self.start_speed, MIN_PACE_SPEED), FULL_PACE_SPEED)
@@ -96,6 +98,7 @@ class Agent:
     # Added to the road station so that the recorded s runs on continuously when the route
     # passes from one road to the next (junctions, ramps).
     station_offset: float = 0.0
+    wander: float = 0.0  # m, the driver's current drift off the lane's centre (lane keeping)
 
     @property
     def length(self) -> float:
@@ -105,7 +108,7 @@ class Agent:
         """Planned d on the current lane ``ahead`` m down the road."""
         change = self.lane_change
         if change is None:
-            return 0.0
+            return self.wander
         return change.offset(ahead / max(self.speed, MIN_PACE_SPEED))
 
     def planned_curvature(self, ahead: float = 0.0) -> float:

@@ -25,6 +25,7 @@ class DriverProfile:
     lane_change_threshold: float  # m/s² of advantage that makes a change worth it
     lane_change_duration: float  # s, the nominal duration before kinematic limits
     gap_acceptance: float  # s of oncoming time gap needed for an unprotected left turn
+    lateral_wander: float = 0.0  # m, std of the driver's drift off the lane's centre
 
 
 @dataclass
@@ -33,6 +34,7 @@ class DriverConfig:
     time_headway: tuple[float, float] = (1.2, 2.0)  # at aggressiveness 1 and 0
     politeness: tuple[float, float] = (0.1, 0.6)
     lane_change_duration: tuple[float, float] = (3.5, 5.5)  # at aggressiveness 1 and 0
+    lateral_wander: tuple[float, float] = (0.0, 0.0)  # m, uniform per driver
 
 
 def sample_driver(rng: np.random.Generator, cfg: DriverConfig | None = None) -> DriverProfile:
@@ -40,8 +42,11 @@ def sample_driver(rng: np.random.Generator, cfg: DriverConfig | None = None) -> 
     a = float(rng.beta(2.0, 2.0))
     speed_draw = rng.random()
     politeness = float(rng.uniform(*cfg.politeness))
+    # Drawn only when wander is on, so that the plain presets' drivers stay as they were.
+    wander = float(rng.uniform(*cfg.lateral_wander)) if max(cfg.lateral_wander) > 0 else 0.0
     return DriverProfile(
-        **{k: float(v) for k, v in profile_from_draws(a, speed_draw, politeness, cfg).items()}
+        **{k: float(v) for k, v in profile_from_draws(a, speed_draw, politeness, cfg).items()},
+        lateral_wander=wander,
     )
 
 

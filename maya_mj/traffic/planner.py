@@ -61,6 +61,12 @@ class PlannerConfig:
     # its body enters their lane (drivers who miss the signal; the online risk check's
     # stress traffic, where real near-conflicts happen).
     lane_change_notice: str = "decision"
+    # The realistic variant's drivers (maya_mj.generation.realism); all off for the plain
+    # presets. A driver's duration varies by ± this share from one manoeuvre to the next:
+    lane_change_jitter: float = 0.0
+    # this share of lane changes is given up before the marking, and the driver steers back:
+    lane_change_abort_share: float = 0.0
+    wander_time: float = 5.0  # s, how long a lane keeper's drift off the centre lasts
 
     def __post_init__(self) -> None:
         if self.lane_change_notice not in ("decision", "body"):
@@ -266,8 +272,16 @@ class Planner:
         change = agent.lane_change
         if change is not None:
             change.advance(dt, agent.speed)
-            if change.progress() >= 1.0:
+            if change.abort_at is not None and change.progress() >= change.abort_at:
+                self._abort_lane_change(agent, t)
+            elif change.progress() >= 1.0:
                 self.finish_lane_change(agent, t)
+        if agent.lane_change is None and agent.driver.lateral_wander > 0:
+            # An Ornstein-Uhlenbeck drift: real drivers do not hold the centre line.
+            tau = cfg.wander_time
+            agent.wander += -agent.wander * dt / tau + agent.driver.lateral_wander * math.sqrt(
+                2.0 * dt / tau
+            ) * float(self.rng.normal())
         lanes = self.route_lanes(agent)
         desired = self.desired_speed(agent, lanes)
         leader = self.leader(agent, occupancy, lanes)
@@ -318,7 +332,7 @@ class Planner:
     def _intent(self, agent, leader, stop, free, follow, stopping, desired, speed, t) -> Intent:
         cfg = self.cfg
         change = agent.lane_change
-        if change is not None:
+        if change is not None and not change.returning:
             return Intent.CHANGE_LANE_LEFT if change.direction > 0 else Intent.CHANGE_LANE_RIGHT
         held = t - agent.intent_since < cfg.min_intent_time and agent.intent not in (
             Intent.CHANGE_LANE_LEFT,
@@ -505,10 +519,24 @@ class Planner:
                 "source": change.source,
                 "target": change.target,
                 "direction": change.direction,
+                "aborted": change.abort_at is not None,
+                "returning": change.returning,
             }
         )
         agent.lane_change = None
         agent.last_lane_change = t
+        agent.wander = 0.0  # at the centre of its new lane
+
+    def _abort_lane_change(self, agent: Agent, t: float) -> None:
+        """Give the lane change up and steer back to the centre of the lane it left."""
+        change = agent.lane_change
+        source = self.map.lanes[change.source]
+        hint = agent.s + agent.lane.road_station - source.road_station
+        s_source, d_source = source.centre.project_near(agent.x, agent.y, hint, 30.0)
+        self.finish_lane_change(agent, t)
+        self._start_lane_change(
+            agent, -change.direction, source, s_source, d_source, t, returning=True
+        )
 
     def _leader_on(self, agent: Agent, lane: Lane, s: float, occupancy) -> Obstacle | None:
         lanes = [(lane, -s)]
@@ -532,20 +560,42 @@ class Planner:
         return True
 
     def _start_lane_change(
-        self, agent: Agent, direction: int, target: Lane, s: float, d: float, t: float
+        self,
+        agent: Agent,
+        direction: int,
+        target: Lane,
+        s: float,
+        d: float,
+        t: float,
+        returning: bool = False,
     ) -> None:
         cfg = self.cfg
         width = abs(d)
+        nominal = agent.driver.lane_change_duration
+        if cfg.lane_change_jitter > 0:
+            nominal *= 1.0 + float(self.rng.uniform(-1.0, 1.0)) * cfg.lane_change_jitter
+        abort_at = None
+        share = cfg.lane_change_abort_share
+        if not returning and share > 0 and self.rng.random() < share:
+            abort_at = float(self.rng.uniform(0.2, 0.4))  # before the marking (0.5)
         # A quintic's peak lateral speed is 1.875 w/T and its peak acceleration 5.77 w/T².
         duration = max(
-            agent.driver.lane_change_duration,
+            nominal,
             1.875 * width / cfg.max_lateral_speed,
             math.sqrt(5.77 * width / cfg.max_lateral_accel),
             cfg.min_lane_change_time,
         )
         duration = min(duration, cfg.max_lane_change_time)
         agent.lane_change = LaneChange(
-            agent.lane.id, target.id, direction, t, duration, d, max(agent.speed, 0.0)
+            agent.lane.id,
+            target.id,
+            direction,
+            t,
+            duration,
+            d,
+            max(agent.speed, 0.0),
+            abort_at=abort_at,
+            returning=returning,
         )
         agent.lane = target
         agent.s, agent.d = s, d

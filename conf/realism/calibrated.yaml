@@ -1,0 +1,42 @@
+# The realistic variant's ranges (maya_mj.generation.realism.Realism, which holds the same
+# defaults; tests/test_realism.py keeps them in step). Each [low, high] is a uniform draw,
+# per episode unless said otherwise. Calibrated on ../shared/realdata only, measured with
+#   python -m maya_mj.dataset import-commonroad <archive> out=...
+#   python -m maya_mj.realdata.calibration real=MONA,NGSIM sim=...   (docs/calibration/)
+# "MONA" is the mona-west-merge archive (drone, 5 Hz), "NGSIM" lankershim-peachtree
+# (roadside video, 10 Hz imported at 5 Hz); figures are p10 / median / p90.
+
+# Lanes of 3.5-3.75 m, as on motorways and arterials.
+lane_width: [3.5, 3.75]
+# Free flow to congested: traffic.density times this.
+density_factor: [0.7, 2.0]
+# Desired speed over the limit, and the time headway of aggressive to calm drivers.
+speed_factor: [0.8, 1.15]
+time_headway: [1.0, 2.5]
+# Lane-change duration of aggressive to calm drivers, varied by +-jitter per manoeuvre.
+# Peak lateral speed of real lane changes: MONA 0.52 / 0.69 / 1.08 m/s, NGSIM 0.77 / 1.23 /
+# 1.78 m/s; the quintic's peak is 1.875 w / T, so T of 4-11 s on 3.6 m lanes gives
+# 0.61-1.7 m/s. Duration of the lateral motion (0.25 m/s onset): MONA 3.8 / 5.0 / 8.0 s,
+# NGSIM 1.6 / 2.8 / 4.4 s (its narrower town lanes). The plain presets' quintic: 5.55 s.
+lane_change_duration: [4.0, 11.0]
+lane_change_jitter: 0.25
+max_lane_change_time: 12.0
+# Lane changes given up before the marking (the driver steers back). Not measurable in the
+# recordings' labels, which need a crossing; a few per cent, as in naturalistic studies.
+lane_change_abort_share: 0.04
+# Per driver, the std of their drift off the lane's centre while lane keeping, an
+# Ornstein-Uhlenbeck process of this time constant. Real std of the 1 s-smoothed d over
+# 10 s of lane keeping: MONA 0.13 / 0.25 / 0.38 m (NGSIM's tracks are too short); these
+# ranges give 0.00 / 0.20 / 0.45 m on the realistic highway (the low end: queues). The
+# rest of MONA's is likely its lanelets' centre lines, which are not the lanes' exact
+# centres over 150 m; wider driver wander would put wheels on the markings.
+lateral_wander: [0.25, 0.75]
+wander_time: 6.0
+# The tracker, on the recorded features only (not the physics), per track (log-uniform):
+# jitter of d about its 1 s average in lane keeping: MONA 0.006 / 0.008 / 0.016 m, NGSIM
+# 0.003 / 0.021 / 0.064 m (this includes the drivers' own small corrections).
+position_jitter: [0.004, 0.06]
+heading_jitter: [0.001, 0.01]
+# Per episode, the recorded heading is off the direction of motion by a bias in +-this:
+# MONA's is 0.034 rad for every vehicle (p10-p90 0.033-0.035), NGSIM's 0.000.
+heading_bias: 0.04

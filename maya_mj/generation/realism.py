@@ -1,0 +1,119 @@
+"""The realistic variant's ranges, calibrated on real recordings, and its measurement model.
+
+``conf/realism/calibrated.yaml`` holds the same values with the real figures they were
+calibrated on (``python -m maya_mj.realdata.calibration``; MONA and NGSIM as imported from
+``../shared/realdata``); a test keeps the two in step. Every range is ``(low, high)`` of a
+uniform draw, per episode unless its comment says otherwise.
+
+The measurement model acts on the recorded features only, never on the physics: what a
+drone's or a roadside camera's tracker adds to true motion. Per episode (one recording, one
+calibration of its tracker) a heading bias; per track white jitter of position and heading.
+It is drawn per track, not per window, so the overlapping windows of one vehicle agree, as
+a real recording's do.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from maya_mj.record.schema import FRAME_FEATURES
+
+_FIELDS = list(FRAME_FEATURES)
+
+
+@dataclass(frozen=True)
+class Realism:
+    lane_width: tuple[float, float] = (3.5, 3.75)  # m
+    density_factor: tuple[float, float] = (0.7, 2.0)  # of traffic.density: free to congested
+    speed_factor: tuple[float, float] = (0.8, 1.15)  # drivers' desired speed / the limit
+    time_headway: tuple[float, float] = (1.0, 2.5)  # s, aggressive to calm drivers
+    lane_change_duration: tuple[float, float] = (4.0, 11.0)  # s, aggressive to calm
+    lane_change_jitter: float = 0.25  # ± share of a driver's duration, per manoeuvre
+    max_lane_change_time: float = 12.0  # s
+    lane_change_abort_share: float = 0.04  # of lane changes given up before the marking
+    lateral_wander: tuple[float, float] = (0.25, 0.75)  # m, per driver: std of their line
+    wander_time: float = 6.0  # s, how long a driver's drift from the centre lasts
+    position_jitter: tuple[float, float] = (0.004, 0.06)  # m, per track, log-uniform
+    heading_jitter: tuple[float, float] = (0.001, 0.01)  # rad, per track, log-uniform
+    heading_bias: float = 0.04  # rad, per episode: uniform in ±this, on heading and yaw
+
+    @classmethod
+    def from_dict(cls, values: dict | None) -> Realism:
+        """From a config mapping (lists for ranges); unknown keys are errors."""
+        values = dict(values or {})
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ValueError(f"realism: unknown keys {unknown}; have {sorted(names)}")
+        typed = {
+            k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else float(v)
+            for k, v in values.items()
+        }
+        realism = cls(**typed)
+        realism.check()
+        return realism
+
+    def check(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            pair = value if isinstance(value, tuple) else (value, value)
+            if len(pair) != 2 or not all(np.isfinite(pair)) or min(pair) < 0 or pair[0] > pair[1]:
+                raise ValueError(
+                    f"realism.{f.name}={list(pair) if isinstance(value, tuple) else value}: "
+                    "must be a number >= 0, or a range [low, high] with 0 <= low <= high"
+                )
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class MeasurementNoise:
+    """One episode's tracker: the heading bias it gives every track, and the ranges of the
+    jitter each track gets."""
+
+    heading_bias: float = 0.0
+    position_jitter: tuple[float, float] = (0.0, 0.0)
+    heading_jitter: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def silent(self) -> bool:
+        return self.heading_bias == 0 and max(self.position_jitter + self.heading_jitter) == 0
+
+    def apply(self, rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """One track's rows (frames, FRAME_FEATURES) as the tracker would record them."""
+        if self.silent:
+            return rows
+        out = rows.copy()
+        n = len(rows)
+        sigma_p = _log_uniform(rng, self.position_jitter)
+        sigma_h = _log_uniform(rng, self.heading_jitter)
+        along, across = rng.normal(0.0, sigma_p, (2, n))
+        lane_direction = rows[:, _FIELDS.index("yaw")] - rows[:, _FIELDS.index("heading")]
+        cos, sin = np.cos(lane_direction), np.sin(lane_direction)
+        out[:, _FIELDS.index("s")] += along
+        out[:, _FIELDS.index("d")] += across
+        out[:, _FIELDS.index("x")] += along * cos - across * sin
+        out[:, _FIELDS.index("y")] += along * sin + across * cos
+        turn = self.heading_bias + rng.normal(0.0, sigma_h, n)
+        out[:, _FIELDS.index("heading")] += turn
+        out[:, _FIELDS.index("yaw")] += turn
+        return out
+
+
+def _log_uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
+    low, high = bounds
+    if high <= 0:
+        return 0.0
+    low = max(low, high * 1e-3)
+    return float(np.exp(rng.uniform(np.log(low), np.log(high))))
+
+
+def episode_noise(realism: Realism, rng: np.random.Generator) -> MeasurementNoise:
+    return MeasurementNoise(
+        heading_bias=float(rng.uniform(-realism.heading_bias, realism.heading_bias)),
+        position_jitter=realism.position_jitter,
+        heading_jitter=realism.heading_jitter,
+    )

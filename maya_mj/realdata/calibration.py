@@ -1,0 +1,180 @@
+"""Real and simulated traffic side by side: the distributions the realistic generator is
+calibrated on, measured the same way on both.
+
+``python -m maya_mj.realdata.calibration real=DIR[,DIR...] sim=DIR[,DIR...] [out=docs/calibration]``
+
+Every quantity comes from the tracks chained back from a dataset's windows
+(:func:`maya_mj.record.dataset.chain_windows`), so a generated dataset needs whole tracks:
+generate it with ``window_stride=1 sample_fraction=1 rarity=0 drop_intents=[]``. Per
+quantity, one picture (``out/NAME.png``) and one line of percentiles in ``out/summary.json``:
+
+- ``lane_change_duration``: each labelled lane change's motion, from the onset of its
+  lateral speed to its end (:func:`maya_mj.realdata.labels.lane_changes`, whichever labels
+  the dataset has);
+- ``lane_change_peak_lateral_speed``: its largest smoothed lateral speed;
+- ``lateral_wander``: the standard deviation of the smoothed ``d`` over each lane-keeping
+  stretch of ``WANDER_SECONDS`` (how far drivers drift from their line);
+- ``tracking_noise``: the standard deviation of ``d`` about its 1 s moving average in
+  lane keeping (the jitter of the measurement, and of the driver's fastest corrections);
+- ``heading_bias``: per lane-keeping stretch, the mean recorded heading less the direction
+  of the motion (``atan2(dd, ds)``, where the vehicle moves at over 2 m/s): how far the
+  measured orientation is off the path;
+- ``speed``: every frame's.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from maya_mj.files import save_figure, write_atomic
+from maya_mj.realdata.labels import LabelRules, lane_changes, smooth
+from maya_mj.record.dataset import chain_windows, read_splits
+from maya_mj.record.manifest import read_manifest
+
+WANDER_SECONDS = 10.0
+QUANTITIES = {
+    "lane_change_duration": ("lane-change duration (lateral motion)", "s"),
+    "lane_change_peak_lateral_speed": ("peak lateral speed of a lane change", "m/s"),
+    "lateral_wander": (f"lateral wander in lane keeping (std of d over {WANDER_SECONDS:g} s)", "m"),
+    "tracking_noise": ("jitter of d about its 1 s average (lane keeping)", "m"),
+    "heading_bias": ("recorded heading less the direction of motion", "rad"),
+    "speed": ("speed", "m/s"),
+}
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    edges = np.diff(np.r_[0, mask.astype(int), 0])
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
+
+
+def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) -> dict:
+    """The samples of every quantity over ``tracks`` (:class:`~maya_mj.record.dataset.Track`)."""
+    rules = rules or LabelRules()
+    out = {name: [] for name in QUANTITIES}
+    second = int(round(rate_hz)) | 1
+    stretch = int(round(WANDER_SECONDS * rate_hz))
+    for track in tracks:
+        f = track.frames
+        d, s, intent = f["d"].astype(float), f["s"].astype(float), f["intent"].astype(int)
+        out["speed"].append(f["speed"])
+        for direction in (1, 2):
+            for a, b in _runs(intent == direction):
+                if a == 0 or b == len(d) - 1:
+                    continue  # cut off by the track: its motion is not all there
+                sign = 1 if direction == 2 else -1
+                run = d[a : b + 1]
+                half = (run - run[0]) * sign >= 0.5 * abs(run[-1] - run[0])
+                side = np.zeros(len(d), dtype=int)
+                side[a + int(np.argmax(half))] = sign
+                relaxed = LabelRules(**{**rules.__dict__, "min_lateral_displacement": 0.0})
+                for change in lane_changes(side, d, rate_hz, relaxed):
+                    out["lane_change_duration"].append(change.frames / rate_hz)
+                    out["lane_change_peak_lateral_speed"].append(change.peak_lateral_speed)
+        # Car following is lane keeping to a recording's labels, which can't tell it apart.
+        for a, b in _runs((intent == 0) | (intent == 5)):
+            if b - a + 1 >= second * 3:
+                keep = slice(a, b + 1)
+                out["tracking_noise"].append(np.std(d[keep] - smooth(d[keep], second)))
+                moving = f["speed"][keep] > 2.0  # a standing vehicle has no direction
+                if moving.sum() >= second * 3:
+                    motion = np.arctan2(np.gradient(smooth(d[keep], second)), np.gradient(s[keep]))
+                    bias = (f["heading"][keep] - motion)[moving]
+                    out["heading_bias"].append(float(np.mean(bias)))
+            for k in range(a, b + 1 - stretch + 1, stretch):
+                out["lateral_wander"].append(np.std(smooth(d[k : k + stretch], second)))
+    return {
+        name: np.concatenate(v) if name == "speed" and v else np.asarray(v, dtype=float)
+        for name, v in out.items()
+    }
+
+
+def dataset_statistics(folder: str | Path) -> dict:
+    manifest = read_manifest(folder)
+    tracks = chain_windows(read_splits(folder, "all"))
+    return track_statistics(tracks, float(manifest["rate_hz"]))
+
+
+def summary(values: np.ndarray) -> dict:
+    if len(values) == 0:
+        return {"count": 0}
+    p = np.percentile(values, [10, 25, 50, 75, 90])
+    return {
+        "count": int(len(values)),
+        **{f"p{q}": round(float(v), 4) for q, v in zip((10, 25, 50, 75, 90), p, strict=True)},
+    }
+
+
+def plot_quantity(name: str, samples: dict[str, np.ndarray], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    title, unit = QUANTITIES[name]
+    present = {k: v for k, v in samples.items() if len(v)}
+    fig, ax = plt.subplots(figsize=(6.4, 4))
+    if present:
+        joined = np.concatenate(list(present.values()))
+        low, high = np.percentile(joined, [0.5, 99.5])
+        bins = np.linspace(low, high if high > low else low + 1, 40)
+        for label, values in present.items():
+            style = "--" if label.startswith("sim") else "-"
+            ax.hist(
+                values,
+                bins=bins,
+                density=True,
+                histtype="step",
+                lw=1.6,
+                ls=style,
+                label=f"{label} (n={len(values):,}, median {np.median(values):.2f})",
+            )
+        ax.legend(fontsize=7)
+    ax.set_xlabel(f"{title} [{unit}]")
+    ax.set_ylabel("density")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def compare(real: list[Path], sim: list[Path], out: Path) -> dict:
+    """Pictures and percentiles of every quantity, real datasets beside simulated ones."""
+    samples = {f"real {p.name}": dataset_statistics(p) for p in real}
+    samples.update({f"sim {p.name}": dataset_statistics(p) for p in sim})
+    result = {}
+    for name in QUANTITIES:
+        per_set = {label: stats[name] for label, stats in samples.items()}
+        plot_quantity(name, per_set, out / f"{name}.png")
+        result[name] = {label: summary(v) for label, v in per_set.items()}
+    write_atomic(out / "summary.json", json.dumps(result, indent=1))
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    if "real" not in args and "sim" not in args:
+        print(__doc__.split("\n\n")[1], file=sys.stderr)
+        return 2
+    paths = {k: [Path(p) for p in args.get(k, "").split(",") if p] for k in ("real", "sim")}
+    try:
+        result = compare(paths["real"], paths["sim"], Path(args.get("out", "docs/calibration")))
+    except (OSError, ValueError, KeyError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    for name, per_set in result.items():
+        print(name)
+        for label, s in per_set.items():
+            if s["count"]:
+                print(
+                    f"  {label:28s} n={s['count']:>7,}  p10 {s['p10']:.3f}  "
+                    f"median {s['p50']:.3f}  p90 {s['p90']:.3f}"
+                )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

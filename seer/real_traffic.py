@@ -1,0 +1,254 @@
+"""``python -m seer.real_traffic``: exported models trained on the simulator, scored on real
+recordings, into the "real traffic" section of ``docs/RESULTS.md``.
+
+    python -m seer.real_traffic models=A:a.pt,C:c.pt data=MONA:data/mona,NGSIM:data/ngsim \\
+        [finetuned=MONA:tuned.pt] [about="how the models were made"] [out=docs]
+
+Every model is scored on every recording's tracks (all splits: none of them was trained
+on) with the lane-change event scores of :mod:`seer.events`, at two decision rules: the
+plain argmax of every frame, and a cautious one (a lane change from a probability of
+``CAUTIOUS[0]``, held ``CAUTIOUS[1]`` frames). A fine-tuned model (``finetuned=DATA:PATH``,
+trained further on the recording's ``train`` split) is scored on its ``test`` split beside
+the simulator-only model there. Each figure is set against the targets; every miss is
+listed. Writes ``out/real_traffic.json``, ``out/real_detection.png`` (detection rate
+against the time before the crossing), ``out/real_tradeoff.png`` (detections against false
+alarms over the threshold) and the section of ``out/RESULTS.md`` between its markers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+from maya_mj.files import save_figure, write_atomic
+from seer.events import plot_detection_curves
+from seer.infer import Predictor
+from seer.tracks import TrackPredictions, predict_tracks
+
+# The targets of the transfer (issue 21), per model and recording.
+TARGETS = {
+    "detection_rate": (">=", 0.80, "lane changes detected before the crossing"),
+    "anticipation_median_s": (">=", 1.0, "median anticipation [s]"),
+    "wrong_direction_rate": ("<=", 0.05, "wrong direction"),
+    "false_alarms_per_hour": ("<", 5.0, "false alarms per vehicle-hour"),
+}
+PLAIN, CAUTIOUS = (0.0, 1), (0.8, 3)  # (threshold, min_hold)
+THRESHOLDS = (0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.98)
+START, END = "<!-- real-traffic:start -->", "<!-- real-traffic:end -->"
+
+
+def _pairs(text: str) -> dict[str, Path]:
+    out = {}
+    for item in filter(None, text.split(",")):
+        label, sep, path = item.partition(":")
+        if not sep:
+            raise ValueError(f"{item!r}: expected LABEL:PATH")
+        out[label] = Path(path)
+    return out
+
+
+def _predict(model: Path, data: Path, split: str) -> TrackPredictions:
+    predictor = Predictor(model)
+    return predict_tracks(
+        predictor.logits,
+        data,
+        split,
+        predictor.features,
+        predictor.classes,
+        int(predictor.seq_len or 12),
+    )
+
+
+def meets(scores: dict) -> dict[str, bool]:
+    verdict = {}
+    for key, (op, bar, _) in TARGETS.items():
+        value = scores.get(key)
+        if value is None or (isinstance(value, float) and math.isnan(value)):
+            verdict[key] = False
+        else:
+            verdict[key] = (
+                value >= bar if op == ">=" else value <= bar if op == "<=" else value < bar
+            )
+    return verdict
+
+
+def _row(name: str, data: str, rule: str, scores: dict) -> str:
+    ok = meets(scores)
+
+    def cell(key: str, text: str) -> str:
+        return f"{text} {'✓' if ok[key] else '✗'}"
+
+    def share(v) -> str:
+        return "–" if v is None else f"{100 * v:.0f} %"
+
+    median, alarms = scores["anticipation_median_s"], scores["false_alarms_per_hour"]
+    return (
+        f"| {name} | {data} | {rule} | {scores['lane_changes']} | "
+        f"{cell('detection_rate', share(scores['detection_rate']))} | "
+        f"{cell('anticipation_median_s', '–' if median is None else f'{median:.1f} s')} | "
+        f"{cell('wrong_direction_rate', share(scores['wrong_direction_rate']))} | "
+        f"{cell('false_alarms_per_hour', '–' if alarms is None else f'{alarms:.0f}')} |"
+    )
+
+
+def _figure(key: str, value) -> str:
+    if value is None:
+        return "none"
+    if key.endswith("_rate"):
+        return f"{100 * value:.0f} %"
+    return f"{value:.1f} s" if key.endswith("_s") else f"{value:.0f}"
+
+
+def section(results: dict) -> str:
+    head = (
+        "| model (trained on) | recording | decision | lane changes | detected before the "
+        "crossing (≥ 80 %) | median anticipation (≥ 1.0 s) | wrong direction (≤ 5 %) | "
+        "false alarms / vehicle-hour (< 5) |\n|" + " --- |" * 8
+    )
+    rows, misses = [], []
+    for entry in results["scores"]:
+        rows.append(_row(entry["model"], entry["data"], entry["rule"], entry["events"]))
+        if entry["rule"] == "cautious" and entry["kind"] == "simulator only":
+            for key, passed in meets(entry["events"]).items():
+                if not passed:
+                    op, bar, what = TARGETS[key]
+                    misses.append(
+                        f"- {entry['model']} on {entry['data']}: {what} is "
+                        f"{_figure(key, entry['events'][key])} against {op} "
+                        f"{_figure(key, bar)}"
+                    )
+    lines = [
+        START,
+        "## Real traffic: trained on the simulator, scored on real drivers",
+        "",
+        "Generated by `python -m seer.real_traffic` from the exported models and the real "
+        "recordings of `../shared/realdata/` imported with `python -m maya_mj.dataset "
+        "import-commonroad`. No recording was trained on, except by the fine-tuned rows "
+        "(trained further on the recording's `train` split, scored on its `test` split). "
+        f"Decisions: *argmax* is each frame's most likely class; *cautious* announces a lane "
+        f"change from a probability of {CAUTIOUS[0]} held {CAUTIOUS[1]} frames. Event scores "
+        "as defined in `seer/events.py`; lane changes cut off by a track's ends are left out.",
+        "",
+        *([results["about"], ""] if results.get("about") else []),
+        head,
+        *rows,
+        "",
+        "![detection rate against the time before the crossing](real_detection.png)",
+        "![detections against false alarms over the decision threshold](real_tradeoff.png)",
+        "",
+        "Shortfalls against the targets (cautious decisions, simulator-only models):",
+        "",
+        *(misses or ["- none"]),
+        END,
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _tradeoff_png(curves: dict[str, list[tuple[float, float]]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for label, points in curves.items():
+        alarms, detected = zip(*points, strict=True)
+        ax.plot(alarms, detected, "o-", ms=3, label=label)
+    ax.axvline(5.0, color="gray", ls=":", lw=1)
+    ax.axhline(0.8, color="gray", ls=":", lw=1)
+    ax.set_xscale("symlog", linthresh=5)
+    ax.set_xlim(left=0)
+    ax.set_xlabel("false alarms per vehicle-hour of lane keeping")
+    ax.set_ylabel("lane changes detected before the crossing")
+    ax.set_title(f"over the lane-change threshold {THRESHOLDS[0]:g}-{THRESHOLDS[-1]:g} (hold 3)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def report(
+    models: dict[str, Path],
+    data: dict[str, Path],
+    finetuned: dict[str, Path],
+    out: Path,
+    about: str = "",
+) -> dict:
+    scores, curves, detection = [], {}, {}
+    jobs = [
+        (name, path, label, folder, "all", "simulator only")
+        for name, path in models.items()
+        for label, folder in data.items()
+    ]
+    for label, path in finetuned.items():
+        for name, base in models.items():
+            jobs.append((name, base, label, data[label], "test", "simulator only (test split)"))
+        jobs.append((f"fine-tuned on {label}", path, label, data[label], "test", "fine-tuned"))
+    for name, path, label, folder, split, kind in jobs:
+        predictions = _predict(path, folder, split)
+        for rule, (threshold, hold) in (("argmax", PLAIN), ("cautious", CAUTIOUS)):
+            events = predictions.scores(hold, threshold)
+            if events is None:
+                continue
+            scores.append(
+                {
+                    "model": name,
+                    "data": f"{label} ({split})",
+                    "rule": rule,
+                    "kind": kind,
+                    "events": events.to_dict(),
+                }
+            )
+            if rule == "cautious" and split == "all":
+                detection[f"{name} on {label}"] = events
+        if split == "all":
+            curves[f"{name} on {label}"] = [
+                (s.false_alarms_per_hour, s.detection_rate)
+                for s in (predictions.scores(CAUTIOUS[1], t) for t in THRESHOLDS)
+                if s
+            ]
+    results = {
+        "targets": {k: [op, bar] for k, (op, bar, _) in TARGETS.items()},
+        "decisions": {"argmax": PLAIN, "cautious": CAUTIOUS},
+        "scores": scores,
+        "tradeoff": curves,
+    }
+    write_atomic(out / "real_traffic.json", json.dumps(results, indent=1))
+    plot_detection_curves(detection, out / "real_detection.png")
+    _tradeoff_png(curves, out / "real_tradeoff.png")
+    page = out / "RESULTS.md"
+    write_atomic(page, with_section(page.read_text() if page.exists() else "", section(results)))
+    return results
+
+
+def with_section(page: str, new: str) -> str:
+    """``page`` with its real-traffic section replaced by ``new`` (appended if it has none)."""
+    if START in page and END in page:
+        return page[: page.index(START)] + new + page[page.index(END) + len(END) :].lstrip("\n")
+    return page.rstrip("\n") + "\n\n" + new if page else new
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    if "models" not in args or "data" not in args:
+        print(__doc__.split("\n\n")[1], file=sys.stderr)
+        return 2
+    try:
+        models, data = _pairs(args["models"]), _pairs(args["data"])
+        finetuned = _pairs(args.get("finetuned", ""))
+        unknown = sorted(set(finetuned) - set(data))
+        if unknown:
+            raise ValueError(f"finetuned names recordings {unknown} that data= does not")
+        out = Path(args.get("out", "docs"))
+        results = report(models, data, finetuned, out, args.get("about", ""))
+    except (OSError, ValueError, KeyError, RuntimeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(section(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""The realistic variant: its calibrated ranges, its drivers (wander, varied and aborted lane
+changes) and its tracker, measured the way real recordings are measured."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+from test_generate import config
+
+from maya_mj.generate import generate
+from maya_mj.generation.realism import MeasurementNoise, Realism
+from maya_mj.paths import CONF_DIR
+from maya_mj.realdata.calibration import track_statistics
+from maya_mj.record.dataset import chain_windows, read_splits
+from maya_mj.record.schema import FRAME_FEATURES
+from maya_mj.sim import SimConfig, Simulation
+from maya_mj.traffic.drivers import DriverConfig
+from maya_mj.traffic.planner import PlannerConfig
+from maya_mj.world.highway import HighwayConfig, build_highway
+
+
+def test_the_config_file_holds_the_calibrated_defaults():
+    values = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "realism" / "calibrated.yaml"))
+    assert Realism.from_dict(values) == Realism()
+
+
+def test_bad_realism_values_are_refused_by_name():
+    with pytest.raises(ValueError, match="unknown keys \\['wobble'\\]"):
+        Realism.from_dict({"wobble": 1.0})
+    with pytest.raises(ValueError, match="realism.lane_width=\\[3.75, 3.5\\]"):
+        Realism.from_dict({"lane_width": [3.75, 3.5]})
+
+
+@pytest.fixture(scope="module")
+def realistic_tracks(tmp_path_factory):
+    """Whole tracks of realistic highway traffic (every window kept), as a recording's."""
+    cfg = config(
+        tmp_path_factory.mktemp("realistic"),
+        variant="realistic",
+        scale=0.03,
+        shard_sequences=20_000,
+        episode_seconds=120.0,
+        window_stride=1,
+        sample_fraction=1.0,
+        rarity=0.0,
+        drop_intents=[],
+        min_episodes_per_shard=1,
+    )
+    generate(cfg, progress=False)
+    data = read_splits(cfg.out, "all")
+    return data, track_statistics(chain_windows(data), 5.0)
+
+
+def test_realistic_traffic_stays_in_the_calibrated_ranges(realistic_tracks):
+    data, stats = realistic_tracks
+    widths = np.unique(data.context["lane_width"])
+    assert widths.min() >= 3.5 and widths.max() <= 3.75
+    # The real recordings' medians (conf/realism/calibrated.yaml): peak lateral speed 0.69
+    # (MONA) and 1.23 m/s (NGSIM), wander 0.25 m, tracker jitter 0.008 and 0.021 m.
+    assert len(stats["lane_change_peak_lateral_speed"]) >= 5
+    assert 0.6 <= np.median(stats["lane_change_peak_lateral_speed"]) <= 1.3
+    assert 3.0 <= np.median(stats["lane_change_duration"]) <= 8.0
+    assert 0.12 <= np.median(stats["lateral_wander"]) <= 0.4
+    assert 0.003 <= np.median(stats["tracking_noise"]) <= 0.06
+    assert np.abs(stats["heading_bias"]).max() <= 0.05
+
+
+def test_the_tracker_moves_a_track_as_one_and_leaves_plain_data_alone():
+    rng = np.random.default_rng(0)
+    fields = list(FRAME_FEATURES)
+    rows = np.zeros((200, len(fields)))
+    rows[:, fields.index("s")] = np.arange(200) * 6.0
+    rows[:, fields.index("yaw")] = 0.3  # the lane runs at 0.3 rad; heading 0 along it
+    noisy = MeasurementNoise(0.03, (0.05, 0.05), (0.0, 0.0)).apply(rows, rng)
+    offset = noisy - rows
+    assert np.std(offset[:, fields.index("d")]) == pytest.approx(0.05, rel=0.2)
+    assert offset[:, fields.index("heading")] == pytest.approx(0.03)
+    # x and y move with s and d, rotated into the lane's direction.
+    along = offset[:, fields.index("s")]
+    across = offset[:, fields.index("d")]
+    assert offset[:, fields.index("x")] == pytest.approx(along * np.cos(0.3) - across * np.sin(0.3))
+    assert MeasurementNoise().apply(rows, rng) is rows
+
+
+def test_drivers_wander_in_their_lane_and_give_some_lane_changes_up():
+    sim = Simulation(
+        build_highway(HighwayConfig(lane_width=3.6)),
+        SimConfig(
+            seed=3,
+            drivers=DriverConfig(lateral_wander=(0.3, 0.3)),
+            planner=PlannerConfig(lane_change_abort_share=1.0, max_lane_change_time=8.0),
+        ),
+    )
+    offsets = []
+    while sim.time < 90.0:
+        sim.step()
+        offsets += [a.d for a in sim.agents.values() if a.lane_change is None]
+    assert 0.12 < np.std(offsets) < 0.45
+    changes = sim.completed_lane_changes
+    given_up = [c for c in changes if c["aborted"]]
+    assert given_up, "every lane change is given up at this share"
+    returns = [c for c in changes if c["returning"]]
+    # Each abort steers back to the lane it left.
+    assert {(c["target"], c["uid"]) for c in returns} <= {(c["source"], c["uid"]) for c in given_up}
+    assert not [c for c in changes if not c["aborted"] and not c["returning"]]
