@@ -88,7 +88,7 @@ def dataset_demo(console: Console) -> None:
 
     out = ROOT / "data" / "demo_A"
     dataset = dict(OmegaConf.load(CONF_DIR / "dataset" / "A.yaml"))
-    generation = config_from({"dataset": dataset, "out": str(out), "scale": 0.01})
+    generation = config_from({"dataset": dataset, "out": str(out), "scale": 0.01})  # realistic
     manifest = generate(generation, progress=True)
     report = verify(out)
     console.print(
@@ -177,6 +177,31 @@ def online_demo(console: Console, model) -> None:
     )
 
 
+def real_traffic_demo(console: Console, model) -> None:
+    """The demo model, trained on the simulator only, on real drivers: the MONA recordings
+    of ``../shared/realdata`` imported and scored for lane-change events."""
+    import tarfile
+
+    from maya_mj.paths import ROOT
+    from maya_mj.realdata.importer import ImportConfig, import_commonroad
+    from seer.evaluate import events_markdown
+    from seer.infer import evaluate_exported
+
+    archive = ROOT.parent / "shared" / "realdata" / "mona-west-merge.tar.gz"
+    if not archive.exists():
+        console.print(f"no real recordings at {archive}: skipping the real-traffic step")
+        return
+    source, data = ROOT / "data" / "realdata" / "mona", ROOT / "data" / "real_mona"
+    if not source.exists():
+        with tarfile.open(archive) as tar:
+            tar.extractall(source, filter="data")
+    if not (data / "manifest.json").exists():
+        import_commonroad(ImportConfig(source, data))
+    console.print(f"real traffic: {archive.name} imported into {data}; the demo model on it:")
+    result = evaluate_exported(model, data, "all", min_hold=3, threshold=0.8)
+    console.print(events_markdown(result["events"]))
+
+
 def main() -> None:
     console = Console(width=120)
     vehicle_demo.main()
@@ -184,6 +209,7 @@ def main() -> None:
     dataset_demo(console)
     model = inference_demo(console, training_demo(console))
     online_demo(console, model)
+    real_traffic_demo(console, model)
 
 
 if __name__ == "__main__":

@@ -235,3 +235,16 @@ def test_seer_scores_events_on_an_imported_recording_and_refuses_absent_features
     # A lane change decided only from a probability it never reaches is never announced.
     unsure = evaluate(lateral_speed_rule, out, "all", ["d"], classes, 12, threshold=0.999999)
     assert unsure["events"]["detected"] == 0 and unsure["events"]["threshold"] == 0.999999
+
+
+def test_calibration_measures_a_recording_and_draws_a_picture_a_quantity(two_lane, tmp_path):
+    from maya_mj.realdata.calibration import QUANTITIES, compare
+
+    out, _ = two_lane
+    result = compare([out], [], tmp_path / "calibration")
+    for name in QUANTITIES:
+        assert (tmp_path / "calibration" / f"{name}.png").stat().st_size > 5_000
+    (change,) = [result["lane_change_peak_lateral_speed"][f"real {out.name}"]["p50"]]
+    assert change == pytest.approx(1.875 * LANE_WIDTH / CHANGE_SECONDS, rel=0.15)
+    assert result["lane_change_duration"][f"real {out.name}"]["count"] == 1
+    assert result["speed"][f"real {out.name}"]["p50"] == pytest.approx(20.0, abs=2.5)

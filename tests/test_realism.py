@@ -12,6 +12,7 @@ from maya_mj.generate import generate
 from maya_mj.generation.realism import MeasurementNoise, Realism
 from maya_mj.paths import CONF_DIR
 from maya_mj.realdata.calibration import track_statistics
+from maya_mj.realdata.labels import LabelRules, trim_to_motion
 from maya_mj.record.dataset import chain_windows, read_splits
 from maya_mj.record.schema import FRAME_FEATURES
 from maya_mj.sim import SimConfig, Simulation
@@ -92,10 +93,11 @@ def test_drivers_wander_in_their_lane_and_give_some_lane_changes_up():
             planner=PlannerConfig(lane_change_abort_share=1.0, max_lane_change_time=8.0),
         ),
     )
-    offsets = []
+    offsets, intents = [], set()
     while sim.time < 90.0:
         sim.step()
         offsets += [a.d for a in sim.agents.values() if a.lane_change is None]
+        intents |= {int(a.intent) for a in sim.agents.values() if a.lane_change is not None}
     assert 0.12 < np.std(offsets) < 0.45
     changes = sim.completed_lane_changes
     given_up = [c for c in changes if c["aborted"]]
@@ -104,3 +106,23 @@ def test_drivers_wander_in_their_lane_and_give_some_lane_changes_up():
     # Each abort steers back to the lane it left.
     assert {(c["target"], c["uid"]) for c in returns} <= {(c["source"], c["uid"]) for c in given_up}
     assert not [c for c in changes if not c["aborted"] and not c["returning"]]
+    # To the labels, as to a recording's, a change given up before the marking is none.
+    assert not intents & {1, 2}
+
+
+def test_simulated_lane_change_labels_start_with_the_motion_as_real_ones_do():
+    rate = 5.0
+    times = np.arange(100) / rate
+    d = 3.6 * np.clip((times - 4.0) / 8.0, 0, 1) ** 3  # a slow start, then across
+    d = np.where(times > 12.0, 3.6, d)
+    intents = np.zeros(100, dtype=int)
+    intents[20:60] = 2  # the planner: from its decision at 4 s to the profile's end at 12 s
+    trimmed = trim_to_motion(intents, d, rate, LabelRules())
+    labelled = times[trimmed == 2]
+    speed = np.gradient(d) * rate
+    assert labelled.min() > 4.5  # not from the decision, where nothing moves yet
+    assert speed[trimmed == 2].min() >= 0.2
+    assert set(trimmed[(times < 4) | (times > 12.2)]) == {0}
+    slow = np.zeros(100, dtype=int)
+    slow[20:60] = 1  # never reaches the onset speed to the right: left as it was
+    assert np.array_equal(trim_to_motion(slow, np.zeros(100), rate, LabelRules()), slow)

@@ -19,19 +19,25 @@ time_headway: [1.0, 2.5]
 # 0.61-1.7 m/s. Duration of the lateral motion (0.25 m/s onset): MONA 3.8 / 5.0 / 8.0 s,
 # NGSIM 1.6 / 2.8 / 4.4 s (its narrower town lanes). The plain presets' quintic: 5.55 s.
 lane_change_duration: [4.0, 11.0]
+# In town lane changes are quicker: NGSIM's motion lasts 1.6 / 2.8 / 4.4 s. The planner's
+# 1.3 m/s² of lateral acceleration keeps a 3.6 m change to 4 s or more.
+urban_lane_change_duration: [3.0, 6.5]
 lane_change_jitter: 0.25
 max_lane_change_time: 12.0
 # Lane changes given up before the marking (the driver steers back). Not measurable in the
 # recordings' labels, which need a crossing; a few per cent, as in naturalistic studies.
 lane_change_abort_share: 0.04
 # Per driver, the std of their drift off the lane's centre while lane keeping, an
-# Ornstein-Uhlenbeck process of this time constant. Real std of the 1 s-smoothed d over
-# 10 s of lane keeping: MONA 0.13 / 0.25 / 0.38 m (NGSIM's tracks are too short); these
-# ranges give 0.00 / 0.20 / 0.45 m on the realistic highway (the low end: queues). The
-# rest of MONA's is likely its lanelets' centre lines, which are not the lanes' exact
-# centres over 150 m; wider driver wander would put wheels on the markings.
+# Ornstein-Uhlenbeck process of this time constant, matched first on the lateral speed in
+# lane keeping (what a predictor must not take for a lane change), 1 s smoothed, p10 /
+# median / p90: MONA 0.018 / 0.098 / 0.258 m/s, NGSIM 0.017 / 0.111 / 0.473 m/s; these
+# give 0.018 / 0.12 / 0.35 m/s on the realistic highway. Std of d over 10 s of lane
+# keeping: MONA 0.13 / 0.25 / 0.38 m (NGSIM's tracks are too short), these 0.10 / 0.21 /
+# 0.39 m. Wider or quicker wander would put wheels on the markings or raise the lateral
+# speeds above the recordings'; the rest of MONA's 10 s spread is likely its lanelets'
+# centre lines, which are not the lanes' exact centres over 150 m.
 lateral_wander: [0.25, 0.75]
-wander_time: 6.0
+wander_time: 10.0
 # The tracker, on the recorded features only (not the physics), per track (log-uniform):
 # jitter of d about its 1 s average in lane keeping: MONA 0.006 / 0.008 / 0.016 m, NGSIM
 # 0.003 / 0.021 / 0.064 m (this includes the drivers' own small corrections).

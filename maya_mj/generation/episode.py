@@ -17,12 +17,14 @@ import numpy as np
 
 from maya_mj.generation.realism import MeasurementNoise, Realism
 from maya_mj.generation.scenes import episode_world
+from maya_mj.realdata.labels import LabelRules, trim_to_motion
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
 from maya_mj.record.sequence_example import encode_sequence_example
 from maya_mj.sim import Simulation
 
 _FIELDS = list(FRAME_FEATURES)
 _INTENT = _FIELDS.index("intent")
+_D = _FIELDS.index("d")
 _END = object()
 
 
@@ -115,6 +117,7 @@ def run_episode(
         drop_intents=drop_intents,
         rate_hz=rate_hz,
         noise=world.noise,
+        motion_labels=variant == "realistic",
     )
 
 
@@ -133,11 +136,14 @@ def record_tracks(
     drop_intents: list[str],
     rate_hz: float,
     noise: MeasurementNoise | None = None,
+    motion_labels: bool = False,
 ) -> EpisodeResult:
     """Cut one episode's tracks (uid -> [(readout index, row of FRAME_FEATURES, lane
     width)]) into windows, drop and sample them, and serialise the chosen ones into
     ``result``. Every backend's episodes end here, so their records are alike. ``noise``
-    is the tracker's, applied to each whole track before it is cut."""
+    is the tracker's, applied to each whole track before it is cut; ``motion_labels``
+    labels lane changes from the true motion by the rule of real recordings
+    (:func:`maya_mj.realdata.labels.trim_to_motion`)."""
     rng = np.random.default_rng([seed, 11])
     noise_rng = np.random.default_rng([seed, 17])
     dropped_ids = {INTENT_NAMES.index(name) for name in drop_intents}
@@ -145,6 +151,10 @@ def record_tracks(
     for uid, track in tracks.items():
         indices = np.array([t[0] for t in track])
         rows = np.array([t[1] for t in track], dtype=np.float64)
+        if motion_labels:
+            rows[:, _INTENT] = trim_to_motion(
+                rows[:, _INTENT].astype(int), rows[:, _D], rate_hz, LabelRules()
+            )
         if noise is not None:
             rows = noise.apply(rows, noise_rng)
         for intent in rows[:, _INTENT].astype(int):

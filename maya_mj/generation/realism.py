@@ -30,11 +30,12 @@ class Realism:
     speed_factor: tuple[float, float] = (0.8, 1.15)  # drivers' desired speed / the limit
     time_headway: tuple[float, float] = (1.0, 2.5)  # s, aggressive to calm drivers
     lane_change_duration: tuple[float, float] = (4.0, 11.0)  # s, aggressive to calm
+    urban_lane_change_duration: tuple[float, float] = (3.0, 6.5)  # s, in town
     lane_change_jitter: float = 0.25  # ± share of a driver's duration, per manoeuvre
     max_lane_change_time: float = 12.0  # s
     lane_change_abort_share: float = 0.04  # of lane changes given up before the marking
     lateral_wander: tuple[float, float] = (0.25, 0.75)  # m, per driver: std of their line
-    wander_time: float = 6.0  # s, how long a driver's drift from the centre lasts
+    wander_time: float = 10.0  # s, how long a driver's drift from the centre lasts
     position_jitter: tuple[float, float] = (0.004, 0.06)  # m, per track, log-uniform
     heading_jitter: tuple[float, float] = (0.001, 0.01)  # rad, per track, log-uniform
     heading_bias: float = 0.04  # rad, per episode: uniform in ±this, on heading and yaw

@@ -80,7 +80,9 @@ def episode_world(
         ramp_share=traffic.ramp_share,
     )
     fast, calm = realism.time_headway
-    quick, slow = realism.lane_change_duration
+    quick, slow = (
+        realism.lane_change_duration if scene == "highway" else realism.urban_lane_change_duration
+    )
     sim_config = SimConfig(
         seed=seed,
         traffic=traffic,

@@ -14,6 +14,8 @@ quantity, one picture (``out/NAME.png``) and one line of percentiles in ``out/su
 - ``lane_change_peak_lateral_speed``: its largest smoothed lateral speed;
 - ``lateral_wander``: the standard deviation of the smoothed ``d`` over each lane-keeping
   stretch of ``WANDER_SECONDS`` (how far drivers drift from their line);
+- ``lane_keep_lateral_speed``: the size of the 1 s-smoothed lateral speed in lane keeping,
+  every frame's: what a predictor must not take for a lane change;
 - ``tracking_noise``: the standard deviation of ``d`` about its 1 s moving average in
   lane keeping (the jitter of the measurement, and of the driver's fastest corrections);
 - ``heading_bias``: per lane-keeping stretch, the mean recorded heading less the direction
@@ -40,10 +42,14 @@ QUANTITIES = {
     "lane_change_duration": ("lane-change duration (lateral motion)", "s"),
     "lane_change_peak_lateral_speed": ("peak lateral speed of a lane change", "m/s"),
     "lateral_wander": (f"lateral wander in lane keeping (std of d over {WANDER_SECONDS:g} s)", "m"),
+    "lane_keep_lateral_speed": ("lateral speed in lane keeping (1 s smoothed, |.|)", "m/s"),
     "tracking_noise": ("jitter of d about its 1 s average (lane keeping)", "m"),
     "heading_bias": ("recorded heading less the direction of motion", "rad"),
     "speed": ("speed", "m/s"),
 }
+
+
+PER_FRAME = ("speed", "lane_keep_lateral_speed")  # samples per frame, the rest per event
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -78,6 +84,8 @@ def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) ->
         for a, b in _runs((intent == 0) | (intent == 5)):
             if b - a + 1 >= second * 3:
                 keep = slice(a, b + 1)
+                lateral = np.gradient(smooth(d[keep], second)) * rate_hz
+                out["lane_keep_lateral_speed"].append(np.abs(lateral[second:-second]))
                 out["tracking_noise"].append(np.std(d[keep] - smooth(d[keep], second)))
                 moving = f["speed"][keep] > 2.0  # a standing vehicle has no direction
                 if moving.sum() >= second * 3:
@@ -87,7 +95,7 @@ def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) ->
             for k in range(a, b + 1 - stretch + 1, stretch):
                 out["lateral_wander"].append(np.std(smooth(d[k : k + stretch], second)))
     return {
-        name: np.concatenate(v) if name == "speed" and v else np.asarray(v, dtype=float)
+        name: np.concatenate(v) if name in PER_FRAME and v else np.asarray(v, dtype=float)
         for name, v in out.items()
     }
 

@@ -143,6 +143,29 @@ def lane_changes(
     return found
 
 
+def trim_to_motion(
+    intents: np.ndarray, d: np.ndarray, rate_hz: float, rules: LabelRules
+) -> np.ndarray:
+    """A simulated track's lane-change labels cut to the rule above: from the onset of the
+    lateral motion to its end, not from the planner's decision to the end of its profile
+    (lane keeping before and after). What a recording's labels can see, a simulator's
+    labels should say, or a model trained on them raises alarms at lateral drifts that
+    only the planner knew were lane changes. A run that never reaches the onset speed is
+    left as it is."""
+    out = intents.copy()
+    window = int(round(rules.smoothing_s * rate_hz)) | 1
+    lateral_speed = np.gradient(smooth(d, window)) * rate_hz if len(d) > 1 else np.zeros(len(d))
+    for direction, sign in ((LEFT, 1.0), (RIGHT, -1.0)):
+        for first, last in _runs(intents == direction):
+            moving = np.flatnonzero(
+                sign * lateral_speed[first : last + 1] >= rules.onset_lateral_speed
+            )
+            if moving.size:
+                out[first : first + moving[0]] = LANE_KEEP
+                out[first + moving[-1] + 1 : last + 1] = LANE_KEEP
+    return out
+
+
 def label_track(
     side: np.ndarray, d: np.ndarray, speed: np.ndarray, rate_hz: float, rules: LabelRules
 ) -> tuple[np.ndarray, list[LaneChange]]:

@@ -42,7 +42,7 @@ class LaneChange:
     start_speed: float
     elapsed: float = 0.0  # s of profile run so far
     abort_at: float | None = None  # the progress at which the driver gives it up, if they do
-    returning: bool = False  # the way back of an aborted change: lane keeping, to the labels
+    returning: bool = False  # the way back of an aborted change
 
     def advance(self, dt: float, speed: float) -> None:
         pace_speed = min(max(self.start_speed, MIN_PACE_SPEED), FULL_PACE_SPEED)

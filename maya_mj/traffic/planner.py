@@ -332,7 +332,9 @@ class Planner:
     def _intent(self, agent, leader, stop, free, follow, stopping, desired, speed, t) -> Intent:
         cfg = self.cfg
         change = agent.lane_change
-        if change is not None and not change.returning:
+        # An attempt given up before the marking, and the way back, are lane keeping to the
+        # labels, as to a recording's (which need a crossing).
+        if change is not None and not change.returning and change.abort_at is None:
             return Intent.CHANGE_LANE_LEFT if change.direction > 0 else Intent.CHANGE_LANE_RIGHT
         held = t - agent.intent_since < cfg.min_intent_time and agent.intent not in (
             Intent.CHANGE_LANE_LEFT,
