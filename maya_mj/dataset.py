@@ -12,8 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.files import save_figure
-from maya_mj.realdata.importer import ImportConfig, import_commonroad
-from maya_mj.realdata.labels import LabelRules
+from maya_mj.realdata.labels import LabelRules  # numpy only: the help lists its thresholds
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.manifest import ManifestError, read_manifest
 from maya_mj.record.schema import INTENT_NAMES
@@ -146,8 +145,11 @@ options (key=value):
 """ + "\n".join(f"    labels.{f.name}={f.default}" for f in dataclasses.fields(LabelRules))
 
 
-def import_options(source: Path, options: list[str]) -> ImportConfig:
-    """The importer's config from ``key=value`` options; unknown keys are errors."""
+def import_options(source: Path, options: list[str]):
+    """The importer's config (an :class:`~maya_mj.realdata.importer.ImportConfig`) from
+    ``key=value`` options; unknown keys are errors."""
+    from maya_mj.realdata.importer import ImportConfig
+
     values, rules = {}, {}
     fields = {f.name: f.type for f in dataclasses.fields(ImportConfig)}
     rule_names = {f.name for f in dataclasses.fields(LabelRules)}
@@ -176,6 +178,8 @@ def import_options(source: Path, options: list[str]) -> ImportConfig:
 
 def import_command(source: Path, options: list[str]) -> int:
     from rich.progress import Progress
+
+    from maya_mj.realdata.importer import import_commonroad
 
     cfg = import_options(source, options)
     with Progress(transient=True) as bar:

@@ -49,7 +49,10 @@ def config_from(cfg: DictConfig | dict) -> GenerationConfig:
         density=float(traffic.get("density", 6.0)),
         backend=str(cfg.get("backend", "cpu")),
         ramp_traffic=_ramp_traffic(cfg),
-        realism=Realism.from_dict(cfg.get("realism")).to_dict(),
+        # Only the realistic variant's shards depend on it (plain ones stay reusable).
+        realism=(
+            Realism.from_dict(cfg.get("realism")).to_dict() if _variant(cfg) == "realistic" else {}
+        ),
     )
     generation.check()
     return generation

@@ -183,7 +183,9 @@ def run(cfg: DictConfig | dict) -> dict[str, Any]:
         "vehicles": len(sim.kinds),
         "vehicles_seen": sim.vehicles_seen,
         "readouts_by_intent": dict(sorted(counts.items())),
-        "lane_changes": len(sim.completed_lane_changes),
+        "lane_changes": sum(
+            not (c["aborted"] or c["returning"]) for c in sim.completed_lane_changes
+        ),
         "collisions": len(sim.collisions),
         "red_light_violations": len(sim.red_light_violations),
         "wall_s": round(wall, 2),

@@ -368,9 +368,11 @@ class Simulation:
             throttle, brake = c.pedals(agent.planned_accel, agent.speed, agent.hold, dt)
             fleet.throttle[agent.slot] = throttle
             fleet.brake[agent.slot] = brake
+            # Signals with a lane change (an attempt given up too), not on the way back.
             change = agent.lane_change
-            fleet.signal_left[agent.slot] = change is not None and change.direction > 0
-            fleet.signal_right[agent.slot] = change is not None and change.direction < 0
+            signalling = change is not None and not change.returning
+            fleet.signal_left[agent.slot] = signalling and change.direction > 0
+            fleet.signal_right[agent.slot] = signalling and change.direction < 0
 
     def _apply_ego_controls(self) -> None:
         """An outside driver's controls (the control port) in place of the ego's planner."""

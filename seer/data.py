@@ -17,7 +17,7 @@ import torch
 from torch.utils.data import DataLoader, TensorDataset
 
 from maya_mj.record.dataset import read_splits
-from maya_mj.record.manifest import read_manifest
+from maya_mj.record.manifest import check_features, read_manifest
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
 
 IGNORE = -100  # frames whose intent the class map leaves out: no loss, no metric
@@ -61,12 +61,7 @@ def load_split(folder: str | Path, split: str, features: list[str], class_map: C
         raise ValueError(
             f"features {unknown} are not in the dataset schema; have {list(FRAME_FEATURES)}"
         )
-    absent = [f for f in features if f in read_manifest(folder).get("absent_features", [])]
-    if absent:
-        raise ValueError(
-            f"{folder}: features {absent} are absent from this dataset's recordings "
-            "(its manifest's absent_features); choose features it carries"
-        )
+    check_features(folder, features)
     data = read_splits(folder, split)
     if len(data) == 0:
         raise ValueError(f"{folder}: split {split!r} is empty")

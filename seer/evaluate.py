@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from maya_mj.files import save_figure, write_atomic
+from maya_mj.record.manifest import read_manifest, whole_tracks
 from seer.data import IGNORE, ClassMap, load_split
 from seer.events import plot_detection_curves
 from seer.metrics import binomial_error, majority_vote
@@ -242,9 +243,10 @@ def evaluate(
             [logits(x[k : k + 8192]).argmax(-1).cpu() for k in range(0, len(x), 8192)]
         )
     result = scores(predicted, y, classes)
-    events = predict_tracks(logits, data_dir, split, features, classes, seq_len).scores(
-        min_hold, threshold
-    )
+    events = None
+    if whole_tracks(read_manifest(data_dir)):  # sampled windows leave tracks in pieces
+        tracks = predict_tracks(logits, data_dir, split, features, classes, seq_len)
+        events = tracks.scores(min_hold, threshold)
     decision = {"min_hold": min_hold, "threshold": threshold}
     result["events"] = None if events is None else {**events.to_dict(), **decision}
     result.update({"data": str(data_dir), "split": split, "features": features})
@@ -277,8 +279,6 @@ def evaluate_checkpoint(
 
 
 def load_seq_len(data_dir: str | Path) -> int:
-    from maya_mj.record.manifest import read_manifest
-
     return int(read_manifest(data_dir)["seq_len"])
 
 

@@ -85,7 +85,8 @@ def _row(name: str, data: str, rule: str, scores: dict) -> str:
 
     median, alarms = scores["anticipation_median_s"], scores["false_alarms_per_hour"]
     return (
-        f"| {name} | {data} | {rule} | {scores['lane_changes']} | "
+        f"| {name} | {data} | {rule} | {scores['lane_changes']} "
+        f"(+{scores.get('cut_off', 0)}) | "
         f"{cell('detection_rate', share(scores['detection_rate']))} | "
         f"{cell('anticipation_median_s', '–' if median is None else f'{median:.1f} s')} | "
         f"{cell('wrong_direction_rate', share(scores['wrong_direction_rate']))} | "
@@ -103,7 +104,8 @@ def _figure(key: str, value) -> str:
 
 def section(results: dict) -> str:
     head = (
-        "| model (trained on) | recording | decision | lane changes | detected before the "
+        "| model (trained on) | recording | decision | lane changes (+ cut off by the track) "
+        "| detected before the "
         "crossing (≥ 80 %) | median anticipation (≥ 1.0 s) | wrong direction (≤ 5 %) | "
         "false alarms / vehicle-hour (< 5) |\n|" + " --- |" * 8
     )
@@ -162,7 +164,10 @@ def _tradeoff_png(curves: dict[str, list[tuple[float, float]]], path: Path) -> N
     ax.set_xlim(left=0)
     ax.set_xlabel("false alarms per vehicle-hour of lane keeping")
     ax.set_ylabel("lane changes detected before the crossing")
-    ax.set_title(f"over the lane-change threshold {THRESHOLDS[0]:g}-{THRESHOLDS[-1]:g} (hold 3)")
+    ax.set_title(
+        f"over the lane-change threshold {THRESHOLDS[0]:g}-{THRESHOLDS[-1]:g} "
+        f"(held {CAUTIOUS[1]} frames)"
+    )
     ax.legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, path)
@@ -214,6 +219,7 @@ def report(
         "decisions": {"argmax": PLAIN, "cautious": CAUTIOUS},
         "scores": scores,
         "tradeoff": curves,
+        "about": about,
     }
     write_atomic(out / "real_traffic.json", json.dumps(results, indent=1))
     plot_detection_curves(detection, out / "real_detection.png")

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from maya_mj.record.dataset import Track, chain_windows, read_splits
-from maya_mj.record.manifest import read_manifest
+from maya_mj.record.manifest import check_features, read_manifest
 from maya_mj.record.schema import INTENT_NAMES
 from seer.events import EventScores, online_decisions, score_tracks
 
@@ -108,6 +108,7 @@ def predict_tracks(
     seq_len: int,
 ) -> TrackPredictions:
     """Run a model online over every track of a split (``all``: every split)."""
+    check_features(folder, features)
     tracks = chain_windows(read_splits(folder, split))
     return TrackPredictions(
         tracks,

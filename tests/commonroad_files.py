@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 LANE_WIDTH = 3.5
-ROAD_LENGTH = 400.0
+ROAD_LENGTH = 800.0
 
 
 @dataclass

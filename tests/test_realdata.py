@@ -121,21 +121,18 @@ def test_consecutive_windows_of_a_recording_stitch_into_one_track(tmp_path):
     source.mkdir()
     dt = 0.2
     whole = straight_vehicle(107, 31.8, dt=dt)  # 160 steps at 5 Hz
-    for first in (1, 81):  # the windows' first steps, as MONA's names give them
-        part = slice(first - 1, first + 79)
+    # Named as MONA names them: the first window holds steps 0 to 79 but is called 1 to 79.
+    for first, name in ((0, "DEU_Site-2_1_T-79"), (80, "DEU_Site-2_80_T-159")):
+        part = slice(first, first + 80)
         piece = Vehicle(107, whole.x[part], whole.y[part], whole.speed[part])
-        write_scenario(
-            source / f"DEU_Site-2_{first}_T-{first + 79}.xml",
-            [piece],
-            dt=dt,
-            benchmark_id=f"DEU_Site-2_{first}_T-{first + 79}",
-        )
+        write_scenario(source / f"{name}.xml", [piece], dt=dt, benchmark_id=name)
     manifest = import_commonroad(ImportConfig(source, tmp_path / "out"))
     assert [r["files"] for r in manifest["source"]["recordings"]] == [2]
     assert manifest["tracks"]["count"] == 1
     track = tracks(tmp_path / "out")[107]
     assert len(track["intent"]) == 160
-    assert np.diff(track["x"]) == pytest.approx(20.0 * dt)
+    assert np.diff(track["x"]) == pytest.approx(20.0 * dt)  # no step lost or doubled
+    assert track["start_frame"][0] == 0
 
 
 def test_labels_extend_to_the_lateral_motion_and_follow_the_planners_speed_changes():
@@ -157,6 +154,13 @@ def test_labels_extend_to_the_lateral_motion_and_follow_the_planners_speed_chang
     stop = INTENT_NAMES.index("stop")
     braking = np.r_[np.full(25, 10.0), np.linspace(10.0, 0.0, 26)[1:], np.zeros(50)]
     intents, _ = label_track(np.zeros(100, dtype=int), np.zeros(100), braking, rate, LabelRules())
+    # Two lanes to the left in one motion: two markings crossed, one lane change.
+    double = quintic_lane_change(times, 6.0, 7.0, width=7.0)
+    side = np.zeros(len(times), dtype=int)
+    side[np.argmax(double > 1.75)] = side[np.argmax(double > 5.25)] = 1
+    _, changes = label_track(side, double, np.full(100, 15.0), rate, LabelRules())
+    assert len(changes) == 1 and changes[0].displacement == pytest.approx(7.0, abs=0.3)
+    assert changes[0].crossing == np.argmax(double > 1.75)
     assert np.all(intents[55:] == stop)  # standing
     assert intents[45] == stop  # braking into it, within the stop horizon
     assert intents[10] == 0
@@ -248,3 +252,11 @@ def test_calibration_measures_a_recording_and_draws_a_picture_a_quantity(two_lan
     assert change == pytest.approx(1.875 * LANE_WIDTH / CHANGE_SECONDS, rel=0.15)
     assert result["lane_change_duration"][f"real {out.name}"]["count"] == 1
     assert result["speed"][f"real {out.name}"]["p50"] == pytest.approx(20.0, abs=2.5)
+
+
+def test_a_vehicle_that_drives_off_the_map_is_kept_only_while_on_it(tmp_path):
+    leaving = straight_vehicle(109, 10.0, x0=700.0)  # to x = 900 m on a road of 800 m
+    write_scenario(tmp_path / "ZAM_Edge-1_1_T-1.xml", [leaving])
+    import_commonroad(ImportConfig(tmp_path, tmp_path / "out"))
+    track = tracks(tmp_path / "out")[109]
+    assert 795.0 <= track["x"].max() <= 801.5  # the lanelet's end and the margin past it

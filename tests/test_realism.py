@@ -15,7 +15,7 @@ from maya_mj.realdata.calibration import track_statistics
 from maya_mj.realdata.labels import LabelRules, trim_to_motion
 from maya_mj.record.dataset import chain_windows, read_splits
 from maya_mj.record.schema import FRAME_FEATURES
-from maya_mj.sim import SimConfig, Simulation
+from maya_mj.sim import SimConfig, Simulation, TrafficConfig
 from maya_mj.traffic.drivers import DriverConfig
 from maya_mj.traffic.planner import PlannerConfig
 from maya_mj.world.highway import HighwayConfig, build_highway
@@ -63,8 +63,10 @@ def test_realistic_traffic_stays_in_the_calibrated_ranges(realistic_tracks):
     assert 0.6 <= np.median(stats["lane_change_peak_lateral_speed"]) <= 1.3
     assert 3.0 <= np.median(stats["lane_change_duration"]) <= 8.0
     assert 0.12 <= np.median(stats["lateral_wander"]) <= 0.4
-    assert 0.003 <= np.median(stats["tracking_noise"]) <= 0.06
-    assert np.abs(stats["heading_bias"]).max() <= 0.05
+    # Jitter: MONA 0.008, NGSIM 0.021 m; the realistic highway gave 0.026 m when calibrated.
+    assert 0.01 <= np.median(stats["tracking_noise"]) <= 0.04
+    # The tracker's heading bias is within +-0.04 rad; a few stretches on curves add more.
+    assert np.percentile(np.abs(stats["heading_bias"]), 90) <= 0.045
 
 
 def test_the_tracker_moves_a_track_as_one_and_leaves_plain_data_alone():
@@ -89,8 +91,11 @@ def test_drivers_wander_in_their_lane_and_give_some_lane_changes_up():
         build_highway(HighwayConfig(lane_width=3.6)),
         SimConfig(
             seed=3,
+            traffic=TrafficConfig(ramp_share=0.0),  # no merges or exits: all discretionary
             drivers=DriverConfig(lateral_wander=(0.3, 0.3)),
-            planner=PlannerConfig(lane_change_abort_share=1.0, max_lane_change_time=8.0),
+            planner=PlannerConfig(
+                lane_change_abort_share=1.0, max_lane_change_time=8.0, exit_share=0.0
+            ),
         ),
     )
     offsets, intents = [], set()

@@ -43,7 +43,7 @@ class GenerationConfig:
     backend: str = "cpu"  # cpu: maya_mj.sim on a process pool; mjx: batched worlds in JAX
     ramp_traffic: bool = True  # highway traffic enters and leaves by the ramps too
     # The realistic variant's ranges (conf/realism/calibrated.yaml); plain ignores them.
-    realism: dict = field(default_factory=lambda: Realism().to_dict())
+    realism: dict = field(default_factory=dict)  # empty: the calibrated defaults
 
     def check(self) -> None:
         if self.backend not in ("cpu", "mjx"):
@@ -134,7 +134,16 @@ class GenerationConfig:
         return hashlib.sha256(json.dumps(shaping, sort_keys=True).encode()).hexdigest()[:16]
 
 
-DATA_SHAPING_PACKAGES = ("vehicle", "world", "traffic", "generation", "record", "backends")
+# realdata: the realistic variant's lane-change labels follow its labelling rules.
+DATA_SHAPING_PACKAGES = (
+    "vehicle",
+    "world",
+    "traffic",
+    "generation",
+    "record",
+    "backends",
+    "realdata",
+)
 
 
 @functools.cache

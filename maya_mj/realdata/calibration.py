@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.files import save_figure, write_atomic
-from maya_mj.realdata.labels import LabelRules, lane_changes, smooth
+from maya_mj.realdata.labels import LabelRules, lane_changes, runs, smooth
 from maya_mj.record.dataset import chain_windows, read_splits
 from maya_mj.record.manifest import read_manifest
 
@@ -52,11 +52,6 @@ QUANTITIES = {
 PER_FRAME = ("speed", "lane_keep_lateral_speed")  # samples per frame, the rest per event
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    edges = np.diff(np.r_[0, mask.astype(int), 0])
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
-
-
 def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) -> dict:
     """The samples of every quantity over ``tracks`` (:class:`~maya_mj.record.dataset.Track`)."""
     rules = rules or LabelRules()
@@ -68,7 +63,7 @@ def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) ->
         d, s, intent = f["d"].astype(float), f["s"].astype(float), f["intent"].astype(int)
         out["speed"].append(f["speed"])
         for direction in (1, 2):
-            for a, b in _runs(intent == direction):
+            for a, b in runs(intent == direction):
                 if a == 0 or b == len(d) - 1:
                     continue  # cut off by the track: its motion is not all there
                 sign = 1 if direction == 2 else -1
@@ -81,7 +76,7 @@ def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) ->
                     out["lane_change_duration"].append(change.frames / rate_hz)
                     out["lane_change_peak_lateral_speed"].append(change.peak_lateral_speed)
         # Car following is lane keeping to a recording's labels, which can't tell it apart.
-        for a, b in _runs((intent == 0) | (intent == 5)):
+        for a, b in runs((intent == 0) | (intent == 5)):
             if b - a + 1 >= second * 3:
                 keep = slice(a, b + 1)
                 lateral = np.gradient(smooth(d[keep], second)) * rate_hz

@@ -11,7 +11,8 @@ whole track in view (labelling may look ahead; the model may not).
   most ``max_half_duration_s`` each way. The lateral displacement over that span must be at
   least ``min_lateral_displacement`` toward the new lane: a lanelet switch with no lateral
   motion (a merge lane's end drawn across the vehicle's path, a tracked centre wobbling on
-  the marking) is not a lane change.
+  the marking) is not a lane change. Two markings crossed in one motion (two lanes at
+  once) make one lane change, whose crossing is the first.
 - **Stop**: standing (smoothed speed under ``stop_speed``), and the braking that ends in
   it, back to where the deceleration eases under ``stop_braking``, at most
   ``stop_horizon_s`` before. The simulator's planner calls braking for a stop ``stop``.
@@ -89,7 +90,7 @@ def smooth(values: np.ndarray, frames: int) -> np.ndarray:
     return np.convolve(padded, np.ones(2 * half + 1) / (2 * half + 1), mode="valid")
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """``(first, last)`` of each run of True."""
     edges = np.diff(np.r_[0, mask.astype(int), 0])
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
@@ -127,6 +128,11 @@ def lane_changes(
         ):
             end += 1
         start = min(start, crossing - 1) if crossing > 0 else 0
+        direction = LEFT if sign > 0 else RIGHT
+        if found and found[-1].direction == direction and start <= found[-1].end:
+            # A second marking crossed in the same motion (two lanes at once): one change.
+            previous = found.pop()
+            start, crossing, end = previous.start, previous.crossing, max(end, previous.end)
         displacement = float(d_smooth[end] - d_smooth[start])
         if sign * displacement < rules.min_lateral_displacement:
             continue
@@ -135,7 +141,7 @@ def lane_changes(
                 int(start),
                 int(crossing),
                 int(end),
-                LEFT if sign > 0 else RIGHT,
+                direction,
                 displacement,
                 float(toward[start : end + 1].max()),
             )
@@ -156,7 +162,7 @@ def trim_to_motion(
     window = int(round(rules.smoothing_s * rate_hz)) | 1
     lateral_speed = np.gradient(smooth(d, window)) * rate_hz if len(d) > 1 else np.zeros(len(d))
     for direction, sign in ((LEFT, 1.0), (RIGHT, -1.0)):
-        for first, last in _runs(intents == direction):
+        for first, last in runs(intents == direction):
             moving = np.flatnonzero(
                 sign * lateral_speed[first : last + 1] >= rules.onset_lateral_speed
             )
@@ -190,7 +196,7 @@ def label_track(
         intents[k] = state
     standing = speed_smooth < rules.stop_speed
     horizon = int(round(rules.stop_horizon_s * rate_hz))
-    for first, last in _runs(standing):
+    for first, last in runs(standing):
         begin = first
         while begin > 0 and first - begin < horizon and accel[begin - 1] < -rules.stop_braking:
             begin -= 1

@@ -174,8 +174,12 @@ class LaneGraph:
                 ]
                 chosen = min(related or candidates, key=lambda c: abs(frenet[c][1][k]))
             elif previous is not None:
-                limit = 0.5 * float(np.median(self.centres[previous].widths)) + OFF_MAP_MARGIN
-                chosen = previous if abs(frenet[previous][1][k]) <= limit else None
+                centre = self.centres[previous]
+                limit = 0.5 * float(np.median(centre.widths)) + OFF_MAP_MARGIN
+                s_k, d_k = frenet[previous][0][k], frenet[previous][1][k]
+                beside = abs(d_k) <= limit
+                along = -OFF_MAP_MARGIN <= s_k <= centre.length + OFF_MAP_MARGIN
+                chosen = previous if beside and along else None
             else:
                 chosen = None
             if chosen is not None:

@@ -7,7 +7,8 @@ modules are never loaded.
 
 A CommonRoad file is one window of a recording. Drone recordings such as MONA cut a
 session into consecutive windows whose benchmark ids carry the window's first and last
-time step (``C-DEU_MONAWest-2_1040_T-1119``: steps 1040 to 1119) and whose vehicles keep
+time step (``C-DEU_MONAWest-2_1040_T-1119``: steps 1040 to 1119; the session's first,
+``_1_T-79``, holds steps 0 to 79) and whose vehicles keep
 their ids; :func:`group_recordings` stitches those into one long recording. Files whose id
 carries no step range (NGSIM's ``USA_Lanker-1_10_T-1``) are recordings of their own.
 """
@@ -109,8 +110,8 @@ def _reader():
         from commonroad.common.reader.file_reader_xml import XMLFileReader
     except ImportError as error:
         raise ImportError(
-            "reading CommonRoad files needs commonroad-io: pip install 'maya-seer[commonroad]' "
-            "&& pip install --no-deps commonroad-io==2026.1 (make install does both)"
+            "reading CommonRoad files needs commonroad-io: pip install --no-deps "
+            "commonroad-io==2026.1 (make install does; pyproject lists what its XML reader needs)"
         ) from error
     return XMLFileReader
 
@@ -162,11 +163,21 @@ def _lanelets(path: Path, network) -> dict[int, Lanelet]:
     return lanelets
 
 
-def _track(obstacle) -> VehicleTrack | None:
+def _track(obstacle, dt: float) -> VehicleTrack | None:
     states = [obstacle.initial_state, *obstacle.prediction.trajectory.state_list]
     states = [s for s in states if getattr(s, "position", None) is not None]
     if len(states) < 2:
         return None
+    # MONA gives many vehicles that enter mid-window an initial state off their trajectory
+    # (a first step of 1.4 m, then 3.4 m a step at a steady 17 m/s): dropped when its step
+    # disagrees with the speed.
+    first, second = states[0], states[1]
+    speed = getattr(second, "velocity", None)
+    if speed is not None and len(states) > 2:
+        step = np.linalg.norm(np.asarray(second.position) - np.asarray(first.position))
+        expected = abs(float(speed)) * dt * (second.time_step - first.time_step)
+        if abs(step - expected) > max(0.5, 0.25 * expected):
+            states = states[1:]
     speeds = [getattr(s, "velocity", None) for s in states]
     shape = obstacle.obstacle_shape
     return VehicleTrack(
@@ -212,7 +223,7 @@ def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
         if kind not in MOTOR_VEHICLES:
             skipped[f"not a motor vehicle ({kind})"] += 1
             continue
-        track = _track(obstacle)
+        track = _track(obstacle, float(scenario.dt))
         if track is None:
             skipped["fewer than two recorded states"] += 1
         elif np.ptp(track.xy, axis=0).max() < PARKED_SPREAD:
@@ -228,11 +239,19 @@ def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
         raise ScenarioError(f"{path}: no moving vehicles ({sum(skipped.values())} left out)")
     sid = scenario.scenario_id
     ranged = sid.prediction_id is not None and int(sid.prediction_id) > int(sid.configuration_id)
+    first_step = None
+    if ranged:
+        # The id names the window's first and last step; the first is off by one in the
+        # session's first window (``_1_T-79`` holds steps 0 to 79), so the last step decides.
+        last = max(int(t.steps.max()) for t in tracks)
+        first_step = int(sid.prediction_id) - last
+        if abs(first_step - int(sid.configuration_id)) > 1:
+            first_step = int(sid.configuration_id)  # no vehicle at the window's end
     return ScenarioWindow(
         path=path,
         benchmark_id=str(sid),
         session=(str(sid.country_id), str(sid.map_name), str(sid.map_id)),
-        first_step=int(sid.configuration_id) if ranged else None,
+        first_step=first_step,
         dt=float(scenario.dt),
         lanelets=lanelets,
         tracks=tracks,

@@ -88,6 +88,28 @@ def _summary(durations: list[float]) -> dict:
     }
 
 
+def check_features(folder: str | os.PathLike, features: list[str]) -> None:
+    """Refuse features the dataset marks absent (a real recording's throttle): its zeros
+    there are not measurements."""
+    absent = [f for f in features if f in read_manifest(folder).get("absent_features", [])]
+    if absent:
+        raise ValueError(
+            f"{folder}: features {absent} are absent from this dataset's recordings "
+            "(its manifest's absent_features); choose features it carries"
+        )
+
+
+def whole_tracks(manifest: dict) -> bool:
+    """Whether every window of every track was kept, so that tracks chain back whole: what
+    event scores need (an import of recordings, or a generation with window_stride=1,
+    sample_fraction=1 and no dropped intents)."""
+    return (
+        manifest.get("sampling", {}).get("window_stride") == 1
+        and manifest.get("sampling", {}).get("sample_fraction") == 1.0
+        and not manifest.get("drop_intents")
+    )
+
+
 def write_manifest(folder: str | os.PathLike, manifest: dict) -> Path:
     path = Path(folder) / MANIFEST
     return write_atomic(path, json.dumps(manifest, indent=1))

@@ -505,7 +505,9 @@ class Planner:
                     best = (score, direction, target, s_target, d_target)
         if best is not None:
             _, direction, target, s_target, d_target = best
-            self._start_lane_change(agent, direction, target, s_target, d_target, t)
+            self._start_lane_change(
+                agent, direction, target, s_target, d_target, t, abortable=not mandatory
+            )
 
     def finish_lane_change(self, agent: Agent, t: float) -> None:
         """End the agent's lane change (it is done, or its lane ended under it)."""
@@ -570,7 +572,10 @@ class Planner:
         d: float,
         t: float,
         returning: bool = False,
+        abortable: bool = False,
     ) -> None:
+        """``abortable``: a discretionary change the driver may give up (merges, exits and
+        scripted changes are not)."""
         cfg = self.cfg
         width = abs(d)
         nominal = agent.driver.lane_change_duration
@@ -578,7 +583,7 @@ class Planner:
             nominal *= 1.0 + float(self.rng.uniform(-1.0, 1.0)) * cfg.lane_change_jitter
         abort_at = None
         share = cfg.lane_change_abort_share
-        if not returning and share > 0 and self.rng.random() < share:
+        if abortable and share > 0 and self.rng.random() < share:
             abort_at = float(self.rng.uniform(0.2, 0.4))  # before the marking (0.5)
         # A quintic's peak lateral speed is 1.875 w/T and its peak acceleration 5.77 w/T².
         duration = max(
