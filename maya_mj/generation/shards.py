@@ -8,7 +8,6 @@ fingerprint and quota, and the file's checksum matches: a rerun skips exactly th
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from collections import Counter
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.files import write_atomic
-from maya_mj.record.schema import INTENT_NAMES
+from maya_mj.record.manifest import count_labels, sha256_of
 from maya_mj.record.tfrecord import RecordWriter
 
 MAX_EPISODES_PER_SHARD = 10_000
@@ -29,14 +28,6 @@ def shard_path(out: str | os.PathLike, shard: dict) -> Path:
 
 def sidecar_path(path: Path) -> Path:
     return path.with_suffix(".json")
-
-
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def write_json(path: Path, data: dict) -> None:
@@ -60,20 +51,6 @@ def completed(out: str | os.PathLike, shard: dict, fingerprint: str) -> dict | N
     ):
         return None
     return meta
-
-
-def count_labels(labels, sequences: Counter, frames: Counter, transitions: Counter) -> None:
-    """Add one sequence's labels: its majority-vote class, its frames, its transitions."""
-    values = [int(v) for v in labels]
-    # Majority vote; a tie goes to the lower intent id, as numpy's argmax does.
-    votes = Counter(values)
-    best = max(votes.values())
-    sequences[INTENT_NAMES[min(i for i, n in votes.items() if n == best)]] += 1
-    for v in values:
-        frames[INTENT_NAMES[v]] += 1
-    for a, b in zip(values, values[1:], strict=False):
-        if a != b:
-            transitions[f"{INTENT_NAMES[a]}>{INTENT_NAMES[b]}"] += 1
 
 
 class ShardFiller:

@@ -29,7 +29,6 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.generation.shards import count_labels, sha256_of
 from maya_mj.realdata.labels import LabelRules, LaneChange, label_track
 from maya_mj.realdata.lanes import LaneGraph, wrap_angle
 from maya_mj.realdata.scenario import (
@@ -39,7 +38,7 @@ from maya_mj.realdata.scenario import (
     group_recordings,
     read_scenario,
 )
-from maya_mj.record.manifest import build_manifest, write_manifest
+from maya_mj.record.manifest import build_manifest, count_labels, sha256_of, write_manifest
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
 from maya_mj.record.sequence_example import encode_sequence_example
 from maya_mj.record.tfrecord import RecordWriter

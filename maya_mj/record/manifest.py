@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import statistics
@@ -108,6 +109,28 @@ def whole_tracks(manifest: dict) -> bool:
         and manifest.get("sampling", {}).get("sample_fraction") == 1.0
         and not manifest.get("drop_intents")
     )
+
+
+def sha256_of(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def count_labels(labels, sequences: Counter, frames: Counter, transitions: Counter) -> None:
+    """Add one sequence's labels: its majority-vote class, its frames, its transitions."""
+    values = [int(v) for v in labels]
+    # Majority vote; a tie goes to the lower intent id, as numpy's argmax does.
+    votes = Counter(values)
+    best = max(votes.values())
+    sequences[INTENT_NAMES[min(i for i, n in votes.items() if n == best)]] += 1
+    for v in values:
+        frames[INTENT_NAMES[v]] += 1
+    for a, b in zip(values, values[1:], strict=False):
+        if a != b:
+            transitions[f"{INTENT_NAMES[a]}>{INTENT_NAMES[b]}"] += 1
 
 
 def write_manifest(folder: str | os.PathLike, manifest: dict) -> Path:
