@@ -24,7 +24,7 @@ from pathlib import Path
 
 import torch
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 from seer.export import export_torchscript
 from seer.infer import Predictor
 from seer.model import SeerNet

@@ -21,8 +21,8 @@ import numpy as np
 from scipy.stats import ks_2samp
 from tqdm import tqdm
 
-from maya_mj.files import write_atomic
 from maya_mj.generation.batched import lane_change_durations
+from maya_mj.record.files import write_atomic
 from maya_mj.record.schema import INTENT_NAMES
 from maya_mj.world.highway import HighwayConfig, build_highway
 

@@ -26,7 +26,7 @@ import jax
 import numpy as np
 
 from maya_mj.backends.mjx.world import World, WorldConfig
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 from maya_mj.world.highway import HighwayConfig, build_highway
 
 

@@ -14,7 +14,7 @@ import argparse
 import json
 from pathlib import Path
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 from seer.data import ClassMap, load_split
 from seer.evaluate import predict, scores
 from seer.module import IntentModule

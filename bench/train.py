@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, TensorDataset
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 from seer.data import IntentDataModule
 from seer.evaluate import predict, scores
 from seer.module import IntentModule

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.files import save_figure
 from maya_mj.realdata.labels import LabelRules  # numpy only: the help lists its thresholds
 from maya_mj.record.dataset import read_split, verify
+from maya_mj.record.files import save_figure
 from maya_mj.record.manifest import ManifestError, read_manifest
 from maya_mj.record.schema import INTENT_NAMES
 from maya_mj.record.sequence_example import SchemaError

@@ -857,7 +857,7 @@ def main(argv: list[str] | None = None) -> int:
     import json
     import sys
 
-    from maya_mj.files import write_atomic
+    from maya_mj.record.files import write_atomic
 
     args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
     if "model" not in args:

@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from maya_mj.files import write_atomic
 from maya_mj.io.client import Controls
 from maya_mj.io.lockstep import LockstepPlanner, RemotePlannerError
 from maya_mj.observation import observe
+from maya_mj.record.files import write_atomic
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation, TrafficConfig
 
 COMFORT_STEP = 0.25  # s between the speed samples that the jerk is taken from

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from maya_mj.files import save_figure, write_atomic
+from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest, whole_tracks
 from seer.data import IGNORE, ClassMap, load_split
 from seer.events import plot_detection_curves

@@ -299,7 +299,7 @@ def plot_detection_curves(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from maya_mj.files import save_figure
+    from maya_mj.record.files import save_figure
 
     horizons = np.linspace(0.0, 5.0, 101) if horizons_s is None else np.asarray(horizons_s)
     fig, ax = plt.subplots(figsize=(6.0, 3.6))

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from maya_mj.files import atomic_path
+from maya_mj.record.files import atomic_path
 from seer.model import SeerNet
 
 META_FILE = "meta.json"

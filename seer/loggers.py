@@ -12,7 +12,7 @@ from pathlib import Path
 from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger, WandbLogger
 from omegaconf import DictConfig
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 
 
 class ResumableCSVLogger(CSVLogger):

@@ -22,7 +22,7 @@ import math
 import sys
 from pathlib import Path
 
-from maya_mj.files import save_figure, write_atomic
+from maya_mj.record.files import save_figure, write_atomic
 from seer.events import plot_detection_curves
 from seer.infer import Predictor
 from seer.tracks import TrackPredictions, predict_tracks

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.files import save_figure, write_atomic
 from maya_mj.paths import DOCS_DIR, ROOT
+from maya_mj.record.files import save_figure, write_atomic
 from seer import results
 
 TARGETS = {"latency_median_s": 0.4, "false_alarms_per_vehicle_hour": 1.0}

@@ -11,8 +11,8 @@ import json
 import sys
 from pathlib import Path
 
-from maya_mj.files import save_figure
 from maya_mj.paths import ROOT
+from maya_mj.record.files import save_figure
 
 # Xing & Xiao (2017), Table 3: (dataset, features) -> class -> cell -> (precision, recall).
 PAPER = {

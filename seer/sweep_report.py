@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 
 
 def collect(folder: Path) -> list[dict]:

@@ -14,8 +14,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from maya_mj.files import write_atomic
 from maya_mj.paths import CONF_DIR
+from maya_mj.record.files import write_atomic
 
 
 def plain_config(cfg: DictConfig) -> dict:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 from maya_mj.record.manifest import count_labels, sha256_of
 from maya_mj.record.tfrecord import RecordWriter
 

@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.files import save_figure, write_atomic
 from maya_mj.realdata.labels import LabelRules, lane_changes, runs, smooth
 from maya_mj.record.dataset import chain_windows, read_splits
+from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
 
 WANDER_SECONDS = 10.0

@@ -9,7 +9,7 @@ import statistics
 from collections import Counter
 from pathlib import Path
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES, INTENT_NAMES, SCHEMA_VERSION
 
 MANIFEST = "manifest.json"

@@ -8,7 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 
 
 class VideoWriter:

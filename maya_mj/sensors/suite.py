@@ -17,7 +17,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 from maya_mj.sensors import classify_geoms
 from maya_mj.sensors.cameras import CameraConfig, CameraPose, CameraRig, default_cameras
 from maya_mj.sensors.ground_truth import GroundTruth, VehicleTruth

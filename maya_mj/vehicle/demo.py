@@ -17,8 +17,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from maya_mj.files import save_figure  # noqa: E402
 from maya_mj.paths import DOCS_DIR  # noqa: E402
+from maya_mj.record.files import save_figure  # noqa: E402
 from maya_mj.vehicle.params import VEHICLE_TYPES, load_vehicle  # noqa: E402
 from maya_mj.vehicle.testdrive import run_maneuver  # noqa: E402
 

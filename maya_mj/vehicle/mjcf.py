@@ -21,8 +21,8 @@ from pathlib import Path
 
 import mujoco
 
-from maya_mj.files import write_atomic
 from maya_mj.paths import ASSETS_DIR
+from maya_mj.record.files import write_atomic
 from maya_mj.vehicle.params import VEHICLE_TYPES, VehicleParams, load_vehicle
 
 WHEEL_NAMES = ("fl", "fr", "rl", "rr")

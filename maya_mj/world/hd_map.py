@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.files import write_atomic
+from maya_mj.record.files import write_atomic
 from maya_mj.world.lanes import Lane, LaneKind, Polyline, Turn
 from maya_mj.world.traffic_lights import LightState, TrafficLight
 

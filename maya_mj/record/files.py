@@ -1,4 +1,7 @@
-"""Files written whole or not at all: a reader never finds half of one under its name."""
+"""Files written whole or not at all: a reader never finds half of one under its name.
+
+Part of the dataset format, which writes its shards and manifest this way, and so open to
+seer as well (DESIGN: seer imports only ``maya_mj.record``)."""
 
 from __future__ import annotations
 
