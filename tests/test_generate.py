@@ -135,7 +135,9 @@ def test_the_default_variant_is_realistic_and_plain_stays_the_papers(tmp_path):
     plain = generate(config(tmp_path, variant="plain", scale=0.001), progress=False)
     train = read_split(tmp_path / "A", "train")
     assert plain["variant"] == "plain" and set(train.context["lane_width"]) == {6.5}
-    assert np.abs(np.diff(train.frames["heading"], axis=1)).max() < 0.2
+    assert plain["config"]["realism"] == {}  # its shards do not depend on the ranges
+    # No tracker: d moves smoothly (the realistic variant's jitter gives over 0.002 m).
+    assert np.median(np.abs(np.diff(train.frames["d"], n=2, axis=1))) < 1e-4
 
 
 @pytest.mark.parametrize("dataset", ["B", "C", "D"])

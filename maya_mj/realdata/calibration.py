@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,8 @@ PER_FRAME = ("speed", "lane_keep_lateral_speed")  # samples per frame, the rest 
 def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) -> dict:
     """The samples of every quantity over ``tracks`` (:class:`~maya_mj.record.dataset.Track`)."""
     rules = rules or LabelRules()
+    # Whatever the labels say is a lane change is measured, however far it moves.
+    relaxed = replace(rules, min_lateral_displacement=0.0)
     out = {name: [] for name in QUANTITIES}
     second = int(round(rate_hz)) | 1
     stretch = int(round(WANDER_SECONDS * rate_hz))
@@ -71,7 +74,6 @@ def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) ->
                 half = (run - run[0]) * sign >= 0.5 * abs(run[-1] - run[0])
                 side = np.zeros(len(d), dtype=int)
                 side[a + int(np.argmax(half))] = sign
-                relaxed = LabelRules(**{**rules.__dict__, "min_lateral_displacement": 0.0})
                 for change in lane_changes(side, d, rate_hz, relaxed):
                     out["lane_change_duration"].append(change.frames / rate_hz)
                     out["lane_change_peak_lateral_speed"].append(change.peak_lateral_speed)
