@@ -88,21 +88,11 @@ class Leader:
     accel: float  # m/s²
 
 
-def physical_lane(agent) -> tuple[str, float]:
-    """The lane the vehicle is in by where it is (its nearest lane centre), with that
-    centre's offset from the planner's lane. The planner moves a vehicle onto its target
-    lane the moment it decides to change; a predictor must not learn the decision so."""
-    width = agent.lane.width
-    if agent.lane_change is None or abs(agent.d) <= 0.5 * width:
-        return agent.lane.id, 0.0
-    return agent.lane_change.source, math.copysign(width, agent.d)
-
-
 def lateral_target(agent, intent: int, sim, origin: str | None = None) -> float:
     """Where across the planner's lane (the route's) the vehicle heads under ``intent``:
     the centre of the lane beside ``origin`` (default: the lane it is in) for a lane
     change, else the centre of the lane it is in."""
-    here, centre = physical_lane(agent)
+    here, centre = agent.physical_lane()
     if int(intent) not in LANE_CHANGES:
         return centre
     start = sim.map.lanes[origin or here]
@@ -551,7 +541,7 @@ class OnlinePredictor:
             if self.shown[uid] not in LANE_CHANGES or uid not in agents:
                 self._origin.pop(uid, None)
             elif self._origin.get(uid, (None, None))[0] != self.shown[uid]:
-                self._origin[uid] = (self.shown[uid], physical_lane(agents[uid])[0])
+                self._origin[uid] = (self.shown[uid], agents[uid].physical_lane()[0])
         origin = {uid: lane for uid, (_, lane) in self._origin.items()}
         shifts = {
             uid: lateral_target(agents[uid], self.shown[uid], sim, origin.get(uid)) - agents[uid].d

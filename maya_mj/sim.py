@@ -96,7 +96,7 @@ class VehicleFrame:
     skid: bool
     intent: int
     lane_width: float
-    lane_offset: float  # m from the current lane's centre (not in the dataset schema)
+    lane_offset: float  # m from the centre of the lane the vehicle's centre is in
 
 
 class Simulation:
@@ -470,6 +470,7 @@ class Simulation:
             s = self._road_station(agent) + agent.station_offset
             d = agent.lane.road_offset + agent.d
             heading = math.remainder(agent.yaw - float(agent.lane.heading_at(agent.s)), 2 * math.pi)
+            lane_here, centre = agent.physical_lane()
             slot, dof = agent.slot, self.fleet.dof_adr[agent.slot]
             xmat = data.xmat[self.fleet.body_id[slot]]
             accel = float(data.qacc[dof] * xmat[0] + data.qacc[dof + 1] * xmat[3])
@@ -492,13 +493,13 @@ class Simulation:
                     handbrake=float(self.fleet.handbrake[slot]),
                     signal_left=bool(self.fleet.signal_left[slot]),
                     signal_right=bool(self.fleet.signal_right[slot]),
-                    lane_id=agent.lane.id,
-                    lane_index=agent.lane.index,
+                    lane_id=lane_here,
+                    lane_index=self.map.lanes[lane_here].index,
                     road=agent.lane.road,
                     skid=bool(tel.skid[slot].any()) if tel is not None else False,
                     intent=int(agent.intent),
                     lane_width=agent.lane.width,
-                    lane_offset=agent.d,
+                    lane_offset=agent.d - centre,
                 )
             )
         return frames

@@ -20,11 +20,15 @@ from __future__ import annotations
 import json
 import math
 import sys
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 from maya_mj.record.files import save_figure, write_atomic
+from maya_mj.record.manifest import read_manifest
 from seer.events import plot_detection_curves
 from seer.infer import Predictor
+from seer.rule import LaneOffsetRule
 from seer.tracks import TrackPredictions, predict_tracks
 
 # The targets of the transfer (issue 21), per model and recording.
@@ -36,6 +40,7 @@ TARGETS = {
 }
 PLAIN, CAUTIOUS = (0.0, 1), (0.8, 3)  # (threshold, min_hold)
 THRESHOLDS = (0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.98)
+RULE = LaneOffsetRule()  # the untrained reference, scored beside the models
 START, END = "<!-- real-traffic:start -->", "<!-- real-traffic:end -->"
 
 
@@ -112,7 +117,11 @@ def section(results: dict) -> str:
     rows, misses = [], []
     for entry in results["scores"]:
         rows.append(_row(entry["model"], entry["data"], entry["rule"], entry["events"]))
-        if entry["rule"] == "cautious" and entry["kind"] == "simulator only":
+        if (
+            entry["rule"] == "cautious"
+            and entry["kind"] == "simulator only"
+            and entry["data"].endswith("(all)")
+        ):
             for key, passed in meets(entry["events"]).items():
                 if not passed:
                     op, bar, what = TARGETS[key]
@@ -131,7 +140,11 @@ def section(results: dict) -> str:
         "(trained further on the recording's `train` split, scored on its `test` split). "
         f"Decisions: *argmax* is each frame's most likely class; *cautious* announces a lane "
         f"change from a probability of {CAUTIOUS[0]} held {CAUTIOUS[1]} frames. Event scores "
-        "as defined in `seer/events.py`; lane changes cut off by a track's ends are left out.",
+        "as defined in `seer/events.py`; lane changes cut off by a track's ends are left out. "
+        "The *rule* rows are no model: a frame votes for a lane change where the vehicle is "
+        f"{RULE.offset:g} m or more off its lane's centre and moving out at "
+        f"{RULE.lateral_speed:g} m/s or more (`seer/rule.py`). They show what the recorded "
+        "kinematics allow a detector without learning.",
         "",
         *([results["about"], ""] if results.get("about") else []),
         head,
@@ -182,17 +195,30 @@ def report(
     about: str = "",
 ) -> dict:
     scores, curves, detection = [], {}, {}
+
+    def model(path: Path, folder: Path, split: str) -> Callable[[], TrackPredictions]:
+        return lambda: _predict(path, folder, split)
+
     jobs = [
-        (name, path, label, folder, "all", "simulator only")
+        (name, model(path, folder, "all"), label, "all", "simulator only")
         for name, path in models.items()
         for label, folder in data.items()
     ]
+    jobs += [
+        (f"rule ({RULE.describe()})", partial(RULE.predict_tracks, folder, "all"), label, "all",
+         "reference")
+        for label, folder in data.items()
+        if "lane_offset" not in read_manifest(folder).get("absent_features", [])
+    ]  # fmt: skip
     for label, path in finetuned.items():
+        folder = data[label]
         for name, base in models.items():
-            jobs.append((name, base, label, data[label], "test", "simulator only (test split)"))
-        jobs.append((f"fine-tuned on {label}", path, label, data[label], "test", "fine-tuned"))
-    for name, path, label, folder, split, kind in jobs:
-        predictions = _predict(path, folder, split)
+            jobs.append((name, model(base, folder, "test"), label, "test", "simulator only"))
+        jobs.append(
+            (f"fine-tuned on {label}", model(path, folder, "test"), label, "test", "fine-tuned")
+        )
+    for name, predict, label, split, kind in jobs:
+        predictions = predict()
         for rule, (threshold, hold) in (("argmax", PLAIN), ("cautious", CAUTIOUS)):
             events = predictions.scores(hold, threshold)
             if events is None:
@@ -206,9 +232,9 @@ def report(
                     "events": events.to_dict(),
                 }
             )
-            if rule == "cautious" and split == "all":
+            if rule == "cautious" and split == "all" and kind != "reference":
                 detection[f"{name} on {label}"] = events
-        if split == "all":
+        if split == "all" and kind != "reference":
             curves[f"{name} on {label}"] = [
                 (s.false_alarms_per_hour, s.detection_rate)
                 for s in (predictions.scores(CAUTIOUS[1], t) for t in THRESHOLDS)

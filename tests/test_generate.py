@@ -90,6 +90,69 @@ def test_sequences_follow_the_schema_and_car_follow_is_dropped(dataset_a):
     assert np.median(np.abs(step - 0.2 * train.frames["speed"][:, 1:])) < 0.3
 
 
+def test_the_lane_index_and_offset_follow_the_vehicles_centre(dataset_a):
+    """The planner moves a vehicle onto its target lane when it decides to change; the
+    recording shows the lane the centre is in, as a tracker on a map would."""
+    cfg, _ = dataset_a
+    train = read_split(cfg.out, "train")
+    f, width = train.frames, train.context["lane_width"][:, None]
+    assert np.all(np.abs(f["lane_offset"]) <= 0.5 * width + 0.1)
+    # d and lane_offset share the tracker's noise, so their difference is the lane centre's
+    # place across the road: it moves only with the lane index, by one lane width.
+    # (A ramp, lane index -1, runs on from lane 0's centre without a step.)
+    centre = f["d"] - f["lane_offset"]
+    step, switch = np.diff(centre, axis=1), np.diff(f["lane_index"], axis=1) != 0
+    between_lanes = switch & (f["lane_index"][:, 1:] >= 0) & (f["lane_index"][:, :-1] >= 0)
+    assert np.all(np.abs(step[~switch]) < 1e-3)
+    crossing = np.abs(step[between_lanes])
+    assert crossing == pytest.approx(np.broadcast_to(width, step.shape)[between_lanes], abs=1e-3)
+    # A lane change's first frames are still in the lane it leaves.
+    changing = np.isin(f["intent"], [1, 2])
+    onset = changing[:, 1:] & ~changing[:, :-1]
+    rows, cols = np.nonzero(onset)
+    assert rows.size > 10
+    assert np.all(f["lane_index"][rows, cols + 1] == f["lane_index"][rows, cols])
+    assert switch.any(axis=1)[changing.any(axis=1)].mean() > 0.3
+
+
+def test_datasets_of_the_first_schema_read_with_lane_offset_absent(dataset_a, tmp_path):
+    import shutil
+
+    from maya_mj.record.manifest import ManifestError, check_features, sha256_of, write_manifest
+    from maya_mj.record.sequence_example import SequenceExample
+    from maya_mj.record.tfrecord import RecordWriter, read_records
+
+    cfg, _ = dataset_a
+    old = tmp_path / "v1"
+    shutil.copytree(cfg.out, old)
+    manifest = json.loads((old / "manifest.json").read_text())
+    for shard in manifest["shards"]:
+        path = old / shard["file"]
+        records = []
+        for _, data in read_records(path):
+            message = SequenceExample()
+            message.ParseFromString(data)
+            del message.feature_lists.feature_list["lane_offset"]
+            records.append(message.SerializeToString())
+        with RecordWriter(path) as writer:
+            for data in records:
+                writer.write(data)
+        shard["sha256"] = sha256_of(path)
+    manifest["schema_version"] = 1
+    write_manifest(old, manifest)
+    assert verify(old).ok
+    before, now = read_split(cfg.out, "train"), read_split(old, "train")
+    assert np.array_equal(now.frames["d"], before.frames["d"])
+    assert not now.frames["lane_offset"].any()
+    with pytest.raises(ValueError, match="lane_offset"):
+        check_features(old, ["s", "d", "lane_offset"])
+    check_features(old, ["s", "d"])
+    manifest["schema_version"] = 99
+    write_manifest(old, manifest)
+    with pytest.raises(ManifestError, match="schema_version=99"):
+        read_manifest(old)
+
+
 def test_rarer_intents_are_favoured_when_asked(tmp_path):
     balanced = generate(config(tmp_path, rarity=1.0, out=str(tmp_path / "r1")), progress=False)
     plain = generate(config(tmp_path, rarity=0.0, out=str(tmp_path / "r0")), progress=False)

@@ -85,6 +85,13 @@ def test_a_scripted_lane_change_imports_with_its_label_and_features(two_lane):
     assert np.all(np.diff(changer["s"]) == pytest.approx(20.0 / 5, abs=0.05))
     assert list(np.unique(changer["lane_index"])) == [0, 1]
     assert changer["lane_index"][0] == 0 and changer["lane_index"][-1] == 1
+    # The offset in the lane it is in: centred at both ends, and it jumps by a lane width
+    # (from +w/2 to -w/2) where the centre crosses the marking, as the lane index switches.
+    offset = changer["lane_offset"]
+    assert offset[0] == pytest.approx(0.0, abs=0.05) and offset[-1] == pytest.approx(0.0, abs=0.05)
+    switch = int(np.flatnonzero(np.diff(changer["lane_index"]))[0])
+    assert offset[switch] > 0.35 * LANE_WIDTH and offset[switch + 1] < -0.35 * LANE_WIDTH
+    assert offset[switch] - offset[switch + 1] == pytest.approx(LANE_WIDTH, abs=0.5)
     assert np.abs(changer["heading"]).max() < 0.1
     assert changer["speed"] == pytest.approx(20.0)
     assert changer["x"][:3] == pytest.approx([10.0, 14.0, 18.0])

@@ -16,15 +16,15 @@ time_headway: [1.0, 2.5]
 # Lane-change duration of aggressive to calm drivers, varied by +-jitter per manoeuvre.
 # Peak lateral speed of real lane changes: MONA 0.51 / 0.68 / 1.07 m/s, NGSIM 0.77 / 1.23 /
 # 1.78 m/s; the quintic's peak is 1.875 w / T, so T of 4-11 s on 3.6 m lanes gives
-# 0.61-1.7 m/s (the realistic highway: 0.65 / 0.91 / 1.25). Duration of the lateral motion
+# 0.61-1.7 m/s (the realistic highway: 0.69 / 0.99 / 1.42). Duration of the lateral motion
 # (0.25 m/s onset): MONA 3.8 / 5.0 / 7.6 s, NGSIM 1.6 / 2.8 / 4.4 s (its narrower town
-# lanes); the realistic highway 4.0 / 5.0 / 6.2 s. Only lane changes whole inside a track
+# lanes); the realistic highway 3.6 / 4.6 / 5.6 s. Only lane changes whole inside a track
 # count: 131 of MONA's 351 (its tracks are short), which favours the quicker ones. The
 # plain presets' quintic: 5.55 s.
 lane_change_duration: [4.0, 11.0]
 # In town lane changes are quicker: NGSIM's motion lasts 1.6 / 2.8 / 4.4 s. The planner's
 # 1.3 m/s² of lateral acceleration keeps a 3.6 m change to about 4 s or more, so the range
-# is in effect 4-6.5 s (the realistic town's motion: 3.6 / 4.4 / 5.2 s).
+# is in effect 4-6.5 s (the realistic town's motion: 3.4 / 4.0 / 5.0 s).
 urban_lane_change_duration: [3.0, 6.5]
 lane_change_jitter: 0.25
 max_lane_change_time: 12.0
@@ -35,17 +35,20 @@ lane_change_abort_share: 0.04
 # Ornstein-Uhlenbeck process of this time constant, matched first on the lateral speed in
 # lane keeping (what a predictor must not take for a lane change), 1 s smoothed, p10 /
 # median / p90: MONA 0.018 / 0.098 / 0.258 m/s, NGSIM 0.017 / 0.111 / 0.473 m/s; these
-# give 0.018 / 0.12 / 0.35 m/s on the realistic highway. Std of d over 10 s of lane
-# keeping: MONA 0.13 / 0.25 / 0.38 m (NGSIM's tracks are too short), these 0.10 / 0.21 /
+# give 0.012 / 0.11 / 0.34 m/s on the realistic highway. Std of d over 10 s of lane
+# keeping: MONA 0.13 / 0.25 / 0.38 m (NGSIM's tracks are too short), these 0.10 / 0.22 /
 # 0.39 m. Wider or quicker wander would put wheels on the markings or raise the lateral
 # speeds above the recordings'; the rest of MONA's 10 s spread is likely its lanelets'
-# centre lines, which are not the lanes' exact centres over 150 m.
+# centre lines, which are not the lanes' exact centres over 150 m. Checked on the distance
+# from the lane's centre in lane keeping (|lane_offset|): MONA 0.07 / 0.35 / 0.85 m, NGSIM
+# 0.05 / 0.28 / 0.85 m; the realistic highway 0.04 / 0.28 / 0.81 m, the town 0.05 / 0.30 /
+# 0.80 m.
 lateral_wander: [0.25, 0.75]
 wander_time: 10.0
 # The tracker, on the recorded features only (not the physics), per track (log-uniform):
 # jitter of d about its 1 s average in lane keeping: MONA 0.006 / 0.009 / 0.016 m, NGSIM
 # 0.003 / 0.021 / 0.064 m (this includes the drivers' own small corrections); the
-# realistic highway 0.014 / 0.026 / 0.046 m, between the drone and the video tracker.
+# realistic highway 0.012 / 0.025 / 0.045 m, between the drone and the video tracker.
 position_jitter: [0.004, 0.06]
 heading_jitter: [0.001, 0.01]
 # Per episode, the recorded heading is off the direction of motion by a bias in +-this:

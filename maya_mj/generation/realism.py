@@ -96,6 +96,7 @@ class MeasurementNoise:
         cos, sin = np.cos(lane_direction), np.sin(lane_direction)
         out[:, _FIELDS.index("s")] += along
         out[:, _FIELDS.index("d")] += across
+        out[:, _FIELDS.index("lane_offset")] += across  # the map is exact; the position is not
         out[:, _FIELDS.index("x")] += along * cos - across * sin
         out[:, _FIELDS.index("y")] += along * sin + across * cos
         turn = self.heading_bias + rng.normal(0.0, sigma_h, n)

@@ -16,6 +16,8 @@ quantity, one picture (``out/NAME.png``) and one line of percentiles in ``out/su
   stretch of ``WANDER_SECONDS`` (how far drivers drift from their line);
 - ``lane_keep_lateral_speed``: the size of the 1 s-smoothed lateral speed in lane keeping,
   every frame's: what a predictor must not take for a lane change;
+- ``lane_keep_offset``: the size of ``lane_offset`` in lane keeping, every frame's: how near
+  the marking drivers come without changing lanes (left out for a dataset that lacks it);
 - ``tracking_noise``: the standard deviation of ``d`` about its 1 s moving average in
   lane keeping (the jitter of the measurement, and of the driver's fastest corrections);
 - ``heading_bias``: per lane-keeping stretch, the mean recorded heading less the direction
@@ -44,17 +46,25 @@ QUANTITIES = {
     "lane_change_peak_lateral_speed": ("peak lateral speed of a lane change", "m/s"),
     "lateral_wander": (f"lateral wander in lane keeping (std of d over {WANDER_SECONDS:g} s)", "m"),
     "lane_keep_lateral_speed": ("lateral speed in lane keeping (1 s smoothed, |.|)", "m/s"),
+    "lane_keep_offset": ("distance from the lane's centre in lane keeping (|lane_offset|)", "m"),
     "tracking_noise": ("jitter of d about its 1 s average (lane keeping)", "m"),
     "heading_bias": ("recorded heading less the direction of motion", "rad"),
     "speed": ("speed", "m/s"),
 }
 
 
-PER_FRAME = ("speed", "lane_keep_lateral_speed")  # samples per frame, the rest per event
+PER_FRAME = (
+    "speed",
+    "lane_keep_lateral_speed",
+    "lane_keep_offset",
+)  # samples per frame, the rest per event
 
 
-def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) -> dict:
-    """The samples of every quantity over ``tracks`` (:class:`~maya_mj.record.dataset.Track`)."""
+def track_statistics(
+    tracks, rate_hz: float, rules: LabelRules | None = None, absent: tuple[str, ...] = ()
+) -> dict:
+    """The samples of every quantity over ``tracks`` (:class:`~maya_mj.record.dataset.Track`);
+    none of those that need a feature in ``absent``."""
     rules = rules or LabelRules()
     # Whatever the labels say is a lane change is measured, however far it moves.
     relaxed = replace(rules, min_lateral_displacement=0.0)
@@ -83,6 +93,8 @@ def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) ->
                 keep = slice(a, b + 1)
                 lateral = np.gradient(smooth(d[keep], second)) * rate_hz
                 out["lane_keep_lateral_speed"].append(np.abs(lateral[second:-second]))
+                if "lane_offset" not in absent:
+                    out["lane_keep_offset"].append(np.abs(f["lane_offset"][keep]))
                 out["tracking_noise"].append(np.std(d[keep] - smooth(d[keep], second)))
                 moving = f["speed"][keep] > 2.0  # a standing vehicle has no direction
                 if moving.sum() >= second * 3:
@@ -100,7 +112,8 @@ def track_statistics(tracks, rate_hz: float, rules: LabelRules | None = None) ->
 def dataset_statistics(folder: str | Path) -> dict:
     manifest = read_manifest(folder)
     tracks = chain_windows(read_splits(folder, "all"))
-    return track_statistics(tracks, float(manifest["rate_hz"]))
+    absent = tuple(manifest.get("absent_features", []))
+    return track_statistics(tracks, float(manifest["rate_hz"]), absent=absent)
 
 
 def summary(values: np.ndarray) -> dict:

@@ -153,6 +153,7 @@ def recording_tracks(recording: Recording, index: int, cfg: ImportConfig) -> lis
                 columns.update(
                     s=placement.s[run],
                     d=d,
+                    lane_offset=placement.lane_offset[run],
                     heading=placement.heading[run],
                     x=v["x"][run],
                     y=v["y"][run],

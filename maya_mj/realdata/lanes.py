@@ -78,6 +78,7 @@ class Placement:
     lanelet: np.ndarray  # lanelet id, -1 where the vehicle is on none
     s: np.ndarray  # continuous along the track
     d: np.ndarray  # continuous across lanelets, positive to the left
+    lane_offset: np.ndarray  # from the centre of the lanelet the vehicle is in, to the left
     heading: np.ndarray  # yaw relative to the lanelet's tangent, positive to the left
     lane_index: np.ndarray  # same-direction lanelets to the right (0: the rightmost)
     lane_width: np.ndarray
@@ -185,7 +186,7 @@ class LaneGraph:
             if chosen is not None:
                 lanelet[k], previous = chosen, chosen
         s, d, heading = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
-        width = np.full(n, np.nan)
+        width, offset = np.full(n, np.nan), np.full(n, np.nan)
         side = np.zeros(n, dtype=np.int64)
         lane_index = np.zeros(n, dtype=np.int64)
         offset_s = offset_d = 0.0
@@ -201,7 +202,8 @@ class LaneGraph:
             elif k == 0 or lanelet[k - 1] < 0:
                 offset_s = offset_d = 0.0
             s[k], d[k] = s_here[k] + offset_s, d_here[k] + offset_d
+            offset[k] = d_here[k]
             heading[k] = wrap_angle(yaw[k] - angle[k])
             width[k] = self.centres[lid].width_at(s_here[k])
             lane_index[k] = self.lane_index(lid)
-        return Placement(lanelet, s, d, heading, lane_index, width, side)
+        return Placement(lanelet, s, d, offset, heading, lane_index, width, side)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.record.manifest import read_manifest, write_manifest
+from maya_mj.record.manifest import missing_features, read_manifest, write_manifest
 from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES
 from maya_mj.record.sequence_example import SchemaError, decode_sequence_example
 from maya_mj.record.tfrecord import CorruptRecordError, RecordWriter, read_records, scan
@@ -40,10 +40,11 @@ def read_split(folder: str | os.PathLike, split: str) -> Sequences:
         raise KeyError(f"{folder}: no split {split!r}; have {sorted(manifest['splits'])}")
     frames: dict[str, list] = {name: [] for name in FRAME_FEATURES}
     context: dict[str, list] = {name: [] for name in CONTEXT_FEATURES}
+    missing = missing_features(manifest)
     for path in shard_files(folder, split):
         for offset, data in read_records(path):
             try:
-                ctx, values = decode_sequence_example(data)
+                ctx, values = decode_sequence_example(data, missing)
             except SchemaError as error:
                 raise SchemaError(f"{path}: record at byte offset {offset}: {error}") from error
             for name in FRAME_FEATURES:
@@ -151,23 +152,26 @@ class ShardCheck:
     damaged: bool = False  # holds records that ``repair`` would drop
 
 
-def _schema_errors(records: list[bytes]) -> list[tuple[int, SchemaError]]:
+def _schema_errors(
+    records: list[bytes], missing: tuple[str, ...] = ()
+) -> list[tuple[int, SchemaError]]:
     errors = []
     for k, data in enumerate(records):
         try:
-            decode_sequence_example(data)
+            decode_sequence_example(data, missing)
         except SchemaError as error:
             errors.append((k, error))
     return errors
 
 
-def check_shard(path: Path, sha256: str) -> ShardCheck:
-    """Every record's framing, CRCs and schema, and the file's checksum."""
+def check_shard(path: Path, sha256: str, missing: tuple[str, ...] = ()) -> ShardCheck:
+    """Every record's framing, CRCs and schema (less the ``missing`` features of an older
+    schema version), and the file's checksum."""
     if not path.exists():
         return ShardCheck(problems=[f"{path}: missing"])
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     good, problems = scan(path)
-    bad_schema = _schema_errors(good)
+    bad_schema = _schema_errors(good, missing)
     found = [str(p) for p in problems] + [f"{path}: record {k}: {e}" for k, e in bad_schema]
     if digest != sha256 and not found:
         found.append(f"{path}: checksum differs from the manifest's")
@@ -178,26 +182,29 @@ def check_shard(path: Path, sha256: str) -> ShardCheck:
 PARALLEL_BYTES = 32 << 20
 
 
-def _check_shards(folder: Path, shards: list[dict], workers: int | None) -> list[ShardCheck]:
+def _check_shards(
+    folder: Path, shards: list[dict], workers: int | None, missing: tuple[str, ...]
+) -> list[ShardCheck]:
     paths = [folder / s["file"] for s in shards]
     sums = [s["sha256"] for s in shards]
+    gaps = [missing] * len(shards)
     if workers is None:
         large = sum(s.get("bytes", 0) for s in shards) >= PARALLEL_BYTES
         workers = (os.cpu_count() or 1) if large else 1
     workers = min(workers, len(shards))
     if workers <= 1:
-        return list(map(check_shard, paths, sums))
+        return list(map(check_shard, paths, sums, gaps))
     # spawn, not fork: the caller may be a multithreaded JAX or torch process
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
-        return list(pool.map(check_shard, paths, sums))
+        return list(pool.map(check_shard, paths, sums, gaps))
 
 
-def _repair_shard(path: Path, entry: dict) -> int:
+def _repair_shard(path: Path, entry: dict, missing: tuple[str, ...]) -> int:
     """Rewrite the shard with its good records only (through a temporary file) and update
     its manifest entry; returns how many records were dropped."""
     good, _ = scan(path)
-    bad = {k for k, _ in _schema_errors(good)}
+    bad = {k for k, _ in _schema_errors(good, missing)}
     keep = [data for k, data in enumerate(good) if k not in bad]
     with RecordWriter(path) as writer:
         for data in keep:
@@ -223,12 +230,14 @@ def verify(
     manifest = read_manifest(folder)
     shards = manifest["shards"]
     report = VerifyReport(files=len(shards))
-    for entry, check in zip(shards, _check_shards(folder, shards, workers), strict=True):
+    missing = missing_features(manifest)
+    checks = _check_shards(folder, shards, workers, missing)
+    for entry, check in zip(shards, checks, strict=True):
         report.records += check.records
         report.problems += check.problems
         if repair and check.damaged:
             path = folder / entry["file"]
-            report.skipped += _repair_shard(path, entry)
+            report.skipped += _repair_shard(path, entry, missing)
             report.repaired.append(str(path))
         else:
             report.unresolved += check.problems

@@ -10,7 +10,14 @@ from collections import Counter
 from pathlib import Path
 
 from maya_mj.record.files import write_atomic
-from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES, INTENT_NAMES, SCHEMA_VERSION
+from maya_mj.record.schema import (
+    CONTEXT_FEATURES,
+    FRAME_FEATURES,
+    INTENT_NAMES,
+    READABLE_VERSIONS,
+    SCHEMA_VERSION,
+    missing_in,
+)
 
 MANIFEST = "manifest.json"
 
@@ -148,9 +155,18 @@ def read_manifest(folder: str | os.PathLike) -> dict:
         raise ManifestError(f"{path}: not JSON: {error}") from error
     if manifest.get("schema") != "maya_mj.dataset":
         raise ManifestError(f"{path}: not a maya_mj dataset manifest")
-    if manifest.get("schema_version") != SCHEMA_VERSION:
+    version = manifest.get("schema_version")
+    if version not in READABLE_VERSIONS:
         raise ManifestError(
-            f"{path}: schema_version={manifest.get('schema_version')!r}, this reader knows "
-            f"{SCHEMA_VERSION}"
+            f"{path}: schema_version={version!r}, this reader knows "
+            f"{', '.join(map(str, READABLE_VERSIONS))}"
         )
+    if missing := missing_in(version):  # an older dataset: its later features are zeros
+        absent = manifest.setdefault("absent_features", [])
+        absent += [name for name in missing if name not in absent]
     return manifest
+
+
+def missing_features(manifest: dict) -> tuple[str, ...]:
+    """Frame features the dataset's shards do not hold (its schema version predates them)."""
+    return missing_in(manifest["schema_version"])

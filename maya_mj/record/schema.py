@@ -6,7 +6,11 @@ are stored as TensorFlow's FloatList (float32); flags, indices and the intent as
 
 from __future__ import annotations
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+# Frame features each version added; a reader fills them with zeros in older datasets and
+# lists them as absent, so that a model cannot be trained on them by mistake.
+ADDED_FRAME_FEATURES: dict[int, tuple[str, ...]] = {2: ("lane_offset",)}
+READABLE_VERSIONS = (1, 2)
 
 # name -> "bytes" | "float" | "int64"
 CONTEXT_FEATURES: dict[str, str] = {
@@ -36,7 +40,8 @@ FRAME_FEATURES: dict[str, str] = {
     "handbrake": "float",
     "signal_left": "int64",
     "signal_right": "int64",
-    "lane_index": "int64",
+    "lane_index": "int64",  # the lane the vehicle's centre is in: 0 the rightmost
+    "lane_offset": "float",  # m from that lane's centre line, positive to the left
     "skid": "int64",
     "intent": "int64",  # 0-6, see maya_mj.traffic.intents
 }
@@ -50,3 +55,8 @@ INTENT_NAMES = (
     "car_follow",
     "stop",
 )
+
+
+def missing_in(version: int) -> tuple[str, ...]:
+    """The frame features that datasets of schema ``version`` do not hold."""
+    return tuple(name for v, names in ADDED_FRAME_FEATURES.items() if v > version for name in names)

@@ -11,7 +11,7 @@ mirror those ``.proto`` files, so that parsing runs in protobuf's C implementati
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
@@ -206,8 +206,14 @@ def _values(feature, kind: str) -> list:
     return list(getattr(feature, _LIST[kind]).value)
 
 
-def decode_sequence_example(data: bytes) -> tuple[dict[str, object], dict[str, np.ndarray]]:
-    """``(context, frames)`` of one serialised window, checked against the schema."""
+def decode_sequence_example(
+    data: bytes, missing: Collection[str] = ()
+) -> tuple[dict[str, object], dict[str, np.ndarray]]:
+    """``(context, frames)`` of one serialised window, checked against the schema.
+
+    ``missing`` names frame features that an older schema version lacks
+    (:func:`~maya_mj.record.schema.missing_in`): they must be absent, and come back as zeros.
+    """
     message = SequenceExample()
     try:
         message.ParseFromString(data)
@@ -226,6 +232,8 @@ def decode_sequence_example(data: bytes) -> tuple[dict[str, object], dict[str, n
     lists = message.feature_lists.feature_list
     length = None
     for name, kind in FRAME_FEATURES.items():
+        if name in missing:
+            continue
         if name not in lists:
             raise SchemaError(f"frame feature {name!r} is missing")
         values = []
@@ -242,4 +250,6 @@ def decode_sequence_example(data: bytes) -> tuple[dict[str, object], dict[str, n
         elif len(values) != length:
             raise SchemaError(f"frame feature {name!r} has {len(values)} frames, not {length}")
         frames[name] = np.asarray(values, dtype=np.float32 if kind == "float" else np.int64)
+    for name in missing:
+        frames[name] = np.zeros(length or 0, dtype=np.float32)
     return context, frames

@@ -104,6 +104,16 @@ class Agent:
     def length(self) -> float:
         return self.params.chassis.length
 
+    def physical_lane(self) -> tuple[str, float]:
+        """The lane the vehicle is in by where it is (its nearest lane centre), with that
+        centre's offset from the planner's lane. The planner moves a vehicle onto its
+        target lane the moment it decides to change; what a perception stack records, and
+        a predictor reads, must not show the decision so."""
+        width = self.lane.width
+        if self.lane_change is None or abs(self.d) <= 0.5 * width:
+            return self.lane.id, 0.0
+        return self.lane_change.source, math.copysign(width, self.d)
+
     def planned_offset(self, ahead: float = 0.0) -> float:
         """Planned d on the current lane ``ahead`` m down the road."""
         change = self.lane_change

@@ -35,7 +35,7 @@ from maya_mj.world.lanes import LaneKind
 NEVER = -1e9
 READOUT_FIELDS = (
     "s", "d", "heading", "x", "y", "yaw", "speed", "accel", "steer", "throttle", "brake",
-    "handbrake", "signal_left", "signal_right", "lane_index", "skid", "intent",
+    "handbrake", "signal_left", "signal_right", "lane_index", "lane_offset", "skid", "intent",
 )  # fmt: skip
 
 
@@ -455,6 +455,12 @@ class World:
         qacc = state["body"].qacc
         accel = qacc[:, 0] * kin.rotation[:, 0, 0] + qacc[:, 1] * kin.rotation[:, 1, 0]
         change = state["change"]
+        # The lane the centre is in (the planner moves a vehicle onto its target lane the
+        # moment it decides; the recording must not show the decision).
+        width = lanes.width[lane]
+        on_source = change.active & (jnp.abs(v["d"]) > 0.5 * width)
+        lane_here = jnp.where(on_source, change.source, lane)
+        centre = jnp.where(on_source, jnp.sign(v["d"]) * width, 0.0)
         return {
             "active": v["active"],
             "uid": v["uid"],
@@ -473,7 +479,8 @@ class World:
             "handbrake": ctrl.handbrake,
             "signal_left": change.active & (change.direction > 0),
             "signal_right": change.active & (change.direction < 0),
-            "lane_index": lanes.index[lane],
+            "lane_index": lanes.index[lane_here],
+            "lane_offset": v["d"] - centre,
             "skid": state["skid"],
             "intent": v["intent"],
             "lane_width": lanes.width[lane],
