@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: install
-	MUJOCO_GL=egl $(PY) -m maya_mj.demo
+	MUJOCO_GL=egl $(PY) -m maya_mj.bridge.demo
 
 test: install
 	$(PY) -m pytest -q
@@ -43,8 +43,8 @@ results: install
 	for e in $(EXPERIMENTS); do \
 		$(PY) -m seer.train +experiment=$$e trainer.enable_progress_bar=false || exit 1; done
 	$(PY) -m seer.export ckpt=outputs/train/A_lstm_xy_heading/checkpoints/best.ckpt out=outputs/online/A_lstm.pt
-	$(PY) -m maya_mj.online model=outputs/online/A_lstm.pt episodes=10 out=outputs/online/highway.json
-	MUJOCO_GL=egl $(PY) -m seer.report
+	$(PY) -m maya_mj.bridge.online model=outputs/online/A_lstm.pt episodes=10 out=outputs/online/highway.json
+	MUJOCO_GL=egl $(PY) -m maya_mj.bridge.report
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -139,7 +139,7 @@ def main() -> None:
         status = f"reached at {when:.1f} s" if when else "not reached"
         print(f"{name}: bar {status}")
     print(f"total {time.perf_counter() - clock.start:.1f} s for {trainer.current_epoch} epochs")
-    # The final scores, in the evaluation format, for `python -m seer.results`.
+    # The final scores, in the evaluation format of `maya_mj.bridge.report pictures=false`.
     result = scores(predict(module.net, x_test.to(module.device)).cpu(), y_test, classes)
     result.update(
         {

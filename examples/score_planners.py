@@ -1,7 +1,7 @@
-"""Planners for ``python -m maya_mj.score planner=examples.score_planners:NAME``.
+"""Planners for ``python -m maya_mj.bridge.score planner=examples.score_planners:NAME``.
 
 Each is a function ``(observation, info) -> controls`` on the observation of
-``maya_mj.envs`` (``ego``: speed, acceleration, lane offset, heading, lane width, intent).
+``maya_mj.bridge.envs`` (``ego``: speed, acceleration, lane offset, heading, lane width, intent).
 """
 
 from __future__ import annotations

@@ -12,11 +12,19 @@ from maya_mj.paths import CONF_DIR
 
 @hydra.main(config_path=str(CONF_DIR), config_name="maya", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    from maya_mj.render.offscreen import use_offscreen_gl
+
+    use_offscreen_gl()  # before anything below imports mujoco
     from maya_mj.runner import RunConfigError, run, summary_json
     from maya_mj.world.hd_map import HDMapError
 
+    online = None
+    if cfg.get("predict"):  # seer in the loop: the bridge, loaded only when asked for
+        from maya_mj.bridge.online import from_config
+
+        online = from_config(cfg)
     try:
-        summary = run(cfg)
+        summary = run(cfg, online)
     except (RunConfigError, HDMapError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)

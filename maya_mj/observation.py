@@ -1,5 +1,5 @@
 """What a planner sees of the ego vehicle's world: the observation of the Gymnasium
-environments (``maya_mj.envs``) and of the scoring suite (``maya_mj.score``).
+environments (``maya_mj.bridge.envs``) and of the scoring suite (``maya_mj.bridge.score``).
 
 - ``ego``: speed (m/s), planned acceleration, lane offset (m, left of the lane's centre),
   heading against the lane (rad), lane width, and the planner's intent for the situation;

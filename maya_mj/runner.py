@@ -106,13 +106,19 @@ def make_simulation(cfg: DictConfig | dict) -> Simulation:
     return sim
 
 
-def run(cfg: DictConfig | dict) -> dict[str, Any]:
-    """Run the configured scene; returns the summary that the CLI prints."""
+def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
+    """Run the configured scene; returns the summary that the CLI prints. ``online``: a
+    function of the simulation that returns an overlay (``update()``, ``drawn_vehicles()``,
+    ``zones``, ``metrics.summary()``), e.g. :func:`maya_mj.bridge.online.from_config`'s."""
     duration = float(cfg.get("duration", 60.0))
     if not duration > 0:
         raise RunConfigError(f"duration={duration} must be positive")
     sim = make_simulation(cfg)
-    online = _make_online(cfg, sim)
+    if cfg.get("predict") and online is None:
+        raise RunConfigError(
+            "predict=: seer in the loop is maya_mj.bridge.online.run (or python -m maya_mj)"
+        )
+    online = online(sim) if online is not None else None
     view = None if cfg.get("nographics", False) else _make_view(cfg, sim, online)
     counts: collections.Counter = collections.Counter()
     video = None
@@ -276,19 +282,6 @@ def _make_streams(cfg, sim: Simulation, sensors):
         return Streams(sim, streams, sensors)
     except (ValueError, OSError) as error:
         raise RunConfigError(f"streams: {error}") from error
-
-
-def _make_online(cfg, sim: Simulation):
-    """seer in the loop (``predict=model.pt``), or None."""
-    model = cfg.get("predict")
-    if not model:
-        return None
-    from maya_mj.online import OnlinePredictor
-
-    try:
-        return OnlinePredictor(sim, model, device=str(cfg.get("predict_device", "cpu")))
-    except (OSError, RuntimeError) as error:
-        raise RunConfigError(f"predict={model}: {error}") from error
 
 
 def _make_view(cfg, sim: Simulation, online=None):

@@ -19,8 +19,7 @@ from torch.utils.data import DataLoader, TensorDataset
 from maya_mj.record.dataset import read_splits
 from maya_mj.record.manifest import check_features, read_manifest
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
-
-IGNORE = -100  # frames whose intent the class map leaves out: no loss, no metric
+from seer.contract import IGNORE  # noqa: E402
 
 
 @dataclass

@@ -24,6 +24,7 @@ from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest, whole_tracks
 from seer.data import IGNORE, ClassMap, load_split
 from seer.events import plot_detection_curves
+from seer.infer import Predictor
 from seer.metrics import binomial_error, majority_vote
 from seer.tracks import predict_tracks
 
@@ -278,6 +279,37 @@ def evaluate_checkpoint(
     return result
 
 
+def evaluate_exported(
+    model: str | Path,
+    data_dir: str | Path,
+    split: str = "test",
+    device: str = "cpu",
+    min_hold: int = 1,
+    threshold: float = 0.0,
+) -> dict:
+    """The ``seer.evaluate`` result (the event scores included) for an exported model."""
+    predictor = Predictor(model, device)
+    seq_len = int(predictor.seq_len or 12)
+    result = evaluate(
+        predictor.logits,
+        data_dir,
+        split,
+        predictor.features,
+        predictor.classes,
+        seq_len,
+        min_hold,
+        threshold,
+    )
+    result.update(
+        {
+            "model": str(model),
+            "cell": predictor.meta["config"].get("model", {}).get("cell")
+            or predictor.meta["config"].get("cell", "model"),
+        }
+    )
+    return result
+
+
 def load_seq_len(data_dir: str | Path) -> int:
     return int(read_manifest(data_dir)["seq_len"])
 
@@ -320,7 +352,6 @@ def main(argv: list[str] | None = None) -> int:
         )
         return 2
     if "model" in args:
-        from seer.infer import evaluate_exported
 
         def run() -> dict:
             result = evaluate_exported(

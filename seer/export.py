@@ -13,36 +13,20 @@ ONNX is ready as the path forward.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import logging
 import sys
 import warnings
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from maya_mj.record.files import atomic_path
+from seer.contract import META_FILE, META_KEYS, SeerModelError, quiet_jit  # noqa: F401
 from seer.model import SeerNet
 
-META_FILE = "meta.json"
-META_KEYS = ("features", "classes", "rate_hz", "seq_len", "config")
 FORMATS = ("torchscript", "onnx")
-
-
-class SeerModelError(ValueError):
-    """A file that is not a usable seer model, with what is wrong with it."""
-
-
-@contextlib.contextmanager
-def quiet_jit() -> Iterator[None]:
-    """Silence PyTorch's deprecation warnings for ``torch.jit`` (kept for C++ users)."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", category=DeprecationWarning, message=r".*torch\.jit.*")
-        warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.jit.*")
-        yield
 
 
 def load_checkpoint(ckpt: str | Path) -> tuple[SeerNet, dict]:

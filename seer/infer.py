@@ -4,14 +4,13 @@
   and the majority-vote intent of each window (the paper's sequence intent).
 - :class:`StreamingPredictor` keeps a ring buffer of the last T frames per vehicle id; each
   new frame of all vehicles gives every vehicle's current intent.
-- ``python -m seer.infer model.pt data=DIR [split=test] [device=cpu]`` prints the same
-  table as ``seer.evaluate``, computed from the exported file.
+- Whole datasets: ``python -m seer.evaluate model=model.pt data=DIR`` (this module loads
+  torch alone: neither Lightning nor the dataset reader).
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,8 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from seer.export import META_FILE, META_KEYS, SeerModelError, quiet_jit
-from seer.metrics import majority_vote
+from seer.contract import META_FILE, META_KEYS, SeerModelError, majority_vote, quiet_jit
 
 
 def load_model(path: str | Path, device: str = "cpu") -> tuple[torch.jit.ScriptModule, dict]:
@@ -153,8 +151,16 @@ class StreamingPredictor:
     """
 
     def __init__(
-        self, predictor: Predictor | str | Path, window: int | None = None, device: str = "cpu"
+        self,
+        predictor: Predictor | str | Path,
+        window: int | None = None,
+        device: str = "cpu",
+        threads: int | None = None,
+        specialise: bool = True,
     ) -> None:
+        if threads is not None:
+            torch.set_num_threads(threads)
+        self.specialise = specialise
         self.predictor = (
             predictor if isinstance(predictor, Predictor) else Predictor(predictor, device)
         )
@@ -238,62 +244,9 @@ class StreamingPredictor:
         state.frames[:] = counts
         for length in np.unique(counts):
             rows = np.flatnonzero(counts == length)
-            result = self.predictor(windows[rows, self.window - length :])
+            with torch.jit.optimized_execution(self.specialise):
+                result = self.predictor(windows[rows, self.window - length :])
             state.intent[rows] = result.intent
             state.frame_intent[rows] = result.probabilities[:, -1].argmax(-1)
             state.probabilities[rows] = result.probabilities[:, -1]
         return state
-
-
-def evaluate_exported(
-    model: str | Path,
-    data_dir: str | Path,
-    split: str = "test",
-    device: str = "cpu",
-    min_hold: int = 1,
-    threshold: float = 0.0,
-) -> dict:
-    """The ``seer.evaluate`` result (the event scores included) for an exported model."""
-    from seer.evaluate import evaluate
-
-    predictor = Predictor(model, device)
-    seq_len = int(predictor.seq_len or 12)
-    result = evaluate(
-        predictor.logits,
-        data_dir,
-        split,
-        predictor.features,
-        predictor.classes,
-        seq_len,
-        min_hold,
-        threshold,
-    )
-    result.update(
-        {
-            "model": str(model),
-            "cell": predictor.meta["config"].get("model", {}).get("cell")
-            or predictor.meta["config"].get("cell", "model"),
-        }
-    )
-    return result
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = list(argv if argv is not None else sys.argv[1:])
-    positional = [a for a in argv if "=" not in a]
-    args = dict(a.split("=", 1) for a in argv if "=" in a)
-    model = args.get("model") or (positional[0] if positional else None)
-    if model is None or "data" not in args:
-        print(
-            "usage: python -m seer.infer MODEL.pt data=DIR [split=test] [device=cpu]",
-            file=sys.stderr,
-        )
-        return 2
-    from seer.evaluate import print_table
-
-    split, device = args.get("split", "test"), args.get("device", "cpu")
-    return print_table(lambda: evaluate_exported(model, args["data"], split, device), args["data"])
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import torch
 from torchmetrics import MetricCollection
 from torchmetrics.classification import (
     MulticlassAccuracy,
@@ -14,7 +13,7 @@ from torchmetrics.classification import (
     MulticlassRecall,
 )
 
-from seer.data import IGNORE
+from seer.contract import IGNORE, majority_vote  # noqa: F401
 
 
 def frame_metrics(num_classes: int) -> MetricCollection:
@@ -32,16 +31,6 @@ def frame_metrics(num_classes: int) -> MetricCollection:
 
 def sequence_accuracy(num_classes: int) -> MulticlassAccuracy:
     return MulticlassAccuracy(num_classes=num_classes, average="micro", ignore_index=IGNORE)
-
-
-def majority_vote(labels: torch.Tensor, num_classes: int) -> torch.Tensor:
-    """The most frequent class of each row of ``labels`` (B, T), ignoring ``IGNORE``; a row
-    with no counted frame gives ``IGNORE``. Ties go to the lower class."""
-    valid = labels != IGNORE
-    counts = torch.zeros(labels.shape[0], num_classes, dtype=torch.long, device=labels.device)
-    counts.scatter_add_(1, labels.clamp_min(0), valid.long())
-    vote = counts.argmax(1)
-    return torch.where(valid.any(1), vote, torch.full_like(vote, IGNORE))
 
 
 def binomial_error(rate: float, n: int) -> float:

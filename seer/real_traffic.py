@@ -28,6 +28,7 @@ from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
 from seer.events import plot_detection_curves
 from seer.infer import Predictor
+from seer.results import END, START
 from seer.rule import LaneOffsetRule
 from seer.tracks import TrackPredictions, predict_tracks
 
@@ -41,7 +42,6 @@ TARGETS = {
 PLAIN, CAUTIOUS = (0.0, 1), (0.8, 3)  # (threshold, min_hold)
 THRESHOLDS = (0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.98)
 RULE = LaneOffsetRule()  # the untrained reference, scored beside the models
-START, END = "<!-- real-traffic:start -->", "<!-- real-traffic:end -->"
 
 
 def _pairs(text: str) -> dict[str, Path]:

@@ -14,8 +14,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from maya_mj.paths import CONF_DIR
 from maya_mj.record.files import write_atomic
+from seer.paths import CONF_DIR
 
 
 def plain_config(cfg: DictConfig) -> dict:

@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import functools
+import os
+
+# The tests render offscreen (cameras, the chase view), on machines without a display; MuJoCo
+# reads the choice when it is first imported, which the imports below do.
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 import pytest
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import maya_mj.envs  # noqa: F401 - registers the environments
+import maya_mj.bridge.envs  # noqa: F401 - registers the environments
 
 STRAIGHT = np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], np.float32)
 

@@ -17,11 +17,11 @@ import torch
 from seer_data import tiny_dataset
 from test_seer import compose_train
 
-from seer.evaluate import evaluate_checkpoint, table_markdown
+from seer.evaluate import evaluate_checkpoint, evaluate_exported, table_markdown
+from seer.evaluate import main as evaluate_main
 from seer.export import SeerModelError, export, load_checkpoint
 from seer.export import main as export_main
-from seer.infer import Predictor, StreamingPredictor, evaluate_exported, load_model
-from seer.infer import main as infer_main
+from seer.infer import Predictor, StreamingPredictor, load_model
 from seer.train import train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,7 +142,7 @@ def test_files_that_are_not_seer_models_are_refused(trained, tmp_path):
         Predictor(bare)
     with pytest.raises(FileNotFoundError, match="no such model"):
         Predictor(tmp_path / "missing.pt")
-    assert infer_main([str(junk), f"data={trained['data']}"]) == 2
+    assert evaluate_main([f"model={junk}", f"data={trained['data']}"]) == 2
     assert export_main([f"ckpt={junk}", f"out={tmp_path / 'x.pt'}"]) == 2
     assert not (tmp_path / "x.pt").exists(), "a failed export leaves no file behind"
 
@@ -207,7 +207,7 @@ def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys
     from_ckpt = evaluate_checkpoint(trained["ckpt"], trained["data"])
     from_export = evaluate_exported(trained["model"], trained["data"])
     assert from_export["confusion"] == from_ckpt["confusion"]
-    assert infer_main([str(trained["model"]), f"data={trained['data']}"]) == 0
+    assert evaluate_main([f"model={trained['model']}", f"data={trained['data']}"]) == 0
     out = capsys.readouterr().out
     title = f"{trained['data']} (test)"
     assert out.startswith(table_markdown({"lstm": from_ckpt}, title))

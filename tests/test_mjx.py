@@ -12,7 +12,7 @@ pytest.importorskip("mujoco.mjx")
 
 import jax.numpy as jnp  # noqa: E402
 
-from maya_mj.backends.mjx import physics  # noqa: E402
+from maya_mj.backends.mjx import configure_jax, physics  # noqa: E402
 from maya_mj.backends.mjx.world import World, WorldConfig, rollout  # noqa: E402
 from maya_mj.traffic.intents import Intent  # noqa: E402
 from maya_mj.vehicle.dynamics import Controls  # noqa: E402
@@ -20,6 +20,8 @@ from maya_mj.vehicle.fleet import Fleet  # noqa: E402
 from maya_mj.vehicle.params import load_vehicle  # noqa: E402
 from maya_mj.world.highway import HighwayConfig, build_highway  # noqa: E402
 from maya_mj.world.scene import build_scene  # noqa: E402
+
+configure_jax()  # the kernels below run without a World, which would set it
 
 
 def _controls(t: float):

@@ -17,6 +17,7 @@ import jax, jax.numpy as jnp
 events = []
 jax.monitoring.register_event_listener(lambda name, **kw: events.append(name))
 import maya_mj.backends.mjx
+maya_mj.backends.mjx.configure_jax()
 print(float(jax.jit(lambda x: jnp.sin(x) * 2.0)(1.0)))
 print("hit" if "/jax/compilation_cache/cache_hits" in events else "miss")
 """

@@ -11,7 +11,7 @@ import pytest
 from seer_data import tiny_dataset
 from test_seer import compose_train
 
-from maya_mj.online import (
+from maya_mj.bridge.online import (
     STANDSTILL_GAP,
     Leader,
     OnlineConfig,
@@ -21,10 +21,11 @@ from maya_mj.online import (
     near_conflicts,
     predict_path,
     risk_zones,
+    run,
     time_to_collision,
     travel_behind,
 )
-from maya_mj.runner import RunConfigError, run
+from maya_mj.runner import RunConfigError
 from maya_mj.sim import SimConfig, Simulation
 from maya_mj.traffic.intents import Intent
 from maya_mj.world.highway import HighwayConfig, build_highway
@@ -224,7 +225,7 @@ def test_drivers_see_a_lane_change_at_the_decision_or_once_its_body_is_in_their_
 
 
 def test_stress_traffic_cuts_in_and_counts_the_risk_of_it(model):
-    from maya_mj.online import StressTraffic, run_episode
+    from maya_mj.bridge.online import StressTraffic, run_episode
 
     stress = StressTraffic(cut_ins_per_minute=60.0)
     summary = run_episode(model, "highway", seed=0, seconds=30.0, stress=stress)
@@ -238,7 +239,7 @@ def test_stress_traffic_cuts_in_and_counts_the_risk_of_it(model):
 def test_the_scripted_conflicts_come_to_a_near_conflict(name):
     """The scripts make real conflicts (drivers see a lane change once it is under way):
     the ego and its partner come within the near-conflict time to collision."""
-    from maya_mj.online import SCRIPTS, build_scripted
+    from maya_mj.bridge.online import SCRIPTS, build_scripted
 
     scenario, sim = build_scripted(name)
     state: dict = {}
@@ -254,7 +255,7 @@ def test_the_scripted_conflicts_come_to_a_near_conflict(name):
 
 @pytest.mark.parametrize("bad", ["episodes=ten", "cut_ins=-1", "confirm=0", "seconds=abc"])
 def test_the_evaluation_cli_names_a_bad_option(bad, capsys):
-    from maya_mj.online import main
+    from maya_mj.bridge.online import main
 
     with pytest.raises(SystemExit) as stop:
         main(["model=m.pt", bad])

@@ -20,7 +20,8 @@ from maya_mj.world.urban import UrbanConfig, build_urban
 
 
 def maya(*overrides: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    env = {**os.environ, "MUJOCO_GL": "egl"}
+    # Without MUJOCO_GL: the entry point chooses offscreen GL itself, before MuJoCo loads.
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     return subprocess.run(
         [sys.executable, "-m", "maya_mj", "progress=false", *overrides],
         capture_output=True,

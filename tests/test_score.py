@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from maya_mj.score import SUITE, load_planner, main, run_scenario, score
+from maya_mj.bridge.score import SUITE, load_planner, main, run_scenario, score
 
 
 @pytest.fixture(scope="module")

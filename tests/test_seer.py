@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import lightning as L
@@ -222,7 +224,7 @@ def test_every_logger_can_be_made_from_a_fresh_install(logger, tmp_path, monkeyp
 
 
 def test_the_report_adds_the_online_figures_and_their_histogram(tmp_path):
-    from seer.report import main as report
+    from maya_mj.bridge.report import main as report
 
     online = {
         "model": "m.pt", "scene": "highway", "episodes": 2, "seconds": 60.0, "confirm": 2,
@@ -256,3 +258,44 @@ def test_the_report_adds_the_online_figures_and_their_histogram(tmp_path):
     assert "(50 such cut-ins)" in page
     assert "| 1 s | 12 | 90.0 % | 40.0 % | 0.20 s |" in page
     assert "| cut_in | 9.40 m | 4.3 s | yes | 1.70 s |" in page
+
+
+# A stand-in for a machine with seer's dependencies only: MuJoCo, JAX and numba can't load.
+WITHOUT_THE_SIMULATOR = """
+import sys
+
+class Absent:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("mujoco", "jax", "jaxlib", "numba"):
+            raise ImportError(f"{name} is not installed here")
+
+sys.meta_path.insert(0, Absent())
+module, *args = sys.argv[1:]
+sys.argv = [module, *args]
+import runpy
+runpy.run_module(module, run_name="__main__")
+"""
+
+
+def test_seer_trains_exports_and_evaluates_with_mujoco_and_jax_absent(data_root, tmp_path):
+    """README's "seer on its own": a dataset folder is all seer needs."""
+    root = tiny_dataset(data_root, "A")
+
+    def seer(module: str, *args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [sys.executable, "-c", WITHOUT_THE_SIMULATOR, module, *args],
+            capture_output=True, text=True, cwd=tmp_path, timeout=600,
+        )  # fmt: skip
+
+    trained = seer(
+        "seer.train", "+experiment=datasetA_lstm", f"paths.data_root={root}",
+        f"hydra.run.dir={tmp_path / 'run'}", "trainer.max_epochs=1", "logger=csv",
+        "trainer.enable_progress_bar=false", "trainer.limit_train_batches=2",
+    )  # fmt: skip
+    assert trained.returncode == 0, trained.stderr[-2000:]
+    ckpt = tmp_path / "run" / "checkpoints" / "best.ckpt"
+    exported = seer("seer.export", f"ckpt={ckpt}", f"out={tmp_path / 'model.pt'}")
+    assert exported.returncode == 0, exported.stderr[-2000:]
+    scored = seer("seer.evaluate", f"model={tmp_path / 'model.pt'}", f"data={root}/A")
+    assert scored.returncode == 0, scored.stderr[-2000:]
+    assert "change_lane_left" in scored.stdout

@@ -1,22 +1,18 @@
 """The 3D view: MuJoCo's offscreen renderer from a camera that chases a vehicle.
 
-Offscreen rendering uses ``MUJOCO_GL=egl`` (Mesa on a CPU machine, the NVIDIA driver on a
-GPU one); :func:`ensure_offscreen_gl` sets it before MuJoCo creates a context.
+Offscreen rendering needs ``MUJOCO_GL=egl`` (or osmesa) chosen before MuJoCo is imported
+(:mod:`maya_mj.render.offscreen`).
 """
 
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
-
-def ensure_offscreen_gl() -> None:
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+from maya_mj.render.offscreen import check_offscreen_gl
 
 
 @dataclass
@@ -32,7 +28,7 @@ class ChaseCameraConfig:
 
 class ChaseCamera:
     def __init__(self, model: mujoco.MjModel, cfg: ChaseCameraConfig | None = None) -> None:
-        ensure_offscreen_gl()
+        check_offscreen_gl()
         self.cfg = cfg or ChaseCameraConfig()
         self.renderer = mujoco.Renderer(model, self.cfg.height, self.cfg.width)
         self.camera = mujoco.MjvCamera()

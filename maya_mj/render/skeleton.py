@@ -250,7 +250,7 @@ class SkeletonView:
 
     def _risk_zone(self, frame: np.ndarray, zone, px) -> None:
         """A yellow warning box on the road where two predicted paths meet
-        (:class:`maya_mj.online.RiskZone`)."""
+        (:class:`maya_mj.bridge.online.RiskZone`)."""
         c, s = math.cos(zone.yaw), math.sin(zone.yaw)
         half = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * np.array(zone.size) / 2
         corners = np.array(zone.centre) + half @ np.array([[c, s], [-s, c]])

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from maya_mj.render.chase import ensure_offscreen_gl
+from maya_mj.render.offscreen import check_offscreen_gl
 
 
 @dataclass
@@ -88,7 +88,7 @@ class CameraRig:
     configs: list[CameraConfig] | None = None
 
     def __post_init__(self) -> None:
-        ensure_offscreen_gl()
+        check_offscreen_gl()
         if self.configs is None:
             self.configs = default_cameras(self.model, self.vehicle)
         names = [c.name for c in self.configs]

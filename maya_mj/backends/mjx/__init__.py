@@ -7,12 +7,20 @@
 
 JAX runs in double precision here, as MuJoCo's C engine does: in single precision the
 positions of vehicles hundreds of metres from the origin drift from the CPU backend's by
-about 10 cm in 5 s, twice the agreement that the backends promise.
+about 10 cm in 5 s, twice the agreement that the backends promise. Importing the backend
+changes none of JAX's settings: :func:`configure_jax` does, when a
+:class:`~maya_mj.backends.mjx.world.World` is made (or by hand, for the kernels alone).
 """
 
 import jax
 
 from maya_mj.backends.mjx.compile_cache import use_compile_cache
 
-jax.config.update("jax_enable_x64", True)
-use_compile_cache()
+
+def configure_jax() -> None:
+    """Double precision and the persistent compile cache, for this process's JAX. JAX's
+    settings are process-wide, so the backend sets them when it is first used, not when it
+    is imported; a program that needs JAX in single precision beside it should run MJX in
+    a process of its own."""
+    jax.config.update("jax_enable_x64", True)
+    use_compile_cache()

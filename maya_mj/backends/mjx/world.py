@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from maya_mj.backends.mjx import physics, traffic
+from maya_mj.backends.mjx import configure_jax, physics, traffic
 from maya_mj.traffic.control import LongitudinalModel, default_control
 from maya_mj.traffic.drivers import DriverConfig, profile_from_draws
 from maya_mj.traffic.intents import Intent
@@ -93,6 +93,7 @@ class World:
     """The static side of N worlds on one map: tables and the jitted step functions."""
 
     def __init__(self, hd_map: HDMap, cfg: WorldConfig | None = None) -> None:
+        configure_jax()
         self.cfg = cfg or WorldConfig()
         self.lanes_np, self.lane_ids = straight_lanes(hd_map)
         self.lanes = jax.tree.map(jnp.asarray, self.lanes_np)

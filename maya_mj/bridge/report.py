@@ -1,9 +1,9 @@
-"""``python -m seer.report [runs=outputs/train] [online=outputs/online/highway.json]
+"""``python -m maya_mj.bridge.report [runs=outputs/train] [online=outputs/online/highway.json]
 [pictures=true] [docs=docs]``: regenerate ``docs/RESULTS.md`` from real runs.
 
 - the paper's Table 3 beside ours for every trained dataset, cell and feature set, and the
   cells we miss (:mod:`seer.results`), with confusion matrices;
-- online prediction in the loop (``python -m maya_mj.online``): the lane-change detection
+- online prediction in the loop (``python -m maya_mj.bridge.online``): the lane-change detection
   latency and its histogram, false alarms per vehicle-hour, the predicted paths' average
   and final displacement errors, and the risk warnings' precision and recall, with the
   scripted conflicts;
@@ -22,7 +22,10 @@ import numpy as np
 
 from maya_mj.paths import DOCS_DIR, ROOT
 from maya_mj.record.files import save_figure, write_atomic
+from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
+from maya_mj.render.video import write_image
 from seer import results
+from seer.results import END, START
 
 TARGETS = {"latency_median_s": 0.4, "false_alarms_per_vehicle_hour": 1.0}
 
@@ -54,7 +57,7 @@ def online_section(online: dict) -> str:
     out = [
         "## Online prediction in the loop",
         "",
-        f"From `python -m maya_mj.online` with `{online['model']}`: {online['episodes']} "
+        f"From `python -m maya_mj.bridge.online` with `{online['model']}`: {online['episodes']} "
         f"seeded {online['scene']} episodes of {online['seconds']:g} s, every vehicle at "
         f"every readout (5 Hz), features without the signal lights. A vehicle's online "
         f"intent is the net's prediction at its newest frame, shown at once when the net gives "
@@ -169,9 +172,7 @@ def _risk_table(online: dict) -> list[str]:
 def skeleton_picture(model: str, path: Path) -> bool:
     """A skeleton frame of the close cut-in with online intents, paths and the risk box of
     the cut-in's pair."""
-    from maya_mj.online import SCRIPTS, OnlinePredictor, build_scripted
-    from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
-    from maya_mj.render.video import write_image
+    from maya_mj.bridge.online import SCRIPTS, OnlinePredictor, build_scripted
 
     scenario, sim = build_scripted("cut_in")
     online = OnlinePredictor(sim, model)
@@ -200,7 +201,6 @@ def camera_lidar_picture(path: Path) -> None:
     """The dash camera with the LIDAR's hits drawn over it, coloured by distance."""
     import cv2
 
-    from maya_mj.render.video import write_image
     from maya_mj.sensors.suite import EgoSensors, SensorConfig
     from maya_mj.sim import SimConfig, Simulation
     from maya_mj.world.highway import HighwayConfig, build_highway
@@ -262,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
     else:
         text += (
             "\nNo online evaluation yet: "
-            f"`python -m maya_mj.online model=M.pt out={online_path}`.\n"
+            f"`python -m maya_mj.bridge.online model=M.pt out={online_path}`.\n"
         )
     if pictures:
         camera_lidar_picture(docs / "camera_lidar.png")
@@ -271,8 +271,6 @@ def main(argv: list[str] | None = None) -> int:
         text += "![dash camera with LIDAR](camera_lidar.png)\n"
     path = docs / "RESULTS.md"
     # The real-traffic section is seer.real_traffic's: carried over as it stands.
-    from seer.real_traffic import END, START
-
     before = path.read_text() if path.exists() else ""
     if START in before and END in before:
         text += "\n" + before[before.index(START) : before.index(END) + len(END)] + "\n"

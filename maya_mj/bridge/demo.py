@@ -18,8 +18,8 @@ from omegaconf import OmegaConf
 from rich.console import Console
 from rich.table import Table
 
+from maya_mj.bridge.online import run
 from maya_mj.paths import DOCS_DIR
-from maya_mj.runner import run
 from maya_mj.vehicle import demo as vehicle_demo
 
 
@@ -132,9 +132,9 @@ def inference_demo(console: Console, ckpt) -> Path:
 
     from maya_mj.paths import ROOT
     from maya_mj.record.dataset import read_split
-    from seer.evaluate import table_markdown
+    from seer.evaluate import evaluate_exported, table_markdown
     from seer.export import export
-    from seer.infer import StreamingPredictor, evaluate_exported
+    from seer.infer import StreamingPredictor
 
     data = ROOT / "data" / "demo_A"
     written = export(ckpt, ROOT / "outputs" / "demo_model.pt", "onnx")
@@ -184,8 +184,7 @@ def real_traffic_demo(console: Console, model) -> None:
 
     from maya_mj.paths import ROOT
     from maya_mj.realdata.importer import ImportConfig, import_commonroad
-    from seer.evaluate import events_markdown
-    from seer.infer import evaluate_exported
+    from seer.evaluate import evaluate_exported, events_markdown
 
     archive = ROOT.parent / "shared" / "realdata" / "mona-west-merge.tar.gz"
     if not archive.exists():

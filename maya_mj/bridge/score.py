@@ -1,4 +1,5 @@
-"""``python -m maya_mj.score [planner=basic|module:function|port] [scenarios=...] [out=score.json]``
+"""``python -m maya_mj.bridge.score [planner=basic|module:function|port] [scenarios=...]
+[out=score.json]``
 
 A fixed, seeded suite of scenarios for scoring ego planners, after the paper's aim of a
 standard testing and scoring system:
@@ -13,7 +14,7 @@ The planner under test drives the ego through its controls; the rest of the traf
 basic planner's. ``planner=basic`` scores the basic planner itself (the baseline row).
 ``planner=module:function`` names a Python callable ``function(observation, info) ->
 dict(throttle=, brake=, handbrake=, steering=, signal_left=, signal_right=)``, called every
-control tick with the observation of ``maya_mj.envs`` (``ego``, ``vehicles``, ``map``);
+control tick with the observation of ``maya_mj.bridge.envs`` (``ego``, ``vehicles``, ``map``);
 ``info`` holds ``time``, ``scenario`` and ``sim`` (the live simulation, to read only).
 ``planner=port log_port=tcp://... control_port=tcp://...`` scores an outside process, a
 client of the vehicle stream and the control port (``maya_mj.io.client``), in lockstep: the
@@ -126,7 +127,7 @@ SUITE = (
 )
 
 
-def _build(scenario: Scenario) -> Simulation:
+def build_scenario(scenario: Scenario) -> Simulation:
     from maya_mj.world.highway import HighwayConfig, build_highway
     from maya_mj.world.urban import UrbanConfig, build_urban
 
@@ -167,7 +168,7 @@ def _road_of(sim: Simulation) -> str | None:
 
 def run_scenario(scenario: Scenario, planner: Callable | None) -> dict:
     """One scenario with ``planner`` (None: the basic planner) driving the ego."""
-    sim = _build(scenario)
+    sim = build_scenario(scenario)
     start = sim.time
     ego_uid = sim.ego.uid
     state: dict = {}

@@ -1,7 +1,7 @@
 """Gymnasium environments: the ego vehicle in traffic, driven by the agent's controls.
 
     import gymnasium
-    import maya_mj.envs  # registers maya_mj/Highway-v0 and maya_mj/Urban-v0
+    import maya_mj.bridge.envs  # registers maya_mj/Highway-v0 and maya_mj/Urban-v0
     env = gymnasium.make("maya_mj/Highway-v0", observations=("ego", "vehicles", "map"))
 
 **Action**: the ego's controls, ``Box(6)``: throttle in [-1, 1] (negative: reverse),

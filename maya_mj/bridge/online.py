@@ -36,6 +36,7 @@ import numpy as np
 from maya_mj.traffic.agent import FULL_PACE_SPEED
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.planner import distance_ahead, route_positions
+from seer.infer import StreamingPredictor
 
 LANE_CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
 # Typical realised motion of each class, measured on the CPU backend's data (dataset A):
@@ -481,16 +482,14 @@ class OnlinePredictor:
 
     def __init__(self, sim, model: str | Path, cfg: OnlineConfig | None = None,
                  device: str = "cpu") -> None:  # fmt: skip
-        import torch
-
-        from seer.infer import StreamingPredictor
-
-        if device == "cpu":
-            # The batches are small (one window per vehicle): a second intra-op thread
-            # only spins against the simulation for the core (150 ms a call instead of 1).
-            torch.set_num_threads(1)
+        # The batches are small (one window per vehicle): a second intra-op thread only
+        # spins against the simulation for the core (150 ms a call instead of 1). Batch sizes
+        # and window lengths change every readout: TorchScript's optimiser would
+        # re-specialise the graph for each new shape, which costs more than it saves.
         self.sim, self.cfg = sim, cfg or OnlineConfig()
-        self.stream = StreamingPredictor(model, device=device)
+        self.stream = StreamingPredictor(
+            model, device=device, threads=1 if device == "cpu" else None, specialise=False
+        )
         self.features = list(self.stream.predictor.features)
         if any(f.startswith("signal") for f in self.features):
             raise ValueError(
@@ -511,16 +510,11 @@ class OnlinePredictor:
         )
 
     def update(self) -> None:
-        import torch
-
         sim = self.sim
         frames = sim.readout()
         uids = [f.uid for f in frames]
         x = np.array([[getattr(f, name) for name in self.features] for f in frames], np.float32)
-        # Batch sizes and window lengths change every readout: TorchScript's optimiser
-        # would re-specialise the graph for each new shape, which costs more than it saves.
-        with torch.jit.optimized_execution(False):
-            state = self.stream.update(uids, x.reshape(len(uids), len(self.features)))
+        state = self.stream.update(uids, x.reshape(len(uids), len(self.features)))
         newest = {uid: self._classes[k] for uid, k in zip(uids, state.frame_intent, strict=True)}
         sure = dict(zip(uids, state.probabilities.max(axis=1) >= self.cfg.sure, strict=True))
         for uid in [u for u in self._candidate if u not in newest]:
@@ -579,7 +573,31 @@ class OnlinePredictor:
         ]
 
 
-# -- evaluation: python -m maya_mj.online model=... --------------------------------------
+# -- evaluation: python -m maya_mj.bridge.online model=... --------------------------------------
+def from_config(cfg):
+    """The runner's ``online`` argument for ``predict=model.pt`` (None without one)."""
+    from maya_mj.runner import RunConfigError
+
+    model = cfg.get("predict")
+    if not model:
+        return None
+
+    def make(sim):
+        try:
+            return OnlinePredictor(sim, model, device=str(cfg.get("predict_device", "cpu")))
+        except (OSError, RuntimeError) as error:
+            raise RunConfigError(f"predict={model}: {error}") from error
+
+    return make
+
+
+def run(cfg) -> dict:
+    """:func:`maya_mj.runner.run` with seer in the loop if ``predict`` is set."""
+    from maya_mj.runner import run as run_scene
+
+    return run_scene(cfg, from_config(cfg))
+
+
 SCRIPTED = ("cut_in", "merge", "unprotected_left")
 
 
@@ -711,10 +729,10 @@ def build_scripted(name: str):
     """The scoring suite's scenario ``name`` and its simulation, ready for its script
     (``SCRIPTS[name]``). The drivers react to what they see, not to another driver's
     decision (with which a conflict would hardly arise): see :class:`StressTraffic`."""
-    from maya_mj.score import SUITE, _build
+    from maya_mj.bridge.score import SUITE, build_scenario
 
     scenario = next(s for s in SUITE if s.name == name)
-    sim = _build(scenario)
+    sim = build_scenario(scenario)
     sim.planner.cfg = dataclasses.replace(sim.planner.cfg, lane_change_notice="body")
     return scenario, sim
 
@@ -841,7 +859,7 @@ def evaluate(model: str | Path, episodes: int = 10, seconds: float = 120.0,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m maya_mj.online model=M.pt [episodes=10] [seconds=120] [confirm=2]
+    """``python -m maya_mj.bridge.online model=M.pt [episodes=10] [seconds=120] [confirm=2]
     [cut_ins=6] [out=outputs/online/highway.json]``; ``cut_ins=0`` skips the stress
     traffic (its inattentive lane changes per minute)."""
     import json
