@@ -37,7 +37,7 @@ bench: install
 # The paper's Table 3 at full scale (its plain presets): datasets A-D, every experiment, online prediction in
 # the loop, then docs/RESULTS.md.
 # About an hour on a 2-core machine; rerunning reuses finished shards.
-EXPERIMENTS := $(basename $(notdir $(wildcard conf/experiment/*.yaml)))
+EXPERIMENTS := $(basename $(notdir $(wildcard seer/conf/experiment/*.yaml)))
 results: install
 	for d in A B C D; do $(PY) -m maya_mj.generate dataset=$$d variant=plain || exit 1; done
 	for e in $(EXPERIMENTS); do \

@@ -21,7 +21,6 @@ from pathlib import Path
 
 import torch
 
-from maya_mj.paths import ROOT
 from maya_mj.realdata.importer import ImportConfig, import_commonroad
 from seer.evaluate import evaluate
 
@@ -43,7 +42,9 @@ def model_logits(path: Path | None):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--source", type=Path, default=ROOT.parent / "shared" / "realdata")
+    parser.add_argument(
+        "--source", type=Path, default=Path(__file__).resolve().parents[2] / "shared" / "realdata"
+    )
     parser.add_argument("--model", type=Path, default=None)
     args = parser.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)

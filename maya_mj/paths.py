@@ -1,8 +1,9 @@
-"""Where the repository's configuration and assets live, wherever the code is run from."""
+"""Where the simulator's configuration and assets live: inside the package, so that an
+installed wheel has them as a checkout does. Outputs never go here: every command writes
+under the working directory (or where it is told)."""
 
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-CONF_DIR = ROOT / "conf"
-ASSETS_DIR = ROOT / "assets"
-DOCS_DIR = ROOT / "docs"
+PACKAGE_DIR = Path(__file__).resolve().parent
+CONF_DIR = PACKAGE_DIR / "conf"  # Hydra configs: maya.yaml, generate.yaml, scene/, vehicle/...
+ASSETS_DIR = PACKAGE_DIR / "assets"  # the MJCF vehicles

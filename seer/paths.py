@@ -1,8 +1,6 @@
-"""The repository's folders, found from this file (seer imports nothing of maya_mj but
-the dataset format)."""
+"""Where seer's Hydra configs live: inside the package (seer imports nothing of maya_mj but
+the dataset format, and an installed wheel has them as a checkout does)."""
 
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-CONF_DIR = ROOT / "conf"
-DOCS_DIR = ROOT / "docs"
+CONF_DIR = Path(__file__).resolve().parent / "conf"  # train.yaml, model/, experiment/...

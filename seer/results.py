@@ -12,7 +12,6 @@ import json
 from pathlib import Path
 
 from maya_mj.record.files import save_figure
-from seer.paths import ROOT
 
 # Xing & Xiao (2017), Table 3: (dataset, features) -> class -> cell -> (precision, recall).
 PAPER = {
@@ -75,6 +74,12 @@ def _rate(m: dict, key: str) -> str:
     return "–" if value != value else f"{value:.2f} ± {m[key + '_error']:.2f}"
 
 
+def _shown(path: Path) -> Path:
+    """``path`` relative to the working directory where it lies below it."""
+    here = Path.cwd()
+    return path.relative_to(here) if path.is_absolute() and path.is_relative_to(here) else path
+
+
 def render(cells: dict) -> str:
     out = [
         "# Results",
@@ -93,7 +98,7 @@ def render(cells: dict) -> str:
         out += [
             f"## Dataset {dataset}, {features}, {cell.upper()}",
             "",
-            f"From `{path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}`: "
+            f"From `{_shown(path)}`: "
             f"{result['frames']:,} test frames, {result['sequences']:,} sequences; "
             f"majority-vote sequence accuracy {result['sequence_accuracy']:.2f} %.",
             "",

@@ -5,10 +5,12 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-from maya_mj.paths import ROOT
+ROOT = Path(__file__).resolve().parents[1]  # the repository
+
 
 pytest.importorskip("jax")
 

@@ -4,10 +4,12 @@ and from nothing else."""
 from __future__ import annotations
 
 import importlib.util
+from pathlib import Path
 
 import pytest
 
-from maya_mj.paths import ROOT
+ROOT = Path(__file__).resolve().parents[1]  # the repository
+
 
 pytest.importorskip("jax")
 _spec = importlib.util.spec_from_file_location("mjx_profile", ROOT / "bench" / "mjx_profile.py")

@@ -5,11 +5,11 @@ from __future__ import annotations
 import importlib
 import struct
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from maya_mj.paths import ROOT
 from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES
 from maya_mj.record.sequence_example import (
     SchemaError,
@@ -17,6 +17,8 @@ from maya_mj.record.sequence_example import (
     encode_sequence_example,
 )
 from maya_mj.record.tfrecord import CorruptRecordError, RecordWriter, masked_crc, read_records, scan
+
+ROOT = Path(__file__).resolve().parents[1]  # the repository
 
 CONTEXT = {
     "dataset": "A",

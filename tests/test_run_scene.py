@@ -6,17 +6,19 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-from maya_mj.paths import ROOT
 from maya_mj.sim import SimConfig, Simulation, TrafficConfig
 from maya_mj.vehicle.fleet import road_surfaces
 from maya_mj.world.highway import HighwayConfig, build_highway
 from maya_mj.world.traffic_lights import LightState
 from maya_mj.world.urban import UrbanConfig, build_urban
+
+ROOT = Path(__file__).resolve().parents[1]  # the repository
 
 
 def maya(*overrides: str, timeout: float = 600) -> subprocess.CompletedProcess:

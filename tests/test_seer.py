@@ -15,9 +15,9 @@ import torch
 from hydra import compose, initialize_config_dir
 from seer_data import tiny_dataset
 
-from maya_mj.paths import CONF_DIR
 from seer.evaluate import evaluate_checkpoint
 from seer.model import SeerNet
+from seer.paths import CONF_DIR
 from seer.sweep_report import main as sweep_report
 from seer.train import train
 

@@ -6,12 +6,13 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from maya_mj.paths import CONF_DIR, ROOT
+from maya_mj.paths import CONF_DIR
 from maya_mj.vehicle.fleet import ControlError
 from maya_mj.vehicle.mjcf import asset_path, vehicle_showroom
 from maya_mj.vehicle.params import (
@@ -22,6 +23,8 @@ from maya_mj.vehicle.params import (
     vehicle_params,
 )
 from maya_mj.vehicle.track import track_fleet
+
+ROOT = Path(__file__).resolve().parents[1]  # the repository
 
 
 @pytest.fixture()

@@ -19,8 +19,9 @@ from rich.console import Console
 from rich.table import Table
 
 from maya_mj.bridge.online import run
-from maya_mj.paths import DOCS_DIR
 from maya_mj.vehicle import demo as vehicle_demo
+
+DOCS = Path("docs")  # the pictures go to the working directory's docs/ (the repository's)
 
 
 def traffic_demo(console: Console) -> None:
@@ -35,8 +36,8 @@ def traffic_demo(console: Console) -> None:
                 "width": 640,
                 "height": 360,
                 "pixels_per_metre": 5.0,
-                "video": str(DOCS_DIR / "skeleton_highway.mp4"),
-                "frame": str(DOCS_DIR / "skeleton_highway.png"),
+                "video": str(DOCS / "skeleton_highway.mp4"),
+                "frame": str(DOCS / "skeleton_highway.png"),
             },
         ),
         (
@@ -46,7 +47,7 @@ def traffic_demo(console: Console) -> None:
                 "duration": 45.0,
                 "skeleton": True,
                 "pixels_per_metre": 3.0,
-                "frame": str(DOCS_DIR / "skeleton_urban.png"),
+                "frame": str(DOCS / "skeleton_urban.png"),
             },
         ),
         (
@@ -54,7 +55,7 @@ def traffic_demo(console: Console) -> None:
             {
                 "scene_name": "highway",
                 "duration": 6.0,
-                "frame": str(DOCS_DIR / "chase_highway.png"),
+                "frame": str(DOCS / "chase_highway.png"),
             },
         ),
     ]
@@ -83,10 +84,10 @@ def dataset_demo(console: Console) -> None:
     """Dataset A at 1 %, verified, with its statistics plotted into docs/."""
     from maya_mj.dataset import stats
     from maya_mj.generate import config_from, generate
-    from maya_mj.paths import CONF_DIR, ROOT
+    from maya_mj.paths import CONF_DIR
     from maya_mj.record.dataset import verify
 
-    out = ROOT / "data" / "demo_A"
+    out = Path("data") / "demo_A"
     dataset = dict(OmegaConf.load(CONF_DIR / "dataset" / "A.yaml"))
     generation = config_from({"dataset": dataset, "out": str(out), "scale": 0.01})  # realistic
     manifest = generate(generation, progress=True)
@@ -96,23 +97,23 @@ def dataset_demo(console: Console) -> None:
         f"{manifest['splits']['test']['sequences']:,} test sequences in {out} "
         f"({'verified' if report.ok else 'FAILED verification'})"
     )
-    stats(out, DOCS_DIR / "dataset_A_stats.png")
+    stats(out, DOCS / "dataset_A_stats.png")
 
 
 def training_demo(console: Console):
     """A brief training of the seer net on the demo dataset, and the paper's table."""
     from hydra import compose, initialize_config_dir
 
-    from maya_mj.paths import CONF_DIR, ROOT
+    from seer.paths import CONF_DIR
     from seer.train import train
 
-    run_dir = ROOT / "outputs" / "demo_train"
+    run_dir = Path("outputs") / "demo_train"
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(
             config_name="train",
             overrides=[
                 "+experiment=datasetA_lstm",
-                f"paths.data_root={ROOT / 'data'}",
+                f"paths.data_root={Path('data').resolve()}",
                 "data.name=demo_A",
                 f"run_dir={run_dir}",
                 "trainer.max_epochs=12",
@@ -130,14 +131,13 @@ def inference_demo(console: Console, ckpt) -> Path:
     """Export the demo model, evaluate the exported file, and stream a test episode."""
     import numpy as np
 
-    from maya_mj.paths import ROOT
     from maya_mj.record.dataset import read_split
     from seer.evaluate import evaluate_exported, table_markdown
     from seer.export import export
     from seer.infer import StreamingPredictor
 
-    data = ROOT / "data" / "demo_A"
-    written = export(ckpt, ROOT / "outputs" / "demo_model.pt", "onnx")
+    data = Path("data") / "demo_A"
+    written = export(ckpt, Path("outputs") / "demo_model.pt", "onnx")
     console.print("exported " + " and ".join(str(p) for p in written))
     result = evaluate_exported(written[0], data)
     console.print(table_markdown({"lstm": result}, "demo_A (test), from the exported model"))
@@ -158,9 +158,8 @@ def inference_demo(console: Console, ckpt) -> Path:
 def online_demo(console: Console, model) -> None:
     """The exported net in the simulation loop: a skeleton video with its intents (green
     arrows), predicted paths and risk boxes, and the run's online scores."""
-    from maya_mj.paths import ROOT
 
-    video = ROOT / "outputs" / "demo_online.mp4"
+    video = Path("outputs") / "demo_online.mp4"
     console.print("seer in the loop on the highway for 30 s (skeleton view) ...")
     summary = run(
         {
@@ -182,15 +181,14 @@ def real_traffic_demo(console: Console, model) -> None:
     of ``../shared/realdata`` imported and scored for lane-change events."""
     import tarfile
 
-    from maya_mj.paths import ROOT
     from maya_mj.realdata.importer import ImportConfig, import_commonroad
     from seer.evaluate import evaluate_exported, events_markdown
 
-    archive = ROOT.parent / "shared" / "realdata" / "mona-west-merge.tar.gz"
+    archive = Path("..") / "shared" / "realdata" / "mona-west-merge.tar.gz"
     if not archive.exists():
         console.print(f"no real recordings at {archive}: skipping the real-traffic step")
         return
-    source, data = ROOT / "data" / "realdata" / "mona", ROOT / "data" / "real_mona"
+    source, data = Path("data") / "realdata" / "mona", Path("data") / "real_mona"
     if not source.exists():
         with tarfile.open(archive) as tar:
             tar.extractall(source, filter="data")

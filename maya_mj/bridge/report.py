@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.paths import DOCS_DIR, ROOT
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
 from maya_mj.render.video import write_image
@@ -232,10 +231,10 @@ def camera_lidar_picture(path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
-    runs = Path(args.get("runs", ROOT / "outputs" / "train"))
-    online_path = Path(args.get("online", ROOT / "outputs" / "online" / "highway.json"))
+    runs = Path(args.get("runs", Path("outputs") / "train"))
+    online_path = Path(args.get("online", Path("outputs") / "online" / "highway.json"))
     pictures = args.get("pictures", "true").lower() != "false"
-    docs = Path(args.get("docs", DOCS_DIR))
+    docs = Path(args.get("docs", "docs"))
     docs.mkdir(parents=True, exist_ok=True)
     cells = results.collect(runs)
     text = results.render(cells) + ("\n" + results.shortfalls(cells) if cells else "")

@@ -42,7 +42,7 @@ class GenerationConfig:
     rate_hz: float = 5.0
     backend: str = "cpu"  # cpu: maya_mj.sim on a process pool; mjx: batched worlds in JAX
     ramp_traffic: bool = True  # highway traffic enters and leaves by the ramps too
-    # The realistic variant's ranges (conf/realism/calibrated.yaml); plain ignores them.
+    # The realistic variant's ranges (maya_mj/conf/realism/calibrated.yaml); plain ignores them.
     realism: dict = field(default_factory=dict)  # empty: the calibrated defaults
 
     def check(self) -> None:
@@ -151,9 +151,9 @@ def simulator_digest() -> str:
     """A digest of the code that shapes the data (physics, world, traffic, the loop, the
     recorder) and of the vehicle/scene configs: a shard written by other code (other
     physics, other labels) is not reused. Views, sensors and I/O do not count."""
-    from maya_mj.paths import CONF_DIR, ROOT
+    from maya_mj.paths import CONF_DIR, PACKAGE_DIR
 
-    package = ROOT / "maya_mj"
+    package = PACKAGE_DIR
     files = [package / "sim.py"]
     for part in DATA_SHAPING_PACKAGES:
         files += sorted((package / part).rglob("*.py"))
@@ -161,6 +161,6 @@ def simulator_digest() -> str:
     files += sorted(CONF_DIR.glob("scene/*.yaml"))
     digest = hashlib.sha256()
     for path in files:
-        digest.update(path.relative_to(ROOT).as_posix().encode())
+        digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]

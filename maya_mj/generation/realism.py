@@ -1,6 +1,6 @@
 """The realistic variant's ranges, calibrated on real recordings, and its measurement model.
 
-``conf/realism/calibrated.yaml`` holds the same values with the real figures they were
+``maya_mj/conf/realism/calibrated.yaml`` holds the same values with the real figures they were
 calibrated on (``python -m maya_mj.realdata.calibration``; MONA and NGSIM as imported from
 ``../shared/realdata``); a test keeps the two in step. Every range is ``(low, high)`` of a
 uniform draw, per episode unless its comment says otherwise.

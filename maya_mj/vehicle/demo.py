@@ -17,7 +17,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 from rich.console import Console  # noqa: E402
 from rich.table import Table  # noqa: E402
 
-from maya_mj.paths import DOCS_DIR  # noqa: E402
 from maya_mj.record.files import save_figure  # noqa: E402
 from maya_mj.vehicle.params import VEHICLE_TYPES, load_vehicle  # noqa: E402
 from maya_mj.vehicle.testdrive import run_maneuver  # noqa: E402
@@ -32,7 +31,7 @@ PANELS = [
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DOCS_DIR / "testdrive.png")
+    parser.add_argument("--out", type=Path, default=Path("docs") / "testdrive.png")
     args = parser.parse_args()
 
     console = Console()

@@ -9,7 +9,7 @@ A vehicle is one free rigid body whose frame origin is its centre of mass. It ca
   and bumps reach the tires, while the cost does not grow with the scene's other geoms;
 * a roof site for the LIDAR.
 
-``python -m maya_mj.vehicle.mjcf`` writes ``assets/vehicles/<type>.xml`` for viewing the
+``python -m maya_mj.vehicle.mjcf`` writes ``maya_mj/assets/vehicles/<type>.xml`` for viewing the
 bodies in any MuJoCo viewer; the YAML stays the source of truth.
 """
 
@@ -235,7 +235,7 @@ def asset_path(vehicle_type: str) -> Path:
 
 
 def write_assets() -> list[Path]:
-    """Write one MJCF file per vehicle type under ``assets/vehicles``."""
+    """Write one MJCF file per vehicle type under ``maya_mj/assets/vehicles``."""
     written = []
     for vehicle_type in VEHICLE_TYPES:
         path = asset_path(vehicle_type)

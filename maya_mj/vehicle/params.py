@@ -1,4 +1,4 @@
-"""Vehicle parameter sets: the typed form of ``conf/vehicle/*.yaml``.
+"""Vehicle parameter sets: the typed form of ``maya_mj/conf/vehicle/*.yaml``.
 
 The YAML files are the single source of a vehicle's numbers. The MJCF body
 (:mod:`maya_mj.vehicle.mjcf`) and the force kernel (:mod:`maya_mj.vehicle.dynamics`) are
