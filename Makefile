@@ -42,7 +42,7 @@ results: install
 	for d in A B C D; do $(PY) -m maya_mj.generate dataset=$$d variant=plain || exit 1; done
 	for e in $(EXPERIMENTS); do \
 		$(PY) -m seer.train +experiment=$$e trainer.enable_progress_bar=false || exit 1; done
-	$(PY) -m seer.export ckpt=outputs/train/A_lstm_xy_heading/checkpoints/best.ckpt out=outputs/online/A_lstm.pt
+	$(PY) -m seer.export ckpt=outputs/train/A_lstm_xy_heading/latest/checkpoints/best.ckpt out=outputs/online/A_lstm.pt
 	$(PY) -m maya_mj.bridge.online model=outputs/online/A_lstm.pt episodes=10 out=outputs/online/highway.json
 	MUJOCO_GL=egl $(PY) -m maya_mj.bridge.report
 

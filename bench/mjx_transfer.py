@@ -1,6 +1,7 @@
 """Does a model trained on CPU-backend data score the same on MJX-backend test data?
 
-    python bench/mjx_transfer.py --ckpt outputs/train/A_lstm_xy_heading/checkpoints/best.ckpt \\
+    python bench/mjx_transfer.py \\
+        --ckpt outputs/train/A_lstm_xy_heading/latest/checkpoints/best.ckpt \\
         --cpu data/A --mjx data/A_mjx
 
 Scores the checkpoint on the test split of each dataset (nothing is written next to the

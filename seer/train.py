@@ -1,13 +1,19 @@
 """``python -m seer.train +experiment=datasetA_lstm`` (Hydra; ``-m`` sweeps).
 
 Trains SeerNet with Lightning, checkpoints on validation macro-F1 (and the last epoch, so
-that ``resume=true`` continues a killed run), evaluates the best checkpoint on the test
-split in the paper's table format, and returns the optimised metric for sweepers.
+that a killed run can be continued), evaluates the best checkpoint on the test split in the
+paper's table format, and returns the optimised metric for sweepers.
+
+Every run gets a folder of its own, ``outputs/train/<data>_<cell>_<features>/<time>``, and
+``latest`` beside it points at the newest, so a rerun never overwrites an earlier run's
+checkpoints. ``resume=true`` continues the newest run of the same data, cell and features;
+``resume=RUN_DIR`` or ``resume=RUN_DIR/checkpoints/last.ckpt`` continues that one.
 """
 
 from __future__ import annotations
 
 import json
+import sys
 import warnings
 from pathlib import Path
 
@@ -16,6 +22,48 @@ from omegaconf import DictConfig, OmegaConf
 
 from maya_mj.record.files import write_atomic
 from seer.paths import CONF_DIR
+
+LATEST = "latest"  # the link, in a run family's folder, to its newest run
+
+
+def _resuming(resume) -> bool:
+    return resume not in (None, False) and str(resume).lower() not in ("false", "")
+
+
+def run_folder(family: str, resume, stamp: str) -> str:
+    """``hydra.run.dir``: a new folder ``family/stamp`` for a new run; for ``resume=true``
+    the family's newest run; for ``resume=PATH`` that run (a run folder, or a checkpoint
+    in its ``checkpoints/``)."""
+    if not _resuming(resume):
+        return f"{family}/{stamp}"
+    if resume is True or str(resume).lower() == "true":
+        latest = Path(family) / LATEST
+        return str(latest.resolve()) if latest.is_symlink() else str(latest)
+    path = Path(str(resume))
+    return str(path.parent.parent if path.suffix == ".ckpt" else path)
+
+
+def link_latest(run_dir: Path) -> None:
+    """Point ``run_dir``'s family at it (``latest``), replacing the link atomically."""
+    link = run_dir.parent / LATEST
+    staging = run_dir.parent / f".{LATEST}.{run_dir.name}"
+    staging.unlink(missing_ok=True)
+    staging.symlink_to(run_dir.name, target_is_directory=True)
+    staging.replace(link)
+
+
+def resume_checkpoint(resume, run_dir: Path) -> Path | None:
+    """The checkpoint a run continues from (None for a new run)."""
+    if not _resuming(resume):
+        return None
+    given = Path(str(resume))
+    ckpt = given if given.suffix == ".ckpt" else run_dir / "checkpoints" / "last.ckpt"
+    if not ckpt.is_file():
+        raise FileNotFoundError(
+            f"resume={resume}: no checkpoint at {ckpt} (resume takes true, a run folder or a "
+            "checkpoint)"
+        )
+    return ckpt
 
 
 def plain_config(cfg: DictConfig) -> dict:
@@ -100,8 +148,8 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
         save_on_train_epoch_end=True,
         enable_version_counter=False,
     )
-    last_path = checkpoints / "last.ckpt"
-    resume_from = str(last_path) if cfg.resume and last_path.exists() else None
+    resumed = resume_checkpoint(cfg.resume, run_dir)
+    resume_from = str(resumed) if resumed else None
     resume_step = None
     if resume_from:
         resume_step = int(
@@ -144,8 +192,32 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    return train(cfg)
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if HydraConfig.get().mode == RunMode.RUN and not _resuming(cfg.resume):
+        link_latest(Path(cfg.run_dir))  # before training: a killed run is resumable as latest
+    try:
+        return train(cfg)
+    except (FileNotFoundError, ValueError) as error:  # bad paths and options: one line
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
+
+
+def _check_resume(argv: list[str]) -> None:
+    """``resume=PATH`` names a run that exists, checked before Hydra makes its folder."""
+    for arg in argv:
+        key, _, value = arg.partition("=")
+        if key.lstrip("+") == "resume" and value.lower() not in ("true", "false", "null", ""):
+            resume_checkpoint(value, Path(run_folder("", value, "")))
 
 
 if __name__ == "__main__":
+    try:
+        _check_resume(sys.argv[1:])
+    except FileNotFoundError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
+    # hydra.run.dir's resolver (train.yaml); registered by the entry point, not on import.
+    OmegaConf.register_new_resolver("seer_run_dir", run_folder, replace=True)
     main()

@@ -299,3 +299,38 @@ def test_seer_trains_exports_and_evaluates_with_mujoco_and_jax_absent(data_root,
     scored = seer("seer.evaluate", f"model={tmp_path / 'model.pt'}", f"data={root}/A")
     assert scored.returncode == 0, scored.stderr[-2000:]
     assert "change_lane_left" in scored.stdout
+
+
+def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(data_root, tmp_path):
+    root = tiny_dataset(data_root, "A")
+    base = [
+        "+experiment=datasetA_lstm", f"paths.data_root={root}", "logger=csv",
+        "trainer.enable_progress_bar=false", "evaluate=false", "trainer.limit_train_batches=2",
+    ]  # fmt: skip
+
+    def seer_train(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [sys.executable, "-m", "seer.train", *base, *args],
+            capture_output=True, text=True, cwd=tmp_path, timeout=600,
+        )  # fmt: skip
+
+    family = tmp_path / "outputs" / "train" / "A_lstm_xy_heading"
+    for _ in range(2):
+        assert seer_train("trainer.max_epochs=1").returncode == 0
+    runs = sorted(p for p in family.iterdir() if not p.is_symlink())
+    assert len(runs) == 2 and all((r / "checkpoints" / "best.ckpt").exists() for r in runs)
+    assert (family / "latest").resolve() == runs[-1], "latest is the newest run"
+
+    def steps(run: Path) -> int:
+        return torch.load(run / "checkpoints" / "last.ckpt", weights_only=False)["global_step"]
+
+    first, second = steps(runs[0]), steps(runs[1])
+    assert seer_train("trainer.max_epochs=2", "resume=true").returncode == 0
+    assert steps(runs[1]) == 2 * second and steps(runs[0]) == first, "the newest continued"
+    last = runs[0] / "checkpoints" / "last.ckpt"
+    assert seer_train("trainer.max_epochs=2", f"resume={last}").returncode == 0
+    assert steps(runs[0]) == 2 * first, "a checkpoint path continues its own run"
+    assert len([p for p in family.iterdir() if not p.is_symlink()]) == 2, "no new folders"
+    missing = seer_train(f"resume={tmp_path / 'no_such_run'}")
+    assert missing.returncode == 2 and not (tmp_path / "no_such_run").exists()
+    assert missing.stderr.strip().splitlines()[-1].startswith("error: resume=")

@@ -9,7 +9,7 @@ defaults:
   - _self_
 
 seed: 0
-resume: false          # continue a killed run from its last checkpoint (in the same run dir)
+resume: false          # true: the newest run of this data/cell/features; or a run folder or checkpoint
 init_from: null        # fine-tune: start from this checkpoint's network (same features, classes)
 optimized_metric: val/macro_f1
 run_dir: ${hydra:runtime.output_dir}
@@ -18,8 +18,8 @@ paths:
   data_root: data
 
 hydra:
-  run:
-    dir: outputs/train/${data.name}_${model.cell}_${features.name}
+  run:  # a folder per run; latest beside them points at the newest (seer.train's docstring)
+    dir: ${seer_run_dir:outputs/train/${data.name}_${model.cell}_${features.name},${resume},${now:%Y-%m-%d_%H-%M-%S_%f}}
   sweep:
     dir: multirun/train/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${data.name}_${model.cell}_${features.name}_T${data.seq_len}
