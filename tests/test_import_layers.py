@@ -176,7 +176,7 @@ def test_importing_the_packages_changes_no_global_state():
     """No environment variable and no JAX setting changes on import: the process that
     renders or runs MJX chooses those (maya_mj.render.offscreen, backends.mjx.configure_jax)."""
     probe = (
-        "import os, json; before = dict(os.environ); import jax; "
+        "import os, json, jax; before = dict(os.environ); "  # jax sets its own on import
         "import maya_mj, maya_mj.sim, maya_mj.generate, maya_mj.backends.mjx.world, seer.infer; "
         "changed = sorted(k for k in set(before) | set(os.environ) "
         "if before.get(k) != os.environ.get(k)); "

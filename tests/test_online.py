@@ -19,6 +19,7 @@ from maya_mj.bridge.online import (
     RiskZone,
     leaders,
     near_conflicts,
+    perceive,
     predict_path,
     risk_zones,
     run,
@@ -35,8 +36,7 @@ LK, LCL, LCR = int(Intent.LANE_KEEP), int(Intent.CHANGE_LANE_LEFT), int(Intent.C
 
 def _vehicle(x, y, speed, yaw=0.0, change=None):
     return SimpleNamespace(
-        x=x, y=y, yaw=yaw, speed=speed, length=4.6, lane_change=change,
-        params=SimpleNamespace(chassis=SimpleNamespace(width=1.9)),
+        x=x, y=y, yaw=yaw, speed=speed, length=4.6, width=1.9, lane_change=change,
     )  # fmt: skip
 
 
@@ -143,10 +143,12 @@ def highway_sim():
 def test_predicted_paths_follow_the_intent(highway_sim):
     sim, cfg = highway_sim, OnlineConfig()
     agent = next(a for a in sim.agents.values() if a.lane_change is None and a.lane.left)
-    keep = predict_path(agent, LK, sim, cfg)
-    left = predict_path(agent, LCL, sim, cfg)
-    faster = predict_path(agent, int(Intent.ACCELERATE), sim, cfg)
-    slower = predict_path(agent, int(Intent.DECELERATE), sim, cfg)
+    vehicle = perceive(sim.readout(), sim.map)[agent.uid]  # no planner state in it
+    assert vehicle.lane.id == agent.lane.id and vehicle.offset == pytest.approx(agent.d)
+    keep = predict_path(vehicle, LK, sim.map, cfg)
+    left = predict_path(vehicle, LCL, sim.map, cfg)
+    faster = predict_path(vehicle, int(Intent.ACCELERATE), sim.map, cfg)
+    slower = predict_path(vehicle, int(Intent.DECELERATE), sim.map, cfg)
     assert keep.shape == (15, 2)
     heading = np.array([math.cos(agent.yaw), math.sin(agent.yaw)])
     side = np.array([-heading[1], heading[0]])

@@ -12,8 +12,9 @@ From the online intent and the vehicle's kinematics, :func:`predict_path` extend
 ``horizon`` s ahead along the lane (the paper's blue dots): a lane change moves across to
 the next lane's centre over a typical duration, acceleration and deceleration take the
 class's typical rate, and the vehicle brakes (up to a comfortable limit) for the vehicle
-ahead in line with it. The predictor reads only what a perception stack would: where the
-vehicles are and how they move, never the planner's decisions. Two predicted paths that
+ahead in line with it. The predictor reads only what a perception stack would
+(:class:`Perceived`: the vehicles' frames, placed on the map), never the planner's route,
+lane or decisions; only the scoring reads the ground truth. Two predicted paths that
 claim the same spot of road at the same time (their footprints overlap) raise a
 :class:`RiskZone` (the skeleton view's yellow box).
 
@@ -26,6 +27,7 @@ counted as events. :class:`StressTraffic` is random traffic where such conflicts
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections import defaultdict, deque
 from dataclasses import dataclass, field
@@ -36,6 +38,9 @@ import numpy as np
 from maya_mj.traffic.agent import FULL_PACE_SPEED
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.planner import distance_ahead, route_positions
+from maya_mj.vehicle.params import load_vehicle
+from maya_mj.world.hd_map import HDMap
+from maya_mj.world.lanes import Lane, Turn
 from seer.infer import StreamingPredictor
 
 LANE_CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
@@ -89,43 +94,94 @@ class Leader:
     accel: float  # m/s²
 
 
-def lateral_target(agent, intent: int, sim, origin: str | None = None) -> float:
-    """Where across the planner's lane (the route's) the vehicle heads under ``intent``:
-    the centre of the lane beside ``origin`` (default: the lane it is in) for a lane
-    change, else the centre of the lane it is in."""
-    here, centre = agent.physical_lane()
+@dataclass(frozen=True)
+class Perceived:
+    """One vehicle as perception gives it: its recorded frame (pose, speed, the lane its
+    centre is in and the offset from that lane's centre) placed on the map, and its box.
+    Online prediction reads nothing else: not the planner's route, lane or decisions."""
+
+    uid: int
+    x: float
+    y: float
+    yaw: float
+    speed: float
+    length: float
+    width: float
+    lane: Lane  # the lane its centre is in
+    s: float  # m along that lane's centre line
+    offset: float  # m left of it
+
+
+def perceive(frames, hd_map: HDMap) -> dict[int, Perceived]:
+    """The vehicles of a readout (:class:`maya_mj.sim.VehicleFrame`) as :class:`Perceived`."""
+    out = {}
+    for f in frames:
+        lane = hd_map.lanes[f.lane_id]
+        s, _ = lane.local_coordinates(np.array([f.x, f.y]))
+        length, width = _box(f.kind)
+        out[f.uid] = Perceived(
+            f.uid, f.x, f.y, f.yaw, f.speed, length, width, lane, float(s), f.lane_offset
+        )
+    return out
+
+
+@functools.cache
+def _box(kind: str) -> tuple[float, float]:
+    chassis = load_vehicle(kind).chassis
+    return float(chassis.length), float(chassis.width)
+
+
+def map_route(hd_map: HDMap, lane: Lane, s: float, reach: float) -> list[tuple[Lane, float]]:
+    """The lanes ahead of a vehicle ``s`` m along ``lane``, each with the distance to its
+    start, as far as ``reach``: on along the map, straight on where lanes fork (the
+    driver's route is not something perception sees)."""
+    lanes, ahead = [(lane, -s)], lane.length - s
+    while ahead < reach and lane.successors:
+        nexts = [hd_map.lanes[k] for k in lane.successors]
+        lane = next((n for n in nexts if n.turn == Turn.STRAIGHT), nexts[0])
+        lanes.append((lane, ahead))
+        ahead += lane.length
+    return lanes
+
+
+def lateral_target(
+    vehicle: Perceived, intent: int, hd_map: HDMap, origin: str | None = None
+) -> float:
+    """Where the vehicle heads across the lane it is in (m left of its centre) under
+    ``intent``: the centre of the lane beside ``origin`` (default: the lane it is in) for a
+    lane change, else the centre of the lane it is in."""
     if int(intent) not in LANE_CHANGES:
-        return centre
-    start = sim.map.lanes[origin or here]
+        return 0.0
+    start = hd_map.lanes[origin or vehicle.lane.id]
     goal = start.left if int(intent) == int(Intent.CHANGE_LANE_LEFT) else start.right
-    width = agent.lane.width
-    beside = {agent.lane.id: 0.0, agent.lane.left: width, agent.lane.right: -width}
-    return beside.get(goal, centre) if goal is not None else centre
+    width, lane = vehicle.lane.width, vehicle.lane
+    beside = {lane.id: 0.0, lane.left: width, lane.right: -width}
+    return beside.get(goal, 0.0) if goal is not None else 0.0
 
 
 def predict_path(
-    agent,
+    vehicle: Perceived,
     intent: int,
-    sim,
+    hd_map: HDMap,
     cfg: OnlineConfig,
     accel: float = 0.0,
     leader: Leader | None = None,
     origin: str | None = None,
 ) -> np.ndarray:
-    """(K, 2) world points every ``step`` s over the horizon, for ``agent`` under
-    ``intent``: along its route at its speed and current acceleration ``accel`` (the
-    class's typical one for accelerate and decelerate), braking for ``leader``, never
+    """(K, 2) world points every ``step`` s over the horizon, for ``vehicle`` under
+    ``intent``: along the map (:func:`map_route`) at its speed and current acceleration
+    ``accel`` (the class's typical one for accelerate and decelerate), braking for ``leader``, never
     harder than ``cfg.brake``; across, to the lane beside ``origin`` (the lane where the
     shown lane change began; by default the one it is in) for a lane change, else to the
     centre of the lane it is in."""
     times = np.arange(1, int(round(cfg.horizon / cfg.step)) + 1) * cfg.step
-    speed = max(agent.speed, 0.0)
+    speed = max(vehicle.speed, 0.0)
     # Braking harder than ``brake`` (an emergency stop now) is not assumed to go on: the
     # conflict it is avoiding is the risk to flag.
     accel = CLASS_ACCELERATION.get(int(intent), float(np.clip(accel, -cfg.brake, 2.0)))
     travelled = travel_behind(speed, accel, times, leader, cfg.brake)
-    width, d = agent.lane.width, agent.d
-    target = lateral_target(agent, intent, sim, origin)
+    width, d = vehicle.lane.width, vehicle.offset
+    target = lateral_target(vehicle, intent, hd_map, origin)
     if int(intent) in LANE_CHANGES:
         # Move across over what is left of a typical lane change, on the planner's
         # lane-change clock, which slows below 8 m/s: a vehicle braking at the end of an
@@ -136,7 +192,8 @@ def predict_path(
         offsets = d + (target - d) * quintic(clock / (LANE_CHANGE_SECONDS * left))
     else:
         offsets = target + (d - target) * np.exp(-times / 2.0)  # settles to the centre
-    return route_positions(sim.planner.route_lanes(agent), travelled, offsets)
+    route = map_route(hd_map, vehicle.lane, vehicle.s, float(travelled[-1]) + 1.0)
+    return route_positions(route, travelled, offsets)
 
 
 def travel_behind(speed: float, accel: float, times: np.ndarray, leader: Leader | None,
@@ -187,7 +244,7 @@ def _in_line(va, vb, reach: float = 60.0, lateral: float = 0.0) -> tuple[float, 
     across = -dx * sa + dy * ca
     if abs(along) > reach:
         return None
-    half = 0.5 * (va.params.chassis.width + vb.params.chassis.width) + 0.3
+    half = 0.5 * (va.width + vb.width) + 0.3
     if not min(0.0, lateral) - half <= across <= max(0.0, lateral) + half:
         return None
     return along, abs(along) - 0.5 * (va.length + vb.length)
@@ -254,8 +311,8 @@ def risk_zones(paths: dict, agents: dict, cfg: OnlineConfig,
             meet = _footprints_meet(
                 pa, pb,
                 _headings(pa, agents[a].yaw), _headings(pb, agents[b].yaw),
-                (agents[a].length, agents[a].params.chassis.width),
-                (agents[b].length, agents[b].params.chassis.width),
+                (agents[a].length, agents[a].width),
+                (agents[b].length, agents[b].width),
                 cfg.risk_margin,
             )  # fmt: skip
             if meet[:steps].any():
@@ -263,8 +320,7 @@ def risk_zones(paths: dict, agents: dict, cfg: OnlineConfig,
                 centre = 0.5 * (pa[k] + pb[k])
                 size = (
                     max(agents[a].length, agents[b].length) + abs(pa[k][0] - pb[k][0]),
-                    max(agents[a].params.chassis.width, agents[b].params.chassis.width)
-                    + abs(pa[k][1] - pb[k][1]),
+                    max(agents[a].width, agents[b].width) + abs(pa[k][1] - pb[k][1]),
                 )
                 zones.append(RiskZone((a, b), (float(centre[0]), float(centre[1])), k * cfg.step,
                                       (float(size[0]), float(size[1])), agents[a].yaw))  # fmt: skip
@@ -292,7 +348,7 @@ def time_to_collision(va, vb) -> float:
     across = _overlap_times(
         -dx * sa + dy * ca,
         -ux * sa + uy * ca,
-        0.5 * (va.params.chassis.width + vb.params.chassis.width) + 0.3,
+        0.5 * (va.width + vb.width) + 0.3,
     )
     start, end = max(along[0], across[0], 0.0), min(along[1], across[1])
     return start if start <= end else math.inf
@@ -527,39 +583,42 @@ class OnlinePredictor:
             self._candidate[uid] = (intent, count)
             if count >= self.cfg.confirm or sure[uid] or uid not in self.shown:
                 self.shown[uid] = intent
-        agents = {a.uid: a for a in sim.agents.values()}
+        seen = perceive(frames, sim.map)  # what prediction reads: frames and the map
         accel = {f.uid: f.accel for f in frames}
         # Where each shown lane change began: its target stays the lane beside that one
         # after the vehicle has crossed the line.
         for uid in uids:
-            if self.shown[uid] not in LANE_CHANGES or uid not in agents:
+            if self.shown[uid] not in LANE_CHANGES:
                 self._origin.pop(uid, None)
             elif self._origin.get(uid, (None, None))[0] != self.shown[uid]:
-                self._origin[uid] = (self.shown[uid], agents[uid].physical_lane()[0])
+                self._origin[uid] = (self.shown[uid], seen[uid].lane.id)
         origin = {uid: lane for uid, (_, lane) in self._origin.items()}
         shifts = {
-            uid: lateral_target(agents[uid], self.shown[uid], sim, origin.get(uid)) - agents[uid].d
+            uid: lateral_target(seen[uid], self.shown[uid], sim.map, origin.get(uid))
+            - seen[uid].offset
             for uid in origin
         }
-        ahead = leaders(agents, accel, shifts)
+        ahead = leaders(seen, accel, shifts)
         self.paths = {
             uid: predict_path(
-                agents[uid],
+                seen[uid],
                 self.shown[uid],
-                sim,
+                sim.map,
                 self.cfg,
                 accel[uid],
                 ahead.get(uid),
                 origin.get(uid),
             )
             for uid in uids
-            if uid in agents
         }
         # Meetings over the whole horizon are scored (each warning horizon apart); those
         # within warn_within are the warnings shown.
-        every = risk_zones(self.paths, agents, self.cfg, within=self.cfg.horizon)
+        every = risk_zones(self.paths, seen, self.cfg, within=self.cfg.horizon)
         self.zones = [z for z in every if z.time <= self.cfg.warn_within + 1e-9]
+        # Scoring against the ground truth (labels, the planner's lane-change onsets) is
+        # the one place the simulation's own state is read.
         truth = {f.uid: f.intent for f in frames}
+        agents = {a.uid: a for a in sim.agents.values()}
         self.metrics.update(sim.time, sim.tick // sim.ticks_per_readout, agents, truth,
                             self.shown, self.paths, every)  # fmt: skip
 

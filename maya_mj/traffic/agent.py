@@ -104,6 +104,10 @@ class Agent:
     def length(self) -> float:
         return self.params.chassis.length
 
+    @property
+    def width(self) -> float:
+        return self.params.chassis.width
+
     def physical_lane(self) -> tuple[str, float]:
         """The lane the vehicle is in by where it is (its nearest lane centre), with that
         centre's offset from the planner's lane. The planner moves a vehicle onto its
