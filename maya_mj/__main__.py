@@ -32,4 +32,7 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    from maya_mj.record.cli import checked
+
+    checked(str(CONF_DIR), "maya")  # an unknown option: one line naming the nearest
     main()

@@ -185,4 +185,7 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    from maya_mj.record.cli import checked
+
+    checked(str(CONF_DIR), "generate")  # an unknown option: one line naming the nearest
     main()

@@ -21,10 +21,7 @@ from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.planner import PlannerConfig
 from maya_mj.vehicle.params import DrivingConditions
 from maya_mj.world.hd_map import HDMap
-from maya_mj.world.highway import HighwayConfig, build_highway
-from maya_mj.world.urban import UrbanConfig, build_urban
-
-SCENES = {"highway": (HighwayConfig, build_highway), "urban": (UrbanConfig, build_urban)}
+from maya_mj.world.registry import SCENES, build_scene_map
 
 
 class RunConfigError(ValueError):
@@ -36,9 +33,7 @@ def build_map(cfg: DictConfig | dict) -> HDMap:
     name = cfg.get("scene_name")
     if name not in SCENES:
         raise RunConfigError(f"scene={name!r} is not a scene; have {sorted(SCENES)}")
-    config_type, builder = SCENES[name]
-    options = {f.name: cfg[f.name] for f in fields(config_type) if f.name in cfg}
-    return builder(config_type(**options))
+    return build_scene_map(name, cfg)
 
 
 def sim_config(cfg: DictConfig | dict) -> SimConfig:

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from maya_mj.record.cli import options
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest, whole_tracks
 from seer.data import IGNORE, ClassMap, load_split
@@ -334,7 +335,11 @@ USAGE = (
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    args = options(
+        argv, ("ckpt", "model", "data", "split", "min_hold", "threshold", "out", "device"), USAGE
+    )
+    if args is None:
+        return 2
     if ("ckpt" in args) == ("model" in args) or "data" not in args:
         print(USAGE, file=sys.stderr)
         return 2

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from maya_mj.record.cli import options
 from maya_mj.record.files import atomic_path
 from seer.contract import META_FILE, META_KEYS, SeerModelError, quiet_jit  # noqa: F401
 from seer.model import SeerNet
@@ -153,13 +154,15 @@ def export(ckpt: str | Path, out: str | Path, fmt: str = "torchscript") -> list[
     return written
 
 
+USAGE = "usage: python -m seer.export ckpt=PATH [out=model.pt] [format=torchscript|onnx]"
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    args = options(argv, ("ckpt", "out", "format"), USAGE)
+    if args is None:
+        return 2
     if "ckpt" not in args:
-        print(
-            "usage: python -m seer.export ckpt=PATH [out=model.pt] [format=torchscript|onnx]",
-            file=sys.stderr,
-        )
+        print(USAGE, file=sys.stderr)
         return 2
     try:
         written = export(

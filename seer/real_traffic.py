@@ -24,6 +24,7 @@ from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
+from maya_mj.record.cli import options
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
 from seer.events import plot_detection_curves
@@ -263,7 +264,9 @@ def with_section(page: str, new: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    args = options(argv, ("models", "data", "finetuned", "about", "out"), __doc__.split("\n\n")[1])
+    if args is None:
+        return 2
     if "models" not in args or "data" not in args:
         print(__doc__.split("\n\n")[1], file=sys.stderr)
         return 2

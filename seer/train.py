@@ -213,6 +213,9 @@ def _check_resume(argv: list[str]) -> None:
 
 
 if __name__ == "__main__":
+    from maya_mj.record.cli import checked
+
+    checked(str(CONF_DIR), "train")  # an unknown option: one line naming the nearest
     try:
         _check_resume(sys.argv[1:])
     except FileNotFoundError as error:

@@ -86,12 +86,12 @@ def test_cli_runs_a_scene_and_prints_its_summary_as_json():
 @pytest.mark.parametrize(
     ("override", "message"),
     [
-        ("scene=mars", "Could not find 'scene/mars'"),
+        ("scene=mars", "scene=mars: no such scene (have highway, urban)"),
         ("num_lane_left=-1", "num_lane_left=-1"),
         ("lane_width=9", "lane_width=9"),
         ("start_position=[1,2]", "start_position"),
         ("+planner.foo=1", "planner.foo: not an option"),
-        ("+control.gain=2", "control.gain is not a control option"),
+        ("+control.gain=2", "control.gain: not an option"),
     ],
 )
 def test_a_bad_override_is_a_clear_one_line_error(override, message):

@@ -101,17 +101,12 @@ class MayaDrivingEnv(gym.Env):
         return self.frame_skip * (self.sim.control_dt if self.sim else 0.05)
 
     def _build(self, seed: int) -> None:
-        from maya_mj.world.highway import HighwayConfig, build_highway
-        from maya_mj.world.urban import UrbanConfig, build_urban
+        from maya_mj.world.registry import build_scene_map
 
         if self.sensors is not None:
             self.sensors.close()
             self.sensors = None
-        hd_map = (
-            build_highway(HighwayConfig())
-            if self.scene == "highway"
-            else build_urban(UrbanConfig())
-        )
+        hd_map = build_scene_map(self.scene)
         self.sim = Simulation(hd_map, SimConfig(seed=seed))
         if "lidar" in self.observations or "camera" in self.observations:
             from maya_mj.sensors.lidar import LidarConfig

@@ -924,9 +924,13 @@ def main(argv: list[str] | None = None) -> int:
     import json
     import sys
 
+    from maya_mj.record.cli import options
     from maya_mj.record.files import write_atomic
 
-    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    known = ("model", "episodes", "seconds", "confirm", "cut_ins", "scene", "out")
+    args = options(argv, known, "usage: " + (main.__doc__ or "").split(";")[0].strip("`"))
+    if args is None:
+        raise SystemExit(2)
     if "model" not in args:
         print("error: model=PATH (an exported seer model) is needed", file=sys.stderr)
         return 2

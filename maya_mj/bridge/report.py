@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maya_mj.record.cli import options
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
 from maya_mj.render.video import write_image
@@ -230,7 +231,9 @@ def camera_lidar_picture(path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    args = options(argv, ("runs", "online", "pictures", "docs"), __doc__.split("\n\n")[0])
+    if args is None:
+        return 2
     runs = Path(args.get("runs", Path("outputs") / "train"))
     online_path = Path(args.get("online", Path("outputs") / "online" / "highway.json"))
     pictures = args.get("pictures", "true").lower() != "false"

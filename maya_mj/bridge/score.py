@@ -40,6 +40,7 @@ import numpy as np
 from maya_mj.io.client import Controls
 from maya_mj.io.lockstep import LockstepPlanner, RemotePlannerError
 from maya_mj.observation import observe
+from maya_mj.record.cli import options
 from maya_mj.record.files import write_atomic
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation, TrafficConfig
 
@@ -128,14 +129,9 @@ SUITE = (
 
 
 def build_scenario(scenario: Scenario) -> Simulation:
-    from maya_mj.world.highway import HighwayConfig, build_highway
-    from maya_mj.world.urban import UrbanConfig, build_urban
+    from maya_mj.world.registry import build_scene_map
 
-    hd_map = (
-        build_highway(HighwayConfig())
-        if scenario.scene == "highway"
-        else build_urban(UrbanConfig())
-    )
+    hd_map = build_scene_map(scenario.scene)
     sim = Simulation(
         hd_map, SimConfig(seed=scenario.seed, traffic=TrafficConfig(density=scenario.density))
     )
@@ -284,7 +280,11 @@ def table(rows: list[dict], planner: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    args = options(
+        argv, ("planner", "scenarios", "out", "log_port", "control_port"), __doc__.split("\n\n")[0]
+    )
+    if args is None:
+        return 2
     planner = args.get("planner", "basic")
     names = args["scenarios"].split(",") if "scenarios" in args else None
     ports = {k: args[k] for k in ("log_port", "control_port") if k in args}

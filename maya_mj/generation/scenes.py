@@ -20,6 +20,7 @@ from maya_mj.traffic.drivers import DriverConfig
 from maya_mj.traffic.planner import PlannerConfig
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.highway import HighwayConfig, build_highway
+from maya_mj.world.registry import build_scene_map
 from maya_mj.world.urban import UrbanConfig, build_urban
 
 HIGHWAY_LIMITS = (27.8, 30.6, 33.3, 36.1)  # m/s: 100, 110, 120, 130 km/h
@@ -49,9 +50,7 @@ def episode_world(
     traffic = TrafficConfig(density=density, ramp_share=0.2 if ramp_traffic else 0.0)
     planner = PlannerConfig() if ramp_traffic else PlannerConfig(exit_share=0.0)
     if variant == "plain":
-        hd_map = (
-            build_highway(HighwayConfig()) if scene == "highway" else build_urban(UrbanConfig())
-        )
+        hd_map = build_scene_map(scene)
         width = next(iter(hd_map.lanes.values())).width
         return EpisodeWorld(
             hd_map,

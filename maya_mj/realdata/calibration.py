@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.realdata.labels import LabelRules, lane_changes, runs, smooth
+from maya_mj.record.cli import options
 from maya_mj.record.dataset import chain_windows, read_splits
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
@@ -173,7 +174,9 @@ def compare(real: list[Path], sim: list[Path], out: Path) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = dict(a.split("=", 1) for a in (argv if argv is not None else sys.argv[1:]) if "=" in a)
+    args = options(argv, ("real", "sim", "out"), __doc__.split("\n\n")[1])
+    if args is None:
+        return 2
     if "real" not in args and "sim" not in args:
         print(__doc__.split("\n\n")[1], file=sys.stderr)
         return 2

@@ -378,7 +378,10 @@ def main() -> None:
     from omegaconf import DictConfig
 
     from maya_mj.paths import CONF_DIR
+    from maya_mj.record.cli import checked
     from maya_mj.vehicle.params import vehicle_params
+
+    checked(str(CONF_DIR), "testdrive")  # an unknown option: one line naming the nearest
 
     @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="testdrive")
     def _run(cfg: DictConfig) -> None:
