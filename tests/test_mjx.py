@@ -206,3 +206,26 @@ def test_the_recording_workers_import_no_jax():
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize(
+    ("part", "option", "value"),
+    [
+        ("planner", "exit_share", 0.3),
+        ("planner", "lane_change_notice", "body"),
+        ("planner", "lane_change_abort_share", 0.04),
+        ("drivers", "lateral_wander", (0.25, 0.75)),
+    ],
+)
+def test_an_option_the_backend_does_not_model_is_refused_by_name(part, option, value):
+    import dataclasses
+
+    from maya_mj.backends.mjx.world import check_supported
+
+    cfg = WorldConfig()
+    check_supported(cfg)  # the defaults are what the backend models
+    changed = dataclasses.replace(
+        cfg, **{part: dataclasses.replace(getattr(cfg, part), **{option: value})}
+    )
+    with pytest.raises(ValueError, match=rf"^{part}\.{option}=.*does not model it"):
+        World(build_highway(HighwayConfig()), changed)

@@ -47,10 +47,35 @@ class WorldConfig:
     physics_timestep: float = 0.005
     substeps: int = 10  # per control tick (20 Hz)
     ticks_per_readout: int = 4  # 5 Hz
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(exit_share=0.0))
     drivers: DriverConfig = field(default_factory=DriverConfig)
     # "dense" or "sparse" (physics.MASS_MATRIX_LAYOUTS); None: the backend's measured best
     mass_matrix: str | None = None
+
+
+# Planner and driver options that this backend does not model, each with the one value it
+# behaves as: any other is refused by name, never ignored.
+FIXED_OPTIONS = {
+    "planner": {
+        "exit_share": 0.0,  # no ramps
+        "lane_change_notice": "decision",  # followers see a lane change from its decision
+        "lane_change_jitter": 0.0,
+        "lane_change_abort_share": 0.0,
+    },
+    "drivers": {"lateral_wander": (0.0, 0.0)},
+}
+
+
+def check_supported(cfg: WorldConfig) -> None:
+    """Refuse, by name, an option of ``cfg`` that the MJX backend would ignore."""
+    for part, fixed in FIXED_OPTIONS.items():
+        for name, value in fixed.items():
+            given = getattr(getattr(cfg, part), name)
+            if (tuple(given) if isinstance(value, tuple) else given) != value:
+                raise ValueError(
+                    f"{part}.{name}={given!r}: the MJX backend does not model it (it behaves "
+                    f"as {value!r}); use backend=cpu"
+                )
 
 
 def straight_lanes(hd_map: HDMap) -> tuple[traffic.Lanes, list[str]]:
@@ -93,8 +118,9 @@ class World:
     """The static side of N worlds on one map: tables and the jitted step functions."""
 
     def __init__(self, hd_map: HDMap, cfg: WorldConfig | None = None) -> None:
-        configure_jax()
         self.cfg = cfg or WorldConfig()
+        check_supported(self.cfg)
+        configure_jax()
         self.lanes_np, self.lane_ids = straight_lanes(hd_map)
         self.lanes = jax.tree.map(jnp.asarray, self.lanes_np)
         self.types = list(VEHICLE_TYPES)
