@@ -28,7 +28,7 @@ class LaneKeeper:
     target_speed: float = 22.0  # m/s
     preview_time: float = 1.0  # s ahead where the arc meets the centre line
     min_preview: float = 8.0  # m
-    wheelbase: float = 2.85  # m, the car's (conf/vehicle/car.yaml)
+    wheelbase: float = 2.85  # m, the car's (maya_mj/conf/vehicle/car.yaml)
     max_steer: float = 0.61  # rad at the road wheels for steering = 1
     speed_gain: float = 0.1  # pedal per m/s of speed error
 

@@ -46,6 +46,8 @@ def run_folder(family: str, resume, stamp: str) -> str:
 def link_latest(run_dir: Path) -> None:
     """Point ``run_dir``'s family at it (``latest``), replacing the link atomically."""
     link = run_dir.parent / LATEST
+    if link.exists() and not link.is_symlink():
+        raise FileExistsError(f"{link}: in the way of the link to the newest run; move it")
     staging = run_dir.parent / f".{LATEST}.{run_dir.name}"
     staging.unlink(missing_ok=True)
     staging.symlink_to(run_dir.name, target_is_directory=True)
@@ -58,6 +60,11 @@ def resume_checkpoint(resume, run_dir: Path) -> Path | None:
         return None
     given = Path(str(resume))
     ckpt = given if given.suffix == ".ckpt" else run_dir / "checkpoints" / "last.ckpt"
+    if given.suffix == ".ckpt" and given.parent.name != "checkpoints":
+        raise FileNotFoundError(
+            f"resume={resume}: a run continues in its own folder, from RUN/checkpoints/*.ckpt "
+            "(to start a new run from a checkpoint's weights, use init_from=)"
+        )
     if not ckpt.is_file():
         raise FileNotFoundError(
             f"resume={resume}: no checkpoint at {ckpt} (resume takes true, a run folder or a "
@@ -195,20 +202,31 @@ def main(cfg: DictConfig) -> float:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    if HydraConfig.get().mode == RunMode.RUN and not _resuming(cfg.resume):
-        link_latest(Path(cfg.run_dir))  # before training: a killed run is resumable as latest
     try:
+        if HydraConfig.get().mode == RunMode.RUN and not _resuming(cfg.resume):
+            link_latest(Path(cfg.run_dir))  # before training: a killed run resumes as latest
         return train(cfg)
-    except (FileNotFoundError, ValueError) as error:  # bad paths and options: one line
+    except (FileNotFoundError, FileExistsError, ValueError) as error:  # one line
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
 
 
 def _check_resume(argv: list[str]) -> None:
-    """``resume=PATH`` names a run that exists, checked before Hydra makes its folder."""
+    """``resume=`` names a run that exists (``true``: the family has a newest run), checked
+    before Hydra makes its folder."""
     for arg in argv:
         key, _, value = arg.partition("=")
-        if key.lstrip("+") == "resume" and value.lower() not in ("true", "false", "null", ""):
+        if key.lstrip("+") != "resume" or value.lower() in ("false", "null", ""):
+            continue
+        if value.lower() == "true":
+            from hydra import compose, initialize_config_dir
+
+            overrides = [a for a in argv if not a.startswith(("-", "hydra", "resume"))]
+            with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+                cfg = compose("train", overrides=overrides)
+            family = f"outputs/train/{cfg.data.name}_{cfg.model.cell}_{cfg.features.name}"
+            resume_checkpoint(value, Path(family) / LATEST)
+        else:
             resume_checkpoint(value, Path(run_folder("", value, "")))
 
 

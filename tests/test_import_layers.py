@@ -52,8 +52,10 @@ LAYERS = {
 FORBIDDEN = {
     "seer": ("mujoco", "jax", "numba", "cv2", "gymnasium", "ray", "commonroad"),
     "maya_mj.record": ("mujoco", "jax", "numba", "torch", "lightning"),
+    # every import of maya_mj.record runs maya_mj/__init__.py: it stays light
+    "maya_mj": ("mujoco", "jax", "numba", "torch", "lightning", "cv2", "hydra"),
 }
-for p in CORE + ("maya_mj.bridge",):
+for p in CORE + ("maya_mj.bridge", "maya_mj.__main__"):
     FORBIDDEN.setdefault(p, ("torch", "lightning", "torchmetrics", "onnx", "onnxruntime"))
 
 
@@ -86,6 +88,14 @@ def imports(root: Path = ROOT) -> list[tuple[str, int, str]]:
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             if isinstance(node, ast.Import):
                 found += [(name, node.lineno, a.name) for a in node.names]
+            elif (
+                isinstance(node, ast.Call)
+                and getattr(node.func, "attr", getattr(node.func, "id", "")) == "import_module"
+                and node.args
+                and isinstance(node.args[0], ast.Constant)
+                and str(node.args[0].value).split(".")[0] in OWN
+            ):  # importlib.import_module("maya_mj...") is an import too
+                found.append((name, node.lineno, str(node.args[0].value)))
             elif isinstance(node, ast.ImportFrom):
                 base = node.module or ""
                 if node.level:
@@ -170,6 +180,19 @@ if __name__ == "__main__":
     root = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT
     print("\n".join(violations(root)) or "no violations")
     print(cycles(root) or "no cycles")
+
+
+def test_the_bridge_reaches_seer_only_through_the_exported_model():
+    """The bridge may import seer.infer and seer.results, and through them nothing of
+    training: no Lightning, no seer.module (a transitive check, beside the direct one)."""
+    probe = (
+        "import sys, maya_mj.bridge.online, maya_mj.bridge.report, maya_mj.bridge.score; "
+        "print([m for m in ('lightning', 'torchmetrics', 'seer.module', 'seer.train', "
+        "'seer.data') if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"
 
 
 def test_importing_the_packages_changes_no_global_state():

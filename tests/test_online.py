@@ -263,3 +263,37 @@ def test_the_evaluation_cli_names_a_bad_option(bad, capsys):
         main(["model=m.pt", bad])
     assert stop.value.code == 2
     assert f"error: {bad.split('=')[0]}=" in capsys.readouterr().err
+
+
+def test_inside_a_junction_a_vehicle_is_placed_by_geometry_not_by_its_route():
+    """Connectors from one lane overlap; which one a driver takes is their plan. Where a
+    turning vehicle is still inside the straight connector and heads along it, perception
+    places it there."""
+    from maya_mj.world.lanes import LaneKind, Turn
+    from maya_mj.world.urban import UrbanConfig, build_urban
+
+    sim = Simulation(build_urban(UrbanConfig()), SimConfig(seed=1))
+    checked = 0
+    for _ in range(int(40 / sim.control_dt)):
+        sim.step()
+        if sim.tick % sim.ticks_per_readout:
+            continue
+        frames = sim.readout()
+        seen = perceive(frames, sim.map)
+        for f in frames:
+            lane = sim.map.lanes[f.lane_id]
+            if lane.kind != LaneKind.CONNECTOR or lane.turn == Turn.STRAIGHT:
+                continue
+            siblings = {k for p in lane.predecessors for k in sim.map.lanes[p].successors}
+            straight = [
+                sim.map.lanes[k] for k in siblings if sim.map.lanes[k].turn == Turn.STRAIGHT
+            ]
+            if not straight:
+                continue
+            s, d = straight[0].local_coordinates(np.array([f.x, f.y]))
+            along = abs(math.remainder(f.yaw - float(straight[0].heading_at(s)), 2 * math.pi))
+            if abs(d) <= 0.5 * straight[0].width and along < 0.05:
+                assert seen[f.uid].lane.id == straight[0].id
+                assert seen[f.uid].offset == pytest.approx(float(d))
+                checked += 1
+    assert checked > 0, "the drive passes turning vehicles still inside the straight connector"

@@ -57,7 +57,7 @@ def test_realistic_traffic_stays_in_the_calibrated_ranges(realistic_tracks):
     data, stats = realistic_tracks
     widths = np.unique(data.context["lane_width"])
     assert widths.min() >= 3.5 and widths.max() <= 3.75
-    # The real recordings' medians (conf/realism/calibrated.yaml): peak lateral speed 0.69
+    # The real recordings' medians (maya_mj/conf/realism/calibrated.yaml): peak lateral speed 0.69
     # (MONA) and 1.23 m/s (NGSIM), wander 0.25 m, tracker jitter 0.008 and 0.021 m.
     assert len(stats["lane_change_peak_lateral_speed"]) >= 5
     assert 0.6 <= np.median(stats["lane_change_peak_lateral_speed"]) <= 1.3

@@ -315,6 +315,9 @@ def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(da
         )  # fmt: skip
 
     family = tmp_path / "outputs" / "train" / "A_lstm_xy_heading"
+    nothing_yet = seer_train("resume=true")
+    assert nothing_yet.returncode == 2 and "resume=true" in nothing_yet.stderr
+    assert not family.exists(), "a refused resume makes no folder"
     for _ in range(2):
         assert seer_train("trainer.max_epochs=1").returncode == 0
     runs = sorted(p for p in family.iterdir() if not p.is_symlink())
@@ -331,6 +334,10 @@ def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(da
     assert seer_train("trainer.max_epochs=2", f"resume={last}").returncode == 0
     assert steps(runs[0]) == 2 * first, "a checkpoint path continues its own run"
     assert len([p for p in family.iterdir() if not p.is_symlink()]) == 2, "no new folders"
+    loose = tmp_path / "copy.ckpt"
+    loose.write_bytes(last.read_bytes())
+    outside = seer_train(f"resume={loose}")  # its run folder would be tmp_path itself
+    assert outside.returncode == 2 and "init_from=" in outside.stderr
     missing = seer_train(f"resume={tmp_path / 'no_such_run'}")
     assert missing.returncode == 2 and not (tmp_path / "no_such_run").exists()
     assert missing.stderr.strip().splitlines()[-1].startswith("error: resume=")

@@ -117,7 +117,8 @@ def test_driving_conditions_reject_out_of_range_options():
 
 @pytest.mark.parametrize("vehicle", VEHICLE_TYPES)
 def test_mjcf_assets_match_the_parameter_files(vehicle):
-    """assets/vehicles/*.xml are generated: `make assets` after changing conf/vehicle."""
+    """maya_mj/assets/vehicles/*.xml are generated: `make assets` after changing
+    maya_mj/conf/vehicle."""
     expected = vehicle_showroom(load_vehicle(vehicle)).to_xml()
     assert asset_path(vehicle).read_text() == expected
 

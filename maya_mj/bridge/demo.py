@@ -18,13 +18,12 @@ from omegaconf import OmegaConf
 from rich.console import Console
 from rich.table import Table
 
-from maya_mj.bridge.online import run
-from maya_mj.vehicle import demo as vehicle_demo
-
 DOCS = Path("docs")  # the pictures go to the working directory's docs/ (the repository's)
 
 
 def traffic_demo(console: Console) -> None:
+    from maya_mj.bridge.online import run
+
     base = {"seed": 0, "progress": False, "width": 960, "height": 540}
     runs = [
         (
@@ -156,6 +155,8 @@ def inference_demo(console: Console, ckpt) -> Path:
 
 
 def online_demo(console: Console, model) -> None:
+    from maya_mj.bridge.online import run
+
     """The exported net in the simulation loop: a skeleton video with its intents (green
     arrows), predicted paths and risk boxes, and the run's online scores."""
 
@@ -199,15 +200,24 @@ def real_traffic_demo(console: Console, model) -> None:
     console.print(events_markdown(result["events"]))
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    from maya_mj.record.cli import options
+    from maya_mj.render.offscreen import use_offscreen_gl
+
+    if options(argv, (), "usage: python -m maya_mj.bridge.demo (make demo; no options)") is None:
+        return 2
+    use_offscreen_gl()  # before anything below imports mujoco
+    from maya_mj.vehicle import demo as vehicle_demo
+
     console = Console(width=120)
-    vehicle_demo.main()
+    vehicle_demo.main([])
     traffic_demo(console)
     dataset_demo(console)
     model = inference_demo(console, training_demo(console))
     online_demo(console, model)
     real_traffic_demo(console, model)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

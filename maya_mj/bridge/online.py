@@ -40,7 +40,7 @@ from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.planner import distance_ahead, route_positions
 from maya_mj.vehicle.params import load_vehicle
 from maya_mj.world.hd_map import HDMap
-from maya_mj.world.lanes import Lane, Turn
+from maya_mj.world.lanes import Lane, LaneKind, Turn
 from seer.infer import StreamingPredictor
 
 LANE_CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
@@ -116,13 +116,34 @@ def perceive(frames, hd_map: HDMap) -> dict[int, Perceived]:
     """The vehicles of a readout (:class:`maya_mj.sim.VehicleFrame`) as :class:`Perceived`."""
     out = {}
     for f in frames:
-        lane = hd_map.lanes[f.lane_id]
-        s, _ = lane.local_coordinates(np.array([f.x, f.y]))
+        lane, s, offset = _placed(hd_map, hd_map.lanes[f.lane_id], f)
         length, width = _box(f.kind)
-        out[f.uid] = Perceived(
-            f.uid, f.x, f.y, f.yaw, f.speed, length, width, lane, float(s), f.lane_offset
-        )
+        out[f.uid] = Perceived(f.uid, f.x, f.y, f.yaw, f.speed, length, width, lane, s, offset)
     return out
+
+
+def _placed(hd_map: HDMap, lane: Lane, frame) -> tuple[Lane, float, float]:
+    """``(lane, s, offset)`` of a frame. Inside a junction the connectors from one lane
+    overlap, and which one a driver takes is their plan, not something seen: there the
+    vehicle is placed by geometry, on the connector it is inside whose direction best
+    matches its heading (within 0.1 rad, straight on first)."""
+    xy = np.array([frame.x, frame.y])
+    s, _ = lane.local_coordinates(xy)
+    if lane.kind != LaneKind.CONNECTOR:
+        return lane, float(s), frame.lane_offset
+    siblings = sorted({k for p in lane.predecessors for k in hd_map.lanes[p].successors})
+    best = None
+    for candidate in (hd_map.lanes[k] for k in siblings):
+        s_c, d_c = candidate.local_coordinates(xy)
+        if abs(d_c) > 0.5 * candidate.width:
+            continue
+        turn = abs(math.remainder(frame.yaw - float(candidate.heading_at(s_c)), 2 * math.pi))
+        key = (round(turn / 0.1), candidate.turn != Turn.STRAIGHT, candidate.id)
+        if best is None or key < best[0]:
+            best = (key, candidate, float(s_c), float(d_c))
+    if best is None:
+        return lane, float(s), frame.lane_offset
+    return best[1], best[2], best[3]
 
 
 @functools.cache

@@ -231,6 +231,9 @@ def camera_lidar_picture(path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from maya_mj.render.offscreen import use_offscreen_gl
+
+    use_offscreen_gl()  # the pictures render offscreen; before anything imports mujoco
     args = options(argv, ("runs", "online", "pictures", "docs"), __doc__.split("\n\n")[0])
     if args is None:
         return 2

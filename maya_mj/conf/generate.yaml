@@ -9,7 +9,7 @@ defaults:
 out: data/${dataset.name}
 scale: 1.0                 # 1: the paper's sizes; 0.01: a quick set
 variant: null              # realistic: roads, drivers and a tracker calibrated on real traffic
-                           # (conf/realism/); plain: the paper's presets. null: realistic,
+                           # (maya_mj/conf/realism/); plain: the paper's presets. null: realistic,
                            # but plain on backend=mjx (the only one it models)
 seed: 0                    # the dataset's seed: train and test seed ranges derive from it
 backend: cpu               # cpu: maya_mj.sim on all cores; mjx: batched worlds on the GPU (plain highway)

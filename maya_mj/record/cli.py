@@ -49,7 +49,8 @@ def key_values(argv: list[str], known: Collection[str], usage: str) -> dict[str,
         if not sep:
             raise UsageError(f"{arg!r}: expected KEY=VALUE ({usage.splitlines()[0]})")
         if key not in known:
-            raise UsageError(f"{key}: not an option{nearest(key, known)} (have {', '.join(known)})")
+            have = f"have {', '.join(known)}" if known else "it takes none"
+            raise UsageError(f"{key}: not an option{nearest(key, known)} ({have})")
         out[key] = value
     return out
 
@@ -126,7 +127,7 @@ def check_overrides(config_dir: str, config_name: str, overrides: list[str]) -> 
             known = _keys(compose(config_name, overrides=selections))
             for o in parsed:
                 key = o.key_or_group
-                if key in groups or key.split(".")[0] == "hydra" or o.is_force_add():
+                if key in groups or key.split(".")[0].split("/")[0] == "hydra" or o.is_force_add():
                     continue
                 if key not in known:
                     raise UsageError(f"{key}: not an option{nearest(key, known)}")

@@ -29,10 +29,10 @@ PANELS = [
 ]
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs") / "testdrive.png")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     console = Console()
     table = Table(title="Test drive (traction 0.5, slip limits 0.1)")

@@ -244,5 +244,9 @@ def write_assets() -> list[Path]:
 
 
 if __name__ == "__main__":
+    from maya_mj.record.cli import options
+
+    if options(None, (), "usage: python -m maya_mj.vehicle.mjcf (make assets; no options)") is None:
+        sys.exit(2)
     for written_path in write_assets():
         print(written_path, file=sys.stdout)
