@@ -1,0 +1,147 @@
+"""Traffic speed against peers, in one run on one core: our highway beside SUMO's sublane
+model (libsumo) and highway-env, each with the same number of vehicles.
+
+    python bench/traffic_peers.py [--vehicles 20] [--seconds 60]
+
+Prints simulated vehicle-seconds per wall-clock second for each, and each one's ratio to
+ours, all measured in this process on the same pinned core (figures differ 2-4x between
+machines; ratios taken in one run do not). The peers install from the registry:
+``pip install eclipse-sumo libsumo highway-env``.
+
+- ours: the highway scene, planning and control at 20 Hz, physics at 200 Hz, readouts at
+  5 Hz (as ``bench/traffic.py``);
+- SUMO: a straight 3-lane, 30 km road, the sublane lane-change model (0.8 m resolution),
+  step 0.01 s, vehicles inserted at the start in a platoon, Krauss car following;
+- highway-env: ``highway-v0`` with its IDM/MOBIL traffic, simulation at 15 Hz (its
+  default), the ego idle.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import platform
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+
+def ours(vehicles: int, seconds: float) -> float:
+    from maya_mj.sim import SimConfig, Simulation, TrafficConfig
+    from maya_mj.world.highway import HighwayConfig, build_highway
+
+    sim = Simulation(
+        build_highway(HighwayConfig()), SimConfig(seed=0, traffic=TrafficConfig(vehicles=vehicles))
+    )
+    sim.run(10.0)
+    on_map, start = 0.0, time.perf_counter()
+    for _ in range(int(round(seconds / sim.control_dt))):
+        sim.step()
+        on_map += len(sim.agents) * sim.control_dt
+        if sim.tick % sim.ticks_per_readout == 0:
+            sim.planner.plan_paths(list(sim.agents.values()), sim.time)
+            sim.readout()
+    return on_map / (time.perf_counter() - start)
+
+
+def _sumo_network(folder: Path) -> Path:
+    import sumo
+
+    (folder / "road.nod.xml").write_text(
+        '<nodes><node id="a" x="0" y="0"/><node id="b" x="30000" y="0"/></nodes>'
+    )
+    (folder / "road.edg.xml").write_text(
+        '<edges><edge id="road" from="a" to="b" numLanes="3" speed="33.3"/></edges>'
+    )
+    net = folder / "road.net.xml"
+    netconvert = Path(sumo.SUMO_HOME) / "bin" / "netconvert"
+    subprocess.run(
+        [str(netconvert), "-n", str(folder / "road.nod.xml"), "-e", str(folder / "road.edg.xml"),
+         "-o", str(net), "--no-warnings"],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    return net
+
+
+def sumo(vehicles: int, seconds: float) -> float:
+    import libsumo
+
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        net = _sumo_network(folder)
+        flows = "".join(
+            f'<vehicle id="v{k}" type="car" route="r" depart="0" departLane="{k % 3}" '
+            f'departPos="{2000 - 25 * (k // 3)}" departSpeed="max"/>'
+            for k in range(vehicles)
+        )
+        routes = folder / "road.rou.xml"
+        routes.write_text(
+            '<routes><vType id="car" lcSublane="1.0" speedFactor="normc(1,0.1,0.8,1.2)"/>'
+            f'<route id="r" edges="road"/>{flows}</routes>'
+        )
+        libsumo.start(
+            ["sumo", "-n", str(net), "-r", str(routes), "--step-length", "0.01",
+             "--lateral-resolution", "0.8", "--no-step-log", "--no-warnings"]
+        )  # fmt: skip
+        try:
+            for _ in range(1000):  # 10 s of warm-up, as ours
+                libsumo.simulationStep()
+            steps = int(round(seconds / 0.01))
+            on_map, start = 0.0, time.perf_counter()
+            for _ in range(steps):
+                libsumo.simulationStep()
+                on_map += libsumo.vehicle.getIDCount() * 0.01
+            return on_map / (time.perf_counter() - start)
+        finally:
+            libsumo.close()
+
+
+def highway_env(vehicles: int, seconds: float) -> float:
+    import gymnasium as gym
+    import highway_env  # noqa: F401  (registers the environments)
+
+    env = gym.make(
+        "highway-v0",
+        config={"vehicles_count": vehicles - 1, "duration": 10 * seconds, "lanes_count": 3},
+    )
+    env.reset(seed=0)
+    road = env.unwrapped.road
+    frequency = env.unwrapped.config["simulation_frequency"]
+    dt = 1.0 / frequency
+    idle = 1  # DiscreteMetaAction's IDLE
+    policy_steps = int(round(seconds * env.unwrapped.config["policy_frequency"]))
+    on_map, start = 0.0, time.perf_counter()
+    per_action = frequency // env.unwrapped.config["policy_frequency"]
+    for _ in range(policy_steps):
+        env.step(idle)
+        on_map += len(road.vehicles) * dt * per_action
+    env.close()
+    return on_map / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument("--seconds", type=float, default=60.0)
+    args = parser.parse_args()
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used; "
+        f"{args.vehicles} vehicles, {args.seconds:g} s simulated each"
+    )
+    rates = {}
+    for name, run in (("ours", ours), ("SUMO sublane, dt 0.01 s", sumo),
+                      ("highway-env, 15 Hz", highway_env)):  # fmt: skip
+        rates[name] = run(args.vehicles, args.seconds)
+    print(f"{'simulator':<26} {'vehicle-s/s':>12} {'ratio to ours':>14}")
+    for name, rate in rates.items():
+        print(f"{name:<26} {rate:>12,.0f} {rate / rates['ours']:>14.2f}")
+
+
+if __name__ == "__main__":
+    main()
