@@ -53,16 +53,21 @@ def measure(scene: str, count: int, seconds: float) -> dict:
     }
 
 
+def pin_to_one_core() -> str:
+    """Run on one core (where the OS allows it); the machine, for the header."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    return f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--counts", type=int, nargs="+", default=[20, 50])
     parser.add_argument("--seconds", type=float, default=120.0)
     parser.add_argument("--scene", choices=["highway", "urban"], default="highway")
     args = parser.parse_args()
-    with contextlib.suppress(AttributeError, OSError):
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     print(
-        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used; "
+        f"# {pin_to_one_core()}; "
         f"{args.scene}, {args.seconds:g} s simulated per row, control 20 Hz, physics 200 Hz, "
         "readouts 5 Hz"
     )

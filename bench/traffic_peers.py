@@ -19,33 +19,16 @@ machines; ratios taken in one run do not). The peers install from the registry:
 from __future__ import annotations
 
 import argparse
-import contextlib
-import os
-import platform
 import subprocess
 import tempfile
 import time
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+from traffic import measure, pin_to_one_core  # bench/traffic.py: ours, measured the same way
 
 
 def ours(vehicles: int, seconds: float) -> float:
-    from maya_mj.sim import SimConfig, Simulation, TrafficConfig
-    from maya_mj.world.highway import HighwayConfig, build_highway
-
-    sim = Simulation(
-        build_highway(HighwayConfig()), SimConfig(seed=0, traffic=TrafficConfig(vehicles=vehicles))
-    )
-    sim.run(10.0)
-    on_map, start = 0.0, time.perf_counter()
-    for _ in range(int(round(seconds / sim.control_dt))):
-        sim.step()
-        on_map += len(sim.agents) * sim.control_dt
-        if sim.tick % sim.ticks_per_readout == 0:
-            sim.planner.plan_paths(list(sim.agents.values()), sim.time)
-            sim.readout()
-    return on_map / (time.perf_counter() - start)
+    return measure("highway", vehicles, seconds)["vehicle_seconds_per_s"]
 
 
 def _sumo_network(folder: Path) -> Path:
@@ -128,12 +111,7 @@ def main() -> None:
     parser.add_argument("--vehicles", type=int, default=20)
     parser.add_argument("--seconds", type=float, default=60.0)
     args = parser.parse_args()
-    with contextlib.suppress(AttributeError, OSError):
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    print(
-        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used; "
-        f"{args.vehicles} vehicles, {args.seconds:g} s simulated each"
-    )
+    print(f"# {pin_to_one_core()}; {args.vehicles} vehicles, {args.seconds:g} s simulated each")
     rates = {}
     for name, run in (("ours", ours), ("SUMO sublane, dt 0.01 s", sumo),
                       ("highway-env, 15 Hz", highway_env)):  # fmt: skip
