@@ -221,11 +221,11 @@ def _check_resume(argv: list[str]) -> None:
         if value.lower() == "true":
             from hydra import compose, initialize_config_dir
 
-            overrides = [a for a in argv if not a.startswith(("-", "hydra", "resume"))]
+            # The run folder train.yaml's hydra.run.dir gives (run_folder: the newest run).
+            overrides = [a for a in argv if not a.startswith(("-", "hydra"))]
             with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-                cfg = compose("train", overrides=overrides)
-            family = f"outputs/train/{cfg.data.name}_{cfg.model.cell}_{cfg.features.name}"
-            resume_checkpoint(value, Path(family) / LATEST)
+                cfg = compose("train", overrides=overrides, return_hydra_config=True)
+            resume_checkpoint(value, Path(cfg.hydra.run.dir))
         else:
             resume_checkpoint(value, Path(run_folder("", value, "")))
 
@@ -234,11 +234,11 @@ if __name__ == "__main__":
     from maya_mj.record.cli import checked
 
     checked(str(CONF_DIR), "train")  # an unknown option: one line naming the nearest
+    # hydra.run.dir's resolver (train.yaml); registered by the entry point, not on import.
+    OmegaConf.register_new_resolver("seer_run_dir", run_folder, replace=True)
     try:
         _check_resume(sys.argv[1:])
     except FileNotFoundError as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
-    # hydra.run.dir's resolver (train.yaml); registered by the entry point, not on import.
-    OmegaConf.register_new_resolver("seer_run_dir", run_folder, replace=True)
     main()

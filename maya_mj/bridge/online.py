@@ -731,13 +731,13 @@ def run_episode(model: str | Path, scene: str, seed: int, seconds: float,
                 stress: StressTraffic | None = None) -> dict:  # fmt: skip
     """One seeded episode of random traffic (``stress``: of stress traffic) with seer in
     the loop; its metrics."""
-    from maya_mj.runner import build_map
     from maya_mj.sim import SimConfig, Simulation
     from maya_mj.traffic.planner import PlannerConfig
+    from maya_mj.world.registry import build_scene_map
 
     notice = "body" if stress is not None else "decision"
     sim_cfg = SimConfig(seed=seed, planner=PlannerConfig(lane_change_notice=notice))
-    sim = Simulation(build_map({"scene_name": scene}), sim_cfg)
+    sim = Simulation(build_scene_map(scene), sim_cfg)
     online = OnlinePredictor(sim, model, cfg)
     rng = np.random.default_rng([seed, 1])
     cut_ins = 0

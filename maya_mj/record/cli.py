@@ -65,16 +65,13 @@ def options(argv: list[str] | None, known: Collection[str], usage: str) -> dict[
         return None
 
 
-def _keys(node, prefix: str = "") -> list[str]:
-    from omegaconf import DictConfig
-
+def _keys(tree: dict, prefix: str = "") -> list[str]:
+    """Every key of a nested dict, dotted (``trainer.max_epochs``)."""
     out = []
-    for key in node:  # a DictConfig iterates over its keys
-        full = f"{prefix}{key}"
-        out.append(full)
-        child = node._get_node(key)
-        if isinstance(child, DictConfig):
-            out += _keys(child, full + ".")
+    for key, child in tree.items():
+        out.append(f"{prefix}{key}")
+        if isinstance(child, dict):
+            out += _keys(child, f"{prefix}{key}.")
     return out
 
 
@@ -98,6 +95,7 @@ def check_overrides(config_dir: str, config_name: str, overrides: list[str]) -> 
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
+    from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
     try:
@@ -124,7 +122,8 @@ def check_overrides(config_dir: str, config_name: str, overrides: list[str]) -> 
                     selections.append(f"{o.get_key_element()}={choices[0]}")
                 else:
                     selections.append(o.input_line)
-            known = _keys(compose(config_name, overrides=selections))
+            base = compose(config_name, overrides=selections)
+            known = _keys(OmegaConf.to_container(base, resolve=False))
             for o in parsed:
                 key = o.key_or_group
                 if key in groups or key.split(".")[0].split("/")[0] == "hydra" or o.is_force_add():
