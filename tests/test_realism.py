@@ -131,3 +131,46 @@ def test_simulated_lane_change_labels_start_with_the_motion_as_real_ones_do():
     slow = np.zeros(100, dtype=int)
     slow[20:60] = 1  # never reaches the onset speed to the right: left as it was
     assert np.array_equal(trim_to_motion(slow, np.zeros(100), rate, LabelRules()), slow)
+
+
+def test_a_wandering_driver_keeps_the_car_inside_its_markings():
+    """However wide a driver's drift, the car's side stays ``wander_margin`` inside its
+    lane: past the marking is the next lane's traffic, or in town the oncoming (wider wander
+    once put cars into the opposite lane at junctions, and they crashed into the queue)."""
+    width = 3.5
+    sim = Simulation(
+        build_highway(HighwayConfig(lane_width=width)),
+        SimConfig(
+            seed=5,
+            traffic=TrafficConfig(ramp_share=0.0),
+            drivers=DriverConfig(lateral_wander=(3.0, 3.0)),
+            planner=PlannerConfig(exit_share=0.0, wander_time=2.0),
+        ),
+    )
+    planned = []
+    while sim.time < 40.0:
+        sim.step()
+        planned += [(abs(a.wander), a.width) for a in sim.agents.values() if a.lane_change is None]
+    wander, car_width = np.array(planned).T
+    room = 0.5 * (width - car_width) - sim.cfg.planner.wander_margin
+    assert np.all(wander <= room + 1e-9)
+    assert np.mean(wander > 0.9 * room) > 0.3, "a 3 m drift should press against the limit"
+
+
+def test_headways_are_measured_to_the_vehicle_ahead_in_the_same_lane():
+    from maya_mj.realdata.calibration import time_headways
+    from maya_mj.record.dataset import Track
+
+    n = 20
+    t = np.arange(n) / 5.0
+
+    def track(uid, x0, y, speed):
+        x = x0 + speed * t
+        return Track(0, uid, 100, {"x": x, "y": np.full(n, y), "speed": np.full(n, speed)})
+
+    follower = track(1, 0.0, 0.0, 10.0)
+    leader = track(2, 25.0, 0.3, 10.0)  # 25 m ahead, a little off the follower's line
+    beside = track(3, 8.0, 3.6, 10.0)  # the next lane: not a leader
+    crawling = track(4, -60.0, 0.0, 3.0)  # under 5 m/s: a queue, not measured
+    headways = time_headways([follower, leader, beside, crawling], 5.0)
+    assert headways == pytest.approx(np.full(n, 2.5))

@@ -169,3 +169,38 @@ def test_speed_intents_show_in_the_motion(seed):
     assert np.median(accelerate) > 0.6
     assert np.percentile(keep, 95) < 0.9 and abs(np.median(keep)) < 0.2
     assert np.median(decelerate) < -0.5
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_default_highway_traffic_keeps_moving(seed):
+    """At the default density nothing should stand on the main carriageway. Seed 0 once
+    jammed for good at 85 % of its frames: a ramp car began its merge nose to tail behind
+    another waiting at the ramp's end, stood across both lanes and stopped the right lane."""
+    e = episode("highway", seed)
+    main = [r for t in e.tracks.values() for r in t if not r[1].endswith(("accel", "decel"))]
+    main = [r for r in main if not r[1].startswith("ramp")]
+    assert np.mean([r[3] < 0.5 for r in main]) < 0.02
+
+
+@pytest.mark.parametrize("vehicle", ["car", "suv", "truck"])
+def test_the_gearbox_does_not_hunt_while_the_speed_controller_accelerates(vehicle):
+    """From a crawl to the limit, each vehicle shifts up through its gears without hunting:
+    the torque gap of a shift and a kick-down at part throttle once chased each other (1-2-1
+    three times a second), and the vehicle stopped gaining speed."""
+    hd_map = build_highway(HighwayConfig(speed_limit=25.0))
+    sim = Simulation(
+        hd_map, SimConfig(seed=3, traffic=TrafficConfig(vehicles=1, mix={vehicle: 1.0}))
+    )
+    sim.cfg.planner.lane_change_cooldown = math.inf
+    x, y = hd_map.lanes["east_1"].position(10.0)
+    ego = sim.place_ego(x, y, 0.0)
+    ego.exiting, ego.speed = False, 5.0
+    sim.fleet.place(ego.slot, x, y, 0.0, speed=5.0)
+    gears = []
+    while sim.time < 25.0:
+        sim.step()
+        gears.append(int(sim.fleet.state.gear[sim.ego.slot]))
+    changes = np.diff(gears)
+    # One kick-down as the controller floors it at the start is what a gearbox does.
+    assert (changes < 0).sum() <= 1, f"downshifts while speeding up: {gears[::20]}"
+    assert sim.ego.speed > 15.0

@@ -28,7 +28,7 @@ class Realism:
     lane_width: tuple[float, float] = (3.5, 3.75)  # m
     density_factor: tuple[float, float] = (0.7, 2.0)  # of traffic.density: free to congested
     speed_factor: tuple[float, float] = (0.8, 1.15)  # drivers' desired speed / the limit
-    time_headway: tuple[float, float] = (1.0, 2.5)  # s, aggressive to calm drivers
+    time_headway: tuple[float, float] = (0.6, 1.8)  # s, aggressive to calm drivers
     lane_change_duration: tuple[float, float] = (4.0, 11.0)  # s, aggressive to calm
     urban_lane_change_duration: tuple[float, float] = (3.0, 6.5)  # s, in town
     lane_change_jitter: float = 0.25  # ± share of a driver's duration, per manoeuvre
@@ -39,6 +39,13 @@ class Realism:
     position_jitter: tuple[float, float] = (0.004, 0.06)  # m, per track, log-uniform
     heading_jitter: tuple[float, float] = (0.001, 0.01)  # rad, per track, log-uniform
     heading_bias: float = 0.04  # rad, per episode: uniform in ±this, on heading and yaw
+    # The town as an arterial grid: signal spacing, the streets past the outer signals, the
+    # green of each street (its cross street's alike), and the share of episodes whose x
+    # streets run a green wave at their limit.
+    urban_block_length: tuple[float, float] = (160.0, 400.0)  # m between signals
+    urban_approach_length: tuple[float, float] = (120.0, 400.0)  # m
+    urban_green: tuple[float, float] = (20.0, 45.0)  # s
+    urban_coordination: float = 0.5  # share of episodes
 
     @classmethod
     def from_dict(cls, values: dict | None) -> Realism:

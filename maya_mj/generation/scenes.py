@@ -24,7 +24,7 @@ from maya_mj.world.registry import build_scene_map
 from maya_mj.world.urban import UrbanConfig, build_urban
 
 HIGHWAY_LIMITS = (27.8, 30.6, 33.3, 36.1)  # m/s: 100, 110, 120, 130 km/h
-URBAN_LIMITS = (11.1, 13.9, 16.7)  # 40, 50, 60 km/h
+URBAN_LIMITS = (11.1, 13.9, 16.7, 19.4)  # 40, 50, 60, 70 km/h
 
 
 @dataclass
@@ -71,9 +71,7 @@ def episode_world(
         )
         hd_map = build_highway(cfg)
     else:
-        hd_map = build_urban(
-            UrbanConfig(lane_width=width, speed_limit=float(rng.choice(URBAN_LIMITS)))
-        )
+        hd_map = build_urban(urban_config(width, realism, rng))
     traffic = TrafficConfig(
         density=density * float(rng.uniform(*realism.density_factor)),
         ramp_share=traffic.ramp_share,
@@ -101,3 +99,20 @@ def episode_world(
         ),
     )
     return EpisodeWorld(hd_map, sim_config, width, episode_noise(realism, rng))
+
+
+def urban_config(width: float, realism: Realism, rng: np.random.Generator) -> UrbanConfig:
+    """A realistic episode's town: an arterial grid, its signals sometimes coordinated."""
+    limit = float(rng.choice(URBAN_LIMITS))
+    block = float(rng.uniform(*realism.urban_block_length))
+    coordinated = rng.random() < realism.urban_coordination
+    return UrbanConfig(
+        lane_width=width,
+        speed_limit=limit,
+        block_length=block,
+        approach_length=float(rng.uniform(*realism.urban_approach_length)),
+        green=float(rng.uniform(*realism.urban_green)),
+        # The next signal along x turns green as a platoon leaving this one at the limit
+        # arrives there.
+        green_wave=block / limit if coordinated else 0.0,
+    )

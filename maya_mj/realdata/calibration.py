@@ -23,7 +23,12 @@ quantity, one picture (``out/NAME.png``) and one line of percentiles in ``out/su
 - ``heading_bias``: per lane-keeping stretch, the mean recorded heading less the direction
   of the motion (``atan2(dd, ds)``, where the vehicle moves at over 2 m/s): how far the
   measured orientation is off the path;
-- ``speed``: every frame's.
+- ``speed``: every frame's;
+- ``time_headway``: every frame's of a vehicle moving at over ``HEADWAY_MIN_SPEED`` with
+  another in its lane ahead (within ``HEADWAY_LANE`` of its path, ``HEADWAY_RANGE`` ahead):
+  the centre-to-centre distance over its speed, as traffic engineering's headway (front to
+  front) is measured. Its path is the direction of its motion, not its recorded heading,
+  which a tracker may bias.
 """
 
 from __future__ import annotations
@@ -42,6 +47,9 @@ from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
 
 WANDER_SECONDS = 10.0
+HEADWAY_MIN_SPEED = 5.0  # m/s: moving traffic, not a queue
+HEADWAY_LANE = 1.0  # m either side of the follower's path
+HEADWAY_RANGE = 80.0  # m ahead
 QUANTITIES = {
     "lane_change_duration": ("lane-change duration (lateral motion)", "s"),
     "lane_change_peak_lateral_speed": ("peak lateral speed of a lane change", "m/s"),
@@ -51,11 +59,13 @@ QUANTITIES = {
     "tracking_noise": ("jitter of d about its 1 s average (lane keeping)", "m"),
     "heading_bias": ("recorded heading less the direction of motion", "rad"),
     "speed": ("speed", "m/s"),
+    "time_headway": (f"time headway to the vehicle ahead (over {HEADWAY_MIN_SPEED:g} m/s)", "s"),
 }
 
 
 PER_FRAME = (
     "speed",
+    "time_headway",
     "lane_keep_lateral_speed",
     "lane_keep_offset",
 )  # samples per frame, the rest per event
@@ -104,10 +114,42 @@ def track_statistics(
                     out["heading_bias"].append(float(np.mean(bias)))
             for k in range(a, b + 1 - stretch + 1, stretch):
                 out["lateral_wander"].append(np.std(smooth(d[k : k + stretch], second)))
+    out["time_headway"] = [time_headways(tracks, rate_hz)]
     return {
         name: np.concatenate(v) if name in PER_FRAME and v else np.asarray(v, dtype=float)
         for name, v in out.items()
     }
+
+
+def time_headways(tracks, rate_hz: float) -> np.ndarray:
+    """Every moving vehicle's headway to the nearest vehicle ahead in its lane, per frame,
+    over the vehicles seen at once (one episode's tracks, on its clock of frames)."""
+    second = int(round(rate_hz)) | 1
+    at: dict[tuple[int, int], list] = {}  # (episode, frame) -> [(x, y, ux, uy, speed)]
+    for track in tracks:
+        f = track.frames
+        x, y = f["x"].astype(float), f["y"].astype(float)
+        if len(x) < second:
+            continue
+        vx, vy = np.gradient(smooth(x, second)), np.gradient(smooth(y, second))
+        norm = np.maximum(np.hypot(vx, vy), 1e-9)
+        rows = np.stack([x, y, vx / norm, vy / norm, f["speed"].astype(float)], axis=1)
+        for i, row in enumerate(rows):
+            at.setdefault((track.episode, track.first_frame + i), []).append(row)
+    headways = []
+    for rows in at.values():
+        if len(rows) < 2:
+            continue
+        v = np.asarray(rows)
+        rel = v[None, :, :2] - v[:, None, :2]  # follower i -> vehicle j
+        ahead = rel[..., 0] * v[:, None, 2] + rel[..., 1] * v[:, None, 3]
+        across = np.abs(rel[..., 1] * v[:, None, 2] - rel[..., 0] * v[:, None, 3])
+        same = (ahead > 0) & (ahead < HEADWAY_RANGE) & (across < HEADWAY_LANE)
+        same &= (v[:, None, 2] * v[None, :, 2] + v[:, None, 3] * v[None, :, 3]) > 0.9
+        gap = np.where(same, ahead, np.inf).min(axis=1)
+        moving = (v[:, 4] > HEADWAY_MIN_SPEED) & np.isfinite(gap)
+        headways.append(gap[moving] / v[moving, 4])
+    return np.concatenate(headways) if headways else np.zeros(0)
 
 
 def dataset_statistics(folder: str | Path) -> dict:

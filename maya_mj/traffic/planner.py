@@ -67,6 +67,7 @@ class PlannerConfig:
     # this share of lane changes is given up before the marking, and the driver steers back:
     lane_change_abort_share: float = 0.0
     wander_time: float = 5.0  # s, how long a lane keeper's drift off the centre lasts
+    wander_margin: float = 0.1  # m a drifting car's side keeps from its lane's marking
 
     def __post_init__(self) -> None:
         if self.lane_change_notice not in ("decision", "body"):
@@ -282,16 +283,21 @@ class Planner:
             agent.wander += -agent.wander * dt / tau + agent.driver.lateral_wander * math.sqrt(
                 2.0 * dt / tau
             ) * float(self.rng.normal())
+            # Drifting, a driver still keeps the car inside the markings: past them lie the
+            # next lane's traffic, or the oncoming.
+            room = max(0.5 * (agent.lane.width - agent.width) - cfg.wander_margin, 0.0)
+            agent.wander = min(max(agent.wander, -room), room)
         lanes = self.route_lanes(agent)
         desired = self.desired_speed(agent, lanes)
         leader = self.leader(agent, occupancy, lanes)
-        if agent.lane_change is not None:
-            # Until the change is done, also keep clear of the source lane's leader.
+        if agent.lane_change is not None and abs(agent.d) > 0.5 * agent.lane.width:
+            # Until its centre is over the marking, also keep clear of the source lane's
+            # leader; past it, what is left behind in that lane is no longer in the way.
             source = self.map.lanes[agent.lane_change.source]
             hint = agent.s + agent.lane.road_station - source.road_station
             s_source, _ = source.centre.project_near(agent.x, agent.y, hint, 30.0)
             other = self.leader(agent, occupancy, [(source, -s_source)])
-            if other is not None and (leader is None or other.gap < leader.gap):
+            if other is not None and other.gap > 0 and (leader is None or other.gap < leader.gap):
                 leader = other
         stop = self.stop_ahead(agent, lanes, occupancy, t)
         speed = max(agent.speed, 0.0)
@@ -442,6 +448,15 @@ class Planner:
             return
         if wanted is not None and not mandatory:
             return  # in the lane the route needs: stay
+        if (
+            leader is not None
+            and leader.speed < 1.0
+            and leader.gap < max(agent.length, 0.5 * speed * agent.driver.lane_change_duration)
+        ):
+            # Behind a standing vehicle that it would reach before its centre crosses the
+            # marking, a car has no room to steer out: starting would leave it across both
+            # lanes, a leader to each, and jam them. It queues instead.
+            return
         best = None
         for direction, neighbour_id in ((1, lane.left), (-1, lane.right)):
             if neighbour_id is None:

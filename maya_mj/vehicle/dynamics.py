@@ -48,6 +48,7 @@ from typing import Any, NamedTuple
 GRAVITY = 9.81
 RPM_PER_RAD_S = 60.0 / (2.0 * 3.141592653589793)
 NUM_GEARS = 6
+SHIFT_DWELL = 1.0  # s in a gear after a shift before the next may start
 NO_HIT_DISTANCE = 1e6
 SUNK_WHEEL_DEPTH = 1.0  # m a ray may start below a surface and still find it (> travel + radius)
 MAX_TRANSIENT_SLIP = 2.0  # past both curves' asymptotes; keeps the state bounded
@@ -139,7 +140,7 @@ class DriveState(NamedTuple):
     compression: Any  # (V,4) suspension stroke, m: past the travel while on the bump stop
     steer: Any  # (V,) bicycle-model road-wheel angle, rad
     gear: Any  # (V,) int: -1 reverse, 1..6
-    shift_timer: Any  # (V,) s left in the current shift
+    shift_timer: Any  # (V,) s left in the current shift and the dwell after it
 
 
 class Controls(NamedTuple):
@@ -354,12 +355,18 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         down = (
             p.downshift_rpm[v, 0] + (p.downshift_rpm[v, 1] - p.downshift_rpm[v, 0]) * map_position
         )
+        # The timer runs through the shift's torque gap and then a dwell in the new gear, as
+        # a gearbox controller's: without it, a part-throttle upshift and the kick-down the
+        # speed controller asks for in the weaker gear chased each other (an SUV at 7 m/s
+        # shifted 1-2-1 three times a second and did not speed up).
         ready = (state.shift_timer[v] <= 0.0) & (gear > 0)
         upshift = ready & (xp.maximum(road_rpm, wheel_rpm) > up) & (gear < NUM_GEARS)
         downshift = ready & (xp.minimum(road_rpm, wheel_rpm) < down) & (gear > 1)
         gear = gear + xp.where(upshift, 1, 0) - xp.where(downshift, 1, 0)
         shift_timer = xp.where(
-            upshift | downshift, p.shift_time[v], xp.maximum(state.shift_timer[v] - dt, 0.0)
+            upshift | downshift,
+            p.shift_time[v] + SHIFT_DWELL,
+            xp.maximum(state.shift_timer[v] - dt, 0.0),
         )
 
         ratio = gear_ratio(gear, p, v)
@@ -372,7 +379,7 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         drive = xp.where(engine_rpm < p.redline_rpm[v], drive * p.efficiency[v], 0.0)
         # Electronic speed limiter, faded over the last 1 m/s.
         drive = drive * clamp(p.max_speed[v] - xp.abs(forward_speed), 0.0, 1.0)
-        drive = xp.where(shift_timer > 0.0, 0.0, drive)
+        drive = xp.where(shift_timer > SHIFT_DWELL, 0.0, drive)
         # Engine drag with the throttle closed, only while the wheels turn the engine.
         drag = (
             (1.0 - pedal)

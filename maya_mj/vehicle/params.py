@@ -19,6 +19,8 @@ from maya_mj.paths import CONF_DIR
 VEHICLE_TYPES = ("car", "suv", "truck")
 BODY_STYLES = ("sedan", "suv", "box_truck")
 
+SHIFT_HYSTERESIS = 1.15  # an upshift's landing rpm over the downshift rpm, at least
+
 
 @dataclass
 class ChassisParams:
@@ -323,17 +325,19 @@ def _validate(p: VehicleParams, source: str) -> None:
         "must be in [0, 1]",
         source,
     )
-    # Hysteresis: after an upshift the engine must land above the downshift speed, or the
-    # gearbox would hunt between two gears.
+    # Hysteresis: after an upshift the engine must land well above the downshift speed, or
+    # the gearbox would hunt between two gears: the torque gap of the shift itself costs
+    # speed (a truck at 5 m/s lost 5 % in its 0.5 s and shifted back, again and again).
     step = max(a / b for a, b in zip(ratios, ratios[1:], strict=False))
     for i, which in enumerate(("zero", "full")):
         up, down = pt.upshift_rpm[i], pt.downshift_rpm[i]
+        landing = up / step
         _require(
-            up / step > down,
+            landing >= SHIFT_HYSTERESIS * down,
             "powertrain.downshift_rpm",
             pt.downshift_rpm,
-            f"at {which} throttle is not below upshift/ratio step ({up / step:.0f} rpm): "
-            "the gearbox would hunt",
+            f"at {which} throttle must be at most upshift/ratio step/{SHIFT_HYSTERESIS:g} "
+            f"({landing / SHIFT_HYSTERESIS:.0f} rpm): the gearbox would hunt",
             source,
         )
     for key in ("brake_torque", "handbrake_torque"):

@@ -10,9 +10,14 @@
 lane_width: [3.5, 3.75]
 # Free flow to congested: traffic.density times this.
 density_factor: [0.7, 2.0]
-# Desired speed over the limit, and the time headway of aggressive to calm drivers.
+# Desired speed over the limit, and the time headway of aggressive to calm drivers (IDM's
+# T). Measured as traffic engineering does, front to front over the follower's speed, of
+# vehicles moving at over 5 m/s with one ahead in their lane within 80 m: MONA 0.98 / 1.77
+# / 3.45 s, NGSIM 1.37 / 2.09 / 3.72 s. T of 1.0-2.5 s gave the realistic highway 2.00 /
+# 2.66 / 3.78 s; these give 1.57 / 2.17 / 2.92 s (the town 1.90 / 2.86 / 5.77 s, its
+# platoons opening up as they leave the signals).
 speed_factor: [0.8, 1.15]
-time_headway: [1.0, 2.5]
+time_headway: [0.6, 1.8]
 # Lane-change duration of aggressive to calm drivers, varied by +-jitter per manoeuvre.
 # Peak lateral speed of real lane changes: MONA 0.51 / 0.68 / 1.07 m/s, NGSIM 0.77 / 1.23 /
 # 1.78 m/s; the quintic's peak is 1.875 w / T, so T of 4-11 s on 3.6 m lanes gives
@@ -54,3 +59,14 @@ heading_jitter: [0.001, 0.01]
 # Per episode, the recorded heading is off the direction of motion by a bias in +-this:
 # MONA's is 0.034 rad for every vehicle (p10-p90 0.033-0.035), NGSIM's 0.000.
 heading_bias: 0.04
+# The town as an arterial grid. The recordings are arterials between signals: MONA's West
+# arterial and Merge sites move at 12.8 / 15.9 / 18.9 m/s (lane changes at 12.4 / 15.2 /
+# 18.0), NGSIM's Lankershim and Peachtree, with their signals, at 0.1 / 7.1 / 13.2 m/s
+# (lane changes at 5.3 / 7.9 / 13.2). The 160 m blocks of one 22 s green that the urban
+# scene had kept a third of the town's traffic standing, at 0.0 / 4.0 / 10.2 m/s, and its
+# lane changes at 5.1 / 7.6 / 10.4 m/s. Arterial signals stand 150-400 m apart, with greens
+# of 20-45 s, and are often coordinated; the speed limit is one of 40-70 km/h.
+urban_block_length: [160.0, 400.0]
+urban_approach_length: [120.0, 400.0]
+urban_green: [20.0, 45.0]
+urban_coordination: 0.5

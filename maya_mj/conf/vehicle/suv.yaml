@@ -43,7 +43,7 @@ powertrain:
   final_drive: 3.27
   efficiency: 0.88
   upshift_rpm: [1500.0, 5600.0]
-  downshift_rpm: [800.0, 2900.0]
+  downshift_rpm: [700.0, 2700.0]
   shift_time: 0.3
   drive_split: 0.4          # all-wheel drive, 40 % front
   engine_brake_torque: 70.0

@@ -43,7 +43,7 @@ powertrain:
   final_drive: 3.4
   efficiency: 0.88
   upshift_rpm: [1300.0, 2200.0]
-  downshift_rpm: [700.0, 1250.0]
+  downshift_rpm: [650.0, 1100.0]
   shift_time: 0.5
   drive_split: 0.0
   engine_brake_torque: 350.0
