@@ -10,6 +10,7 @@ import pytest
 from maya_mj.sim import SimConfig, Simulation, TrafficConfig
 from maya_mj.traffic.intents import Intent
 from maya_mj.world.highway import HighwayConfig, build_highway
+from maya_mj.world.urban import UrbanConfig, build_urban
 from tests.traffic_episodes import episode
 
 SEEDS = [0, 1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow)]
@@ -204,3 +205,21 @@ def test_the_gearbox_does_not_hunt_while_the_speed_controller_accelerates(vehicl
     # One kick-down as the controller floors it at the start is what a gearbox does.
     assert (changes < 0).sum() <= 1, f"downshifts while speeding up: {gears[::20]}"
     assert sim.ego.speed > 15.0
+
+
+def test_in_town_a_car_going_straight_overtakes_a_slow_one():
+    """Both lanes of a street lead straight on, so a driver going straight may pass a slow
+    vehicle; town drivers once changed lanes only when their turn required it, and so at the
+    speeds of the approach to a junction, not mid-block."""
+    hd_map = build_urban(UrbanConfig(block_length=400.0, approach_length=300.0))
+    sim = Simulation(hd_map, SimConfig(seed=2, traffic=TrafficConfig(vehicles=2)))
+    lane = hd_map.lanes["h0_e0_0"]
+    ego = sim.place_ego(*lane.position(20.0), float(lane.heading_at(20.0)))
+    ego.turn = "straight"
+    slow = sim.place_vehicle(lane.id, 60.0, 4.0)
+    slow.driver = type(slow.driver)(**{**slow.driver.__dict__, "speed_factor": 0.3})
+    slow.turn = "straight"
+    while sim.time < 25.0 and not sim.completed_lane_changes:
+        sim.step()
+    changes = [c for c in sim.completed_lane_changes if c["uid"] == ego.uid]
+    assert changes and changes[0]["source"] == lane.id and changes[0]["direction"] == 1

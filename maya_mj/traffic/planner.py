@@ -446,8 +446,6 @@ class Planner:
         mandatory = wanted is not None and lane.id not in wanted
         if not mandatory and t - agent.last_lane_change < cfg.lane_change_cooldown:
             return
-        if wanted is not None and not mandatory:
-            return  # in the lane the route needs: stay
         if (
             leader is not None
             and leader.speed < 1.0
@@ -464,6 +462,8 @@ class Planner:
             target = self.map.lanes[neighbour_id]
             if mandatory and not _toward(self.map, lane, target, wanted):
                 continue
+            if wanted is not None and not mandatory and target.id not in wanted:
+                continue  # a lane the route can go on from, for an overtake; no other
             s_target, d_target = target.centre.project_near(
                 agent.x, agent.y, agent.s + lane.road_station - target.road_station, 10.0
             )
