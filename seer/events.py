@@ -20,7 +20,12 @@ this module scores events rather than frames:
   of ``[start, end]`` predicted ``RIGHT`` or ``LEFT``, which is the run active at ``start`` if
   any) names the other direction. Such an event still counts as detected if a correct run later
   touches ``[start, crossing)``: the two counts answer different questions (did the first
-  warning mislead, did a correct warning come in time), so they are not exclusive.
+  warning mislead, did a correct warning come in time), so they are not exclusive. A decision
+  that began during the track's previous labelled lane change and still holds is that one's,
+  not a verdict on this one: when a driver swerves over a marking and straight back (a
+  sixth of NGSIM's lane changes follow one the other way at once), the warning of the first
+  still holding for the frames the online model needs to turn round is not a wrong warning
+  of the second. The first decision that began after the previous event's end counts.
 * A lane change that the track begins or ends inside (a vehicle that enters the recorded
   area, or a window chain of a generated dataset that breaks, mid-change) is left out and
   counted as ``cut_off``: its crossing can't be placed.
@@ -138,18 +143,25 @@ def lane_change_events(truth: np.ndarray, d: np.ndarray) -> list[LaneChangeEvent
 
 
 def _score_event(
-    event: LaneChangeEvent, predicted: np.ndarray, rate_hz: float
+    event: LaneChangeEvent, predicted: np.ndarray, rate_hz: float, earlier_end: int = -1
 ) -> tuple[float | None, bool]:
-    """(anticipation in s or None if undetected, wrong direction) of one event."""
+    """(anticipation in s or None if undetected, wrong direction) of one event;
+    ``earlier_end`` is the last frame of the track's previous lane change (-1: none)."""
     touching = [
         first
         for first, last in _runs(predicted == event.direction)
         if first < event.crossing and last >= event.start
     ]
     anticipation = (event.crossing - touching[0]) / rate_hz if touching else None
-    span = predicted[event.start : event.end + 1]
-    decisions = span[_is_lane_change(span)]
-    wrong = bool(decisions.size) and int(decisions[0]) != event.direction
+    first_decision = None  # (frame, direction) of the event's first own decision
+    for direction in (RIGHT, LEFT):
+        for first, last in _runs(predicted == direction):
+            if last < event.start or first > event.end or first <= earlier_end:
+                continue  # outside the event, or the previous lane change's decision
+            at = max(first, event.start)
+            if first_decision is None or at < first_decision[0]:
+                first_decision = (at, direction)
+    wrong = first_decision is not None and first_decision[1] != event.direction
     return anticipation, wrong
 
 
@@ -229,11 +241,14 @@ def score_tracks(
                 f"track {index}: truth, d and predicted must have one length, "
                 f"got lengths {truth.size}, {d.size}, {predicted.size}"
             )
+        earlier_end = -1
         for event in lane_change_events(truth, d):
             if event.start == 0 or event.end == truth.size - 1:
                 cut_off += 1  # its start or its end is not in the track
+                earlier_end = event.end
                 continue
-            anticipation, is_wrong = _score_event(event, predicted, rate_hz)
+            anticipation, is_wrong = _score_event(event, predicted, rate_hz, earlier_end)
+            earlier_end = event.end
             anticipations.append(anticipation)
             wrong.append(is_wrong)
             directions.append(event.direction)

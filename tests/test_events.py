@@ -171,3 +171,21 @@ def test_plot_detection_curves_writes_a_png(tmp_path):
     path = tmp_path / "curves" / "detection.png"
     plot_detection_curves({"lstm": s, "gru": s}, path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_warning_still_held_from_the_change_before_is_not_a_wrong_direction():
+    """A swerve over the marking and straight back: LEFT over 10..20, RIGHT over 22..32.
+    The LEFT decision that began during the first change and holds into the second is the
+    first's; a LEFT decision that begins during the second is a wrong warning of it."""
+    n = 50
+    truth = np.full(n, KEEP)
+    truth[10:21], truth[22:33] = LEFT, RIGHT
+    d = np.zeros(n)
+    d[10:21] = RISE
+    d[21:22] = 3.5
+    d[22:33] = 3.5 - np.array(RISE)
+    carried = predicted(n, (12, 24, LEFT), (25, 30, RIGHT))
+    s = score_tracks([(truth, d, carried)], rate_hz=10.0)
+    assert (s.lane_changes, s.detected, s.wrong_direction) == (2, 2, 0)
+    fresh = predicted(n, (12, 20, LEFT), (23, 24, LEFT), (25, 30, RIGHT))
+    assert score_tracks([(truth, d, fresh)], rate_hz=10.0).wrong_direction == 1

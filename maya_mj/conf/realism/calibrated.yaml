@@ -14,22 +14,23 @@ density_factor: [0.7, 2.0]
 # T). Measured as traffic engineering does, front to front over the follower's speed, of
 # vehicles moving at over 5 m/s with one ahead in their lane within 80 m: MONA 0.98 / 1.77
 # / 3.45 s, NGSIM 1.37 / 2.09 / 3.72 s. T of 1.0-2.5 s gave the realistic highway 2.00 /
-# 2.66 / 3.78 s; these give 1.57 / 2.17 / 2.92 s (the town 1.90 / 2.86 / 5.77 s, its
-# platoons opening up as they leave the signals).
+# 2.66 / 3.78 s; these give 1.56 / 2.17 / 3.26 s (the town 2.19 / 3.58 / 6.90 s, its
+# platoons opening up as they leave the signals: too loose still, see docs/calibration).
 speed_factor: [0.8, 1.15]
 time_headway: [0.6, 1.8]
 # Lane-change duration of aggressive to calm drivers, varied by +-jitter per manoeuvre.
 # Peak lateral speed of real lane changes: MONA 0.51 / 0.68 / 1.07 m/s, NGSIM 0.77 / 1.23 /
 # 1.78 m/s; the quintic's peak is 1.875 w / T, so T of 4-11 s on 3.6 m lanes gives
-# 0.61-1.7 m/s (the realistic highway: 0.69 / 0.99 / 1.42). Duration of the lateral motion
+# 0.61-1.7 m/s (the realistic highway: 0.70 / 1.05 / 1.43). Duration of the lateral motion
 # (0.25 m/s onset): MONA 3.8 / 5.0 / 7.6 s, NGSIM 1.6 / 2.8 / 4.4 s (its narrower town
-# lanes); the realistic highway 3.6 / 4.6 / 5.6 s. Only lane changes whole inside a track
+# lanes); the realistic highway 3.8 / 4.8 / 6.0 s. Only lane changes whole inside a track
 # count: 131 of MONA's 351 (its tracks are short), which favours the quicker ones. The
 # plain presets' quintic: 5.55 s.
 lane_change_duration: [4.0, 11.0]
 # In town lane changes are quicker: NGSIM's motion lasts 1.6 / 2.8 / 4.4 s. The planner's
 # 1.3 m/s² of lateral acceleration keeps a 3.6 m change to about 4 s or more, so the range
-# is in effect 4-6.5 s (the realistic town's motion: 3.4 / 4.0 / 5.0 s).
+# is in effect 4-6.5 s (the realistic town's motion: 3.5 / 4.0 / 4.2 s, of only 15 whole
+# lane changes in the calibration tracks).
 urban_lane_change_duration: [3.0, 6.5]
 lane_change_jitter: 0.25
 max_lane_change_time: 12.0
@@ -40,20 +41,24 @@ lane_change_abort_share: 0.04
 # Ornstein-Uhlenbeck process of this time constant, matched first on the lateral speed in
 # lane keeping (what a predictor must not take for a lane change), 1 s smoothed, p10 /
 # median / p90: MONA 0.018 / 0.098 / 0.258 m/s, NGSIM 0.017 / 0.111 / 0.473 m/s; these
-# give 0.012 / 0.11 / 0.34 m/s on the realistic highway. Std of d over 10 s of lane
-# keeping: MONA 0.13 / 0.25 / 0.38 m (NGSIM's tracks are too short), these 0.10 / 0.22 /
-# 0.39 m. Wider or quicker wander would put wheels on the markings or raise the lateral
+# give 0.017 / 0.11 / 0.32 m/s on the realistic highway. Std of d over 10 s of lane
+# keeping: MONA 0.13 / 0.25 / 0.38 m (NGSIM's tracks are too short), these 0.10 / 0.20 /
+# 0.33 m. Wider or quicker wander would put wheels on the markings or raise the lateral
 # speeds above the recordings'; the rest of MONA's 10 s spread is likely its lanelets'
 # centre lines, which are not the lanes' exact centres over 150 m. Checked on the distance
 # from the lane's centre in lane keeping (|lane_offset|): MONA 0.07 / 0.35 / 0.85 m, NGSIM
-# 0.05 / 0.28 / 0.85 m; the realistic highway 0.04 / 0.28 / 0.81 m, the town 0.05 / 0.30 /
-# 0.80 m.
+# 0.05 / 0.28 / 0.85 m; the realistic highway 0.04 / 0.25 / 0.61 m, the town 0.05 / 0.27 /
+# 0.63 m. The drift is held inside the markings (planner.wander_margin: the car's side 0.1 m
+# inside), which caps |lane_offset| near 0.7 m: unbounded, the same drivers reached 0.81 m
+# at p90 but put cars into the oncoming lane at junctions, 20 crashes in four town
+# episodes. A real p90 of 0.85 m has cars over the marking, or lanelet centres off the
+# lanes' by tenths of a metre.
 lateral_wander: [0.25, 0.75]
 wander_time: 10.0
 # The tracker, on the recorded features only (not the physics), per track (log-uniform):
 # jitter of d about its 1 s average in lane keeping: MONA 0.006 / 0.009 / 0.016 m, NGSIM
 # 0.003 / 0.021 / 0.064 m (this includes the drivers' own small corrections); the
-# realistic highway 0.012 / 0.025 / 0.045 m, between the drone and the video tracker.
+# realistic highway 0.012 / 0.023 / 0.045 m, between the drone and the video tracker.
 position_jitter: [0.004, 0.06]
 heading_jitter: [0.001, 0.01]
 # Per episode, the recorded heading is off the direction of motion by a bias in +-this:
@@ -65,7 +70,10 @@ heading_bias: 0.04
 # (lane changes at 5.3 / 7.9 / 13.2). The 160 m blocks of one 22 s green that the urban
 # scene had kept a third of the town's traffic standing, at 0.0 / 4.0 / 10.2 m/s, and its
 # lane changes at 5.1 / 7.6 / 10.4 m/s. Arterial signals stand 150-400 m apart, with greens
-# of 20-45 s, and are often coordinated; the speed limit is one of 40-70 km/h.
+# of 20-45 s, and are often coordinated; the speed limit is one of 40-70 km/h. With these
+# (and drivers going straight free to overtake) the town moves at 0.0 / 4.8 / 12.9 m/s and
+# changes lanes at 7.2 / 10.0 / 14.0 m/s: a town of signals at every block still stands
+# more than the recordings' roads between them.
 urban_block_length: [160.0, 400.0]
 urban_approach_length: [120.0, 400.0]
 urban_green: [20.0, 45.0]
