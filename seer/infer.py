@@ -11,7 +11,8 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,8 +159,9 @@ class StreamingPredictor:
         threads: int | None = None,
         specialise: bool = True,
     ) -> None:
-        if threads is not None:
-            torch.set_num_threads(threads)
+        if threads is not None and threads < 1:
+            raise ValueError(f"threads={threads} must be at least 1")
+        self.threads = threads  # torch's intra-op threads, for this predictor's calls only
         self.specialise = specialise
         self.predictor = (
             predictor if isinstance(predictor, Predictor) else Predictor(predictor, device)
@@ -242,11 +244,27 @@ class StreamingPredictor:
         order = (self._head[slots, None] + np.arange(self.window)) % self.window
         windows = self._buffer[slots[:, None], order]  # oldest first; the last `count` are real
         state.frames[:] = counts
-        for length in np.unique(counts):
-            rows = np.flatnonzero(counts == length)
-            with torch.jit.optimized_execution(self.specialise):
-                result = self.predictor(windows[rows, self.window - length :])
-            state.intent[rows] = result.intent
-            state.frame_intent[rows] = result.probabilities[:, -1].argmax(-1)
-            state.probabilities[rows] = result.probabilities[:, -1]
+        with _intra_op_threads(self.threads):
+            for length in np.unique(counts):
+                rows = np.flatnonzero(counts == length)
+                with torch.jit.optimized_execution(self.specialise):
+                    result = self.predictor(windows[rows, self.window - length :])
+                state.intent[rows] = result.intent
+                state.frame_intent[rows] = result.probabilities[:, -1].argmax(-1)
+                state.probabilities[rows] = result.probabilities[:, -1]
         return state
+
+
+@contextmanager
+def _intra_op_threads(threads: int | None) -> Iterator[None]:
+    """torch's thread count set for a block and put back after it: it is the process's,
+    and a predictor inside a simulator or a server must not change it for the host."""
+    if threads is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)

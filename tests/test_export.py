@@ -194,6 +194,28 @@ def test_streaming_predictor_follows_each_vehicle_over_its_last_frames(trained):
         stream.update([1], np.zeros((1, 4)))
 
 
+def test_a_streaming_predictors_thread_count_is_its_own(trained):
+    """``threads=1`` holds for the predictor's calls; the host process's count stays."""
+    host = torch.get_num_threads()
+    torch.set_num_threads(2)  # not 1, or the test could not tell
+    before = torch.get_num_threads()
+    seen = []
+
+    class Watching(Predictor):
+        def __call__(self, x):
+            seen.append(torch.get_num_threads())
+            return super().__call__(x)
+
+    stream = StreamingPredictor(Watching(trained["model"]), threads=1)
+    assert torch.get_num_threads() == before
+    stream.update([1, 2], np.zeros((2, 3)))
+    assert seen and set(seen) == {1}
+    assert torch.get_num_threads() == before
+    with pytest.raises(ValueError, match="threads=0"):
+        StreamingPredictor(trained["model"], threads=0)
+    torch.set_num_threads(host)
+
+
 def test_streaming_predictor_grows_with_the_traffic(trained):
     stream = StreamingPredictor(trained["model"])
     ids = list(range(100))
