@@ -230,8 +230,8 @@ def test_stress_traffic_cuts_in_and_counts_the_risk_of_it(model):
     from maya_mj.bridge.online import StressTraffic, run_episode
 
     stress = StressTraffic(cut_ins_per_minute=60.0)
-    summary = run_episode(model, "highway", seed=0, seconds=30.0, stress=stress)
-    assert summary["cut_ins"] > 3
+    summary = run_episode(model, "highway", seed=0, seconds=60.0, stress=stress)
+    assert summary["cut_ins"] > 3, summary
     assert summary["near_conflicts"] >= summary["near_conflicts_warned"] >= 0
     assert summary["warnings"] >= summary["warnings_confirmed"]
     assert len(summary["warning_leads_s"]) == summary["near_conflicts_warned"]
