@@ -54,9 +54,8 @@ def cpu_tracks(seeds, seconds, vehicles):
             planner=PlannerConfig(exit_share=0.0),
         )
         sim = Simulation(build_highway(HighwayConfig()), cfg)
-        for _ in range(int(round((WARMUP + seconds) / sim.control_dt))):
-            sim.step()
-            if sim.tick % sim.ticks_per_readout == 0 and sim.time > WARMUP:
+        for at_readout in sim.steps(WARMUP + seconds):
+            if at_readout and sim.time > WARMUP:
                 for f in sim.readout():
                     intents, speeds = tracks.setdefault((seed, f.uid), ([], []))
                     intents.append(f.intent)

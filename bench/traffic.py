@@ -37,11 +37,9 @@ def measure(scene: str, count: int, seconds: float) -> dict:
     sim.fleet.step = timed_step
     on_map = 0.0
     start = time.perf_counter()
-    ticks = int(round(seconds / sim.control_dt))
-    for _ in range(ticks):
-        sim.step()
+    for at_readout in sim.steps(seconds):
         on_map += len(sim.agents) * sim.control_dt
-        if sim.tick % sim.ticks_per_readout == 0:
+        if at_readout:
             sim.planner.plan_paths(list(sim.agents.values()), sim.time)
             sim.readout()
     wall = time.perf_counter() - start

@@ -129,18 +129,14 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
     start = time.perf_counter()
     progress = _progress(cfg, duration)
     try:
-        ticks = int(round(duration / sim.control_dt))
-        for _ in range(ticks):
-            if streams is not None:
-                streams.before_step()
-            sim.step()
+        for at_readout in sim.steps(duration, streams.before_step if streams else None):
             if streams is not None:
                 streams.after_step()
             if cfg.get("realtime", False):  # pace the world to the wall clock
                 ahead = start + sim.time - time.perf_counter()
                 if ahead > 0:
                     time.sleep(ahead)
-            if sim.tick % sim.ticks_per_readout == 0:
+            if at_readout:
                 sim.planner.plan_paths(list(sim.agents.values()), sim.time)
                 for frame in sim.readout():
                     counts[Intent(frame.intent).label] += 1

@@ -8,6 +8,7 @@ Physics steps at the model's time step (5 ms); planning and control run every
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -286,6 +287,31 @@ class Simulation:
         agent.turn = names[int(self.rng.choice(len(names), p=weights / weights.sum()))]
 
     # -- the loop ------------------------------------------------------------------------
+    @property
+    def at_readout(self) -> bool:
+        """Whether the last step ended on a readout (every ``ticks_per_readout`` ticks)."""
+        return self.tick % self.ticks_per_readout == 0
+
+    @property
+    def readout_index(self) -> int:
+        """How many readouts have passed: the frame index of the newest."""
+        return self.tick // self.ticks_per_readout
+
+    def steps(self, seconds: float, before: Callable[[], None] | None = None) -> Iterator[bool]:
+        """Step the world for ``seconds`` of simulated time (a whole number of control
+        ticks, rounded), calling ``before`` ahead of each step; after each, yield whether it
+        ended on a readout. The one step-and-readout loop of every driver of a simulation::
+
+            for at_readout in sim.steps(60.0):
+                if at_readout:
+                    record(sim.readout())
+        """
+        for _ in range(int(round(seconds / self.control_dt))):
+            if before is not None:
+                before()
+            self.step()
+            yield self.at_readout
+
     def step(self) -> None:
         """One control period: sense, plan, control, then physics."""
         dt = self.control_dt
@@ -504,12 +530,16 @@ class Simulation:
             )
         return frames
 
-    def run(self, duration: float, on_readout=None, progress=None) -> None:
-        """Step for ``duration`` s, calling ``on_readout(frames)`` at the log rate."""
-        ticks = int(round(duration / self.control_dt))
-        for _ in range(ticks):
-            self.step()
-            if self.tick % self.ticks_per_readout == 0:
+    def run(
+        self,
+        duration: float,
+        on_readout: Callable[[list[VehicleFrame]], None] | None = None,
+        progress: Callable[[Simulation], None] | None = None,
+    ) -> None:
+        """Step for ``duration`` s, calling ``on_readout(frames)`` at the log rate, with
+        the planned paths of every vehicle up to date (the views draw them)."""
+        for at_readout in self.steps(duration):
+            if at_readout:
                 self.planner.plan_paths(list(self.agents.values()), self.time)
                 if on_readout is not None:
                     on_readout(self.readout())

@@ -640,7 +640,7 @@ class OnlinePredictor:
         # the one place the simulation's own state is read.
         truth = {f.uid: f.intent for f in frames}
         agents = {a.uid: a for a in sim.agents.values()}
-        self.metrics.update(sim.time, sim.tick // sim.ticks_per_readout, agents, truth,
+        self.metrics.update(sim.time, sim.readout_index, agents, truth,
                             self.shown, self.paths, every)  # fmt: skip
 
     def drawn_vehicles(self) -> list:
@@ -741,11 +741,14 @@ def run_episode(model: str | Path, scene: str, seed: int, seconds: float,
     online = OnlinePredictor(sim, model, cfg)
     rng = np.random.default_rng([seed, 1])
     cut_ins = 0
-    for _ in range(int(round(seconds / sim.control_dt))):
+
+    def maybe_cut_in() -> None:
+        nonlocal cut_ins
         if stress is not None and rng.random() < stress.cut_ins_per_minute * sim.control_dt / 60:
             cut_ins += _inattentive_cut_in(sim, stress, rng)
-        sim.step()
-        if sim.tick % sim.ticks_per_readout == 0:
+
+    for at_readout in sim.steps(seconds, maybe_cut_in):
+        if at_readout:
             online.update()
     return {**online.metrics.summary(), "cut_ins": cut_ins}
 
@@ -844,7 +847,7 @@ def scripted_warning(model: str | Path, name: str, cfg: OnlineConfig | None = No
         distance = math.hypot(partner.x - ego.x, partner.y - ego.y)
         if distance < closest[0]:
             closest = (distance, sim.time)
-        if sim.tick % sim.ticks_per_readout == 0:
+        if sim.at_readout:
             online.update()
             pair = tuple(sorted((ego_uid, partner.uid)))
             warnings += [sim.time for zone in online.zones if zone.uids == pair]

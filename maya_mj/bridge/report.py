@@ -178,10 +178,8 @@ def skeleton_picture(model: str, path: Path) -> bool:
     online = OnlinePredictor(sim, model)
     view = SkeletonView(sim.map, SkeletonConfig(width=960, height=420, pixels_per_metre=7.0))
     best, state = None, {}
-    for _ in range(int(scenario.duration / sim.control_dt)):
-        SCRIPTS["cut_in"](sim, state)
-        sim.step()
-        if sim.tick % sim.ticks_per_readout == 0:
+    for at_readout in sim.steps(scenario.duration, lambda: SCRIPTS["cut_in"](sim, state)):
+        if at_readout:
             online.update()
             partner = state.get("partner")
             pair = {sim.ego.uid, partner.uid} if sim.ego and partner else None

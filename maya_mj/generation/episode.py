@@ -69,11 +69,9 @@ def run_episode(
 
     def simulate() -> None:
         try:
-            ticks = int(round(seconds / sim.control_dt))
-            for _ in range(ticks):
-                sim.step()
-                if sim.tick % sim.ticks_per_readout == 0:
-                    frames.put((sim.tick // sim.ticks_per_readout, sim.readout()))
+            for at_readout in sim.steps(seconds):
+                if at_readout:
+                    frames.put((sim.readout_index, sim.readout()))
         except BaseException as error:  # handed to the recorder's thread, then raised
             failure.append(error)
         finally:
