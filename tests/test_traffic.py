@@ -223,3 +223,19 @@ def test_in_town_a_car_going_straight_overtakes_a_slow_one():
         sim.step()
     changes = [c for c in sim.completed_lane_changes if c["uid"] == ego.uid]
     assert changes and changes[0]["source"] == lane.id and changes[0]["direction"] == 1
+
+
+def test_a_car_abreast_in_the_next_lane_blocks_a_lane_change():
+    """The initial spawn puts cars on adjacent lanes at the same stations: one exactly
+    abreast was neither leader nor follower to the gap check, and a car changed lanes into
+    its side (a following gap of 0.36 s in plain highway seed 2)."""
+    hd_map = build_highway(HighwayConfig())
+    sim = Simulation(hd_map, SimConfig(seed=1, traffic=TrafficConfig(vehicles=2)))
+    x, y = hd_map.lanes["east_2"].position(300.0)
+    ego = sim.place_ego(x, y, 0.0)
+    beside = sim.place_vehicle("east_1", 300.0, ego.speed)
+    occupancy = sim.planner.occupancy(list(sim.agents.values()))
+    target = hd_map.lanes["east_1"]
+    s, _ = target.centre.project_near(ego.x, ego.y, ego.s, 10.0)
+    behind = sim.planner.follower(ego, target, s, occupancy)
+    assert behind is not None and behind.vehicle is beside and behind.gap < 0

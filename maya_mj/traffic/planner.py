@@ -164,10 +164,13 @@ class Planner:
     def follower(
         self, agent: Agent, lane: Lane, s: float, occupancy: dict[str, list[tuple[float, Agent]]]
     ) -> Obstacle | None:
-        """The nearest vehicle behind station ``s`` of ``lane`` (and on its predecessors)."""
+        """The nearest vehicle behind station ``s`` of ``lane`` (and on its predecessors).
+        One exactly abreast counts, with a negative gap: :meth:`leader` takes only those
+        ahead, and a car beside must not be invisible to a lane change's gap check (the
+        initial spawn puts cars on adjacent lanes at the same stations)."""
         best = None
         for other_s, other in occupancy.get(lane.id, ()):
-            if other is agent or other_s >= s:
+            if other is agent or other_s > s:
                 continue
             best = Obstacle(s - other_s - 0.5 * (agent.length + other.length), other.speed, other)
         if best is None:
