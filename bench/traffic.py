@@ -17,13 +17,12 @@ import time
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from maya_mj.sim import SimConfig, Simulation, TrafficConfig  # noqa: E402
-from maya_mj.world.highway import HighwayConfig, build_highway  # noqa: E402
-from maya_mj.world.urban import UrbanConfig, build_urban  # noqa: E402
+from maya_mj.world.registry import build_scene_map  # noqa: E402
 
 
 def measure(scene: str, count: int, seconds: float) -> dict:
-    hd_map = build_highway(HighwayConfig()) if scene == "highway" else build_urban(UrbanConfig())
-    sim = Simulation(hd_map, SimConfig(seed=0, traffic=TrafficConfig(vehicles=count)))
+    traffic = TrafficConfig(vehicles=count)
+    sim = Simulation(build_scene_map(scene), SimConfig(seed=0, traffic=traffic))
     sim.run(10.0)
     physics = 0.0
     step = sim.fleet.step

@@ -24,7 +24,7 @@ import torch
 
 from maya_mj.record.cli import options
 from maya_mj.record.files import atomic_path
-from seer.contract import META_FILE, META_KEYS, SeerModelError, quiet_jit  # noqa: F401
+from seer.contract import META_FILE, SeerModelError, quiet_jit
 from seer.model import SeerNet
 
 FORMATS = ("torchscript", "onnx")

@@ -244,11 +244,10 @@ class StreamingPredictor:
         order = (self._head[slots, None] + np.arange(self.window)) % self.window
         windows = self._buffer[slots[:, None], order]  # oldest first; the last `count` are real
         state.frames[:] = counts
-        with _intra_op_threads(self.threads):
+        with _intra_op_threads(self.threads), torch.jit.optimized_execution(self.specialise):
             for length in np.unique(counts):
                 rows = np.flatnonzero(counts == length)
-                with torch.jit.optimized_execution(self.specialise):
-                    result = self.predictor(windows[rows, self.window - length :])
+                result = self.predictor(windows[rows, self.window - length :])
                 state.intent[rows] = result.intent
                 state.frame_intent[rows] = result.probabilities[:, -1].argmax(-1)
                 state.probabilities[rows] = result.probabilities[:, -1]

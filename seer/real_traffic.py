@@ -121,7 +121,7 @@ def section(results: dict) -> str:
         if (
             entry["rule"] == "cautious"
             and entry["kind"] == "simulator only"
-            and entry["data"].endswith("(all)")
+            and entry["split"] == "all"
         ):
             for key, passed in meets(entry["events"]).items():
                 if not passed:
@@ -228,6 +228,7 @@ def report(
                 {
                     "model": name,
                     "data": f"{label} ({split})",
+                    "split": split,
                     "rule": rule,
                     "kind": kind,
                     "events": events.to_dict(),

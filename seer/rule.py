@@ -40,10 +40,9 @@ class LaneOffsetRule:
             raise ValueError(
                 f"d and lane_offset must be 1-D of one length, got {d.shape}, {offset.shape}"
             )
-        speed = np.zeros_like(d)
-        lag = min(self.span, len(d) - 1)
-        if lag > 0:
-            speed[lag:] = (d[lag:] - d[:-lag]) * rate_hz / lag
+        speed = np.zeros_like(d)  # a frame without ``span`` frames behind it does not vote
+        if self.span > 0 and len(d) > self.span:
+            speed[self.span :] = (d[self.span :] - d[: -self.span]) * rate_hz / self.span
         out = np.zeros((len(d), len(INTENTS)), np.float32)
         left = (offset > self.offset) & (speed > self.lateral_speed)
         right = (offset < -self.offset) & (speed < -self.lateral_speed)

@@ -198,22 +198,24 @@ def test_a_streaming_predictors_thread_count_is_its_own(trained):
     """``threads=1`` holds for the predictor's calls; the host process's count stays."""
     host = torch.get_num_threads()
     torch.set_num_threads(2)  # not 1, or the test could not tell
-    before = torch.get_num_threads()
-    seen = []
+    try:
+        before = torch.get_num_threads()
+        seen = []
 
-    class Watching(Predictor):
-        def __call__(self, x):
-            seen.append(torch.get_num_threads())
-            return super().__call__(x)
+        class Watching(Predictor):
+            def __call__(self, x):
+                seen.append(torch.get_num_threads())
+                return super().__call__(x)
 
-    stream = StreamingPredictor(Watching(trained["model"]), threads=1)
-    assert torch.get_num_threads() == before
-    stream.update([1, 2], np.zeros((2, 3)))
-    assert seen and set(seen) == {1}
-    assert torch.get_num_threads() == before
-    with pytest.raises(ValueError, match="threads=0"):
-        StreamingPredictor(trained["model"], threads=0)
-    torch.set_num_threads(host)
+        stream = StreamingPredictor(Watching(trained["model"]), threads=1)
+        assert torch.get_num_threads() == before
+        stream.update([1, 2], np.zeros((2, 3)))
+        assert seen and set(seen) == {1}
+        assert torch.get_num_threads() == before
+        with pytest.raises(ValueError, match="threads=0"):
+            StreamingPredictor(trained["model"], threads=0)
+    finally:
+        torch.set_num_threads(host)
 
 
 def test_streaming_predictor_grows_with_the_traffic(trained):

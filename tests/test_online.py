@@ -274,9 +274,8 @@ def test_inside_a_junction_a_vehicle_is_placed_by_geometry_not_by_its_route():
 
     sim = Simulation(build_urban(UrbanConfig()), SimConfig(seed=1))
     checked = 0
-    for _ in range(int(40 / sim.control_dt)):
-        sim.step()
-        if sim.tick % sim.ticks_per_readout:
+    for at_readout in sim.steps(40.0):
+        if not at_readout:
             continue
         frames = sim.readout()
         seen = perceive(frames, sim.map)

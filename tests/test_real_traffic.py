@@ -29,6 +29,7 @@ def test_the_section_lists_every_shortfall_and_replaces_itself_in_place():
             {
                 "model": "A",
                 "data": "MONA (all)",
+                "split": "all",
                 "rule": "cautious",
                 "kind": "simulator only",
                 "events": scores(alarms=92.0),
@@ -36,9 +37,18 @@ def test_the_section_lists_every_shortfall_and_replaces_itself_in_place():
             {
                 "model": "A",
                 "data": "MONA (all)",
+                "split": "all",
                 "rule": "argmax",
                 "kind": "simulator only",
                 "events": scores(detection=0.5),
+            },
+            {
+                "model": "A",
+                "data": "MONA (test)",
+                "split": "test",
+                "rule": "cautious",
+                "kind": "simulator only",
+                "events": scores(anticipation=0.4),
             },
         ]
     }
@@ -46,6 +56,7 @@ def test_the_section_lists_every_shortfall_and_replaces_itself_in_place():
     assert text.startswith(START) and text.rstrip().endswith(END)
     assert "- A on MONA (all): false alarms per vehicle-hour is 92 against < 5" in text
     assert "detected before the crossing is 50 %" not in text  # argmax rows are not judged
+    assert "anticipation [s] is 0.4" not in text  # nor one split's rows: all splits are
     page = "# Results\n\nthe paper's table\n"
     once = with_section(page, text)
     assert once.startswith(page.rstrip("\n")) and once.count(START) == 1

@@ -58,7 +58,7 @@ def test_the_rule_reads_no_later_frame():
     change = lane_change(1)
     d, offset = change.frames["d"], change.frames["lane_offset"]
     full = rule.votes(d, offset, RATE)
-    for end in (60, 110, 120, 130):
+    for end in (3, 60, 110, 120, 130):
         assert np.array_equal(rule.votes(d[:end], offset[:end], RATE), full[:end])
 
 

@@ -155,10 +155,9 @@ def inference_demo(console: Console, ckpt) -> Path:
 
 
 def online_demo(console: Console, model) -> None:
-    from maya_mj.bridge.online import run
-
     """The exported net in the simulation loop: a skeleton video with its intents (green
     arrows), predicted paths and risk boxes, and the run's online scores."""
+    from maya_mj.bridge.online import run
 
     video = Path("outputs") / "demo_online.mp4"
     console.print("seer in the loop on the highway for 30 s (skeleton view) ...")

@@ -835,9 +835,7 @@ def scripted_warning(model: str | Path, name: str, cfg: OnlineConfig | None = No
     closest = (math.inf, None)  # centre distance, time
     warnings: list[float] = []
     start = sim.time
-    while sim.time - start < scenario.duration - 1e-9:
-        SCRIPTS[name](sim, state)
-        sim.step()
+    for at_readout in sim.steps(scenario.duration, lambda: SCRIPTS[name](sim, state)):
         ego = sim.agents.get(EGO_SLOT)
         if ego is None or ego.uid != ego_uid:
             break
@@ -847,7 +845,7 @@ def scripted_warning(model: str | Path, name: str, cfg: OnlineConfig | None = No
         distance = math.hypot(partner.x - ego.x, partner.y - ego.y)
         if distance < closest[0]:
             closest = (distance, sim.time)
-        if sim.at_readout:
+        if at_readout:
             online.update()
             pair = tuple(sorted((ego_uid, partner.uid)))
             warnings += [sim.time for zone in online.zones if zone.uids == pair]

@@ -201,9 +201,9 @@ def camera_lidar_picture(path: Path) -> None:
 
     from maya_mj.sensors.suite import EgoSensors, SensorConfig
     from maya_mj.sim import SimConfig, Simulation
-    from maya_mj.world.highway import HighwayConfig, build_highway
+    from maya_mj.world.registry import build_scene_map
 
-    sim = Simulation(build_highway(HighwayConfig()), SimConfig(seed=3))
+    sim = Simulation(build_scene_map("highway"), SimConfig(seed=3))
     for _ in range(200):
         sim.step()
     sensors = EgoSensors(sim, SensorConfig(camera_width=960, camera_height=540))

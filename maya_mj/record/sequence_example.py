@@ -233,6 +233,8 @@ def decode_sequence_example(
     length = None
     for name, kind in FRAME_FEATURES.items():
         if name in missing:
+            if name in lists:
+                raise SchemaError(f"frame feature {name!r} is listed absent but recorded")
             continue
         if name not in lists:
             raise SchemaError(f"frame feature {name!r} is missing")
@@ -251,5 +253,6 @@ def decode_sequence_example(
             raise SchemaError(f"frame feature {name!r} has {len(values)} frames, not {length}")
         frames[name] = np.asarray(values, dtype=np.float32 if kind == "float" else np.int64)
     for name in missing:
-        frames[name] = np.zeros(length or 0, dtype=np.float32)
+        kind = FRAME_FEATURES[name]
+        frames[name] = np.zeros(length or 0, dtype=np.float32 if kind == "float" else np.int64)
     return context, frames

@@ -293,7 +293,7 @@ class Planner:
         lanes = self.route_lanes(agent)
         desired = self.desired_speed(agent, lanes)
         leader = self.leader(agent, occupancy, lanes)
-        if agent.lane_change is not None and abs(agent.d) > 0.5 * agent.lane.width:
+        if agent.lane_change is not None and agent.physical_lane()[0] == agent.lane_change.source:
             # Until its centre is over the marking, also keep clear of the source lane's
             # leader; past it, what is left behind in that lane is no longer in the way.
             source = self.map.lanes[agent.lane_change.source]

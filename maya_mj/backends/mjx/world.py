@@ -510,7 +510,7 @@ class World:
             "lane_offset": v["d"] - centre,
             "skid": state["skid"],
             "intent": v["intent"],
-            "lane_width": lanes.width[lane],
+            "lane_width": width,
         }
 
     def make_rollout(self, readouts: int):
