@@ -189,12 +189,18 @@ def import_command(source: Path, options: list[str]) -> int:
     for path, why in manifest["source"]["skipped_files"].items():
         print(f"skipped {path}: {why}", file=sys.stderr)
     splits = ", ".join(f"{k} {v['sequences']:,}" for k, v in manifest["splits"].items())
+    if manifest["source"]["tracks_recorded_twice"]:
+        print(
+            f"left out {manifest['source']['tracks_recorded_twice']} tracks recorded twice "
+            "(files of one recording that overlap)",
+            file=sys.stderr,
+        )
     print(
         f"wrote {cfg.out}: {len(manifest['source']['recordings'])} recording(s), "
         f"{tracks['count']:,} tracks ({tracks['vehicle_hours']:.2f} vehicle-hours), "
         f"{events['all']['count']} lane changes "
         f"({events['change_lane_left']['count']} left, {events['change_lane_right']['count']} "
-        f"right); windows: {splits}"
+        f"right; and {events['partial']['count']} shown in part); windows: {splits}"
     )
     return 0
 

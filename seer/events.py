@@ -36,6 +36,15 @@ this module scores events rather than frames:
   ``alarm_separation_s`` from every labelled lane-change frame of their track. Alarms near a
   labelled change (early, late or wrong-direction warnings) are judged by the event scores
   instead, so neither they nor their frames count here.
+* The same holds near a track's **end**: lane keeping at a frame means no lane change in
+  the ``alarm_separation_s`` after it, which a track that ends sooner does not show (a
+  recorded vehicle leaving the camera's view in the middle of a manoeuvre, its crossing
+  beyond the recording). So the last frames of a track, those within ``alarm_separation_s``
+  of the frame after it, are not exposure, and an alarm touching them is not counted. On the
+  real recordings this matters: of the kinematic rule's alarms on MONA, 194 of 212 ran into a
+  track's last 5 s, nearly all a smooth drift toward the marking, a lane change whose end the
+  drone did not see. A track's first frames have their future in view and stay exposure:
+  an alarm there, from a model that has seen the vehicle for a moment only, is a real one.
 
 ``predicted[t]`` must be the online decision at frame ``t``, made from frames up to ``t`` only
 (see :func:`online_decisions`); scoring offline smoothed predictions this way would flatter them.
@@ -168,18 +177,14 @@ def _score_event(
 def _false_alarms(
     truth: np.ndarray, predicted: np.ndarray, separation_frames: float
 ) -> tuple[int, int]:
-    """(false alarms, exposure frames) of one track."""
+    """(false alarms, exposure frames) of one track: frames near a labelled lane change or
+    the track's end (the frame n, which may begin one unseen) are not lane keeping."""
     n = truth.size
-    labelled = np.flatnonzero(_is_lane_change(truth))
-    if labelled.size:
-        frames = np.arange(n)
-        pos = np.searchsorted(labelled, frames)
-        before = labelled[np.clip(pos - 1, 0, None)]
-        after = labelled[np.clip(pos, None, labelled.size - 1)]
-        distance = np.minimum(np.abs(frames - before), np.abs(after - frames))
-        near = distance < separation_frames - 1e-9  # tolerance: 5 s * 5 Hz is 25 frames, not 24
-    else:
-        near = np.zeros(n, dtype=bool)
+    frames = np.arange(n)
+    labelled = np.concatenate(([-n - 1], np.flatnonzero(_is_lane_change(truth)), [n]))
+    pos = np.searchsorted(labelled, frames)
+    distance = np.minimum(frames - labelled[pos - 1], labelled[pos] - frames)
+    near = distance < separation_frames - 1e-9  # tolerance: 5 s * 5 Hz is 25 frames, not 24
     alarms = sum(
         not near[first : last + 1].any() for first, last in _runs(_is_lane_change(predicted))
     )

@@ -15,10 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.record.dataset import chain_windows, read_splits
-from maya_mj.record.manifest import check_features, read_manifest
 from seer.events import LEFT, RIGHT
-from seer.tracks import TrackPredictions
+from seer.tracks import TrackPredictions, read_tracks
 
 INTENTS = np.array([0, RIGHT, LEFT])  # the rule's classes: lane keep, right, left
 
@@ -52,8 +50,6 @@ class LaneOffsetRule:
 
     def predict_tracks(self, folder: str | Path, split: str) -> TrackPredictions:
         """The rule's votes on every track of a split (``all``: every split)."""
-        check_features(folder, ["d", "lane_offset"])
-        rate = float(read_manifest(folder)["rate_hz"])
-        tracks = chain_windows(read_splits(folder, split))
+        tracks, rate = read_tracks(folder, split, ["d", "lane_offset"])
         votes = [self.votes(t.frames["d"], t.frames["lane_offset"], rate) for t in tracks]
         return TrackPredictions(tracks, votes, INTENTS, rate)

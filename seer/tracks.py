@@ -99,6 +99,13 @@ class TrackPredictions:
         return score_tracks(zip(truth, d, decisions, strict=True), self.rate_hz)
 
 
+def read_tracks(folder: str | Path, split: str, features: list[str]) -> tuple[list[Track], float]:
+    """The whole tracks of a split (``all``: every split) and their rate in Hz, after
+    checking that the dataset records ``features``."""
+    check_features(folder, features)
+    return chain_windows(read_splits(folder, split)), float(read_manifest(folder)["rate_hz"])
+
+
 def predict_tracks(
     logits: Callable[[torch.Tensor], torch.Tensor],
     folder: str | Path,
@@ -108,11 +115,6 @@ def predict_tracks(
     seq_len: int,
 ) -> TrackPredictions:
     """Run a model online over every track of a split (``all``: every split)."""
-    check_features(folder, features)
-    tracks = chain_windows(read_splits(folder, split))
-    return TrackPredictions(
-        tracks,
-        online_probabilities(logits, tracks, features, seq_len),
-        class_intents(classes),
-        float(read_manifest(folder)["rate_hz"]),
-    )
+    tracks, rate = read_tracks(folder, split, features)
+    probabilities = online_probabilities(logits, tracks, features, seq_len)
+    return TrackPredictions(tracks, probabilities, class_intents(classes), rate)

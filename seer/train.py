@@ -15,6 +15,8 @@ from __future__ import annotations
 import json
 import sys
 import warnings
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import hydra
@@ -100,6 +102,14 @@ def start_from(module, ckpt: Path) -> None:
 
 
 def train(cfg: DictConfig, callbacks: list | None = None) -> float:
+    """Train, checkpoint and evaluate one run; returns the optimised metric."""
+    return prepare(cfg, callbacks)()
+
+
+def prepare(cfg: DictConfig, callbacks: list | None = None) -> Callable[[], float]:
+    """Everything a run needs, checked: the data, the network, the checkpoints to resume
+    from or start at. Bad input fails here, with an error naming it, before any training;
+    the returned function trains (an error in it is a defect, with its traceback)."""
     import lightning as L
     import torch
     from lightning.pytorch.callbacks import ModelCheckpoint
@@ -169,6 +179,10 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
         logger=make_logger(cfg, run_dir, resume_step),
         default_root_dir=str(run_dir),
     )
+    return partial(_fit, cfg, trainer, module, data, resume_from, best)
+
+
+def _fit(cfg: DictConfig, trainer, module, data, resume_from: str | None, best) -> float:
     trainer.fit(module, datamodule=data, ckpt_path=resume_from)
     metric = float(trainer.callback_metrics.get(cfg.optimized_metric, float("nan")))
     summary = {
@@ -193,7 +207,7 @@ def train(cfg: DictConfig, callbacks: list | None = None) -> float:
                 {cfg.model.cell: result}, f"dataset {cfg.data.name}, {cfg.features.name}"
             )
         )
-    write_atomic(run_dir / "summary.json", json.dumps(summary, indent=1))
+    write_atomic(Path(cfg.run_dir) / "summary.json", json.dumps(summary, indent=1))
     return metric
 
 
@@ -205,10 +219,11 @@ def main(cfg: DictConfig) -> float:
     try:
         if HydraConfig.get().mode == RunMode.RUN and not _resuming(cfg.resume):
             link_latest(Path(cfg.run_dir))  # before training: a killed run resumes as latest
-        return train(cfg)
-    except (FileNotFoundError, FileExistsError, ValueError) as error:  # one line
+        run = prepare(cfg)
+    except (FileNotFoundError, FileExistsError, ValueError) as error:  # bad input: one line
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
+    return run()
 
 
 def _check_resume(argv: list[str]) -> None:

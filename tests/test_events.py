@@ -103,30 +103,54 @@ def test_first_decision_in_the_wrong_direction_then_corrected():
 
 
 def test_false_alarms_are_runs_far_from_any_change_and_exposure_is_the_far_frames():
-    truth, d = left_change(n=100, start=40)  # labelled 40..50 at 5 Hz; 5 s is 25 frames
+    truth, d = left_change(n=200, start=40)  # labelled 40..50 at 5 Hz; 5 s is 25 frames
     pred = predicted(
-        100,
+        200,
         (2, 4, RIGHT),  # far: a false alarm
         (42, 46, LEFT),  # the detection
         (70, 72, LEFT),  # 20 frames (4 s) after the change: judged with the event, not here
         (75, 75, RIGHT),  # exactly 25 frames (5 s) after: a false alarm
+        (120, 122, LEFT),  # far from everything: a false alarm
     )
     s = score_tracks([(truth, d, pred)], rate_hz=5.0)
-    assert s.false_alarms == 2
-    # Frames within 25 of 40..50 are 16..74; the rest (0..15 and 75..99) are exposure.
-    exposure = (16 + 25) / (5.0 * 3600)
+    assert s.false_alarms == 3
+    # Frames within 25 of 40..50 are 16..74, within 25 of the frame 200 after the track are
+    # 176..199; the rest (0..15 and 75..175) are exposure.
+    exposure = (16 + 101) / (5.0 * 3600)
     assert s.lane_keep_hours == pytest.approx(exposure)
-    assert s.false_alarms_per_hour == pytest.approx(2 / exposure)
-    assert score_tracks([(truth, d, pred)], 5.0, alarm_separation_s=1.0).false_alarms == 3
+    assert s.false_alarms_per_hour == pytest.approx(3 / exposure)
+    assert score_tracks([(truth, d, pred)], 5.0, alarm_separation_s=1.0).false_alarms == 4
+
+
+def test_alarms_near_a_track_end_are_censored_not_false():
+    """A lane change may begin just beyond the end of a track, so an alarm there is not known
+    to be false: not counted, and the frames are not exposure. The start has its future."""
+    n, rate = 200, 5.0  # 5 s is 25 frames
+    keep = np.full(n, KEEP)
+    cases = {
+        (0, 2): 1,  # in the first 5 s: the 5 s after it are in view
+        (175, 175): 1,  # 25 frames before the frame after the track
+        (176, 180): 0,  # 24 frames
+        (190, 199): 0,  # runs into the end, as a recorded vehicle leaving the view does
+    }
+    for (first, last), alarms in cases.items():
+        pred = predicted(n, (first, last, LEFT))
+        s = score_tracks([(keep, np.zeros(n), pred)], rate_hz=rate)
+        assert s.false_alarms == alarms, (first, last)
+        assert s.lane_keep_hours == pytest.approx((n - 24) / rate / 3600)
+    # A track shorter than the separation has no lane keeping to raise alarms in.
+    short = score_tracks([(keep[:20], np.zeros(20), predicted(20, (5, 7, LEFT)))], rate)
+    assert (short.false_alarms, short.lane_keep_hours) == (0, 0.0)
+    assert math.isnan(short.false_alarms_per_hour)
 
 
 def test_a_track_without_changes_contributes_alarms_and_exposure():
-    n, rate = 360, 10.0
+    n, rate = 360, 10.0  # the last 49 frames' truth is censored
     pred = predicted(n, (10, 12, LEFT), (100, 101, RIGHT), (102, 104, LEFT), (300, 300, RIGHT))
     s = score_tracks([(np.full(n, KEEP), np.zeros(n), pred)], rate_hz=rate)
     assert s.lane_changes == 0 and math.isnan(s.detection_rate)
     assert s.false_alarms == 3  # a RIGHT/LEFT flicker is one alarm
-    assert s.false_alarms_per_hour == pytest.approx(3 / (n / rate / 3600))
+    assert s.false_alarms_per_hour == pytest.approx(3 / ((n - 49) / rate / 3600))
 
 
 def test_detection_curve_starts_at_the_detection_rate_and_falls_to_zero():

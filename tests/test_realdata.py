@@ -66,6 +66,20 @@ def two_lane(tmp_path_factory):
     return out, manifest
 
 
+def test_a_vehicle_two_files_both_record_is_imported_once(tmp_path):
+    """Overlapping windows of one recording in two files: the shared vehicle is one track,
+    and a different vehicle under the same id elsewhere is not taken for it."""
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    shared = straight_vehicle(201, 20.0)
+    write_scenario(folder / "ZAM_Test-1_1_T-1.xml", [shared, straight_vehicle(202, 20.0, x0=60.0)])
+    elsewhere = straight_vehicle(202, 20.0, x0=200.0)  # the id again, another vehicle
+    write_scenario(folder / "ZAM_Test-2_1_T-1.xml", [shared, elsewhere])
+    manifest = import_commonroad(ImportConfig(folder, tmp_path / "out"))
+    assert manifest["source"]["tracks_recorded_twice"] == 1
+    assert manifest["tracks"]["count"] == 3
+
+
 def test_a_scripted_lane_change_imports_with_its_label_and_features(two_lane):
     out, manifest = two_lane
     changer = tracks(out)[101]
@@ -140,6 +154,36 @@ def test_consecutive_windows_of_a_recording_stitch_into_one_track(tmp_path):
     assert len(track["intent"]) == 160
     assert np.diff(track["x"]) == pytest.approx(20.0 * dt)  # no step lost or doubled
     assert track["start_frame"][0] == 0
+
+
+def test_a_lane_change_the_track_shows_in_part_is_labelled_from_its_motion():
+    """A vehicle entering the view after its crossing (off its new lane's centre, moving in)
+    or leaving before it (off its centre, moving out) is mid-change: labelled, partial."""
+    rate, rules = 5.0, LabelRules()
+    times = np.arange(0, 12, 1 / rate)
+    whole = quintic_lane_change(times, 2.0, 5.0, width=3.5)  # to the left, 2-7 s
+    offset = np.where(whole > 1.75, whole - 3.5, whole)  # from the centre of the lane it is in
+    speed, no_switch = np.full(len(times), 15.0), np.zeros(len(times), dtype=int)
+    # Entering at 5 s (past the crossing at 4.5 s), 1.1 m right of its new lane's centre.
+    tail = times >= 5.0
+    intents, changes = label_track(
+        no_switch[tail], whole[tail], speed[tail], rate, rules, offset[tail]
+    )
+    assert [(c.direction, c.start, c.partial) for c in changes] == [(LEFT, 0, True)]
+    assert intents[0] == LEFT and intents[-1] == 0  # labelled until the motion ends
+    # Leaving at 4 s, 1.2 m left of its lane's centre and moving out.
+    head = times <= 4.0
+    intents, changes = label_track(
+        no_switch[head], whole[head], speed[head], rate, rules, offset[head]
+    )
+    assert [(c.direction, c.end, c.partial) for c in changes] == [(LEFT, head.sum() - 1, True)]
+    assert intents[0] == 0 and intents[-1] == LEFT
+    # Held 1 m off the centre, or moving in from 0.5 m: lane keeping.
+    for held in (np.full(60, 1.0), np.linspace(-0.5, 0.0, 60)):
+        intents, changes = label_track(no_switch[:60], held, speed[:60], rate, rules, held)
+        assert changes == [] and not np.isin(intents, (LEFT, RIGHT)).any()
+    # Without lane_offset, as before: only whole changes.
+    assert label_track(no_switch[tail], whole[tail], speed[tail], rate, rules)[1] == []
 
 
 def test_labels_extend_to_the_lateral_motion_and_follow_the_planners_speed_changes():

@@ -148,12 +148,13 @@ def recording_tracks(recording: Recording, index: int, cfg: ImportConfig) -> lis
                 side = placement.side[run].copy()
                 side[0] = 0  # the run's first lanelet is where it starts, not a switch
                 d, speed = placement.d[run], v["speed"][run]
-                intents, changes = label_track(side, d, speed, cfg.rate_hz, cfg.labels)
+                offset = placement.lane_offset[run]
+                intents, changes = label_track(side, d, speed, cfg.rate_hz, cfg.labels, offset)
                 columns = {name: np.zeros(b - a) for name in FRAME_FEATURES}
                 columns.update(
                     s=placement.s[run],
                     d=d,
-                    lane_offset=placement.lane_offset[run],
+                    lane_offset=offset,
                     heading=placement.heading[run],
                     x=v["x"][run],
                     y=v["y"][run],
@@ -239,7 +240,9 @@ class _SplitWriter:
         shard["frames_by_intent_recorded"].update(
             INTENT_NAMES[int(i)] for i in track.columns["intent"]
         )
-        shard["lane_change_durations"] += [c.frames / rate_hz for c in track.lane_changes]
+        shard["lane_change_durations"] += [
+            c.frames / rate_hz for c in track.lane_changes if not c.partial
+        ]
 
     def close(self) -> None:
         if self._writer is not None:
@@ -267,6 +270,32 @@ def _summary(values: list[float]) -> dict:
     }
 
 
+class RecordedOnce:
+    """Tracks already imported, by vehicle id, to leave out a vehicle recorded twice: files
+    of one archive may be windows of one recording that overlap (of the development NGSIM
+    archive's 1,078 tracks, 456 repeat another file's frame for frame, in 20 pairs of
+    Lankershim files such as 2_8 and 2_25), and a copy would count its lane changes twice
+    and could land in the other split. A track is a copy where at least
+    ``DUPLICATE_SHARE`` of its positions lie within ``DUPLICATE_DISTANCE`` of an earlier
+    track's of the same vehicle id."""
+
+    DUPLICATE_DISTANCE = 0.05  # m
+    DUPLICATE_SHARE = 0.8
+
+    def __init__(self) -> None:
+        self._seen: dict[int, list[np.ndarray]] = {}
+
+    def copies_earlier(self, track: TrackFrames) -> bool:
+        """Whether ``track`` repeats one seen before; if not, it is remembered."""
+        xy = np.column_stack([track.columns["x"], track.columns["y"]])
+        for earlier in self._seen.get(track.vehicle_id, []):
+            gaps = np.linalg.norm(xy[:, None, :] - earlier[None, :, :], axis=-1).min(axis=1)
+            if np.mean(gaps < self.DUPLICATE_DISTANCE) >= self.DUPLICATE_SHARE:
+                return True
+        self._seen.setdefault(track.vehicle_id, []).append(xy)
+        return False
+
+
 def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     """Import ``cfg.source`` into ``cfg.out``; returns the manifest.
 
@@ -290,11 +319,14 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     staging = Path(tempfile.mkdtemp(prefix=f".{cfg.out.name}.partial-", dir=cfg.out.parent))
     writers = {s: _SplitWriter(staging, s, cfg.shard_sequences) for s in ("train", "test")}
     changes, skipped_users, tracks_by_split = [], Counter(), Counter()
-    frames = 0
+    frames, recorded, copies = 0, RecordedOnce(), 0
     try:
         for index, recording in enumerate(recordings):
             skipped_users.update(recording.skipped)
             for track in recording_tracks(recording, index, cfg):
+                if recorded.copies_earlier(track):
+                    copies += 1
+                    continue
                 key = track_key(recording.name, track.vehicle_id)
                 split = "test" if (key % 10_000) / 10_000 < cfg.test_fraction else "train"
                 writer = writers[split]
@@ -353,6 +385,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
                 for k, r in enumerate(recordings)
             ],
             "road_users_left_out": dict(skipped_users),
+            "tracks_recorded_twice": copies,
         }
         manifest["tracks"] = {
             "count": sum(tracks_by_split.values()),
@@ -360,6 +393,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
             "frames": frames,
             "vehicle_hours": round(frames / cfg.rate_hz / 3600, 3),
         }
+        whole = [(c, where) for c, where in changes if not c.partial]
         manifest["lane_changes"] = {
             name: {
                 "count": len(mine),
@@ -368,11 +402,13 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
                 "displacement": _summary([abs(c.displacement) for c in mine]),
             }
             for name, mine in (
-                ("all", [c for c, _ in changes]),
-                (INTENT_NAMES[1], [c for c, _ in changes if c.direction == 1]),
-                (INTENT_NAMES[2], [c for c, _ in changes if c.direction == 2]),
+                ("all", [c for c, _ in whole]),
+                (INTENT_NAMES[1], [c for c, _ in whole if c.direction == 1]),
+                (INTENT_NAMES[2], [c for c, _ in whole if c.direction == 2]),
             )
         }
+        # Shown in part by their tracks: labelled, but their durations are not whole.
+        manifest["lane_changes"]["partial"] = {"count": len(changes) - len(whole)}
         write_manifest(staging, manifest)
         if cfg.out.exists():
             shutil.rmtree(cfg.out)

@@ -13,6 +13,13 @@ whole track in view (labelling may look ahead; the model may not).
   motion (a merge lane's end drawn across the vehicle's path, a tracked centre wobbling on
   the marking) is not a lane change. Two markings crossed in one motion (two lanes at
   once) make one lane change, whose crossing is the first.
+- **A lane change the track shows in part**: a recorded vehicle may enter the view after
+  its crossing, or leave it before. Where a track begins at least ``edge_offset`` off its
+  lanelet's centre and moving toward it at ``onset_lateral_speed`` or more, it is finishing
+  a lane change from the side it comes from; where one ends that far off and moving further
+  out, it is beginning one. The motion (on to its end, or back to its onset) is labelled,
+  if it covers half of ``min_lateral_displacement``; the event scores leave such a change
+  out as cut off, and do not take its frames for lane keeping.
 - **Stop**: standing (smoothed speed under ``stop_speed``), and the braking that ends in
   it, back to where the deceleration eases under ``stop_braking``, at most
   ``stop_horizon_s`` before. The simulator's planner calls braking for a stop ``stop``.
@@ -48,6 +55,7 @@ class LabelRules:
     max_half_duration_s: float = 5.0  # s at most before and after the crossing
     min_lateral_displacement: float = 1.0  # m toward the new lane over the labelled span
     min_stay_s: float = 1.0  # s in the new lane before any lanelet switch back
+    edge_offset: float = 0.75  # m off the centre at a track's end: a change shown in part
     speed_change_accel: float = 1.0  # m/s², a change of speed starts (the planner's)
     speed_change_exit: float = 0.5  # m/s², and ends
     stop_speed: float = 0.5  # m/s, standing
@@ -75,6 +83,7 @@ class LaneChange:
     direction: int  # RIGHT or LEFT
     displacement: float  # m of smoothed d over the span, signed (left positive)
     peak_lateral_speed: float  # m/s, smoothed
+    partial: bool = False  # the track shows only its start or its end
 
     @property
     def frames(self) -> int:
@@ -149,6 +158,54 @@ def lane_changes(
     return found
 
 
+def partial_lane_changes(
+    lane_offset: np.ndarray, d: np.ndarray, rate_hz: float, rules: LabelRules
+) -> list[LaneChange]:
+    """The lane changes a track shows only in part (module docstring): the end of one at its
+    first frame, the start of one at its last. ``crossing`` is the track's end it lies
+    beyond."""
+    n = len(d)
+    if n < 2:
+        return []
+    window = int(round(rules.smoothing_s * rate_hz)) | 1
+    d_smooth = smooth(d, window)
+    lateral_speed = np.gradient(d_smooth) * rate_hz
+    reach = int(round(rules.max_half_duration_s * rate_hz))
+    found = []
+    for at, inward in ((0, True), (n - 1, False)):
+        if abs(lane_offset[at]) < rules.edge_offset:
+            continue
+        # Toward the lane's centre at the first frame, away from it at the last.
+        sign = -np.sign(lane_offset[at]) if inward else np.sign(lane_offset[at])
+        moving = sign * lateral_speed >= rules.onset_lateral_speed
+        step = 1 if inward else -1
+        # The smoothing pads the ends with the end value, which damps the speed there: judge
+        # the motion where the average has a whole window of the track behind it.
+        probe = min(max(at + step * (window // 2), 0), n - 1)
+        if not moving[probe]:
+            continue
+        moving[min(at, probe) : max(at, probe) + 1] = True
+        other = at
+        while 0 <= other + step < n and abs(other + step - at) <= reach and moving[other + step]:
+            other += step
+        start, end = min(at, other), max(at, other)
+        displacement = float(d_smooth[end] - d_smooth[start])
+        if sign * displacement < 0.5 * rules.min_lateral_displacement:
+            continue
+        found.append(
+            LaneChange(
+                start,
+                at,
+                end,
+                LEFT if sign > 0 else RIGHT,
+                displacement,
+                float((sign * lateral_speed[start : end + 1]).max()),
+                partial=True,
+            )
+        )
+    return found
+
+
 def trim_to_motion(
     intents: np.ndarray, d: np.ndarray, rate_hz: float, rules: LabelRules
 ) -> np.ndarray:
@@ -173,9 +230,15 @@ def trim_to_motion(
 
 
 def label_track(
-    side: np.ndarray, d: np.ndarray, speed: np.ndarray, rate_hz: float, rules: LabelRules
+    side: np.ndarray,
+    d: np.ndarray,
+    speed: np.ndarray,
+    rate_hz: float,
+    rules: LabelRules,
+    lane_offset: np.ndarray | None = None,
 ) -> tuple[np.ndarray, list[LaneChange]]:
-    """Each frame's intent id (N,) and the lane changes it holds."""
+    """Each frame's intent id (N,) and the lane changes it holds; with ``lane_offset``,
+    also those it shows in part (:func:`partial_lane_changes`)."""
     n = len(speed)
     window = int(round(rules.smoothing_s * rate_hz)) | 1
     speed_smooth = smooth(speed, window)
@@ -202,6 +265,11 @@ def label_track(
             begin -= 1
         intents[begin : last + 1] = STOP
     changes = lane_changes(side, d, rate_hz, rules)
+    if lane_offset is not None:
+        for part in partial_lane_changes(lane_offset, d, rate_hz, rules):
+            if not any(part.start <= c.end and c.start <= part.end for c in changes):
+                changes.append(part)  # unless a whole change already holds its frames
+        changes.sort(key=lambda c: c.start)
     for change in changes:
         intents[change.start : change.end + 1] = change.direction
     return intents, changes
