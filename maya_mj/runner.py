@@ -108,11 +108,11 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
     duration = float(cfg.get("duration", 60.0))
     if not duration > 0:
         raise RunConfigError(f"duration={duration} must be positive")
-    sim = make_simulation(cfg)
-    if cfg.get("predict") and online is None:
+    if cfg.get("predict") and online is None:  # before the world is built
         raise RunConfigError(
             "predict=: seer in the loop is maya_mj.bridge.online.run (or python -m maya_mj)"
         )
+    sim = make_simulation(cfg)
     online = online(sim) if online is not None else None
     view = None if cfg.get("nographics", False) else _make_view(cfg, sim, online)
     counts: collections.Counter = collections.Counter()

@@ -14,6 +14,7 @@ import numpy as np
 import onnxruntime as ort
 import pytest
 import torch
+from repository import ROOT
 from seer_data import tiny_dataset
 from test_seer import compose_train
 
@@ -23,8 +24,6 @@ from seer.export import SeerModelError, export, load_checkpoint
 from seer.export import main as export_main
 from seer.infer import Predictor, StreamingPredictor, load_model
 from seer.train import train
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")

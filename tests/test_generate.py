@@ -9,18 +9,16 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
+from repository import ROOT
 
 from maya_mj.dataset import main as dataset_main
 from maya_mj.generate import config_from, generate
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.manifest import read_manifest
 from maya_mj.record.schema import INTENT_NAMES
-
-ROOT = Path(__file__).resolve().parents[1]  # the repository
 
 TINY = {"scale": 0.002, "shard_sequences": 300, "episode_seconds": 40.0, "progress": False}
 

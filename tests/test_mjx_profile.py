@@ -4,12 +4,9 @@ and from nothing else."""
 from __future__ import annotations
 
 import importlib.util
-from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]  # the repository
-
+from repository import ROOT
 
 pytest.importorskip("jax")
 _spec = importlib.util.spec_from_file_location("mjx_profile", ROOT / "bench" / "mjx_profile.py")

@@ -12,7 +12,7 @@ import venv
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]  # the repository
+from repository import ROOT
 
 
 def run(python: Path, *args: str, cwd: Path, env: dict) -> subprocess.CompletedProcess:

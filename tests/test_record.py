@@ -5,10 +5,10 @@ from __future__ import annotations
 import importlib
 import struct
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from repository import ROOT
 
 from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES
 from maya_mj.record.sequence_example import (
@@ -17,8 +17,6 @@ from maya_mj.record.sequence_example import (
     encode_sequence_example,
 )
 from maya_mj.record.tfrecord import CorruptRecordError, RecordWriter, masked_crc, read_records, scan
-
-ROOT = Path(__file__).resolve().parents[1]  # the repository
 
 CONTEXT = {
     "dataset": "A",

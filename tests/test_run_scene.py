@@ -6,19 +6,17 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+from repository import ROOT
 
 from maya_mj.sim import SimConfig, Simulation, TrafficConfig
 from maya_mj.vehicle.fleet import road_surfaces
 from maya_mj.world.highway import HighwayConfig, build_highway
 from maya_mj.world.traffic_lights import LightState
 from maya_mj.world.urban import UrbanConfig, build_urban
-
-ROOT = Path(__file__).resolve().parents[1]  # the repository
 
 
 def maya(*overrides: str, timeout: float = 600) -> subprocess.CompletedProcess:
@@ -120,3 +118,12 @@ def test_the_3d_view_renders_the_road_from_the_chase_camera(tmp_path):
     assert image.shape == (180, 320, 3)
     # Sky above, asphalt below: the picture is not blank.
     assert image[:30].mean() > image[-30:].mean() + 40
+
+
+def test_predict_without_the_bridge_is_refused_before_the_world_is_built():
+    """The core runner has no seer in it: ``predict=`` names the bridge, at once (a scene
+    that does not exist would be the error if the world were built first)."""
+    from maya_mj.runner import RunConfigError, run
+
+    with pytest.raises(RunConfigError, match="^predict=: seer in the loop is maya_mj.bridge"):
+        run({"predict": "model.pt", "scene_name": "no-such-scene", "nographics": True})

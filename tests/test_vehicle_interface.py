@@ -6,11 +6,11 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
+from repository import ROOT
 
 from maya_mj.paths import CONF_DIR
 from maya_mj.vehicle.fleet import ControlError
@@ -23,8 +23,6 @@ from maya_mj.vehicle.params import (
     vehicle_params,
 )
 from maya_mj.vehicle.track import track_fleet
-
-ROOT = Path(__file__).resolve().parents[1]  # the repository
 
 
 @pytest.fixture()
