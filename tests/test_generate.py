@@ -16,6 +16,7 @@ from repository import ROOT
 
 from maya_mj.dataset import main as dataset_main
 from maya_mj.generate import config_from, generate
+from maya_mj.generation.realism import Realism
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.manifest import read_manifest
 from maya_mj.record.schema import INTENT_NAMES
@@ -96,16 +97,21 @@ def test_the_lane_index_and_offset_follow_the_vehicles_centre(dataset_a):
     cfg, _ = dataset_a
     train = read_split(cfg.out, "train")
     f, width = train.frames, train.context["lane_width"][:, None]
-    assert np.all(np.abs(f["lane_offset"]) <= 0.5 * width + 0.1)
+    # The realistic map's centre lines are off the lanes' by up to map_offset (on
+    # lane_offset only), and the tracker adds its jitter.
+    mapped = Realism().map_offset
+    assert np.all(np.abs(f["lane_offset"]) <= 0.5 * width + mapped + 0.2)
     # d and lane_offset share the tracker's noise, so their difference is the lane centre's
-    # place across the road: it moves only with the lane index, by one lane width.
+    # place across the road (as the map draws it): it moves only with the lane index, by one
+    # lane width and the two lanes' map errors.
     # (A ramp, lane index -1, runs on from lane 0's centre without a step.)
     centre = f["d"] - f["lane_offset"]
     step, switch = np.diff(centre, axis=1), np.diff(f["lane_index"], axis=1) != 0
     between_lanes = switch & (f["lane_index"][:, 1:] >= 0) & (f["lane_index"][:, :-1] >= 0)
     assert np.all(np.abs(step[~switch]) < 1e-3)
     crossing = np.abs(step[between_lanes])
-    assert crossing == pytest.approx(np.broadcast_to(width, step.shape)[between_lanes], abs=1e-3)
+    lane_width = np.broadcast_to(width, step.shape)[between_lanes]
+    assert np.all(np.abs(crossing - lane_width) <= 2 * mapped + 1e-3)
     # A lane change's first frames are still in the lane it leaves.
     changing = np.isin(f["intent"], [1, 2])
     onset = changing[:, 1:] & ~changing[:, :-1]
@@ -306,3 +312,4 @@ def test_the_ray_executor_writes_the_same_dataset(tmp_path, dataset_a):
     assert [s["sha256"] for s in manifest["shards"]] == [
         s["sha256"] for s in dataset_a[1]["shards"]
     ]
+

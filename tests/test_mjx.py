@@ -215,6 +215,7 @@ def test_the_recording_workers_import_no_jax():
         ("planner", "lane_change_notice", "body"),
         ("planner", "lane_change_abort_share", 0.04),
         ("drivers", "lateral_wander", (0.25, 0.75)),
+        ("drivers", "lane_position", 0.3),
     ],
 )
 def test_an_option_the_backend_does_not_model_is_refused_by_name(part, option, value):

@@ -63,6 +63,12 @@ def test_realistic_traffic_stays_in_the_calibrated_ranges(realistic_tracks):
     assert 0.6 <= np.median(stats["lane_change_peak_lateral_speed"]) <= 1.3
     assert 3.0 <= np.median(stats["lane_change_duration"]) <= 8.0
     assert 0.12 <= np.median(stats["lateral_wander"]) <= 0.4
+    # Drivers' lines and the map's error together: MONA's held lines spread by 0.40 m (std),
+    # the realistic highway's by 0.41 m when calibrated; the distance from the lane's
+    # centre reaches 0.81 m at p90 in MONA, 0.72 m here (0.58 m with drivers on the centre
+    # and an exact map).
+    assert 0.3 <= np.std(stats["lane_keep_position"]) <= 0.55
+    assert 0.6 <= np.percentile(stats["lane_keep_offset"], 90) <= 0.9
     # Jitter: MONA 0.008, NGSIM 0.021 m; the realistic highway gave 0.026 m when calibrated.
     assert 0.01 <= np.median(stats["tracking_noise"]) <= 0.04
     # The tracker's heading bias is within +-0.04 rad; a few stretches on curves add more.
@@ -84,6 +90,47 @@ def test_the_tracker_moves_a_track_as_one_and_leaves_plain_data_alone():
     across = offset[:, fields.index("d")]
     assert offset[:, fields.index("x")] == pytest.approx(along * np.cos(0.3) - across * np.sin(0.3))
     assert MeasurementNoise().apply(rows, rng) is rows
+
+
+def test_the_map_moves_lane_offset_by_its_lane_s_error_and_nothing_else():
+    fields = list(FRAME_FEATURES)
+    rows = np.zeros((30, len(fields)))
+    rows[:, fields.index("lane_index")] = np.repeat([0, 1, 2], 10)  # two lane changes
+    noise = MeasurementNoise(map_offset=(0.3, -0.2))  # a third lane shares the second's
+    offset = noise.apply(rows, np.random.default_rng(0)) - rows
+    moved = offset[:, fields.index("lane_offset")]
+    assert moved == pytest.approx(np.repeat([-0.3, 0.2, 0.2], 10))
+    others = np.delete(offset, fields.index("lane_offset"), axis=1)
+    assert not others.any()  # d, s, x, y: the tracked position is not the map's
+    assert MeasurementNoise().silent and not noise.silent
+
+
+def test_drivers_hold_lines_of_their_own():
+    sim = Simulation(
+        build_highway(HighwayConfig(lane_width=3.6)),
+        SimConfig(
+            seed=4,
+            traffic=TrafficConfig(ramp_share=0.0),
+            drivers=DriverConfig(lane_position=0.3),  # no drift: each on their line
+            planner=PlannerConfig(exit_share=0.0, wander_time=2.0),
+        ),
+    )
+    while sim.time < 30.0:
+        sim.step()
+    # Those settled: 10 s (five time constants) since they came or last changed lanes.
+    recent = {c["uid"] for c in sim.completed_lane_changes if c["end"] > sim.time - 10.0}
+    keeping = [
+        a
+        for a in sim.agents.values()
+        if a.lane_change is None and a.spawned_at < sim.time - 10.0 and a.uid not in recent
+    ]
+    assert len(keeping) >= 15
+    room = [0.5 * (a.lane.width - a.width) - sim.cfg.planner.wander_margin for a in keeping]
+    lines = np.array([a.driver.lane_position for a in keeping])
+    held = np.array([a.wander for a in keeping])
+    assert np.std(lines) == pytest.approx(0.3, rel=0.35)
+    # Settled on their line, or on the markings' limit where their line lies past it.
+    assert held == pytest.approx(np.clip(lines, -np.array(room), room), abs=0.05)
 
 
 def test_drivers_wander_in_their_lane_and_give_some_lane_changes_up():
@@ -174,3 +221,16 @@ def test_headways_are_measured_to_the_vehicle_ahead_in_the_same_lane():
     crawling = track(4, -60.0, 0.0, 3.0)  # under 5 m/s: a queue, not measured
     headways = time_headways([follower, leader, beside, crawling], 5.0)
     assert headways == pytest.approx(np.full(n, 2.5))
+
+
+def test_town_lane_changes_may_be_quicker_than_the_highway_s():
+    """NGSIM's town lane changes last 2.8 s at the median: the realistic town lets a change
+    take 2 m/s² of lateral acceleration, the highway keeps the planner's 1.3."""
+    from maya_mj.generation.scenes import episode_world
+
+    town = episode_world("urban", "realistic", seed=1, density=0.02)
+    highway = episode_world("highway", "realistic", seed=1, density=0.02)
+    assert town.sim_config.planner.max_lateral_accel == Realism().urban_lane_change_accel == 2.0
+    assert highway.sim_config.planner.max_lateral_accel == PlannerConfig().max_lateral_accel
+    plain = episode_world("urban", "plain", seed=1, density=0.02)
+    assert plain.sim_config.planner.max_lateral_accel == PlannerConfig().max_lateral_accel

@@ -6,8 +6,10 @@ calibrated on (``python -m maya_mj.realdata.calibration``; MONA and NGSIM as imp
 uniform draw, per episode unless its comment says otherwise.
 
 The measurement model acts on the recorded features only, never on the physics: what a
-drone's or a roadside camera's tracker adds to true motion. Per episode (one recording, one
-calibration of its tracker) a heading bias; per track white jitter of position and heading.
+drone's or a roadside camera's tracker adds to true motion, and what the map it is placed
+on adds. Per episode (one recording, one calibration of its tracker, one survey of its
+lanes) a heading bias and, per lane, the mapped centre line's offset from the painted one;
+per track white jitter of position and heading.
 It is drawn per track, not per window, so the overlapping windows of one vehicle agree, as
 a real recording's do.
 """
@@ -31,14 +33,17 @@ class Realism:
     time_headway: tuple[float, float] = (0.6, 1.8)  # s, aggressive to calm drivers
     lane_change_duration: tuple[float, float] = (4.0, 11.0)  # s, aggressive to calm
     urban_lane_change_duration: tuple[float, float] = (3.0, 6.5)  # s, in town
+    urban_lane_change_accel: float = 2.0  # m/s², the town's cap on a change's lateral accel
     lane_change_jitter: float = 0.25  # ± share of a driver's duration, per manoeuvre
     max_lane_change_time: float = 12.0  # s
     lane_change_abort_share: float = 0.04  # of lane changes given up before the marking
-    lateral_wander: tuple[float, float] = (0.25, 0.75)  # m, per driver: std of their line
+    lateral_wander: tuple[float, float] = (0.25, 0.75)  # m, per driver: std of their drift
+    lane_position: float = 0.2  # m, std of the drivers' lines about the lane's centre
     wander_time: float = 10.0  # s, how long a driver's drift from the centre lasts
     position_jitter: tuple[float, float] = (0.004, 0.06)  # m, per track, log-uniform
     heading_jitter: tuple[float, float] = (0.001, 0.01)  # rad, per track, log-uniform
     heading_bias: float = 0.04  # rad, per episode: uniform in ±this, on heading and yaw
+    map_offset: float = 0.45  # m, per episode and lane: uniform in ±this, on lane_offset
     # The town as an arterial grid: signal spacing, the streets past the outer signals, the
     # green of each street (its cross street's alike), and the share of episodes whose x
     # streets run a green wave at their limit.
@@ -85,10 +90,14 @@ class MeasurementNoise:
     heading_bias: float = 0.0
     position_jitter: tuple[float, float] = (0.0, 0.0)
     heading_jitter: tuple[float, float] = (0.0, 0.0)
+    # m, by lane index: how far the map's centre line of that lane lies left of the lane's
+    # true centre, so that lane_offset, measured from the map's line, reads this much less.
+    map_offset: tuple[float, ...] = ()
 
     @property
     def silent(self) -> bool:
-        return self.heading_bias == 0 and max(self.position_jitter + self.heading_jitter) == 0
+        jitter = max(self.position_jitter + self.heading_jitter)
+        return self.heading_bias == 0 and jitter == 0 and not any(self.map_offset)
 
     def apply(self, rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """One track's rows (frames, FRAME_FEATURES) as the tracker would record them."""
@@ -103,7 +112,12 @@ class MeasurementNoise:
         cos, sin = np.cos(lane_direction), np.sin(lane_direction)
         out[:, _FIELDS.index("s")] += along
         out[:, _FIELDS.index("d")] += across
-        out[:, _FIELDS.index("lane_offset")] += across  # the map is exact; the position is not
+        out[:, _FIELDS.index("lane_offset")] += across
+        if self.map_offset:
+            lane = np.clip(rows[:, _FIELDS.index("lane_index")].astype(int), 0, None)
+            out[:, _FIELDS.index("lane_offset")] -= np.asarray(self.map_offset)[
+                np.minimum(lane, len(self.map_offset) - 1)
+            ]
         out[:, _FIELDS.index("x")] += along * cos - across * sin
         out[:, _FIELDS.index("y")] += along * sin + across * cos
         turn = self.heading_bias + rng.normal(0.0, sigma_h, n)
@@ -120,9 +134,17 @@ def _log_uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float
     return float(np.exp(rng.uniform(np.log(low), np.log(high))))
 
 
+MAPPED_LANES = 8  # lane indices with a map offset of their own; wider roads share the last
+
+
 def episode_noise(realism: Realism, rng: np.random.Generator) -> MeasurementNoise:
+    bias = float(rng.uniform(-realism.heading_bias, realism.heading_bias))
+    spread = realism.map_offset
+    # Drawn only when on, so that an episode without it keeps its other draws.
+    offsets = tuple(rng.uniform(-spread, spread, MAPPED_LANES)) if spread > 0 else ()
     return MeasurementNoise(
-        heading_bias=float(rng.uniform(-realism.heading_bias, realism.heading_bias)),
+        heading_bias=bias,
         position_jitter=realism.position_jitter,
         heading_jitter=realism.heading_jitter,
+        map_offset=tuple(float(x) for x in offsets),
     )

@@ -88,8 +88,14 @@ def episode_world(
             time_headway=(fast, calm),
             lane_change_duration=(quick, slow),
             lateral_wander=realism.lateral_wander,
+            lane_position=realism.lane_position,
         ),
         planner=PlannerConfig(
+            max_lateral_accel=(
+                PlannerConfig.max_lateral_accel
+                if scene == "highway"
+                else realism.urban_lane_change_accel
+            ),
             min_lane_change_time=3.0,
             max_lane_change_time=realism.max_lane_change_time,
             exit_share=planner.exit_share,

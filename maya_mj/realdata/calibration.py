@@ -14,6 +14,10 @@ quantity, one picture (``out/NAME.png``) and one line of percentiles in ``out/su
 - ``lane_change_peak_lateral_speed``: its largest smoothed lateral speed;
 - ``lateral_wander``: the standard deviation of the smoothed ``d`` over each lane-keeping
   stretch of ``WANDER_SECONDS`` (how far drivers drift from their line);
+- ``lane_keep_position``: the mean ``lane_offset`` over each lane-keeping stretch of
+  ``POSITION_SECONDS``, signed (left positive): the line a driver holds, as the map
+  measures it (a driver's own side of the lane and the mapped centre line's error
+  together);
 - ``lane_keep_lateral_speed``: the size of the 1 s-smoothed lateral speed in lane keeping,
   every frame's: what a predictor must not take for a lane change;
 - ``lane_keep_offset``: the size of ``lane_offset`` in lane keeping, every frame's: how near
@@ -47,6 +51,7 @@ from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
 
 WANDER_SECONDS = 10.0
+POSITION_SECONDS = 5.0  # NGSIM's tracks are too short for 10 s stretches
 HEADWAY_MIN_SPEED = 5.0  # m/s: moving traffic, not a queue
 HEADWAY_LANE = 1.0  # m either side of the follower's path
 HEADWAY_RANGE = 80.0  # m ahead
@@ -54,6 +59,7 @@ QUANTITIES = {
     "lane_change_duration": ("lane-change duration (lateral motion)", "s"),
     "lane_change_peak_lateral_speed": ("peak lateral speed of a lane change", "m/s"),
     "lateral_wander": (f"lateral wander in lane keeping (std of d over {WANDER_SECONDS:g} s)", "m"),
+    "lane_keep_position": ("line held in lane keeping (mean lane_offset of a stretch)", "m"),
     "lane_keep_lateral_speed": ("lateral speed in lane keeping (1 s smoothed, |.|)", "m/s"),
     "lane_keep_offset": ("distance from the lane's centre in lane keeping (|lane_offset|)", "m"),
     "tracking_noise": ("jitter of d about its 1 s average (lane keeping)", "m"),
@@ -82,6 +88,7 @@ def track_statistics(
     out = {name: [] for name in QUANTITIES}
     second = int(round(rate_hz)) | 1
     stretch = int(round(WANDER_SECONDS * rate_hz))
+    held = int(round(POSITION_SECONDS * rate_hz))
     for track in tracks:
         f = track.frames
         d, s, intent = f["d"].astype(float), f["s"].astype(float), f["intent"].astype(int)
@@ -112,8 +119,12 @@ def track_statistics(
                     motion = np.arctan2(np.gradient(smooth(d[keep], second)), np.gradient(s[keep]))
                     bias = (f["heading"][keep] - motion)[moving]
                     out["heading_bias"].append(float(np.mean(bias)))
+            if "lane_offset" not in absent:
+                for k in range(a, b + 1 - held + 1, held):
+                    out["lane_keep_position"].append(np.mean(f["lane_offset"][k : k + held]))
             for k in range(a, b + 1 - stretch + 1, stretch):
                 out["lateral_wander"].append(np.std(smooth(d[k : k + stretch], second)))
+
     out["time_headway"] = [time_headways(tracks, rate_hz)]
     return {
         name: np.concatenate(v) if name in PER_FRAME and v else np.asarray(v, dtype=float)

@@ -26,6 +26,9 @@ class DriverProfile:
     lane_change_duration: float  # s, the nominal duration before kinematic limits
     gap_acceptance: float  # s of oncoming time gap needed for an unprotected left turn
     lateral_wander: float = 0.0  # m, std of the driver's drift off the lane's centre
+    # m, the line the driver holds, off the lane's centre (left positive): drivers keep to
+    # one side of their lane, and the drift wanders about that line, not the centre.
+    lane_position: float = 0.0
 
 
 @dataclass
@@ -35,6 +38,7 @@ class DriverConfig:
     politeness: tuple[float, float] = (0.1, 0.6)
     lane_change_duration: tuple[float, float] = (3.5, 5.5)  # at aggressiveness 1 and 0
     lateral_wander: tuple[float, float] = (0.0, 0.0)  # m, uniform per driver
+    lane_position: float = 0.0  # m, std of the drivers' lines about the centre (normal)
 
 
 def sample_driver(rng: np.random.Generator, cfg: DriverConfig | None = None) -> DriverProfile:
@@ -44,9 +48,11 @@ def sample_driver(rng: np.random.Generator, cfg: DriverConfig | None = None) -> 
     politeness = float(rng.uniform(*cfg.politeness))
     # Drawn only when wander is on, so that the plain presets' drivers stay as they were.
     wander = float(rng.uniform(*cfg.lateral_wander)) if max(cfg.lateral_wander) > 0 else 0.0
+    line = float(rng.normal(0.0, cfg.lane_position)) if cfg.lane_position > 0 else 0.0
     return DriverProfile(
         **{k: float(v) for k, v in profile_from_draws(a, speed_draw, politeness, cfg).items()},
         lateral_wander=wander,
+        lane_position=line,
     )
 
 

@@ -280,12 +280,15 @@ class Planner:
                 self._abort_lane_change(agent, t)
             elif change.progress() >= 1.0:
                 self.finish_lane_change(agent, t)
-        if agent.lane_change is None and agent.driver.lateral_wander > 0:
-            # An Ornstein-Uhlenbeck drift: real drivers do not hold the centre line.
+        driver = agent.driver
+        if agent.lane_change is None and (driver.lateral_wander > 0 or driver.lane_position):
+            # An Ornstein-Uhlenbeck drift about the driver's line: real drivers hold neither
+            # the centre nor any line exactly.
             tau = cfg.wander_time
-            agent.wander += -agent.wander * dt / tau + agent.driver.lateral_wander * math.sqrt(
-                2.0 * dt / tau
-            ) * float(self.rng.normal())
+            agent.wander += (driver.lane_position - agent.wander) * dt / tau
+            agent.wander += (
+                driver.lateral_wander * math.sqrt(2.0 * dt / tau) * float(self.rng.normal())
+            )
             # Drifting, a driver still keeps the car inside the markings: past them lie the
             # next lane's traffic, or the oncoming.
             room = max(0.5 * (agent.lane.width - agent.width) - cfg.wander_margin, 0.0)

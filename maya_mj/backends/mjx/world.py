@@ -62,7 +62,7 @@ FIXED_OPTIONS = {
         "lane_change_jitter": 0.0,
         "lane_change_abort_share": 0.0,
     },
-    "drivers": {"lateral_wander": (0.0, 0.0)},
+    "drivers": {"lateral_wander": (0.0, 0.0), "lane_position": 0.0},
 }
 
 

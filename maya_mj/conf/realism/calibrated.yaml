@@ -28,10 +28,13 @@ time_headway: [0.6, 1.8]
 # plain presets' quintic: 5.55 s.
 lane_change_duration: [4.0, 11.0]
 # In town lane changes are quicker: NGSIM's motion lasts 1.6 / 2.8 / 4.4 s. The planner's
-# 1.3 m/s² of lateral acceleration keeps a 3.6 m change to about 4 s or more, so the range
-# is in effect 4-6.5 s (the realistic town's motion: 3.5 / 4.0 / 4.2 s, of only 15 whole
-# lane changes in the calibration tracks).
+# 1.3 m/s² of lateral acceleration kept a 3.6 m change to about 4 s or more, so the range
+# was in effect 4-6.5 s (the realistic town's motion: 3.5 / 4.0 / 4.2 s, of only 15 whole
+# lane changes in the calibration tracks); in town the cap is 2 m/s² (a 3.6 m change in
+# 3.2 s or more), as drivers' quick urban changes reach, and the town's motion lasts 1.6 /
+# 3.6 / 4.2 s (15 again). NGSIM without its 456 tracks recorded twice: 1.9 / 2.7 / 3.8 s.
 urban_lane_change_duration: [3.0, 6.5]
+urban_lane_change_accel: 2.0
 lane_change_jitter: 0.25
 max_lane_change_time: 12.0
 # Lane changes given up before the marking (the driver steers back). Not measurable in the
@@ -55,6 +58,17 @@ lane_change_abort_share: 0.04
 # lanes' by tenths of a metre.
 lateral_wander: [0.25, 0.75]
 wander_time: 10.0
+# The line each driver holds (normal per driver, about the lane's centre; the drift wanders
+# about it, and the markings still bound it). Measured with map_offset below as the mean
+# lane_offset of 5 s of lane keeping (calibration's lane_keep_position), p10 / median /
+# p90 and its std: MONA -0.66 / -0.16 / 0.37 m, std 0.40 m (NGSIM has only 12 such
+# stretches); the realistic highway with every driver on the centre and an exact map gave
+# -0.40 / 0.01 / 0.39 m, std 0.32 m, and |lane_offset| 0.22 / 0.58 m (median / p90)
+# against MONA's 0.35 / 0.81. The missing spread is split between drivers' own sides of
+# the lane (naturalistic studies give some 0.2 m between drivers) and the map below. With
+# both, the realistic highway holds -0.51 / 0.02 / 0.53 m, std 0.41 m, |lane_offset| 0.31 /
+# 0.72 m; the town -0.66 / -0.09 / 0.52 m, std 0.43 m, |lane_offset| 0.32 / 0.77 m.
+lane_position: 0.2
 # The tracker, on the recorded features only (not the physics), per track (log-uniform):
 # jitter of d about its 1 s average in lane keeping: MONA 0.006 / 0.009 / 0.016 m, NGSIM
 # 0.003 / 0.021 / 0.064 m (this includes the drivers' own small corrections); the
@@ -64,6 +78,14 @@ heading_jitter: [0.001, 0.01]
 # Per episode, the recorded heading is off the direction of motion by a bias in +-this:
 # MONA's is 0.034 rad for every vehicle (p10-p90 0.033-0.035), NGSIM's 0.000.
 heading_bias: 0.04
+# Per episode and lane, the map's centre line off the painted lane's centre, uniform in
+# +-this (std 0.26 m), on lane_offset only: what a tracker measures against. Lanelets drawn
+# by hand on aerial images, as the recordings' are, are off by tenths of a metre: MONA's
+# vehicles hold a line 0.16 m right of its lanelets' centres at the median, NGSIM's
+# tracks 0.16 m left of them on average (mean lane_offset per lane-keeping track). With
+# +-0.35 m the realistic highway's held line was -0.47 / 0.02 / 0.48 m, std 0.38 m, its
+# |lane_offset| 0.29 / 0.68 m (median / p90); +-0.45 m covers the rest of MONA's spread.
+map_offset: 0.45
 # The town as an arterial grid. The recordings are arterials between signals: MONA's West
 # arterial and Merge sites move at 12.8 / 15.9 / 18.9 m/s (lane changes at 12.4 / 15.2 /
 # 18.0), NGSIM's Lankershim and Peachtree, with their signals, at 0.1 / 7.1 / 13.2 m/s
