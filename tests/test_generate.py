@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -313,3 +314,32 @@ def test_the_ray_executor_writes_the_same_dataset(tmp_path, dataset_a):
         s["sha256"] for s in dataset_a[1]["shards"]
     ]
 
+
+@pytest.mark.slow
+def test_a_generator_stopped_by_sigterm_takes_its_workers_with_it(tmp_path):
+    """``kill`` on the parent: its workers go too, not on with their episodes as orphans."""
+    command = [sys.executable, "-m", "maya_mj.generate", "dataset=A", "scale=0.05"]
+    command += ["progress=false", "episode_seconds=300", f"out={tmp_path / 'A'}"]
+    parent = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    children = Path(f"/proc/{parent.pid}/task/{parent.pid}/children")
+    workers: set[int] = set()
+    deadline = time.monotonic() + 60.0
+    while len(workers) < 3 and time.monotonic() < deadline:  # the manager and two workers
+        time.sleep(0.5)
+        workers |= {int(p) for p in children.read_text().split()} if children.exists() else set()
+    assert len(workers) >= 3, "the generator started no workers"
+    time.sleep(3.0)  # into their first episodes
+    parent.send_signal(signal.SIGTERM)
+    parent.wait(timeout=90)
+
+    def alive(pid: int) -> bool:
+        status = Path(f"/proc/{pid}/status")
+        return status.exists() and "zombie" not in status.read_text()
+
+    deadline = time.monotonic() + 60.0
+    while any(alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert not [p for p in workers if alive(p)]
+    out = tmp_path / "A"
+    assert not list(out.glob("*/.*tmp")), "no partial shard is left"
+    assert all(p.with_suffix(".json").exists() for p in out.glob("*/*.tfrecord"))

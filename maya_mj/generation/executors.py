@@ -2,7 +2,9 @@
 
 Each worker process runs one shard at a time, and each shard runs its episodes with two
 threads (:mod:`maya_mj.generation.episode`). Workers ignore Ctrl-C and leave on SIGTERM
-through Python's exit path, so that an interrupted shard deletes its temporary file.
+through Python's exit path, so that an interrupted shard deletes its temporary file. The
+parent, on Ctrl-C or SIGTERM, stops its workers before it exits: killed without that, it
+left them running their episodes, orphans, for as long as their shards took.
 """
 
 from __future__ import annotations
@@ -11,8 +13,10 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from multiprocessing.managers import SyncManager
 
 from maya_mj.generation.shards import generate_shard
@@ -20,6 +24,24 @@ from maya_mj.generation.shards import generate_shard
 
 def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    raise SystemExit(128 + signum)  # through the pool's cleanup below, not around it
+
+
+@contextmanager
+def _sigterm_exits() -> Iterator[None]:
+    """SIGTERM as an exception in the main thread while the block runs (Python's default
+    ends the process on the spot, past every ``finally``)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 def _worker_init() -> None:
@@ -37,7 +59,7 @@ def run_local(
     # The manager carries the workers' progress; it, too, must outlive a Ctrl-C.
     manager = SyncManager(ctx=context)
     manager.start(_ignore_interrupts)
-    with manager:
+    with manager, _sigterm_exits():
         progress = manager.Queue()
         pool = ProcessPoolExecutor(
             max_workers=min(workers, len(shards)), mp_context=context, initializer=_worker_init
