@@ -13,7 +13,8 @@ from maya_mj.world.highway import HighwayConfig, build_highway
 from maya_mj.world.urban import UrbanConfig, build_urban
 from tests.traffic_episodes import episode
 
-SEEDS = [0, 1, pytest.param(2, marks=pytest.mark.slow), pytest.param(3, marks=pytest.mark.slow)]
+# One seed per scene in the default set (CI's 20 minutes); the others in the slow set.
+SEEDS = [0, *(pytest.param(seed, marks=pytest.mark.slow) for seed in (1, 2, 3))]
 SCENES = ["highway", "urban"]
 
 
