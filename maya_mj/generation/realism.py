@@ -141,10 +141,10 @@ def episode_noise(realism: Realism, rng: np.random.Generator) -> MeasurementNois
     bias = float(rng.uniform(-realism.heading_bias, realism.heading_bias))
     spread = realism.map_offset
     # Drawn only when on, so that an episode without it keeps its other draws.
-    offsets = tuple(rng.uniform(-spread, spread, MAPPED_LANES)) if spread > 0 else ()
+    offsets = rng.uniform(-spread, spread, MAPPED_LANES).tolist() if spread > 0 else []
     return MeasurementNoise(
         heading_bias=bias,
         position_jitter=realism.position_jitter,
         heading_jitter=realism.heading_jitter,
-        map_offset=tuple(float(x) for x in offsets),
+        map_offset=tuple(offsets),
     )

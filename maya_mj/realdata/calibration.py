@@ -124,7 +124,6 @@ def track_statistics(
                     out["lane_keep_position"].append(np.mean(f["lane_offset"][k : k + held]))
             for k in range(a, b + 1 - stretch + 1, stretch):
                 out["lateral_wander"].append(np.std(smooth(d[k : k + stretch], second)))
-
     out["time_headway"] = [time_headways(tracks, rate_hz)]
     return {
         name: np.concatenate(v) if name in PER_FRAME and v else np.asarray(v, dtype=float)

@@ -393,7 +393,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
             "frames": frames,
             "vehicle_hours": round(frames / cfg.rate_hz / 3600, 3),
         }
-        whole = [(c, where) for c, where in changes if not c.partial]
+        whole = [c for c, _ in changes if not c.partial]
         manifest["lane_changes"] = {
             name: {
                 "count": len(mine),
@@ -402,9 +402,9 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
                 "displacement": _summary([abs(c.displacement) for c in mine]),
             }
             for name, mine in (
-                ("all", [c for c, _ in whole]),
-                (INTENT_NAMES[1], [c for c, _ in whole if c.direction == 1]),
-                (INTENT_NAMES[2], [c for c, _ in whole if c.direction == 2]),
+                ("all", whole),
+                (INTENT_NAMES[1], [c for c in whole if c.direction == 1]),
+                (INTENT_NAMES[2], [c for c in whole if c.direction == 2]),
             )
         }
         # Shown in part by their tracks: labelled, but their durations are not whole.

@@ -105,15 +105,26 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
 
 
+def smoothing_frames(rate_hz: float, rules: LabelRules) -> int:
+    """The (odd) window of ``rules.smoothing_s`` at ``rate_hz``."""
+    return int(round(rules.smoothing_s * rate_hz)) | 1
+
+
+def smoothed_rate(values: np.ndarray, rate_hz: float, rules: LabelRules):
+    """``values`` smoothed over ``rules.smoothing_s`` and their rate of change per second
+    (zeros for a single frame)."""
+    smoothed = smooth(values, smoothing_frames(rate_hz, rules))
+    rate = np.gradient(smoothed) * rate_hz if len(values) > 1 else np.zeros(len(values))
+    return smoothed, rate
+
+
 def lane_changes(
     side: np.ndarray, d: np.ndarray, rate_hz: float, rules: LabelRules
 ) -> list[LaneChange]:
     """The lane changes of a track: ``side`` marks each frame's lanelet switch into it (+1
     left, -1 right, 0 none); ``d`` is continuous across lanelets."""
     n = len(d)
-    window = int(round(rules.smoothing_s * rate_hz)) | 1
-    d_smooth = smooth(d, window)
-    lateral_speed = np.gradient(d_smooth) * rate_hz if n > 1 else np.zeros(n)
+    d_smooth, lateral_speed = smoothed_rate(d, rate_hz, rules)
     stay = int(round(rules.min_stay_s * rate_hz))
     reach = int(round(rules.max_half_duration_s * rate_hz))
     switches = np.flatnonzero(side != 0)
@@ -167,9 +178,8 @@ def partial_lane_changes(
     n = len(d)
     if n < 2:
         return []
-    window = int(round(rules.smoothing_s * rate_hz)) | 1
-    d_smooth = smooth(d, window)
-    lateral_speed = np.gradient(d_smooth) * rate_hz
+    window = smoothing_frames(rate_hz, rules)
+    d_smooth, lateral_speed = smoothed_rate(d, rate_hz, rules)
     reach = int(round(rules.max_half_duration_s * rate_hz))
     found = []
     for at, inward in ((0, True), (n - 1, False)):
@@ -216,8 +226,7 @@ def trim_to_motion(
     only the planner knew were lane changes. A run that never reaches the onset speed is
     left as it is."""
     out = intents.copy()
-    window = int(round(rules.smoothing_s * rate_hz)) | 1
-    lateral_speed = np.gradient(smooth(d, window)) * rate_hz if len(d) > 1 else np.zeros(len(d))
+    _, lateral_speed = smoothed_rate(d, rate_hz, rules)
     for direction, sign in ((LEFT, 1.0), (RIGHT, -1.0)):
         for first, last in runs(intents == direction):
             moving = np.flatnonzero(
@@ -240,9 +249,7 @@ def label_track(
     """Each frame's intent id (N,) and the lane changes it holds; with ``lane_offset``,
     also those it shows in part (:func:`partial_lane_changes`)."""
     n = len(speed)
-    window = int(round(rules.smoothing_s * rate_hz)) | 1
-    speed_smooth = smooth(speed, window)
-    accel = np.gradient(speed_smooth) * rate_hz if n > 1 else np.zeros(n)
+    speed_smooth, accel = smoothed_rate(speed, rate_hz, rules)
     intents = np.full(n, LANE_KEEP, dtype=np.int64)
     # A change of speed, with the planner's hysteresis.
     state = LANE_KEEP
