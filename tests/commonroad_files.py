@@ -35,10 +35,16 @@ def _points(xs, ys) -> str:
     )
 
 
-def _lanelet(lanelet_id: int, y_right: float, extra: str, successor: int | None = None) -> str:
-    xs = np.linspace(0.0, ROAD_LENGTH, 9)
-    left = _points(xs, np.full_like(xs, y_right + LANE_WIDTH))
-    right = _points(xs, np.full_like(xs, y_right))
+def _lanelet(
+    lanelet_id: int,
+    y_right: float,
+    extra: str,
+    successor: int | None = None,
+    origin: tuple[float, float] = (0.0, 0.0),
+) -> str:
+    xs = np.linspace(0.0, ROAD_LENGTH, 9) + origin[0]
+    left = _points(xs, np.full_like(xs, y_right + LANE_WIDTH + origin[1]))
+    right = _points(xs, np.full_like(xs, y_right + origin[1]))
     successor_xml = f'<successor ref="{successor}"/>' if successor is not None else ""
     return (
         f'<lanelet id="{lanelet_id}"><leftBound>{left}</leftBound>'
@@ -56,15 +62,15 @@ def _state(tag: str, step: int, x: float, y: float, yaw: float, speed: float) ->
     )
 
 
-def _obstacle(vehicle: Vehicle, dt: float) -> str:
+def _obstacle(vehicle: Vehicle, dt: float, origin: tuple[float, float] = (0.0, 0.0)) -> str:
     # Heading from the motion, as a tracker would give it.
     yaw = np.arctan2(np.gradient(vehicle.y), np.gradient(vehicle.x))
     states = [
         _state(
             "initialState" if k == 0 else "state",
             k,
-            vehicle.x[k],
-            vehicle.y[k],
+            vehicle.x[k] + origin[0],
+            vehicle.y[k] + origin[1],
             yaw[k],
             vehicle.speed[k],
         )
@@ -83,16 +89,19 @@ def write_scenario(
     dt: float = 0.1,
     benchmark_id: str = "ZAM_Test-1_1_T-1",
     missing_successor: bool = False,
+    origin: tuple[float, float] = (0.0, 0.0),
 ) -> Path:
     """A two-lane road (lanelet 1 on the right, 2 on the left, same direction) with
-    ``vehicles``; positions are given with the right lane's centre at y = 0."""
+    ``vehicles``; positions are given with the right lane's centre at y = 0. ``origin``
+    moves everything in the file, as files of one recording in frames of their own do."""
     lanes = _lanelet(
         1,
         -LANE_WIDTH / 2,
         '<adjacentLeft ref="2" drivingDir="same"/>',
         successor=99 if missing_successor else None,
-    ) + _lanelet(2, LANE_WIDTH / 2, '<adjacentRight ref="1" drivingDir="same"/>')
-    obstacles = "".join(_obstacle(v, dt) for v in vehicles)
+        origin=origin,
+    ) + _lanelet(2, LANE_WIDTH / 2, '<adjacentRight ref="1" drivingDir="same"/>', origin=origin)
+    obstacles = "".join(_obstacle(v, dt, origin) for v in vehicles)
     path.write_text(
         "<?xml version='1.0' encoding='UTF-8'?>"
         f'<commonRoad timeStepSize="{dt}" commonRoadVersion="2020a" author="test" '

@@ -73,11 +73,24 @@ def test_a_vehicle_two_files_both_record_is_imported_once(tmp_path):
     folder.mkdir()
     shared = straight_vehicle(201, 20.0)
     write_scenario(folder / "ZAM_Test-1_1_T-1.xml", [shared, straight_vehicle(202, 20.0, x0=60.0)])
-    elsewhere = straight_vehicle(202, 20.0, x0=200.0)  # the id again, another vehicle
+    elsewhere = straight_vehicle(202, 20.0, y=LANE_WIDTH)  # the id again, in the other lane
     write_scenario(folder / "ZAM_Test-2_1_T-1.xml", [shared, elsewhere])
     manifest = import_commonroad(ImportConfig(folder, tmp_path / "out"))
     assert manifest["source"]["tracks_recorded_twice"] == 1
     assert manifest["tracks"]["count"] == 3
+
+
+def test_a_vehicle_two_files_record_in_frames_of_their_own_is_imported_once(tmp_path):
+    """The second file holds the map and its vehicles 8.9 m away, as NGSIM's Lankershim
+    2_13 and 2_14 do, and follows the shared vehicle for longer: still one track."""
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    write_scenario(folder / "ZAM_Test-1_1_T-1.xml", [straight_vehicle(201, 12.0)])
+    later = [straight_vehicle(201, 20.0), straight_vehicle(203, 20.0, x0=60.0)]
+    write_scenario(folder / "ZAM_Test-2_1_T-1.xml", later, origin=(-7.25, 5.21))
+    manifest = import_commonroad(ImportConfig(folder, tmp_path / "out"))
+    assert manifest["source"]["tracks_recorded_twice"] == 1
+    assert manifest["tracks"]["count"] == 2
 
 
 def test_a_scripted_lane_change_imports_with_its_label_and_features(two_lane):
@@ -184,6 +197,34 @@ def test_a_lane_change_the_track_shows_in_part_is_labelled_from_its_motion():
         assert changes == [] and not np.isin(intents, (LEFT, RIGHT)).any()
     # Without lane_offset, as before: only whole changes.
     assert label_track(no_switch[tail], whole[tail], speed[tail], rate, rules)[1] == []
+
+
+def test_a_slow_lane_change_that_dips_under_the_onset_speed_is_labelled_whole():
+    """Quick, slow through the crossing, quick again (MONA's West arterial has such drifts
+    of 2.9 m over 12 s): the hysteresis keeps the change whole, where the onset speed alone
+    cut it to the crossing's frame and dropped it for want of displacement. A drift at
+    the keep speed that never reaches the onset is still lane keeping."""
+    rate, rules = 5.0, LabelRules()
+    times = np.arange(0, 20, 1 / rate)
+    lateral = np.select(
+        [(times >= 4) & (times < 7), (times >= 7) & (times < 12), (times >= 12) & (times < 14.8)],
+        [0.45, 0.18, 0.45],
+        0.0,
+    )
+    d = np.cumsum(lateral) / rate  # 1.35 m, 0.9 m more across the marking, 1.26 m on
+    side = np.zeros(len(times), dtype=int)
+    crossing = int(np.argmax(d > 1.75))  # 9.2 s, at 0.18 m/s
+    side[crossing] = 1
+    speed = np.full(len(times), 14.0)
+    intents, changes = label_track(side, d, speed, rate, rules)
+    assert [(c.direction, c.crossing, c.partial) for c in changes] == [(LEFT, crossing, False)]
+    labelled = times[intents == LEFT]
+    assert 4.0 <= labelled.min() <= 4.6 and 13.6 <= labelled.max() <= 14.4  # within 5 s
+    assert changes[0].displacement == pytest.approx(3.2, abs=0.3)
+    slow = np.cumsum(np.where((times >= 4) & (times < 16), 0.18, 0.0)) / rate  # 2.2 m
+    side = np.zeros(len(times), dtype=int)
+    side[int(np.argmax(slow > 1.75))] = 1
+    assert label_track(side, slow, speed, rate, rules)[1] == []
 
 
 def test_labels_extend_to_the_lateral_motion_and_follow_the_planners_speed_changes():

@@ -24,6 +24,7 @@ import shutil
 import tempfile
 import zlib
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -32,6 +33,7 @@ import numpy as np
 from maya_mj.realdata.labels import LabelRules, LaneChange, label_track
 from maya_mj.realdata.lanes import LaneGraph, wrap_angle
 from maya_mj.realdata.scenario import (
+    Lanelet,
     NoTrajectoriesError,
     Recording,
     ScenarioError,
@@ -273,26 +275,42 @@ def _summary(values: list[float]) -> dict:
 class RecordedOnce:
     """Tracks already imported, by vehicle id, to leave out a vehicle recorded twice: files
     of one archive may be windows of one recording that overlap (of the development NGSIM
-    archive's 1,078 tracks, 456 repeat another file's frame for frame, in 20 pairs of
+    archive's 1,078 tracks, 498 repeat another file's, in pairs of
     Lankershim files such as 2_8 and 2_25), and a copy would count its lane changes twice
     and could land in the other split. A track is a copy where at least
     ``DUPLICATE_SHARE`` of its positions lie within ``DUPLICATE_DISTANCE`` of an earlier
-    track's of the same vehicle id."""
+    track's of the same vehicle id. Half, not all: the later file may see the vehicle for
+    longer (Lankershim 2_14 follows vehicle 2896 for 31 frames of 2_13's and 9 more), and
+    the first file's track is kept. Half a track within 5 cm of another's is no chance.
+
+    Overlapping files need not share an origin: NGSIM's Lankershim 2_13 and 2_14 hold the
+    same map, lanelet for lanelet, shifted by 8.9 m. So positions are compared in the frame
+    of the map: where the two recordings share lanelet ids, the earlier one's positions are
+    moved by the shift between those lanelets' first centre vertices (the median over the
+    shared ids, so that one lanelet redrawn does not move it)."""
 
     DUPLICATE_DISTANCE = 0.05  # m
-    DUPLICATE_SHARE = 0.8
+    DUPLICATE_SHARE = 0.5
 
     def __init__(self) -> None:
-        self._seen: dict[int, list[np.ndarray]] = {}
+        self._seen: dict[int, list[tuple[np.ndarray, dict[int, np.ndarray]]]] = {}
 
-    def copies_earlier(self, track: TrackFrames) -> bool:
-        """Whether ``track`` repeats one seen before; if not, it is remembered."""
+    def copies_earlier(self, track: TrackFrames, lanelets: Mapping[int, Lanelet]) -> bool:
+        """Whether ``track`` (on a map of ``lanelets``) repeats one seen before; if not, it
+        is remembered."""
         xy = np.column_stack([track.columns["x"], track.columns["y"]])
-        for earlier in self._seen.get(track.vehicle_id, []):
-            gaps = np.linalg.norm(xy[:, None, :] - earlier[None, :, :], axis=-1).min(axis=1)
+        anchors = {k: lanelet.centre[0] for k, lanelet in lanelets.items()}
+        for earlier, earlier_anchors in self._seen.get(track.vehicle_id, []):
+            shared = anchors.keys() & earlier_anchors.keys()
+            shift = (
+                np.median([anchors[k] - earlier_anchors[k] for k in shared], axis=0)
+                if shared
+                else np.zeros(2)
+            )
+            gaps = np.linalg.norm(xy[:, None, :] - (earlier + shift)[None], axis=-1).min(axis=1)
             if np.mean(gaps < self.DUPLICATE_DISTANCE) >= self.DUPLICATE_SHARE:
                 return True
-        self._seen.setdefault(track.vehicle_id, []).append(xy)
+        self._seen.setdefault(track.vehicle_id, []).append((xy, anchors))
         return False
 
 
@@ -324,7 +342,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
         for index, recording in enumerate(recordings):
             skipped_users.update(recording.skipped)
             for track in recording_tracks(recording, index, cfg):
-                if recorded.copies_earlier(track):
+                if recorded.copies_earlier(track, recording.lanelets):
                     copies += 1
                     continue
                 key = track_key(recording.name, track.vehicle_id)

@@ -6,12 +6,17 @@ whole track in view (labelling may look ahead; the model may not).
 - **Lane change** (left or right): the vehicle's centre passes from its lanelet into a
   same-direction neighbour (:meth:`~maya_mj.realdata.lanes.LaneGraph.side_of`) and stays
   there for ``min_stay_s`` (or until the track ends). The label runs back from that
-  crossing to the start of the lateral motion and forward to its end: the frames around it
-  whose smoothed lateral speed toward the new lane is at least ``onset_lateral_speed``, at
-  most ``max_half_duration_s`` each way. The lateral displacement over that span must be at
-  least ``min_lateral_displacement`` toward the new lane: a lanelet switch with no lateral
-  motion (a merge lane's end drawn across the vehicle's path, a tracked centre wobbling on
-  the marking) is not a lane change. Two markings crossed in one motion (two lanes at
+  crossing to the start of the lateral motion and forward to its end, at most
+  ``max_half_duration_s`` each way: the motion is the frames around the crossing whose
+  smoothed lateral speed toward the new lane stays at least ``keep_lateral_speed``, and
+  it starts and ends at its first and last frames of at least ``onset_lateral_speed``.
+  The two thresholds are a hysteresis: a slow change may dip under the onset speed on
+  its way (of MONA's West arterial, vehicles that drift 2.9 m over 12 s at 0.2-0.4 m/s
+  and cross the marking at 0.22 m/s), and one dip must not cut it down to nothing. The
+  lateral displacement over that span must be at least ``min_lateral_displacement``
+  toward the new lane: a lanelet switch with no lateral motion (a merge lane's end drawn
+  across the vehicle's path, a tracked centre wobbling on the marking) is not a lane
+  change. Two markings crossed in one motion (two lanes at
   once) make one lane change, whose crossing is the first.
 - **A lane change the track shows in part**: a recorded vehicle may enter the view after
   its crossing, or leave it before. Where a track begins at least ``edge_offset`` off its
@@ -19,7 +24,9 @@ whole track in view (labelling may look ahead; the model may not).
   a lane change from the side it comes from; where one ends that far off and moving further
   out, it is beginning one. The motion (on to its end, or back to its onset) is labelled,
   if it covers half of ``min_lateral_displacement``; the event scores leave such a change
-  out as cut off, and do not take its frames for lane keeping.
+  out as cut off, and do not take its frames for lane keeping. A change whose crossing is
+  in view but whose motion runs into the track's first or last frame is shown in part as
+  well, and needs half the displacement too.
 - **Stop**: standing (smoothed speed under ``stop_speed``), and the braking that ends in
   it, back to where the deceleration eases under ``stop_braking``, at most
   ``stop_horizon_s`` before. The simulator's planner calls braking for a stop ``stop``.
@@ -52,6 +59,7 @@ class LabelRules:
 
     smoothing_s: float = 1.0  # s, centred moving average before differentiating
     onset_lateral_speed: float = 0.25  # m/s toward the new lane: where a change starts/ends
+    keep_lateral_speed: float = 0.1  # m/s toward it that a change keeps up between the two
     max_half_duration_s: float = 5.0  # s at most before and after the crossing
     min_lateral_displacement: float = 1.0  # m toward the new lane over the labelled span
     min_stay_s: float = 1.0  # s in the new lane before any lanelet switch back
@@ -83,7 +91,7 @@ class LaneChange:
     direction: int  # RIGHT or LEFT
     displacement: float  # m of smoothed d over the span, signed (left positive)
     peak_lateral_speed: float  # m/s, smoothed
-    partial: bool = False  # the track shows only its start or its end
+    partial: bool = False  # the track begins or ends inside it
 
     @property
     def frames(self) -> int:
@@ -128,6 +136,7 @@ def lane_changes(
     stay = int(round(rules.min_stay_s * rate_hz))
     reach = int(round(rules.max_half_duration_s * rate_hz))
     switches = np.flatnonzero(side != 0)
+    keep = min(rules.keep_lateral_speed, rules.onset_lateral_speed)
     found = []
     for j, crossing in enumerate(switches):
         following = switches[j + 1] if j + 1 < len(switches) else n
@@ -136,25 +145,26 @@ def lane_changes(
         sign = int(side[crossing])
         toward = sign * lateral_speed
         start = crossing
-        while (
-            start > 0
-            and crossing - start < reach
-            and toward[start - 1] >= rules.onset_lateral_speed
-        ):
+        while start > 0 and crossing - start < reach and toward[start - 1] >= keep:
             start -= 1
         end = crossing
-        while (
-            end < n - 1 and end - crossing < reach and toward[end + 1] >= rules.onset_lateral_speed
-        ):
+        while end < n - 1 and end - crossing < reach and toward[end + 1] >= keep:
             end += 1
-        start = min(start, crossing - 1) if crossing > 0 else 0
+        onset = np.flatnonzero(toward[start : end + 1] >= rules.onset_lateral_speed)
+        if not onset.size:
+            continue  # never clear of lane-keeping wander
+        start, end = start + int(onset[0]), start + int(onset[-1])
+        start, end = min(start, crossing - 1) if crossing > 0 else 0, max(end, crossing)
         direction = LEFT if sign > 0 else RIGHT
         if found and found[-1].direction == direction and start <= found[-1].end:
             # A second marking crossed in the same motion (two lanes at once): one change.
             previous = found.pop()
             start, crossing, end = previous.start, previous.crossing, max(end, previous.end)
         displacement = float(d_smooth[end] - d_smooth[start])
-        if sign * displacement < rules.min_lateral_displacement:
+        # A motion that runs into the track's first or last frame is shown in part, and
+        # needs half the displacement, as the changes of partial_lane_changes do.
+        cut = (start == 0 and toward[0] >= keep) or (end == n - 1 and toward[-1] >= keep)
+        if sign * displacement < rules.min_lateral_displacement * (0.5 if cut else 1.0):
             continue
         found.append(
             LaneChange(
@@ -164,6 +174,7 @@ def lane_changes(
                 direction,
                 displacement,
                 float(toward[start : end + 1].max()),
+                partial=bool(cut),
             )
         )
     return found
@@ -181,23 +192,27 @@ def partial_lane_changes(
     window = smoothing_frames(rate_hz, rules)
     d_smooth, lateral_speed = smoothed_rate(d, rate_hz, rules)
     reach = int(round(rules.max_half_duration_s * rate_hz))
+    keep = min(rules.keep_lateral_speed, rules.onset_lateral_speed)
     found = []
     for at, inward in ((0, True), (n - 1, False)):
         if abs(lane_offset[at]) < rules.edge_offset:
             continue
         # Toward the lane's centre at the first frame, away from it at the last.
         sign = -np.sign(lane_offset[at]) if inward else np.sign(lane_offset[at])
-        moving = sign * lateral_speed >= rules.onset_lateral_speed
+        toward = sign * lateral_speed
         step = 1 if inward else -1
         # The smoothing pads the ends with the end value, which damps the speed there: judge
         # the motion where the average has a whole window of the track behind it.
         probe = min(max(at + step * (window // 2), 0), n - 1)
-        if not moving[probe]:
+        if toward[probe] < rules.onset_lateral_speed:
             continue
+        moving = toward >= keep  # the hysteresis of lane_changes
         moving[min(at, probe) : max(at, probe) + 1] = True
         other = at
         while 0 <= other + step < n and abs(other + step - at) <= reach and moving[other + step]:
             other += step
+        while other not in (at, probe) and toward[other] < rules.onset_lateral_speed:
+            other -= step  # it ends where it was last clear of wander
         start, end = min(at, other), max(at, other)
         displacement = float(d_smooth[end] - d_smooth[start])
         if sign * displacement < 0.5 * rules.min_lateral_displacement:
