@@ -32,7 +32,7 @@ class Realism:
     speed_factor: tuple[float, float] = (0.8, 1.15)  # drivers' desired speed / the limit
     time_headway: tuple[float, float] = (0.6, 1.8)  # s, aggressive to calm drivers
     lane_change_duration: tuple[float, float] = (4.0, 11.0)  # s, aggressive to calm
-    urban_lane_change_duration: tuple[float, float] = (3.0, 6.5)  # s, in town
+    urban_lane_change_duration: tuple[float, float] = (3.0, 9.0)  # s, in town
     urban_lane_change_accel: float = 2.0  # m/s², the town's cap on a change's lateral accel
     lane_change_jitter: float = 0.25  # ± share of a driver's duration, per manoeuvre
     max_lane_change_time: float = 12.0  # s

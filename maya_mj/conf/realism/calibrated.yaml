@@ -27,13 +27,19 @@ time_headway: [0.6, 1.8]
 # count: 131 of MONA's 351 (its tracks are short), which favours the quicker ones. The
 # plain presets' quintic: 5.55 s.
 lane_change_duration: [4.0, 11.0]
-# In town lane changes are quicker: NGSIM's motion lasts 1.6 / 2.8 / 4.4 s. The planner's
-# 1.3 m/s² of lateral acceleration kept a 3.6 m change to about 4 s or more, so the range
-# was in effect 4-6.5 s (the realistic town's motion: 3.5 / 4.0 / 4.2 s, of only 15 whole
-# lane changes in the calibration tracks); in town the cap is 2 m/s² (a 3.6 m change in
-# 3.2 s or more), as drivers' quick urban changes reach, and the town's motion lasts 1.6 /
-# 3.6 / 4.2 s (15 again). NGSIM without its 456 tracks recorded twice: 1.9 / 2.7 / 3.8 s.
-urban_lane_change_duration: [3.0, 6.5]
+# In town lane changes come quick and slow: NGSIM's motion lasts 1.96 / 3.0 / 4.4 s, but
+# MONA's West arterial, a town road too, takes 3.8 / 5.2 / 8.0 s (both with the labels'
+# hysteresis). The planner's 1.3 m/s² of lateral acceleration kept a 3.6 m change to about
+# 4 s or more, so in town the cap is 2 m/s² (a 3.6 m change in 3.2 s or more), as drivers'
+# quick urban changes reach. A town of only quick changes (3.0-6.5 s: motion 1.6 / 3.6 /
+# 4.2 s) taught its model that a slow drift over the marking is lane keeping: it detected
+# 22 % of MONA's changes in time (cautious), 51 % at all. With 3-9 s the quintic's motion
+# above the 0.25 m/s onset (0.72 of its duration) spans NGSIM's quick changes and most of
+# MONA's: the planner's durations run 3.9 / 5.8 / 8.2 s (2,458 changes of realistic C at
+# 30 %), the motion of the few whole in the calibration tracks 3.6 / 3.8 / 4.8 s (8), and
+# the town model detects 47 % of MONA's changes in time, 88 % at all (but NGSIM's quick
+# ones less often in time: 13 % against 26 %; 72 % at all against 69 %).
+urban_lane_change_duration: [3.0, 9.0]
 urban_lane_change_accel: 2.0
 lane_change_jitter: 0.25
 max_lane_change_time: 12.0
