@@ -97,8 +97,10 @@ def highway_env(vehicles: int, seconds: float) -> float:
     dt = 1.0 / frequency
     idle = 1  # DiscreteMetaAction's IDLE
     policy_steps = int(round(seconds * env.unwrapped.config["policy_frequency"]))
-    on_map, start = 0.0, time.perf_counter()
     per_action = frequency // env.unwrapped.config["policy_frequency"]
+    for _ in range(int(round(10.0 * env.unwrapped.config["policy_frequency"]))):
+        env.step(idle)  # 10 s of warm-up, as ours and SUMO's, outside the clock
+    on_map, start = 0.0, time.perf_counter()
     for _ in range(policy_steps):
         env.step(idle)
         on_map += len(road.vehicles) * dt * per_action

@@ -1,0 +1,121 @@
+"""Routes: the lanes ahead of each vehicle, the movement it takes at each junction, the
+lanes its route needs it in, and positions along a route."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from maya_mj.traffic.agent import Agent
+from maya_mj.traffic.planner.config import LOOKAHEAD, PlannerConfig
+from maya_mj.world.hd_map import HDMap
+from maya_mj.world.lanes import Lane, LaneKind
+
+
+class Routing:
+    """Each agent's route (a mixin of :class:`Planner`)."""
+
+    map: HDMap
+    cfg: PlannerConfig
+    rng: np.random.Generator
+
+    def route_lanes(self, agent: Agent) -> list[tuple[Lane, float]]:
+        """The lanes ahead with the distance from the agent to each one's start."""
+        lanes = [(agent.lane, -agent.s)]
+        offset = agent.lane.length - agent.s
+        for lane_id in agent.route:
+            if offset > LOOKAHEAD:
+                break
+            lane = self.map.lanes[lane_id]
+            lanes.append((lane, offset))
+            offset += lane.length
+        return lanes
+
+    def _update_route(self, agent: Agent) -> None:
+        """Keep the route one or two lanes ahead, choosing each junction's movement."""
+        lane = agent.lane
+        if agent.route and agent.route[0] not in lane.successors:
+            agent.route = []
+        if not agent.route and lane.successors:
+            agent.route = [self._choose_successor(agent, lane)]
+        if agent.route:
+            nxt = self.map.lanes[agent.route[0]]
+            if len(agent.route) < 2 and nxt.successors:
+                agent.route.append(
+                    nxt.successors[0]
+                    if len(nxt.successors) == 1
+                    else self._choose_successor(agent, nxt)
+                )
+
+    def _choose_successor(self, agent: Agent, lane: Lane) -> str:
+        options = [self.map.lanes[s] for s in lane.successors]
+        if agent.turn is not None:
+            for option in options:
+                if option.turn.value == agent.turn:
+                    return option.id
+        return options[int(self.rng.integers(len(options)))].id
+
+    def exit_lanes(self, road: str) -> list[Lane]:
+        """The lanes of ``road`` that lead off it (deceleration lanes of an exit ramp)."""
+        return [
+            self.map.lanes[i]
+            for i in self.map.roads[road].lanes
+            if self.map.lanes[i].kind == LaneKind.EXIT_RAMP
+        ]
+
+    def wanted_lanes(self, agent: Agent) -> set[str] | None:
+        """The lanes of this road from which the route can go on, if the route demands a
+        lane change (None: any lane will do)."""
+        lane = agent.lane
+        if lane.kind == LaneKind.ENTRANCE_RAMP and lane.left and not lane.successors:
+            return {lane.left}
+        if agent.exiting:
+            exits = self.exit_lanes(lane.road)
+            if exits:
+                if lane in exits:
+                    return {lane.id}
+                # Into the exit lane from the lane beside it; toward that lane from further.
+                beside = {e.id for e in exits if e.left == lane.id}
+                return beside or {e.left for e in exits if e.left}
+        if agent.turn is None:
+            return None
+        siblings = [self.map.lanes[i] for i in self.map.roads[lane.road].lanes]
+        siblings = [x for x in siblings if abs(x.road_station - lane.road_station) < 1.0]
+        able = {
+            x.id
+            for x in siblings
+            if any(self.map.lanes[c].turn.value == agent.turn for c in x.successors)
+        }
+        return able or None
+
+
+def distance_ahead(speed: float, accel: float, times: np.ndarray) -> np.ndarray:
+    """Metres travelled after ``times`` s from ``speed`` at a constant ``accel``; when
+    braking, the distance stops growing where the vehicle would stop."""
+    travelled = speed * times + 0.5 * accel * times * times
+    if accel < 0.0:
+        stop_time = speed / -accel
+        travelled = np.where(times > stop_time, speed * stop_time / 2, travelled)
+    return np.maximum(travelled, 0.0)
+
+
+def route_positions(
+    lanes: list[tuple[Lane, float]], distances: np.ndarray, offsets: np.ndarray
+) -> np.ndarray:
+    """Points ``distances`` m ahead along route ``lanes`` (each paired with the distance
+    from the vehicle to its start), at lateral ``offsets``."""
+    starts = np.array([start for _, start in lanes])
+    which = np.clip(np.searchsorted(starts, distances, side="right") - 1, 0, len(lanes) - 1)
+    points = np.empty((len(distances), 2))
+    for k in np.unique(which):
+        lane, start = lanes[k]
+        mask = which == k
+        points[mask] = lane.position(distances[mask] - start, offsets[mask])
+    return points
+
+
+def _toward(hd_map: HDMap, lane: Lane, target: Lane, wanted: set[str]) -> bool:
+    """Whether moving from ``lane`` into ``target`` gets closer to a ``wanted`` lane."""
+    if target.id in wanted:
+        return True
+    indices = [hd_map.lanes[w].index for w in wanted]
+    return min(abs(target.index - i) for i in indices) < min(abs(lane.index - i) for i in indices)
