@@ -37,8 +37,9 @@ lane_change_duration: [4.0, 11.0]
 # above the 0.25 m/s onset (0.72 of its duration) spans NGSIM's quick changes and most of
 # MONA's: the planner's durations run 3.9 / 5.8 / 8.2 s (2,458 changes of realistic C at
 # 30 %), the motion of the few whole in the calibration tracks 3.6 / 3.8 / 4.8 s (8), and
-# the town model detects 47 % of MONA's changes in time, 88 % at all (but NGSIM's quick
-# ones less often in time: 13 % against 26 %; 72 % at all against 69 %).
+# the town model (again at 30 %) detects 47 % of MONA's changes in time, 88 % at all (but
+# NGSIM's quick ones less often in time: 13 % against 26 %; 72 % at all against 69 %).
+# Trained on all of realistic C it finds 69 % of MONA's in time and 18 % of NGSIM's.
 urban_lane_change_duration: [3.0, 9.0]
 urban_lane_change_accel: 2.0
 lane_change_jitter: 0.25
