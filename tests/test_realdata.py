@@ -227,6 +227,28 @@ def test_a_slow_lane_change_that_dips_under_the_onset_speed_is_labelled_whole():
     assert label_track(side, slow, speed, rate, rules)[1] == []
 
 
+def test_a_change_whose_motion_runs_into_the_tracks_start_is_shown_in_part():
+    """The crossing is in view, but the track begins 0.6 s before it, mid-motion: half the
+    displacement is enough, and the change is flagged partial (cut off, not whole). A
+    keep speed above the onset speed is refused by name."""
+    rate, rules = 5.0, LabelRules()
+    times = np.arange(0, 12, 1 / rate)
+    whole = quintic_lane_change(times, 2.0, 5.0, width=3.5)  # crossing at 4.5 s
+    late = times >= 3.9
+    d = whole[late]
+    side = np.zeros(len(d), dtype=int)
+    side[int(np.argmax(d > 1.75))] = 1
+    _, changes = label_track(side, d, np.full(len(d), 15.0), rate, rules)
+    assert [(c.direction, c.start, c.partial) for c in changes] == [(LEFT, 0, True)]
+    # 2.2 m of it in view: enough against a whole change's 4 m only because it is halved.
+    strict = LabelRules(min_lateral_displacement=4.0)
+    assert 2.0 <= changes[0].displacement < strict.min_lateral_displacement
+    _, changes = label_track(side, d, np.full(len(d), 15.0), rate, strict)
+    assert [(c.direction, c.partial) for c in changes] == [(LEFT, True)]
+    with pytest.raises(ValueError, match="keep_lateral_speed"):
+        LabelRules(keep_lateral_speed=0.3)
+
+
 def test_labels_extend_to_the_lateral_motion_and_follow_the_planners_speed_changes():
     rate = 5.0
     times = np.arange(0, 20, 1 / rate)

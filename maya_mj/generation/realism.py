@@ -114,10 +114,9 @@ class MeasurementNoise:
         out[:, _FIELDS.index("d")] += across
         out[:, _FIELDS.index("lane_offset")] += across
         if self.map_offset:
-            lane = np.clip(rows[:, _FIELDS.index("lane_index")].astype(int), 0, None)
-            out[:, _FIELDS.index("lane_offset")] -= np.asarray(self.map_offset)[
-                np.minimum(lane, len(self.map_offset) - 1)
-            ]
+            lanes = rows[:, _FIELDS.index("lane_index")].astype(int)
+            lane = np.clip(lanes, 0, len(self.map_offset) - 1)
+            out[:, _FIELDS.index("lane_offset")] -= np.asarray(self.map_offset)[lane]
         out[:, _FIELDS.index("x")] += along * cos - across * sin
         out[:, _FIELDS.index("y")] += along * sin + across * cos
         turn = self.heading_bias + rng.normal(0.0, sigma_h, n)

@@ -295,11 +295,15 @@ class RecordedOnce:
     def __init__(self) -> None:
         self._seen: dict[int, list[tuple[np.ndarray, dict[int, np.ndarray]]]] = {}
 
-    def copies_earlier(self, track: TrackFrames, lanelets: Mapping[int, Lanelet]) -> bool:
-        """Whether ``track`` (on a map of ``lanelets``) repeats one seen before; if not, it
-        is remembered."""
+    @staticmethod
+    def anchors(lanelets: Mapping[int, Lanelet]) -> dict[int, np.ndarray]:
+        """Each lanelet's first centre vertex: where a recording's map lies in its frame."""
+        return {k: lanelet.centre[0] for k, lanelet in lanelets.items()}
+
+    def copies_earlier(self, track: TrackFrames, anchors: dict[int, np.ndarray]) -> bool:
+        """Whether ``track`` (on a map of these :meth:`anchors`, one dict a recording)
+        repeats one seen before; if not, it is remembered."""
         xy = np.column_stack([track.columns["x"], track.columns["y"]])
-        anchors = {k: lanelet.centre[0] for k, lanelet in lanelets.items()}
         for earlier, earlier_anchors in self._seen.get(track.vehicle_id, []):
             shared = anchors.keys() & earlier_anchors.keys()
             shift = (
@@ -341,8 +345,9 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     try:
         for index, recording in enumerate(recordings):
             skipped_users.update(recording.skipped)
+            anchors = RecordedOnce.anchors(recording.lanelets)
             for track in recording_tracks(recording, index, cfg):
-                if recorded.copies_earlier(track, recording.lanelets):
+                if recorded.copies_earlier(track, anchors):
                     copies += 1
                     continue
                 key = track_key(recording.name, track.vehicle_id)

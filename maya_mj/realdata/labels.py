@@ -74,6 +74,11 @@ class LabelRules:
         for name, value in asdict(self).items():
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"labels.{name}={value!r}: must be a finite number >= 0")
+        if self.keep_lateral_speed > self.onset_lateral_speed:
+            raise ValueError(
+                f"labels.keep_lateral_speed={self.keep_lateral_speed} is above "
+                f"labels.onset_lateral_speed={self.onset_lateral_speed}"
+            )
         if self.speed_change_exit > self.speed_change_accel:
             raise ValueError(
                 f"labels.speed_change_exit={self.speed_change_exit} is above "
@@ -136,7 +141,7 @@ def lane_changes(
     stay = int(round(rules.min_stay_s * rate_hz))
     reach = int(round(rules.max_half_duration_s * rate_hz))
     switches = np.flatnonzero(side != 0)
-    keep = min(rules.keep_lateral_speed, rules.onset_lateral_speed)
+    keep = rules.keep_lateral_speed
     found = []
     for j, crossing in enumerate(switches):
         following = switches[j + 1] if j + 1 < len(switches) else n
@@ -192,7 +197,7 @@ def partial_lane_changes(
     window = smoothing_frames(rate_hz, rules)
     d_smooth, lateral_speed = smoothed_rate(d, rate_hz, rules)
     reach = int(round(rules.max_half_duration_s * rate_hz))
-    keep = min(rules.keep_lateral_speed, rules.onset_lateral_speed)
+    keep = rules.keep_lateral_speed
     found = []
     for at, inward in ((0, True), (n - 1, False)):
         if abs(lane_offset[at]) < rules.edge_offset:

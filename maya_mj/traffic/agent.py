@@ -17,14 +17,9 @@ MIN_PACE_SPEED = 3.0  # m/s
 FULL_PACE_SPEED = 8.0  # m/s: below this (or the start speed) a lane change's clock slows
 
 
-def quintic(progress):
-    """0 → 1 with zero slope and curvature at both ends: the lateral lane-change profile.
-    Of a float (the planner's hot loop, where numpy's clip would cost more than the rest)
-    or an array (online prediction's paths)."""
-    if isinstance(progress, np.ndarray):
-        u = np.clip(progress, 0.0, 1.0)
-    else:
-        u = min(max(progress, 0.0), 1.0)
+def quintic(progress: float) -> float:
+    """0 → 1 with zero slope and curvature at both ends: the lateral lane-change profile."""
+    u = min(max(progress, 0.0), 1.0)
     return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
 
 

@@ -151,7 +151,8 @@ def predict_path(
         speeds = np.diff(travelled, prepend=0.0) / cfg.step
         clock = np.cumsum(np.minimum(1.0, np.maximum(speeds, 0.3) / FULL_PACE_SPEED)) * cfg.step
         left = float(np.clip(abs(target - d) / width, 0.05, 1.0))
-        offsets = d + (target - d) * quintic(clock / (LANE_CHANGE_SECONDS * left))
+        progress = clock / (LANE_CHANGE_SECONDS * left)
+        offsets = d + (target - d) * np.array([quintic(float(u)) for u in progress])
     else:
         offsets = target + (d - target) * np.exp(-times / 2.0)  # settles to the centre
     route = map_route(hd_map, vehicle.lane, vehicle.s, float(travelled[-1]) + 1.0)

@@ -3,20 +3,15 @@ it names a manoeuvre, not a flicker of the car-following term."""
 
 from __future__ import annotations
 
-import numpy as np
-
 from maya_mj.traffic.idm import interaction_share
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.planner.config import PlannerConfig
-from maya_mj.world.hd_map import HDMap
 
 
 class IntentLabels:
     """Each agent's intent (a mixin of :class:`Planner`)."""
 
-    map: HDMap
     cfg: PlannerConfig
-    rng: np.random.Generator
 
     def _intent(self, agent, leader, stop, free, follow, stopping, desired, speed, t) -> Intent:
         cfg = self.cfg

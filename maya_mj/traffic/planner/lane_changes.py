@@ -12,7 +12,7 @@ from maya_mj.traffic.agent import Agent, LaneChange
 from maya_mj.traffic.idm import idm_acceleration
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.planner.config import PlannerConfig
-from maya_mj.traffic.planner.routing import _toward
+from maya_mj.traffic.planner.routing import moves_toward
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane, LaneKind
 
@@ -23,6 +23,7 @@ class LaneChangeDecisions:
     map: HDMap
     cfg: PlannerConfig
     rng: np.random.Generator
+    completed_lane_changes: list[dict]
 
     def _consider_lane_change(self, agent: Agent, occupancy, leader, current_accel, t) -> None:
         cfg = self.cfg
@@ -48,7 +49,7 @@ class LaneChangeDecisions:
             if neighbour_id is None:
                 continue
             target = self.map.lanes[neighbour_id]
-            if mandatory and not _toward(self.map, lane, target, wanted):
+            if mandatory and not moves_toward(self.map, lane, target, wanted):
                 continue
             if wanted is not None and not mandatory and target.id not in wanted:
                 continue  # a lane the route can go on from, for an overtake; no other

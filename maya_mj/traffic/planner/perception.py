@@ -19,7 +19,7 @@ class Perception:
 
     map: HDMap
     cfg: PlannerConfig
-    rng: np.random.Generator
+    _conflicts: dict[str, list[str]]
 
     def occupancy(self, agents: list[Agent]) -> dict[str, list[tuple[float, Agent]]]:
         """Which agents are on which lane, at which station. A vehicle changing lanes is on
@@ -165,7 +165,7 @@ class Perception:
         return False
 
 
-def _connector_conflicts(hd_map: HDMap) -> dict[str, list[str]]:
+def connector_conflicts(hd_map: HDMap) -> dict[str, list[str]]:
     """Connectors whose paths cross, other than a left turn and the oncoming traffic it
     yields to (handled by gap acceptance): a vehicle may not enter while another is on one."""
     connectors = [lane for lane in hd_map.lanes.values() if lane.kind == LaneKind.CONNECTOR]

@@ -11,7 +11,7 @@ from maya_mj.traffic.idm import idm_acceleration
 from maya_mj.traffic.planner.config import PATH_HORIZON, PATH_POINTS, PlannerConfig
 from maya_mj.traffic.planner.labels import IntentLabels
 from maya_mj.traffic.planner.lane_changes import LaneChangeDecisions
-from maya_mj.traffic.planner.perception import Perception, _connector_conflicts
+from maya_mj.traffic.planner.perception import Perception, connector_conflicts
 from maya_mj.traffic.planner.routing import Routing, distance_ahead, route_positions
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane
@@ -27,7 +27,7 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         self.map = hd_map
         self.cfg = cfg
         self.rng = rng
-        self._conflicts = _connector_conflicts(hd_map)
+        self._conflicts = connector_conflicts(hd_map)
         self.completed_lane_changes: list[dict] = []
 
     def desired_speed(self, agent: Agent, lanes: list[tuple[Lane, float]]) -> float:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from maya_mj.traffic.agent import Agent
-from maya_mj.traffic.planner.config import LOOKAHEAD, PlannerConfig
+from maya_mj.traffic.planner.config import LOOKAHEAD
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane, LaneKind
 
@@ -15,7 +15,6 @@ class Routing:
     """Each agent's route (a mixin of :class:`Planner`)."""
 
     map: HDMap
-    cfg: PlannerConfig
     rng: np.random.Generator
 
     def route_lanes(self, agent: Agent) -> list[tuple[Lane, float]]:
@@ -113,7 +112,7 @@ def route_positions(
     return points
 
 
-def _toward(hd_map: HDMap, lane: Lane, target: Lane, wanted: set[str]) -> bool:
+def moves_toward(hd_map: HDMap, lane: Lane, target: Lane, wanted: set[str]) -> bool:
     """Whether moving from ``lane`` into ``target`` gets closer to a ``wanted`` lane."""
     if target.id in wanted:
         return True
