@@ -10,17 +10,14 @@ import numpy as np
 from maya_mj.traffic.control import VehicleController
 from maya_mj.traffic.drivers import DriverProfile
 from maya_mj.traffic.intents import Intent
+from maya_mj.traffic.kernels import CPU, MIN_PACE_SPEED
 from maya_mj.vehicle.params import VehicleParams
 from maya_mj.world.lanes import Lane
-
-MIN_PACE_SPEED = 3.0  # m/s
-FULL_PACE_SPEED = 8.0  # m/s: below this (or the start speed) a lane change's clock slows
 
 
 def quintic(progress: float) -> float:
     """0 → 1 with zero slope and curvature at both ends: the lateral lane-change profile."""
-    u = min(max(progress, 0.0), 1.0)
-    return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+    return CPU.quintic(float(progress))
 
 
 @dataclass
@@ -45,22 +42,19 @@ class LaneChange:
     returning: bool = False  # the way back of an aborted change
 
     def advance(self, dt: float, speed: float) -> None:
-        pace_speed = min(max(self.start_speed, MIN_PACE_SPEED), FULL_PACE_SPEED)
-        self.elapsed += dt * min(1.0, max(speed, 0.0) / pace_speed)
+        self.elapsed += dt * CPU.lane_change_pace(float(speed), self.start_speed)
 
     def progress(self) -> float:
         return self.elapsed / self.duration
 
     def offset(self, ahead: float = 0.0) -> float:
         """Planned d on the target lane ``ahead`` s of profile from now."""
-        return self.start_offset * (1.0 - quintic((self.elapsed + ahead) / self.duration))
+        return self.start_offset * (1.0 - CPU.quintic((self.elapsed + ahead) / self.duration))
 
     def lateral_acceleration(self, ahead: float = 0.0) -> float:
         """Second time derivative of :meth:`offset`."""
         u = (self.elapsed + ahead) / self.duration
-        if not 0.0 < u < 1.0:
-            return 0.0
-        return -self.start_offset * (60.0 * u - 180.0 * u * u + 120.0 * u**3) / self.duration**2
+        return -self.start_offset * CPU.quintic_curvature(u) / self.duration**2
 
 
 @dataclass

@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-import bisect
 import dataclasses
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
+from maya_mj.traffic.kernels import CPU, ENVELOPE_STEP
 from maya_mj.vehicle.params import VehicleParams
 
 GRAVITY = 9.81
 AIR_DENSITY = 1.225  # kg/m³, as in DrivingConditions
-ENVELOPE_STEP = 0.5  # m/s between the rows of LongitudinalModel.best_force
 
 
 @dataclass
@@ -37,12 +37,12 @@ class PID:
 
     def __call__(self, error: float, dt: float, integrate: bool = True) -> float:
         g = self.gains
-        limit = g.integral_limit
-        if integrate:
-            self.integral = min(max(self.integral + error * dt, -limit), limit)
-        rate = 0.0 if self.previous is None else (error - self.previous) / dt
+        out, self.integral = CPU.pid(
+            error, self.integral, self.previous or 0.0, self.previous is not None, dt,
+            g.kp, g.ki, g.kd, g.integral_limit, integrate,
+        )  # fmt: skip
         self.previous = error
-        return g.kp * error + g.ki * self.integral + g.kd * rate
+        return out
 
 
 @dataclass
@@ -132,43 +132,40 @@ class LongitudinalModel:
         best = tuple(max(model.full_throttle_force(float(v), g) for g in gears) for v in speeds)
         return dataclasses.replace(model, best_force=best)
 
+    @cached_property
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The tables as arrays, as :mod:`maya_mj.traffic.kernels` takes them."""
+        return {
+            "ratios": np.asarray(self.overall_ratios, dtype=np.float64),
+            "curve_rpm": np.asarray(self.torque_curve[0], dtype=np.float64),
+            "curve_fraction": np.asarray(self.torque_curve[1], dtype=np.float64),
+            "upshift": np.asarray(self.upshift_rpm, dtype=np.float64),
+            "downshift": np.asarray(self.downshift_rpm, dtype=np.float64),
+            "best_force": np.asarray(self.best_force, dtype=np.float64),
+        }
+
     def engine_rpm(self, speed: float, gear: int) -> float:
         return abs(speed) / self.radius * self.overall_ratios[gear - 1] * 60.0 / (2.0 * math.pi)
 
     def full_throttle_force(self, speed: float, gear: int) -> float:
         """N at the contact patches at full throttle in ``gear`` (0 past the redline)."""
-        rpm = max(self.engine_rpm(speed, gear), self.launch_rpm)
-        if rpm >= self.redline_rpm:
-            return 0.0
-        rpms, fractions = self.torque_curve
-        k = min(max(bisect.bisect_right(rpms, rpm), 1), len(rpms) - 1)
-        w = min(max((rpm - rpms[k - 1]) / (rpms[k] - rpms[k - 1]), 0.0), 1.0)
-        fraction = fractions[k - 1] + w * (fractions[k] - fractions[k - 1])
-        return self.peak_drive * fraction * self.overall_ratios[gear - 1] / self.radius
-
-    def _shift_point(self, points: tuple[float, float], throttle: float) -> float:
-        return points[0] + (points[1] - points[0]) * throttle * throttle
-
-    def _holds(self, speed: float, gear: int, throttle: float) -> bool:
-        rpm = self.engine_rpm(speed, gear)
-        top = len(self.overall_ratios)
-        return (gear == top or rpm <= self._shift_point(self.upshift_rpm, throttle)) and (
-            gear == 1 or rpm >= self._shift_point(self.downshift_rpm, throttle)
-        )
+        a = self.arrays
+        return CPU.full_throttle_force(
+            float(speed), a["ratios"][gear - 1], self.radius, self.peak_drive, a["curve_rpm"],
+            a["curve_fraction"], self.launch_rpm, self.redline_rpm,
+        )  # fmt: skip
 
     def resistance(self, speed: float) -> float:
         """N of air drag and rolling resistance at ``speed``."""
-        return self.drag_coefficient * speed * speed + (self.rolling_force if speed > 0.1 else 0.0)
+        return CPU.resistance(float(speed), self.drag_coefficient, self.rolling_force)
 
     def max_accel(self, speed: float) -> float:
         """m/s² that full throttle gives at ``speed`` on the level, after the kick-down to
         the best gear (0 near the limiter)."""
-        if speed >= self.max_speed - 1.0:
-            return 0.0
-        x = max(speed, 0.0) / ENVELOPE_STEP
-        k = min(int(x), len(self.best_force) - 2)
-        best = self.best_force[k] + (x - k) * (self.best_force[k + 1] - self.best_force[k])
-        return max(best - self.resistance(speed), 0.0) / self.mass
+        return CPU.max_accel(
+            float(speed), self.arrays["best_force"], self.max_speed, self.mass,
+            self.drag_coefficient, self.rolling_force,
+        )  # fmt: skip
 
     def pedals(self, accel: float, speed: float) -> tuple[float, float]:
         """(throttle, brake) in [0, 1] that give ``accel`` (m/s²) at ``speed``.
@@ -176,14 +173,13 @@ class LongitudinalModel:
         The throttle is the one that the gear the gearbox settles in needs: the highest
         gear that holds at that throttle (the shift map upshifts early at part throttle).
         """
-        force = self.mass * accel + self.resistance(max(speed, 0.0))
-        if force < 0.0:
-            return 0.0, min(-force / self.brake_force, 1.0)
-        for gear in range(len(self.overall_ratios), 0, -1):
-            full = self.full_throttle_force(speed, gear)
-            if full > force and self._holds(speed, gear, force / full):
-                return force / full, 0.0
-        return 1.0, 0.0
+        a = self.arrays
+        return CPU.pedals(
+            float(accel), float(speed), self.mass, self.radius, a["ratios"], self.peak_drive,
+            a["curve_rpm"], a["curve_fraction"], self.launch_rpm, self.redline_rpm,
+            a["upshift"], a["downshift"], self.brake_force, self.drag_coefficient,
+            self.rolling_force,
+        )  # fmt: skip
 
 
 class VehicleController:
@@ -230,13 +226,13 @@ class VehicleController:
         biases (crosswind-like drift, understeer), and winding it up on the S-bend's lag
         would throw the vehicle past the new lane's centre.
         """
-        preview = self.preview_distance(speed)
-        # On a curve, the heading ray misses the path by L²κ/2 even when the vehicle is on it;
-        # that part is the feed-forward's job, not an error.
-        error = cross_track_error - 0.5 * preview * preview * path_curvature
-        correction = self.steer_pid(error, dt, integrate=not transient) * 2.0 / (preview * preview)
-        angle = math.atan(self.wheelbase * (path_curvature + correction))
-        return min(max(angle / self.max_steer, -1.0), 1.0)
+        pid, g = self.steer_pid, self.cfg.steer
+        steer, pid.integral, pid.previous = CPU.steering(
+            float(cross_track_error), float(path_curvature), self.preview_distance(speed),
+            pid.integral, pid.previous or 0.0, pid.previous is not None, not transient, dt,
+            g.kp, g.ki, g.kd, g.integral_limit, self.wheelbase, self.max_steer,
+        )  # fmt: skip
+        return steer
 
     def pedals(
         self, planned_accel: float, speed: float, hold: bool, dt: float
@@ -246,10 +242,10 @@ class VehicleController:
             self.speed_pid.reset()
             self.reference_speed = None
             return 0.0, 0.4
-        window = self.cfg.reference_window
-        reference = speed if self.reference_speed is None else self.reference_speed
-        reference = max(reference + planned_accel * dt, 0.0)
-        reference = min(max(reference, speed - window), speed + window)
+        reference = CPU.speed_reference(
+            self.reference_speed or 0.0, self.reference_speed is not None, float(planned_accel),
+            float(speed), dt, self.cfg.reference_window,
+        )  # fmt: skip
         self.reference_speed = reference
         accel = planned_accel + self.speed_pid(reference - speed, dt)
         return self.longitudinal.pedals(accel, speed)

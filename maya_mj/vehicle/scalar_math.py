@@ -45,3 +45,9 @@ sin = math.sin
 cos = math.cos
 tan = math.tan
 arctan = math.atan
+floor = math.floor  # an integer under numba, as int64 below makes one for JAX
+
+
+@numba.njit(inline="always")
+def int64(x):
+    return int(x)

@@ -19,12 +19,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from maya_mj.traffic.agent import FULL_PACE_SPEED, MIN_PACE_SPEED
-from maya_mj.traffic.control import ENVELOPE_STEP, ControlConfig, LongitudinalModel
+from maya_mj.traffic.control import ControlConfig, LongitudinalModel
 from maya_mj.traffic.intents import Intent
+from maya_mj.traffic.kernels import FREE_ROAD, MIN_PACE_SPEED, make_traffic_kernels
 from maya_mj.traffic.planner import PlannerConfig
 
-BIG = 1e9
+BIG = FREE_ROAD
+K = make_traffic_kernels(jnp)  # the CPU planner's rules, on JAX arrays
 
 
 class Lanes(NamedTuple):
@@ -94,45 +95,18 @@ def pack_longitudinal(models: list[LongitudinalModel]) -> Longitudinal:
 
 def max_accel(lon: Longitudinal, speed):
     """:meth:`LongitudinalModel.max_accel` for every vehicle."""
-    x = jnp.maximum(speed, 0.0) / ENVELOPE_STEP
-    grid = jnp.arange(lon.best_force.shape[1], dtype=speed.dtype)
-    best = jax.vmap(jnp.interp)(x, jnp.broadcast_to(grid, lon.best_force.shape), lon.best_force)
-    accel = jnp.maximum(best - resistance(lon, speed), 0.0) / lon.mass
-    return jnp.where(speed >= lon.max_speed - 1.0, 0.0, accel)
-
-
-def resistance(lon: Longitudinal, speed):
-    return lon.drag * speed * speed + jnp.where(speed > 0.1, lon.rolling, 0.0)
+    return jax.vmap(K.max_accel)(
+        speed, lon.best_force, lon.max_speed, lon.mass, lon.drag, lon.rolling
+    )
 
 
 def pedals_for(lon: Longitudinal, accel, speed):
     """:meth:`LongitudinalModel.pedals`: (throttle, brake) for ``accel`` at ``speed``."""
-    force = lon.mass * accel + resistance(lon, jnp.maximum(speed, 0.0))
-    rpm = jnp.abs(speed)[:, None] / lon.radius[:, None] * lon.ratios * 60.0 / (2.0 * jnp.pi)
-    engine = jnp.maximum(rpm, lon.launch_rpm[:, None])
-    fraction = jax.vmap(lambda e, xs, ys: jnp.interp(e, xs, ys))(
-        engine, lon.curve_rpm, lon.curve_fraction
-    )
-    full = lon.peak_drive[:, None] * fraction * lon.ratios / lon.radius[:, None]
-    full = jnp.where(engine >= lon.redline_rpm[:, None], 0.0, full)
-    throttle = force[:, None] / jnp.maximum(full, 1e-9)
-    top = lon.ratios.shape[1]
-    gears = jnp.arange(1, top + 1)
-
-    def shift(points):
-        return points[:, :1] + (points[:, 1:] - points[:, :1]) * throttle * throttle
-
-    holds = ((gears == top) | (rpm <= shift(lon.upshift))) & (
-        (gears == 1) | (rpm >= shift(lon.downshift))
-    )
-    usable = (full > force[:, None]) & holds
-    # The highest gear that holds at its throttle; full throttle if none can.
-    best = jnp.max(jnp.where(usable, gears, 0), axis=1)
-    chosen = jnp.take_along_axis(throttle, jnp.maximum(best - 1, 0)[:, None], axis=1)[:, 0]
-    drive = jnp.where(best > 0, chosen, 1.0)
-    brake = jnp.minimum(-force / lon.brake_force, 1.0)
-    negative = force < 0.0
-    return jnp.where(negative, 0.0, drive), jnp.where(negative, brake, 0.0)
+    return jax.vmap(K.pedals)(
+        accel, speed, lon.mass, lon.radius, lon.ratios, lon.peak_drive, lon.curve_rpm,
+        lon.curve_fraction, lon.launch_rpm, lon.redline_rpm, lon.upshift, lon.downshift,
+        lon.brake_force, lon.drag, lon.rolling,
+    )  # fmt: skip
 
 
 class Drivers(NamedTuple):
@@ -146,25 +120,20 @@ class Drivers(NamedTuple):
     lane_change_duration: Any
 
 
-def idm(drivers: Drivers, speed, desired, gap=None, leader_speed=None):
+def idm(drivers: Drivers, speed, desired, gap=BIG, leader_speed=0.0):
     """:func:`maya_mj.traffic.idm.idm_acceleration`; ``gap`` >= BIG reads as a free road."""
-    a, b = drivers.comfort_accel, drivers.comfort_decel
-    free = 1.0 - (jnp.maximum(speed, 0.0) / jnp.maximum(desired, 0.1)) ** 4
-    free = jnp.where(desired < speed, jnp.maximum(free, -b / a), free)
-    if gap is None:
-        return a * free
-    return jnp.where(
-        gap >= BIG, a * free, a * (free - interaction(drivers, speed, gap, leader_speed))
-    )
+    return K.idm(
+        speed, desired, gap, leader_speed, drivers.comfort_accel, drivers.comfort_decel,
+        drivers.time_headway, drivers.min_gap,
+    )  # fmt: skip
 
 
 def interaction(drivers: Drivers, speed, gap, leader_speed):
     """:func:`maya_mj.traffic.idm.interaction_share` (0 on a free road)."""
-    a, b = drivers.comfort_accel, drivers.comfort_decel
-    wanted = drivers.min_gap + jnp.maximum(
-        0.0, speed * drivers.time_headway + speed * (speed - leader_speed) / (2 * jnp.sqrt(a * b))
-    )
-    return jnp.where(gap >= BIG, 0.0, (wanted / jnp.maximum(gap, 0.1)) ** 2)
+    return K.idm_interaction(
+        speed, gap, leader_speed, drivers.comfort_accel, drivers.comfort_decel,
+        drivers.time_headway, drivers.min_gap,
+    )  # fmt: skip
 
 
 def drivers_of(drivers: Drivers, index) -> Drivers:
@@ -198,31 +167,23 @@ class LaneChangeState(NamedTuple):
     elapsed: Any
 
 
-def quintic(u):
-    u = jnp.clip(u, 0.0, 1.0)
-    return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-
-
 def planned_offset(change: LaneChangeState, ahead_s):
-    return jnp.where(
-        change.active,
-        change.start_offset * (1.0 - quintic((change.elapsed + ahead_s) / change.duration)),
-        0.0,
-    )
+    """:meth:`maya_mj.traffic.agent.LaneChange.offset` (0 without a change)."""
+    u = (change.elapsed + ahead_s) / change.duration
+    return jnp.where(change.active, change.start_offset * (1.0 - K.quintic(u)), 0.0)
 
 
 def planned_lateral_accel(change: LaneChangeState, ahead_s):
+    """:meth:`maya_mj.traffic.agent.LaneChange.lateral_acceleration` (0 without one)."""
     u = (change.elapsed + ahead_s) / change.duration
-    value = -change.start_offset * (60.0 * u - 180.0 * u * u + 120.0 * u**3) / change.duration**2
-    return jnp.where(change.active & (u > 0.0) & (u < 1.0), value, 0.0)
+    value = -change.start_offset * K.quintic_curvature(u) / change.duration**2
+    return jnp.where(change.active, value, 0.0)
 
 
 def advance_lane_change(change: LaneChangeState, speed, dt, t):
     """The profile's clock (slower below walking pace); a finished change ends."""
-    pace = jnp.clip(change.start_speed, MIN_PACE_SPEED, FULL_PACE_SPEED)
-    elapsed = change.elapsed + jnp.where(
-        change.active, dt * jnp.minimum(1.0, jnp.maximum(speed, 0.0) / pace), 0.0
-    )
+    pace = K.lane_change_pace(speed, change.start_speed)
+    elapsed = change.elapsed + jnp.where(change.active, dt * pace, 0.0)
     done = change.active & (elapsed / change.duration >= 1.0)
     return change._replace(elapsed=elapsed, active=change.active & ~done), done
 
@@ -322,8 +283,8 @@ def plan(
         ahead_speed = jnp.where(ahead_j >= 0, v["speed"][jnp.maximum(ahead_j, 0)], 0.0)
         behind_speed = jnp.where(behind_j >= 0, v["speed"][jnp.maximum(behind_j, 0)], 0.0)
         headway = cfg.accepted_time_gap
-        gaps_ok = (ahead_gap >= min_gap + headway * speed) & (
-            behind >= min_gap + headway * behind_speed
+        gaps_ok = K.gap_accepted(ahead_gap, min_gap, headway, speed) & K.gap_accepted(
+            behind, min_gap, headway, behind_speed
         )
         jb = jnp.maximum(behind_j, 0)
         follower_drivers = drivers_of(drivers, jb)
@@ -331,7 +292,7 @@ def plan(
         after = jnp.where(behind_j >= 0, after, 0.0)
         new_accel = idm(drivers, speed, v["target_speed"], ahead_gap, ahead_speed)
         safe = (after >= -cfg.safe_decel) & (new_accel >= -cfg.safe_decel)
-        incentive = new_accel - follow + drivers.politeness * jnp.minimum(after, 0.0)
+        incentive = K.mobil_incentive(new_accel, follow, drivers.politeness, after)
         bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
         wanted = incentive > drivers.lane_change_threshold + bias
         ok = decide & exists & room & gaps_ok & safe & wanted & (incentive > best_score)
@@ -341,11 +302,10 @@ def plan(
         best_d = jnp.where(ok, d_target, best_d)
     start = best_direction != 0
     w = jnp.abs(best_d)
-    duration = jnp.maximum(
-        jnp.maximum(drivers.lane_change_duration, 1.875 * w / cfg.max_lateral_speed),
-        jnp.maximum(jnp.sqrt(5.77 * w / cfg.max_lateral_accel), cfg.min_lane_change_time),
-    )
-    duration = jnp.minimum(duration, cfg.max_lane_change_time)
+    duration = K.lane_change_duration(
+        drivers.lane_change_duration, w, cfg.max_lateral_speed, cfg.max_lateral_accel,
+        cfg.min_lane_change_time, cfg.max_lane_change_time,
+    )  # fmt: skip
     change = LaneChangeState(
         active=change.active | start,
         source=jnp.where(start, lane, change.source),
@@ -409,6 +369,7 @@ class ControllerState(NamedTuple):
     steer_previous: Any
     steer_has_previous: Any
     speed_integral: Any
+    speed_previous: Any  # the speed PID's last error (valid with has_reference)
     reference: Any
     has_reference: Any
 
@@ -437,33 +398,28 @@ def control(
     curvature = planned_lateral_accel(change, lead / pace) / (pace * pace)
 
     g = cfg.steer
-    error = cross_track - 0.5 * preview * preview * curvature
-    integral = jnp.where(
-        change.active,
-        state.steer_integral,
-        jnp.clip(state.steer_integral + error * dt, -g.integral_limit, g.integral_limit),
+    steering, integral, error = K.steering(
+        cross_track, curvature, preview, state.steer_integral, state.steer_previous,
+        state.steer_has_previous, ~change.active, dt, g.kp, g.ki, g.kd, g.integral_limit,
+        wheelbase, max_steer,
+    )  # fmt: skip
+    reference = K.speed_reference(
+        state.reference, state.has_reference, planned_accel, speed, dt, cfg.reference_window
     )
-    rate = jnp.where(state.steer_has_previous, (error - state.steer_previous) / dt, 0.0)
-    correction = (g.kp * error + g.ki * integral + g.kd * rate) * 2.0 / (preview * preview)
-    angle = jnp.arctan(wheelbase * (curvature + correction))
-    steering = jnp.clip(angle / max_steer, -1.0, 1.0)
-
-    window = cfg.reference_window
-    reference = jnp.where(state.has_reference, state.reference, speed)
-    reference = jnp.maximum(reference + planned_accel * dt, 0.0)
-    reference = jnp.clip(reference, speed - window, speed + window)
     gs = cfg.speed
-    speed_integral = jnp.clip(
-        state.speed_integral + (reference - speed) * dt, -gs.integral_limit, gs.integral_limit
-    )
-    command = planned_accel + gs.kp * (reference - speed) + gs.ki * speed_integral
+    trim, speed_integral = K.pid(
+        reference - speed, state.speed_integral, state.speed_previous, state.has_reference, dt,
+        gs.kp, gs.ki, gs.kd, gs.integral_limit, True,
+    )  # fmt: skip
+    command = planned_accel + trim
     throttle, brake = pedals_for(lon, command, speed)
     new_state = ControllerState(
-        integral,
-        error,
-        jnp.ones_like(state.steer_has_previous),
-        speed_integral,
-        reference,
-        jnp.ones_like(state.has_reference),
+        steer_integral=integral,
+        steer_previous=error,
+        steer_has_previous=jnp.ones_like(state.steer_has_previous),
+        speed_integral=speed_integral,
+        speed_previous=reference - speed,
+        reference=reference,
+        has_reference=jnp.ones_like(state.has_reference),
     )
     return steering, throttle, brake, new_state

@@ -314,7 +314,13 @@ class World:
                 zeros,
             ),  # fmt: skip
             "controller": traffic.ControllerState(
-                zeros, zeros, jnp.zeros(n, bool), zeros, zeros, jnp.zeros(n, bool)
+                steer_integral=zeros,
+                steer_previous=zeros,
+                steer_has_previous=jnp.zeros(n, bool),
+                speed_integral=zeros,
+                speed_previous=zeros,
+                reference=zeros,
+                has_reference=jnp.zeros(n, bool),
             ),
             "drivers": self._drivers(k_drv, n),
             "body": body,

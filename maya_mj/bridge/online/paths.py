@@ -11,8 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from maya_mj.bridge.online.config import OnlineConfig
-from maya_mj.traffic.agent import FULL_PACE_SPEED, quintic
+from maya_mj.traffic.agent import quintic
 from maya_mj.traffic.intents import Intent
+from maya_mj.traffic.kernels import FULL_PACE_SPEED
 from maya_mj.traffic.planner import distance_ahead, route_positions
 from maya_mj.vehicle.params import load_vehicle
 from maya_mj.world.hd_map import HDMap

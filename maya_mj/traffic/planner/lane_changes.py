@@ -4,13 +4,12 @@ abort, and scripted ones."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from maya_mj.traffic.agent import Agent, LaneChange
 from maya_mj.traffic.idm import idm_acceleration
 from maya_mj.traffic.intents import Intent
+from maya_mj.traffic.kernels import CPU
 from maya_mj.traffic.planner.config import PlannerConfig
 from maya_mj.traffic.planner.routing import moves_toward
 from maya_mj.world.hd_map import HDMap
@@ -77,10 +76,10 @@ class LaneChangeDecisions:
             # new neighbours; a mandatory one (a merge, an exit) accepts half of it.
             min_gap = agent.driver.min_gap + 1.0
             headway = cfg.accepted_time_gap * (0.5 if mandatory else 1.0)
-            if ahead is not None and ahead.gap < min_gap + headway * speed:
+            if ahead is not None and not CPU.gap_accepted(ahead.gap, min_gap, headway, speed):
                 continue
             if behind is not None:
-                if behind.gap < min_gap + headway * behind.speed:
+                if not CPU.gap_accepted(behind.gap, min_gap, headway, behind.speed):
                     continue
                 after = idm_acceleration(
                     behind.vehicle.driver,
@@ -101,7 +100,9 @@ class LaneChangeDecisions:
             )
             if new_accel < -(cfg.safe_decel + (1.0 if mandatory else 0.0)):
                 continue  # it would have to brake hard behind its new leader
-            incentive = new_accel - current_accel + agent.driver.politeness * min(after, 0.0)
+            incentive = CPU.mobil_incentive(
+                new_accel, current_accel, agent.driver.politeness, after
+            )
             bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
             if mandatory or incentive > agent.driver.lane_change_threshold + bias:
                 score = incentive + (100.0 if mandatory else 0.0)
@@ -182,14 +183,10 @@ class LaneChangeDecisions:
         share = cfg.lane_change_abort_share
         if abortable and share > 0 and self.rng.random() < share:
             abort_at = float(self.rng.uniform(0.2, 0.4))  # before the marking (0.5)
-        # A quintic's peak lateral speed is 1.875 w/T and its peak acceleration 5.77 w/T².
-        duration = max(
-            nominal,
-            1.875 * width / cfg.max_lateral_speed,
-            math.sqrt(5.77 * width / cfg.max_lateral_accel),
-            cfg.min_lane_change_time,
-        )
-        duration = min(duration, cfg.max_lane_change_time)
+        duration = CPU.lane_change_duration(
+            nominal, width, cfg.max_lateral_speed, cfg.max_lateral_accel,
+            cfg.min_lane_change_time, cfg.max_lane_change_time,
+        )  # fmt: skip
         agent.lane_change = LaneChange(
             agent.lane.id,
             target.id,

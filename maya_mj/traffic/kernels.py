@@ -1,0 +1,247 @@
+"""The traffic rules, written once against an array namespace: both backends run this code.
+
+:func:`make_traffic_kernels` builds, for an ``xp`` with numpy's names, the element kernels
+of the basic planner and its controllers:
+
+- car following: the Intelligent Driver Model and the share of its braking term that the
+  leader causes (the "car follow" test);
+- lane changes: MOBIL's incentive and gap acceptance, the duration within the kinematic
+  limits, the quintic lateral profile and the clock that slows it at low speed;
+- control: a PID with a clamped integral, the preview steering with the path's curvature
+  fed forward, the speed reference that integrates the plan, and the inverted longitudinal
+  model (pedals for an acceleration in the gear the gearbox settles in, and the
+  acceleration full throttle gives).
+
+As with the vehicle's force kernels (:func:`maya_mj.vehicle.dynamics.make_vehicle_step`),
+every kernel works on scalars and has no branch on its values: the CPU backend compiles
+them with numba over :mod:`maya_mj.vehicle.scalar_math` (:data:`CPU`), and the MJX backend
+maps them over a world's vehicles with ``jax.vmap`` (or applies them to arrays directly,
+where they are elementwise). ``tests/test_traffic_kernels.py`` runs both on the same
+situations and holds them to 1e-9.
+
+Treiber, Hennecke and Helbing, "Congested traffic states in empirical observations and
+microscopic simulations", Phys. Rev. E 62 (2000); Kesting, Treiber and Helbing, "General
+lane-changing model MOBIL for car-following models", TRR 1999 (2007).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from types import ModuleType, SimpleNamespace
+
+FREE_ROAD = 1e9  # m: a gap this long or longer (math.inf included) is a free road
+MIN_PACE_SPEED = 3.0  # m/s
+FULL_PACE_SPEED = 8.0  # m/s: below this (or a change's start speed) its clock slows
+ENVELOPE_STEP = 0.5  # m/s between the rows of the full-throttle force table
+
+
+def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | None = None):
+    """The traffic kernels for ``xp`` (``jax.numpy``, or :mod:`~maya_mj.vehicle.scalar_math`
+    under numba, whose ``jit`` compiles each as it is defined so that they can call each
+    other in nopython mode). Returns a namespace of the functions."""
+    compiled = jit or (lambda fn: fn)
+
+    # -- car following ------------------------------------------------------------------
+    @compiled
+    def idm_interaction(speed, gap, leader_speed, accel, decel, time_headway, min_gap):
+        """How much of IDM's braking term the leader ``gap`` m ahead (bumper to bumper)
+        causes: 0 on a free road, 1 and beyond when it governs."""
+        closing = speed * (speed - leader_speed) / (2.0 * xp.sqrt(accel * decel))
+        wanted = min_gap + xp.maximum(0.0, speed * time_headway + closing)
+        ratio = wanted / xp.maximum(gap, 0.1)
+        return xp.where(gap >= FREE_ROAD, 0.0, ratio * ratio)
+
+    @compiled
+    def idm(speed, desired, gap, leader_speed, accel, decel, time_headway, min_gap):
+        """IDM's acceleration toward ``desired`` behind a leader ``gap`` m ahead moving at
+        ``leader_speed``. Above the desired speed (a lower limit ahead) it brakes
+        comfortably, not at minus infinity."""
+        free = 1.0 - (xp.maximum(speed, 0.0) / xp.maximum(desired, 0.1)) ** 4
+        free = xp.where(desired < speed, xp.maximum(free, -decel / accel), free)
+        share = idm_interaction(speed, gap, leader_speed, accel, decel, time_headway, min_gap)
+        return accel * (free - share)
+
+    # -- lane changes -------------------------------------------------------------------
+    @compiled
+    def gap_accepted(gap, min_gap, time_gap, speed):
+        """A gap to a new neighbour is long enough: ``min_gap`` plus ``time_gap`` s at the
+        speed of whoever closes it."""
+        return gap >= min_gap + time_gap * speed
+
+    @compiled
+    def mobil_incentive(new_accel, current_accel, politeness, follower_after):
+        """MOBIL's gain of a change: the driver's own, less ``politeness`` times what the
+        new follower would have to brake (its gains do not count)."""
+        return new_accel - current_accel + politeness * xp.minimum(follower_after, 0.0)
+
+    @compiled
+    def lane_change_duration(nominal, width, max_speed, max_accel, min_time, max_time):
+        """The driver's ``nominal`` duration, lengthened to keep the quintic over
+        ``width`` m within the lateral limits (its peak speed is 1.875 w/T and its peak
+        acceleration 5.77 w/T²) and the bounds."""
+        needed = xp.maximum(
+            xp.maximum(nominal, 1.875 * width / max_speed),
+            xp.maximum(xp.sqrt(5.77 * width / max_accel), min_time),
+        )
+        return xp.minimum(needed, max_time)
+
+    @compiled
+    def lane_change_pace(speed, start_speed):
+        """The share of real time a change's profile runs at: all of it at 8 m/s or more
+        (or the speed the change began at, if slower), proportionally less below, so that
+        a merge begun from a standstill moves across as the vehicle rolls."""
+        pace = xp.minimum(xp.maximum(start_speed, MIN_PACE_SPEED), FULL_PACE_SPEED)
+        return xp.minimum(1.0, xp.maximum(speed, 0.0) / pace)
+
+    @compiled
+    def quintic(u):
+        """0 → 1 with zero slope and curvature at both ends: the lateral profile."""
+        u = xp.minimum(xp.maximum(u, 0.0), 1.0)
+        return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+
+    @compiled
+    def quintic_curvature(u):
+        """The profile's second derivative in ``u`` (0 outside the change)."""
+        inside = (u > 0.0) & (u < 1.0)
+        return xp.where(inside, 60.0 * u - 180.0 * u * u + 120.0 * u * u * u, 0.0)
+
+    # -- control ------------------------------------------------------------------------
+    @compiled
+    def pid(error, integral, previous, has_previous, dt, kp, ki, kd, limit, integrate):
+        """(output, integral) of a PID with its integral clamped to ±``limit`` (anti
+        wind-up), held where ``integrate`` is false, and the derivative on the error (0 on
+        the first call, ``has_previous`` false)."""
+        summed = xp.minimum(xp.maximum(integral + error * dt, -limit), limit)
+        integral = xp.where(integrate, summed, integral)
+        rate = xp.where(has_previous, (error - previous) / dt, 0.0)
+        return kp * error + ki * integral + kd * rate, integral
+
+    @compiled
+    def steering(
+        cross_track, curvature, preview, integral, previous, has_previous, integrate, dt,
+        kp, ki, kd, limit, wheelbase, max_steer,
+    ):  # fmt: skip
+        """(steering in [-1, 1], the PID's integral, its error) for a ``cross_track`` error
+        (m, > 0 when the path lies left) at ``preview`` m and the path's ``curvature``.
+
+        The PID's output is a curvature: with ``kp = 1`` its proportional term is pure
+        pursuit's 2 e / L², which keeps the loop gain the same at every speed. On a curve
+        the heading ray misses the path by L²κ/2 even on it; that part is the feed-forward's
+        job, not an error. Without ``integrate`` (during a lane change) the integral is held: it
+        trims steady biases, and winding it up on the S-bend's lag would throw the vehicle
+        past the new lane's centre.
+        """
+        error = cross_track - 0.5 * preview * preview * curvature
+        out, integral = pid(
+            error, integral, previous, has_previous, dt, kp, ki, kd, limit, integrate
+        )
+        angle = xp.arctan(wheelbase * (curvature + out * 2.0 / (preview * preview)))
+        return xp.minimum(xp.maximum(angle / max_steer, -1.0), 1.0), integral, error
+
+    @compiled
+    def speed_reference(reference, has_reference, planned_accel, speed, dt, window):
+        """The reference speed, integrating the planned acceleration and kept within
+        ``window`` m/s of the actual speed: a plan the vehicle cannot follow (a truck on full
+        throttle) must not wind up a debt it later repays with a lurch."""
+        start = xp.where(has_reference, reference, speed)
+        ahead = xp.maximum(start + planned_accel * dt, 0.0)
+        return xp.minimum(xp.maximum(ahead, speed - window), speed + window)
+
+    # -- the inverted longitudinal model -------------------------------------------------
+    @compiled
+    def resistance(speed, drag, rolling):
+        """N of air drag and rolling resistance at ``speed``."""
+        return drag * speed * speed + xp.where(speed > 0.1, rolling, 0.0)
+
+    @compiled
+    def engine_rpm(speed, ratio, radius):
+        return xp.abs(speed) / radius * ratio * 60.0 / (2.0 * math.pi)
+
+    @compiled
+    def full_throttle_force(
+        speed, ratio, radius, peak_drive, curve_rpm, curve_fraction, launch_rpm, redline_rpm
+    ):
+        """N at the contact patches at full throttle with overall ``ratio`` (0 past the
+        redline); the torque curve is linear between its points and flat beyond them."""
+        rpm = xp.maximum(engine_rpm(speed, ratio, radius), launch_rpm)
+        fraction = curve_fraction[0]
+        for k in range(1, curve_rpm.shape[0]):
+            lo, hi = curve_rpm[k - 1], curve_rpm[k]
+            w = xp.minimum(xp.maximum((rpm - lo) / (hi - lo), 0.0), 1.0)
+            segment = curve_fraction[k - 1] + w * (curve_fraction[k] - curve_fraction[k - 1])
+            fraction = xp.where(rpm >= lo, segment, fraction)
+        force = peak_drive * fraction * ratio / radius
+        return xp.where(rpm >= redline_rpm, 0.0, force)
+
+    @compiled
+    def max_accel(speed, best_force, max_speed, mass, drag, rolling):
+        """m/s² that full throttle gives at ``speed`` on the level after the kick-down to
+        the best gear (``best_force`` every ENVELOPE_STEP m/s), 0 near the limiter."""
+        x = xp.maximum(speed, 0.0) / ENVELOPE_STEP
+        k = xp.int64(xp.minimum(xp.floor(x), best_force.shape[0] - 2))
+        best = best_force[k] + (x - k) * (best_force[k + 1] - best_force[k])
+        accel = xp.maximum(best - resistance(speed, drag, rolling), 0.0) / mass
+        return xp.where(speed >= max_speed - 1.0, 0.0, accel)
+
+    @compiled
+    def pedals(
+        accel, speed, mass, radius, ratios, peak_drive, curve_rpm, curve_fraction,
+        launch_rpm, redline_rpm, upshift, downshift, brake_force, drag, rolling,
+    ):  # fmt: skip
+        """(throttle, brake) in [0, 1] that give ``accel`` (m/s²) at ``speed``.
+
+        The force balance m a + drag + rolling resistance, in the gear the gearbox settles
+        in: the shift points depend on the throttle, so a throttle computed for the
+        engaged gear would make it hunt (a downshift lowers the throttle needed, which
+        brings on an upshift, which raises it again). It is the throttle of the highest
+        gear that holds at that throttle; full throttle if none can give the force.
+        """
+        force = mass * accel + resistance(xp.maximum(speed, 0.0), drag, rolling)
+        top = ratios.shape[0]
+        throttle = 1.0
+        for g in range(top):
+            full = full_throttle_force(
+                speed, ratios[g], radius, peak_drive, curve_rpm, curve_fraction,
+                launch_rpm, redline_rpm,
+            )  # fmt: skip
+            part = force / xp.maximum(full, 1e-9)
+            shift = part * part
+            rpm = engine_rpm(speed, ratios[g], radius)
+            holds = ((g == top - 1) | (rpm <= upshift[0] + (upshift[1] - upshift[0]) * shift)) & (
+                (g == 0) | (rpm >= downshift[0] + (downshift[1] - downshift[0]) * shift)
+            )
+            throttle = xp.where((full > force) & holds, part, throttle)
+        brake = xp.minimum(-force / brake_force, 1.0)
+        negative = force < 0.0
+        return xp.where(negative, 0.0, throttle), xp.where(negative, brake, 0.0)
+
+    return SimpleNamespace(
+        idm_interaction=idm_interaction,
+        idm=idm,
+        gap_accepted=gap_accepted,
+        mobil_incentive=mobil_incentive,
+        lane_change_duration=lane_change_duration,
+        lane_change_pace=lane_change_pace,
+        quintic=quintic,
+        quintic_curvature=quintic_curvature,
+        pid=pid,
+        steering=steering,
+        speed_reference=speed_reference,
+        resistance=resistance,
+        engine_rpm=engine_rpm,
+        full_throttle_force=full_throttle_force,
+        max_accel=max_accel,
+        pedals=pedals,
+    )
+
+
+def _cpu_kernels():
+    import numba
+
+    from maya_mj.vehicle import scalar_math
+
+    return make_traffic_kernels(scalar_math, jit=numba.njit(cache=True))
+
+
+CPU = _cpu_kernels()  # the CPU backend's kernels, compiled by numba on first call

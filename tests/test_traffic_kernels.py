@@ -1,0 +1,182 @@
+"""One traffic logic: the CPU backend (numba) and the MJX backend (JAX) run the same
+kernels, and on the same situations they agree to 1e-9."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+jax = pytest.importorskip("jax")
+
+import jax.numpy as jnp  # noqa: E402
+
+from maya_mj.backends.mjx import configure_jax, traffic  # noqa: E402
+from maya_mj.traffic.control import LongitudinalModel, VehicleController, default_control  # noqa: E402
+from maya_mj.traffic.drivers import DriverConfig, profile_from_draws  # noqa: E402
+from maya_mj.traffic.idm import idm_acceleration, interaction_share  # noqa: E402
+from maya_mj.traffic.kernels import CPU  # noqa: E402
+from maya_mj.vehicle.params import VEHICLE_TYPES, load_vehicle  # noqa: E402
+
+configure_jax()
+N = 400
+TOLERANCE = dict(rtol=1e-9, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def situations() -> dict[str, np.ndarray]:
+    """Drivers of every kind in free, following, closing, stopped and jammed traffic."""
+    rng = np.random.default_rng(7)
+    drivers = profile_from_draws(
+        rng.beta(2, 2, N), rng.random(N), rng.uniform(0.1, 0.6, N), DriverConfig()
+    )
+    gap = np.where(rng.random(N) < 0.2, math.inf, rng.uniform(0.0, 150.0, N))
+    return {
+        **drivers,
+        "speed": np.where(rng.random(N) < 0.1, 0.0, rng.uniform(-0.5, 40.0, N)),
+        "desired": rng.uniform(0.0, 40.0, N),
+        "gap": gap,
+        "leader_speed": rng.uniform(0.0, 40.0, N),
+        "after": rng.uniform(-6.0, 2.0, N),
+        "width": rng.uniform(2.5, 4.0, N),
+        "u": rng.uniform(-0.2, 1.2, N),
+        "start_speed": rng.uniform(0.0, 30.0, N),
+        "accel": rng.uniform(-9.0, 4.0, N),
+    }
+
+
+def _cpu(kernel, *columns) -> np.ndarray:
+    return np.array([kernel(*(float(c[i]) for c in columns)) for i in range(N)])
+
+
+def test_car_following_and_the_lane_change_rules_agree(situations):
+    s = situations
+    driver = [s[k] for k in ("comfort_accel", "comfort_decel", "time_headway", "min_gap")]
+    gap = np.where(np.isinf(s["gap"]), traffic.BIG, s["gap"])
+    for name, columns, jax_columns in (
+        ("idm", [s["speed"], s["desired"], s["gap"], s["leader_speed"], *driver], None),
+        ("idm_interaction", [s["speed"], s["gap"], s["leader_speed"], *driver], None),
+        ("mobil_incentive", [s["accel"], s["desired"] * 0.1, s["politeness"], s["after"]], None),
+        ("lane_change_pace", [s["speed"], s["start_speed"]], None),
+        ("quintic", [s["u"]], None),
+        ("quintic_curvature", [s["u"]], None),
+    ):
+        cpu = _cpu(getattr(CPU, name), *columns)
+        on_jax = np.asarray(getattr(traffic.K, name)(*map(jnp.asarray, jax_columns or columns)))
+        np.testing.assert_allclose(on_jax, cpu, **TOLERANCE, err_msg=name)
+    # The backends' own entry points: a free road is inf on the CPU, BIG on MJX.
+    profile = traffic.Drivers(**{k: jnp.asarray(s[k]) for k in traffic.Drivers._fields})
+    cpu_idm = np.array(
+        [
+            idm_acceleration(
+                _driver(s, i), s["speed"][i], s["desired"][i], s["gap"][i], s["leader_speed"][i]
+            )
+            for i in range(N)
+        ]
+    )
+    mjx_idm = traffic.idm(
+        profile,
+        jnp.asarray(s["speed"]),
+        jnp.asarray(s["desired"]),
+        jnp.asarray(gap),
+        jnp.asarray(s["leader_speed"]),
+    )
+    np.testing.assert_allclose(np.asarray(mjx_idm), cpu_idm, **TOLERANCE)
+    share = [
+        interaction_share(_driver(s, i), s["speed"][i], s["gap"][i], s["leader_speed"][i])
+        for i in range(N)
+    ]
+    mjx_share = traffic.interaction(
+        profile, jnp.asarray(s["speed"]), jnp.asarray(gap), jnp.asarray(s["leader_speed"])
+    )
+    np.testing.assert_allclose(np.asarray(mjx_share), share, **TOLERANCE)
+    assert (cpu_idm[np.isinf(s["gap"])] > -np.inf).all() and np.isfinite(cpu_idm).all()
+
+
+def test_gap_acceptance_and_the_duration_agree_exactly(situations):
+    s = situations
+    columns = [s["gap"], s["min_gap"], np.full(N, 1.2), s["speed"]]
+    cpu = np.array([CPU.gap_accepted(*(float(c[i]) for c in columns)) for i in range(N)])
+    assert cpu.any() and not cpu.all()
+    np.testing.assert_array_equal(
+        np.asarray(traffic.K.gap_accepted(*map(jnp.asarray, columns))), cpu
+    )
+    limits = (2.2, 1.3, 3.0, 6.0)
+    cpu = np.array(
+        [
+            CPU.lane_change_duration(
+                float(s["lane_change_duration"][i]), float(s["width"][i]), *limits
+            )
+            for i in range(N)
+        ]
+    )
+    on_jax = traffic.K.lane_change_duration(
+        jnp.asarray(s["lane_change_duration"]), jnp.asarray(s["width"]), *limits
+    )
+    np.testing.assert_allclose(np.asarray(on_jax), cpu, **TOLERANCE)
+    assert cpu.min() >= 3.0 and cpu.max() <= 6.0
+
+
+def test_the_inverted_longitudinal_model_agrees_for_every_vehicle_type(situations):
+    """The CPU's model of each type beside MJX's packed table of all three (its torque
+    curves padded to one length)."""
+    s = situations
+    models = [LongitudinalModel.from_params(load_vehicle(kind)) for kind in VEHICLE_TYPES]
+    packed = jax.tree.map(jnp.asarray, traffic.pack_longitudinal(models))
+    kind = np.arange(N) % len(models)
+    lon = jax.tree.map(lambda a: a[kind], packed)
+    speed = np.abs(s["speed"]) * 1.3
+    cpu_pedals = np.array([models[k].pedals(s["accel"][i], speed[i]) for i, k in enumerate(kind)])
+    cpu_accel = np.array([models[k].max_accel(speed[i]) for i, k in enumerate(kind)])
+    throttle, brake = traffic.pedals_for(lon, jnp.asarray(s["accel"]), jnp.asarray(speed))
+    np.testing.assert_allclose(np.stack([throttle, brake], 1), cpu_pedals, **TOLERANCE)
+    np.testing.assert_allclose(
+        np.asarray(traffic.max_accel(lon, jnp.asarray(speed))), cpu_accel, **TOLERANCE
+    )
+    # Both pedals are used, and part throttle in more than one gear.
+    assert (cpu_pedals[:, 1] > 0).any() and (
+        (cpu_pedals[:, 0] > 0) & (cpu_pedals[:, 0] < 1)
+    ).sum() > N // 4
+
+
+def test_the_steering_and_speed_controllers_agree_over_a_drive():
+    """The CPU's controller (its PIDs holding their state) and the kernels stepped with
+    MJX's state arrays, over the same 100 ticks of errors, curvatures and a lane change."""
+    params = load_vehicle("car")
+    cpu = VehicleController(default_control(), params)
+    cfg = cpu.cfg
+    g, gs = cfg.steer, cfg.speed
+    integral = previous = speed_integral = speed_previous = reference = jnp.zeros(())
+    has_previous = has_reference = jnp.zeros((), bool)
+    rng = np.random.default_rng(3)
+    lon = jax.tree.map(jnp.asarray, traffic.pack_longitudinal([cpu.longitudinal]))
+    for tick in range(100):
+        error, curvature = rng.normal(0.0, 0.4), rng.normal(0.0, 0.002)
+        speed, planned = 15.0 + rng.normal(0.0, 3.0), rng.normal(0.0, 1.0)
+        changing = 30 <= tick < 60
+        steer = cpu.steering(error, curvature, speed, 0.05, transient=changing)
+        pedals = cpu.pedals(planned, speed, False, 0.05)
+        jax_steer, integral, previous = traffic.K.steering(
+            error, curvature, cpu.preview_distance(speed), integral, previous, has_previous,
+            not changing, 0.05, g.kp, g.ki, g.kd, g.integral_limit, cpu.wheelbase, cpu.max_steer,
+        )  # fmt: skip
+        reference = traffic.K.speed_reference(
+            reference, has_reference, planned, speed, 0.05, cfg.reference_window
+        )
+        trim, speed_integral = traffic.K.pid(
+            reference - speed, speed_integral, speed_previous, has_reference, 0.05,
+            gs.kp, gs.ki, gs.kd, gs.integral_limit, True,
+        )  # fmt: skip
+        speed_previous, has_previous, has_reference = reference - speed, True, True
+        throttle, brake = traffic.pedals_for(lon, (planned + trim)[None], jnp.asarray([speed]))
+        np.testing.assert_allclose(float(jax_steer), steer, **TOLERANCE)
+        np.testing.assert_allclose([float(throttle[0]), float(brake[0])], pedals, **TOLERANCE)
+    assert cpu.steer_pid.integral != 0.0 and cpu.speed_pid.integral != 0.0
+
+
+def _driver(s: dict, i: int):
+    from maya_mj.traffic.drivers import DriverProfile
+
+    fields = DriverProfile.__dataclass_fields__
+    return DriverProfile(**{k: float(s[k][i]) for k in fields if k in s})
