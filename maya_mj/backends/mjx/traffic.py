@@ -141,6 +141,29 @@ def drivers_of(drivers: Drivers, index) -> Drivers:
     return Drivers(*(field[index] for field in drivers))
 
 
+class Vehicles(NamedTuple):
+    """What the planner knows of each slot's vehicle (V,): where it is on its lane and
+    what it plans. ``active`` says which slots hold a vehicle on the map."""
+
+    active: Any  # bool
+    uid: Any  # int, unique over the episode: a respawned vehicle is a new one
+    lane: Any  # int, the planner's lane (the target lane from a change's decision on)
+    s: Any  # m along the lane
+    d: Any  # m off its centre, left positive
+    x: Any  # m, world
+    y: Any
+    yaw: Any  # rad
+    speed: Any  # m/s, forward
+    cruise: Any  # the driver's cruise speed over their usual one
+    intent: Any  # int, maya_mj.traffic.intents.Intent
+    intent_since: Any  # s
+    last_change: Any  # s, when the last lane change ended
+    target_speed: Any  # m/s
+    planned_accel: Any  # m/s²
+    colliding: Any  # bool, its footprint overlaps another's
+    vehicle_width: Any  # m
+
+
 class Plan(NamedTuple):
     """What the planner decides for one tick, per vehicle."""
 
@@ -202,16 +225,18 @@ def plan(
     drivers: Drivers,
     lon: Longitudinal,
     length,
-    v: dict,
+    v: Vehicles,
+    change: LaneChangeState,
     t,
     tick,
     dt,
     key,
 ) -> Plan:
-    """One tick of the basic planner for one world; ``v`` holds the vehicles' state."""
-    active, lane, s, d, speed = v["active"], v["lane"], v["s"], v["d"], jnp.maximum(v["speed"], 0)
-    change, done = advance_lane_change(v["change"], v["speed"], dt, t)
-    last_change = jnp.where(done, t, v["last_change"])
+    """One tick of the basic planner for one world's vehicles ``v`` and their lane
+    changes."""
+    active, lane, s, d, speed = v.active, v.lane, v.s, v.d, jnp.maximum(v.speed, 0)
+    change, done = advance_lane_change(change, v.speed, dt, t)
+    last_change = jnp.where(done, t, v.last_change)
     n = s.shape[0]
 
     # Cruise speed: now and then a driver picks a new one.
@@ -220,10 +245,10 @@ def plan(
     step = jax.random.uniform(k2, (n,), minval=0.12, maxval=0.25) * jnp.where(
         jax.random.uniform(k3, (n,)) < 0.5, -1.0, 1.0
     )
-    cruise = jnp.where(pick, jnp.clip(v["cruise"] + step, 0.7, 1.15), v["cruise"])
+    cruise = jnp.where(pick, jnp.clip(v.cruise + step, 0.7, 1.15), v.cruise)
 
     # Occupancy: a vehicle is on its lane, and on its source lane until its body has left it.
-    on_source = change.active & (jnp.abs(d) > 0.5 * v["vehicle_width"])
+    on_source = change.active & (jnp.abs(d) > 0.5 * v.vehicle_width)
     other = active[None, :] & ~jnp.eye(n, dtype=bool)
 
     def on(lane_of_row):  # (V, V): vehicle j occupies lane_of_row[i]
@@ -250,7 +275,7 @@ def plan(
     use_source = change.active & (source_gap < gap)
     gap = jnp.where(use_source, source_gap, gap)
     leader = jnp.where(use_source, source_leader, leader)
-    leader_speed = jnp.where(leader >= 0, v["speed"][jnp.maximum(leader, 0)], 0.0)
+    leader_speed = jnp.where(leader >= 0, v.speed[jnp.maximum(leader, 0)], 0.0)
     free = idm(drivers, speed, desired)
     follow = idm(drivers, speed, desired, gap, leader_speed)
     accel = jnp.minimum(
@@ -258,7 +283,7 @@ def plan(
     )
 
     # Lane changes, considered twice a second, staggered over the vehicles.
-    uid = v["uid"]
+    uid = v.uid
     decide = (
         active
         & ~change.active
@@ -275,22 +300,22 @@ def plan(
         target = neighbours[lane]
         exists = target >= 0
         target = jnp.maximum(target, 0)
-        p = jnp.stack([v["x"], v["y"]], -1) - lanes.origin[target]
+        p = jnp.stack([v.x, v.y], -1) - lanes.origin[target]
         d_target = jnp.sum(p * lanes.left[target], -1)
         room = lanes.length[target] - s >= speed * cfg.max_lane_change_time
         ahead_gap, ahead_j = leader_on(target)
         behind, behind_j = follower_on(target)
-        ahead_speed = jnp.where(ahead_j >= 0, v["speed"][jnp.maximum(ahead_j, 0)], 0.0)
-        behind_speed = jnp.where(behind_j >= 0, v["speed"][jnp.maximum(behind_j, 0)], 0.0)
+        ahead_speed = jnp.where(ahead_j >= 0, v.speed[jnp.maximum(ahead_j, 0)], 0.0)
+        behind_speed = jnp.where(behind_j >= 0, v.speed[jnp.maximum(behind_j, 0)], 0.0)
         headway = cfg.accepted_time_gap
         gaps_ok = K.gap_accepted(ahead_gap, min_gap, headway, speed) & K.gap_accepted(
             behind, min_gap, headway, behind_speed
         )
         jb = jnp.maximum(behind_j, 0)
         follower_drivers = drivers_of(drivers, jb)
-        after = idm(follower_drivers, behind_speed, v["target_speed"][jb], behind, speed)
+        after = idm(follower_drivers, behind_speed, v.target_speed[jb], behind, speed)
         after = jnp.where(behind_j >= 0, after, 0.0)
-        new_accel = idm(drivers, speed, v["target_speed"], ahead_gap, ahead_speed)
+        new_accel = idm(drivers, speed, v.target_speed, ahead_gap, ahead_speed)
         safe = (after >= -cfg.safe_decel) & (new_accel >= -cfg.safe_decel)
         incentive = K.mobil_incentive(new_accel, follow, drivers.politeness, after)
         bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
@@ -320,14 +345,14 @@ def plan(
     new_d = jnp.where(start, best_d, d)
 
     # The intent: the term that governs the plan, held at least min_intent_time.
-    intent = v["intent"]
+    intent = v.intent
     changing = jnp.where(
         change.direction > 0, int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT)
     )
     was_change = (intent == int(Intent.CHANGE_LANE_LEFT)) | (
         intent == int(Intent.CHANGE_LANE_RIGHT)
     )
-    held = (t - v["intent_since"] < cfg.min_intent_time) & ~was_change
+    held = (t - v.intent_since < cfg.min_intent_time) & ~was_change
     share = interaction(drivers, speed, gap, leader_speed)
     threshold = jnp.where(intent == int(Intent.CAR_FOLLOW), cfg.follow_exit, cfg.follow_enter)
     following = (leader >= 0) & (share > threshold) & (follow <= free)
@@ -349,7 +374,7 @@ def plan(
         ),
     )
     new_intent = jnp.where(change.active, changing, jnp.where(held, intent, rule))
-    since = jnp.where(new_intent != intent, t, v["intent_since"])
+    since = jnp.where(new_intent != intent, t, v.intent_since)
     return Plan(
         planned_accel=accel,
         target_speed=desired,
@@ -380,17 +405,17 @@ def control(
     lon: Longitudinal,
     wheelbase,
     max_steer,
-    v: dict,
+    v: Vehicles,
     change: LaneChangeState,
     planned_accel,
     state: ControllerState,
     dt,
 ):
     """Steering, throttle and brake (:class:`maya_mj.traffic.control.VehicleController`)."""
-    speed, lane = v["speed"], v["lane"]
+    speed, lane = v.speed, v.lane
     preview = jnp.maximum(cfg.min_preview, cfg.preview_time * jnp.abs(speed))
-    px = v["x"] + preview * jnp.cos(v["yaw"]) - lanes.origin[lane, 0]
-    py = v["y"] + preview * jnp.sin(v["yaw"]) - lanes.origin[lane, 1]
+    px = v.x + preview * jnp.cos(v.yaw) - lanes.origin[lane, 0]
+    py = v.y + preview * jnp.sin(v.yaw) - lanes.origin[lane, 1]
     d_preview = px * lanes.left[lane, 0] + py * lanes.left[lane, 1]
     pace = jnp.maximum(speed, MIN_PACE_SPEED)
     cross_track = planned_offset(change, preview / pace) - d_preview

@@ -4,7 +4,10 @@
 functions; :func:`rollout` steps every world ``readouts`` times at the readout rate inside
 ``jax.lax.scan`` (control ticks inside, physics substeps inside those), and returns the
 readouts stacked, so nothing comes back to Python between them. Each world has its own
-seed, vehicle types and drivers (per-world ``in_axes``).
+seed, vehicle types and drivers (per-world ``in_axes``). A world's state is a
+:class:`WorldState`, named tuples all the way down (the planner's :class:`traffic.Vehicles`,
+its lane changes, the controllers, each slot's :class:`VehicleTable`), so ``vmap`` and
+``scan`` carry it as a pytree and every field has a name and a unit.
 
 The MJX backend models the highway's main carriageways, the straight parallel lanes of
 ``scene=highway`` (``curve_amplitude=0``), without the ramps: traffic enters at the road's
@@ -15,7 +18,7 @@ ends and leaves at the other, as the CPU backend's does with ``ramp_share=0`` an
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -37,6 +40,39 @@ READOUT_FIELDS = (
     "s", "d", "heading", "x", "y", "yaw", "speed", "accel", "steer", "throttle", "brake",
     "handbrake", "signal_left", "signal_right", "lane_index", "lane_offset", "skid", "intent",
 )  # fmt: skip
+
+
+class VehicleTable(NamedTuple):
+    """Each slot's vehicle type, as the kernels take it: fixed when the world is made."""
+
+    arrays: Any  # the force kernels' parameters (maya_mj.vehicle.fleet.pack_params)
+    lon: traffic.Longitudinal  # the inverted longitudinal model
+    length: Any  # m
+    vehicle_width: Any  # m
+    wheelbase: Any  # m
+    max_steer: Any  # rad
+    com_height: Any  # m
+    model: Any  # the chassis' mjx.Model, with this slot's mass and inertia
+
+
+class WorldState(NamedTuple):
+    """One world's state (a pytree: ``vmap`` batches it over worlds)."""
+
+    kind: Any  # (V,) int, each slot's vehicle type (index into World.types)
+    table: VehicleTable
+    time: Any  # s
+    tick: Any  # control ticks so far
+    next_uid: Any
+    collisions: Any  # new footprint overlaps so far
+    key: Any  # the world's PRNG key
+    vehicles: traffic.Vehicles
+    change: traffic.LaneChangeState
+    controller: traffic.ControllerState
+    drivers: traffic.Drivers
+    body: Any  # the chassis' mjx.Data, batched over slots
+    drive: DriveState  # wheels, gearbox and slip of the force kernels
+    controls: Controls  # the pedals and the wheel of the last tick
+    skid: Any  # (V,) bool, a wheel skidded in the last substep
 
 
 @dataclass
@@ -150,21 +186,21 @@ class World:
 
     # -- per-vehicle tables ---------------------------------------------------------------
     def _of(self, kind):
-        return {
-            "arrays": jax.tree.map(lambda a: a[kind], self.arrays),
-            "lon": jax.tree.map(lambda a: a[kind], self.lon),
-            "length": self.length[kind],
-            "vehicle_width": self.width[kind],
-            "wheelbase": self.wheelbase[kind],
-            "max_steer": self.max_steer[kind],
-            "com_height": self.com_height[kind],
-            "model": self.body.model.tree_replace(
+        return VehicleTable(
+            arrays=jax.tree.map(lambda a: a[kind], self.arrays),
+            lon=jax.tree.map(lambda a: a[kind], self.lon),
+            length=self.length[kind],
+            vehicle_width=self.width[kind],
+            wheelbase=self.wheelbase[kind],
+            max_steer=self.max_steer[kind],
+            com_height=self.com_height[kind],
+            model=self.body.model.tree_replace(
                 {
                     "body_mass": self.body.model.body_mass[kind],
                     "body_inertia": self.body.model.body_inertia[kind],
                 }
             ),
-        }
+        )
 
     # -- spawning -----------------------------------------------------------------------
     def _drivers(self, key, n):
@@ -179,34 +215,34 @@ class World:
         )
         return traffic.Drivers(**{k: fields[k] for k in traffic.Drivers._fields})
 
-    def _place(self, state, slot_mask, lane, s, speed):
+    def _place(self, state: WorldState, slot_mask, lane, s, speed):
         """Put the vehicles of ``slot_mask`` on ``lane`` at ``s`` rolling at ``speed``."""
-        lanes, table = self.lanes, state["table"]
+        lanes, table = self.lanes, state.table
         xy = lanes.origin[lane] + s[:, None] * lanes.direction[lane]
         yaw = jnp.arctan2(lanes.direction[lane, 1], lanes.direction[lane, 0])
-        placed = physics.place(state["body"], xy[:, 0], xy[:, 1], yaw, table["com_height"], speed)
+        placed = physics.place(state.body, xy[:, 0], xy[:, 1], yaw, table.com_height, speed)
         body = jax.tree.map(
             lambda new, old: jnp.where(slot_mask.reshape((-1,) + (1,) * (new.ndim - 1)), new, old),
             placed,
-            state["body"],
+            state.body,
         )
         compression = physics.pose_compression(
-            self.kernels, physics.kinematics(body), self.road, table["arrays"]
+            self.kernels, physics.kinematics(body), self.road, table.arrays
         )
-        drive = state["drive"]
+        drive = state.drive
         m = slot_mask[:, None]
         drive = drive._replace(
-            wheel_speed=jnp.where(m, (speed / table["arrays"].radius)[:, None], drive.wheel_speed),
+            wheel_speed=jnp.where(m, (speed / table.arrays.radius)[:, None], drive.wheel_speed),
             forward_slip=jnp.where(m, 0.0, drive.forward_slip),
             sideways_slip=jnp.where(m, 0.0, drive.sideways_slip),
             compression=jnp.where(m, compression, drive.compression),
         )
         return body, drive
 
-    def _spawn(self, state, slot_mask, lane, s, speed, key):
+    def _spawn(self, state: WorldState, slot_mask, lane, s, speed, key):
         """New vehicles (new uids, drivers, plans) in the slots of ``slot_mask``."""
         n = slot_mask.shape[0]
-        v = state["v"]
+        v = state.vehicles
         drivers = self._drivers(key, n)
         speed = jnp.where(
             jnp.isnan(speed),
@@ -215,10 +251,10 @@ class World:
         )
         body, drive = self._place(state, slot_mask, lane, s, speed)
         order = jnp.cumsum(slot_mask) - 1
-        t = state["time"]
+        t = state.time
         fresh = {
             "active": jnp.ones(n, bool),
-            "uid": state["next_uid"] + order,
+            "uid": state.next_uid + order,
             "lane": lane,
             "s": s,
             "d": jnp.zeros(n),
@@ -231,26 +267,23 @@ class World:
             "planned_accel": jnp.zeros(n),
             "colliding": jnp.zeros(n, bool),
         }
-        v = {k: (jnp.where(slot_mask, fresh[k], x) if k in fresh else x) for k, x in v.items()}
-        change = jax.tree.map(lambda x: jnp.where(slot_mask, jnp.zeros_like(x), x), state["change"])
-        ctrl = jax.tree.map(
-            lambda x: jnp.where(slot_mask, jnp.zeros_like(x), x), state["controller"]
-        )
+        v = v._replace(**{k: jnp.where(slot_mask, new, getattr(v, k)) for k, new in fresh.items()})
+        change = jax.tree.map(lambda x: jnp.where(slot_mask, jnp.zeros_like(x), x), state.change)
+        ctrl = jax.tree.map(lambda x: jnp.where(slot_mask, jnp.zeros_like(x), x), state.controller)
         drivers = jax.tree.map(
-            lambda new, old: jnp.where(slot_mask, new, old), drivers, state["drivers"]
+            lambda new, old: jnp.where(slot_mask, new, old), drivers, state.drivers
         )
-        return {
-            **state,
-            "v": v,
-            "change": change,
-            "controller": ctrl,
-            "drivers": drivers,
-            "body": body,
-            "drive": drive,
-            "next_uid": state["next_uid"] + jnp.sum(slot_mask),
-        }
+        return state._replace(
+            vehicles=v,
+            change=change,
+            controller=ctrl,
+            drivers=drivers,
+            body=body,
+            drive=drive,
+            next_uid=state.next_uid + jnp.sum(slot_mask),
+        )
 
-    def init(self, seed) -> dict:
+    def init(self, seed) -> WorldState:
         """One world's state: vehicle types from the mix, spawned over all lanes as the CPU
         backend does (random candidates every ``spawn_spacing`` m)."""
         key = jax.random.PRNGKey(seed)
@@ -276,55 +309,56 @@ class World:
         s = cand[chosen, 1]
         zeros = jnp.zeros(n)
         body = physics.initial_bodies(self.body, n)
-        state = {
-            "kind": kind,
-            "table": table,
-            "time": jnp.zeros(()),
-            "tick": jnp.zeros((), jnp.int64),
-            "next_uid": jnp.zeros((), jnp.int64),
-            "collisions": jnp.zeros((), jnp.int64),
-            "key": key,
-            "v": {
-                "active": jnp.zeros(n, bool),
-                "uid": jnp.zeros(n, jnp.int64),
-                "lane": lane,
-                "s": s,
-                "d": zeros,
-                "x": zeros,
-                "y": zeros,
-                "yaw": zeros,
-                "speed": zeros,
-                "cruise": zeros + 1,
-                "intent": jnp.zeros(n, jnp.int64),
-                "intent_since": zeros,
-                "last_change": zeros + NEVER,
-                "target_speed": zeros,
-                "planned_accel": zeros,
-                "colliding": jnp.zeros(n, bool),
-                "vehicle_width": table["vehicle_width"],
-            },  # fmt: skip
-            "change": traffic.LaneChangeState(
-                jnp.zeros(n, bool),
-                jnp.zeros(n, jnp.int64),
-                jnp.zeros(n, jnp.int64),
-                zeros,
-                zeros + 1.0,
-                zeros,
-                zeros,
-                zeros,
-            ),  # fmt: skip
-            "controller": traffic.ControllerState(
+        false = jnp.zeros(n, bool)
+        state = WorldState(
+            kind=kind,
+            table=table,
+            time=jnp.zeros(()),
+            tick=jnp.zeros((), jnp.int64),
+            next_uid=jnp.zeros((), jnp.int64),
+            collisions=jnp.zeros((), jnp.int64),
+            key=key,
+            vehicles=traffic.Vehicles(
+                active=false,
+                uid=jnp.zeros(n, jnp.int64),
+                lane=lane,
+                s=s,
+                d=zeros,
+                x=zeros,
+                y=zeros,
+                yaw=zeros,
+                speed=zeros,
+                cruise=zeros + 1,
+                intent=jnp.zeros(n, jnp.int64),
+                intent_since=zeros,
+                last_change=zeros + NEVER,
+                target_speed=zeros,
+                planned_accel=zeros,
+                colliding=false,
+                vehicle_width=table.vehicle_width,
+            ),
+            change=traffic.LaneChangeState(
+                active=false,
+                source=jnp.zeros(n, jnp.int64),
+                direction=jnp.zeros(n, jnp.int64),
+                start=zeros,
+                duration=zeros + 1.0,
+                start_offset=zeros,
+                start_speed=zeros,
+                elapsed=zeros,
+            ),
+            controller=traffic.ControllerState(
                 steer_integral=zeros,
                 steer_previous=zeros,
-                steer_has_previous=jnp.zeros(n, bool),
+                steer_has_previous=false,
                 speed_integral=zeros,
                 speed_previous=zeros,
                 reference=zeros,
-                has_reference=jnp.zeros(n, bool),
+                has_reference=false,
             ),
-            "drivers": self._drivers(k_drv, n),
-            "body": body,
-            "drive": DriveState(
+            drivers=self._drivers(k_drv, n),
+            body=body,
+            drive=DriveState(
                 jnp.zeros((n, 4)),
                 jnp.zeros((n, 4)),
                 jnp.zeros((n, 4)),
@@ -333,76 +367,73 @@ class World:
                 jnp.ones(n, jnp.int64),
                 zeros,
             ),  # fmt: skip
-            "controls": Controls(zeros, zeros, zeros, zeros),
-            "skid": jnp.zeros(n, bool),
-        }
+            controls=Controls(zeros, zeros, zeros, zeros),
+            skid=false,
+        )
         state = self._spawn(state, jnp.ones(n, bool), lane, s, jnp.full(n, jnp.nan), k_drv)
         return self._sense(state)
 
     # -- one control tick ----------------------------------------------------------------
-    def _sense(self, state):
-        v, lanes = state["v"], self.lanes
-        kin = physics.kinematics(state["body"])
+    def _sense(self, state: WorldState) -> WorldState:
+        v, lanes = state.vehicles, self.lanes
+        kin = physics.kinematics(state.body)
         x, y = kin.position[:, 0], kin.position[:, 1]
         rot, vel = kin.rotation, kin.velocity
         yaw = jnp.arctan2(rot[:, 1, 0], rot[:, 0, 0])
         speed = vel[:, 0] * rot[:, 0, 0] + vel[:, 1] * rot[:, 1, 0]
-        lane = v["lane"]
+        lane = v.lane
         p = jnp.stack([x, y], -1) - lanes.origin[lane]
         s = jnp.sum(p * lanes.direction[lane], -1)
         d = jnp.sum(p * lanes.left[lane], -1)
-        gone = v["active"] & ((s > lanes.length[lane]) | (jnp.abs(d) > 8.0 + lanes.width[lane]))
-        active = v["active"] & ~gone
-        v = {**v, "x": x, "y": y, "yaw": yaw, "speed": speed, "s": s, "d": d, "active": active}
-        change = state["change"]._replace(active=state["change"].active & active)
-        state = {**state, "v": v, "change": change}
+        gone = v.active & ((s > lanes.length[lane]) | (jnp.abs(d) > 8.0 + lanes.width[lane]))
+        active = v.active & ~gone
+        v = v._replace(x=x, y=y, yaw=yaw, speed=speed, s=s, d=d, active=active)
+        change = state.change._replace(active=state.change.active & active)
+        state = state._replace(vehicles=v, change=change)
         return self._park(state, gone)
 
-    def _park(self, state, mask):
+    def _park(self, state: WorldState, mask) -> WorldState:
         """Take the vehicles of ``mask`` off the map, to the depot, braked."""
         n = mask.shape[0]
         slot = jnp.arange(n)
         x, y = -2000.0 - 20.0 * (slot % 50), -2000.0 - 20.0 * (slot // 50)
-        placed = physics.place(
-            state["body"], x, y, jnp.zeros(n), state["table"]["com_height"], jnp.zeros(n)
-        )
+        placed = physics.place(state.body, x, y, jnp.zeros(n), state.table.com_height, jnp.zeros(n))
         body = jax.tree.map(
             lambda new, old: jnp.where(mask.reshape((-1,) + (1,) * (new.ndim - 1)), new, old),
             placed,
-            state["body"],
+            state.body,
         )
-        return {**state, "body": body}
+        return state._replace(body=body)
 
-    def tick(self, state):
+    def tick(self, state: WorldState) -> WorldState:
         cfg = self.cfg
-        dt, t = self.control_dt, state["time"]
-        key, k_plan, k_spawn = jax.random.split(state["key"], 3)
+        dt, t = self.control_dt, state.time
+        key, k_plan, k_spawn = jax.random.split(state.key, 3)
         state = self._sense(state)
-        v, table, drivers = state["v"], state["table"], state["drivers"]
+        v, table, drivers = state.vehicles, state.table, state.drivers
         plan = traffic.plan(
-            cfg.planner, self.lanes, drivers, table["lon"], table["length"],
-            {**v, "change": state["change"]}, t, state["tick"], dt, k_plan,
+            cfg.planner, self.lanes, drivers, table.lon, table.length,
+            v, state.change, t, state.tick, dt, k_plan,
         )  # fmt: skip
-        active = v["active"]
-        v = {
-            **v,
-            "planned_accel": plan.planned_accel,
-            "target_speed": plan.target_speed,
-            "intent": plan.intent,
-            "intent_since": plan.intent_since,
-            "cruise": plan.cruise,
-            "lane": plan.lane,
-            "d": plan.d,
-            "last_change": plan.last_change,
-        }
-        ctrl = state["controller"]
+        active = v.active
+        v = v._replace(
+            planned_accel=plan.planned_accel,
+            target_speed=plan.target_speed,
+            intent=plan.intent,
+            intent_since=plan.intent_since,
+            cruise=plan.cruise,
+            lane=plan.lane,
+            d=plan.d,
+            last_change=plan.last_change,
+        )
+        ctrl = state.controller
         reset = plan.steer_reset
         ctrl = ctrl._replace(
             steer_integral=jnp.where(reset, 0.0, ctrl.steer_integral),
             steer_has_previous=ctrl.steer_has_previous & ~reset,
         )
         steering, throttle, brake, ctrl = traffic.control(
-            self.control_cfg, self.lanes, table["lon"], table["wheelbase"], table["max_steer"],
+            self.control_cfg, self.lanes, table.lon, table.wheelbase, table.max_steer,
             v, plan.change, plan.planned_accel, ctrl, dt,
         )  # fmt: skip
         controls = Controls(
@@ -414,108 +445,106 @@ class World:
 
         def physics_step(carry, _):
             body, drive = carry
-            body, drive, telemetry = self.substep(
-                body, drive, controls, table["arrays"], table["model"]
-            )
+            body, drive, telemetry = self.substep(body, drive, controls, table.arrays, table.model)
             return (body, drive), telemetry.skid.any(axis=1)
 
         (body, drive), skid = jax.lax.scan(
-            physics_step, (state["body"], state["drive"]), None, length=cfg.substeps
+            physics_step, (state.body, state.drive), None, length=cfg.substeps
         )
         colliding = physics.footprint_overlaps(
-            v["x"], v["y"], v["yaw"], table["length"], table["vehicle_width"], active
+            v.x, v.y, v.yaw, table.length, table.vehicle_width, active
         )
-        new_collisions = jnp.sum(colliding & ~v["colliding"]) // 2
-        v = {**v, "colliding": colliding}
-        state = {
-            **state,
-            "v": v,
-            "change": plan.change,
-            "controller": ctrl,
-            "body": body,
-            "drive": drive,
-            "controls": controls,
-            "skid": skid[-1],
-            "tick": state["tick"] + 1,
-            "time": t + dt,
-            "key": key,
-            "collisions": state["collisions"] + new_collisions,
-        }
+        new_collisions = jnp.sum(colliding & ~v.colliding) // 2
+        v = v._replace(colliding=colliding)
+        state = state._replace(
+            vehicles=v,
+            change=plan.change,
+            controller=ctrl,
+            body=body,
+            drive=drive,
+            controls=controls,
+            skid=skid[-1],
+            tick=state.tick + 1,
+            time=t + dt,
+            key=key,
+            collisions=state.collisions + new_collisions,
+        )
         return jax.lax.cond(
-            state["tick"] % 20 == 0, lambda st: self._respawn(st, k_spawn), lambda st: st, state
+            state.tick % 20 == 0, lambda st: self._respawn(st, k_spawn), lambda st: st, state
         )
 
-    def _respawn(self, state, key):
+    def _respawn(self, state: WorldState, key) -> WorldState:
         """Fill empty slots at the lanes' starts where there is room (the CPU's rule)."""
-        n = state["v"]["active"].shape[0]
+        n = state.vehicles.active.shape[0]
         lanes = self.lanes
         n_lanes = lanes.length.shape[0]
 
         def one(slot, carry):
             state, key = carry
             key, k_lane, k_drv = jax.random.split(key, 3)
-            v = state["v"]
+            v = state.vehicles
             lane = jax.random.randint(k_lane, (), 0, n_lanes)
-            on = v["active"] & (v["lane"] == lane)
-            nearest = jnp.min(jnp.where(on, jnp.abs(v["s"] - 5.0), jnp.inf))
-            leader_speed = jnp.min(jnp.where(on & (v["s"] < 120.0), v["speed"], jnp.inf))
-            go = ~v["active"][slot] & (nearest >= self.cfg.spawn_spacing)
+            on = v.active & (v.lane == lane)
+            nearest = jnp.min(jnp.where(on, jnp.abs(v.s - 5.0), jnp.inf))
+            leader_speed = jnp.min(jnp.where(on & (v.s < 120.0), v.speed, jnp.inf))
+            go = ~v.active[slot] & (nearest >= self.cfg.spawn_spacing)
             mask = (jnp.arange(n) == slot) & go
             spawned = self._spawn(
                 state, mask, jnp.full(n, lane), jnp.full(n, 5.0), jnp.full(n, jnp.nan), k_drv
             )
             # Not faster than the traffic just ahead.
-            capped = jnp.minimum(spawned["v"]["speed"], leader_speed)
+            capped = jnp.minimum(spawned.vehicles.speed, leader_speed)
             body, drive = self._place(spawned, mask, jnp.full(n, lane), jnp.full(n, 5.0), capped)
-            spawned = {
-                **spawned,
-                "v": {**spawned["v"], "speed": jnp.where(mask, capped, spawned["v"]["speed"])},
-                "body": body,
-                "drive": drive,
-            }
+            spawned = spawned._replace(
+                vehicles=spawned.vehicles._replace(
+                    speed=jnp.where(mask, capped, spawned.vehicles.speed)
+                ),
+                body=body,
+                drive=drive,
+            )
             return jax.lax.cond(go, lambda: spawned, lambda: state), key
 
         state, _ = jax.lax.fori_loop(0, n, one, (state, key))
         return state
 
     # -- readouts --------------------------------------------------------------------------
-    def readout(self, state) -> dict:
+    def readout(self, state: WorldState) -> dict:
         """Every slot's frame (``active`` says which are on the map), the dataset's fields."""
-        v, lanes, ctrl = state["v"], self.lanes, state["controls"]
-        lane = v["lane"]
+        v, lanes, ctrl = state.vehicles, self.lanes, state.controls
+        lane = v.lane
         heading = jnp.arctan2(lanes.direction[lane, 1], lanes.direction[lane, 0])
-        kin = physics.kinematics(state["body"])
-        qacc = state["body"].qacc
+        kin = physics.kinematics(state.body)
+        qacc = state.body.qacc
         accel = qacc[:, 0] * kin.rotation[:, 0, 0] + qacc[:, 1] * kin.rotation[:, 1, 0]
-        change = state["change"]
+        change = state.change
         # The lane the centre is in (the planner moves a vehicle onto its target lane the
         # moment it decides; the recording must not show the decision).
         width = lanes.width[lane]
-        on_source = change.active & (jnp.abs(v["d"]) > 0.5 * width)
+        on_source = change.active & (jnp.abs(v.d) > 0.5 * width)
         lane_here = jnp.where(on_source, change.source, lane)
-        centre = jnp.where(on_source, jnp.sign(v["d"]) * width, 0.0)
+        centre = jnp.where(on_source, jnp.sign(v.d) * width, 0.0)
         return {
-            "active": v["active"],
-            "uid": v["uid"],
-            "kind": state["kind"],
-            "s": v["s"],
-            "d": lanes.road_offset[lane] + v["d"],
-            "heading": jnp.remainder(v["yaw"] - heading + jnp.pi, 2 * jnp.pi) - jnp.pi,
-            "x": v["x"],
-            "y": v["y"],
-            "yaw": v["yaw"],
-            "speed": v["speed"],
+            "active": v.active,
+            "uid": v.uid,
+            "kind": state.kind,
+            "s": v.s,
+            "d": lanes.road_offset[lane] + v.d,
+            "heading": jnp.remainder(v.yaw - heading + jnp.pi, 2 * jnp.pi) - jnp.pi,
+            "x": v.x,
+            "y": v.y,
+            "yaw": v.yaw,
+            "speed": v.speed,
             "accel": accel,
-            "steer": state["drive"].steer,
+            "steer": state.drive.steer,
             "throttle": ctrl.throttle,
             "brake": ctrl.brake,
             "handbrake": ctrl.handbrake,
             "signal_left": change.active & (change.direction > 0),
             "signal_right": change.active & (change.direction < 0),
             "lane_index": lanes.index[lane_here],
-            "lane_offset": v["d"] - centre,
-            "skid": state["skid"],
-            "intent": v["intent"],
+            "lane_offset": v.d - centre,
+            "skid": state.skid,
+            "intent": v.intent,
             "lane_width": width,
         }
 
@@ -576,7 +605,7 @@ def rollout(world: World, seeds, seconds: float, chunk_readouts: int = 25):
         done += chunk_readouts
     if pending is not None:
         yield pending[0], _gather(pending[1])
-    world.last_collisions = np.concatenate([np.asarray(s["collisions"]) for s in states])
+    world.last_collisions = np.concatenate([np.asarray(s.collisions) for s in states])
 
 
 def _gather(frames: list[dict]) -> dict:
