@@ -1,17 +1,20 @@
-"""Dataset tools: ``python -m maya_mj.dataset verify DIR [--repair]``, ``... stats DIR`` and
-``... import-commonroad DIR out=OUT [rate_hz=5] [seq_len=12] [key=value ...]``."""
+"""Dataset tools: ``python -m maya_mj.dataset verify DIR [repair=true] [workers=N]``,
+``... stats DIR [plot=PNG]`` and ``... import-commonroad DIR out=OUT [rate_hz=5]
+[seq_len=12] [labels.FIELD=VALUE ...]``, each with its options in a yaml of
+``maya_mj/conf/tools/`` (``COMMAND --help``)."""
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import sys
 from collections import Counter
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from maya_mj.realdata.labels import LabelRules  # numpy only: the help lists its thresholds
+from maya_mj.paths import TOOLS_DIR
+from maya_mj.realdata.labels import LabelRules  # numpy only
+from maya_mj.record.cli import nearest, run_tool
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.files import save_figure
 from maya_mj.record.manifest import ManifestError, read_manifest
@@ -131,57 +134,34 @@ def _plot(manifest: dict, result: dict, folder: Path, path: Path) -> None:
     plt.close(fig)
 
 
-IMPORT_HELP = """\
-options (key=value):
-  out=OUT              the dataset folder to write (required)
-  rate_hz=5            frames per second (the recording's rate or below)
-  seq_len=12           frames per window
-  test_fraction=0.5    share of the tracks in the test split
-  name=NAME            the dataset's name (default: the source's)
-  shard_sequences=4000 windows per shard file
-  max_gap_s=0.5        a longer gap in a track's states splits it
-  overwrite=false      replace an existing dataset at OUT
-  labels.FIELD=VALUE   a labelling threshold (maya_mj.realdata.labels.LabelRules):
-""" + "\n".join(f"    labels.{f.name}={f.default}" for f in dataclasses.fields(LabelRules))
-
-
-def import_options(source: Path, options: list[str]):
-    """The importer's config (an :class:`~maya_mj.realdata.importer.ImportConfig`) from
-    ``key=value`` options; unknown keys are errors."""
+def import_config(cfg):
+    """The importer's config (an :class:`~maya_mj.realdata.importer.ImportConfig`) from the
+    tool's (``maya_mj/conf/tools/dataset_import.yaml``)."""
     from maya_mj.realdata.importer import ImportConfig
 
-    values, rules = {}, {}
-    fields = {f.name: f.type for f in dataclasses.fields(ImportConfig)}
-    rule_names = {f.name for f in dataclasses.fields(LabelRules)}
-    for option in options:
-        key, sep, value = option.partition("=")
-        if not sep:
-            raise ValueError(f"{option!r}: options are key=value")
-        if key.startswith("labels."):
-            if key[7:] not in rule_names:
-                raise ValueError(f"{key}: no such labelling threshold; have {sorted(rule_names)}")
-            rules[key[7:]] = float(value)
-        elif key in {"out", "name"}:
-            values[key] = Path(value) if key == "out" else value
-        elif key in {"seq_len", "shard_sequences"}:
-            values[key] = int(value)
-        elif key in {"rate_hz", "test_fraction", "max_gap_s"}:
-            values[key] = float(value)
-        elif key == "overwrite":
-            values[key] = value.lower() in {"1", "true", "yes"}
-        else:
-            raise ValueError(f"{key}: no such option; have {sorted(set(fields) - {'source'})}")
-    if "out" not in values:
-        raise ValueError("out=OUT is required: the dataset folder to write")
-    return ImportConfig(source=source, labels=LabelRules(**rules), **values)
+    try:
+        return ImportConfig(
+            source=Path(str(cfg.source)),
+            out=Path(str(cfg.out)),
+            rate_hz=float(cfg.rate_hz),
+            seq_len=int(cfg.seq_len),
+            test_fraction=float(cfg.test_fraction),
+            name=str(cfg.name),
+            shard_sequences=int(cfg.shard_sequences),
+            max_gap_s=float(cfg.max_gap_s),
+            overwrite=bool(cfg.overwrite),
+            labels=LabelRules(**{k: float(v) for k, v in cfg.labels.items()}),
+        )
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"import-commonroad: {error}") from None
 
 
-def import_command(source: Path, options: list[str]) -> int:
+def import_command(cfg) -> int:
     from rich.progress import Progress
 
     from maya_mj.realdata.importer import import_commonroad
 
-    cfg = import_options(source, options)
+    cfg = import_config(cfg)
     with Progress(transient=True) as bar:
         task = bar.add_task("reading scenarios", total=None)
         manifest = import_commonroad(cfg, lambda k, n: bar.update(task, completed=k, total=n))
@@ -205,39 +185,40 @@ def import_command(source: Path, options: list[str]) -> int:
     return 0
 
 
+COMMANDS = {
+    "verify": ("dataset_verify", "data", "check CRCs, schema and the manifest's checksums"),
+    "stats": ("dataset_stats", "data", "class histograms, transitions, durations, drops"),
+    "import-commonroad": ("dataset_import", "source", "real recordings into a dataset folder"),
+}
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m maya_mj.dataset", description=__doc__)
-    commands = parser.add_subparsers(dest="command", required=True)
-    check = commands.add_parser("verify", help="check CRCs, schema and the manifest's checksums")
-    check.add_argument("folder", type=Path)
-    check.add_argument("--repair", action="store_true", help="rewrite shards without bad records")
-    check.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="processes that check shards (default: one a CPU for a large dataset)",
-    )
-    show = commands.add_parser("stats", help="class histograms, transitions, durations, drops")
-    show.add_argument("folder", type=Path)
-    show.add_argument(
-        "--plot", type=Path, default=None, help="where to write the plot (default DIR/stats.png)"
-    )
-    real = commands.add_parser(
-        "import-commonroad",
-        help="real recordings (CommonRoad scenarios) into a dataset folder",
-        description=IMPORT_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    real.add_argument("source", type=Path, help="a CommonRoad .xml file or a folder of them")
-    real.add_argument("options", nargs="*", help="key=value: out=OUT (required), ...")
-    args = parser.parse_args(argv)
+    """``python -m maya_mj.dataset COMMAND ...``; each command's options are its yaml's in
+    ``maya_mj/conf/tools/`` (``COMMAND --help`` prints it)."""
+    argv = [str(a) for a in (sys.argv[1:] if argv is None else argv)]
+    if not argv or argv[0] not in COMMANDS:
+        lines = [f"  {name:18s} {about}" for name, (_, _, about) in COMMANDS.items()]
+        print("usage: python -m maya_mj.dataset COMMAND [DIR] [KEY=VALUE ...]\n" + "\n".join(lines))
+        if argv and argv[0] not in ("--help", "-h"):
+            print(
+                f"error: {argv[0]!r}: no such command{nearest(argv[0], COMMANDS)}", file=sys.stderr
+            )
+            return 2
+        return 0 if argv else 2
+    config, positional, _ = COMMANDS[argv[0]]
+    return run_tool(TOOLS_DIR, config, partial(_run, argv[0]), argv[1:], positional)
+
+
+def _run(command: str, cfg) -> int:
     try:
-        if args.command == "import-commonroad":
-            return import_command(args.source, args.options)
-        if args.command == "verify":
-            if args.workers is not None and args.workers < 1:
-                parser.error(f"--workers {args.workers}: must be at least 1")
-            report = verify(args.folder, repair=args.repair, workers=args.workers)
+        if command == "import-commonroad":
+            return import_command(cfg)
+        folder = Path(str(cfg.data))
+        if command == "verify":
+            workers = None if cfg.workers is None else int(cfg.workers)
+            if workers is not None and workers < 1:
+                raise ValueError(f"workers={workers}: must be at least 1")
+            report = verify(folder, repair=bool(cfg.repair), workers=workers)
             for problem in report.problems:
                 print(problem, file=sys.stderr)
             if report.repaired:
@@ -251,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{len(report.problems)} problem(s)"
             )
             return 0 if report.ok else 1
-        stats(args.folder, args.plot or args.folder / "stats.png")
+        stats(folder, Path(str(cfg.plot)) if cfg.plot is not None else folder / "stats.png")
         return 0
     except (
         ManifestError,

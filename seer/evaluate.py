@@ -20,13 +20,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from maya_mj.record.cli import options
+from maya_mj.record.cli import run_tool
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest, whole_tracks
 from seer.data import IGNORE, ClassMap, load_split
 from seer.events import plot_detection_curves
 from seer.infer import Predictor
 from seer.metrics import binomial_error, majority_vote
+from seer.paths import TOOLS_DIR
 from seer.tracks import predict_tracks
 
 
@@ -328,26 +329,20 @@ def print_table(evaluation: Callable[[], dict], data: str) -> int:
     return 0
 
 
-USAGE = (
-    "usage: python -m seer.evaluate ckpt=PATH|model=MODEL.pt data=DIR [split=test|train|all] "
-    "[min_hold=1] [threshold=0] [out=PATH.json] [device=cpu]"
-)
-
-
 def main(argv: list[str] | None = None) -> int:
-    args = options(
-        argv, ("ckpt", "model", "data", "split", "min_hold", "threshold", "out", "device"), USAGE
-    )
-    if args is None:
+    """``python -m seer.evaluate``; its options are ``seer/conf/tools/evaluate.yaml``'s."""
+    return run_tool(TOOLS_DIR, "evaluate", _evaluate, argv)
+
+
+def _evaluate(cfg) -> int:
+    if (cfg.ckpt is None) == (cfg.model is None):
+        print("error: give one of ckpt=PATH (a checkpoint) or model=PATH (an exported model)",
+              file=sys.stderr)  # fmt: skip
         return 2
-    if ("ckpt" in args) == ("model" in args) or "data" not in args:
-        print(USAGE, file=sys.stderr)
-        return 2
-    split, out = args.get("split", "test"), args.get("out")
+    data, split, out = str(cfg.data), str(cfg.split), cfg.out
     try:
-        min_hold = int(args.get("min_hold", 1))
-        threshold = float(args.get("threshold", 0.0))
-    except ValueError as error:
+        min_hold, threshold = int(cfg.min_hold), float(cfg.threshold)
+    except (TypeError, ValueError) as error:
         print(f"error: min_hold and threshold are numbers ({error})", file=sys.stderr)
         return 2
     if min_hold < 1 or not 0.0 <= threshold <= 1.0:
@@ -356,21 +351,22 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    if "model" in args:
+    if cfg.model is not None:
+        model = str(cfg.model)
 
         def run() -> dict:
-            result = evaluate_exported(
-                args["model"], args["data"], split, args.get("device", "cpu"), min_hold, threshold
-            )
+            result = evaluate_exported(model, data, split, str(cfg.device), min_hold, threshold)
             if out:
-                title = f"{Path(args['data']).name} ({split}), {Path(args['model']).name}"
-                write_evaluation(result, Path(out), title)
+                title = f"{Path(data).name} ({split}), {Path(model).name}"
+                write_evaluation(result, Path(str(out)), title)
             return result
 
-        return print_table(run, args["data"])
+        return print_table(run, data)
     return print_table(
-        lambda: evaluate_checkpoint(args["ckpt"], args["data"], split, out, min_hold, threshold),
-        args["data"],
+        lambda: evaluate_checkpoint(
+            str(cfg.ckpt), data, split, None if out is None else str(out), min_hold, threshold
+        ),
+        data,
     )
 
 

@@ -22,10 +22,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from maya_mj.record.cli import options
+from maya_mj.record.cli import run_tool
 from maya_mj.record.files import atomic_path
 from seer.contract import META_FILE, SeerModelError, quiet_jit
 from seer.model import SeerNet
+from seer.paths import TOOLS_DIR
 
 FORMATS = ("torchscript", "onnx")
 
@@ -154,20 +155,14 @@ def export(ckpt: str | Path, out: str | Path, fmt: str = "torchscript") -> list[
     return written
 
 
-USAGE = "usage: python -m seer.export ckpt=PATH [out=model.pt] [format=torchscript|onnx]"
-
-
 def main(argv: list[str] | None = None) -> int:
-    args = options(argv, ("ckpt", "out", "format"), USAGE)
-    if args is None:
-        return 2
-    if "ckpt" not in args:
-        print(USAGE, file=sys.stderr)
-        return 2
+    """``python -m seer.export``; its options are ``seer/conf/tools/export.yaml``'s."""
+    return run_tool(TOOLS_DIR, "export", _export, argv)
+
+
+def _export(cfg) -> int:
     try:
-        written = export(
-            args["ckpt"], args.get("out", "model.pt"), args.get("format", "torchscript")
-        )
+        written = export(str(cfg.ckpt), str(cfg.out), str(cfg.format))
     except (FileNotFoundError, ValueError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

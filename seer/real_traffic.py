@@ -2,7 +2,7 @@
 recordings, into the "real traffic" section of ``docs/RESULTS.md``.
 
     python -m seer.real_traffic models=A:a.pt,C:c.pt data=MONA:data/mona,NGSIM:data/ngsim \\
-        [finetuned=MONA:tuned.pt] [about="how the models were made"] [out=docs]
+        [finetuned=MONA:tuned.pt] [about_file=about.txt] [out=docs]
 
 Every model is scored on every recording's tracks (all splits: none of them was trained
 on) with the lane-change event scores of :mod:`seer.events`, at two decision rules: the
@@ -24,11 +24,12 @@ from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
-from maya_mj.record.cli import options
+from maya_mj.record.cli import run_tool
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
 from seer.events import plot_detection_curves
 from seer.infer import Predictor
+from seer.paths import TOOLS_DIR
 from seer.results import END, START
 from seer.rule import LaneOffsetRule
 from seer.tracks import TrackPredictions, predict_tracks
@@ -45,12 +46,15 @@ THRESHOLDS = (0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.98)
 RULE = LaneOffsetRule()  # the untrained reference, scored beside the models
 
 
-def _pairs(text: str) -> dict[str, Path]:
+def _pairs(key: str, value) -> dict[str, Path]:
+    """``NAME:PATH`` items (a string, a list of them, or Hydra's ``{NAME: PATH}``)."""
+    if hasattr(value, "items"):
+        return {str(k): Path(str(v)) for k, v in value.items()}
     out = {}
-    for item in filter(None, text.split(",")):
-        label, sep, path = item.partition(":")
-        if not sep:
-            raise ValueError(f"{item!r}: expected LABEL:PATH")
+    for item in [value] if isinstance(value, str) else list(value):
+        label, sep, path = str(item).partition(":")
+        if not sep or not label or not path:
+            raise ValueError(f"{key}: {item!r} is not NAME:PATH")
         out[label] = Path(path)
     return out
 
@@ -267,20 +271,21 @@ def with_section(page: str, new: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = options(argv, ("models", "data", "finetuned", "about", "out"), __doc__.split("\n\n")[1])
-    if args is None:
-        return 2
-    if "models" not in args or "data" not in args:
-        print(__doc__.split("\n\n")[1], file=sys.stderr)
-        return 2
+    """``python -m seer.real_traffic``; its options are ``seer/conf/tools/real_traffic.yaml``'s."""
+    return run_tool(TOOLS_DIR, "real_traffic", _report, argv)
+
+
+def _report(cfg) -> int:
     try:
-        models, data = _pairs(args["models"]), _pairs(args["data"])
-        finetuned = _pairs(args.get("finetuned", ""))
+        models, data = _pairs("models", cfg.models), _pairs("data", cfg.data)
+        finetuned = _pairs("finetuned", cfg.finetuned)
         unknown = sorted(set(finetuned) - set(data))
         if unknown:
             raise ValueError(f"finetuned names recordings {unknown} that data= does not")
-        out = Path(args.get("out", "docs"))
-        results = report(models, data, finetuned, out, args.get("about", ""))
+        about = str(cfg.about)
+        if cfg.about_file is not None:
+            about = Path(str(cfg.about_file)).read_text().strip()
+        results = report(models, data, finetuned, Path(str(cfg.out)), about)
     except (OSError, ValueError, KeyError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

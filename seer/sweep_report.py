@@ -10,7 +10,9 @@ import json
 import sys
 from pathlib import Path
 
+from maya_mj.record.cli import run_tool
 from maya_mj.record.files import write_atomic
+from seer.paths import TOOLS_DIR
 
 
 def collect(folder: Path) -> list[dict]:
@@ -50,11 +52,13 @@ def report(runs: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print("usage: python -m seer.sweep_report DIR", file=sys.stderr)
-        return 2
-    folder = Path(argv[0])
+    """``python -m seer.sweep_report DIR``; its options are
+    ``seer/conf/tools/sweep_report.yaml``'s."""
+    return run_tool(TOOLS_DIR, "sweep_report", _sweep_report, argv, positional="sweep")
+
+
+def _sweep_report(cfg) -> int:
+    folder = Path(str(cfg.sweep))
     runs = collect(folder) if folder.is_dir() else []
     if not runs:
         print(f"error: {folder}: no runs (no summary.json below it)", file=sys.stderr)

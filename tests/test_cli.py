@@ -8,25 +8,57 @@ import sys
 
 import pytest
 
-from maya_mj.paths import CONF_DIR
-from maya_mj.record.cli import UsageError, check_overrides, key_values
+from maya_mj.paths import CONF_DIR, TOOLS_DIR
+from maya_mj.record.cli import UsageError, check_overrides, tool_config
 from seer.paths import CONF_DIR as SEER_CONF_DIR
+from seer.paths import TOOLS_DIR as SEER_TOOLS
 
 
-def test_key_values_take_only_known_keys_and_name_the_nearest():
-    assert key_values(["ckpt=a.ckpt", "out=m.pt"], ("ckpt", "out", "format"), "usage") == {
-        "ckpt": "a.ckpt", "out": "m.pt",
-    }  # fmt: skip
+def test_a_tool_composes_its_yaml_with_the_overrides_and_names_the_nearest_key():
+    cfg = tool_config(SEER_TOOLS, "export", ["ckpt=a.ckpt", "out=m.pt"])
+    assert (cfg.ckpt, cfg.out, cfg.format) == ("a.ckpt", "m.pt", "torchscript")
     with pytest.raises(UsageError, match=r"^fromat: not an option; did you mean format\?"):
-        key_values(["fromat=onnx"], ("ckpt", "out", "format"), "usage")
+        tool_config(SEER_TOOLS, "export", ["ckpt=a.ckpt", "fromat=onnx"])
+    with pytest.raises(UsageError, match=r"^ckpt: required \(usage: python -m seer.export"):
+        tool_config(SEER_TOOLS, "export", [])
     with pytest.raises(UsageError, match="expected KEY=VALUE"):
-        key_values(["model.pt"], ("model",), "usage: tool model=PATH")
+        tool_config(SEER_TOOLS, "export", ["model.pt"])
+    with pytest.raises(UsageError, match=r"--repair: options are KEY=VALUE \(did you mean repair="):
+        tool_config(TOOLS_DIR, "dataset_verify", ["data/A", "--repair"])
 
 
-def test_help_prints_the_usage(capsys):
+def test_a_bare_path_and_a_comma_list_read_as_a_tool_that_runs_once_expects():
+    """A bare argument is the tool's positional key, whatever characters the path holds;
+    a comma list is a list, not a sweep; Hydra's own list and dict syntax work as well."""
+    odd = "runs/2026-12-22/it's a, b"
+    cfg = tool_config(TOOLS_DIR, "dataset_verify", [odd, "repair=true"], positional="data")
+    assert cfg.data == odd and cfg.repair is True
+    cfg = tool_config(TOOLS_DIR, "calibration", ["real=MONA,NGSIM", "sim=[a/b,c]"])
+    assert list(cfg.real) == ["MONA", "NGSIM"] and list(cfg.sim) == ["a/b", "c"]
+    cfg = tool_config(SEER_TOOLS, "real_traffic", ["models={A:a.pt,C:c.pt}", "data=MONA:m"])
+    assert dict(cfg.models) == {"A": "a.pt", "C": "c.pt"} and cfg.data == "MONA:m"
+    with pytest.raises(UsageError, match="a sweep; this tool runs once"):
+        tool_config(TOOLS_DIR, "online", ["model=m.pt", "episodes=range(1,3)"])
+
+
+def test_help_prints_the_tools_yaml_and_cfg_the_composed_config(capsys):
     with pytest.raises(SystemExit) as stop:
-        key_values(["--help"], ("model",), "usage: tool model=PATH")
-    assert stop.value.code == 0 and "usage: tool model=PATH" in capsys.readouterr().out
+        tool_config(SEER_TOOLS, "evaluate", ["--help"])
+    shown = capsys.readouterr().out
+    assert stop.value.code == 0 and shown.startswith("# usage: python -m seer.evaluate")
+    assert "min_hold: 1" in shown and "# the dataset folder" in shown
+    with pytest.raises(SystemExit):
+        tool_config(SEER_TOOLS, "evaluate", ["--cfg", "data=d", "threshold=0.8"])
+    assert "threshold: 0.8" in capsys.readouterr().out
+
+
+def test_the_importers_yaml_holds_the_labelling_rules_defaults():
+    from dataclasses import asdict
+
+    from maya_mj.realdata.labels import LabelRules
+
+    cfg = tool_config(TOOLS_DIR, "dataset_import", ["src", "out=o"], positional="source")
+    assert dict(cfg.labels) == asdict(LabelRules())
 
 
 @pytest.mark.parametrize(
@@ -65,6 +97,10 @@ def test_valid_overrides_sweeps_and_hydras_own_keys_pass():
         ["seer.evaluate", "model=m.pt", "data=d", "splt=all"],
         ["seer.train", "+experiment=datasetA_lstm", "trainer.max_epoch=1"],
         ["maya_mj.generate", "dataset=A", "scael=0.01"],
+        ["maya_mj.dataset", "verify", "data/A", "repiar=true"],
+        ["maya_mj.bridge.report", "pictres=false"],
+        ["seer.real_traffic", "models=A:a.pt", "data=M:m", "abuot=x"],
+        ["seer.sweep_report", "multirun", "sweeps=x"],
     ],
 )
 def test_a_typo_on_the_command_line_is_one_line_and_exit_2(command, tmp_path):

@@ -232,7 +232,7 @@ def test_verify_names_a_corrupt_record_and_repair_keeps_the_rest(tmp_path, capsy
     err = capsys.readouterr().err
     assert str(shard) in err and "byte offset" in err
     total = manifest["splits"]["train"]["sequences"] + manifest["splits"]["test"]["sequences"]
-    assert dataset_main(["verify", cfg.out, "--repair"]) == 0
+    assert dataset_main(["verify", str(cfg.out), "repair=true"]) == 0
     out = capsys.readouterr().out
     assert "skipped 1 bad record" in out
     assert dataset_main(["verify", cfg.out]) == 0
@@ -243,7 +243,7 @@ def test_verify_names_a_corrupt_record_and_repair_keeps_the_rest(tmp_path, capsy
 def test_stats_prints_the_histograms_and_writes_a_plot(dataset_a, tmp_path, capsys):
     cfg, _ = dataset_a
     plot = tmp_path / "stats.png"
-    assert dataset_main(["stats", cfg.out, "--plot", str(plot)]) == 0
+    assert dataset_main(["stats", str(cfg.out), f"plot={plot}"]) == 0
     out = capsys.readouterr().out
     assert "lane_keep" in out and "transitions" in out and "dropped windows" in out
     assert "lane changes in the episodes" in out

@@ -316,7 +316,9 @@ def test_the_command_line_reports_bad_input_in_one_line_and_writes_nothing(tmp_p
     assert len(error.splitlines()) == 1 and "ZAM_Bad-1_1_T-1.xml" in error
     assert not out.exists() and list(tmp_path.iterdir()) == [source]  # no partial folder
     assert dataset_main(["import-commonroad", str(source), "rate_hz=5"]) == 2
-    assert "out=OUT is required" in capsys.readouterr().err
+    assert "error: out: required (usage: python -m maya_mj.dataset import-commonroad" in (
+        capsys.readouterr().err
+    )
     good = source / "ZAM_Good-1_1_T-1.xml"
     assert dataset_main(["import-commonroad", str(good), f"out={out}", "rate_hz=20"]) == 2
     assert "rate_hz=20: above the 10 Hz" in capsys.readouterr().err

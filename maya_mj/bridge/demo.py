@@ -200,11 +200,15 @@ def real_traffic_demo(console: Console, model) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from maya_mj.record.cli import options
+    from maya_mj.paths import TOOLS_DIR
+    from maya_mj.record.cli import run_tool
+
+    return run_tool(TOOLS_DIR, "demo", _demo, argv)
+
+
+def _demo(cfg) -> int:
     from maya_mj.render.offscreen import use_offscreen_gl
 
-    if options(argv, (), "usage: python -m maya_mj.bridge.demo (make demo; no options)") is None:
-        return 2
     use_offscreen_gl()  # before anything below imports mujoco
     from maya_mj.vehicle import demo as vehicle_demo
 

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.record.cli import options
+from maya_mj.paths import TOOLS_DIR
+from maya_mj.record.cli import run_tool
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
 from maya_mj.render.video import write_image
@@ -232,13 +233,12 @@ def main(argv: list[str] | None = None) -> int:
     from maya_mj.render.offscreen import use_offscreen_gl
 
     use_offscreen_gl()  # the pictures render offscreen; before anything imports mujoco
-    args = options(argv, ("runs", "online", "pictures", "docs"), __doc__.split("\n\n")[0])
-    if args is None:
-        return 2
-    runs = Path(args.get("runs", Path("outputs") / "train"))
-    online_path = Path(args.get("online", Path("outputs") / "online" / "highway.json"))
-    pictures = args.get("pictures", "true").lower() != "false"
-    docs = Path(args.get("docs", "docs"))
+    return run_tool(TOOLS_DIR, "report", _report, argv)
+
+
+def _report(cfg) -> int:
+    runs, online_path = Path(str(cfg.runs)), Path(str(cfg.online))
+    pictures, docs = bool(cfg.pictures), Path(str(cfg.docs))
     docs.mkdir(parents=True, exist_ok=True)
     cells = results.collect(runs)
     text = results.render(cells) + ("\n" + results.shortfalls(cells) if cells else "")

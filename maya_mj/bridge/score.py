@@ -40,7 +40,8 @@ import numpy as np
 from maya_mj.io.client import Controls
 from maya_mj.io.lockstep import LockstepPlanner, RemotePlannerError
 from maya_mj.observation import observe
-from maya_mj.record.cli import options
+from maya_mj.paths import TOOLS_DIR
+from maya_mj.record.cli import run_tool
 from maya_mj.record.files import write_atomic
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation, TrafficConfig
 
@@ -280,22 +281,24 @@ def table(rows: list[dict], planner: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = options(
-        argv, ("planner", "scenarios", "out", "log_port", "control_port"), __doc__.split("\n\n")[0]
-    )
-    if args is None:
-        return 2
-    planner = args.get("planner", "basic")
-    names = args["scenarios"].split(",") if "scenarios" in args else None
-    ports = {k: args[k] for k in ("log_port", "control_port") if k in args}
+    return run_tool(TOOLS_DIR, "score", _score, argv)
+
+
+def _score(cfg) -> int:
+    planner = str(cfg.planner)
+    scenarios = cfg.scenarios
+    if isinstance(scenarios, str):
+        scenarios = scenarios.split(",")
+    names = None if scenarios is None else [str(n) for n in scenarios]
+    ports = {k: str(cfg[k]) for k in ("log_port", "control_port") if cfg[k] is not None}
     try:
         rows = score(planner, names, ports)
     except (ValueError, RemotePlannerError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(table(rows, planner))
-    if "out" in args:
-        write_atomic(args["out"], json.dumps({"planner": planner, "scenarios": rows}, indent=1))
+    if cfg.out is not None:
+        write_atomic(str(cfg.out), json.dumps({"planner": planner, "scenarios": rows}, indent=1))
     return 0
 
 

@@ -44,8 +44,9 @@ from pathlib import Path
 
 import numpy as np
 
+from maya_mj.paths import TOOLS_DIR
 from maya_mj.realdata.labels import LabelRules, lane_changes, runs, smooth
-from maya_mj.record.cli import options
+from maya_mj.record.cli import run_tool
 from maya_mj.record.dataset import chain_windows, read_splits
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
@@ -226,15 +227,19 @@ def compare(real: list[Path], sim: list[Path], out: Path) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = options(argv, ("real", "sim", "out"), __doc__.split("\n\n")[1])
-    if args is None:
+    return run_tool(TOOLS_DIR, "calibration", _calibration, argv)
+
+
+def _calibration(cfg) -> int:
+    paths = {}
+    for key in ("real", "sim"):
+        value = cfg[key]
+        paths[key] = [Path(str(p)) for p in ([value] if isinstance(value, str) else value) if p]
+    if not paths["real"] and not paths["sim"]:
+        print("error: real=DIR[,DIR...] or sim=DIR[,DIR...]: nothing to measure", file=sys.stderr)
         return 2
-    if "real" not in args and "sim" not in args:
-        print(__doc__.split("\n\n")[1], file=sys.stderr)
-        return 2
-    paths = {k: [Path(p) for p in args.get(k, "").split(",") if p] for k in ("real", "sim")}
     try:
-        result = compare(paths["real"], paths["sim"], Path(args.get("out", "docs/calibration")))
+        result = compare(paths["real"], paths["sim"], Path(str(cfg.out)))
     except (OSError, ValueError, KeyError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

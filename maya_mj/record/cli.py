@@ -4,8 +4,10 @@ it and the nearest valid one, never a silent default.
 - :func:`check_overrides` looks at a Hydra entry point's overrides before ``hydra.main``
   runs them: a key the composed config lacks (``+key`` included: ``++key`` is the way to
   add one on purpose), a group option that does not exist, a value of the wrong type.
-- :func:`key_values` parses the ``KEY=VALUE`` arguments of the smaller tools against the
-  keys they take, with ``--help``.
+- :func:`tool_config` composes a smaller tool's config (its yaml under a ``conf/tools/``,
+  whose comments are its ``--help``) with the command line's overrides, in Hydra's grammar,
+  and :func:`run_tool` runs the tool on it: the same options, errors and help as the
+  ``hydra.main`` entry points, without a run folder or log files for a one-shot command.
 
 It lives beside the dataset format because that is the one part of maya_mj that seer,
 whose entry points use it too, may import; it needs Hydra only when called.
@@ -14,8 +16,11 @@ whose entry points use it too, may import; it needs Hydra only when called.
 from __future__ import annotations
 
 import difflib
+import re
 import sys
-from collections.abc import Collection
+from collections.abc import Callable, Collection
+from pathlib import Path
+from typing import Any
 
 HYDRA_FLAGS = {"--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "--resolve",
                "--package", "-p", "--shell-completion", "-sc", "--config-path", "-cp",
@@ -35,34 +40,6 @@ def nearest(word: str, choices: Collection[str]) -> str:
         word, choices, n=1, cutoff=0.5
     )
     return f"; did you mean {best[0]}?" if best else ""
-
-
-def key_values(argv: list[str], known: Collection[str], usage: str) -> dict[str, str]:
-    """The ``KEY=VALUE`` arguments of ``argv``, every key one of ``known``. ``--help``
-    prints ``usage`` and exits; any other argument is a :class:`UsageError`."""
-    if any(a in ("--help", "-h") for a in argv):
-        print(usage)
-        raise SystemExit(0)
-    out = {}
-    for arg in argv:
-        key, sep, value = arg.partition("=")
-        if not sep:
-            raise UsageError(f"{arg!r}: expected KEY=VALUE ({usage.splitlines()[0]})")
-        if key not in known:
-            have = f"have {', '.join(known)}" if known else "it takes none"
-            raise UsageError(f"{key}: not an option{nearest(key, known)} ({have})")
-        out[key] = value
-    return out
-
-
-def options(argv: list[str] | None, known: Collection[str], usage: str) -> dict[str, str] | None:
-    """:func:`key_values` of ``argv`` (default ``sys.argv[1:]``) for a tool's ``main``: a
-    bad argument is printed as one ``error:`` line, and None returned (exit 2)."""
-    try:
-        return key_values(list(sys.argv[1:] if argv is None else argv), known, usage)
-    except UsageError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return None
 
 
 def _keys(tree: dict, prefix: str = "") -> list[str]:
@@ -157,3 +134,97 @@ def checked(config_dir: str, config_name: str, argv: list[str] | None = None) ->
     except UsageError as error:
         print(f"error: {error}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def _quoted(value: str) -> str:
+    """``value`` as one Hydra string, whatever characters a path holds."""
+    if value and all(c.isalnum() or c in "/-_.+@%" for c in value):
+        return value
+    # Hydra unescapes backslashes only before a quote or the string's end.
+    escaped = re.sub(r"(\\+)('|$)", lambda m: m.group(1) * 2 + m.group(2), value)
+    return "'" + escaped.replace("'", "\\'") + "'"
+
+
+def tool_overrides(argv: list[str], positional: str | None = None) -> list[str]:
+    """``argv`` as Hydra overrides for a tool that runs once: a bare argument is the value
+    of ``positional`` (``verify data/A``), and a comma list is a list (``real=MONA,NGSIM``,
+    which ``hydra.main`` would take for a sweep)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import ChoiceSweep
+    from hydra.errors import HydraException
+
+    bare = [a for a in argv if "=" not in a and not a.startswith("~")]
+    for arg in bare:
+        if arg.startswith("-"):
+            name = arg.lstrip("-").replace("-", "_")
+            raise UsageError(f"{arg}: options are KEY=VALUE (did you mean {name}=...?); see --help")
+    if len(bare) > (positional is not None):
+        raise UsageError(f"{bare[-1]!r}: expected KEY=VALUE; see --help")
+    overrides = [f"{positional}={_quoted(bare[0])}"] if bare else []
+    parser = OverridesParser.create()
+    for arg in argv:
+        if arg in bare:
+            continue
+        try:
+            (parsed,) = parser.parse_overrides([arg])
+        except HydraException as error:
+            raise UsageError(f"{arg}: {str(error).splitlines()[0]}") from None
+        if parsed.is_sweep_override():
+            if not (isinstance(parsed.value(), ChoiceSweep) and parsed.value().simple_form):
+                raise UsageError(f"{arg}: a sweep; this tool runs once (give a list: key=[a,b])")
+            key, _, value = arg.partition("=")
+            arg = f"{key}=[{value}]"
+        overrides.append(arg)
+    return overrides
+
+
+def tool_config(
+    config_dir: str | Path, name: str, argv: list[str] | None = None, positional: str | None = None
+) -> Any:
+    """The config of tool ``name`` (``config_dir/name.yaml``) with ``argv``'s overrides
+    (default ``sys.argv[1:]``). ``--help`` prints the yaml, whose comments document every
+    option, and exits; ``--cfg`` prints the composed config and exits. A key the yaml lacks,
+    a bad value or a required option (``???``) left out is a :class:`UsageError`."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    argv = [str(a) for a in (sys.argv[1:] if argv is None else argv)]
+    path = Path(config_dir) / f"{name}.yaml"
+    if any(a in ("--help", "-h") for a in argv):
+        print(path.read_text().rstrip())
+        raise SystemExit(0)
+    show = "--cfg" in argv
+    overrides = tool_overrides([a for a in argv if a != "--cfg"], positional)
+    check_overrides(str(config_dir), name, overrides)
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+            cfg = compose(name, overrides=overrides)
+    finally:
+        GlobalHydra.instance().clear()
+    if show:
+        print(OmegaConf.to_yaml(cfg).rstrip())
+        raise SystemExit(0)
+    missing = sorted(OmegaConf.missing_keys(cfg))
+    if missing:
+        usage = path.read_text().splitlines()[0].lstrip("# ")
+        raise UsageError(f"{', '.join(missing)}: required ({usage})")
+    return cfg
+
+
+def run_tool(
+    config_dir: str | Path,
+    name: str,
+    body: Callable[[Any], int],
+    argv: list[str] | None = None,
+    positional: str | None = None,
+) -> int:
+    """``body(cfg)`` on :func:`tool_config`'s config; a bad command line is one ``error:``
+    line and exit status 2."""
+    try:
+        cfg = tool_config(config_dir, name, argv, positional)
+    except UsageError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return body(cfg)

@@ -135,7 +135,7 @@ class VerifyReport:
     records: int = 0  # good records
     problems: list[str] = field(default_factory=list)  # everything found
     unresolved: list[str] = field(default_factory=list)  # what is still wrong
-    skipped: int = 0  # records dropped by --repair
+    skipped: int = 0  # records dropped by repair=true
     repaired: list[str] = field(default_factory=list)
 
     @property

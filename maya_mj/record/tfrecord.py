@@ -74,7 +74,7 @@ def _parse(buffer: bytes, offset: int, size: int, path, verify: bool) -> tuple[b
 
 
 def scan(path: str | os.PathLike) -> tuple[list[bytes], list[CorruptRecordError]]:
-    """Every good record of ``path`` and every problem found, for ``--repair``.
+    """Every good record of ``path`` and every problem found, for ``verify repair=true``.
 
     After a record with a bad data CRC the framing is still trusted (its length checked
     out), so reading resumes at the next record. After a bad length, nothing after it can

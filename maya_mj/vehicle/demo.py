@@ -7,7 +7,7 @@ rpm, gear and slip over time).
 
 from __future__ import annotations
 
-import argparse
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -29,10 +29,17 @@ PANELS = [
 ]
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=Path("docs") / "testdrive.png")
-    args = parser.parse_args(argv)
+def main(argv: list[str] | None = None) -> int:
+    """``python -m maya_mj.vehicle.demo [out=PNG]``: its options are
+    ``maya_mj/conf/tools/vehicle_demo.yaml``'s."""
+    from maya_mj.paths import TOOLS_DIR
+    from maya_mj.record.cli import run_tool
+
+    return run_tool(TOOLS_DIR, "vehicle_demo", _drive, argv)
+
+
+def _drive(cfg) -> int:
+    out = Path(str(cfg.out))
 
     console = Console()
     table = Table(title="Test drive (traction 0.5, slip limits 0.1)")
@@ -71,10 +78,11 @@ def main(argv: list[str] | None = None) -> None:
     axes[0].set_title("Full-throttle test drive from standstill")
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
-    save_figure(fig, args.out)
+    save_figure(fig, out)
     console.print(table)
-    console.print(f"plot written to {args.out}")
+    console.print(f"plot written to {out}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -244,9 +244,12 @@ def write_assets() -> list[Path]:
 
 
 if __name__ == "__main__":
-    from maya_mj.record.cli import options
+    from maya_mj.paths import TOOLS_DIR
+    from maya_mj.record.cli import run_tool
 
-    if options(None, (), "usage: python -m maya_mj.vehicle.mjcf (make assets; no options)") is None:
-        sys.exit(2)
-    for written_path in write_assets():
-        print(written_path, file=sys.stdout)
+    def _write(cfg) -> int:
+        for written_path in write_assets():
+            print(written_path, file=sys.stdout)
+        return 0
+
+    sys.exit(run_tool(TOOLS_DIR, "mjcf", _write))

@@ -9,49 +9,47 @@ from maya_mj.bridge.online.scenarios import StressTraffic, evaluate
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m maya_mj.bridge.online model=M.pt [episodes=10] [seconds=120] [confirm=2]
-    [cut_ins=6] [out=outputs/online/highway.json]``; ``cut_ins=0`` skips the stress
-    traffic (its inattentive lane changes per minute)."""
+    """``python -m maya_mj.bridge.online``; its options are
+    ``maya_mj/conf/tools/online.yaml``'s (``cut_ins=0`` skips the stress traffic, its
+    inattentive lane changes a minute)."""
+    from maya_mj.paths import TOOLS_DIR
+    from maya_mj.record.cli import run_tool
+
+    return run_tool(TOOLS_DIR, "online", _online, argv)
+
+
+def _online(cfg) -> int:
     import json
     import sys
 
-    from maya_mj.record.cli import options
     from maya_mj.record.files import write_atomic
 
-    known = ("model", "episodes", "seconds", "confirm", "cut_ins", "scene", "out")
-    args = options(argv, known, "usage: " + (main.__doc__ or "").split(";")[0].strip("`"))
-    if args is None:
-        raise SystemExit(2)
-    if "model" not in args:
-        print("error: model=PATH (an exported seer model) is needed", file=sys.stderr)
-        return 2
-
-    def number(key: str, kind: type, default, least: float):
+    def number(key: str, kind: type, least: float):
         try:
-            value = kind(args.get(key, default))
-        except ValueError:
+            value = kind(cfg[key])
+        except (TypeError, ValueError):
             value = None
         if value is None or value < least:
-            print(f"error: {key}={args[key]!r} must be a number >= {least:g}", file=sys.stderr)
+            print(f"error: {key}={cfg[key]!r} must be a number >= {least:g}", file=sys.stderr)
             raise SystemExit(2)
         return value
 
-    cfg = OnlineConfig(confirm=number("confirm", int, 2, 1))
-    rate = number("cut_ins", float, StressTraffic.cut_ins_per_minute, 0)
+    online = OnlineConfig(confirm=number("confirm", int, 1))
+    rate = number("cut_ins", float, 0)
     try:
         result = evaluate(
-            args["model"],
-            number("episodes", int, 10, 1),
-            number("seconds", float, 120.0, 1),
-            args.get("scene", "highway"),
-            cfg,
+            str(cfg.model),
+            number("episodes", int, 1),
+            number("seconds", float, 1),
+            str(cfg.scene),
+            online,
             StressTraffic(cut_ins_per_minute=rate) if rate > 0 else None,
         )
     except (OSError, ValueError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    out = args.get("out", "outputs/online/highway.json")
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    out = Path(str(cfg.out))
+    out.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(out, json.dumps(result, indent=1))
     shown = {k: v for k, v in result.items() if k != "latencies_s"}
     print(json.dumps(shown, indent=1))

@@ -1,0 +1,7 @@
+# usage: python -m seer.export ckpt=PATH [out=model.pt] [format=torchscript|onnx]
+# A trained checkpoint as the exported-model contract (docs/ARCHITECTURE.md): a
+# TorchScript archive with meta.json inside, and with format=onnx an .onnx file beside it.
+
+ckpt: ???             # the checkpoint (outputs/train/<run>/latest/checkpoints/best.ckpt)
+out: model.pt         # the archive to write
+format: torchscript   # torchscript, or onnx for both
