@@ -7,12 +7,34 @@ centre line from its start, ``d`` is the signed offset across it, positive to th
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+import numba
 import numpy as np
+
+
+@numba.njit(cache=True)
+def _project_near(stations, points, directions, lengths, x, y, s_hint, window):
+    """:meth:`Polyline.project_near` on the polyline's arrays."""
+    last = len(directions) - 1
+    k0 = min(max(np.searchsorted(stations, s_hint - window) - 1, 0), last)
+    k1 = max(min(np.searchsorted(stations, s_hint + window), last), k0)
+    best_distance, best_s, best_d = math.inf, 0.0, 0.0
+    for k in range(k0, k1 + 1):
+        ux, uy = directions[k, 0], directions[k, 1]
+        rx, ry = x - points[k, 0], y - points[k, 1]
+        along = rx * ux + ry * uy
+        if along < 0.0 and k > 0:
+            along = 0.0
+        elif along > lengths[k] and k < last:
+            along = lengths[k]
+        gx, gy = rx - along * ux, ry - along * uy
+        distance = gx * gx + gy * gy
+        if distance < best_distance:
+            best_distance, best_s, best_d = distance, stations[k] + along, ux * gy - uy * gx
+    return best_s, best_d
 
 
 class Polyline:
@@ -34,7 +56,6 @@ class Polyline:
         self.segment_length = length
         self.direction = step / length[:, None]
         self.stations = np.concatenate([[0.0], np.cumsum(length)])
-        self._lists: tuple[list, list, list, list] | None = None
         self._curvature: tuple[list, list] | None = None
         self.length = float(self.stations[-1])
         heading = np.arctan2(self.direction[:, 1], self.direction[:, 0])
@@ -112,35 +133,13 @@ class Polyline:
         """Frenet ``(s, d)`` of one point, searching only the segments within ``window`` m of
         ``s_hint``: the per-tick localisation of a vehicle that knows roughly where it is.
 
-        Plain Python on a few segments, which is several times faster than the vectorised
-        :meth:`local_coordinates` for one point.
+        Compiled by numba over a few segments: the planner, the controllers and the
+        readouts ask it for every vehicle every tick.
         """
-        if self._lists is None:
-            self._lists = (
-                self.stations.tolist(),
-                self.points.tolist(),
-                self.direction.tolist(),
-                self.segment_length.tolist(),
-            )
-        stations, points, directions, lengths = self._lists
-        last = len(directions) - 1
-        k0 = min(max(bisect.bisect_left(stations, s_hint - window) - 1, 0), last)
-        k1 = max(min(bisect.bisect_left(stations, s_hint + window), last), k0)
-        best_distance, best_s, best_d = math.inf, 0.0, 0.0
-        for k in range(k0, k1 + 1):
-            px, py = points[k]
-            ux, uy = directions[k]
-            rx, ry = x - px, y - py
-            along = rx * ux + ry * uy
-            if along < 0.0 and k > 0:
-                along = 0.0
-            elif along > lengths[k] and k < last:
-                along = lengths[k]
-            gx, gy = rx - along * ux, ry - along * uy
-            distance = gx * gx + gy * gy
-            if distance < best_distance:
-                best_distance, best_s, best_d = distance, stations[k] + along, ux * gy - uy * gx
-        return best_s, best_d
+        return _project_near(
+            self.stations, self.points, self.direction, self.segment_length,
+            float(x), float(y), float(s_hint), float(window),
+        )  # fmt: skip
 
     def offset(self, d: float) -> Polyline:
         """The parallel curve at lateral offset ``d`` (left positive)."""
