@@ -28,7 +28,7 @@ from seer.events import plot_detection_curves
 from seer.infer import Predictor
 from seer.metrics import binomial_error, majority_vote
 from seer.paths import TOOLS_DIR
-from seer.tracks import predict_tracks
+from seer.tracks import WARMUP_S, predict_tracks
 
 
 def predict(net: torch.nn.Module, x: torch.Tensor, batch_size: int = 4096) -> torch.Tensor:
@@ -163,7 +163,8 @@ def events_markdown(events: dict | None) -> str:
         f"Lane-change events ({events['lane_changes']} lane changes, "
         f"{events['lane_keep_hours']:.2f} vehicle-hours of lane keeping; decisions held "
         f"{events.get('min_hold', 1)} frame(s), lane changes from a probability of "
-        f"{events.get('threshold', 0.0):g}):\n\n"
+        f"{events.get('threshold', 0.0):g} after {events.get('warmup_s', 0.0):g} s of a "
+        "track):\n\n"
         f"- detected in the right direction before the crossing: "
         f"{share(events['detection_rate'])} ({per_direction})\n"
         f"- anticipation: median {seconds(events['anticipation_median_s'])} "
@@ -188,7 +189,7 @@ def write_evaluation(result: dict, json_path: Path, title: str) -> None:
     if result["events"]:
         from seer.events import EventScores
 
-        decision = ("min_hold", "threshold")
+        decision = ("min_hold", "threshold", "warmup_s")
         scores = EventScores(**{k: v for k, v in result["events"].items() if k not in decision})
         plot_detection_curves({title: scores}, stem.parent / f"{stem.name}.detection.png")
 
@@ -250,7 +251,7 @@ def evaluate(
     if whole_tracks(read_manifest(data_dir)):  # sampled windows leave tracks in pieces
         tracks = predict_tracks(logits, data_dir, split, features, classes, seq_len)
         events = tracks.scores(min_hold, threshold)
-    decision = {"min_hold": min_hold, "threshold": threshold}
+    decision = {"min_hold": min_hold, "threshold": threshold, "warmup_s": WARMUP_S}
     result["events"] = None if events is None else {**events.to_dict(), **decision}
     result.update({"data": str(data_dir), "split": split, "features": features})
     return result

@@ -32,7 +32,7 @@ from seer.infer import Predictor
 from seer.paths import TOOLS_DIR
 from seer.results import END, START
 from seer.rule import LaneOffsetRule
-from seer.tracks import TrackPredictions, predict_tracks
+from seer.tracks import WARMUP_S, TrackPredictions, predict_tracks
 
 # The targets of the transfer (issue 21), per model and recording.
 TARGETS = {
@@ -87,29 +87,29 @@ def meets(scores: dict) -> dict[str, bool]:
 def _row(name: str, data: str, rule: str, scores: dict) -> str:
     ok = meets(scores)
 
-    def cell(key: str, text: str) -> str:
-        return f"{text} {'✓' if ok[key] else '✗'}"
+    def cell(key: str) -> str:
+        return f"{_figure(key, scores[key], '–')} {'✓' if ok[key] else '✗'}"
 
-    def share(v) -> str:
-        return "–" if v is None else f"{100 * v:.0f} %"
-
-    median, alarms = scores["anticipation_median_s"], scores["false_alarms_per_hour"]
     return (
         f"| {name} | {data} | {rule} | {scores['lane_changes']} "
-        f"(+{scores.get('cut_off', 0)}) | "
-        f"{cell('detection_rate', share(scores['detection_rate']))} | "
-        f"{cell('anticipation_median_s', '–' if median is None else f'{median:.1f} s')} | "
-        f"{cell('wrong_direction_rate', share(scores['wrong_direction_rate']))} | "
-        f"{cell('false_alarms_per_hour', '–' if alarms is None else f'{alarms:.0f}')} |"
+        f"(+{scores.get('cut_off', 0)}) | " + " | ".join(cell(key) for key in TARGETS) + " |"
     )
 
 
-def _figure(key: str, value) -> str:
-    if value is None:
-        return "none"
-    if key.endswith("_rate"):
-        return f"{100 * value:.0f} %"
-    return f"{value:.1f} s" if key.endswith("_s") else f"{value:.0f}"
+def _figure(key: str, value, none: str = "none") -> str:
+    """``value`` of target ``key`` as the table shows it; one digit more where the rounded
+    figure would read as the target that it misses (5.1 % wrong against at most 5 %)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return none
+    scale, digits, unit = (
+        (100.0, 0, " %") if key.endswith("_rate") else (1.0, 1, " s") if key.endswith("_s")
+        else (1.0, 0, "")
+    )  # fmt: skip
+    bar = TARGETS[key][1] * scale if key in TARGETS else None
+    text = f"{scale * value:.{digits}f}"
+    if bar is not None and float(text) == round(bar, digits) and not meets({key: value})[key]:
+        text = f"{scale * value:.{digits + 1}f}"
+    return text + unit
 
 
 def section(results: dict) -> str:
@@ -144,7 +144,9 @@ def section(results: dict) -> str:
         "import-commonroad`. No recording was trained on, except by the fine-tuned rows "
         "(trained further on the recording's `train` split, scored on its `test` split). "
         f"Decisions: *argmax* is each frame's most likely class; *cautious* announces a lane "
-        f"change from a probability of {CAUTIOUS[0]} held {CAUTIOUS[1]} frames. Event scores "
+        f"change from a probability of {CAUTIOUS[0]} held {CAUTIOUS[1]} frames. Neither "
+        f"announces one before {WARMUP_S:g} s of a vehicle's track: the lateral speed that "
+        "tells a lane change from a drift is measured over that long. Event scores "
         "as defined in `seer/events.py`; lane changes cut off by a track's ends are left out, "
         "and so is the last 5 s of every track from the false alarms and their hours: whether "
         "a lane change follows there, the recording does not show. "

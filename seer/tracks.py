@@ -25,6 +25,14 @@ from maya_mj.record.manifest import check_features, read_manifest
 from maya_mj.record.schema import INTENT_NAMES
 from seer.events import EventScores, online_decisions, score_tracks
 
+# s of a track before a lane change may be announced. What tells a lane change from a lane
+# keeper's drift is the lateral speed, measured over 1 s (the labels' smoothing,
+# maya_mj.realdata.labels.LabelRules.smoothing_s); from less of a vehicle's track no
+# detector knows it. Real tracks begin where a vehicle enters the camera's view, often with
+# the tracker settling: on the real recordings most alarms of the cautious rule came in the
+# first 3 s of a track (18 of NGSIM's 22 with the highway model).
+WARMUP_S = 1.0
+
 
 def online_probabilities(
     logits: Callable[[torch.Tensor], torch.Tensor],
@@ -79,20 +87,24 @@ class TrackPredictions:
     intents: np.ndarray  # the intent id of each class
     rate_hz: float
 
-    def scores(self, min_hold: int = 1, threshold: float = 0.0) -> EventScores | None:
+    def scores(
+        self, min_hold: int = 1, threshold: float = 0.0, warmup_s: float = WARMUP_S
+    ) -> EventScores | None:
         """Event scores of the decisions: the most likely class, where a lane change counts
-        only at a probability of ``threshold`` or more, each new decision taking effect once
-        it has held for ``min_hold`` frames (:func:`seer.events.online_decisions`). None
-        when the tracks hold no lane change."""
+        only at a probability of ``threshold`` or more and after ``warmup_s`` of the track,
+        each new decision taking effect once it has held for ``min_hold`` frames
+        (:func:`seer.events.online_decisions`). None when the tracks hold no lane change."""
         truth = [t.frames["intent"].astype(int) for t in self.tracks]
         if not any(np.isin(i, (1, 2)).any() for i in truth):
             return None
         changes = np.flatnonzero(np.isin(self.intents, (1, 2)))
+        warmup = int(round(warmup_s * self.rate_hz))
         decisions = []
         for p in self.probabilities:
-            if threshold > 0 and changes.size:
+            if changes.size and (threshold > 0 or warmup > 0):
                 p = p.copy()
                 unsure = p[:, changes].max(1) < threshold
+                unsure[:warmup] = True
                 p[np.ix_(unsure, changes)] = 0.0
             decisions.append(self.intents[online_decisions(p, min_hold)])
         d = (t.frames["d"] for t in self.tracks)

@@ -78,3 +78,30 @@ def test_lane_changes_cut_off_by_the_track_are_not_scored():
     predicted = np.where(np.arange(len(truth)) >= 43, 1, 0) * (np.arange(len(truth)) < 55)
     scores = score_tracks([(truth, d, predicted)], 5.0)
     assert scores.cut_off == 1 and scores.lane_changes == 1 and scores.detected == 1
+
+
+def test_no_lane_change_is_announced_in_a_tracks_first_second():
+    """The same confident vote for a lane change is an alarm from 1 s of the track on, and
+    nothing before: the decision needs the lateral speed's 1 s of history."""
+    from maya_mj.record.dataset import Track
+    from seer.tracks import WARMUP_S, TrackPredictions, class_intents
+
+    rate, n = 5.0, 120
+    frames = {name: np.zeros(n) for name in FRAME_FEATURES}
+    intents = class_intents(["lane_keep", "change_lane_right", "change_lane_left"])
+    truth = np.zeros(n, int)
+    truth[60:80] = 2  # a lane change left, far from both votes
+    frames["intent"], frames["d"] = truth, np.r_[np.zeros(70), np.full(50, 3.5)]
+    track = Track(0, 1, 0, frames)
+
+    def votes_at(frames_voting: range) -> TrackPredictions:
+        p = np.tile([0.9, 0.05, 0.05], (n, 1))
+        p[list(frames_voting)] = [0.05, 0.9, 0.05]
+        return TrackPredictions([track], [p], intents, rate)
+
+    early = range(0, int(WARMUP_S * rate))  # its first second only
+    assert votes_at(early).scores(warmup_s=0.0).false_alarms == 1
+    assert votes_at(early).scores().false_alarms == 0
+    later = range(int(WARMUP_S * rate), int(WARMUP_S * rate) + 3)
+    assert votes_at(later).scores().false_alarms == 1
+    assert votes_at(later).scores(min_hold=3, threshold=0.8).false_alarms == 1
