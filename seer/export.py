@@ -13,6 +13,7 @@ ONNX is ready as the path forward.
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import sys
@@ -51,7 +52,66 @@ def load_checkpoint(ckpt: str | Path) -> tuple[SeerNet, dict]:
         "config": h.get("config")
         or {k: v for k, v in h.items() if k not in ("features", "classes", "config")},
     }
+    if h.get("class_frequencies"):
+        meta["class_frequencies"] = dict(h.class_frequencies)
+    if h.get("class_weights"):
+        meta["class_weights"] = list(h.class_weights)
     return module.net.eval(), meta
+
+
+PRIORS = ("recorded", "sampled")
+
+
+def with_prior(
+    net: SeerNet, meta: dict, prior: str = "recorded", priors_from: str | Path | None = None
+) -> tuple[SeerNet, dict]:
+    """The network whose logits are the posterior for ``prior``'s class frequencies, and its
+    ``meta`` with a ``prior`` entry (:mod:`seer.priors`).
+
+    ``recorded`` (the default): for traffic as it happens, the training set's sampling taken
+    out (the shift is added to the output layer's bias, so the contract's forward is
+    unchanged); ``sampled``: as trained. The frequencies are the checkpoint's, or those of
+    ``priors_from=DIR``, its training set; a checkpoint without them (trained before they
+    were kept) is exported as trained, with a warning."""
+    from seer.priors import PriorError, class_frequencies, prior_shift
+
+    if prior not in PRIORS:
+        raise ValueError(f"prior={prior!r} must be one of {', '.join(PRIORS)}")
+    trained = {k: meta.get(k) for k in ("class_frequencies", "class_weights")}
+    meta = {k: v for k, v in meta.items() if k not in trained}
+    as_trained = {**meta, "prior": {"for": "sampled", "shift": [0.0] * len(meta["classes"])}}
+    if prior == "sampled":
+        return net, as_trained
+    frequencies, source = trained["class_frequencies"], "checkpoint"
+    if priors_from is not None:
+        from maya_mj.record.manifest import read_manifest
+        from seer.data import ClassMap
+
+        entries = (meta.get("config") or {}).get("data", {}).get("classes") or meta["classes"]
+        class_map = ClassMap.from_config(entries)
+        if class_map.names != meta["classes"]:
+            raise ValueError(f"priors_from: the checkpoint's classes {meta['classes']} are not "
+                             f"its config's {class_map.names}")  # fmt: skip
+        try:
+            manifest = read_manifest(priors_from)
+            frequencies = class_frequencies(manifest, class_map.table, class_map.names)
+        except PriorError as error:
+            raise PriorError(f"priors_from={priors_from}: {error}") from None
+        source = str(priors_from)
+    if not frequencies:
+        print(
+            "warning: the checkpoint holds no class frequencies (trained before they were "
+            "kept, or on a dataset that does not give them): exported as trained (prior "
+            "sampled); priors_from=DIR, its training set, gives them",
+            file=sys.stderr,
+        )
+        return net, as_trained
+    shift = prior_shift(frequencies, trained["class_weights"])
+    shifted = copy.deepcopy(net)
+    with torch.no_grad():
+        shifted.head.bias += torch.tensor(shift, dtype=shifted.head.bias.dtype)
+    entry = {"for": "recorded", "shift": shift, "frequencies": frequencies, "from": source}
+    return shifted.eval(), {**meta, "prior": entry}
 
 
 def export_torchscript(net: SeerNet, meta: dict, out: str | Path) -> Path:
@@ -144,11 +204,18 @@ def example_input(features: list[str], batch: int, time: int, seed: int = 0) -> 
     return x
 
 
-def export(ckpt: str | Path, out: str | Path, fmt: str = "torchscript") -> list[Path]:
-    """Export the checkpoint; ``fmt="onnx"`` writes ``<out>.onnx`` beside the archive."""
+def export(
+    ckpt: str | Path,
+    out: str | Path,
+    fmt: str = "torchscript",
+    prior: str = "recorded",
+    priors_from: str | Path | None = None,
+) -> list[Path]:
+    """Export the checkpoint for ``prior``'s class frequencies (:func:`with_prior`);
+    ``fmt="onnx"`` writes ``<out>.onnx`` beside the archive."""
     if fmt not in FORMATS:
         raise ValueError(f"format={fmt!r} must be one of {', '.join(FORMATS)}")
-    net, meta = load_checkpoint(ckpt)
+    net, meta = with_prior(*load_checkpoint(ckpt), prior, priors_from)
     written = [export_torchscript(net, meta, out)]
     if fmt == "onnx":
         written.append(export_onnx(net, meta, Path(out).with_suffix(".onnx")))
@@ -162,7 +229,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _export(cfg) -> int:
     try:
-        written = export(str(cfg.ckpt), str(cfg.out), str(cfg.format))
+        priors_from = None if cfg.priors_from is None else str(cfg.priors_from)
+        written = export(str(cfg.ckpt), str(cfg.out), str(cfg.format), str(cfg.prior), priors_from)
     except (FileNotFoundError, ValueError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -30,9 +30,11 @@ class IntentModule(L.LightningModule):
         seq_len: int | None = None,
         rate_hz: float | None = None,
         config: dict | None = None,
+        class_frequencies: dict | None = None,
     ) -> None:
-        """``seq_len``, ``rate_hz`` and ``config`` (the training config) ride along in the
-        checkpoint for the exported model's ``meta.json``."""
+        """``seq_len``, ``rate_hz``, ``config`` (the training config) and
+        ``class_frequencies`` (the training set's, :mod:`seer.priors`) ride along in the
+        checkpoint for the exported model."""
         super().__init__()
         self.save_hyperparameters()
         self.classes = list(classes)

@@ -96,7 +96,7 @@ def _row(name: str, data: str, rule: str, scores: dict) -> str:
     )
 
 
-def _figure(key: str, value, none: str = "none") -> str:
+def _figure(key: str, value, none: str = "none", against_target: bool = True) -> str:
     """``value`` of target ``key`` as the table shows it; one digit more where the rounded
     figure would read as the target that it misses (5.1 % wrong against at most 5 %)."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
@@ -107,7 +107,8 @@ def _figure(key: str, value, none: str = "none") -> str:
     )  # fmt: skip
     bar = TARGETS[key][1] * scale if key in TARGETS else None
     text = f"{scale * value:.{digits}f}"
-    if bar is not None and float(text) == round(bar, digits) and not meets({key: value})[key]:
+    missed = against_target and not meets({key: value})[key]
+    if bar is not None and float(text) == round(bar, digits) and missed:
         text = f"{scale * value:.{digits + 1}f}"
     return text + unit
 
@@ -119,22 +120,22 @@ def section(results: dict) -> str:
         "crossing (≥ 80 %) | median anticipation (≥ 1.0 s) | wrong direction (≤ 5 %) | "
         "false alarms / vehicle-hour (< 5) |\n|" + " --- |" * 8
     )
-    rows, misses = [], []
+    rows, misses, met = [], [], []
     for entry in results["scores"]:
         rows.append(_row(entry["model"], entry["data"], entry["rule"], entry["events"]))
-        if (
-            entry["rule"] == "cautious"
-            and entry["kind"] == "simulator only"
-            and entry["split"] == "all"
-        ):
-            for key, passed in meets(entry["events"]).items():
-                if not passed:
-                    op, bar, what = TARGETS[key]
-                    misses.append(
-                        f"- {entry['model']} on {entry['data']}: {what} is "
-                        f"{_figure(key, entry['events'][key])} against {op} "
-                        f"{_figure(key, bar)}"
-                    )
+        if entry["kind"] != "simulator only" or entry["split"] != "all":
+            continue
+        where = f"{entry['model']} on {entry['data']} ({entry['rule']})"
+        verdict = meets(entry["events"])
+        if all(verdict.values()):
+            met.append(where)
+        for key, passed in verdict.items():
+            if not passed:
+                op, bar, what = TARGETS[key]
+                misses.append(
+                    f"- {where}: {what} is {_figure(key, entry['events'][key])} against "
+                    f"{op} {_figure(key, bar, against_target=False)}"
+                )
     lines = [
         START,
         "## Real traffic: trained on the simulator, scored on real drivers",
@@ -162,7 +163,8 @@ def section(results: dict) -> str:
         "![detection rate against the time before the crossing](real_detection.png)",
         "![detections against false alarms over the decision threshold](real_tradeoff.png)",
         "",
-        "Shortfalls against the targets (cautious decisions, simulator-only models):",
+        "Against the targets, the simulator-only models on all of a recording's tracks: all "
+        f"four are met by {', '.join(met) if met else 'none of them'}. The shortfalls:",
         "",
         *(misses or ["- none"]),
         END,

@@ -101,6 +101,19 @@ def start_from(module, ckpt: Path) -> None:
     module.net.load_state_dict(source.net.state_dict())
 
 
+def _class_frequencies(data_dir, class_map) -> dict | None:
+    """The training set's class frequencies (:mod:`seer.priors`), for the export's prior
+    shift; None, with a warning, for a dataset whose manifest does not give them."""
+    from maya_mj.record.manifest import read_manifest
+    from seer.priors import PriorError, class_frequencies
+
+    try:
+        return class_frequencies(read_manifest(data_dir), class_map.table, class_map.names)
+    except PriorError as error:
+        print(f"warning: {data_dir}: {error}; the export keeps the trained prior", file=sys.stderr)
+        return None
+
+
 def train(cfg: DictConfig, callbacks: list | None = None) -> float:
     """Train, checkpoint and evaluate one run; returns the optimised metric."""
     return prepare(cfg, callbacks)()
@@ -142,6 +155,7 @@ def prepare(cfg: DictConfig, callbacks: list | None = None) -> Callable[[], floa
         seq_len=data.seq_len,
         rate_hz=data.rate_hz,
         config=plain_config(cfg),
+        class_frequencies=_class_frequencies(cfg.data.dir, data.class_map),
         **model,
     )
     module.net.normalizer.fit(data.train_features())

@@ -20,7 +20,7 @@ from test_seer import compose_train
 
 from seer.evaluate import evaluate_checkpoint, evaluate_exported, table_markdown
 from seer.evaluate import main as evaluate_main
-from seer.export import SeerModelError, export, load_checkpoint
+from seer.export import SeerModelError, export, load_checkpoint, with_prior
 from seer.export import main as export_main
 from seer.infer import Predictor, StreamingPredictor, load_model
 from seer.train import train
@@ -47,9 +47,10 @@ def trained(data_root, tmp_path_factory):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         written = export(ckpt, out, "onnx")
-    net, _ = load_checkpoint(ckpt)
+    net, meta = with_prior(*load_checkpoint(ckpt))  # the exported model's eager twin
     return {
         "ckpt": ckpt,
+        "meta": meta,
         "model": out,
         "onnx": written[1],
         "net": net,
@@ -226,11 +227,56 @@ def test_streaming_predictor_grows_with_the_traffic(trained):
     assert len(stream) == 0
 
 
-def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys):
+def test_the_export_takes_the_training_sets_sampling_out_of_the_logits(trained, tmp_path):
+    """The training set oversamples lane changes (by their rarity): the exported logits are
+    the trained ones plus log(recorded / sampled) per class, which calls lane changes less
+    readily; prior=sampled keeps them as trained."""
+    manifest = json.loads((trained["data"] / "manifest.json").read_text())["splits"]["train"]
+    changes = ("change_lane_left", "change_lane_right")
+
+    def lane_change_share(column: str) -> float:
+        counts = manifest[column]
+        return sum(counts.get(c, 0) for c in changes) / sum(counts.values())
+
+    assert lane_change_share("frames_by_intent_in_sequences") > lane_change_share(
+        "frames_by_intent_recorded"
+    )
+    prior = trained["meta"]["prior"]
+    assert prior["for"] == "recorded" and prior["from"] == "checkpoint"
+    shift = dict(zip(trained["meta"]["classes"], prior["shift"], strict=True))
+    assert shift["change_lane_left"] < shift["lane_keep"] > shift["change_lane_right"]
+    as_trained = export(trained["ckpt"], tmp_path / "sampled.pt", prior="sampled")[0]
+    x = grid_windows(8, 12, seed=3)
+    with torch.no_grad():
+        recorded = Predictor(trained["model"]).logits(x)
+        sampled = Predictor(as_trained).logits(x)
+        raw = load_checkpoint(trained["ckpt"])[0](x)
+    np.testing.assert_allclose(sampled.numpy(), raw.numpy(), atol=1e-5, rtol=0)
+    np.testing.assert_allclose(
+        (recorded - sampled).numpy(), np.broadcast_to(prior["shift"], x.shape[:2] + (5,)), atol=1e-5
+    )
+    assert load_model(as_trained)[1]["prior"] == {"for": "sampled", "shift": [0.0] * 5}
+    with pytest.raises(ValueError, match="prior='as_is' must be one of recorded, sampled"):
+        export(trained["ckpt"], tmp_path / "x.pt", prior="as_is")
+
+
+def test_a_checkpoint_without_frequencies_takes_them_from_its_training_set(trained, capsys):
+    net, meta = load_checkpoint(trained["ckpt"])
+    old = {k: v for k, v in meta.items() if k != "class_frequencies"}
+    kept, kept_meta = with_prior(net, old)
+    assert kept is net and kept_meta["prior"]["for"] == "sampled"
+    assert "holds no class frequencies" in capsys.readouterr().err
+    again, again_meta = with_prior(net, old, priors_from=trained["data"])
+    assert again_meta["prior"]["shift"] == pytest.approx(trained["meta"]["prior"]["shift"])
+    assert again_meta["prior"]["from"] == str(trained["data"])
+
+
+def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys, tmp_path):
     from_ckpt = evaluate_checkpoint(trained["ckpt"], trained["data"])
-    from_export = evaluate_exported(trained["model"], trained["data"])
+    as_trained = export(trained["ckpt"], tmp_path / "sampled.pt", prior="sampled")[0]
+    from_export = evaluate_exported(as_trained, trained["data"])
     assert from_export["confusion"] == from_ckpt["confusion"]
-    assert evaluate_main([f"model={trained['model']}", f"data={trained['data']}"]) == 0
+    assert evaluate_main([f"model={as_trained}", f"data={trained['data']}"]) == 0
     out = capsys.readouterr().out
     title = f"{trained['data']} (test)"
     assert out.startswith(table_markdown({"lstm": from_ckpt}, title))

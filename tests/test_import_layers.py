@@ -39,7 +39,7 @@ CORE = (
 # source prefix -> the prefixes it may import (its own prefix is always allowed)
 LAYERS = {
     "maya_mj.record": ("maya_mj.record",),  # the dataset format: nothing else
-    "maya_mj.realdata": ("maya_mj.record",),
+    "maya_mj.realdata": ("maya_mj.record", "maya_mj.paths"),  # paths: where the configs lie
     **{p: CORE for p in CORE if p not in ("maya_mj.record", "maya_mj.realdata")},
     "seer": ("seer", "maya_mj.record"),
     # the bridge takes models through the exported-model contract (seer.infer) only...

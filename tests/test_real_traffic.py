@@ -54,9 +54,12 @@ def test_the_section_lists_every_shortfall_and_replaces_itself_in_place():
     }
     text = section(results)
     assert text.startswith(START) and text.rstrip().endswith(END)
-    assert "- A on MONA (all): false alarms per vehicle-hour is 92 against < 5" in text
-    assert "detected before the crossing is 50 %" not in text  # argmax rows are not judged
-    assert "anticipation [s] is 0.4" not in text  # nor one split's rows: all splits are
+    assert "- A on MONA (all) (cautious): false alarms per vehicle-hour is 92 against < 5" in text
+    assert "- A on MONA (all) (argmax): lane changes detected before the crossing is 50 %" in text
+    assert "anticipation [s] is 0.4" not in text  # one split's rows are not judged: all are
+    assert "all four are met by none of them" in text
+    results["scores"][1]["events"] = scores()
+    assert "all four are met by A on MONA (all) (argmax)." in section(results)
     page = "# Results\n\nthe paper's table\n"
     once = with_section(page, text)
     assert once.startswith(page.rstrip("\n")) and once.count(START) == 1

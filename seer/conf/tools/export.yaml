@@ -5,3 +5,7 @@
 ckpt: ???             # the checkpoint (outputs/train/<run>/latest/checkpoints/best.ckpt)
 out: model.pt         # the archive to write
 format: torchscript   # torchscript, or onnx for both
+# The class frequencies the logits are for (seer/priors.py): recorded, the traffic the
+# training set was sampled from (its rarity sampling taken out), or sampled, as trained.
+prior: recorded
+priors_from: null     # the training set, for a checkpoint that predates the frequencies
