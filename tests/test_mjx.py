@@ -145,6 +145,55 @@ def test_traffic_drives_its_lanes_and_changes_them_with_the_signal_on(frames):
     assert np.percentile(within[on][~changing], 99) < 1.0
 
 
+def test_the_realistic_drivers_wander_about_their_own_lines_and_vary_their_changes(frames):
+    """The CPU planner's realistic drivers on MJX: lane keepers drift (0.25-0.75 m of spread
+    about a line of their own) without touching the markings, and lane changes vary in
+    length from one to the next (25 % jitter)."""
+    import dataclasses
+
+    from maya_mj.traffic.drivers import DriverConfig
+
+    plain, world = frames
+    cfg = WorldConfig(vehicles=12)
+    cfg = dataclasses.replace(
+        cfg,
+        drivers=DriverConfig(lateral_wander=(0.25, 0.75), lane_position=0.2),
+        planner=dataclasses.replace(cfg.planner, lane_change_jitter=0.25, wander_time=5.0),
+    )
+    road = build_highway(HighwayConfig(lane_width=3.6))  # the realistic variant's lanes
+    chunks = list(rollout(World(road, cfg), np.array([3, 4]), 30.0, chunk_readouts=50))
+    f = {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
+    changes = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
+
+    def keeping_offsets(frames):
+        on = frames["active"][25:] & ~np.isin(frames["intent"][25:], changes)  # after 5 s
+        return frames["lane_offset"][25:][on]
+
+    drift, centred = keeping_offsets(f), keeping_offsets(plain)
+    assert np.std(centred) < 0.1 < 0.2 < np.std(drift)
+    # A car's side stays off the markings, but for the steering's lag on a few frames; no
+    # lane keeper's centre crosses one.
+    assert np.percentile(np.abs(drift), 99) < 0.5 * (3.6 - 1.75) and np.abs(drift).max() < 1.8
+    # The same worlds without the jitter: the first lane changes begin on the same tick
+    # and run for other lengths.
+    steady = dataclasses.replace(
+        cfg, planner=dataclasses.replace(cfg.planner, lane_change_jitter=0.0)
+    )
+    chunks = list(rollout(World(road, steady), np.array([3, 4]), 30.0, chunk_readouts=50))
+    g = {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
+
+    def first_change(frames):
+        signal = frames["signal_left"] | frames["signal_right"]
+        readout, world_, slot = np.nonzero(signal)
+        first = np.argmin(readout)
+        w, k, start = world_[first], slot[first], readout[first]
+        length = np.argmin(signal[start:, w, k])  # readouts until the signal goes off
+        return (start, w, k), length
+
+    (where, jittered), (same, plain_length) = first_change(f), first_change(g)
+    assert where == same and jittered != plain_length
+
+
 def test_vehicles_leave_at_the_road_end_and_new_ones_enter(frames):
     f, _ = frames
     for w in range(2):
@@ -214,8 +263,6 @@ def test_the_recording_workers_import_no_jax():
         ("planner", "exit_share", 0.3),
         ("planner", "lane_change_notice", "body"),
         ("planner", "lane_change_abort_share", 0.04),
-        ("drivers", "lateral_wander", (0.25, 0.75)),
-        ("drivers", "lane_position", 0.3),
     ],
 )
 def test_an_option_the_backend_does_not_model_is_refused_by_name(part, option, value):

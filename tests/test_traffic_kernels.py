@@ -66,7 +66,9 @@ def test_car_following_and_the_lane_change_rules_agree(situations):
         on_jax = np.asarray(getattr(traffic.K, name)(*map(jnp.asarray, jax_columns or columns)))
         np.testing.assert_allclose(on_jax, cpu, **TOLERANCE, err_msg=name)
     # The backends' own entry points: a free road is inf on the CPU, BIG on MJX.
-    profile = traffic.Drivers(**{k: jnp.asarray(s[k]) for k in traffic.Drivers._fields})
+    profile = traffic.Drivers(
+        **{k: jnp.asarray(s.get(k, np.zeros(N))) for k in traffic.Drivers._fields}
+    )
     cpu_idm = np.array(
         [
             idm_acceleration(
@@ -180,3 +182,26 @@ def _driver(s: dict, i: int):
 
     fields = DriverProfile.__dataclass_fields__
     return DriverProfile(**{k: float(s[k][i]) for k in fields if k in s})
+
+
+def test_the_realistic_drivers_drift_and_vary_alike(situations):
+    """The lane keeper's drift (held inside the markings) and a manoeuvre's varied length."""
+    s = situations
+    rng = np.random.default_rng(11)
+    columns = [
+        rng.normal(0.0, 0.6, N), rng.normal(0.0, 0.2, N), rng.uniform(0.0, 0.75, N),
+        rng.normal(0.0, 1.0, N), np.full(N, 0.05), np.full(N, 10.0), s["width"],
+        rng.uniform(1.7, 2.6, N), np.full(N, 0.1),
+    ]  # fmt: skip
+    cpu = _cpu(CPU.wander, *columns)
+    np.testing.assert_allclose(
+        np.asarray(traffic.K.wander(*map(jnp.asarray, columns))), cpu, **TOLERANCE
+    )
+    room = np.maximum(0.5 * (columns[6] - columns[7]) - 0.1, 0.0)
+    assert (np.abs(cpu) <= room + 1e-12).all() and (np.abs(cpu) == room).any()
+    columns = [s["lane_change_duration"], rng.uniform(-1.0, 1.0, N), np.full(N, 0.25)]
+    cpu = _cpu(CPU.lane_change_nominal, *columns)
+    np.testing.assert_allclose(
+        np.asarray(traffic.K.lane_change_nominal(*map(jnp.asarray, columns))), cpu, **TOLERANCE
+    )
+    assert np.all(np.abs(cpu / columns[0] - 1.0) <= 0.25 + 1e-12)

@@ -6,7 +6,9 @@ of the basic planner and its controllers:
 - car following: the Intelligent Driver Model and the share of its braking term that the
   leader causes (the "car follow" test);
 - lane changes: MOBIL's incentive and gap acceptance, the duration within the kinematic
-  limits, the quintic lateral profile and the clock that slows it at low speed;
+  limits and its variation from one manoeuvre to the next, the quintic lateral profile and
+  the clock that slows it at low speed;
+- lane keeping: the driver's drift about their own line in the lane;
 - control: a PID with a clamped integral, the preview steering with the path's curvature
   fed forward, the speed reference that integrates the plan, and the inverted longitudinal
   model (pedals for an acceleration in the gear the gearbox settles in, and the
@@ -93,6 +95,23 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         a merge begun from a standstill moves across as the vehicle rolls."""
         pace = xp.minimum(xp.maximum(start_speed, MIN_PACE_SPEED), FULL_PACE_SPEED)
         return xp.minimum(1.0, xp.maximum(speed, 0.0) / pace)
+
+    @compiled
+    def lane_change_nominal(duration, draw, jitter):
+        """A driver's usual ``duration``, varied by ±``jitter`` of it for this manoeuvre
+        (``draw`` uniform in [-1, 1]): nobody changes lanes the same way twice."""
+        return duration * (1.0 + draw * jitter)
+
+    @compiled
+    def wander(offset, line, spread, noise, dt, time_constant, lane_width, vehicle_width, margin):
+        """A lane keeper's drift off the lane's centre one tick on: an Ornstein-Uhlenbeck
+        process of std ``spread`` about the driver's ``line`` (``noise`` standard normal),
+        held inside the markings (the car's side ``margin`` m from them): past them lie the
+        next lane's traffic, or the oncoming."""
+        pulled = offset + (line - offset) * dt / time_constant
+        moved = pulled + spread * xp.sqrt(2.0 * dt / time_constant) * noise
+        room = xp.maximum(0.5 * (lane_width - vehicle_width) - margin, 0.0)
+        return xp.minimum(xp.maximum(moved, -room), room)
 
     @compiled
     def quintic(u):
@@ -222,6 +241,8 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         gap_accepted=gap_accepted,
         mobil_incentive=mobil_incentive,
         lane_change_duration=lane_change_duration,
+        lane_change_nominal=lane_change_nominal,
+        wander=wander,
         lane_change_pace=lane_change_pace,
         quintic=quintic,
         quintic_curvature=quintic_curvature,

@@ -118,6 +118,8 @@ class Drivers(NamedTuple):
     comfort_decel: Any
     lane_change_threshold: Any
     lane_change_duration: Any
+    lateral_wander: Any  # m, std of the driver's drift off their line in the lane
+    lane_position: Any  # m, the line the driver holds, off the lane's centre (left positive)
 
 
 def idm(drivers: Drivers, speed, desired, gap=BIG, leader_speed=0.0):
@@ -162,6 +164,7 @@ class Vehicles(NamedTuple):
     planned_accel: Any  # m/s²
     colliding: Any  # bool, its footprint overlaps another's
     vehicle_width: Any  # m
+    wander: Any  # m, the lane keeper's drift off the lane's centre
 
 
 class Plan(NamedTuple):
@@ -177,6 +180,7 @@ class Plan(NamedTuple):
     change: Any  # LaneChangeState
     last_change: Any
     steer_reset: Any  # bool: a lane change began, so the steering PID restarts
+    wander: Any  # m, the drift off the lane's centre of those keeping their lane
 
 
 class LaneChangeState(NamedTuple):
@@ -190,10 +194,11 @@ class LaneChangeState(NamedTuple):
     elapsed: Any
 
 
-def planned_offset(change: LaneChangeState, ahead_s):
-    """:meth:`maya_mj.traffic.agent.LaneChange.offset` (0 without a change)."""
+def planned_offset(change: LaneChangeState, ahead_s, wander):
+    """:meth:`maya_mj.traffic.agent.Agent.planned_offset`: the lane change's offset, or
+    without one the driver's ``wander``."""
     u = (change.elapsed + ahead_s) / change.duration
-    return jnp.where(change.active, change.start_offset * (1.0 - K.quintic(u)), 0.0)
+    return jnp.where(change.active, change.start_offset * (1.0 - K.quintic(u)), wander)
 
 
 def planned_lateral_accel(change: LaneChangeState, ahead_s):
@@ -246,6 +251,17 @@ def plan(
         jax.random.uniform(k3, (n,)) < 0.5, -1.0, 1.0
     )
     cruise = jnp.where(pick, jnp.clip(v.cruise + step, 0.7, 1.15), v.cruise)
+
+    # The lane keepers' drift about their own line (none where the drivers have none); a
+    # finished change leaves the vehicle at its new lane's centre.
+    k_wander, k_jitter = jax.random.split(jax.random.fold_in(key, 1))
+    drifting = ~change.active & ((drivers.lateral_wander > 0) | (drivers.lane_position != 0))
+    drifted = K.wander(
+        v.wander, drivers.lane_position, drivers.lateral_wander,
+        jax.random.normal(k_wander, (n,)), dt, cfg.wander_time, lanes.width[lane],
+        v.vehicle_width, cfg.wander_margin,
+    )  # fmt: skip
+    wander = jnp.where(drifting, drifted, jnp.where(done, 0.0, v.wander))
 
     # Occupancy: a vehicle is on its lane, and on its source lane until its body has left it.
     on_source = change.active & (jnp.abs(d) > 0.5 * v.vehicle_width)
@@ -327,8 +343,12 @@ def plan(
         best_d = jnp.where(ok, d_target, best_d)
     start = best_direction != 0
     w = jnp.abs(best_d)
+    nominal = drivers.lane_change_duration
+    if cfg.lane_change_jitter > 0:
+        draw = jax.random.uniform(k_jitter, (n,), minval=-1.0, maxval=1.0)
+        nominal = K.lane_change_nominal(nominal, draw, cfg.lane_change_jitter)
     duration = K.lane_change_duration(
-        drivers.lane_change_duration, w, cfg.max_lateral_speed, cfg.max_lateral_accel,
+        nominal, w, cfg.max_lateral_speed, cfg.max_lateral_accel,
         cfg.min_lane_change_time, cfg.max_lane_change_time,
     )  # fmt: skip
     change = LaneChangeState(
@@ -386,6 +406,7 @@ def plan(
         change=change,
         last_change=last_change,
         steer_reset=start,
+        wander=wander,
     )
 
 
@@ -418,7 +439,7 @@ def control(
     py = v.y + preview * jnp.sin(v.yaw) - lanes.origin[lane, 1]
     d_preview = px * lanes.left[lane, 0] + py * lanes.left[lane, 1]
     pace = jnp.maximum(speed, MIN_PACE_SPEED)
-    cross_track = planned_offset(change, preview / pace) - d_preview
+    cross_track = planned_offset(change, preview / pace, v.wander) - d_preview
     lead = cfg.curvature_lead * jnp.maximum(speed, 0.0)
     curvature = planned_lateral_accel(change, lead / pace) / (pace * pace)
 

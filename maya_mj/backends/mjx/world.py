@@ -95,10 +95,8 @@ FIXED_OPTIONS = {
     "planner": {
         "exit_share": 0.0,  # no ramps
         "lane_change_notice": "decision",  # followers see a lane change from its decision
-        "lane_change_jitter": 0.0,
-        "lane_change_abort_share": 0.0,
+        "lane_change_abort_share": 0.0,  # no change is given up
     },
-    "drivers": {"lateral_wander": (0.0, 0.0), "lane_position": 0.0},
 }
 
 
@@ -204,15 +202,22 @@ class World:
 
     # -- spawning -----------------------------------------------------------------------
     def _drivers(self, key, n):
+        cfg = self.cfg.drivers
         k1, k2, k3 = jax.random.split(key, 3)
+        k_wander, k_line = jax.random.split(jax.random.fold_in(key, 1))
         a = jax.random.beta(k1, 2.0, 2.0, (n,))
-        lo, hi = self.cfg.drivers.politeness
+        lo, hi = cfg.politeness
         fields = profile_from_draws(
             a,
             jax.random.uniform(k2, (n,)),
             jax.random.uniform(k3, (n,), minval=lo, maxval=hi),
-            self.cfg.drivers,
+            cfg,
         )
+        # The drift of maya_mj.traffic.drivers.sample_driver: a spread per driver, uniform
+        # in its range, about a line of their own, normal about the centre.
+        low, high = cfg.lateral_wander
+        fields["lateral_wander"] = jax.random.uniform(k_wander, (n,), minval=low, maxval=high)
+        fields["lane_position"] = cfg.lane_position * jax.random.normal(k_line, (n,))
         return traffic.Drivers(**{k: fields[k] for k in traffic.Drivers._fields})
 
     def _place(self, state: WorldState, slot_mask, lane, s, speed):
@@ -266,6 +271,7 @@ class World:
             "target_speed": jnp.zeros(n),
             "planned_accel": jnp.zeros(n),
             "colliding": jnp.zeros(n, bool),
+            "wander": jnp.zeros(n),
         }
         v = v._replace(**{k: jnp.where(slot_mask, new, getattr(v, k)) for k, new in fresh.items()})
         change = jax.tree.map(lambda x: jnp.where(slot_mask, jnp.zeros_like(x), x), state.change)
@@ -336,6 +342,7 @@ class World:
                 planned_accel=zeros,
                 colliding=false,
                 vehicle_width=table.vehicle_width,
+                wander=zeros,
             ),
             change=traffic.LaneChangeState(
                 active=false,
@@ -425,6 +432,7 @@ class World:
             lane=plan.lane,
             d=plan.d,
             last_change=plan.last_change,
+            wander=plan.wander,
         )
         ctrl = state.controller
         reset = plan.steer_reset

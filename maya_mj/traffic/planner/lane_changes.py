@@ -178,7 +178,8 @@ class LaneChangeDecisions:
         width = abs(d)
         nominal = agent.driver.lane_change_duration
         if cfg.lane_change_jitter > 0:
-            nominal *= 1.0 + float(self.rng.uniform(-1.0, 1.0)) * cfg.lane_change_jitter
+            draw = float(self.rng.uniform(-1.0, 1.0))
+            nominal = CPU.lane_change_nominal(nominal, draw, cfg.lane_change_jitter)
         abort_at = None
         share = cfg.lane_change_abort_share
         if abortable and share > 0 and self.rng.random() < share:

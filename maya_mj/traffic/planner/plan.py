@@ -8,6 +8,7 @@ import numpy as np
 
 from maya_mj.traffic.agent import Agent
 from maya_mj.traffic.idm import idm_acceleration
+from maya_mj.traffic.kernels import CPU
 from maya_mj.traffic.planner.config import PATH_HORIZON, PATH_POINTS, PlannerConfig
 from maya_mj.traffic.planner.labels import IntentLabels
 from maya_mj.traffic.planner.lane_changes import LaneChangeDecisions
@@ -68,15 +69,11 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         if agent.lane_change is None and (driver.lateral_wander > 0 or driver.lane_position):
             # An Ornstein-Uhlenbeck drift about the driver's line: real drivers hold neither
             # the centre nor any line exactly.
-            tau = cfg.wander_time
-            agent.wander += (driver.lane_position - agent.wander) * dt / tau
-            agent.wander += (
-                driver.lateral_wander * math.sqrt(2.0 * dt / tau) * float(self.rng.normal())
-            )
-            # Drifting, a driver still keeps the car inside the markings: past them lie the
-            # next lane's traffic, or the oncoming.
-            room = max(0.5 * (agent.lane.width - agent.width) - cfg.wander_margin, 0.0)
-            agent.wander = min(max(agent.wander, -room), room)
+            agent.wander = CPU.wander(
+                agent.wander, driver.lane_position, driver.lateral_wander,
+                float(self.rng.normal()), dt, cfg.wander_time, agent.lane.width, agent.width,
+                cfg.wander_margin,
+            )  # fmt: skip
         lanes = self.route_lanes(agent)
         desired = self.desired_speed(agent, lanes)
         leader = self.leader(agent, occupancy, lanes)
