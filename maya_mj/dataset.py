@@ -14,7 +14,7 @@ import numpy as np
 
 from maya_mj.paths import TOOLS_DIR
 from maya_mj.realdata.labels import LabelRules  # numpy only
-from maya_mj.record.cli import nearest, run_tool
+from maya_mj.record.cli import nearest, option, run_tool
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.files import save_figure
 from maya_mj.record.manifest import ManifestError, read_manifest
@@ -139,18 +139,19 @@ def import_config(cfg):
     tool's (``maya_mj/conf/tools/dataset_import.yaml``)."""
     from maya_mj.realdata.importer import ImportConfig
 
+    rules = {k: option(cfg.labels, k, float) for k in cfg.labels}
     try:
         return ImportConfig(
             source=Path(str(cfg.source)),
             out=Path(str(cfg.out)),
-            rate_hz=float(cfg.rate_hz),
-            seq_len=int(cfg.seq_len),
-            test_fraction=float(cfg.test_fraction),
+            rate_hz=option(cfg, "rate_hz", float),
+            seq_len=option(cfg, "seq_len", int),
+            test_fraction=option(cfg, "test_fraction", float),
             name=str(cfg.name),
-            shard_sequences=int(cfg.shard_sequences),
-            max_gap_s=float(cfg.max_gap_s),
-            overwrite=bool(cfg.overwrite),
-            labels=LabelRules(**{k: float(v) for k, v in cfg.labels.items()}),
+            shard_sequences=option(cfg, "shard_sequences", int),
+            max_gap_s=option(cfg, "max_gap_s", float),
+            overwrite=option(cfg, "overwrite", bool),
+            labels=LabelRules(**rules),
         )
     except (TypeError, ValueError) as error:
         raise ValueError(f"import-commonroad: {error}") from None
@@ -215,10 +216,8 @@ def _run(command: str, cfg) -> int:
             return import_command(cfg)
         folder = Path(str(cfg.data))
         if command == "verify":
-            workers = None if cfg.workers is None else int(cfg.workers)
-            if workers is not None and workers < 1:
-                raise ValueError(f"workers={workers}: must be at least 1")
-            report = verify(folder, repair=bool(cfg.repair), workers=workers)
+            workers = None if cfg.workers is None else option(cfg, "workers", int, least=1)
+            report = verify(folder, repair=option(cfg, "repair", bool), workers=workers)
             for problem in report.problems:
                 print(problem, file=sys.stderr)
             if report.repaired:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from maya_mj.record.cli import run_tool
+from maya_mj.record.cli import option, run_tool
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest, whole_tracks
 from seer.data import IGNORE, ClassMap, load_split
@@ -341,16 +341,10 @@ def _evaluate(cfg) -> int:
               file=sys.stderr)  # fmt: skip
         return 2
     data, split, out = str(cfg.data), str(cfg.split), cfg.out
-    try:
-        min_hold, threshold = int(cfg.min_hold), float(cfg.threshold)
-    except (TypeError, ValueError) as error:
-        print(f"error: min_hold and threshold are numbers ({error})", file=sys.stderr)
-        return 2
-    if min_hold < 1 or not 0.0 <= threshold <= 1.0:
-        print(
-            f"error: min_hold={min_hold} must be >= 1, threshold={threshold} in [0, 1]",
-            file=sys.stderr,
-        )
+    min_hold = option(cfg, "min_hold", int, least=1)
+    threshold = option(cfg, "threshold", float, least=0.0)
+    if threshold > 1.0:
+        print(f"error: threshold={threshold:g}: must be at most 1", file=sys.stderr)
         return 2
     if cfg.model is not None:
         model = str(cfg.model)

@@ -51,7 +51,7 @@ def _pairs(key: str, value) -> dict[str, Path]:
     if hasattr(value, "items"):
         return {str(k): Path(str(v)) for k, v in value.items()}
     out = {}
-    for item in [value] if isinstance(value, str) else list(value):
+    for item in filter(None, value.split(",")) if isinstance(value, str) else list(value):
         label, sep, path = str(item).partition(":")
         if not sep or not label or not path:
             raise ValueError(f"{key}: {item!r} is not NAME:PATH")

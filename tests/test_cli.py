@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from maya_mj.paths import CONF_DIR, TOOLS_DIR
-from maya_mj.record.cli import UsageError, check_overrides, tool_config
+from maya_mj.record.cli import UsageError, check_overrides, option, tool_config
 from seer.paths import CONF_DIR as SEER_CONF_DIR
 from seer.paths import TOOLS_DIR as SEER_TOOLS
 
@@ -38,7 +38,49 @@ def test_a_bare_path_and_a_comma_list_read_as_a_tool_that_runs_once_expects():
     cfg = tool_config(SEER_TOOLS, "real_traffic", ["models={A:a.pt,C:c.pt}", "data=MONA:m"])
     assert dict(cfg.models) == {"A": "a.pt", "C": "c.pt"} and cfg.data == "MONA:m"
     with pytest.raises(UsageError, match="a sweep; this tool runs once"):
-        tool_config(TOOLS_DIR, "online", ["model=m.pt", "episodes=range(1,3)"])
+        tool_config(TOOLS_DIR, "calibration", ["real=range(1,3)"])
+
+
+def test_a_value_is_the_text_it_is_where_the_key_holds_no_list():
+    """Hydra's grammar would make a sentence with a comma a sweep, and a path with brackets,
+    parentheses or an = in it an error; a tool takes them as written."""
+    about = "trained on A, 30 epochs (lr 1e-3)"
+    odd = "/tmp/run 1 (copy)/test_x[a-b]0/seq_len=12/best.ckpt"
+    cfg = tool_config(
+        SEER_TOOLS, "real_traffic", ["models=A:a.pt,C:c.pt", f"data=M:{odd}", f"about={about}"]
+    )
+    assert cfg.about == about and cfg.data == f"M:{odd}" and cfg.models == "A:a.pt,C:c.pt"
+    assert tool_config(SEER_TOOLS, "export", [f"ckpt={odd}", "out=a,b.pt"]).out == "a,b.pt"
+    assert tool_config(SEER_TOOLS, "evaluate", ["data=d", "threshold=0.8"]).threshold == 0.8
+
+
+def test_a_value_of_the_wrong_kind_is_refused_by_its_key():
+    cfg = tool_config(TOOLS_DIR, "dataset_verify", ["d", "repair=no", "workers=2.5"], "data")
+    with pytest.raises(UsageError, match=r"^repair='no': must be true or false"):
+        option(cfg, "repair", bool)
+    with pytest.raises(UsageError, match=r"^workers=2.5: must be a whole number"):
+        option(cfg, "workers", int)
+    assert (
+        option(
+            tool_config(TOOLS_DIR, "dataset_verify", ["d", "workers=3"], "data"), "workers", int, 1
+        )
+        == 3
+    )
+    with pytest.raises(UsageError, match=r"^workers=0: must be at least 1"):
+        option(
+            tool_config(TOOLS_DIR, "dataset_verify", ["d", "workers=0"], "data"), "workers", int, 1
+        )
+
+
+def test_no_for_a_flag_is_an_error_not_a_yes(tmp_path, capsys):
+    """``repair=no`` once meant yes (any string is true): a repair, or an overwrite, that the
+    user refused."""
+    from maya_mj.dataset import main as dataset_main
+
+    assert dataset_main(["verify", str(tmp_path), "repair=no"]) == 2
+    assert "repair='no': must be true or false" in capsys.readouterr().err
+    assert dataset_main(["import-commonroad", str(tmp_path), "out=o", "overwrite=no"]) == 2
+    assert "overwrite='no': must be true or false" in capsys.readouterr().err
 
 
 def test_help_prints_the_tools_yaml_and_cfg_the_composed_config(capsys):

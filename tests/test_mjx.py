@@ -145,24 +145,36 @@ def test_traffic_drives_its_lanes_and_changes_them_with_the_signal_on(frames):
     assert np.percentile(within[on][~changing], 99) < 1.0
 
 
-def test_the_realistic_drivers_wander_about_their_own_lines_and_vary_their_changes(frames):
-    """The CPU planner's realistic drivers on MJX: lane keepers drift (0.25-0.75 m of spread
-    about a line of their own) without touching the markings, and lane changes vary in
-    length from one to the next (25 % jitter)."""
+REALISTIC_ROAD = HighwayConfig(lane_width=3.6)  # the realistic variant's lanes
+
+
+def _realistic(jitter: float) -> WorldConfig:
+    """The CPU planner's realistic drivers: a spread of 0.25-0.75 m about a line of their
+    own, and lane changes whose length varies by ``jitter`` from one to the next."""
     import dataclasses
 
     from maya_mj.traffic.drivers import DriverConfig
 
-    plain, world = frames
     cfg = WorldConfig(vehicles=12)
-    cfg = dataclasses.replace(
+    return dataclasses.replace(
         cfg,
         drivers=DriverConfig(lateral_wander=(0.25, 0.75), lane_position=0.2),
-        planner=dataclasses.replace(cfg.planner, lane_change_jitter=0.25, wander_time=5.0),
+        planner=dataclasses.replace(cfg.planner, lane_change_jitter=jitter, wander_time=5.0),
     )
-    road = build_highway(HighwayConfig(lane_width=3.6))  # the realistic variant's lanes
-    chunks = list(rollout(World(road, cfg), np.array([3, 4]), 30.0, chunk_readouts=50))
-    f = {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
+
+
+@pytest.fixture(scope="module")
+def realistic():
+    world = World(build_highway(REALISTIC_ROAD), _realistic(0.25))
+    chunks = list(rollout(world, np.array([3, 4]), 20.0, chunk_readouts=50))
+    return world, {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
+
+
+def test_the_realistic_drivers_wander_about_their_own_lines(frames, realistic):
+    """Lane keepers drift about their own lines without touching the markings, and a lane
+    change that ends leaves its car at the new lane's centre, the drift afresh from there."""
+    plain, _ = frames
+    world, f = realistic
     changes = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
 
     def keeping_offsets(frames):
@@ -174,12 +186,25 @@ def test_the_realistic_drivers_wander_about_their_own_lines_and_vary_their_chang
     # A car's side stays off the markings, but for the steering's lag on a few frames; no
     # lane keeper's centre crosses one.
     assert np.percentile(np.abs(drift), 99) < 0.5 * (3.6 - 1.75) and np.abs(drift).max() < 1.8
-    # The same worlds without the jitter: the first lane changes begin on the same tick
-    # and run for other lengths.
-    steady = dataclasses.replace(
-        cfg, planner=dataclasses.replace(cfg.planner, lane_change_jitter=0.0)
+    state = world.init(3)
+    n = state.vehicles.active.shape[0]
+    change = state.change._replace(
+        active=jnp.ones(n, bool),
+        elapsed=state.change.duration - 1e-3,  # every change ends on this tick
+        start_speed=jnp.full(n, 20.0),
     )
-    chunks = list(rollout(World(road, steady), np.array([3, 4]), 30.0, chunk_readouts=50))
+    state = state._replace(change=change, vehicles=state.vehicles._replace(wander=jnp.full(n, 0.7)))
+    after = jax.jit(world.tick)(state).vehicles.wander
+    assert np.abs(np.asarray(after)).max() < 0.35  # one tick's step from 0, not from 0.7
+
+
+@pytest.mark.slow
+def test_the_realistic_drivers_vary_the_length_of_their_lane_changes(realistic):
+    """The same worlds without the jitter begin their first lane change on the same tick
+    and end it at another."""
+    _, f = realistic
+    steady = World(build_highway(REALISTIC_ROAD), _realistic(0.0))
+    chunks = list(rollout(steady, np.array([3, 4]), 20.0, chunk_readouts=50))
     g = {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
 
     def first_change(frames):

@@ -153,25 +153,29 @@ def test_the_steering_and_speed_controllers_agree_over_a_drive():
     has_previous = has_reference = jnp.zeros((), bool)
     rng = np.random.default_rng(3)
     lon = jax.tree.map(jnp.asarray, traffic.pack_longitudinal([cpu.longitudinal]))
+    steering, reference_of, pid = (
+        jax.jit(f) for f in (traffic.K.steering, traffic.K.speed_reference, traffic.K.pid)
+    )
+    pedals_of = jax.jit(traffic.pedals_for)
     for tick in range(100):
         error, curvature = rng.normal(0.0, 0.4), rng.normal(0.0, 0.002)
         speed, planned = 15.0 + rng.normal(0.0, 3.0), rng.normal(0.0, 1.0)
         changing = 30 <= tick < 60
         steer = cpu.steering(error, curvature, speed, 0.05, transient=changing)
         pedals = cpu.pedals(planned, speed, False, 0.05)
-        jax_steer, integral, previous = traffic.K.steering(
+        jax_steer, integral, previous = steering(
             error, curvature, cpu.preview_distance(speed), integral, previous, has_previous,
             not changing, 0.05, g.kp, g.ki, g.kd, g.integral_limit, cpu.wheelbase, cpu.max_steer,
         )  # fmt: skip
-        reference = traffic.K.speed_reference(
+        reference = reference_of(
             reference, has_reference, planned, speed, 0.05, cfg.reference_window
         )
-        trim, speed_integral = traffic.K.pid(
+        trim, speed_integral = pid(
             reference - speed, speed_integral, speed_previous, has_reference, 0.05,
             gs.kp, gs.ki, gs.kd, gs.integral_limit, True,
         )  # fmt: skip
         speed_previous, has_previous, has_reference = reference - speed, True, True
-        throttle, brake = traffic.pedals_for(lon, (planned + trim)[None], jnp.asarray([speed]))
+        throttle, brake = pedals_of(lon, (planned + trim)[None], jnp.asarray([speed]))
         np.testing.assert_allclose(float(jax_steer), steer, **TOLERANCE)
         np.testing.assert_allclose([float(throttle[0]), float(brake[0])], pedals, **TOLERANCE)
     assert cpu.steer_pid.integral != 0.0 and cpu.speed_pid.integral != 0.0

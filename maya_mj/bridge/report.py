@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.paths import TOOLS_DIR
-from maya_mj.record.cli import run_tool
+from maya_mj.record.cli import option, run_tool
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
 from maya_mj.render.video import write_image
@@ -238,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _report(cfg) -> int:
     runs, online_path = Path(str(cfg.runs)), Path(str(cfg.online))
-    pictures, docs = bool(cfg.pictures), Path(str(cfg.docs))
+    pictures, docs = option(cfg, "pictures", bool), Path(str(cfg.docs))
     docs.mkdir(parents=True, exist_ok=True)
     cells = results.collect(runs)
     text = results.render(cells) + ("\n" + results.shortfalls(cells) if cells else "")

@@ -16,6 +16,7 @@ whose entry points use it too, may import; it needs Hydra only when called.
 from __future__ import annotations
 
 import difflib
+import math
 import re
 import sys
 from collections.abc import Callable, Collection
@@ -145,13 +146,19 @@ def _quoted(value: str) -> str:
     return "'" + escaped.replace("'", "\\'") + "'"
 
 
-def tool_overrides(argv: list[str], positional: str | None = None) -> list[str]:
-    """``argv`` as Hydra overrides for a tool that runs once: a bare argument is the value
-    of ``positional`` (``verify data/A``), and a comma list is a list (``real=MONA,NGSIM``,
-    which ``hydra.main`` would take for a sweep)."""
+def tool_overrides(
+    argv: list[str], positional: str | None = None, defaults: Any = None
+) -> list[str]:
+    """``argv`` as Hydra overrides for a tool that runs once, whose ``defaults`` (its yaml)
+    say what each key holds. A bare argument is the value of ``positional`` (``verify
+    data/A``). For a key that holds a list, a comma list is a list (``real=MONA,NGSIM``,
+    which ``hydra.main`` would take for a sweep). For any other key a value that Hydra's
+    grammar would make a list, a sweep or an error (a path with a comma, brackets or an
+    ``=`` in it, a sentence) is taken as the text it is."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.core.override_parser.types import ChoiceSweep
     from hydra.errors import HydraException
+    from omegaconf import ListConfig, OmegaConf
 
     bare = [a for a in argv if "=" not in a and not a.startswith("~")]
     for arg in bare:
@@ -165,17 +172,34 @@ def tool_overrides(argv: list[str], positional: str | None = None) -> list[str]:
     for arg in argv:
         if arg in bare:
             continue
+        key, _, text = arg.partition("=")
+        name = key.lstrip("+~")
+        default = OmegaConf.select(defaults, name, default=None) if defaults is not None else None
+        holds_list = isinstance(default, ListConfig)
         try:
             (parsed,) = parser.parse_overrides([arg])
         except HydraException as error:
-            raise UsageError(f"{arg}: {str(error).splitlines()[0]}") from None
+            if holds_list or key != name:
+                raise UsageError(f"{arg}: {str(error).splitlines()[0]}") from None
+            overrides.append(f"{key}={_quoted(text)}")
+            continue
+        value = parsed.value()
         if parsed.is_sweep_override():
-            if not (isinstance(parsed.value(), ChoiceSweep) and parsed.value().simple_form):
+            if not holds_list:
+                arg = f"{key}={_quoted(text)}"
+            elif isinstance(value, ChoiceSweep) and value.simple_form:
+                arg = f"{key}=[{text}]"
+            else:
                 raise UsageError(f"{arg}: a sweep; this tool runs once (give a list: key=[a,b])")
-            key, _, value = arg.partition("=")
-            arg = f"{key}=[{value}]"
+        elif isinstance(value, list | dict) and not holds_list and _is_text(default):
+            arg = f"{key}={_quoted(text)}"
         overrides.append(arg)
     return overrides
+
+
+def _is_text(default: Any) -> bool:
+    """A key whose default is text: a path, a name, a sentence."""
+    return isinstance(default, str)
 
 
 def tool_config(
@@ -195,7 +219,8 @@ def tool_config(
         print(path.read_text().rstrip())
         raise SystemExit(0)
     show = "--cfg" in argv
-    overrides = tool_overrides([a for a in argv if a != "--cfg"], positional)
+    defaults = OmegaConf.load(path)
+    overrides = tool_overrides([a for a in argv if a != "--cfg"], positional, defaults)
     check_overrides(str(config_dir), name, overrides)
     GlobalHydra.instance().clear()
     try:
@@ -220,11 +245,38 @@ def run_tool(
     argv: list[str] | None = None,
     positional: str | None = None,
 ) -> int:
-    """``body(cfg)`` on :func:`tool_config`'s config; a bad command line is one ``error:``
-    line and exit status 2."""
+    """``body(cfg)`` on :func:`tool_config`'s config; a bad command line (there, or a value
+    that :func:`option` refuses in ``body``) is one ``error:`` line and exit status 2."""
     try:
-        cfg = tool_config(config_dir, name, argv, positional)
+        return body(tool_config(config_dir, name, argv, positional))
     except UsageError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    return body(cfg)
+
+
+def option(cfg: Any, key: str, kind: type, least: float | None = None):
+    """``cfg[key]`` as a ``kind`` (bool, int, float or str), or a :class:`UsageError`
+    naming the key: ``true`` and ``false`` for a bool (not ``no``, which any string's truth
+    would make true), a whole number for an int (12.7 is not 12), at least ``least``."""
+    value = cfg[key]
+    text = f"{key}={value!r}"
+    if kind is bool:
+        if isinstance(value, bool):
+            return value
+        raise UsageError(f"{text}: must be true or false")
+    if kind is str:
+        return str(value)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        try:
+            value = float(str(value))
+        except ValueError:
+            raise UsageError(f"{text}: must be a number") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{text}: must be a finite number")
+    if kind is int:
+        if value != int(value):
+            raise UsageError(f"{text}: must be a whole number")
+        value = int(value)
+    if least is not None and value < least:
+        raise UsageError(f"{text}: must be at least {least:g}")
+    return kind(value)

@@ -255,13 +255,14 @@ def plan(
     # The lane keepers' drift about their own line (none where the drivers have none); a
     # finished change leaves the vehicle at its new lane's centre.
     k_wander, k_jitter = jax.random.split(jax.random.fold_in(key, 1))
+    held = jnp.where(done, 0.0, v.wander)  # a change that ended this tick starts it afresh
     drifting = ~change.active & ((drivers.lateral_wander > 0) | (drivers.lane_position != 0))
     drifted = K.wander(
-        v.wander, drivers.lane_position, drivers.lateral_wander,
+        held, drivers.lane_position, drivers.lateral_wander,
         jax.random.normal(k_wander, (n,)), dt, cfg.wander_time, lanes.width[lane],
         v.vehicle_width, cfg.wander_margin,
     )  # fmt: skip
-    wander = jnp.where(drifting, drifted, jnp.where(done, 0.0, v.wander))
+    wander = jnp.where(drifting, drifted, held)
 
     # Occupancy: a vehicle is on its lane, and on its source lane until its body has left it.
     on_source = change.active & (jnp.abs(d) > 0.5 * v.vehicle_width)

@@ -22,17 +22,11 @@ def _online(cfg) -> int:
     import json
     import sys
 
+    from maya_mj.record.cli import option
     from maya_mj.record.files import write_atomic
 
     def number(key: str, kind: type, least: float):
-        try:
-            value = kind(cfg[key])
-        except (TypeError, ValueError):
-            value = None
-        if value is None or value < least:
-            print(f"error: {key}={cfg[key]!r} must be a number >= {least:g}", file=sys.stderr)
-            raise SystemExit(2)
-        return value
+        return option(cfg, key, kind, least=least)
 
     online = OnlineConfig(confirm=number("confirm", int, 1))
     rate = number("cut_ins", float, 0)
