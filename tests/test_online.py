@@ -259,9 +259,7 @@ def test_the_scripted_conflicts_come_to_a_near_conflict(name):
 def test_the_evaluation_cli_names_a_bad_option(bad, capsys):
     from maya_mj.bridge.online import main
 
-    with pytest.raises(SystemExit) as stop:
-        main(["model=m.pt", bad])
-    assert stop.value.code == 2
+    assert main(["model=m.pt", bad]) == 2
     assert f"error: {bad.split('=')[0]}=" in capsys.readouterr().err
 
 
