@@ -342,10 +342,7 @@ def _evaluate(cfg) -> int:
         return 2
     data, split, out = str(cfg.data), str(cfg.split), cfg.out
     min_hold = option(cfg, "min_hold", int, least=1)
-    threshold = option(cfg, "threshold", float, least=0.0)
-    if threshold > 1.0:
-        print(f"error: threshold={threshold:g}: must be at most 1", file=sys.stderr)
-        return 2
+    threshold = option(cfg, "threshold", float, least=0.0, most=1.0)
     if cfg.model is not None:
         model = str(cfg.model)
 

@@ -191,15 +191,10 @@ def tool_overrides(
                 arg = f"{key}=[{text}]"
             else:
                 raise UsageError(f"{arg}: a sweep; this tool runs once (give a list: key=[a,b])")
-        elif isinstance(value, list | dict) and not holds_list and _is_text(default):
+        elif isinstance(value, list | dict) and not holds_list and isinstance(default, str):
             arg = f"{key}={_quoted(text)}"
         overrides.append(arg)
     return overrides
-
-
-def _is_text(default: Any) -> bool:
-    """A key whose default is text: a path, a name, a sentence."""
-    return isinstance(default, str)
 
 
 def tool_config(
@@ -254,10 +249,11 @@ def run_tool(
         return 2
 
 
-def option(cfg: Any, key: str, kind: type, least: float | None = None):
+def option(cfg: Any, key: str, kind: type, least: float | None = None, most: float | None = None):
     """``cfg[key]`` as a ``kind`` (bool, int, float or str), or a :class:`UsageError`
     naming the key: ``true`` and ``false`` for a bool (not ``no``, which any string's truth
-    would make true), a whole number for an int (12.7 is not 12), at least ``least``."""
+    would make true), a whole number for an int (12.7 is not 12), within ``least`` and
+    ``most``."""
     value = cfg[key]
     text = f"{key}={value!r}"
     if kind is bool:
@@ -279,4 +275,6 @@ def option(cfg: Any, key: str, kind: type, least: float | None = None):
         value = int(value)
     if least is not None and value < least:
         raise UsageError(f"{text}: must be at least {least:g}")
+    if most is not None and value > most:
+        raise UsageError(f"{text}: must be at most {most:g}")
     return kind(value)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -144,9 +143,6 @@ class LongitudinalModel:
             "best_force": np.asarray(self.best_force, dtype=np.float64),
         }
 
-    def engine_rpm(self, speed: float, gear: int) -> float:
-        return abs(speed) / self.radius * self.overall_ratios[gear - 1] * 60.0 / (2.0 * math.pi)
-
     def full_throttle_force(self, speed: float, gear: int) -> float:
         """N at the contact patches at full throttle in ``gear`` (0 past the redline)."""
         a = self.arrays
@@ -154,10 +150,6 @@ class LongitudinalModel:
             float(speed), a["ratios"][gear - 1], self.radius, self.peak_drive, a["curve_rpm"],
             a["curve_fraction"], self.launch_rpm, self.redline_rpm,
         )  # fmt: skip
-
-    def resistance(self, speed: float) -> float:
-        """N of air drag and rolling resistance at ``speed``."""
-        return CPU.resistance(float(speed), self.drag_coefficient, self.rolling_force)
 
     def max_accel(self, speed: float) -> float:
         """m/s² that full throttle gives at ``speed`` on the level, after the kick-down to

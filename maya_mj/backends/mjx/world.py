@@ -100,6 +100,14 @@ FIXED_OPTIONS = {
 }
 
 
+def _by_slot(mask, new, old):
+    """``new`` in the slots of ``mask`` and ``old`` in the others, leaf by leaf of two
+    pytrees whose leaves are (V, ...) arrays."""
+    return jax.tree.map(
+        lambda a, b: jnp.where(mask.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), new, old
+    )
+
+
 def check_supported(cfg: WorldConfig) -> None:
     """Refuse, by name, an option of ``cfg`` that the MJX backend would ignore."""
     for part, fixed in FIXED_OPTIONS.items():
@@ -226,11 +234,7 @@ class World:
         xy = lanes.origin[lane] + s[:, None] * lanes.direction[lane]
         yaw = jnp.arctan2(lanes.direction[lane, 1], lanes.direction[lane, 0])
         placed = physics.place(state.body, xy[:, 0], xy[:, 1], yaw, table.com_height, speed)
-        body = jax.tree.map(
-            lambda new, old: jnp.where(slot_mask.reshape((-1,) + (1,) * (new.ndim - 1)), new, old),
-            placed,
-            state.body,
-        )
+        body = _by_slot(slot_mask, placed, state.body)
         compression = physics.pose_compression(
             self.kernels, physics.kinematics(body), self.road, table.arrays
         )
@@ -273,17 +277,13 @@ class World:
             "colliding": jnp.zeros(n, bool),
             "wander": jnp.zeros(n),
         }
-        v = v._replace(**{k: jnp.where(slot_mask, new, getattr(v, k)) for k, new in fresh.items()})
-        change = jax.tree.map(lambda x: jnp.where(slot_mask, jnp.zeros_like(x), x), state.change)
-        ctrl = jax.tree.map(lambda x: jnp.where(slot_mask, jnp.zeros_like(x), x), state.controller)
-        drivers = jax.tree.map(
-            lambda new, old: jnp.where(slot_mask, new, old), drivers, state.drivers
-        )
+        cleared = jax.tree.map(jnp.zeros_like, (state.change, state.controller))
+        change, ctrl = _by_slot(slot_mask, cleared, (state.change, state.controller))
         return state._replace(
-            vehicles=v,
+            vehicles=_by_slot(slot_mask, v._replace(**fresh), v),
             change=change,
             controller=ctrl,
-            drivers=drivers,
+            drivers=_by_slot(slot_mask, drivers, state.drivers),
             body=body,
             drive=drive,
             next_uid=state.next_uid + jnp.sum(slot_mask),
@@ -405,12 +405,7 @@ class World:
         slot = jnp.arange(n)
         x, y = -2000.0 - 20.0 * (slot % 50), -2000.0 - 20.0 * (slot // 50)
         placed = physics.place(state.body, x, y, jnp.zeros(n), state.table.com_height, jnp.zeros(n))
-        body = jax.tree.map(
-            lambda new, old: jnp.where(mask.reshape((-1,) + (1,) * (new.ndim - 1)), new, old),
-            placed,
-            state.body,
-        )
-        return state._replace(body=body)
+        return state._replace(body=_by_slot(mask, placed, state.body))
 
     def tick(self, state: WorldState) -> WorldState:
         cfg = self.cfg

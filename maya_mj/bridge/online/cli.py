@@ -25,16 +25,13 @@ def _online(cfg) -> int:
     from maya_mj.record.cli import option
     from maya_mj.record.files import write_atomic
 
-    def number(key: str, kind: type, least: float):
-        return option(cfg, key, kind, least=least)
-
-    online = OnlineConfig(confirm=number("confirm", int, 1))
-    rate = number("cut_ins", float, 0)
+    online = OnlineConfig(confirm=option(cfg, "confirm", int, least=1))
+    rate = option(cfg, "cut_ins", float, least=0)
     try:
         result = evaluate(
             str(cfg.model),
-            number("episodes", int, 1),
-            number("seconds", float, 1),
+            option(cfg, "episodes", int, least=1),
+            option(cfg, "seconds", float, least=1),
             str(cfg.scene),
             online,
             StressTraffic(cut_ins_per_minute=rate) if rate > 0 else None,
