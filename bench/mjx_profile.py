@@ -94,7 +94,7 @@ def main() -> None:
     parser.add_argument("--worlds", type=int, default=16384)
     parser.add_argument("--vehicles", type=int, default=20)
     parser.add_argument(
-        "--mass-matrix", choices=["dense", "sparse"], help="default: the backend's measured best"
+        "--mass-matrix", choices=["dense", "sparse"], help="default: sparse, measured best"
     )
     parser.add_argument("--readouts", type=int, default=5, help="readouts in the profiled chunk")
     parser.add_argument("--top", type=int, default=15)
@@ -106,7 +106,7 @@ def main() -> None:
     step = world.make_rollout(args.readouts)
     states = world.init_many(np.arange(args.worlds))
     vehicles = args.worlds * args.vehicles
-    tick = jax.jit(jax.vmap(world.tick)).lower(states).compile()
+    tick = jax.jit(jax.vmap(lambda st: world.tick(world.map, st))).lower(states).compile()
     counted = {key: value / vehicles for key, value in cost(tick).items()}
     substeps = args.readouts * world.cfg.ticks_per_readout * world.cfg.substeps
     print(

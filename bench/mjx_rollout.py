@@ -60,7 +60,7 @@ def main() -> None:
     parser.add_argument("--worlds", default="1,16,256,1024,4096,16384")
     parser.add_argument("--vehicles", type=int, default=20)
     parser.add_argument(
-        "--mass-matrix", choices=["dense", "sparse"], help="default: the backend's measured best"
+        "--mass-matrix", choices=["dense", "sparse"], help="default: sparse, measured best"
     )
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--chunk", type=int, default=25, help="readouts per jitted call")

@@ -59,10 +59,9 @@ def config_from(cfg: DictConfig | dict) -> GenerationConfig:
 
 
 def _variant(cfg) -> str:
-    """The realistic variant unless told otherwise; the MJX backend models only the plain
-    highway, so there it defaults to plain."""
+    """The realistic variant unless told otherwise, on either backend."""
     value = cfg.get("variant")
-    return str(value) if value else ("plain" if cfg.get("backend") == "mjx" else "realistic")
+    return str(value) if value else "realistic"
 
 
 def _ramp_traffic(cfg) -> bool:

@@ -21,6 +21,7 @@ from maya_mj.vehicle.fleet import Fleet
 from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane, LaneKind, Turn
+from maya_mj.world.road_tables import lane_km
 from maya_mj.world.scene import SceneModel, build_scene, depot_position
 from maya_mj.world.traffic_lights import LightState
 
@@ -142,11 +143,7 @@ class Simulation:
 
     # -- set-up --------------------------------------------------------------------------
     def _count_from_density(self) -> int:
-        lane_km = (
-            sum(lane.length for lane in self.map.lanes.values() if lane.kind == LaneKind.DRIVING)
-            / 1000.0
-        )
-        return max(1, int(round(self.cfg.traffic.density * lane_km)))
+        return max(1, int(round(self.cfg.traffic.density * lane_km(self.map))))
 
     def _collision_geoms(self) -> dict[int, int]:
         model = self.scene.model

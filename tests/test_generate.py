@@ -201,7 +201,7 @@ def test_the_realistic_variant_randomises_lanes_and_adds_a_trackers_noise(tmp_pa
 
 def test_the_default_variant_is_realistic_and_plain_stays_the_papers(tmp_path):
     assert config(tmp_path).variant == "realistic"
-    assert config(tmp_path, backend="mjx").variant == "plain"  # all that MJX models
+    assert config(tmp_path, backend="mjx").variant == "realistic"  # on either backend
     plain = generate(config(tmp_path, variant="plain", scale=0.001), progress=False)
     train = read_split(tmp_path / "A", "train")
     assert plain["variant"] == "plain" and set(train.context["lane_width"]) == {6.5}

@@ -140,7 +140,7 @@ def test_traffic_drives_its_lanes_and_changes_them_with_the_signal_on(frames):
     left = intents == int(Intent.CHANGE_LANE_LEFT)
     assert np.array_equal(f["signal_left"][on], left)
     # Outside lane changes, vehicles keep within their lane: d is the lane's offset +-.
-    offset = f["d"] - world.lanes_np.road_offset[0]  # lanes 6.5 m apart from the outer one
+    offset = f["d"] - world.map_np.lanes.road_offset[0]  # lanes 6.5 m apart from the outer one
     within = np.abs(((offset + 3.25) % 6.5) - 3.25)
     assert np.percentile(within[on][~changing], 99) < 1.0
 
@@ -186,7 +186,7 @@ def test_the_realistic_drivers_wander_about_their_own_lines(frames, realistic):
     # A car's side stays off the markings, but for the steering's lag on a few frames; no
     # lane keeper's centre crosses one.
     assert np.percentile(np.abs(drift), 99) < 0.5 * (3.6 - 1.75) and np.abs(drift).max() < 1.8
-    state = world.init(3)
+    state = world.init(3, world.map, world.cfg.vehicles)
     n = state.vehicles.active.shape[0]
     change = state.change._replace(
         active=jnp.ones(n, bool),
@@ -194,7 +194,7 @@ def test_the_realistic_drivers_wander_about_their_own_lines(frames, realistic):
         start_speed=jnp.full(n, 20.0),
     )
     state = state._replace(change=change, vehicles=state.vehicles._replace(wander=jnp.full(n, 0.7)))
-    after = jax.jit(world.tick)(state).vehicles.wander
+    after = jax.jit(lambda st: world.tick(world.map, st))(state).vehicles.wander
     assert np.abs(np.asarray(after)).max() < 0.35  # one tick's step from 0, not from 0.7
 
 
@@ -231,9 +231,73 @@ def test_vehicles_leave_at_the_road_end_and_new_ones_enter(frames):
             assert np.all(np.diff(readout) == 1)
 
 
-def test_a_curved_road_is_refused_with_the_lane_named():
-    with pytest.raises(ValueError, match="bends by .* straight lanes only"):
-        World(build_highway(HighwayConfig(curve_amplitude=20.0)))
+BENDY = HighwayConfig(lane_width=3.6, road_width=30.0, curve_amplitude=40.0, curve_wavelength=700.0)
+
+
+@pytest.fixture(scope="module")
+def own_roads():
+    """Two worlds of one World, each on a road of its own: a straight one with 3.75 m lanes
+    holding 8 vehicles, and the realistic highway's tightest bend holding 12. Every
+    driver gives up every lane change."""
+    import dataclasses
+
+    cfg = WorldConfig(vehicles=12)
+    cfg.planner = dataclasses.replace(cfg.planner, lane_change_abort_share=1.0)
+    template = build_highway(HighwayConfig(lane_width=3.5, road_width=30.0))
+    world = World(template, cfg, map_size=(501, 1200))
+    maps = world.world_maps(
+        [build_highway(HighwayConfig(lane_width=3.75, road_width=30.0)), build_highway(BENDY)]
+    )
+    chunks = list(rollout(world, np.array([3, 4]), 40.0, 50, maps, np.array([8, 12])))
+    return {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
+
+
+@pytest.mark.slow
+def test_each_world_drives_its_own_road_with_its_own_traffic(own_roads):
+    f = own_roads
+    active = f["active"].sum(axis=2)
+    assert active[:, 0].max() == 8 and active[:, 1].max() == 12
+    assert set(np.unique(f["lane_width"][:, 0][f["active"][:, 0]])) == {3.75}
+    assert set(np.unique(f["lane_width"][:, 1][f["active"][:, 1]])) == {3.6}
+    # No vehicle is ever read out at the depot, nor braking as it was parked there, as one
+    # was on the tick of its spawn: the first frame of a vehicle that enters at the road's
+    # start has its pedals at rest.
+    assert np.abs(f["y"][f["active"]]).max() < 60.0
+    first = f["active"][1:] & ~f["active"][:-1]
+    assert first.sum() > 5 and (f["brake"][1:][first] == 0).all()
+    # On the bend the vehicles follow the road: they sway with it and point along it.
+    on = f["active"][:, 1]
+    assert np.ptp(f["y"][:, 1][on]) > 60.0
+    assert np.percentile(np.abs(f["heading"][:, 1][on]), 99) < 0.06
+    # They hold their lanes but for the lane changes they give up, which all of them do:
+    # those turn back before the marking (0.5 x 3.6 m from the centre), all but a few.
+    offset = np.abs(f["lane_offset"][:, 1][on])
+    assert np.median(offset) < 0.5 and np.percentile(offset, 99) < 1.8
+
+
+@pytest.mark.slow
+def test_a_lane_change_given_up_steers_back_to_the_lane_it_left(own_roads):
+    """Drivers who give every change up signal and move toward the marking, but each ends
+    in the lane it began in, lane keeping to the labels throughout."""
+    f = own_roads
+    on = f["active"]
+    signals = f["signal_left"] | f["signal_right"]
+    assert signals[on].sum() > 20
+    assert np.abs(f["lane_offset"][on & signals]).max() > 0.4
+    changing = [int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT)]
+    assert not np.isin(f["intent"][on], changing).any()
+    for w in range(2):
+        for uid in np.unique(f["uid"][:, w][on[:, w]]):
+            lanes = f["lane_index"][:, w][on[:, w] & (f["uid"][:, w] == uid)]
+            assert lanes[0] == lanes[-1], uid
+
+
+def test_a_map_of_another_shape_is_refused_by_index():
+    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=4))
+    with pytest.raises(ValueError, match="map 0 has 4 driving lanes"):
+        world.world_maps([build_highway(HighwayConfig(num_lane_left=2, num_lane_right=2))])
+    with pytest.raises(ValueError, match="map 0 has a road or a segment shorter"):
+        world.world_maps([build_highway(HighwayConfig(road_length=900.0))])
 
 
 def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
@@ -243,8 +307,8 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
     from maya_mj.record.dataset import read_split, verify
     from maya_mj.record.schema import INTENT_NAMES
 
-    cfg = config(tmp_path, "A", backend="mjx")  # no ramp traffic: the backend's default
-    assert not cfg.ramp_traffic
+    cfg = config(tmp_path, "A", backend="mjx", density=3.0)  # no ramps: the backend default
+    assert not cfg.ramp_traffic and cfg.variant == "realistic"
     manifest = generate(cfg, progress=False)
     assert manifest["splits"]["train"]["sequences"] == 516
     assert verify(cfg.out).ok
@@ -263,10 +327,16 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
     assert np.isin(intents, [1, 2]).any(axis=1).mean() > 0.15
     step = np.diff(train.frames["s"], axis=1)
     assert np.median(np.abs(step - 0.2 * train.frames["speed"][:, 1:])) < 0.3
+    # The realistic variant: each episode its own road and tracker, varied lane changes.
+    widths = train.context["lane_width"]
+    assert len(np.unique(np.round(widths, 3))) >= 2 and widths.min() >= 3.5 <= widths.max() <= 3.75
+    assert np.std(np.diff(train.frames["heading"], axis=1)) > 1e-3  # the tracker's jitter
+    durations = manifest["splits"]["train"]["lane_change_durations"]
+    assert durations["p90"] - durations["p10"] > 2.0
     # The MJX backend refuses what it does not model, naming the option.
     with pytest.raises(ValueError, match="ramp_traffic=false"):
         config(tmp_path, "A", backend="mjx", ramp_traffic=True)
-    with pytest.raises(ValueError, match="backend=mjx models the plain highway"):
+    with pytest.raises(ValueError, match="backend=mjx models the highway's carriageways"):
         config(tmp_path, "C", backend="mjx", ramp_traffic=False)
 
 
@@ -287,7 +357,6 @@ def test_the_recording_workers_import_no_jax():
     [
         ("planner", "exit_share", 0.3),
         ("planner", "lane_change_notice", "body"),
-        ("planner", "lane_change_abort_share", 0.04),
     ],
 )
 def test_an_option_the_backend_does_not_model_is_refused_by_name(part, option, value):
@@ -302,3 +371,64 @@ def test_an_option_the_backend_does_not_model_is_refused_by_name(part, option, v
     )
     with pytest.raises(ValueError, match=rf"^{part}\.{option}=.*does not model it"):
         World(build_highway(HighwayConfig()), changed)
+
+
+@pytest.mark.slow
+def test_the_backends_make_alike_realistic_data(tmp_path):
+    """Realistic dataset A without ramp traffic, from each backend (same seeds, each
+    world its episode's road, density and tracker): the same intent frequencies, lane
+    change durations and speeds, within what a hundred episodes' sampling allows."""
+    from test_generate import config
+
+    from maya_mj.generate import generate
+    from maya_mj.record.dataset import read_split
+
+    made = {}
+    for backend in ("cpu", "mjx"):
+        cfg = config(tmp_path / backend, "A", backend=backend, ramp_traffic=False, scale=0.01)
+        manifest = generate(cfg, progress=False)
+        recorded: dict[str, int] = {}
+        for split in manifest["splits"].values():
+            for intent, count in split["frames_by_intent_recorded"].items():
+                recorded[intent] = recorded.get(intent, 0) + count
+        total = sum(recorded.values())
+        speeds = read_split(cfg.out, "train").frames["speed"]
+        made[backend] = (
+            {k: v / total for k, v in recorded.items()},
+            manifest["splits"]["train"]["lane_change_durations"],
+            np.percentile(speeds, [10, 50, 90]),
+        )
+    (cpu_shares, cpu_changes, cpu_speed), (mjx_shares, mjx_changes, mjx_speed) = made.values()
+    for intent in set(cpu_shares) | set(mjx_shares):
+        assert mjx_shares.get(intent, 0) == pytest.approx(cpu_shares.get(intent, 0), abs=0.03)
+    for key in ("p10", "median", "p90"):
+        assert mjx_changes[key] == pytest.approx(cpu_changes[key], abs=1.0), key
+    np.testing.assert_allclose(mjx_speed, cpu_speed, rtol=0.05)
+
+
+@pytest.mark.parametrize(("gap", "changes"), [(8.0, False), (70.0, True)])
+def test_behind_a_standing_vehicle_close_ahead_a_car_queues_instead_of_changing(gap, changes):
+    """The CPU planner's rule: with a stopped leader nearer than it could steer out in, a
+    car does not start a lane change (it would end up across both lanes); further back,
+    with the left lane free, it does."""
+    from maya_mj.backends.mjx import traffic
+
+    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=2))
+    state = world.init(0, world.map, 2)
+    length = np.asarray(state.table.length)
+    v = state.vehicles._replace(
+        active=jnp.ones(2, bool),
+        uid=jnp.array([0, 1]),
+        lane=jnp.array([0, 0]),  # east_0, whose left neighbour east_1 is empty
+        s=jnp.array([100.0, 100.0 + gap + 0.5 * length.sum()]),
+        d=jnp.zeros(2),
+        speed=jnp.array([15.0, 0.0]),
+        target_speed=jnp.array([30.0, 30.0]),
+        last_change=jnp.full(2, -100.0),
+    )
+    tick = world.cfg.planner.decision_ticks * 10  # a decision tick for uid 0
+    plan = traffic.plan(
+        world.cfg.planner, world.map.lanes, state.drivers, state.table.lon, state.table.length,
+        v, state.change, 50.0, tick, world.control_dt, jax.random.PRNGKey(0),
+    )  # fmt: skip
+    assert bool(plan.change.active[0]) is changes

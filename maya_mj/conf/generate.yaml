@@ -8,11 +8,10 @@ defaults:
 
 out: data/${dataset.name}
 scale: 1.0                 # 1: the paper's sizes; 0.01: a quick set
-variant: null              # realistic: roads, drivers and a tracker calibrated on real traffic
-                           # (maya_mj/conf/realism/); plain: the paper's presets. null: realistic,
-                           # but plain on backend=mjx (the only one it models)
+variant: realistic         # roads, drivers and a tracker calibrated on real traffic
+                           # (maya_mj/conf/realism/); plain: the paper's presets
 seed: 0                    # the dataset's seed: train and test seed ranges derive from it
-backend: cpu               # cpu: maya_mj.sim on all cores; mjx: batched worlds on the GPU (plain highway)
+backend: cpu               # cpu: maya_mj.sim on all cores; mjx: batched worlds on the GPU (highway)
 ramp_traffic: null         # highway traffic uses the ramps; null: yes on cpu, no on mjx (it has none)
 executor: local            # local: a process pool over all cores; ray: a Ray cluster
 workers: null              # local processes; null: one per core

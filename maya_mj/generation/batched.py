@@ -7,11 +7,18 @@ a second, where one that imports JAX takes several.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from maya_mj.generation.episode import EpisodeResult, record_tracks
+from maya_mj.generation.realism import MeasurementNoise, Realism
+from maya_mj.generation.scenes import episode_world
 from maya_mj.record.schema import FRAME_FEATURES
+from maya_mj.traffic.drivers import DriverConfig
 from maya_mj.traffic.intents import Intent
+from maya_mj.traffic.planner import PlannerConfig
+from maya_mj.world.road_tables import WorldMap, lane_km, pack_map
 
 _FIELDS = list(FRAME_FEATURES)
 _LANE_CHANGE = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
@@ -46,10 +53,45 @@ def lane_change_durations(intents: np.ndarray, dt: float) -> list[float]:
     return [(b - a) * dt for a, b in zip(starts, ends, strict=True) if a > 0 and b < len(intents)]
 
 
+@dataclass(frozen=True)
+class EpisodeSetup:
+    """What one episode of the realistic variant draws, for a world of a batch: its road
+    (packed for the device), how many vehicles it holds, its tracker, and the drivers and
+    planner it runs (the same for every episode of a dataset)."""
+
+    road: WorldMap
+    vehicles: int
+    noise: MeasurementNoise
+    drivers: DriverConfig
+    planner: PlannerConfig
+
+
+def episode_setup(cfg: dict, seed: int, map_size: tuple[int, int]) -> EpisodeSetup:
+    """The CPU backend's episode world for ``seed`` (:func:`episode_world`), without ramp
+    traffic, as a world of a batch: its map packed at ``map_size``."""
+    world = episode_world(
+        cfg["scene"], cfg["variant"], seed, cfg["density"], False,
+        Realism.from_dict(cfg["realism"]),
+    )  # fmt: skip
+    sim = world.sim_config
+    vehicles = max(1, int(round(sim.traffic.density * lane_km(world.hd_map))))
+    return EpisodeSetup(
+        pack_map(world.hd_map, *map_size), vehicles, world.noise, sim.drivers, sim.planner
+    )
+
+
 def record_world(
-    cfg: dict, seed: int, frames: dict, collisions: int, readout_dt: float, types: list[str]
+    cfg: dict,
+    seed: int,
+    frames: dict,
+    collisions: int,
+    readout_dt: float,
+    types: list[str],
+    noise: MeasurementNoise | None = None,
 ) -> EpisodeResult:
-    """One world's episode, from its readouts (readouts, vehicles), to records."""
+    """One world's episode, from its readouts (readouts, vehicles), to records; ``noise``
+    is its tracker's (the realistic variant's), and that variant labels lane changes from
+    the motion, as the CPU backend's episodes do."""
     first = int(round(cfg["warmup_seconds"] / readout_dt))
     tracks, kind_ids = tracks_of({k: v[:, None] for k, v in frames.items()}, 0, first)
     durations = []
@@ -70,6 +112,8 @@ def record_world(
         rarity=cfg["rarity"],
         drop_intents=cfg["drop_intents"],
         rate_hz=cfg["rate_hz"],
+        noise=noise,
+        motion_labels=cfg["variant"] == "realistic",
     )
 
 

@@ -48,11 +48,10 @@ class GenerationConfig:
     def check(self) -> None:
         if self.backend not in ("cpu", "mjx"):
             raise ValueError(f"backend={self.backend!r} must be cpu or mjx")
-        if self.backend == "mjx" and (self.scene, self.variant) != ("highway", "plain"):
+        if self.backend == "mjx" and self.scene != "highway":
             raise ValueError(
-                f"backend=mjx models the plain highway's straight carriageways; "
-                f"dataset.scene={self.scene!r} variant={self.variant!r} needs backend=cpu "
-                "(or variant=plain)"
+                f"backend=mjx models the highway's carriageways; dataset.scene={self.scene!r} "
+                "needs backend=cpu"
             )
         if self.backend == "mjx" and self.ramp_traffic:
             raise ValueError(

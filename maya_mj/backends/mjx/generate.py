@@ -6,60 +6,110 @@ each world's tracks into windows with the CPU backend's own recorder (through
 :mod:`maya_mj.generation.batched`, in processes that start while the device steps) and
 hands them to the shards' :class:`maya_mj.generation.shards.ShardFiller` s, so the
 schema, sampling and sidecars are the CPU backend's.
+
+The realistic variant gives every world the episode the CPU backend would draw for its
+seed (:func:`maya_mj.generation.scenes.episode_world`): its road (lane width, sway, speed
+limit), its traffic density and its tracker's noise, with the CPU backend's realistic
+drivers and planner. The same processes draw them, before the round's rollout.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor, ProcessPoolExecutor
 
 import numpy as np
 
 from maya_mj.backends.mjx.world import World, WorldConfig, rollout
-from maya_mj.generation.batched import ready, record_world
+from maya_mj.generation.batched import EpisodeSetup, episode_setup, ready, record_world
 from maya_mj.generation.episode import EpisodeResult
+from maya_mj.generation.realism import Realism
+from maya_mj.generation.scenes import episode_world
 from maya_mj.generation.shards import ShardFiller
 from maya_mj.traffic.planner import PlannerConfig
 from maya_mj.world.highway import HighwayConfig, build_highway
-from maya_mj.world.lanes import LaneKind
+from maya_mj.world.road_tables import lane_km
+
+# The realistic highway's tightest sway (40 m over 700 m, maya_mj/generation/scenes.py)
+# makes its roads 3.2 % longer than straight ones; the map tables hold 10 % more.
+ROAD_ROOM = 1.1
 
 
 def highway_world(cfg: dict) -> World:
-    """The plain highway's carriageways with the CPU backend's vehicle count for the
-    density (no exits: the MJX backend has no ramps)."""
-    hd_map = build_highway(HighwayConfig())
-    lane_km = (
-        sum(lane.length for lane in hd_map.lanes.values() if lane.kind == LaneKind.DRIVING) / 1000.0
-    )
+    """The highway's carriageways (no exits: the MJX backend has no ramps). Plain: the
+    paper's highway, the CPU backend's vehicle count for the density. Realistic: a
+    straight template of the realistic roads, every world's own road and density coming
+    with its episode (:func:`episode_setups`), and room for the densest."""
     ticks = round(100.0 / cfg["rate_hz"] / 5.0)
-    return World(
-        hd_map,
-        WorldConfig(
-            vehicles=max(1, round(cfg["density"] * lane_km)),
-            ticks_per_readout=ticks,
-            planner=PlannerConfig(exit_share=0.0),
-        ),
+    if cfg["variant"] == "plain":
+        hd_map = build_highway(HighwayConfig())
+        return World(
+            hd_map,
+            WorldConfig(
+                vehicles=max(1, round(cfg["density"] * lane_km(hd_map))),
+                ticks_per_readout=ticks,
+                planner=PlannerConfig(exit_share=0.0),
+            ),
+        )
+    realism = Realism.from_dict(cfg["realism"])
+    width = realism.lane_width[0]
+    template = build_highway(HighwayConfig(lane_width=width, road_width=6 * width + 4.0))
+    # The drivers and planner of every episode (episode_setups checks that they are).
+    sample = episode_world("highway", "realistic", 0, cfg["density"], False, realism).sim_config
+    most = cfg["density"] * realism.density_factor[1] * lane_km(template) * ROAD_ROOM
+    points = len(template.roads["east"].reference.points)
+    entries = math.ceil(template.roads["east"].reference.length * ROAD_ROOM) + 2
+    config = WorldConfig(
+        vehicles=math.ceil(most),
+        ticks_per_readout=ticks,
+        planner=sample.planner,
+        drivers=sample.drivers,
     )
+    return World(template, config, map_size=(points, entries))
+
+
+def episode_setups(
+    world: World, cfg: dict, seeds: list[int], pool: Executor | None
+) -> list[EpisodeSetup]:
+    """Each seed's realistic episode, drawn in ``pool``; an error names an episode whose
+    drivers or planner differ from the World's (one World runs one population)."""
+    args = ([cfg] * len(seeds), seeds, [world.map_size] * len(seeds))
+    setups = list(pool.map(episode_setup, *args) if pool else map(episode_setup, *args))
+    for seed, setup in zip(seeds, setups, strict=True):
+        ours = (world.cfg.drivers, world.cfg.planner)
+        if (setup.drivers, setup.planner) != ours:
+            raise ValueError(
+                f"episode {seed} draws drivers or a planner of its own "
+                f"({dataclasses.asdict(setup.drivers)}, {dataclasses.asdict(setup.planner)}): "
+                "the MJX backend runs one population a dataset"
+            )
+    return setups
 
 
 def run_episodes(
     world: World, cfg: dict, seeds: list[int], pool=None, timings: dict | None = None
 ) -> list[EpisodeResult]:
-    """One episode per seed, all as one batch of worlds; ``pool`` (an executor) records
-    the worlds in parallel once their readouts are in. ``timings`` (if given) adds up the
-    seconds spent on the rollout (compilation included) and on recording."""
+    """One episode per seed, all as one batch of worlds; ``pool`` (an executor) draws the
+    realistic episodes and records the worlds in parallel once their readouts are in.
+    ``timings`` (if given) adds up the seconds spent on the rollout (compilation and the
+    episodes' draws included) and on recording."""
     start = time.perf_counter()
-    chunks = list(rollout(world, np.asarray(seeds), cfg["episode_seconds"]))
+    setups = episode_setups(world, cfg, seeds, pool) if cfg["variant"] == "realistic" else None
+    maps = world.world_maps([s.road for s in setups]) if setups else None
+    capacity = np.array([s.vehicles for s in setups]) if setups else None
+    chunks = list(rollout(world, np.asarray(seeds), cfg["episode_seconds"], 25, maps, capacity))
     rolled = time.perf_counter()
     frames = {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
     collisions = world.last_collisions
+    noises = [s.noise for s in setups] if setups else [None] * len(seeds)
     jobs = [
         (cfg, seed, {k: v[:, w] for k, v in frames.items()}, int(collisions[w]),
-         world.readout_dt, world.types)
+         world.readout_dt, world.types, noises[w])
         for w, seed in enumerate(seeds)
     ]  # fmt: skip
     if pool is None:

@@ -59,16 +59,12 @@ MASS_MATRIX_LAYOUTS = {
 }
 
 
-def default_mass_matrix() -> str:
-    """The mass-matrix layout measured best on the JAX backend in use.
-
-    A dense matrix is factored and solved by library calls: LAPACK on CPU, where jaxlib's
-    batched Cholesky hung at 3,000 vehicles on two cores, so CPU JAX takes the sparse
-    layout, plain JAX that XLA fuses. On a GPU the dense layout goes to cuSOLVER and
-    cuBLAS, 30 % of the kernel time at 16k worlds; but the dataset-A target was measured
-    with it, so it stays until sparse is timed there (docs/BENCHMARKS.md).
-    """
-    return "sparse" if jax.default_backend() == "cpu" else "dense"
+# The layout measured best on every JAX backend. A dense matrix is factored and solved by
+# library calls, each of which breaks XLA's fusion: on a GPU cuSOLVER and cuBLAS took 30 %
+# of the kernel time at 16k worlds, and the sparse layout, plain JAX, runs 1.46x faster there
+# (docs/BENCHMARKS.md); on CPU jaxlib's batched LAPACK Cholesky hung at 3,000 vehicles on
+# two cores. Both layouts give the same motion.
+DEFAULT_MASS_MATRIX = "sparse"
 
 
 def body_model(
@@ -76,8 +72,8 @@ def body_model(
 ) -> BodyModel:
     """One free body, with ``len(params)`` sets of mass and inertia (one per vehicle).
     ``mass_matrix``: "dense" or "sparse" (:data:`MASS_MATRIX_LAYOUTS`); None takes
-    :func:`default_mass_matrix`. Both give the same motion to rounding."""
-    layout = mass_matrix or default_mass_matrix()
+    :data:`DEFAULT_MASS_MATRIX`. Both give the same motion to rounding."""
+    layout = mass_matrix or DEFAULT_MASS_MATRIX
     if layout not in MASS_MATRIX_LAYOUTS:
         raise ValueError(f"mass_matrix={layout!r}: have {sorted(MASS_MATRIX_LAYOUTS)}")
     spec = mujoco.MjSpec()
@@ -118,13 +114,14 @@ def _one(body: BodyModel, i: int):
 
 
 def place(data: Any, x, y, yaw, z, speed) -> Any:
-    """Bodies at (x, y, z) heading ``yaw`` and rolling forward at ``speed`` (all (n,))."""
+    """Bodies at (x, y, z) heading ``yaw`` and rolling forward at ``speed`` (all (n,)), not
+    accelerating (a readout before their first step must not show the last one's)."""
     zeros = jnp.zeros_like(x)
     qpos = jnp.stack([x, y, z, jnp.cos(yaw / 2), zeros, zeros, jnp.sin(yaw / 2)], axis=-1)
     qvel = jnp.stack(
         [speed * jnp.cos(yaw), speed * jnp.sin(yaw), zeros, zeros, zeros, zeros], axis=-1
     )
-    return data.replace(qpos=qpos, qvel=qvel)
+    return data.replace(qpos=qpos, qvel=qvel, qacc=jnp.zeros_like(qvel))
 
 
 def kinematics(data: Any) -> Kinematics:

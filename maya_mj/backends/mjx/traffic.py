@@ -1,14 +1,17 @@
 """The basic planner and the PID controllers on JAX arrays: one world's vehicles at once.
 
 This is :mod:`maya_mj.traffic.planner` and :mod:`maya_mj.traffic.control` for the lanes
-that the MJX backend models, straight parallel lanes (:class:`Lanes`): the IDM behind the
-nearest leader, MOBIL's discretionary lane changes with the same gap acceptance, safety
-limits, keep-right bias and cool-down, the quintic lane-change profile whose clock slows
-at low speed, the intent rules with their hysteresis and minimum hold, cruise-speed
-changes, the preview steering PID with the lane change's curvature fed forward, and the
-inverted longitudinal model with its speed PID. Each rule is the CPU planner's, written
-as masks over the (V, V) pairs of one world instead of loops over lane occupancy; the
-CPU planner's sequential updates within one tick become a snapshot of the tick's start.
+that the MJX backend models, lanes parallel to their road's reference line
+(:mod:`.roads`): the IDM behind the nearest leader, MOBIL's discretionary lane changes with
+the same gap acceptance, safety limits, keep-right bias and cool-down (and none behind a
+standing vehicle too close to steer out from), the quintic
+lane-change profile whose clock slows at low speed, the changes that drivers give up
+before the marking and steer back from, the intent rules with their hysteresis and minimum
+hold, cruise-speed changes, the preview steering PID with the lane's and the lane change's
+curvature fed forward, and the inverted longitudinal model with its speed PID. Each rule is
+the CPU planner's, written as masks over the (V, V) pairs of one world instead of loops over
+lane occupancy; the CPU planner's sequential updates within one tick become a snapshot of
+the tick's start.
 """
 
 from __future__ import annotations
@@ -19,28 +22,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from maya_mj.backends.mjx import roads
 from maya_mj.traffic.control import ControlConfig, LongitudinalModel
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.kernels import FREE_ROAD, MIN_PACE_SPEED, make_traffic_kernels
 from maya_mj.traffic.planner import PlannerConfig
+from maya_mj.world.road_tables import Lanes, WorldMap
 
 BIG = FREE_ROAD
 K = make_traffic_kernels(jnp)  # the CPU planner's rules, on JAX arrays
-
-
-class Lanes(NamedTuple):
-    """Straight lanes: ``origin + s * direction + d * left``; neighbours -1 where none."""
-
-    origin: Any  # (L, 2)
-    direction: Any  # (L, 2)
-    left: Any  # (L, 2), the left normal
-    length: Any  # (L,)
-    width: Any  # (L,)
-    speed_limit: Any  # (L,)
-    left_lane: Any  # (L,) int
-    right_lane: Any  # (L,) int
-    road_offset: Any  # (L,) the lane's d on its road's reference line
-    index: Any  # (L,) int, the lane's index on its road (0: outermost)
 
 
 class Longitudinal(NamedTuple):
@@ -192,6 +182,11 @@ class LaneChangeState(NamedTuple):
     start_offset: Any
     start_speed: Any
     elapsed: Any
+    abort_at: Any  # the progress at which the driver gives it up (NO_ABORT: never)
+    returning: Any  # bool: the way back of a change given up
+
+
+NO_ABORT = 2.0  # an abort_at that progress (at most 1) never reaches
 
 
 def planned_offset(change: LaneChangeState, ahead_s, wander):
@@ -208,12 +203,48 @@ def planned_lateral_accel(change: LaneChangeState, ahead_s):
     return jnp.where(change.active, value, 0.0)
 
 
-def advance_lane_change(change: LaneChangeState, speed, dt, t):
-    """The profile's clock (slower below walking pace); a finished change ends."""
+def advance_lane_change(change: LaneChangeState, speed, dt):
+    """The profile's clock (slower below walking pace); a change the driver gives up now
+    (``aborting``) and one that is finished (``done``) end, as the CPU planner's do."""
     pace = K.lane_change_pace(speed, change.start_speed)
     elapsed = change.elapsed + jnp.where(change.active, dt * pace, 0.0)
-    done = change.active & (elapsed / change.duration >= 1.0)
-    return change._replace(elapsed=elapsed, active=change.active & ~done), done
+    progress = elapsed / change.duration
+    aborting = change.active & (progress >= change.abort_at)
+    done = change.active & ~aborting & (progress >= 1.0)
+    going = change.active & ~aborting & ~done
+    return change._replace(elapsed=elapsed, active=going), done, aborting
+
+
+def occupancy(v: Vehicles, change: LaneChangeState, lane_of_row):
+    """(R, V): whether vehicle j is on lane ``lane_of_row[i]``, as the CPU planner's
+    occupancy has it: on its lane, and on its change's source lane too until its body has
+    left it."""
+    leaving = change.active & (jnp.abs(v.d) > 0.5 * v.vehicle_width)
+    row = lane_of_row[:, None]
+    return v.active[None, :] & (
+        (v.lane[None, :] == row) | (leaving[None, :] & (change.source[None, :] == row))
+    )
+
+
+def by_slot(mask, new, old):
+    """``new`` in the slots of ``mask`` and ``old`` in the others, leaf by leaf of two
+    pytrees whose leaves are (V, ...) arrays."""
+    return jax.tree.map(
+        lambda a, b: jnp.where(mask.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), new, old
+    )
+
+
+def _lane_change_duration(cfg: PlannerConfig, drivers: Drivers, width, key):
+    """A new change's planned duration: the driver's, jittered per manoeuvre, within the
+    kinematic limits (:meth:`LaneChangeDecisions._start_lane_change`)."""
+    nominal = drivers.lane_change_duration
+    if cfg.lane_change_jitter > 0:
+        draw = jax.random.uniform(key, width.shape, minval=-1.0, maxval=1.0)
+        nominal = K.lane_change_nominal(nominal, draw, cfg.lane_change_jitter)
+    return K.lane_change_duration(
+        nominal, width, cfg.max_lateral_speed, cfg.max_lateral_accel,
+        cfg.min_lane_change_time, cfg.max_lane_change_time,
+    )  # fmt: skip
 
 
 def _nearest(mask, gap):
@@ -240,12 +271,30 @@ def plan(
     """One tick of the basic planner for one world's vehicles ``v`` and their lane
     changes."""
     active, lane, s, d, speed = v.active, v.lane, v.s, v.d, jnp.maximum(v.speed, 0)
-    change, done = advance_lane_change(change, v.speed, dt, t)
-    last_change = jnp.where(done, t, v.last_change)
+    change, done, aborting = advance_lane_change(change, v.speed, dt)
+    last_change = jnp.where(done | aborting, t, v.last_change)
     n = s.shape[0]
+    k1, k2, k3, k_wander, k_jitter, k_back, k_abort = jax.random.split(key, 7)
+
+    # A change given up steers back to the centre of the lane it left, on a profile of its
+    # own (the CPU planner's _abort_lane_change), which is not given up again.
+    back = change.source
+    d_back = d + lanes.road_offset[lane] - lanes.road_offset[back]
+    duration_back = _lane_change_duration(cfg, drivers, jnp.abs(d_back), k_back)
+    change = by_slot(
+        aborting,
+        LaneChangeState(
+            active=jnp.ones(n, bool), source=lane, direction=-change.direction,
+            start=jnp.full(n, t), duration=duration_back, start_offset=d_back,
+            start_speed=speed, elapsed=jnp.zeros(n), abort_at=jnp.full(n, NO_ABORT),
+            returning=jnp.ones(n, bool),
+        ),
+        change,
+    )  # fmt: skip
+    lane = jnp.where(aborting, back, lane)
+    d = jnp.where(aborting, d_back, d)
 
     # Cruise speed: now and then a driver picks a new one.
-    k1, k2, k3 = jax.random.split(key, 3)
     pick = jax.random.uniform(k1, (n,)) < cfg.speed_change_rate * dt
     step = jax.random.uniform(k2, (n,), minval=0.12, maxval=0.25) * jnp.where(
         jax.random.uniform(k3, (n,)) < 0.5, -1.0, 1.0
@@ -254,8 +303,7 @@ def plan(
 
     # The lane keepers' drift about their own line (none where the drivers have none); a
     # finished change leaves the vehicle at its new lane's centre.
-    k_wander, k_jitter = jax.random.split(jax.random.fold_in(key, 1))
-    held = jnp.where(done, 0.0, v.wander)  # a change that ended this tick starts it afresh
+    held = jnp.where(done | aborting, 0.0, v.wander)  # a change that ended starts it afresh
     drifting = ~change.active & ((drivers.lateral_wander > 0) | (drivers.lane_position != 0))
     drifted = K.wander(
         held, drivers.lane_position, drivers.lateral_wander,
@@ -265,14 +313,11 @@ def plan(
     wander = jnp.where(drifting, drifted, held)
 
     # Occupancy: a vehicle is on its lane, and on its source lane until its body has left it.
-    on_source = change.active & (jnp.abs(d) > 0.5 * v.vehicle_width)
-    other = active[None, :] & ~jnp.eye(n, dtype=bool)
+    now = v._replace(lane=lane, d=d)
+    other = ~jnp.eye(n, dtype=bool)
 
-    def on(lane_of_row):  # (V, V): vehicle j occupies lane_of_row[i]
-        return other & (
-            (lane[None, :] == lane_of_row[:, None])
-            | (on_source[None, :] & (change.source[None, :] == lane_of_row[:, None]))
-        )
+    def on(lane_of_row):  # (V, V): another vehicle j occupies lane_of_row[i]
+        return other & occupancy(now, change, lane_of_row)
 
     ahead = s[None, :] - s[:, None]
     half = 0.5 * (length[:, None] + length[None, :])
@@ -289,7 +334,11 @@ def plan(
     )
     gap, leader = leader_on(lane)
     source_gap, source_leader = leader_on(jnp.where(change.active, change.source, lane))
-    use_source = change.active & (source_gap < gap)
+    # Until its centre is over the marking, a changing vehicle also keeps clear of the
+    # source lane's leader (the CPU planner's rule); past it, what is left behind there is
+    # no longer in the way, and on the way back of a change given up it never is.
+    over_source = change.active & (jnp.abs(d) > 0.5 * lanes.width[lane])
+    use_source = over_source & (source_gap > 0) & (source_gap < gap)
     gap = jnp.where(use_source, source_gap, gap)
     leader = jnp.where(use_source, source_leader, leader)
     leader_speed = jnp.where(leader >= 0, v.speed[jnp.maximum(leader, 0)], 0.0)
@@ -301,12 +350,20 @@ def plan(
 
     # Lane changes, considered twice a second, staggered over the vehicles.
     uid = v.uid
+    # Behind a standing vehicle that it would reach before its centre crosses the marking,
+    # a car has no room to steer out: it queues instead (the CPU planner's rule).
+    boxed_in = (
+        (leader >= 0)
+        & (leader_speed < 1.0)
+        & (gap < jnp.maximum(length, 0.5 * speed * drivers.lane_change_duration))
+    )
     decide = (
         active
         & ~change.active
         & (tick % cfg.decision_ticks == uid % cfg.decision_ticks)
         & (speed >= 3.0)
         & (t - last_change >= cfg.lane_change_cooldown)
+        & ~boxed_in
     )
     best_score = jnp.full(n, -BIG)
     best_target = lane
@@ -317,8 +374,7 @@ def plan(
         target = neighbours[lane]
         exists = target >= 0
         target = jnp.maximum(target, 0)
-        p = jnp.stack([v.x, v.y], -1) - lanes.origin[target]
-        d_target = jnp.sum(p * lanes.left[target], -1)
+        d_target = d + lanes.road_offset[lane] - lanes.road_offset[target]  # one road's frame
         room = lanes.length[target] - s >= speed * cfg.max_lane_change_time
         ahead_gap, ahead_j = leader_on(target)
         behind, behind_j = follower_on(target)
@@ -343,25 +399,22 @@ def plan(
         best_direction = jnp.where(ok, direction, best_direction)
         best_d = jnp.where(ok, d_target, best_d)
     start = best_direction != 0
-    w = jnp.abs(best_d)
-    nominal = drivers.lane_change_duration
-    if cfg.lane_change_jitter > 0:
-        draw = jax.random.uniform(k_jitter, (n,), minval=-1.0, maxval=1.0)
-        nominal = K.lane_change_nominal(nominal, draw, cfg.lane_change_jitter)
-    duration = K.lane_change_duration(
-        nominal, w, cfg.max_lateral_speed, cfg.max_lateral_accel,
-        cfg.min_lane_change_time, cfg.max_lane_change_time,
-    )  # fmt: skip
-    change = LaneChangeState(
-        active=change.active | start,
-        source=jnp.where(start, lane, change.source),
-        direction=jnp.where(start, best_direction, change.direction),
-        start=jnp.where(start, t, change.start),
-        duration=jnp.where(start, duration, change.duration),
-        start_offset=jnp.where(start, best_d, change.start_offset),
-        start_speed=jnp.where(start, speed, change.start_speed),
-        elapsed=jnp.where(start, 0.0, change.elapsed),
+    duration = _lane_change_duration(cfg, drivers, jnp.abs(best_d), k_jitter)
+    # Some drivers give a discretionary change up before the marking (progress 0.5).
+    k_give_up, k_when = jax.random.split(k_abort)
+    gives_up = jax.random.uniform(k_give_up, (n,)) < cfg.lane_change_abort_share
+    abort_at = jnp.where(
+        gives_up, jax.random.uniform(k_when, (n,), minval=0.2, maxval=0.4), NO_ABORT
     )
+    change = by_slot(
+        start,
+        LaneChangeState(
+            active=jnp.ones(n, bool), source=lane, direction=best_direction,
+            start=jnp.full(n, t), duration=duration, start_offset=best_d, start_speed=speed,
+            elapsed=jnp.zeros(n), abort_at=abort_at, returning=jnp.zeros(n, bool),
+        ),
+        change,
+    )  # fmt: skip
     new_lane = jnp.where(start, best_target, lane)
     new_d = jnp.where(start, best_d, d)
 
@@ -394,7 +447,10 @@ def plan(
             jnp.where(decelerating, int(Intent.DECELERATE), int(Intent.LANE_KEEP)),
         ),
     )
-    new_intent = jnp.where(change.active, changing, jnp.where(held, intent, rule))
+    # A change to be given up, and the way back, are lane keeping to the labels, as to a
+    # recording's (which need a crossing).
+    labelled = change.active & ~change.returning & (change.abort_at == NO_ABORT)
+    new_intent = jnp.where(labelled, changing, jnp.where(held, intent, rule))
     since = jnp.where(new_intent != intent, t, v.intent_since)
     return Plan(
         planned_accel=accel,
@@ -406,7 +462,7 @@ def plan(
         d=new_d,
         change=change,
         last_change=last_change,
-        steer_reset=start,
+        steer_reset=start | aborting,
         wander=wander,
     )
 
@@ -423,7 +479,8 @@ class ControllerState(NamedTuple):
 
 def control(
     cfg: ControlConfig,
-    lanes: Lanes,
+    world_map: WorldMap,
+    segments: int,
     lon: Longitudinal,
     wheelbase,
     max_steer,
@@ -435,14 +492,21 @@ def control(
 ):
     """Steering, throttle and brake (:class:`maya_mj.traffic.control.VehicleController`)."""
     speed, lane = v.speed, v.lane
+    lanes, road_lines = world_map.lanes, world_map.roads
+    road, offset = lanes.road[lane], lanes.road_offset[lane]
     preview = jnp.maximum(cfg.min_preview, cfg.preview_time * jnp.abs(speed))
-    px = v.x + preview * jnp.cos(v.yaw) - lanes.origin[lane, 0]
-    py = v.y + preview * jnp.sin(v.yaw) - lanes.origin[lane, 1]
-    d_preview = px * lanes.left[lane, 0] + py * lanes.left[lane, 1]
+    px = v.x + preview * jnp.cos(v.yaw)
+    py = v.y + preview * jnp.sin(v.yaw)
+    s_preview, e_preview = jax.vmap(
+        lambda r, x, y, hint: roads.project_near(road_lines, r, x, y, hint, 6.0, segments)
+    )(road, px, py, v.s + preview)
     pace = jnp.maximum(speed, MIN_PACE_SPEED)
-    cross_track = planned_offset(change, preview / pace, v.wander) - d_preview
+    cross_track = planned_offset(change, preview / pace, v.wander) - (e_preview - offset)
+    # The lane's curvature at the preview point, and the lane change's a little further
+    # ahead, to cover the lag of the steering and yaw response.
     lead = cfg.curvature_lead * jnp.maximum(speed, 0.0)
-    curvature = planned_lateral_accel(change, lead / pace) / (pace * pace)
+    bend = jax.vmap(lambda r, at, o: roads.curvature(road_lines, r, at, o))(road, s_preview, offset)
+    curvature = bend + planned_lateral_accel(change, lead / pace) / (pace * pace)
 
     g = cfg.steer
     steering, integral, error = K.steering(

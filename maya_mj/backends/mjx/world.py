@@ -9,10 +9,12 @@ seed, vehicle types and drivers (per-world ``in_axes``). A world's state is a
 its lane changes, the controllers, each slot's :class:`VehicleTable`), so ``vmap`` and
 ``scan`` carry it as a pytree and every field has a name and a unit.
 
-The MJX backend models the highway's main carriageways, the straight parallel lanes of
-``scene=highway`` (``curve_amplitude=0``), without the ramps: traffic enters at the road's
-ends and leaves at the other, as the CPU backend's does with ``ramp_share=0`` and
-``exit_share=0``. Curved roads, ramps and junctions are the CPU backend's alone.
+The MJX backend models the highway's main carriageways, straight or bending, without the
+ramps: traffic enters at the road's ends and leaves at the other, as the CPU backend's
+does with ``ramp_share=0`` and ``exit_share=0``. A vehicle's place is its road's Frenet
+frame (:mod:`.roads`). All worlds share the World's map, or each has its own
+(:meth:`World.world_maps`: the realistic variant's episodes), with as many vehicles as its
+``capacity``. Ramps and junctions are the CPU backend's alone.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from maya_mj.backends.mjx import configure_jax, physics, traffic
+from maya_mj.backends.mjx import configure_jax, physics, roads, traffic
 from maya_mj.traffic.control import LongitudinalModel, default_control
 from maya_mj.traffic.drivers import DriverConfig, profile_from_draws
 from maya_mj.traffic.intents import Intent
@@ -32,10 +34,13 @@ from maya_mj.traffic.planner import PlannerConfig
 from maya_mj.vehicle.dynamics import Controls, DriveState, make_vehicle_step
 from maya_mj.vehicle.fleet import pack_conditions, pack_params
 from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
+from maya_mj.world import road_tables
 from maya_mj.world.hd_map import HDMap
-from maya_mj.world.lanes import LaneKind
+from maya_mj.world.road_tables import WorldMap
 
 NEVER = -1e9
+RESPAWN_TICKS = 20  # control ticks between respawns (1 s), as the CPU backend's
+RESPAWN_STREAM = 20  # folded into a world's key for its respawn's draws
 READOUT_FIELDS = (
     "s", "d", "heading", "x", "y", "yaw", "speed", "accel", "steer", "throttle", "brake",
     "handbrake", "signal_left", "signal_right", "lane_index", "lane_offset", "skid", "intent",
@@ -60,6 +65,7 @@ class WorldState(NamedTuple):
 
     kind: Any  # (V,) int, each slot's vehicle type (index into World.types)
     table: VehicleTable
+    capacity: Any  # the slots this world fills (its traffic density), the first ones
     time: Any  # s
     tick: Any  # control ticks so far
     next_uid: Any
@@ -85,7 +91,7 @@ class WorldConfig:
     ticks_per_readout: int = 4  # 5 Hz
     planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(exit_share=0.0))
     drivers: DriverConfig = field(default_factory=DriverConfig)
-    # "dense" or "sparse" (physics.MASS_MATRIX_LAYOUTS); None: the backend's measured best
+    # "dense" or "sparse" (physics.MASS_MATRIX_LAYOUTS); None: sparse, measured best
     mass_matrix: str | None = None
 
 
@@ -95,17 +101,8 @@ FIXED_OPTIONS = {
     "planner": {
         "exit_share": 0.0,  # no ramps
         "lane_change_notice": "decision",  # followers see a lane change from its decision
-        "lane_change_abort_share": 0.0,  # no change is given up
     },
 }
-
-
-def _by_slot(mask, new, old):
-    """``new`` in the slots of ``mask`` and ``old`` in the others, leaf by leaf of two
-    pytrees whose leaves are (V, ...) arrays."""
-    return jax.tree.map(
-        lambda a, b: jnp.where(mask.reshape((-1,) + (1,) * (a.ndim - 1)), a, b), new, old
-    )
 
 
 def check_supported(cfg: WorldConfig) -> None:
@@ -120,51 +117,27 @@ def check_supported(cfg: WorldConfig) -> None:
                 )
 
 
-def straight_lanes(hd_map: HDMap) -> tuple[traffic.Lanes, list[str]]:
-    """The map's straight driving lanes as :class:`traffic.Lanes`; an error names a lane
-    that is not straight."""
-    chosen = [lane for lane in hd_map.lanes.values() if lane.kind == LaneKind.DRIVING]
-    ids = [lane.id for lane in chosen]
-    rows = []
-    for lane in chosen:
-        points = lane.centre.points
-        start, end = points[0], points[-1]
-        direction = (end - start) / np.linalg.norm(end - start)
-        bend = np.abs((points - start) @ np.array([-direction[1], direction[0]])).max()
-        if bend > 0.01:
-            raise ValueError(
-                f"lane {lane.id!r} bends by {bend:.2f} m: the MJX backend models straight "
-                "lanes only (scene=highway with curve_amplitude=0)"
-            )
-        rows.append((start, direction, lane))
-
-    def neighbour(name):
-        return ids.index(name) if name in ids else -1
-
-    lanes = traffic.Lanes(
-        origin=np.array([r[0] for r in rows]),
-        direction=np.array([r[1] for r in rows]),
-        left=np.array([[-r[1][1], r[1][0]] for r in rows]),
-        length=np.array([r[2].length for r in rows]),
-        width=np.array([r[2].width for r in rows]),
-        speed_limit=np.array([r[2].speed_limit for r in rows]),
-        left_lane=np.array([neighbour(r[2].left) for r in rows]),
-        right_lane=np.array([neighbour(r[2].right) for r in rows]),
-        road_offset=np.array([r[2].road_offset for r in rows]),
-        index=np.array([r[2].index for r in rows]),
-    )
-    return lanes, ids
-
-
 class World:
     """The static side of N worlds on one map: tables and the jitted step functions."""
 
-    def __init__(self, hd_map: HDMap, cfg: WorldConfig | None = None) -> None:
+    def __init__(
+        self,
+        hd_map: HDMap,
+        cfg: WorldConfig | None = None,
+        map_size: tuple[int, int] | None = None,
+    ) -> None:
+        """``hd_map`` is the worlds' map, or for worlds of a map each (:meth:`world_maps`)
+        the template of their scene: none of theirs may be shorter, and ``map_size``
+        (points a reference line, entries of its curvature table; None: ``hd_map``'s)
+        must hold the longest."""
         self.cfg = cfg or WorldConfig()
         check_supported(self.cfg)
         configure_jax()
-        self.lanes_np, self.lane_ids = straight_lanes(hd_map)
-        self.lanes = jax.tree.map(jnp.asarray, self.lanes_np)
+        self.map_np = road_tables.pack_map(hd_map, *(map_size or (None, None)))
+        self.map_size = self.map_np.roads.points.shape[1], self.map_np.roads.curvature.shape[1]
+        self.map = jax.tree.map(jnp.asarray, self.map_np)
+        self.lane_ids = [lane.id for lane in road_tables.driving_lanes(hd_map)]
+        self.segments = roads.window_segments(6.0, road_tables.shortest_segment(self.map_np))
         self.types = list(VEHICLE_TYPES)
         params = [load_vehicle(kind) for kind in self.types]
         self.type_params = params
@@ -211,8 +184,7 @@ class World:
     # -- spawning -----------------------------------------------------------------------
     def _drivers(self, key, n):
         cfg = self.cfg.drivers
-        k1, k2, k3 = jax.random.split(key, 3)
-        k_wander, k_line = jax.random.split(jax.random.fold_in(key, 1))
+        k1, k2, k3, k_wander, k_line = jax.random.split(key, 5)
         a = jax.random.beta(k1, 2.0, 2.0, (n,))
         lo, hi = cfg.politeness
         fields = profile_from_draws(
@@ -228,13 +200,15 @@ class World:
         fields["lane_position"] = cfg.lane_position * jax.random.normal(k_line, (n,))
         return traffic.Drivers(**{k: fields[k] for k in traffic.Drivers._fields})
 
-    def _place(self, state: WorldState, slot_mask, lane, s, speed):
-        """Put the vehicles of ``slot_mask`` on ``lane`` at ``s`` rolling at ``speed``."""
-        lanes, table = self.lanes, state.table
-        xy = lanes.origin[lane] + s[:, None] * lanes.direction[lane]
-        yaw = jnp.arctan2(lanes.direction[lane, 1], lanes.direction[lane, 0])
-        placed = physics.place(state.body, xy[:, 0], xy[:, 1], yaw, table.com_height, speed)
-        body = _by_slot(slot_mask, placed, state.body)
+    def _place(self, m: WorldMap, state: WorldState, slot_mask, lane, s, speed):
+        """Put the vehicles of ``slot_mask`` on ``lane`` at ``s`` rolling at ``speed``: their
+        bodies, their drives, and their poses ``(x, y, yaw)``."""
+        table = state.table
+        road, offset = m.lanes.road[lane], m.lanes.road_offset[lane]
+        x, y = jax.vmap(lambda r, at, e: roads.position(m.roads, r, at, e))(road, s, offset)
+        yaw = jax.vmap(lambda r, at: roads.heading(m.roads, r, at))(road, s)
+        placed = physics.place(state.body, x, y, yaw, table.com_height, speed)
+        body = traffic.by_slot(slot_mask, placed, state.body)
         compression = physics.pose_compression(
             self.kernels, physics.kinematics(body), self.road, table.arrays
         )
@@ -246,19 +220,22 @@ class World:
             sideways_slip=jnp.where(m, 0.0, drive.sideways_slip),
             compression=jnp.where(m, compression, drive.compression),
         )
-        return body, drive
+        return body, drive, (x, y, yaw)
 
-    def _spawn(self, state: WorldState, slot_mask, lane, s, speed, key):
-        """New vehicles (new uids, drivers, plans) in the slots of ``slot_mask``."""
+    def _spawn(self, m: WorldMap, state: WorldState, slot_mask, lane, s, speed, key, cap=jnp.inf):
+        """New vehicles (new uids, drivers, plans) in the slots of ``slot_mask``, at
+        ``speed`` (NaN: their drivers' cruise on the lane), at most ``cap``."""
         n = slot_mask.shape[0]
         v = state.vehicles
         drivers = self._drivers(key, n)
         speed = jnp.where(
             jnp.isnan(speed),
-            self.lanes.speed_limit[lane] * drivers.speed_factor * 0.85,
+            m.lanes.speed_limit[lane] * drivers.speed_factor * 0.85,
             speed,
         )
-        body, drive = self._place(state, slot_mask, lane, s, speed)
+        speed = jnp.minimum(speed, cap)
+        # Its pose too: a readout on the tick of a spawn must not show the depot.
+        body, drive, (x, y, yaw) = self._place(m, state, slot_mask, lane, s, speed)
         order = jnp.cumsum(slot_mask) - 1
         t = state.time
         fresh = {
@@ -267,6 +244,9 @@ class World:
             "lane": lane,
             "s": s,
             "d": jnp.zeros(n),
+            "x": x,
+            "y": y,
+            "yaw": yaw,
             "speed": speed,
             "cruise": jnp.ones(n),
             "intent": jnp.full(n, int(Intent.LANE_KEEP)),
@@ -277,32 +257,37 @@ class World:
             "colliding": jnp.zeros(n, bool),
             "wander": jnp.zeros(n),
         }
-        cleared = jax.tree.map(jnp.zeros_like, (state.change, state.controller))
-        change, ctrl = _by_slot(slot_mask, cleared, (state.change, state.controller))
+        # No lane change, no controller history, and the pedals at rest (not the depot's brake).
+        kept = (state.change, state.controller, state.controls)
+        change, ctrl, controls = traffic.by_slot(
+            slot_mask, jax.tree.map(jnp.zeros_like, kept), kept
+        )
         return state._replace(
-            vehicles=_by_slot(slot_mask, v._replace(**fresh), v),
+            vehicles=traffic.by_slot(slot_mask, v._replace(**fresh), v),
             change=change,
             controller=ctrl,
-            drivers=_by_slot(slot_mask, drivers, state.drivers),
+            controls=controls,
+            drivers=traffic.by_slot(slot_mask, drivers, state.drivers),
             body=body,
             drive=drive,
             next_uid=state.next_uid + jnp.sum(slot_mask),
         )
 
-    def init(self, seed) -> WorldState:
-        """One world's state: vehicle types from the mix, spawned over all lanes as the CPU
-        backend does (random candidates every ``spawn_spacing`` m)."""
+    def init(self, seed, m: WorldMap, capacity) -> WorldState:
+        """One world's state on map ``m``: vehicle types from the mix, ``capacity`` of the
+        slots (at most ``cfg.vehicles``) spawned over all lanes as the CPU backend does
+        (random candidates every ``spawn_spacing`` m), the rest kept empty."""
         key = jax.random.PRNGKey(seed)
         k_kind, k_pos, k_drv, key = jax.random.split(key, 4)
         n = self.cfg.vehicles
         shares = jnp.asarray([self.cfg.mix.get(t, 0.0) for t in self.types])
         kind = jax.random.choice(k_kind, len(self.types), (n,), p=shares / shares.sum())
         table = self._of(kind)
-        lanes_np = self.lanes_np
+        length = self.map_np.lanes.length  # the template's; a world's roads are no shorter
         candidates = [
             (k, s)
             for k in range(len(self.lane_ids))
-            for s in np.arange(15.0, lanes_np.length[k] - 60.0, self.cfg.spawn_spacing)
+            for s in np.arange(15.0, length[k] - 60.0, self.cfg.spawn_spacing)
         ]
         if len(candidates) < n:
             raise ValueError(
@@ -319,6 +304,7 @@ class World:
         state = WorldState(
             kind=kind,
             table=table,
+            capacity=jnp.asarray(capacity, jnp.int64),
             time=jnp.zeros(()),
             tick=jnp.zeros((), jnp.int64),
             next_uid=jnp.zeros((), jnp.int64),
@@ -353,6 +339,8 @@ class World:
                 start_offset=zeros,
                 start_speed=zeros,
                 elapsed=zeros,
+                abort_at=zeros + traffic.NO_ABORT,
+                returning=false,
             ),
             controller=traffic.ControllerState(
                 steer_integral=zeros,
@@ -377,21 +365,23 @@ class World:
             controls=Controls(zeros, zeros, zeros, zeros),
             skid=false,
         )
-        state = self._spawn(state, jnp.ones(n, bool), lane, s, jnp.full(n, jnp.nan), k_drv)
-        return self._sense(state)
+        used = jnp.arange(n) < capacity
+        state = self._spawn(m, state, used, lane, s, jnp.full(n, jnp.nan), k_drv)
+        return self._sense(m, self._park(state, ~used))
 
     # -- one control tick ----------------------------------------------------------------
-    def _sense(self, state: WorldState) -> WorldState:
-        v, lanes = state.vehicles, self.lanes
+    def _sense(self, m: WorldMap, state: WorldState) -> WorldState:
+        v, lanes = state.vehicles, m.lanes
         kin = physics.kinematics(state.body)
         x, y = kin.position[:, 0], kin.position[:, 1]
         rot, vel = kin.rotation, kin.velocity
         yaw = jnp.arctan2(rot[:, 1, 0], rot[:, 0, 0])
         speed = vel[:, 0] * rot[:, 0, 0] + vel[:, 1] * rot[:, 1, 0]
         lane = v.lane
-        p = jnp.stack([x, y], -1) - lanes.origin[lane]
-        s = jnp.sum(p * lanes.direction[lane], -1)
-        d = jnp.sum(p * lanes.left[lane], -1)
+        s, e = jax.vmap(
+            lambda r, px, py, hint: roads.project_near(m.roads, r, px, py, hint, 6.0, self.segments)
+        )(lanes.road[lane], x, y, v.s + speed * self.control_dt)
+        d = e - lanes.road_offset[lane]
         gone = v.active & ((s > lanes.length[lane]) | (jnp.abs(d) > 8.0 + lanes.width[lane]))
         active = v.active & ~gone
         v = v._replace(x=x, y=y, yaw=yaw, speed=speed, s=s, d=d, active=active)
@@ -405,16 +395,18 @@ class World:
         slot = jnp.arange(n)
         x, y = -2000.0 - 20.0 * (slot % 50), -2000.0 - 20.0 * (slot // 50)
         placed = physics.place(state.body, x, y, jnp.zeros(n), state.table.com_height, jnp.zeros(n))
-        return state._replace(body=_by_slot(mask, placed, state.body))
+        return state._replace(body=traffic.by_slot(mask, placed, state.body))
 
-    def tick(self, state: WorldState) -> WorldState:
+    def tick(self, m: WorldMap, state: WorldState) -> WorldState:
+        """One control tick of one world: sense, plan, control, then the physics substeps
+        (the respawn is the rollout's, every RESPAWN_TICKS ticks)."""
         cfg = self.cfg
         dt, t = self.control_dt, state.time
-        key, k_plan, k_spawn = jax.random.split(state.key, 3)
-        state = self._sense(state)
+        key, k_plan = jax.random.split(state.key)
+        state = self._sense(m, state)
         v, table, drivers = state.vehicles, state.table, state.drivers
         plan = traffic.plan(
-            cfg.planner, self.lanes, drivers, table.lon, table.length,
+            cfg.planner, m.lanes, drivers, table.lon, table.length,
             v, state.change, t, state.tick, dt, k_plan,
         )  # fmt: skip
         active = v.active
@@ -436,7 +428,7 @@ class World:
             steer_has_previous=ctrl.steer_has_previous & ~reset,
         )
         steering, throttle, brake, ctrl = traffic.control(
-            self.control_cfg, self.lanes, table.lon, table.wheelbase, table.max_steer,
+            self.control_cfg, m, self.segments, table.lon, table.wheelbase, table.max_steer,
             v, plan.change, plan.planned_accel, ctrl, dt,
         )  # fmt: skip
         controls = Controls(
@@ -472,50 +464,39 @@ class World:
             key=key,
             collisions=state.collisions + new_collisions,
         )
-        return jax.lax.cond(
-            state.tick % 20 == 0, lambda st: self._respawn(st, k_spawn), lambda st: st, state
-        )
-
-    def _respawn(self, state: WorldState, key) -> WorldState:
-        """Fill empty slots at the lanes' starts where there is room (the CPU's rule)."""
-        n = state.vehicles.active.shape[0]
-        lanes = self.lanes
-        n_lanes = lanes.length.shape[0]
-
-        def one(slot, carry):
-            state, key = carry
-            key, k_lane, k_drv = jax.random.split(key, 3)
-            v = state.vehicles
-            lane = jax.random.randint(k_lane, (), 0, n_lanes)
-            on = v.active & (v.lane == lane)
-            nearest = jnp.min(jnp.where(on, jnp.abs(v.s - 5.0), jnp.inf))
-            leader_speed = jnp.min(jnp.where(on & (v.s < 120.0), v.speed, jnp.inf))
-            go = ~v.active[slot] & (nearest >= self.cfg.spawn_spacing)
-            mask = (jnp.arange(n) == slot) & go
-            spawned = self._spawn(
-                state, mask, jnp.full(n, lane), jnp.full(n, 5.0), jnp.full(n, jnp.nan), k_drv
-            )
-            # Not faster than the traffic just ahead.
-            capped = jnp.minimum(spawned.vehicles.speed, leader_speed)
-            body, drive = self._place(spawned, mask, jnp.full(n, lane), jnp.full(n, 5.0), capped)
-            spawned = spawned._replace(
-                vehicles=spawned.vehicles._replace(
-                    speed=jnp.where(mask, capped, spawned.vehicles.speed)
-                ),
-                body=body,
-                drive=drive,
-            )
-            return jax.lax.cond(go, lambda: spawned, lambda: state), key
-
-        state, _ = jax.lax.fori_loop(0, n, one, (state, key))
         return state
 
+    def _respawn(self, m: WorldMap, state: WorldState) -> WorldState:
+        """Fill the world's empty slots at the lanes' starts where there is room: the CPU's
+        rule, each empty slot drawing a lane, no faster than the traffic just ahead.
+
+        Slot by slot, a spawn on a lane leaves no room there for the slots after it, and
+        changes nothing on the other lanes; so the slots that spawn are, at once, the first
+        of those that drew each lane with room (one pass, not a loop over the slots)."""
+        v = state.vehicles
+        n = v.active.shape[0]
+        k_lane, k_drv = jax.random.split(jax.random.fold_in(state.key, RESPAWN_STREAM))
+        n_lanes = m.lanes.length.shape[0]
+        lane = jax.random.randint(k_lane, (n,), 0, n_lanes)
+        on = traffic.occupancy(v, state.change, jnp.arange(n_lanes))  # (L, V)
+        nearest = jnp.min(jnp.where(on, jnp.abs(v.s - 5.0), jnp.inf), axis=1)
+        leader_speed = jnp.min(jnp.where(on & (v.s < 120.0), v.speed, jnp.inf), axis=1)
+        slot = jnp.arange(n)
+        candidate = ~v.active & (slot < state.capacity) & (nearest[lane] >= self.cfg.spawn_spacing)
+        earlier = (
+            candidate[None, :] & (lane[None, :] == lane[:, None]) & (slot[None, :] < slot[:, None])
+        )
+        go = candidate & ~earlier.any(axis=1)
+        return self._spawn(
+            m, state, go, lane, jnp.full(n, 5.0), jnp.full(n, jnp.nan), k_drv, leader_speed[lane]
+        )
+
     # -- readouts --------------------------------------------------------------------------
-    def readout(self, state: WorldState) -> dict:
+    def readout(self, m: WorldMap, state: WorldState) -> dict:
         """Every slot's frame (``active`` says which are on the map), the dataset's fields."""
-        v, lanes, ctrl = state.vehicles, self.lanes, state.controls
+        v, lanes, ctrl = state.vehicles, m.lanes, state.controls
         lane = v.lane
-        heading = jnp.arctan2(lanes.direction[lane, 1], lanes.direction[lane, 0])
+        heading = jax.vmap(lambda r, at: roads.heading(m.roads, r, at))(lanes.road[lane], v.s)
         kin = physics.kinematics(state.body)
         qacc = state.body.qacc
         accel = qacc[:, 0] * kin.rotation[:, 0, 0] + qacc[:, 1] * kin.rotation[:, 1, 0]
@@ -542,8 +523,9 @@ class World:
             "throttle": ctrl.throttle,
             "brake": ctrl.brake,
             "handbrake": ctrl.handbrake,
-            "signal_left": change.active & (change.direction > 0),
-            "signal_right": change.active & (change.direction < 0),
+            # Signals with a lane change (one given up too), not on the way back.
+            "signal_left": change.active & ~change.returning & (change.direction > 0),
+            "signal_right": change.active & ~change.returning & (change.direction < 0),
             "lane_index": lanes.index[lane_here],
             "lane_offset": v.d - centre,
             "skid": state.skid,
@@ -552,32 +534,103 @@ class World:
         }
 
     def make_rollout(self, readouts: int):
-        """``rollout(states) -> (states, frames)``: ``readouts`` readouts of every world,
-        jitted; ``frames`` maps each field to an array (readouts, worlds, vehicles)."""
+        """``rollout(states, maps=None) -> (states, frames)``: ``readouts`` readouts of every
+        world, jitted; ``frames`` maps each field to an array (readouts, worlds, vehicles).
+        ``maps`` (from :meth:`world_maps`) gives each world its own road; None, the one
+        this World was made with.
 
-        def one_world(state):
-            def readout_step(st, _):
-                st = jax.lax.fori_loop(0, self.cfg.ticks_per_readout, lambda _, s: self.tick(s), st)
-                return st, self.readout(st)
+        The worlds step in lockstep, so the tick count that times the respawns is one for
+        all of them, outside ``vmap``: the respawn runs on its ticks only, where a
+        per-world count would make ``vmap`` run it (masked) on every tick."""
 
-            return jax.lax.scan(readout_step, state, None, length=readouts)
+        def on_worlds(fn, states, maps):
+            if maps is None:
+                return jax.vmap(lambda st: fn(self.map, st))(states)
+            return jax.vmap(fn)(maps, states)
 
-        def rollout(states):
-            states, frames = jax.vmap(one_world)(states)
-            return states, {k: jnp.swapaxes(f, 0, 1) for k, f in frames.items()}
+        def one_tick(maps):
+            def step(_, carry):
+                states, tick = carry
+                states = on_worlds(self.tick, states, maps)
+                tick = tick + 1
+                states = jax.lax.cond(
+                    tick % RESPAWN_TICKS == 0,
+                    lambda st: on_worlds(self._respawn, st, maps),
+                    lambda st: st,
+                    states,
+                )
+                return states, tick
+
+            return step
+
+        def rollout(states, maps=None):
+            def readout_step(carry, _):
+                carry = jax.lax.fori_loop(0, self.cfg.ticks_per_readout, one_tick(maps), carry)
+                return carry, on_worlds(self.readout, carry[0], maps)
+
+            start = (states, states.tick[0])
+            (states, _), frames = jax.lax.scan(readout_step, start, None, length=readouts)
+            return states, frames
 
         return jax.jit(rollout, donate_argnums=0)
 
-    def init_many(self, seeds) -> Any:
-        return jax.jit(jax.vmap(self.init))(jnp.asarray(seeds))
+    def init_many(self, seeds, maps: WorldMap | None = None, capacity=None) -> Any:
+        """The states of the worlds ``seeds``, on ``maps`` (None: this World's) with
+        ``capacity`` vehicles each (None: ``cfg.vehicles``; at most that)."""
+        seeds = jnp.asarray(seeds)
+        capacity = np.full(len(seeds), self.cfg.vehicles) if capacity is None else capacity
+        capacity = np.asarray(capacity)
+        if capacity.max(initial=0) > self.cfg.vehicles or capacity.min(initial=1) < 1:
+            raise ValueError(
+                f"capacity={capacity.tolist()}: each world holds 1 to vehicles="
+                f"{self.cfg.vehicles} vehicles"
+            )
+        if maps is None:
+            init = jax.vmap(lambda seed, c: self.init(seed, self.map, c))
+            return jax.jit(init)(seeds, jnp.asarray(capacity))
+        return jax.jit(jax.vmap(self.init))(seeds, maps, jnp.asarray(capacity))
+
+    def world_maps(self, maps: list[HDMap | WorldMap]) -> WorldMap:
+        """One map per world, stacked for :meth:`make_rollout`: each a variant of this
+        World's scene (an HD map, or one packed at :attr:`map_size`), with as many driving
+        lanes, and no road and no reference-line segment shorter than its template's
+        (the spawn points and the projection's window were sized by them)."""
+        template = self.map_np
+        packed = []
+        for k, m in enumerate(maps):
+            if isinstance(m, HDMap):
+                m = road_tables.pack_map(m, *self.map_size)
+            shape = m.roads.points.shape[1], m.roads.curvature.shape[1]
+            if m.lanes.road.shape != template.lanes.road.shape or shape != self.map_size:
+                raise ValueError(
+                    f"map {k} has {m.lanes.road.shape[0]} driving lanes and tables of "
+                    f"{shape}, the World's {template.lanes.road.shape[0]} and "
+                    f"{self.map_size}: one World runs maps of one scene"
+                )
+            shortest = road_tables.shortest_segment
+            if (m.lanes.length < template.lanes.length).any() or (shortest(m) < shortest(template)):
+                raise ValueError(
+                    f"map {k} has a road or a segment shorter than the World's template: "
+                    "make the World with the scene's smallest variant"
+                )
+            packed.append(m)
+        return jax.tree.map(jnp.asarray, road_tables.stack_maps(packed))
 
 
 CPU_GROUP = 32  # worlds per call on CPU JAX (see rollout)
 
 
-def rollout(world: World, seeds, seconds: float, chunk_readouts: int = 25):
+def rollout(
+    world: World,
+    seeds,
+    seconds: float,
+    chunk_readouts: int = 25,
+    maps: WorldMap | None = None,
+    capacity=None,
+):
     """Yield ``(first readout index, frames)`` chunks of numpy arrays for every world of
-    ``seeds``, over ``seconds`` of simulated time.
+    ``seeds``, over ``seconds`` of simulated time; ``maps`` and ``capacity``, per world, as
+    :meth:`World.init_many` takes them.
 
     On an accelerator all worlds step in one call, and the next chunk is dispatched before
     the last one is copied to the host, so the device keeps stepping while the host
@@ -589,17 +642,24 @@ def rollout(world: World, seeds, seconds: float, chunk_readouts: int = 25):
     total = int(round(seconds / world.readout_dt))
     step = world.make_rollout(chunk_readouts)
     ahead = jax.devices()[0].platform != "cpu"
-    groups = [seeds] if ahead else np.array_split(seeds, -(-len(seeds) // CPU_GROUP))
-    states = [world.init_many(group) for group in groups]
+    count = 1 if ahead else -(-len(seeds) // CPU_GROUP)
+    parts = np.array_split(np.arange(len(seeds)), count)
+    group_maps = [
+        None if maps is None else jax.tree.map(lambda a, p=part: a[p], maps) for part in parts
+    ]
+    states = [
+        world.init_many(seeds[part], m, None if capacity is None else np.asarray(capacity)[part])
+        for part, m in zip(parts, group_maps, strict=True)
+    ]
     done = 0
     pending = None
     while done < total:
-        outputs = [step(state) for state in states] if ahead else []
-        if not ahead:
-            for state in states:
-                out = step(state)
+        outputs = []
+        for state, m in zip(states, group_maps, strict=True):
+            out = step(state, m)
+            if not ahead:
                 jax.block_until_ready(out)
-                outputs.append(out)
+            outputs.append(out)
         states = [o[0] for o in outputs]
         frames = [o[1] for o in outputs]
         if pending is not None:
