@@ -2,9 +2,11 @@
 
     python bench/vehicle_physics.py [--counts 1 10 20 50] [--seconds 20]
 
-Vehicles of all three types drive on a flat pad at part throttle with gentle steering, so
-that the tire, powertrain and suspension paths all run. Each count is a fresh model.
-The rows go to stdout; nothing is written.
+Vehicles of all three types drive side by side on a flat pad at part throttle, weaving
+gently (the steering a 2 rad/s sine, each vehicle in its own phase), so that the tire,
+powertrain and suspension paths all run, and nothing collides or tips: a bench that turned
+circles at top speed measured the contact solver on rolled-over trucks. Each count is a
+fresh model. The rows go to stdout; nothing is written.
 """
 
 from __future__ import annotations
@@ -22,18 +24,30 @@ import numpy as np  # noqa: E402
 from maya_mj.vehicle.params import VEHICLE_TYPES, load_vehicle  # noqa: E402
 from maya_mj.vehicle.track import track_fleet  # noqa: E402
 
+WEAVE = 0.01  # of the steering's range
+WEAVE_RATE = 2.0  # rad/s
+WEAVE_UPDATE = 10  # physics steps between steering updates
+
 
 def measure(count: int, seconds: float) -> dict:
     types = [load_vehicle(t) for t in VEHICLE_TYPES]
     vehicles = [(f"v{i}", types[i % len(types)]) for i in range(count)]
     fleet = track_fleet(vehicles)
     fleet.throttle[:] = 0.4
-    fleet.steering[:] = 0.05 * np.sin(np.arange(count))
-    fleet.step(200)  # warm up: compile, settle, get rolling
-    steps = int(seconds / fleet.timestep)
+    phase = np.arange(count)
+
+    def drive(steps: int) -> None:
+        for _ in range(steps // WEAVE_UPDATE):
+            fleet.steering[:] = WEAVE * np.sin(WEAVE_RATE * fleet.time + phase)
+            fleet.step(WEAVE_UPDATE)
+
+    drive(200)  # warm up: compile, settle, get rolling
+    steps = int(seconds / fleet.timestep) // WEAVE_UPDATE * WEAVE_UPDATE
     start = time.perf_counter()
-    fleet.step(steps)
+    drive(steps)
     wall = time.perf_counter() - start
+    if fleet.data.ncon:
+        raise RuntimeError(f"{fleet.data.ncon} contacts: the bench's vehicles collided or tipped")
     return {
         "vehicles": count,
         "us_per_step": wall / steps * 1e6,

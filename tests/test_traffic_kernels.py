@@ -166,6 +166,7 @@ def test_the_steering_and_speed_controllers_agree_over_a_drive():
         jax_steer, integral, previous = steering(
             error, curvature, cpu.preview_distance(speed), integral, previous, has_previous,
             not changing, 0.05, g.kp, g.ki, g.kd, g.integral_limit, cpu.wheelbase, cpu.max_steer,
+            cpu.understeer, speed,
         )  # fmt: skip
         reference = reference_of(
             reference, has_reference, planned, speed, 0.05, cfg.reference_window

@@ -10,12 +10,15 @@ def test_car_accelerates_from_0_to_100_kmh_in_4_to_9_s():
     assert 4.0 <= figures("car", "accel")["t_0_100_kmh_s"] <= 9.0
 
 
-def test_car_stops_from_100_kmh_in_33_to_48_m():
-    assert 33.0 <= figures("car", "brake")["stopping_distance_m"] <= 48.0
+def test_car_stops_from_100_kmh_in_36_to_42_m():
+    # Car and Driver's 100-0 km/h figures for mid-size sedans on summer tyres.
+    assert 36.0 <= figures("car", "brake")["stopping_distance_m"] <= 42.0
 
 
-def test_car_holds_0_7_to_1_0_g_on_the_skidpad():
-    assert 0.7 <= figures("car", "skidpad")["peak_lateral_accel_g"] <= 1.0
+def test_car_holds_0_85_to_0_95_g_on_the_skidpad():
+    skidpad = figures("car", "skidpad")
+    assert 0.85 <= skidpad["peak_lateral_accel_g"] <= 0.95
+    assert skidpad["limit"] == "grip"
 
 
 def test_suv_is_a_little_slower_than_the_car_with_a_lower_lateral_limit():
@@ -65,8 +68,8 @@ def test_traction_control_keeps_forward_slip_near_its_limit_at_full_throttle():
     assert 0.08 <= figures("car", "accel")["launch_mean_forward_slip"] <= 0.12
 
 
-def test_step_steer_settles_to_an_understeering_yaw_rate():
-    step = figures("car", "step_steer")
+def test_a_step_near_the_limit_settles_to_an_understeering_yaw_rate():
+    step = figures("car", "limit_step_steer")
     # Neutral steer would give v / L = 22.2 / 2.85 = 7.8 1/s; a road car understeers.
     assert 3.0 < step["yaw_rate_gain_1_s"] < 7.8
     assert step["rise_time_s"] < 0.5

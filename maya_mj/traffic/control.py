@@ -64,7 +64,7 @@ class ControlConfig:
 
 def default_control() -> ControlConfig:
     return ControlConfig(
-        steer=PIDGains(kp=1.0, ki=0.05, kd=1.0, integral_limit=2.0),
+        steer=PIDGains(kp=1.3, ki=0.05, kd=1.0, integral_limit=2.0),
         speed=PIDGains(kp=1.0, ki=0.3, kd=0.0, integral_limit=2.0),
     )
 
@@ -188,6 +188,7 @@ class VehicleController:
         self.cfg = cfg
         self.wheelbase = params.geometry.wheelbase
         self.max_steer = params.steering.max_angle
+        self.understeer = params.linear_understeer()
         self.longitudinal = LongitudinalModel.from_params(params)
         self.steer_pid = PID(cfg.steer)
         self.speed_pid = PID(cfg.speed)
@@ -222,7 +223,8 @@ class VehicleController:
         steer, pid.integral, pid.previous = CPU.steering(
             float(cross_track_error), float(path_curvature), self.preview_distance(speed),
             pid.integral, pid.previous or 0.0, pid.previous is not None, not transient, dt,
-            g.kp, g.ki, g.kd, g.integral_limit, self.wheelbase, self.max_steer,
+            g.kp, g.ki, g.kd, g.integral_limit, self.wheelbase, self.max_steer, self.understeer,
+            float(speed),
         )  # fmt: skip
         return steer
 

@@ -139,7 +139,7 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
     @compiled
     def steering(
         cross_track, curvature, preview, integral, previous, has_previous, integrate, dt,
-        kp, ki, kd, limit, wheelbase, max_steer,
+        kp, ki, kd, limit, wheelbase, max_steer, understeer, speed,
     ):  # fmt: skip
         """(steering in [-1, 1], the PID's integral, its error) for a ``cross_track`` error
         (m, > 0 when the path lies left) at ``preview`` m and the path's ``curvature``.
@@ -149,13 +149,17 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         the heading ray misses the path by L²κ/2 even on it; that part is the feed-forward's
         job, not an error. Without ``integrate`` (during a lane change) the integral is held: it
         trims steady biases, and winding it up on the S-bend's lag would throw the vehicle
-        past the new lane's centre.
+        past the new lane's centre. The path's curvature is fed forward with the vehicle's
+        ``understeer`` gradient (rad per m/s²) at ``speed`` too, as a driver who knows the
+        car steers into a bend; the correction is not: at the loop's frequencies the front
+        grips before the understeer builds, and the doubled gain would weave.
         """
         error = cross_track - 0.5 * preview * preview * curvature
         out, integral = pid(
             error, integral, previous, has_previous, dt, kp, ki, kd, limit, integrate
         )
-        angle = xp.arctan(wheelbase * (curvature + out * 2.0 / (preview * preview)))
+        commanded = curvature + out * 2.0 / (preview * preview)
+        angle = xp.arctan(wheelbase * commanded) + understeer * speed * speed * curvature
         return xp.minimum(xp.maximum(angle / max_steer, -1.0), 1.0), integral, error
 
     @compiled

@@ -101,6 +101,42 @@ class VehicleArrays(NamedTuple):
     wheelbase: Any  # (V,)
     track_front: Any  # (V,)
     drag_area: Any  # (V,)
+    magic_formula: Any  # (V,) 1.0: the Magic Formula tyres; 0.0: the Unity curves
+    magic: Any  # (V,4,len(MAGIC_FORMULA_FIELDS)) each wheel's Magic Formula coefficients
+    roll_bar: Any  # (V,4) N per m of stroke difference to the axle's other wheel
+    roll_centre: Any  # (V,4) the axle's roll-centre height above the road, m
+    steer_compliance: Any  # (V,4) rad per N·m about the kingpin (0 on unsteered wheels)
+    caster_trail: Any  # (V,4) m, the kingpin's lead over the contact patch
+
+
+# The coefficients of :class:`maya_mj.vehicle.params.MagicFormula`, in their order in
+# ``VehicleArrays.magic``.
+MAGIC_FORMULA_FIELDS = (
+    "nominal_load",
+    "p_cx1",
+    "p_dx1",
+    "p_dx2",
+    "p_ex1",
+    "p_kx1",
+    "p_cy1",
+    "p_dy1",
+    "p_dy2",
+    "p_ey1",
+    "p_ky1",
+    "p_ky2",
+    "r_bx1",
+    "r_bx2",
+    "r_by1",
+    "r_by2",
+    "trail",
+    "trail_slip",
+)
+(FZ0, PCX1, PDX1, PDX2, PEX1, PKX1, PCY1, PDY1, PDY2, PEY1, PKY1, PKY2, RBX1, RBX2, RBY1, RBY2,
+ TRAIL, TRAIL_SLIP) = range(len(MAGIC_FORMULA_FIELDS))  # fmt: skip
+# s: the road wheels' lag behind the steering (the elasticity and damping of the column,
+# the rack and the tyre's twist between them)
+STEERING_LAG = 0.03
+MIN_FRICTION_SCALE = 0.3  # floor of the load-sensitive friction (1 + p_d2 dfz) at huge loads
 
 
 class Conditions(NamedTuple):
@@ -141,6 +177,8 @@ class DriveState(NamedTuple):
     steer: Any  # (V,) bicycle-model road-wheel angle, rad
     gear: Any  # (V,) int: -1 reverse, 1..6
     shift_timer: Any  # (V,) s left in the current shift and the dwell after it
+    wheel_angle: Any  # (V,4) rad, each road wheel's angle as the steering's give leaves it
+    lateral_force: Any  # (V,4) N, each tyre's lateral force of the step before
 
 
 class Controls(NamedTuple):
@@ -167,6 +205,7 @@ class VehicleKernels(NamedTuple):
     """The element kernels of one array namespace (see the module docstring)."""
 
     friction_curve: Callable
+    magic_formula: Callable
     cast_ray: Callable
     suspension_compression: Callable
     vehicle_drive: Callable
@@ -181,6 +220,8 @@ WHEEL_OUTPUTS = (
     "forward_slip",
     "sideways_slip",
     "compression",
+    "wheel_angle",
+    "lateral_force",
     "force_x",
     "force_y",
     "force_z",
@@ -223,6 +264,77 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         u = clamp((slip - xe) / (xa - xe), 0.0, 1.0)
         fall = ye + (ya - ye) * (u * u * (3.0 - 2.0 * u))
         return xp.where(slip < xe, rise, fall)
+
+    @compiled
+    def magic_curve(x, stiffness, c, d, e):
+        """Pacejka's pure-slip curve ``D sin(C atan(B x - E (B x - atan(B x))))`` with the
+        slope ``stiffness`` = B C D at zero slip."""
+        b = stiffness / xp.maximum(c * d, 1e-9)
+        bx = b * x
+        return d * xp.sin(c * xp.arctan(bx - e * (bx - xp.arctan(bx))))
+
+    @compiled
+    def magic_formula(forward_slip, sideways_slip, load, p, v, w, grip_scale):
+        """Wheel ``w``'s Magic Formula forces in combined slip: ``(Fx, Fy, peak Fx, peak Fy,
+        pneumatic trail)``; ``sideways_slip`` is tan(slip angle)."""
+        mf = p.magic
+        fz0 = mf[v, w, FZ0]
+        dfz = load / fz0 - 1.0
+        mu_x = mf[v, w, PDX1] * xp.maximum(1.0 + mf[v, w, PDX2] * dfz, MIN_FRICTION_SCALE)
+        mu_y = mf[v, w, PDY1] * xp.maximum(1.0 + mf[v, w, PDY2] * dfz, MIN_FRICTION_SCALE)
+        peak_x = mu_x * grip_scale * load
+        peak_y = mu_y * grip_scale * load
+        # sin(2 atan(q)) = 2 q / (1 + q²): the cornering stiffness's load dependence.
+        q = load / (mf[v, w, PKY2] * fz0)
+        cornering = mf[v, w, PKY1] * fz0 * 2.0 * q / (1.0 + q * q)
+        fx0 = magic_curve(forward_slip, mf[v, w, PKX1] * load, mf[v, w, PCX1], peak_x,
+                          mf[v, w, PEX1])  # fmt: skip
+        fy0 = magic_curve(sideways_slip, cornering, mf[v, w, PCY1], peak_y, mf[v, w, PEY1])
+        # The combined-slip weights cos(atan(B s)) = 1 / sqrt(1 + (B s)²), with B's own
+        # cos(atan(.)) squared inside: one root each.
+        kx = mf[v, w, RBX2] * forward_slip
+        ky = mf[v, w, RBY2] * sideways_slip
+        bxa = mf[v, w, RBX1] * sideways_slip
+        byk = mf[v, w, RBY1] * forward_slip
+        fx = fx0 / xp.sqrt(1.0 + bxa * bxa / (1.0 + kx * kx))
+        fy = fy0 / xp.sqrt(1.0 + byk * byk / (1.0 + ky * ky))
+        # cos(2 atan(r)) = (1 - r²) / (1 + r²): the trail shrinks and turns over with slip.
+        r = sideways_slip / mf[v, w, TRAIL_SLIP]
+        trail = mf[v, w, TRAIL] * (1.0 - r * r) / (1.0 + r * r)
+        return fx, fy, peak_x, peak_y, trail
+
+    @compiled
+    def unity_tyre(forward_slip, sideways_slip, load, p, v, w, grip_scale):
+        """The paper's Unity curves, scaled by the load with a mild load sensitivity, in the
+        shape of :func:`magic_formula`'s result (no trail)."""
+        sensitivity = 1.0 - p.load_sensitivity[v] * (load / p.nominal_load[v] - 1.0)
+        grip = load * grip_scale * clamp(sensitivity, 0.6, 1.3)
+        fwd = grip * friction_curve(xp.abs(forward_slip), p.forward_curve, v)
+        side = grip * friction_curve(xp.abs(sideways_slip), p.sideways_curve, v)
+        return (
+            fwd * xp.sign(forward_slip),
+            side * xp.sign(sideways_slip),
+            grip * p.forward_curve[v, 1],
+            grip * p.sideways_curve[v, 1],
+            0.0 * load,
+        )
+
+    if getattr(xp, "BRANCHES", False):
+        # Scalar code: a real branch, so a wheel computes one tyre model, not both.
+        @compiled
+        def tyre_forces(magic, forward_slip, sideways_slip, load, p, v, w, grip_scale):
+            """(Fx, Fy, peak Fx, peak Fy, trail) of the vehicle's tyre model."""
+            if magic:
+                return magic_formula(forward_slip, sideways_slip, load, p, v, w, grip_scale)
+            return unity_tyre(forward_slip, sideways_slip, load, p, v, w, grip_scale)
+    else:
+
+        @compiled
+        def tyre_forces(magic, forward_slip, sideways_slip, load, p, v, w, grip_scale):
+            """(Fx, Fy, peak Fx, peak Fy, trail) of the vehicle's tyre model."""
+            a = magic_formula(forward_slip, sideways_slip, load, p, v, w, grip_scale)
+            b = unity_tyre(forward_slip, sideways_slip, load, p, v, w, grip_scale)
+            return tuple(xp.where(magic, x, y) for x, y in zip(a, b, strict=True))
 
     @compiled
     def cast_ray(ox, oy, oz, dx, dy, dz, road):
@@ -429,10 +541,20 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         rate = (stroke - state.compression[v, w]) / dt
         spring = xp.minimum(stroke, travel)
         bump = stroke - spring
+        # The anti-roll bar, against the axle's other wheel (w ^ 1) as it stood at the start
+        # of the step, as every wheel sees it on both backends.
+        partner = xp.minimum(state.compression[v, w ^ 1], travel)
+        # The roll centre: the links carry the part h_rc / track of the axle's lateral force
+        # (of the step before) to the outside wheel without rolling the body, so the springs
+        # and bars take only the rest of the load transfer.
+        axle_lateral = state.lateral_force[v, w] + state.lateral_force[v, w ^ 1]
+        geometric = -xp.sign(my) * p.roll_centre[v, w] * axle_lateral / (2.0 * xp.abs(my))
         load = (
             p.stiffness[v] * spring
             + p.damping[v] * rate
             + (p.bump_stiffness[v] * bump + p.bump_damping[v] * rate) * (bump > 0.0)
+            + p.roll_bar[v, w] * (spring - partner)
+            + geometric
         )
         normal = xp.where(contact, xp.maximum(load, 0.0), 0.0)
 
@@ -440,7 +562,9 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         # the ray found nothing), the wheel's heading laid into the road plane, and its left.
         hit = ray_distance < NO_HIT_DISTANCE
         up0, up1, up2 = xp.where(hit, gx, ez0), xp.where(hit, gy, ez1), xp.where(hit, gz, ez2)
-        cos_a, sin_a = xp.cos(angle), xp.sin(angle)
+        # The road wheel stands at its angle of the step before (see below).
+        steered = state.wheel_angle[v, w]
+        cos_a, sin_a = xp.cos(steered), xp.sin(steered)
         aim0, aim1, aim2 = (
             cos_a * ex0 + sin_a * ey0,
             cos_a * ex1 + sin_a * ey1,
@@ -483,18 +607,17 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
             contact, clamp(sideways_slip, -MAX_TRANSIENT_SLIP, MAX_TRANSIENT_SLIP), 0.0
         )
 
-        # Tire forces: friction curves, carcass damping, friction ellipse.
-        sensitivity = 1.0 - p.load_sensitivity[v] * (normal / p.nominal_load[v] - 1.0)
-        grip = normal * cond.grip_scale * clamp(sensitivity, 0.6, 1.3)
-        fwd = grip * friction_curve(xp.abs(forward_slip), p.forward_curve, v)
-        fwd = fwd * xp.sign(forward_slip)
-        side = grip * friction_curve(xp.abs(sideways_slip), p.sideways_curve, v)
-        side = side * xp.sign(sideways_slip)
+        # Tire forces: the Magic Formula or the Unity curves, carcass damping, and a friction
+        # ellipse on what the damping adds.
+        fwd, side, peak_fwd, peak_side, trail = tyre_forces(
+            p.magic_formula[v] > 0.5, forward_slip, sideways_slip, normal, p, v, w,
+            cond.grip_scale,
+        )  # fmt: skip
         carcass = p.deflection_damping[v] * normal
         fwd = fwd + carcass * (slip_velocity - xp.abs(vx) * forward_slip)
         side = side - carcass * (vy + xp.abs(vx) * sideways_slip)
-        fwd_usage = fwd / xp.maximum(grip * p.forward_curve[v, 1], 1e-9)
-        side_usage = side / xp.maximum(grip * p.sideways_curve[v, 1], 1e-9)
+        fwd_usage = fwd / xp.maximum(peak_fwd, 1e-9)
+        side_usage = side / xp.maximum(peak_side, 1e-9)
         ellipse = xp.sqrt(fwd_usage * fwd_usage + side_usage * side_usage)
         scale = xp.where(ellipse > 1.0, 1.0 / xp.maximum(ellipse, 1e-12), 1.0)
         fwd, side = fwd * scale, side * scale
@@ -547,21 +670,33 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
             | (xp.abs(kinematic_sideways) > cond.sideway_slip_limit)
         )
 
-        # The road pushes along its normal and, in its plane, with the tire.
+        # The road pushes along its normal and, in its plane, with the tire; the lateral
+        # force acts the trail t behind the patch (the aligning torque -t side up).
         f0 = normal * up0 + fwd * h0 + side * l0
         f1 = normal * up1 + fwd * h1 + side * l1
         f2 = normal * up2 + fwd * h2 + side * l2
+        align = trail * side
+        # The road wheel follows the steering's angle with the steering system's lag, less
+        # its compliance: the lateral force acts behind the kingpin by the pneumatic and the
+        # caster trail, and that moment turns the wheel back against the steering's
+        # stiffness. Compliance is most of a road car's understeer in the linear range, and
+        # it fades with the trail as the tyre nears its limit.
+        yielded = -p.steer_compliance[v, w] * side * (trail + p.caster_trail[v, w])
+        # The lag stepped by implicit Euler: stable at any step, and no exp per wheel.
+        wheel_angle = steered + dt / (STEERING_LAG + dt) * (angle + yielded - steered)
         return (
             wheel_speed,
             forward_slip,
             sideways_slip,
             stroke,
+            wheel_angle,
+            side,
             f0,
             f1,
             f2,
-            a1 * f2 - a2 * f1,
-            a2 * f0 - a0 * f2,
-            a0 * f1 - a1 * f0,
+            a1 * f2 - a2 * f1 - align * up0,
+            a2 * f0 - a0 * f2 - align * up1,
+            a0 * f1 - a1 * f0 - align * up2,
             normal,
             fwd,
             side,
@@ -582,6 +717,7 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
 
     return VehicleKernels(
         friction_curve,
+        magic_formula,
         cast_ray,
         suspension_compression,
         vehicle_drive,
@@ -635,12 +771,10 @@ def make_batched_vehicle_step():
             steer,
             gear,
             shift_timer,
+            out["wheel_angle"],
+            out["lateral_force"],
         )
-        angles = jax.vmap(
-            lambda v: jax.vmap(lambda w: kernels.wheel_angle(w, left_angle[v], right_angle[v]))(
-                wheels
-            )
-        )(vehicles)
+        angles = state.wheel_angle
         telemetry = Telemetry(
             out["normal_force"],
             out["forward_force"],

@@ -25,6 +25,7 @@ import numpy as np
 from maya_mj.vehicle import dynamics, scalar_math
 from maya_mj.vehicle.dynamics import (
     GRAVITY,
+    MAGIC_FORMULA_FIELDS,
     Conditions,
     Controls,
     DriveState,
@@ -149,8 +150,9 @@ def vehicle_step(kin, road, state, controls, p, cond, dt, wrench, tel):
 
     Updates ``state`` and ``tel`` (telemetry) and writes each chassis' force and torque
     about its centre of mass (world frame) into ``wrench`` (V, 6). Vehicle ``v``'s drive
-    reads its wheels' speeds before they are stepped, so the order of updates is the
-    pure kernels' own.
+    reads its wheels' speeds before they are stepped, and each wheel its axle partner's
+    stroke of before the step (the anti-roll bar), so the order of updates is the pure
+    kernels' own.
     """
     for v in range(kin.position.shape[0]):
         steer, left, right, gear, shift_timer, rpm, axle_torque = _vehicle_drive(
@@ -160,28 +162,38 @@ def vehicle_step(kin, road, state, controls, p, cond, dt, wrench, tel):
         for r in range(3):
             wrench[v, r] = drag[r]
             wrench[v, 3 + r] = 0.0
+        held_stroke = held_lateral = 0.0
         for w in range(4):
             angle = _wheel_angle(w, left, right)
             out = _wheel_step(v, w, kin, road, state, controls, p, cond, dt, angle, axle_torque)
             state.wheel_speed[v, w] = out[0]
             state.forward_slip[v, w] = out[1]
             state.sideways_slip[v, w] = out[2]
-            state.compression[v, w] = out[3]
-            wrench[v, 0] += out[4]
-            wrench[v, 1] += out[5]
-            wrench[v, 2] += out[6]
-            wrench[v, 3] += out[7]
-            wrench[v, 4] += out[8]
-            wrench[v, 5] += out[9]
-            tel.normal_force[v, w] = out[10]
-            tel.forward_force[v, w] = out[11]
-            tel.sideways_force[v, w] = out[12]
-            tel.wheel_angle[v, w] = angle
-            tel.drive_torque[v, w] = out[13]
-            tel.forward_slip[v, w] = out[14]
-            tel.sideways_slip[v, w] = out[15]
-            tel.contact[v, w] = out[16]
-            tel.skid[v, w] = out[17]
+            # Its axle partner (w ^ 1), next, reads this wheel's stroke and lateral force of
+            # before the step: they are written once both have stepped.
+            if w % 2 == 0:
+                held_stroke, held_lateral = out[3], out[5]
+            else:
+                state.compression[v, w - 1] = held_stroke
+                state.lateral_force[v, w - 1] = held_lateral
+                state.compression[v, w] = out[3]
+                state.lateral_force[v, w] = out[5]
+            tel.wheel_angle[v, w] = state.wheel_angle[v, w]
+            state.wheel_angle[v, w] = out[4]
+            wrench[v, 0] += out[6]
+            wrench[v, 1] += out[7]
+            wrench[v, 2] += out[8]
+            wrench[v, 3] += out[9]
+            wrench[v, 4] += out[10]
+            wrench[v, 5] += out[11]
+            tel.normal_force[v, w] = out[12]
+            tel.forward_force[v, w] = out[13]
+            tel.sideways_force[v, w] = out[14]
+            tel.drive_torque[v, w] = out[15]
+            tel.forward_slip[v, w] = out[16]
+            tel.sideways_slip[v, w] = out[17]
+            tel.contact[v, w] = out[18]
+            tel.skid[v, w] = out[19]
         state.steer[v] = steer
         state.gear[v] = gear
         state.shift_timer[v] = shift_timer
@@ -288,6 +300,21 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
         b = p.brakes.brake_torque
         return [b, b, b * p.brakes.rear_brake_ratio, b * p.brakes.rear_brake_ratio]
 
+    def per_wheel(front, rear) -> list[float]:
+        return [front, front, rear, rear]
+
+    def roll_bars(p: VehicleParams) -> list[float]:
+        # A bar of roll stiffness K on an axle of track t pushes each wheel with K / t² per
+        # metre of difference between the two wheels' strokes.
+        s, g = p.suspension, p.geometry
+        return per_wheel(s.roll_stiffness_front / g.track_front**2,
+                         s.roll_stiffness_rear / g.track_rear**2)  # fmt: skip
+
+    def magic(p: VehicleParams) -> list[list[float]]:
+        front = [getattr(p.tire.front, key) for key in MAGIC_FORMULA_FIELDS]
+        rear = [getattr(p.tire.rear, key) for key in MAGIC_FORMULA_FIELDS]
+        return per_wheel(front, rear)
+
     mounts = [p.wheel_mounts() for p in vehicles]
     return VehicleArrays(
         mount_x=row([[m[0] for m in ms] for ms in mounts]),
@@ -332,6 +359,17 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
         wheelbase=row([p.geometry.wheelbase for p in vehicles]),
         track_front=row([p.geometry.track_front for p in vehicles]),
         drag_area=row([p.chassis.drag_area for p in vehicles]),
+        magic_formula=row([float(p.tire.model == "magic_formula") for p in vehicles]),
+        magic=row([magic(p) for p in vehicles]),
+        roll_bar=row([roll_bars(p) for p in vehicles]),
+        steer_compliance=row([per_wheel(p.steering.compliance, 0.0) for p in vehicles]),
+        caster_trail=row([per_wheel(p.steering.caster_trail, 0.0) for p in vehicles]),
+        roll_centre=row(
+            [
+                per_wheel(p.suspension.roll_centre_front, p.suspension.roll_centre_rear)
+                for p in vehicles
+            ]
+        ),  # fmt: skip
     )
 
 
@@ -356,6 +394,8 @@ class VehicleReadout:
     speed: float  # m/s, along the chassis heading (negative when reversing)
     acceleration: tuple[float, float, float]  # world frame, m/s²
     yaw_rate: float  # rad/s
+    roll: float  # rad, the body's lean to the right positive (about its heading)
+    steer_angle: float  # rad, the bicycle model's road-wheel angle, positive to the left
     tire_angle: tuple[float, ...]  # road-wheel angles FL, FR, RL, RR, rad
     wheel_speed: tuple[float, ...]  # rad/s
     forward_slip: tuple[float, ...]
@@ -458,6 +498,8 @@ class Fleet:
             steer=np.zeros(n),
             gear=np.ones(n, dtype=np.int64),
             shift_timer=np.zeros(n),
+            wheel_angle=np.zeros((n, 4)),
+            lateral_force=np.zeros((n, 4)),
         )
         self.telemetry: Telemetry | None = None
 
@@ -481,6 +523,8 @@ class Fleet:
         self.state.wheel_speed[i] = speed / p.wheels.radius
         self.state.forward_slip[i] = 0.0
         self.state.sideways_slip[i] = 0.0
+        self.state.wheel_angle[i] = 0.0
+        self.state.lateral_force[i] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self.state.compression[i] = self._compression()[i]
 
@@ -602,6 +646,8 @@ class Fleet:
             speed=float(velocity @ xmat[:, 0]),
             acceleration=tuple(float(v) for v in d.qacc[a : a + 3]),
             yaw_rate=yaw_rate,
+            roll=math.atan2(xmat[2, 1], xmat[2, 2]),
+            steer_angle=float(s.steer[i]),
             tire_angle=wheels(tel.wheel_angle) if tel else (0.0,) * 4,
             wheel_speed=wheels(s.wheel_speed),
             forward_slip=wheels(tel.forward_slip) if tel else (0.0,) * 4,

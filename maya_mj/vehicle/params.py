@@ -7,7 +7,7 @@ both derived from a :class:`VehicleParams`, so geometry and physics cannot drift
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +18,7 @@ from maya_mj.paths import CONF_DIR
 
 VEHICLE_TYPES = ("car", "suv", "truck")
 BODY_STYLES = ("sedan", "suv", "box_truck")
+TIRE_MODELS = ("magic_formula", "unity")
 
 SHIFT_HYSTERESIS = 1.15  # an upshift's landing rpm over the downshift rpm, at least
 
@@ -56,6 +57,16 @@ class SuspensionParams:
     damping: float
     bump_stop_stiffness: float
     bump_stop_damping: float
+    # Anti-roll bars: the roll stiffness (N·m/rad) each axle adds to its springs'. Their
+    # split sets how the lateral load transfer divides between the axles, and with
+    # load-sensitive tyres the more an axle carries, the sooner it lets go.
+    roll_stiffness_front: float = 0.0
+    roll_stiffness_rear: float = 0.0
+    # Roll-centre heights above the road (m): the links carry the share h_rc / h_cg of an
+    # axle's lateral load transfer straight to its outside wheel, and the body rolls only
+    # under the rest.
+    roll_centre_front: float = 0.0
+    roll_centre_rear: float = 0.0
 
 
 @dataclass
@@ -69,13 +80,58 @@ class FrictionCurve:
 
 
 @dataclass
+class MagicFormula:
+    """One axle's tyres as Pacejka's Magic Formula: pure slip ``D sin(C atan(B x - E (B x -
+    atan(B x))))`` in the slip ratio and in tan(slip angle), as MF-Tyre/PAC2002 writes it,
+    with the coefficient names of the ADAMS handbook that CommonRoad's multi-body model
+    uses. Camber, turn slip and the curves' shifts are left out: our wheels stand upright.
+
+    The defaults are a generic passenger-car tyre; the vehicle files set their own.
+    """
+
+    nominal_load: float = 4000.0  # Fz0, N
+    p_cx1: float = 1.65  # shape factor of the longitudinal curve
+    p_dx1: float = 1.15  # friction μx at Fz0
+    p_dx2: float = -0.08  # μx's change with load: μx = p_dx1 (1 + p_dx2 dfz), dfz = Fz/Fz0 - 1
+    p_ex1: float = 0.3  # curvature of the longitudinal curve past its peak (< 1)
+    p_kx1: float = 22.0  # longitudinal slip stiffness over the load, Kx/Fz
+    p_cy1: float = 1.3  # shape factor of the lateral curve: it keeps sin(C pi/2) of its peak
+    p_dy1: float = 1.0  # friction μy at Fz0
+    p_dy2: float = -0.1  # μy's change with load
+    p_ey1: float = -0.5  # curvature of the lateral curve (< 1)
+    # Cornering stiffness Ky = p_ky1 Fz0 sin(2 atan(Fz / (p_ky2 Fz0))): it grows with the
+    # load more slowly than the load, and peaks at p_ky2 Fz0.
+    p_ky1: float = 18.0
+    p_ky2: float = 2.0
+    # Combined slip: Fx is weighted by cos(atan(Bxa tan a)), Bxa = r_bx1 cos(atan(r_bx2 κ)),
+    # and Fy by cos(atan(Byk κ)), Byk = r_by1 cos(atan(r_by2 tan a)): a tyre that brakes
+    # hard corners less, and one that corners hard brakes less.
+    r_bx1: float = 13.0
+    r_bx2: float = 10.0
+    r_by1: float = 7.0
+    r_by2: float = 9.0
+    # Aligning torque -t Fy, the pneumatic trail t = trail cos(2 atan(tan a / trail_slip)):
+    # it pulls the lateral force behind the contact patch, and past trail_slip ahead of it.
+    trail: float = 0.03  # m, at zero slip
+    trail_slip: float = 0.12
+
+
+@dataclass
 class TireParams:
+    """The tyres: slip relaxation, carcass damping and rolling resistance, and the force
+    curves of ``model``: ``magic_formula`` (per axle, ``front`` and ``rear``) or ``unity``,
+    the paper's WheelCollider curves (``forward``, ``sideways``, ``load_sensitivity``, the
+    same on every wheel)."""
+
     forward: FrictionCurve
     sideways: FrictionCurve
     relaxation_length: float
     deflection_damping: float
     rolling_resistance: float
     load_sensitivity: float
+    model: str = "magic_formula"
+    front: MagicFormula = field(default_factory=MagicFormula)
+    rear: MagicFormula = field(default_factory=MagicFormula)
 
 
 @dataclass
@@ -110,6 +166,12 @@ class BrakeParams:
 class SteeringParams:
     max_angle: float
     max_rate: float
+    ratio: float = 16.0  # steering-wheel angle over road-wheel angle (FMVSS 126's angles)
+    # The steering's give at each front wheel: rad of road-wheel angle per N·m about the
+    # kingpin, where the lateral force acts behind it by the tyre's pneumatic trail and the
+    # caster trail (m).
+    compliance: float = 0.0
+    caster_trail: float = 0.0
 
 
 @dataclass
@@ -134,6 +196,34 @@ class VehicleParams:
         """Static sag of the springs under the vehicle's weight, shared evenly by the corners."""
         load = self.chassis.mass * 9.81 / 4.0
         return load / self.suspension.stiffness
+
+    def static_wheel_loads(self) -> tuple[float, float]:
+        """N on one front and on one rear wheel at rest, from where the centre of mass lies."""
+        g = self.geometry
+        weight = self.chassis.mass * 9.81
+        front = 0.5 * weight * (g.wheelbase - g.front_axle) / g.wheelbase
+        return front, 0.5 * weight - front
+
+    def linear_understeer(self) -> float:
+        """The understeer gradient (rad of road-wheel angle per m/s² of lateral acceleration)
+        that the linear bicycle model gives: each axle's load over its cornering stiffness
+        at rest, and the steering's compliance under the front's share. Load transfer and
+        roll add to what the test track measures (``steady_circle``); the path-following
+        controller feeds this forward, as a driver who knows the car."""
+        front, rear = self.static_wheel_loads()
+        t = self.tire
+
+        def cornering(load: float, mf: MagicFormula) -> float:
+            if t.model == "unity":
+                return 1.5 * t.sideways.extremum_value / t.sideways.extremum_slip * load
+            q = load / (mf.p_ky2 * mf.nominal_load)
+            return mf.p_ky1 * mf.nominal_load * 2.0 * q / (1.0 + q * q)
+
+        trail = t.front.trail if t.model == "magic_formula" else 0.0
+        s = self.steering
+        slip = front / cornering(front, t.front) - rear / cornering(rear, t.rear)
+        compliance = s.compliance * (trail + s.caster_trail) * front
+        return (slip + compliance) / 9.81
 
     def wheel_mounts(self) -> list[tuple[float, float]]:
         """(x, y) of the four wheel centres in the chassis frame: FL, FR, RL, RR."""
@@ -278,6 +368,22 @@ def _validate(p: VehicleParams, source: str) -> None:
             source,
         )
     positive("tire.relaxation_length", t.relaxation_length)
+    _require(t.model in TIRE_MODELS, "tire.model", t.model, f"must be one of {TIRE_MODELS}", source)
+    for axle in ("front", "rear"):
+        mf: MagicFormula = getattr(t, axle)
+        for key in ("nominal_load", "p_cx1", "p_dx1", "p_kx1", "p_cy1", "p_dy1", "p_ky1", "p_ky2"):
+            positive(f"tire.{axle}.{key}", getattr(mf, key))
+        for key in ("p_ex1", "p_ey1"):
+            _require(getattr(mf, key) < 1.0, f"tire.{axle}.{key}", getattr(mf, key),
+                     "must be below 1 (the curve would fold back)", source)  # fmt: skip
+        for key in ("r_bx1", "r_by1", "trail", "trail_slip"):
+            _require(getattr(mf, key) >= 0.0, f"tire.{axle}.{key}", getattr(mf, key),
+                     "must not be negative", source)  # fmt: skip
+        positive(f"tire.{axle}.trail_slip", mf.trail_slip)
+    for key in ("roll_stiffness_front", "roll_stiffness_rear", "roll_centre_front",
+                "roll_centre_rear"):  # fmt: skip
+        _require(getattr(s, key) >= 0.0, f"suspension.{key}", getattr(s, key),
+                 "must not be negative", source)  # fmt: skip
     _require(
         len(pt.gear_ratios) == 6,
         "powertrain.gear_ratios",
@@ -344,6 +450,10 @@ def _validate(p: VehicleParams, source: str) -> None:
         positive(f"brakes.{key}", getattr(p.brakes, key))
     positive("steering.max_angle", p.steering.max_angle)
     positive("steering.max_rate", p.steering.max_rate)
+    positive("steering.ratio", p.steering.ratio)
+    for key in ("compliance", "caster_trail"):
+        value = getattr(p.steering, key)
+        _require(value >= 0.0, f"steering.{key}", value, "must not be negative", source)
     _require(
         p.suspension_top() > -c.com_height,
         "chassis.com_height",
@@ -357,6 +467,7 @@ __all__ = [
     "VEHICLE_TYPES",
     "DrivingConditions",
     "FrictionCurve",
+    "MagicFormula",
     "VehicleConfigError",
     "VehicleParams",
     "load_vehicle",

@@ -12,6 +12,9 @@ import math
 
 import numba
 
+# The kernels may branch on a value here (a Python ``if``), which JAX's tracing cannot.
+BRANCHES = True
+
 
 @numba.njit(inline="always")
 def where(condition, a, b):

@@ -3,11 +3,15 @@
 ``python -m maya_mj.vehicle.testdrive vehicle=car maneuver=accel`` runs one manoeuvre and
 prints its figures as JSON on the last line of stdout. ``maneuver=all`` runs every one.
 
-Manoeuvres: ``accel`` (0–100 km/h, 0–80 km/h, top speed, highest gear), ``brake`` (stopping
-distance from 100 km/h), ``skidpad`` (peak steady lateral acceleration on a 40 m circle),
-``step_steer`` (yaw-rate response), ``handbrake_turn`` (rear slip angle reached), ``coast``
-(speed lost over 10 s), ``park`` (creep on a grade with the hand brake) and ``endurance``
-(a 10-minute drive of changing inputs, checked for non-finite state).
+Performance and robustness (this module): ``accel`` (0–100 km/h, 0–80 km/h, top speed,
+highest gear), ``brake`` (stopping distance from 100 km/h), ``skidpad`` (peak steady lateral
+acceleration on a 40 m circle, or the tip-over there), ``limit_step_steer`` (a step to 10 %
+of the steering's range at 80 km/h: a response near the grip limit), ``handbrake_turn``
+(rear slip angle reached), ``coast`` (speed lost over 10 s), ``park`` (creep on a grade with
+the hand brake) and ``endurance`` (a 10-minute drive of changing inputs, checked for
+non-finite state). The standard handling tests (:mod:`maya_mj.vehicle.handling`):
+``steady_circle`` (ISO 4138), ``step_steer`` (ISO 7401), ``sine_with_dwell`` (FMVSS 126),
+``double_lane_change`` (ISO 3888-2) and ``tip_over``.
 """
 
 from __future__ import annotations
@@ -15,103 +19,28 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from maya_mj.vehicle.fleet import Fleet, VehicleReadout
+from maya_mj.vehicle import handling
+from maya_mj.vehicle.fleet import VehicleReadout
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
-from maya_mj.vehicle.track import track_fleet
+from maya_mj.vehicle.track_runs import (
+    KMH,
+    G,
+    Trace,
+    circle_steering,
+    hold_speed,
+    new_run,
+    rolling_start,
+    wheels_lifted,
+)
 
-KMH = 1.0 / 3.6
-G = 9.81
-TRACE_PERIOD = 0.05  # s between trace samples
 SKIDPAD_RADIUS = 40.0
 
 
-@dataclass
-class Trace:
-    """Time series of one run, for plots: sampled every ``TRACE_PERIOD``."""
-
-    columns: dict[str, list[float]] = field(default_factory=dict)
-
-    def add(self, time: float, r: VehicleReadout) -> None:
-        driven = [abs(s) for s in r.forward_slip]
-        row = {
-            "time": time,
-            "speed_kmh": r.speed / KMH,
-            "engine_rpm": r.engine_rpm,
-            "gear": float(r.gear),
-            "forward_slip": max(driven),
-            "sideways_slip": max(abs(s) for s in r.sideways_slip),
-            "x": r.position[0],
-            "y": r.position[1],
-        }
-        for key, value in row.items():
-            self.columns.setdefault(key, []).append(value)
-
-    def array(self, key: str) -> np.ndarray:
-        return np.asarray(self.columns.get(key, []))
-
-
-@dataclass
-class Run:
-    """One vehicle on the track, stepped with a control policy, its trace recorded."""
-
-    fleet: Fleet
-    trace: Trace = field(default_factory=Trace)
-    _next_sample: float = 0.0
-
-    @property
-    def state(self) -> VehicleReadout:
-        return self.fleet.readout(0)
-
-    def drive(
-        self,
-        seconds: float,
-        policy: Callable[[VehicleReadout], dict] | None = None,
-        until: Callable[[VehicleReadout], bool] | None = None,
-    ) -> VehicleReadout:
-        """Step for up to ``seconds``; ``policy`` sets controls each step, ``until`` stops."""
-        fleet = self.fleet
-        steps = int(round(seconds / fleet.timestep))
-        r = self.state
-        for _ in range(steps):
-            if policy is not None:
-                fleet.set_controls(0, **policy(r))
-            fleet.step()
-            r = self.state
-            if fleet.time >= self._next_sample:
-                self.trace.add(fleet.time, r)
-                self._next_sample = fleet.time + TRACE_PERIOD
-            if until is not None and until(r):
-                break
-        return r
-
-
-def _new_run(p: VehicleParams, conditions: DrivingConditions, grade: float = 0.0) -> Run:
-    run = Run(track_fleet([(p.name, p)], grade=grade, conditions=conditions))
-    run.drive(0.5)  # settle on the springs
-    return run
-
-
-def _hold_speed(target: float, gain: float = 0.5) -> Callable[[VehicleReadout], dict]:
-    """Proportional cruise control: throttle or brake on the speed error (m/s)."""
-
-    def policy(r: VehicleReadout) -> dict:
-        u = gain * (target - r.speed)
-        return {"throttle": float(np.clip(u, 0.0, 1.0)), "brake": float(np.clip(-u, 0.0, 1.0))}
-
-    return policy
-
-
-def _rolling_start(run: Run, speed: float) -> None:
-    run.fleet.place(0, 0.0, 0.0, 0.0, speed=speed)
-    run.drive(2.0, _hold_speed(speed))
-
-
 def accel(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
-    run = _new_run(p, conditions)
+    run = new_run(p, conditions)
     times: dict[float, float] = {}
     launch_slip: list[float] = []
     start = run.fleet.time
@@ -142,7 +71,7 @@ def accel(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]
 
     run.drive(120.0, full_throttle, until=flat)
     top_speed = max(speeds)
-    cruise = run.drive(30.0, _hold_speed(100 * KMH, gain=0.3))
+    cruise = run.drive(30.0, hold_speed(100 * KMH, gain=0.3))
     gears.append(cruise.gear)
     figures = {
         "t_0_80_kmh_s": times.get(80.0),
@@ -158,8 +87,8 @@ def accel(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]
 
 
 def brake(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
-    run = _new_run(p, conditions)
-    _rolling_start(run, 100 * KMH)
+    run = new_run(p, conditions)
+    rolling_start(run, 100 * KMH)
     start = np.array(run.state.position)
     t0 = run.fleet.time
     r = run.drive(30.0, lambda _: {"throttle": 0.0, "brake": 1.0}, until=lambda s: s.speed < 0.05)
@@ -176,58 +105,56 @@ def brake(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]
 
 def skidpad(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
     """Circle of 40 m radius at slowly rising speed; the limit is where the line is lost."""
-    run = _new_run(p, conditions)
+    run = new_run(p, conditions)
     radius = SKIDPAD_RADIUS
-    centre = np.array([0.0, radius])
+    steer = circle_steering(p, (0.0, radius), radius, preview=0.4)
     speed_target = [8.0]
     lateral: list[float] = []
     on_line: list[bool] = []
+    lift: list[float] = []
 
     def policy(r: VehicleReadout) -> dict:
-        pos = np.array(r.position[:2])
-        offset = pos - centre
-        angle = math.atan2(offset[1], offset[0])
-        lookahead = max(6.0, 0.6 * abs(r.speed))
-        target_angle = angle + lookahead / radius
-        target = centre + radius * np.array([math.cos(target_angle), math.sin(target_angle)])
-        # Pure pursuit on the circle, counter-clockwise (turning left).
-        heading = r.yaw
-        to_target = target - pos
-        alpha = math.atan2(to_target[1], to_target[0]) - heading
-        alpha = math.atan2(math.sin(alpha), math.cos(alpha))
-        delta = math.atan2(2 * p.geometry.wheelbase * math.sin(alpha), lookahead)
-        steering = float(np.clip(delta / p.steering.max_angle, -1, 1))
         speed_target[0] += 0.1 * run.fleet.timestep  # 0.1 m/s per second
-        controls = _hold_speed(speed_target[0], gain=0.8)(r)
-        controls["steering"] = steering
+        controls = hold_speed(speed_target[0], gain=0.8)(r)
+        controls["steering"] = steer(r)
         lateral.append(abs(r.speed * r.yaw_rate))
-        on_line.append(abs(float(np.linalg.norm(offset)) - radius) < 1.5)
+        on_line.append(abs(math.hypot(r.position[0], r.position[1] - radius) - radius) < 1.5)
+        if wheels_lifted(r, p) and not lift:
+            lift.append(lateral[-1])
         return controls
 
+    def lost(_: VehicleReadout) -> bool:
+        return bool(lift) or (len(on_line) > 4000 and not all(on_line[-200:]))
+
     run.fleet.place(0, 0.0, 0.0, 0.0, speed=8.0)
-    run.drive(400.0, policy, until=lambda _: len(on_line) > 4000 and not all(on_line[-200:]))
-    # Peak of the 1-second running mean, while the car held the line.
+    run.drive(400.0, policy, until=lost)
+    # Peak of the 1-second running mean, while the car held the line; where the inside
+    # wheels lifted first, the lateral acceleration there: a tip-over, not grip.
     window = int(1.0 / run.fleet.timestep)
     acc = np.asarray(lateral)
     held = np.asarray(on_line)
     means = np.convolve(acc, np.ones(window) / window, mode="valid")
     held_all = np.convolve(held.astype(float), np.ones(window), mode="valid") >= window
     peak = float(np.max(means[held_all])) if held_all.any() else 0.0
+    if lift:
+        peak = min(peak, lift[0]) if peak else lift[0]
     figures = {
         "radius_m": radius,
         "peak_lateral_accel_g": peak / G,
         "limit_speed_kmh": math.sqrt(peak * radius) / KMH,
+        "limit": "tip_over" if lift else "grip",
     }
     return figures, run.trace
 
 
-def step_steer(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
-    """ISO 7401-style step: 80 km/h, the wheel turned to 10 % of its range in one step."""
-    run = _new_run(p, conditions)
+def limit_step_steer(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
+    """A step at 80 km/h to 10 % of the steering's range, near the grip limit (ISO 7401's
+    own step, at 4 m/s², is :func:`maya_mj.vehicle.handling.step_steer`)."""
+    run = new_run(p, conditions)
     speed = 80 * KMH
-    _rolling_start(run, speed)
+    rolling_start(run, speed)
     yaw_rates: list[float] = []
-    hold = _hold_speed(speed)
+    hold = hold_speed(speed)
 
     def policy(r: VehicleReadout) -> dict:
         yaw_rates.append(r.yaw_rate)
@@ -253,8 +180,8 @@ def step_steer(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, T
 
 
 def handbrake_turn(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
-    run = _new_run(p, conditions)
-    _rolling_start(run, 50 * KMH)
+    run = new_run(p, conditions)
+    rolling_start(run, 50 * KMH)
     yaw0 = run.state.yaw
     rear_slip: list[float] = []
     t0 = run.fleet.time
@@ -280,8 +207,8 @@ def handbrake_turn(p: VehicleParams, conditions: DrivingConditions) -> tuple[dic
 
 
 def coast(p: VehicleParams, conditions: DrivingConditions) -> tuple[dict, Trace]:
-    run = _new_run(p, conditions)
-    _rolling_start(run, 100 * KMH)
+    run = new_run(p, conditions)
+    rolling_start(run, 100 * KMH)
     v0 = run.state.speed
     r = run.drive(10.0, lambda _: {"throttle": 0.0, "brake": 0.0})
     figures = {
@@ -296,7 +223,7 @@ def park(
     p: VehicleParams, conditions: DrivingConditions, grade: float = 0.05, seconds: float = 60.0
 ) -> tuple[dict, Trace]:
     """Parked on ``grade`` (rise over run) with the hand brake on and nothing else."""
-    run = _new_run(p, conditions, grade=grade)
+    run = new_run(p, conditions, grade=grade)
     run.fleet.set_controls(0, handbrake=1.0)
     run.drive(2.0)  # the tires take up the load
     start = np.array(run.state.position)
@@ -313,7 +240,7 @@ def endurance(
     p: VehicleParams, conditions: DrivingConditions, seconds: float = 600.0
 ) -> tuple[dict, Trace]:
     """Ten minutes of changing throttle, brake, steering and hand brake; all must stay finite."""
-    run = _new_run(p, conditions)
+    run = new_run(p, conditions)
     fleet = run.fleet
     finite = [True]
 
@@ -347,11 +274,16 @@ MANEUVERS: dict[str, Callable[..., tuple[dict, Trace]]] = {
     "accel": accel,
     "brake": brake,
     "skidpad": skidpad,
-    "step_steer": step_steer,
+    "limit_step_steer": limit_step_steer,
     "handbrake_turn": handbrake_turn,
     "coast": coast,
     "park": park,
     "endurance": endurance,
+    "steady_circle": handling.steady_circle,
+    "step_steer": handling.step_steer,
+    "sine_with_dwell": handling.sine_with_dwell,
+    "double_lane_change": handling.double_lane_change,
+    "tip_over": handling.tip_over,
 }
 
 

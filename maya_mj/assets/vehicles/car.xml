@@ -7,7 +7,7 @@
     <geom name="floor" size="50 50 1" type="plane" group="2" rgba="0.35 0.35 0.35 1"/>
     <light pos="0 0 20"/>
     <body name="car" pos="0 0 0.55">
-      <inertial pos="0 0 0" mass="1500" diaginertia="550 2200 2450"/>
+      <inertial pos="0 0 0" mass="1500" diaginertia="600 2500 2900"/>
       <joint name="car/free" type="free"/>
       <geom name="car/collision" size="2.3 0.925 0.725" pos="0.025 0 0.362" type="box" contype="2" conaffinity="2" rgba="1 0 0 0" mass="0"/>
       <geom name="car/body" size="2.3 0.925 0.3625" pos="0.025 0 -0.0005" type="box" contype="0" conaffinity="0" group="1" rgba="0.15 0.35 0.75 1" mass="0"/>

@@ -484,6 +484,7 @@ def control(
     lon: Longitudinal,
     wheelbase,
     max_steer,
+    understeer,
     v: Vehicles,
     change: LaneChangeState,
     planned_accel,
@@ -512,7 +513,7 @@ def control(
     steering, integral, error = K.steering(
         cross_track, curvature, preview, state.steer_integral, state.steer_previous,
         state.steer_has_previous, ~change.active, dt, g.kp, g.ki, g.kd, g.integral_limit,
-        wheelbase, max_steer,
+        wheelbase, max_steer, understeer, speed,
     )  # fmt: skip
     reference = K.speed_reference(
         state.reference, state.has_reference, planned_accel, speed, dt, cfg.reference_window

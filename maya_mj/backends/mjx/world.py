@@ -56,6 +56,7 @@ class VehicleTable(NamedTuple):
     vehicle_width: Any  # m
     wheelbase: Any  # m
     max_steer: Any  # rad
+    understeer: Any  # rad per m/s² (VehicleParams.linear_understeer)
     com_height: Any  # m
     model: Any  # the chassis' mjx.Model, with this slot's mass and inertia
 
@@ -154,6 +155,7 @@ class World:
         self.com_height = jnp.asarray([p.chassis.com_height for p in params])
         self.wheelbase = jnp.asarray([p.geometry.wheelbase for p in params])
         self.max_steer = jnp.asarray([p.steering.max_angle for p in params])
+        self.understeer = jnp.asarray([p.linear_understeer() for p in params])
         self.body = physics.body_model(params, self.cfg.physics_timestep, 0, self.cfg.mass_matrix)
         self.conditions = pack_conditions(DrivingConditions())
         self.road = physics.scene_road(hd_map, params[0], self.cfg.physics_timestep)
@@ -172,6 +174,7 @@ class World:
             vehicle_width=self.width[kind],
             wheelbase=self.wheelbase[kind],
             max_steer=self.max_steer[kind],
+            understeer=self.understeer[kind],
             com_height=self.com_height[kind],
             model=self.body.model.tree_replace(
                 {
@@ -218,6 +221,8 @@ class World:
             wheel_speed=jnp.where(m, (speed / table.arrays.radius)[:, None], drive.wheel_speed),
             forward_slip=jnp.where(m, 0.0, drive.forward_slip),
             sideways_slip=jnp.where(m, 0.0, drive.sideways_slip),
+            wheel_angle=jnp.where(m, 0.0, drive.wheel_angle),
+            lateral_force=jnp.where(m, 0.0, drive.lateral_force),
             compression=jnp.where(m, compression, drive.compression),
         )
         return body, drive, (x, y, yaw)
@@ -361,6 +366,8 @@ class World:
                 zeros,
                 jnp.ones(n, jnp.int64),
                 zeros,
+                jnp.zeros((n, 4)),
+                jnp.zeros((n, 4)),
             ),  # fmt: skip
             controls=Controls(zeros, zeros, zeros, zeros),
             skid=false,
@@ -429,7 +436,7 @@ class World:
         )
         steering, throttle, brake, ctrl = traffic.control(
             self.control_cfg, m, self.segments, table.lon, table.wheelbase, table.max_steer,
-            v, plan.change, plan.planned_accel, ctrl, dt,
+            table.understeer, v, plan.change, plan.planned_accel, ctrl, dt,
         )  # fmt: skip
         controls = Controls(
             jnp.where(active, throttle, 0.0),

@@ -25,13 +25,62 @@ suspension:
   damping: 5000.0
   bump_stop_stiffness: 360000.0
   bump_stop_damping: 14000.0
+  # Anti-roll bars beyond the springs' 49 kN·m/rad an axle, front-biased as on the car,
+  # for a roll gradient near 5 deg/g (SUVs 4-6 deg/g: Gillespie ch. 8).
+  roll_stiffness_front: 50000.0
+  roll_stiffness_rear: 20000.0
+  roll_centre_front: 0.09
+  roll_centre_rear: 0.13
 tire:
+  # The Magic Formula (see car.yaml) for a 255/55 R19 all-season tyre: less friction than
+  # the car's summer tyre (36-45 m from 100 km/h and 0.75-0.85 g for mid-size SUVs, Car
+  # and Driver's test figures) and a softer carcass. The rest as on the car.
+  model: magic_formula
+  front:
+    nominal_load: 5668.0
+    p_cx1: 1.65
+    p_dx1: 0.98
+    p_dx2: -0.08
+    p_ex1: 0.4
+    p_kx1: 20.0
+    p_cy1: 1.35
+    p_dy1: 0.93
+    p_dy2: -0.12
+    p_ey1: -0.5
+    p_ky1: 21.0
+    p_ky2: 1.8
+    r_bx1: 13.0
+    r_bx2: 10.0
+    r_by1: 7.0
+    r_by2: 9.0
+    trail: 0.04
+    trail_slip: 0.12
+  rear:
+    nominal_load: 5123.0
+    p_cx1: 1.65
+    p_dx1: 0.98
+    p_dx2: -0.08
+    p_ex1: 0.4
+    p_kx1: 20.0
+    p_cy1: 1.35
+    p_dy1: 0.93
+    p_dy2: -0.12
+    p_ey1: -0.5
+    p_ky1: 21.0
+    p_ky2: 1.8
+    r_bx1: 13.0
+    r_bx2: 10.0
+    r_by1: 7.0
+    r_by2: 9.0
+    trail: 0.04
+    trail_slip: 0.12
+  # model: unity: the paper's curves.
   forward: {extremum_slip: 0.12, extremum_value: 0.95, asymptote_slip: 0.6, asymptote_value: 0.72}
   sideways: {extremum_slip: 0.15, extremum_value: 0.85, asymptote_slip: 0.5, asymptote_value: 0.68}
-  relaxation_length: 0.33
+  relaxation_length: 0.55
   deflection_damping: 0.25
   rolling_resistance: 0.014
-  load_sensitivity: 0.12
+  load_sensitivity: 0.12    # (unity)
 powertrain:
   peak_torque: 500.0       # 3.5-litre V6; the paper's 800 N·m is the car's
   torque_curve: [[750, 0.6], [1500, 0.85], [2000, 1.0], [4500, 1.0], [5500, 0.85], [6000, 0.75]]
@@ -55,3 +104,6 @@ brakes:
 steering:
   max_angle: 0.61
   max_rate: 1.1
+  ratio: 16.0
+  compliance: 1.5e-4
+  caster_trail: 0.03

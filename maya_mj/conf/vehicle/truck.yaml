@@ -1,5 +1,5 @@
-# Medium-duty box truck (12 t), four wheels standing in for its axles. Slow to
-# accelerate, long to stop, governed to 110 km/h.
+# Medium-duty box truck (12 t), laden, four wheels standing in for its axles. Slow to
+# accelerate, long to stop, governed to 110 km/h. truck_empty.yaml is the same truck empty.
 name: truck
 chassis:
   length: 8.5
@@ -7,7 +7,11 @@ chassis:
   height: 3.4
   mass: 12000.0
   inertia: [14000.0, 80000.0, 82000.0]
-  com_height: 1.3
+  # Laden: the payload's centre stands high in the box, for a static stability factor
+  # (track / 2 h) of 0.5, among the 0.4-0.6 of laden medium trucks (NHTSA's rollover
+  # research; Winkler, "Rollover of heavy commercial vehicles", UMTRI 2000), which tip at
+  # 0.35-0.5 g once the roll of body and suspension is counted.
+  com_height: 1.95
   drag_area: 5.6            # Cd 0.70 × 8 m²
   style: box_truck
 geometry:
@@ -25,13 +29,63 @@ suspension:
   damping: 30000.0
   bump_stop_stiffness: 2000000.0
   bump_stop_damping: 77000.0
+  # Leaf springs roll stiff for their rate (the springs alone give 420 and 342 kN·m/rad),
+  # with bars on both axles; roll centres near the axles' height, as leaf springs have.
+  roll_stiffness_front: 250000.0
+  roll_stiffness_rear: 400000.0
+  roll_centre_front: 0.55
+  roll_centre_rear: 0.6
 tire:
+  # The Magic Formula (see car.yaml) for 295/80 R22.5 truck tyres, one standing in for each
+  # axle end: less friction than a car's (0.75-0.85: Pacejka ch. 4's truck tyre), a
+  # cornering coefficient of about 9 per rad at the rated load, and a stronger fall of
+  # friction with load.
+  model: magic_formula
+  front:
+    nominal_load: 28253.0
+    p_cx1: 1.65
+    p_dx1: 0.85
+    p_dx2: -0.08
+    p_ex1: 0.4
+    p_kx1: 15.0
+    p_cy1: 1.35
+    p_dy1: 0.8
+    p_dy2: -0.15
+    p_ey1: -0.5
+    p_ky1: 11.0
+    p_ky2: 1.8
+    r_bx1: 13.0
+    r_bx2: 10.0
+    r_by1: 7.0
+    r_by2: 9.0
+    trail: 0.06
+    trail_slip: 0.12
+  rear:
+    nominal_load: 30607.0
+    p_cx1: 1.65
+    p_dx1: 0.85
+    p_dx2: -0.08
+    p_ex1: 0.4
+    p_kx1: 15.0
+    p_cy1: 1.35
+    p_dy1: 0.8
+    p_dy2: -0.15
+    p_ey1: -0.5
+    p_ky1: 11.0
+    p_ky2: 1.8
+    r_bx1: 13.0
+    r_bx2: 10.0
+    r_by1: 7.0
+    r_by2: 9.0
+    trail: 0.06
+    trail_slip: 0.12
+  # model: unity: the paper's curves.
   forward: {extremum_slip: 0.12, extremum_value: 0.85, asymptote_slip: 0.6, asymptote_value: 0.65}
   sideways: {extremum_slip: 0.16, extremum_value: 0.75, asymptote_slip: 0.5, asymptote_value: 0.6}
   relaxation_length: 0.5
   deflection_damping: 0.25
   rolling_resistance: 0.007
-  load_sensitivity: 0.1
+  load_sensitivity: 0.1     # (unity)
 powertrain:
   peak_torque: 1200.0       # 7-litre turbo-diesel
   torque_curve: [[600, 0.6], [1000, 0.9], [1200, 1.0], [1800, 1.0], [2200, 0.85], [2500, 0.7]]
@@ -55,3 +109,6 @@ brakes:
 steering:
   max_angle: 0.6
   max_rate: 0.8
+  ratio: 20.0
+  compliance: 3.0e-5        # a truck's steering: stiffer, but under far larger moments
+  caster_trail: 0.05
