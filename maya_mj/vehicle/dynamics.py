@@ -107,6 +107,7 @@ class VehicleArrays(NamedTuple):
     roll_centre: Any  # (V,4) the axle's roll-centre height above the road, m
     steer_compliance: Any  # (V,4) rad per N·m about the kingpin (0 on unsteered wheels)
     caster_trail: Any  # (V,4) m, the kingpin's lead over the contact patch
+    steer_lag: Any  # (V,) s, the road wheels' lag behind the steering
 
 
 # The coefficients of :class:`maya_mj.vehicle.params.MagicFormula`, in their order in
@@ -133,9 +134,6 @@ MAGIC_FORMULA_FIELDS = (
 )
 (FZ0, PCX1, PDX1, PDX2, PEX1, PKX1, PCY1, PDY1, PDY2, PEY1, PKY1, PKY2, RBX1, RBX2, RBY1, RBY2,
  TRAIL, TRAIL_SLIP) = range(len(MAGIC_FORMULA_FIELDS))  # fmt: skip
-# s: the road wheels' lag behind the steering (the elasticity and damping of the column,
-# the rack and the tyre's twist between them)
-STEERING_LAG = 0.03
 MIN_FRICTION_SCALE = 0.3  # floor of the load-sensitive friction (1 + p_d2 dfz) at huge loads
 
 
@@ -683,7 +681,7 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         # it fades with the trail as the tyre nears its limit.
         yielded = -p.steer_compliance[v, w] * side * (trail + p.caster_trail[v, w])
         # The lag stepped by implicit Euler: stable at any step, and no exp per wheel.
-        wheel_angle = steered + dt / (STEERING_LAG + dt) * (angle + yielded - steered)
+        wheel_angle = steered + dt / (p.steer_lag[v] + dt) * (angle + yielded - steered)
         return (
             wheel_speed,
             forward_slip,

@@ -364,6 +364,7 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
         roll_bar=row([roll_bars(p) for p in vehicles]),
         steer_compliance=row([per_wheel(p.steering.compliance, 0.0) for p in vehicles]),
         caster_trail=row([per_wheel(p.steering.caster_trail, 0.0) for p in vehicles]),
+        steer_lag=row([p.steering.lag for p in vehicles]),
         roll_centre=row(
             [
                 per_wheel(p.suspension.roll_centre_front, p.suspension.roll_centre_rear)

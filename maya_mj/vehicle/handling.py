@@ -123,13 +123,30 @@ def steady_circle(
 
     rows, lift, trace = _ramp_steer(p, conditions, speed, CIRCLE_STEER_RATE, sample)
     lateral, steer, roll, sideslip = (np.asarray(c) for c in zip(*rows, strict=True))
+    figures = circle_figures(p, speed, lateral, steer, roll, sideslip, lift)
+    return figures, trace
+
+
+def circle_figures(
+    p: VehicleParams,
+    speed: float,
+    lateral: np.ndarray,
+    steer: np.ndarray,
+    roll: np.ndarray,
+    sideslip: np.ndarray,
+    lift: float | None,
+) -> dict:
+    """ISO 4138's figures from a constant-speed ramp's time series: the lateral
+    acceleration (m/s²), the road-wheel angle, the roll and the sideslip (rad) of every
+    step, and the lateral acceleration where the inside wheels lifted (None: they did not).
+    """
     linear = (lateral > 0.5) & (lateral <= LINEAR_RANGE)
     a_g = lateral[linear] / G
     ackermann = p.geometry.wheelbase * lateral[linear] / speed**2
     gradient = _slope(a_g, np.degrees(steer[linear] - ackermann))  # deg/g
     per_accel = math.radians(gradient) / G  # rad per m/s²
     wheelbase = p.geometry.wheelbase
-    figures = {
+    return {
         "speed_kmh": speed / KMH,
         "understeer_gradient_deg_per_g": gradient,
         "characteristic_speed_kmh": math.sqrt(wheelbase / per_accel) / KMH
@@ -152,7 +169,6 @@ def steady_circle(
             if k < len(lateral)
         ],
     }
-    return figures, trace
 
 
 # -- ISO 7401 ------------------------------------------------------------------------------
@@ -176,11 +192,20 @@ def step_response(
 
     run.drive(5.0, policy)
     t, steer, yaw, lateral = (np.asarray(c) for c in zip(*rows, strict=True))
+    figures, t50 = step_figures(t, steer, yaw, lateral, angle)
+    return figures, run.trace, t - t50, yaw
+
+
+def step_figures(
+    t: np.ndarray, steer: np.ndarray, yaw: np.ndarray, lateral: np.ndarray, angle: float
+) -> tuple[dict, float]:
+    """ISO 7401's figures of a step to ``angle`` from its time series (the steady state is
+    the last second's mean), and the instant the steering passed half its angle."""
     late = t > t[-1] - 1.0
     steady_yaw, steady_lateral = float(yaw[late].mean()), float(lateral[late].mean())
-    t50 = t[np.argmax(steer >= 0.5 * angle)]
+    t50 = float(t[np.argmax(steer >= 0.5 * angle)])
     peak = int(np.argmax(yaw))
-    figures = {
+    return {
         "steady_yaw_rate_rad_s": steady_yaw,
         "steady_lateral_accel": steady_lateral,
         "yaw_rate_response_time_s": float(t[np.argmax(yaw >= 0.9 * steady_yaw)] - t50),
@@ -188,8 +213,7 @@ def step_response(
         "overshoot_pct": 100.0 * (float(yaw[peak]) - steady_yaw) / steady_yaw,
         "lateral_accel_response_time_s": float(t[np.argmax(lateral >= 0.9 * steady_lateral)] - t50),
         "yaw_rate_gain_1_s": steady_yaw / angle,
-    }
-    return figures, run.trace, t - t50, yaw
+    }, t50
 
 
 def step_steer(

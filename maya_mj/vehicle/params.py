@@ -172,6 +172,9 @@ class SteeringParams:
     # caster trail (m).
     compliance: float = 0.0
     caster_trail: float = 0.0
+    # s: the road wheels' lag behind the steering (the elasticity and damping of the
+    # column, the rack and the tyre's twist between them)
+    lag: float = 0.03
 
 
 @dataclass
@@ -451,7 +454,7 @@ def _validate(p: VehicleParams, source: str) -> None:
     positive("steering.max_angle", p.steering.max_angle)
     positive("steering.max_rate", p.steering.max_rate)
     positive("steering.ratio", p.steering.ratio)
-    for key in ("compliance", "caster_trail"):
+    for key in ("compliance", "caster_trail", "lag"):
         value = getattr(p.steering, key)
         _require(value >= 0.0, f"steering.{key}", value, "must not be negative", source)
     _require(

@@ -125,3 +125,4 @@ steering:
   # road car 1-3 deg/g of its understeer (Gillespie ch. 6; Milliken ch. 5).
   compliance: 1.67e-4
   caster_trail: 0.025
+  lag: 0.03                 # s, the road wheels behind the steering

@@ -107,3 +107,4 @@ steering:
   ratio: 16.0
   compliance: 1.5e-4
   caster_trail: 0.03
+  lag: 0.03                 # s, the road wheels behind the steering

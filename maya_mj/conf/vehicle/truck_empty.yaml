@@ -109,3 +109,4 @@ steering:
   ratio: 20.0
   compliance: 3.0e-5        # a truck's steering: stiffer, but under far larger moments
   caster_trail: 0.05
+  lag: 0.03                 # s, the road wheels behind the steering
