@@ -15,6 +15,7 @@ from repository import ROOT
 from maya_mj.paths import CONF_DIR
 from maya_mj.vehicle.fleet import ControlError
 from maya_mj.vehicle.mjcf import asset_path, vehicle_showroom
+from maya_mj.vehicle.multibody import drivable_showroom
 from maya_mj.vehicle.params import (
     VEHICLE_TYPES,
     DrivingConditions,
@@ -117,7 +118,7 @@ def test_driving_conditions_reject_out_of_range_options():
 def test_mjcf_assets_match_the_parameter_files(vehicle):
     """maya_mj/assets/vehicles/*.xml are generated: `make assets` after changing
     maya_mj/conf/vehicle."""
-    expected = vehicle_showroom(load_vehicle(vehicle)).to_xml()
+    expected = drivable_showroom(load_vehicle(vehicle)).to_xml()
     assert asset_path(vehicle).read_text() == expected
 
 

@@ -9,8 +9,9 @@ A vehicle is one free rigid body whose frame origin is its centre of mass. It ca
   and bumps reach the tires, while the cost does not grow with the scene's other geoms;
 * a roof site for the LIDAR.
 
-``python -m maya_mj.vehicle.mjcf`` writes ``maya_mj/assets/vehicles/<type>.xml`` for viewing the
-bodies in any MuJoCo viewer; the YAML stays the source of truth.
+``python -m maya_mj.vehicle.mjcf`` writes ``maya_mj/assets/vehicles/<type>.xml``: not these
+bodies, which nothing outside our simulator drives, but the same vehicles as stock MuJoCo
+multibodies (:mod:`maya_mj.vehicle.multibody`); the YAML stays the source of truth.
 """
 
 from __future__ import annotations
@@ -60,6 +61,24 @@ def _box(
         size=list(half),
         pos=list(pos),
         rgba=list(rgba),
+        contype=0,
+        conaffinity=0,
+        group=VISUAL_GROUP,
+        mass=0.0,
+    )
+
+
+def add_wheel_shape(
+    body: mujoco.MjsBody, name: str, p: VehicleParams, pos: tuple[float, float, float]
+) -> None:
+    """A wheel's visual cylinder, its axis across the vehicle, centred at ``pos``."""
+    body.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[p.wheels.radius, p.wheels.width / 2, 0],
+        pos=list(pos),
+        quat=[math.sqrt(0.5), math.sqrt(0.5), 0, 0],
+        rgba=list(RUBBER),
         contype=0,
         conaffinity=0,
         group=VISUAL_GROUP,
@@ -184,18 +203,7 @@ def add_vehicle(
     r, wheel_z = p.wheels.radius, p.wheels.radius - p.chassis.com_height
     top = p.suspension_top()
     for wheel, (mx, my) in zip(WHEEL_NAMES, p.wheel_mounts(), strict=True):
-        body.add_geom(
-            name=f"{name}/wheel_{wheel}",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[r, p.wheels.width / 2, 0],
-            pos=[mx, my, wheel_z],
-            quat=[math.sqrt(0.5), math.sqrt(0.5), 0, 0],
-            rgba=list(RUBBER),
-            contype=0,
-            conaffinity=0,
-            group=VISUAL_GROUP,
-            mass=0.0,
-        )
+        add_wheel_shape(body, f"{name}/wheel_{wheel}", p, (mx, my, wheel_z))
         # Where the suspension ray starts; its z axis points down the suspension (a half
         # turn about x). The force kernel casts the ray itself, against the road only.
         body.add_site(
@@ -213,19 +221,25 @@ def add_vehicle(
     return body
 
 
-def vehicle_showroom(p: VehicleParams) -> mujoco.MjSpec:
-    """A standalone spec with one vehicle on a floor, for viewing and for the asset files."""
+def floor_spec(name: str, timestep: float, half_size: float, **floor) -> mujoco.MjSpec:
+    """A spec of a lit floor, ``floor`` the plane geom's further attributes."""
     spec = mujoco.MjSpec()
-    spec.modelname = p.name
-    spec.option.timestep = 0.005
+    spec.modelname = name
+    spec.option.timestep = timestep
     spec.worldbody.add_geom(
         name="floor",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[50, 50, 1],
+        size=[half_size, half_size, 1],
         rgba=[0.35, 0.35, 0.35, 1],
-        group=ROAD_GROUP,
+        **floor,
     )
     spec.worldbody.add_light(pos=[0, 0, 20], dir=[0, 0, -1])
+    return spec
+
+
+def vehicle_showroom(p: VehicleParams) -> mujoco.MjSpec:
+    """A standalone spec with one of the simulator's vehicle bodies on a floor."""
+    spec = floor_spec(p.name, 0.005, 50.0, group=ROAD_GROUP)
     add_vehicle(spec, p, p.name)
     return spec
 
@@ -235,11 +249,14 @@ def asset_path(vehicle_type: str) -> Path:
 
 
 def write_assets() -> list[Path]:
-    """Write one MJCF file per vehicle type under ``maya_mj/assets/vehicles``."""
+    """Write one MJCF file per vehicle type under ``maya_mj/assets/vehicles``: the vehicles
+    that drive in stock MuJoCo (:mod:`maya_mj.vehicle.multibody`), each on a floor."""
+    from maya_mj.vehicle.multibody import drivable_showroom
+
     written = []
     for vehicle_type in VEHICLE_TYPES:
         path = asset_path(vehicle_type)
-        written.append(write_atomic(path, vehicle_showroom(load_vehicle(vehicle_type)).to_xml()))
+        written.append(write_atomic(path, drivable_showroom(load_vehicle(vehicle_type)).to_xml()))
     return written
 
 
