@@ -28,7 +28,7 @@ lint: install
 	$(PY) -m ruff format --check .
 
 assets: install
-	$(PY) -m maya_mj.vehicle.mjcf
+	$(PY) -m maya_mj.vehicle.multibody
 
 bench: install
 	$(PY) bench/vehicle_physics.py

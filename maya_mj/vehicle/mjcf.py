@@ -9,22 +9,21 @@ A vehicle is one free rigid body whose frame origin is its centre of mass. It ca
   and bumps reach the tires, while the cost does not grow with the scene's other geoms;
 * a roof site for the LIDAR.
 
-``python -m maya_mj.vehicle.mjcf`` writes ``maya_mj/assets/vehicles/<type>.xml``: not these
+The asset files ``maya_mj/assets/vehicles/<type>.xml`` (:func:`asset_path`) are not these
 bodies, which nothing outside our simulator drives, but the same vehicles as stock MuJoCo
-multibodies (:mod:`maya_mj.vehicle.multibody`); the YAML stays the source of truth.
+multibodies: ``python -m maya_mj.vehicle.multibody`` writes them; the YAML stays the source
+of truth.
 """
 
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import mujoco
 
 from maya_mj.paths import ASSETS_DIR
-from maya_mj.record.files import write_atomic
-from maya_mj.vehicle.params import VEHICLE_TYPES, VehicleParams, load_vehicle
+from maya_mj.vehicle.params import VehicleParams
 
 WHEEL_NAMES = ("fl", "fr", "rl", "rr")
 PAINT = {
@@ -246,27 +245,3 @@ def vehicle_showroom(p: VehicleParams) -> mujoco.MjSpec:
 
 def asset_path(vehicle_type: str) -> Path:
     return ASSETS_DIR / "vehicles" / f"{vehicle_type}.xml"
-
-
-def write_assets() -> list[Path]:
-    """Write one MJCF file per vehicle type under ``maya_mj/assets/vehicles``: the vehicles
-    that drive in stock MuJoCo (:mod:`maya_mj.vehicle.multibody`), each on a floor."""
-    from maya_mj.vehicle.multibody import drivable_showroom
-
-    written = []
-    for vehicle_type in VEHICLE_TYPES:
-        path = asset_path(vehicle_type)
-        written.append(write_atomic(path, drivable_showroom(load_vehicle(vehicle_type)).to_xml()))
-    return written
-
-
-if __name__ == "__main__":
-    from maya_mj.paths import TOOLS_DIR
-    from maya_mj.record.cli import run_tool
-
-    def _write(cfg) -> int:
-        for written_path in write_assets():
-            print(written_path, file=sys.stdout)
-        return 0
-
-    sys.exit(run_tool(TOOLS_DIR, "mjcf", _write))

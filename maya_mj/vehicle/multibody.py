@@ -20,7 +20,7 @@ vehicles that anyone can drop into their own scene:
   friction an actuator can set, so below 36 km/h the full lever weakens with the speed;
   the throttle's reverse torque stops the vehicle the rest of the way).
 
-``python -m maya_mj.vehicle.mjcf`` writes them, each on a floor, to
+``python -m maya_mj.vehicle.multibody`` (``make assets``) writes them, each on a floor, to
 ``maya_mj/assets/vehicles/<type>.xml``; ``python -m mujoco.viewer
 --mjcf=maya_mj/assets/vehicles/car.xml`` drives one with the control sliders.
 """
@@ -28,11 +28,14 @@ vehicles that anyone can drop into their own scene:
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 import mujoco
 
-from maya_mj.vehicle.mjcf import WHEEL_NAMES, _body_shape, add_wheel_shape, floor_spec
-from maya_mj.vehicle.params import VehicleParams
+from maya_mj.record.files import write_atomic
+from maya_mj.vehicle.mjcf import WHEEL_NAMES, _body_shape, add_wheel_shape, asset_path, floor_spec
+from maya_mj.vehicle.params import VEHICLE_TYPES, VehicleParams, load_vehicle
 
 GRAVITY = 9.81
 UPRIGHT_SHARE = 0.4  # of a corner's unsprung mass in the upright; the wheel has the rest
@@ -197,4 +200,25 @@ def drivable_showroom(p: VehicleParams) -> mujoco.MjSpec:
     return spec
 
 
-__all__ = ["add_drivable_vehicle", "drivable_showroom"]
+def write_assets() -> list[Path]:
+    """Write one MJCF file per vehicle type under ``maya_mj/assets/vehicles``."""
+    written = []
+    for vehicle_type in VEHICLE_TYPES:
+        path = asset_path(vehicle_type)
+        written.append(write_atomic(path, drivable_showroom(load_vehicle(vehicle_type)).to_xml()))
+    return written
+
+
+__all__ = ["add_drivable_vehicle", "drivable_showroom", "write_assets"]
+
+
+if __name__ == "__main__":
+    from maya_mj.paths import TOOLS_DIR
+    from maya_mj.record.cli import run_tool
+
+    def _write(cfg) -> int:
+        for written_path in write_assets():
+            print(written_path, file=sys.stdout)
+        return 0
+
+    sys.exit(run_tool(TOOLS_DIR, "mjcf", _write))
