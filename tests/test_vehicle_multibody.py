@@ -48,12 +48,24 @@ def test_an_asset_stands_at_its_ride_height_drives_steers_and_stops(vehicle):
     car.run(5.0, throttle=0.25)
     assert car.speed > 4.0 and abs(car.data.qpos[1]) < 0.1 and abs(car.yaw) < 0.01
     car.run(3.0, throttle=0.05, steering=0.03)  # rad at the road wheels, to the left
-    steer = car.data.qpos[car.model.jnt_qposadr[car.model.joint(f"{vehicle}/steer_fl").id]]
-    assert steer == pytest.approx(0.03, abs=0.005)
+    q = car.model.jnt_qposadr
+    left = car.data.qpos[q[car.model.joint(f"{vehicle}/steer_fl").id]]
+    right = car.data.qpos[q[car.model.joint(f"{vehicle}/steer_fr").id]]
+    # The steering yields to the lateral force as its compliance says, both wheels alike.
+    assert 0.5 * 0.03 < left <= 0.03 and right == pytest.approx(left, abs=0.002)
     assert car.data.qvel[5] > 0.02  # it turns left
     car.run(8.0, throttle=0.0, steering=0.0, brake=1.0)
     assert abs(car.speed) < 0.1
     assert np.all(np.isfinite(car.data.qpos))
+
+
+def test_the_anti_roll_bars_are_springs_on_each_axle_s_stroke_difference():
+    model = Drive("car").model
+    p = load_vehicle("car")
+    bar = model.tendon("car/anti_roll_front")
+    assert model.tendon_stiffness[bar.id] == pytest.approx(
+        p.suspension.roll_stiffness_front / p.geometry.track_front**2, rel=1e-4
+    )  # the XML keeps six digits
 
 
 def test_the_throttle_reverses_and_the_suspension_moves_within_its_travel():

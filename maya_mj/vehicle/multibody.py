@@ -8,17 +8,20 @@ vehicles that anyone can drop into their own scene:
 * the chassis, a free body with the sprung mass and inertia;
 * per corner an upright on a slide joint along the chassis z axis: the suspension, with the
   spring's stiffness, its damping and its travel as the joint's range, the spring preloaded
-  so that the vehicle stands at its ride height; the front uprights steer on a hinge;
+  so that the vehicle stands at its ride height, and the anti-roll bars as springs on the
+  difference of an axle's two strokes (fixed tendons); the front uprights steer on a hinge;
 * a wheel on a hinge (its spin), a cylinder whose contact with the road is the tyre:
   MuJoCo's Coulomb friction at the tyre's peak friction, a soft contact (``solref``) of the
   tyre's vertical stiffness, and torsional and rolling friction (``condim`` 6);
 * actuators: ``throttle`` (a motor on the driven wheels through a fixed tendon, which
   splits the torque evenly as an open differential does, up to the wheel torque of first
   gear at the torque curve's peak), ``steering`` (a position servo on the front left
-  steering hinge, the right one held to it by an equality; control in rad at the road
-  wheels) and ``brake`` (a damper on every wheel's spin, capped at the brakes' torque: MuJoCo has no
-  friction an actuator can set, so below 36 km/h the full lever weakens with the speed;
-  the throttle's reverse torque stops the vehicle the rest of the way).
+  steering hinge as stiff as the steering, the right one held to it by an equality; control
+  in rad at the road wheels; the kingpin stands the caster trail ahead of the wheel, so the
+  servo yields to the lateral force as the steering's compliance does) and ``brake`` (a
+  damper on every wheel's spin, capped at the brakes' torque: MuJoCo has no friction an
+  actuator can set, so below 36 km/h the full lever weakens with the speed; the throttle's
+  reverse torque stops the vehicle the rest of the way).
 
 ``python -m maya_mj.vehicle.multibody`` (``make assets``) writes them, each on a floor, to
 ``maya_mj/assets/vehicles/<type>.xml``; ``python -m mujoco.viewer
@@ -41,7 +44,7 @@ GRAVITY = 9.81
 UPRIGHT_SHARE = 0.4  # of a corner's unsprung mass in the upright; the wheel has the rest
 TYRE_VERTICAL_STIFFNESS = 250000.0  # N/m, a passenger tyre's (its contact's solref)
 BRAKE_SPEED = 10.0  # m/s: from here up the full brake lever gives the brakes' torque
-STEER_STIFFNESS = 150000.0  # N·m/rad: the steering servo holds the wheels against the road
+STEER_STIFFNESS = 150000.0  # N·m/rad: a rigid steering's servo, where no compliance is given
 WHEEL_CONTYPE = 0b100  # wheels touch the road (conaffinity bit 0 of the floor) only
 
 
@@ -68,13 +71,19 @@ def add_drivable_vehicle(
     # solref (timeconst, dampratio) of a spring of the tyre's stiffness under a wheel's load.
     corner_mass = max(loads) / GRAVITY
     steer_inertia = 1.0 + w.mass * w.radius**2 / 4.0  # about the kingpin: upright and wheel
+    steering_stiffness = (
+        1.0 / p.steering.compliance if p.steering.compliance > 0 else STEER_STIFFNESS
+    )
     lock = math.degrees(p.steering.max_angle) if spec.compiler.degree else p.steering.max_angle
     timeconst = math.sqrt(corner_mass / stiffness)
     for k, (wheel, (mx, my)) in enumerate(zip(WHEEL_NAMES, p.wheel_mounts(), strict=True)):
         front = k < 2
         load = loads[0] if front else loads[1]
         sag = (load - unsprung * GRAVITY) / s.stiffness  # the spring's preload at rest
-        upright = chassis.add_body(name=f"{name}/upright_{wheel}", pos=[mx, my, wheel_z])
+        # The kingpin stands the caster trail ahead of the wheel's centre, so the lateral
+        # force turns the wheel back against the steering's stiffness: compliance steer.
+        caster = p.steering.caster_trail if front else 0.0
+        upright = chassis.add_body(name=f"{name}/upright_{wheel}", pos=[mx + caster, my, wheel_z])
         upright.explicitinertial = True
         upright.mass = UPRIGHT_SHARE * unsprung
         upright.ipos = [0.0, 0.0, 0.0]
@@ -95,12 +104,12 @@ def add_drivable_vehicle(
                 type=mujoco.mjtJoint.mjJNT_HINGE,
                 axis=[0, 0, 1],
                 # The servo's damping, on the joint, where MuJoCo integrates it implicitly.
-                damping=2.0 * math.sqrt(STEER_STIFFNESS * steer_inertia),
+                damping=2.0 * math.sqrt(steering_stiffness * steer_inertia),
                 limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                 # A hinge's range is in the spec's angle unit (degrees, unless set otherwise).
                 range=[-lock, lock],
             )
-        body = upright.add_body(name=f"{name}/wheel_{wheel}")
+        body = upright.add_body(name=f"{name}/wheel_{wheel}", pos=[-caster, 0.0, 0.0])
         body.explicitinertial = True
         mass = (1.0 - UPRIGHT_SHARE) * unsprung
         body.mass = mass
@@ -133,6 +142,16 @@ def add_drivable_vehicle(
             mass=0.0,
         )
         add_wheel_shape(body, f"{name}/wheel_{wheel}", p, (0.0, 0.0, 0.0))
+    # Anti-roll bars: a spring on the difference of an axle's two suspension strokes.
+    g = p.geometry
+    for axle, (left, right), stiffness, track in (
+        ("front", ("fl", "fr"), s.roll_stiffness_front, g.track_front),
+        ("rear", ("rl", "rr"), s.roll_stiffness_rear, g.track_rear),
+    ):
+        if stiffness > 0:
+            bar = spec.add_tendon(name=f"{name}/anti_roll_{axle}", stiffness=stiffness / track**2)
+            bar.wrap_joint(f"{name}/suspension_{left}", 1.0)
+            bar.wrap_joint(f"{name}/suspension_{right}", -1.0)
     _actuate(spec, p, name)
     return chassis
 
@@ -160,7 +179,9 @@ def _actuate(spec: mujoco.MjSpec, p: VehicleParams, name: str) -> None:
         name2=f"{name}/steer_fl",
         data=[0, 1, 0, 0, 0] + [0.0] * 7,
     )
-    steer_kp = STEER_STIFFNESS
+    # The servo is the steering's stiffness: 1 / compliance at the road wheel (a rigid
+    # steering without a compliance given).
+    steer_kp = 1.0 / p.steering.compliance if p.steering.compliance > 0 else STEER_STIFFNESS
     spec.add_actuator(
         name=f"{name}/steering",
         target=f"{name}/steer_fl",

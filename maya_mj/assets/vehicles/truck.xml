@@ -12,22 +12,22 @@
       <geom name="truck/cab" size="1.0625 1.25 1.11" pos="3.2875 0 -0.065" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.82 1" mass="0"/>
       <geom name="truck/windscreen" size="0.02 1.0625 0.35" pos="4.35 0 0.545" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.12 0.15 1" mass="0"/>
       <geom name="truck/cargo" size="3.1125 1.25 1.45" pos="-1.0375 0 0.275" type="box" contype="0" conaffinity="0" group="1" rgba="0.95 0.95 0.95 1" mass="0"/>
-      <body name="truck/upright_fl" pos="2.6 1.025 -1.45">
+      <body name="truck/upright_fl" pos="2.65 1.025 -1.45">
         <inertial pos="0 0 0" mass="60" diaginertia="0.5 0.5 0.5"/>
         <joint name="truck/suspension_fl" type="slide" stiffness="200000" range="-0.166094 0.133906" springref="-0.133906" damping="30000" limited="true"/>
-        <joint name="truck/steer_fl" range="-0.6 0.6" damping="2494.99" limited="true"/>
-        <body name="truck/wheel_fl">
+        <joint name="truck/steer_fl" range="-0.6 0.6" damping="1176.15" limited="true"/>
+        <body name="truck/wheel_fl" pos="-0.05 0 0">
           <inertial pos="0 0 0" mass="90" diaginertia="9.375 18.75 9.375"/>
           <joint name="truck/spin_fl" damping="0.05" frictionloss="98.8848" axis="0 1 0"/>
           <geom name="truck/tyre_fl" size="0.5 0.15 0.5" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="0.8 0.01 0" solref="0.111714" rgba="0 0 0 0" mass="0"/>
           <geom name="truck/wheel_fl" size="0.5 0.15" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
         </body>
       </body>
-      <body name="truck/upright_fr" pos="2.6 -1.025 -1.45">
+      <body name="truck/upright_fr" pos="2.65 -1.025 -1.45">
         <inertial pos="0 0 0" mass="60" diaginertia="0.5 0.5 0.5"/>
         <joint name="truck/suspension_fr" type="slide" stiffness="200000" range="-0.166094 0.133906" springref="-0.133906" damping="30000" limited="true"/>
-        <joint name="truck/steer_fr" range="-0.6 0.6" damping="2494.99" limited="true"/>
-        <body name="truck/wheel_fr">
+        <joint name="truck/steer_fr" range="-0.6 0.6" damping="1176.15" limited="true"/>
+        <body name="truck/wheel_fr" pos="-0.05 0 0">
           <inertial pos="0 0 0" mass="90" diaginertia="9.375 18.75 9.375"/>
           <joint name="truck/spin_fr" damping="0.05" frictionloss="98.8848" axis="0 1 0"/>
           <geom name="truck/tyre_fr" size="0.5 0.15 0.5" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="0.8 0.01 0" solref="0.111714" rgba="0 0 0 0" mass="0"/>
@@ -58,6 +58,14 @@
   </worldbody>
 
   <tendon>
+    <fixed name="truck/anti_roll_front" stiffness="59488.4" springlength="0">
+      <joint joint="truck/suspension_fl" coef="1"/>
+      <joint joint="truck/suspension_fr" coef="-1"/>
+    </fixed>
+    <fixed name="truck/anti_roll_rear" stiffness="116874" springlength="0">
+      <joint joint="truck/suspension_rl" coef="1"/>
+      <joint joint="truck/suspension_rr" coef="-1"/>
+    </fixed>
     <fixed name="truck/drive" springlength="0">
       <joint joint="truck/spin_rl" coef="0.5"/>
       <joint joint="truck/spin_rr" coef="0.5"/>
@@ -76,7 +84,7 @@
 
   <actuator>
     <general name="truck/throttle" tendon="truck/drive" ctrlrange="-1 1" ctrllimited="true" gainprm="21542.4"/>
-    <general name="truck/steering" joint="truck/steer_fl" ctrlrange="-0.6 0.6" ctrllimited="true" biastype="affine" gainprm="150000" biasprm="0 -150000"/>
+    <general name="truck/steering" joint="truck/steer_fl" ctrlrange="-0.6 0.6" ctrllimited="true" biastype="affine" gainprm="33333.3" biasprm="0 -33333.3"/>
     <general name="truck/brake" tendon="truck/brakes" ctrlrange="0 1" ctrllimited="true" forcelimited="true" forcerange="-9000 9000" gaintype="affine" gainprm="0 0 -137.195"/>
   </actuator>
 </mujoco>
