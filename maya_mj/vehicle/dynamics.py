@@ -15,21 +15,27 @@ them its own way over the same source:
 
 Wheels are ordered FL, FR, RL, RR.
 
-Model summary (a vehicle engineer's reading of Unity's WheelCollider, which the paper used):
+Model summary (``docs/VEHICLES.md`` has the tests that hold it to road vehicles):
 
 * **Suspension**: each corner casts a ray down the chassis z axis from the suspension's top
   onto the road surfaces (planes and boxes: slopes, ramps and bumps).
-  The spring (with damping on the compression rate and a stiff bump stop past the travel)
-  sets the load, which the road returns along its own normal (from the ray hit), so body
-  roll does not tilt the tire forces. No contact, no force.
+  The spring (with damping on the compression rate and a stiff bump stop past the travel),
+  the axle's anti-roll bar and its roll centre's share of the lateral load transfer set the
+  load, which the road returns along its own normal (from the ray hit), so body roll does
+  not tilt the tire forces. No contact, no force.
 * **Tires**: forward slip (slip ratio) and sideways slip (tan of the slip angle) go through
-  Unity-style extremum/asymptote friction curves, scaled by load, ``traction`` and a mild
-  load sensitivity, then limited together by a friction ellipse. The slips are *transient*:
+  Pacejka's Magic Formula per axle (load-sensitive friction and cornering stiffness,
+  combined-slip weights, the pneumatic trail's aligning torque) or the paper's Unity-style
+  curves, scaled by ``traction``, then limited together by a friction ellipse. The slips
+  are *transient*:
   first-order relaxation-length dynamics of the contact patch (Pacejka, *Tire and Vehicle
   Dynamics*, ch. 7). At speed they settle to the steady slips within a fraction of a metre;
   at standstill they become a carcass spring, so that a braked car holds on a slope without
   creeping, which a plain slip model cannot do. The relaxation is integrated exactly, so
   it is stable at any speed for the 5 ms step.
+* **Steering**: the road wheels follow the bicycle angle (Ackermann's for each) with the
+  steering's lag, less its compliance under the moment of the lateral force about the
+  kingpin.
 * **Wheels** spin as their own degree of freedom: drive torque minus road torque, with brakes,
   hand brake and rolling resistance as friction torques that can hold the wheel still.
 * **Powertrain**: torque curve, torque-converter launch, rev limiter, automatic 6-speed
@@ -104,7 +110,7 @@ class VehicleArrays(NamedTuple):
     magic_formula: Any  # (V,) 1.0: the Magic Formula tyres; 0.0: the Unity curves
     magic: Any  # (V,4,len(MAGIC_FORMULA_FIELDS)) each wheel's Magic Formula coefficients
     roll_bar: Any  # (V,4) N per m of stroke difference to the axle's other wheel
-    roll_centre: Any  # (V,4) the axle's roll-centre height above the road, m
+    roll_transfer: Any  # (V,4) N on this wheel per N of its axle's lateral force (h_rc / track)
     steer_compliance: Any  # (V,4) rad per N·m about the kingpin (0 on unsteered wheels)
     caster_trail: Any  # (V,4) m, the kingpin's lead over the contact patch
     steer_lag: Any  # (V,) s, the road wheels' lag behind the steering
@@ -546,7 +552,7 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         # (of the step before) to the outside wheel without rolling the body, so the springs
         # and bars take only the rest of the load transfer.
         axle_lateral = state.lateral_force[v, w] + state.lateral_force[v, w ^ 1]
-        geometric = -xp.sign(my) * p.roll_centre[v, w] * axle_lateral / (2.0 * xp.abs(my))
+        geometric = p.roll_transfer[v, w] * axle_lateral
         load = (
             p.stiffness[v] * spring
             + p.damping[v] * rate

@@ -310,6 +310,12 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
         return per_wheel(s.roll_stiffness_front / g.track_front**2,
                          s.roll_stiffness_rear / g.track_rear**2)  # fmt: skip
 
+    def roll_transfer(p: VehicleParams) -> list[float]:
+        # A lateral force to the left (positive) loads the right wheels (FR, RR).
+        s, g = p.suspension, p.geometry
+        front, rear = s.roll_centre_front / g.track_front, s.roll_centre_rear / g.track_rear
+        return [-front, front, -rear, rear]
+
     def magic(p: VehicleParams) -> list[list[float]]:
         front = [getattr(p.tire.front, key) for key in MAGIC_FORMULA_FIELDS]
         rear = [getattr(p.tire.rear, key) for key in MAGIC_FORMULA_FIELDS]
@@ -365,12 +371,7 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
         steer_compliance=row([per_wheel(p.steering.compliance, 0.0) for p in vehicles]),
         caster_trail=row([per_wheel(p.steering.caster_trail, 0.0) for p in vehicles]),
         steer_lag=row([p.steering.lag for p in vehicles]),
-        roll_centre=row(
-            [
-                per_wheel(p.suspension.roll_centre_front, p.suspension.roll_centre_rear)
-                for p in vehicles
-            ]
-        ),  # fmt: skip
+        roll_transfer=row([roll_transfer(p) for p in vehicles]),
     )
 
 

@@ -33,6 +33,7 @@ from maya_mj.vehicle.track_runs import (
     Trace,
     hold_speed,
     new_run,
+    pure_pursuit,
     rolling_start,
     wheels_lifted,
 )
@@ -382,7 +383,6 @@ def _lane_change_run(
     hold = hold_speed(speed)
     half_length, half_width = p.chassis.length / 2, p.chassis.width / 2
     clean = [True]
-    wheelbase = p.geometry.wheelbase
 
     def policy(r: VehicleReadout) -> dict:
         x, y = r.position[0], r.position[1]
@@ -394,11 +394,9 @@ def _lane_change_run(
                     if x0 <= cx <= x1 and not lo <= cy <= hi:
                         clean[0] = False
         lookahead = max(4.0, preview * abs(r.speed))
-        tx = x + lookahead
-        alpha = math.atan2(path(tx) - y, lookahead) - r.yaw
-        delta = math.atan2(2 * wheelbase * math.sin(alpha), lookahead)
         controls = hold(r) if x < 0.0 else {"throttle": 0.0, "brake": 0.0}
-        return {**controls, "steering": float(np.clip(delta / p.steering.max_angle, -1, 1))}
+        steering = pure_pursuit(p, r, (x + lookahead, path(x + lookahead)), lookahead)
+        return {**controls, "steering": steering}
 
     run.drive(12.0, policy, until=lambda r: r.position[0] > 61.0 + p.chassis.length)
     return clean[0], run.trace

@@ -66,16 +66,10 @@ def add_drivable_vehicle(
     loads = p.static_wheel_loads()
     wheel_z = w.radius - c.com_height
     friction = min(p.tire.front.p_dy1, p.tire.rear.p_dy1)
-    damping_ratio = 1.0
-    stiffness = TYRE_VERTICAL_STIFFNESS
-    # solref (timeconst, dampratio) of a spring of the tyre's stiffness under a wheel's load.
-    corner_mass = max(loads) / GRAVITY
+    # solref's time constant: a spring of the tyre's stiffness under a wheel's load.
+    timeconst = math.sqrt(max(loads) / GRAVITY / TYRE_VERTICAL_STIFFNESS)
     steer_inertia = 1.0 + w.mass * w.radius**2 / 4.0  # about the kingpin: upright and wheel
-    steering_stiffness = (
-        1.0 / p.steering.compliance if p.steering.compliance > 0 else STEER_STIFFNESS
-    )
     lock = math.degrees(p.steering.max_angle) if spec.compiler.degree else p.steering.max_angle
-    timeconst = math.sqrt(corner_mass / stiffness)
     for k, (wheel, (mx, my)) in enumerate(zip(WHEEL_NAMES, p.wheel_mounts(), strict=True)):
         front = k < 2
         load = loads[0] if front else loads[1]
@@ -104,7 +98,7 @@ def add_drivable_vehicle(
                 type=mujoco.mjtJoint.mjJNT_HINGE,
                 axis=[0, 0, 1],
                 # The servo's damping, on the joint, where MuJoCo integrates it implicitly.
-                damping=2.0 * math.sqrt(steering_stiffness * steer_inertia),
+                damping=2.0 * math.sqrt(_steering_stiffness(p) * steer_inertia),
                 limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                 # A hinge's range is in the spec's angle unit (degrees, unless set otherwise).
                 range=[-lock, lock],
@@ -138,7 +132,7 @@ def add_drivable_vehicle(
             conaffinity=0,
             condim=6,
             friction=[friction, 0.01, 0.0],
-            solref=[timeconst, damping_ratio],
+            solref=[timeconst, 1.0],
             mass=0.0,
         )
         add_wheel_shape(body, f"{name}/wheel_{wheel}", p, (0.0, 0.0, 0.0))
@@ -154,6 +148,12 @@ def add_drivable_vehicle(
             bar.wrap_joint(f"{name}/suspension_{right}", -1.0)
     _actuate(spec, p, name)
     return chassis
+
+
+def _steering_stiffness(p: VehicleParams) -> float:
+    """The servo's stiffness, the steering's: 1 / compliance at the road wheel (a rigid
+    steering where no compliance is given)."""
+    return 1.0 / p.steering.compliance if p.steering.compliance > 0 else STEER_STIFFNESS
 
 
 def _actuate(spec: mujoco.MjSpec, p: VehicleParams, name: str) -> None:
@@ -179,9 +179,7 @@ def _actuate(spec: mujoco.MjSpec, p: VehicleParams, name: str) -> None:
         name2=f"{name}/steer_fl",
         data=[0, 1, 0, 0, 0] + [0.0] * 7,
     )
-    # The servo is the steering's stiffness: 1 / compliance at the road wheel (a rigid
-    # steering without a compliance given).
-    steer_kp = 1.0 / p.steering.compliance if p.steering.compliance > 0 else STEER_STIFFNESS
+    steer_kp = _steering_stiffness(p)
     spec.add_actuator(
         name=f"{name}/steering",
         target=f"{name}/steer_fl",

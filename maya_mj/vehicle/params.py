@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from maya_mj.paths import CONF_DIR
+from maya_mj.vehicle.dynamics import MIN_FRICTION_SCALE
 
 VEHICLE_TYPES = ("car", "suv", "truck")
 BODY_STYLES = ("sedan", "suv", "box_truck")
@@ -114,6 +115,20 @@ class MagicFormula:
     # it pulls the lateral force behind the contact patch, and past trail_slip ahead of it.
     trail: float = 0.03  # m, at zero slip
     trail_slip: float = 0.12
+
+    def cornering_stiffness(self, load: float) -> float:
+        """N per unit of tan(slip angle) at ``load``: p_ky1 Fz0 sin(2 atan(q)), q = Fz /
+        (p_ky2 Fz0), as 2 q / (1 + q²) (the force kernel's formula, on arrays there)."""
+        q = load / (self.p_ky2 * self.nominal_load)
+        return self.p_ky1 * self.nominal_load * 2.0 * q / (1.0 + q * q)
+
+    def friction(self, load: float) -> tuple[float, float]:
+        """(μx, μy) at ``load``: p_d1 (1 + p_d2 dfz), floored as the force kernel does."""
+        dfz = load / self.nominal_load - 1.0
+        return (
+            self.p_dx1 * max(1.0 + self.p_dx2 * dfz, MIN_FRICTION_SCALE),
+            self.p_dy1 * max(1.0 + self.p_dy2 * dfz, MIN_FRICTION_SCALE),
+        )
 
 
 @dataclass
@@ -219,8 +234,7 @@ class VehicleParams:
         def cornering(load: float, mf: MagicFormula) -> float:
             if t.model == "unity":
                 return 1.5 * t.sideways.extremum_value / t.sideways.extremum_slip * load
-            q = load / (mf.p_ky2 * mf.nominal_load)
-            return mf.p_ky1 * mf.nominal_load * 2.0 * q / (1.0 + q * q)
+            return mf.cornering_stiffness(load)
 
         trail = t.front.trail if t.model == "magic_formula" else 0.0
         s = self.steering

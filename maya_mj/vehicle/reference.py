@@ -114,14 +114,9 @@ def multibody_parameters(p: VehicleParams):
 def _coefficients(mf: MagicFormula, load: float, base) -> SimpleNamespace:
     """The reference tyre's coefficients for one wheel at ``load``: ours, with the friction
     and cornering stiffness that our load dependence gives there."""
-    fz0 = mf.nominal_load
-    dfz = load / fz0 - 1.0
-    q = load / (mf.p_ky2 * fz0)
-    cornering = mf.p_ky1 * fz0 * 2.0 * q / (1.0 + q * q)
     out = SimpleNamespace(**vars(base))
-    out.p_dx1 = mf.p_dx1 * max(1.0 + mf.p_dx2 * dfz, 0.3)
-    out.p_dy1 = mf.p_dy1 * max(1.0 + mf.p_dy2 * dfz, 0.3)
-    out.p_ky1 = -cornering / max(load, 1.0)  # CommonRoad's sign: negative
+    out.p_dx1, out.p_dy1 = mf.friction(load)
+    out.p_ky1 = -mf.cornering_stiffness(load) / max(load, 1.0)  # CommonRoad's sign: negative
     out.p_kx1, out.p_cx1, out.p_ex1 = mf.p_kx1, mf.p_cx1, mf.p_ex1
     out.p_cy1, out.p_ey1 = mf.p_cy1, mf.p_ey1
     out.r_bx1, out.r_bx2, out.r_by1, out.r_by2 = mf.r_bx1, mf.r_bx2, mf.r_by1, mf.r_by2

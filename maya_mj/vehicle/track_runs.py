@@ -99,28 +99,30 @@ def rolling_start(run: Run, speed: float) -> None:
     run.drive(2.0, hold_speed(speed))
 
 
+def pure_pursuit(
+    p: VehicleParams, r: VehicleReadout, target: tuple[float, float], lookahead: float
+) -> float:
+    """Pure pursuit's normalised steering towards ``target`` (x, y), ``lookahead`` m ahead."""
+    alpha = math.atan2(target[1] - r.position[1], target[0] - r.position[0]) - r.yaw
+    alpha = math.atan2(math.sin(alpha), math.cos(alpha))
+    delta = math.atan2(2 * p.geometry.wheelbase * math.sin(alpha), lookahead)
+    return float(np.clip(delta / p.steering.max_angle, -1, 1))
+
+
 def circle_steering(
-    p: VehicleParams,
-    centre: tuple[float, float],
-    radius: float,
-    left: bool = True,
-    preview: float = 0.6,
+    p: VehicleParams, centre: tuple[float, float], radius: float, preview: float = 0.6
 ) -> Callable[[VehicleReadout], float]:
-    """Pure pursuit on a circle, ``preview`` s ahead: the normalised steering that keeps the
-    vehicle on it (a little outside it, as pure pursuit holds an understeering vehicle)."""
+    """Pure pursuit on a circle, counter-clockwise, ``preview`` s ahead: the normalised
+    steering that keeps the vehicle on it (a little outside it, as pure pursuit holds an
+    understeering vehicle)."""
     cx, cy = centre
-    turn = 1.0 if left else -1.0
 
     def steering(r: VehicleReadout) -> float:
-        x, y = r.position[0] - cx, r.position[1] - cy
-        angle = math.atan2(y, x)
+        angle = math.atan2(r.position[1] - cy, r.position[0] - cx)
         lookahead = max(6.0, preview * abs(r.speed))
-        ahead = angle + turn * lookahead / radius
-        tx, ty = cx + radius * math.cos(ahead), cy + radius * math.sin(ahead)
-        alpha = math.atan2(ty - r.position[1], tx - r.position[0]) - r.yaw
-        alpha = math.atan2(math.sin(alpha), math.cos(alpha))
-        delta = math.atan2(2 * p.geometry.wheelbase * math.sin(alpha), lookahead)
-        return float(np.clip(delta / p.steering.max_angle, -1, 1))
+        ahead = angle + lookahead / radius
+        target = (cx + radius * math.cos(ahead), cy + radius * math.sin(ahead))
+        return pure_pursuit(p, r, target, lookahead)
 
     return steering
 
