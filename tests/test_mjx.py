@@ -52,7 +52,9 @@ def test_the_mjx_physics_follows_the_cpu_backend_within_5_cm_and_half_a_kmh_over
     )
     state = jax.tree.map(jnp.asarray, fleet.state)
     arrays = jax.tree.map(jnp.asarray, fleet.arrays)
-    substep = jax.jit(physics.make_substep(body, fleet.road, fleet.packed_conditions))
+    substep = jax.jit(
+        physics.make_substep(body, fleet.road, fleet.packed_conditions, fleet.tyre_curves)
+    )
     for k in range(1000):  # 5 s
         throttle, brake, steering = _controls(k * 0.005)
         fleet.throttle[:], fleet.brake[:], fleet.steering[:] = throttle, brake, steering

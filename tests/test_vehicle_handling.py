@@ -150,3 +150,29 @@ def test_the_report_marks_each_figure_against_its_published_range():
     assert "| 100-0 km/h, m | 44.0 ✗ (36-42) |" in text
     assert "| understeer gradient, deg/g | 2.50 ✓ (2-4) |" in text
     assert "| what ends it | grip |" in text and "| top speed, km/h | - |" in text
+
+
+@pytest.mark.parametrize("shape", [(1.35, -0.5), (1.65, 0.4), (1.9, 0.9), (1.2, -2.0)])
+def test_the_kernels_tabulated_tyre_curve_is_the_magic_formula(shape):
+    """The force kernels interpolate a table of the pure-slip curve instead of evaluating it:
+    over the slips the kernels allow, for the fleet's own shapes and the range yaml may give,
+    the lateral force stays within 1e-5 of the peak of Pacejka's formula at the same load."""
+    import numpy as np
+
+    from maya_mj.vehicle.dynamics import MAX_TRANSIENT_SLIP, make_vehicle_step, pure_slip_curve
+    from maya_mj.vehicle.fleet import pack_params, pack_tyre_curves
+
+    car = load_vehicle("car")
+    car.tire.front.p_cy1, car.tire.front.p_ey1 = shape
+    p, curves = pack_params([car]), pack_tyre_curves([car])
+    kernels = make_vehicle_step(np)
+    tyre = car.tire.front
+    slips = np.linspace(-MAX_TRANSIENT_SLIP, MAX_TRANSIENT_SLIP, 4001)
+    for load in (0.4 * tyre.nominal_load, tyre.nominal_load, 1.8 * tyre.nominal_load):
+        peak = tyre.friction(load)[1] * load
+        b = tyre.cornering_stiffness(load) / (tyre.p_cy1 * peak)
+        expected = peak * pure_slip_curve(b * slips, *shape)
+        got = np.array(
+            [kernels.magic_formula(0.0, s, load, p, curves, 0, 0, 1.0)[1] for s in slips]
+        )
+        assert np.abs(got - expected).max() < 1e-5 * peak, shape

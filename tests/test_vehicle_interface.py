@@ -181,10 +181,11 @@ def test_force_kernel_gives_the_same_answer_on_jax_arrays(car):
     _gather_kinematics(d.xpos, d.xmat, d.qvel, fleet.body_id, fleet.dof_adr, kin)
     before = jax.tree_util.tree_map(jnp.asarray, (kin, fleet.state, Controls(*fleet.controls())))
     wrench, telemetry = np.zeros((2, 6)), empty_telemetry(2)
-    args = (fleet.road, fleet.state, fleet.controls(), fleet.arrays, fleet.packed_conditions)
+    args = (fleet.road, fleet.state, fleet.controls(), fleet.arrays, fleet.tyre_curves)
+    args += (fleet.packed_conditions,)
     vehicle_step(kin, *args, fleet.timestep, wrench, telemetry)  # updates fleet.state
 
-    batched_step = make_batched_vehicle_step()
+    batched_step = make_batched_vehicle_step(fleet.tyre_curves)
     road, conditions, dt = fleet.road, fleet.packed_conditions, fleet.timestep
     j_force, j_torque, j_state, j_tel = jax.jit(
         lambda k, s, c, p: batched_step(k, road, s, c, p, conditions, dt)

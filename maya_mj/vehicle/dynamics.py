@@ -47,9 +47,11 @@ Model summary (``docs/VEHICLES.md`` has the tests that hold it to road vehicles)
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import Any, NamedTuple
+
+import numpy as np
 
 GRAVITY = 9.81
 RPM_PER_RAD_S = 60.0 / (2.0 * 3.141592653589793)
@@ -109,6 +111,8 @@ class VehicleArrays(NamedTuple):
     drag_area: Any  # (V,)
     magic_formula: Any  # (V,) 1.0: the Magic Formula tyres; 0.0: the Unity curves
     magic: Any  # (V,4,len(MAGIC_FORMULA_FIELDS)) each wheel's Magic Formula coefficients
+    tyre_curve: Any  # (V,4,2) int: the rows of the wheel's longitudinal and lateral curve shape
+    # in the tyre curve table (see tyre_curve_table) the kernels are given beside these arrays
     roll_bar: Any  # (V,4) N per m of stroke difference to the axle's other wheel
     roll_transfer: Any  # (V,4) N on this wheel per N of its axle's lateral force (h_rc / track)
     steer_compliance: Any  # (V,4) rad per N·m about the kingpin (0 on unsteered wheels)
@@ -138,6 +142,40 @@ MAGIC_FORMULA_FIELDS = (
     "trail",
     "trail_slip",
 )
+
+# Samples of each tabulated pure-slip curve. Linear interpolation between them stays within
+# 1e-5 of the curve's peak over the slips the state allows (MAX_TRANSIENT_SLIP) for shape
+# factors E up to 0.9 (tests/test_vehicle_handling.py).
+TYRE_CURVE_POINTS = 2048
+
+
+def pure_slip_curve(u: np.ndarray, c: float, e: float) -> np.ndarray:
+    """Pacejka's pure-slip curve normalised to its peak, ``sin(C atan(u - E (u - atan u)))``,
+    of the stiffness-scaled slip ``u = B x``."""
+    return np.sin(c * np.arctan(u - e * (u - np.arctan(u))))
+
+
+def tyre_curve_table(
+    shapes: Sequence[tuple[float, float]], points: int = TYRE_CURVE_POINTS
+) -> np.ndarray:
+    """The curves of the shapes ``(C, E)`` sampled at ``u = t / (1 - t)``, ``t = k / points``:
+    ``(len(shapes), points + 1)``, the last column the limit as ``u`` grows without bound.
+
+    The kernels interpolate in this table instead of evaluating two arctangents and a sine
+    per curve, which had made the Magic Formula a quarter of the CPU's force kernels. The
+    map ``t`` packs all slips into [0, 1) and puts most samples where the curve bends. B and
+    D (stiffness and peak) vary with the load; C and E are the tyre's, so a few shapes
+    serve a whole fleet.
+    """
+    u = np.linspace(0.0, 1.0, points + 1)[:-1]
+    u = u / (1.0 - u)
+    return np.asarray(
+        [np.append(pure_slip_curve(u, c, e), pure_slip_curve(np.array(1e15), c, e))
+         for c, e in shapes],
+        dtype=np.float64,
+    ).reshape(len(shapes), points + 1)  # fmt: skip
+
+
 (FZ0, PCX1, PDX1, PDX2, PEX1, PKX1, PCY1, PDY1, PDY2, PEY1, PKY1, PKY2, RBX1, RBX2, RBY1, RBY2,
  TRAIL, TRAIL_SLIP) = range(len(MAGIC_FORMULA_FIELDS))  # fmt: skip
 MIN_FRICTION_SCALE = 0.3  # floor of the load-sensitive friction (1 + p_d2 dfz) at huge loads
@@ -270,17 +308,25 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         return xp.where(slip < xe, rise, fall)
 
     @compiled
-    def magic_curve(x, stiffness, c, d, e):
+    def magic_curve(x, stiffness, c, d, curves, row):
         """Pacejka's pure-slip curve ``D sin(C atan(B x - E (B x - atan(B x))))`` with the
-        slope ``stiffness`` = B C D at zero slip."""
+        slope ``stiffness`` = B C D at zero slip, interpolated in row ``row`` of ``curves``
+        (:func:`tyre_curve_table`, which holds the shape E)."""
         b = stiffness / xp.maximum(c * d, 1e-9)
-        bx = b * x
-        return d * xp.sin(c * xp.arctan(bx - e * (bx - xp.arctan(bx))))
+        u = b * x
+        a = xp.abs(u)
+        points = curves.shape[1] - 1
+        q = a / (1.0 + a) * points
+        i = xp.minimum(xp.int64(q), points - 1)
+        below = curves[row, i]
+        y = below + (q - i) * (curves[row, i + 1] - below)
+        return d * xp.where(u < 0.0, -y, y)
 
     @compiled
-    def magic_formula(forward_slip, sideways_slip, load, p, v, w, grip_scale):
+    def magic_formula(forward_slip, sideways_slip, load, p, curves, v, w, grip_scale):
         """Wheel ``w``'s Magic Formula forces in combined slip: ``(Fx, Fy, peak Fx, peak Fy,
-        pneumatic trail)``; ``sideways_slip`` is tan(slip angle)."""
+        pneumatic trail)``; ``sideways_slip`` is tan(slip angle), ``curves`` the tyre curve
+        table that ``p.tyre_curve`` indexes."""
         mf = p.magic
         fz0 = mf[v, w, FZ0]
         dfz = load / fz0 - 1.0
@@ -291,9 +337,11 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         # sin(2 atan(q)) = 2 q / (1 + q²): the cornering stiffness's load dependence.
         q = load / (mf[v, w, PKY2] * fz0)
         cornering = mf[v, w, PKY1] * fz0 * 2.0 * q / (1.0 + q * q)
-        fx0 = magic_curve(forward_slip, mf[v, w, PKX1] * load, mf[v, w, PCX1], peak_x,
-                          mf[v, w, PEX1])  # fmt: skip
-        fy0 = magic_curve(sideways_slip, cornering, mf[v, w, PCY1], peak_y, mf[v, w, PEY1])
+        rows = p.tyre_curve
+        fx0 = magic_curve(forward_slip, mf[v, w, PKX1] * load, mf[v, w, PCX1], peak_x, curves,
+                          rows[v, w, 0])  # fmt: skip
+        fy0 = magic_curve(sideways_slip, cornering, mf[v, w, PCY1], peak_y, curves,
+                          rows[v, w, 1])  # fmt: skip
         # The combined-slip weights cos(atan(B s)) = 1 / sqrt(1 + (B s)²), with B's own
         # cos(atan(.)) squared inside: one root each.
         kx = mf[v, w, RBX2] * forward_slip
@@ -308,7 +356,7 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         return fx, fy, peak_x, peak_y, trail
 
     @compiled
-    def unity_tyre(forward_slip, sideways_slip, load, p, v, w, grip_scale):
+    def unity_tyre(forward_slip, sideways_slip, load, p, curves, v, w, grip_scale):
         """The paper's Unity curves, scaled by the load with a mild load sensitivity, in the
         shape of :func:`magic_formula`'s result (no trail)."""
         sensitivity = 1.0 - p.load_sensitivity[v] * (load / p.nominal_load[v] - 1.0)
@@ -326,18 +374,18 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
     if getattr(xp, "BRANCHES", False):
         # Scalar code: a real branch, so a wheel computes one tyre model, not both.
         @compiled
-        def tyre_forces(magic, forward_slip, sideways_slip, load, p, v, w, grip_scale):
+        def tyre_forces(magic, forward_slip, sideways_slip, load, p, curves, v, w, grip_scale):
             """(Fx, Fy, peak Fx, peak Fy, trail) of the vehicle's tyre model."""
             if magic:
-                return magic_formula(forward_slip, sideways_slip, load, p, v, w, grip_scale)
-            return unity_tyre(forward_slip, sideways_slip, load, p, v, w, grip_scale)
+                return magic_formula(forward_slip, sideways_slip, load, p, curves, v, w, grip_scale)
+            return unity_tyre(forward_slip, sideways_slip, load, p, curves, v, w, grip_scale)
     else:
 
         @compiled
-        def tyre_forces(magic, forward_slip, sideways_slip, load, p, v, w, grip_scale):
+        def tyre_forces(magic, forward_slip, sideways_slip, load, p, curves, v, w, grip_scale):
             """(Fx, Fy, peak Fx, peak Fy, trail) of the vehicle's tyre model."""
-            a = magic_formula(forward_slip, sideways_slip, load, p, v, w, grip_scale)
-            b = unity_tyre(forward_slip, sideways_slip, load, p, v, w, grip_scale)
+            a = magic_formula(forward_slip, sideways_slip, load, p, curves, v, w, grip_scale)
+            b = unity_tyre(forward_slip, sideways_slip, load, p, curves, v, w, grip_scale)
             return tuple(xp.where(magic, x, y) for x, y in zip(a, b, strict=True))
 
     @compiled
@@ -512,13 +560,13 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         return xp.where(w == 0, left_angle, xp.where(w == 1, right_angle, 0.0))
 
     @compiled
-    def wheel_step(v, w, kin, road, state, controls, p, cond, dt, angle, axle_torque):
+    def wheel_step(v, w, kin, road, state, controls, p, curves, cond, dt, angle, axle_torque):
         """Advance wheel ``w`` of vehicle ``v`` by ``dt``; its share of the chassis wrench.
 
-        ``angle`` is the wheel's road-wheel angle and ``axle_torque`` the vehicle's drive
-        torque from :func:`vehicle_drive`. Returns the tuple named by ``WHEEL_OUTPUTS``: the
-        wheel's new state, its force on the chassis and that force's torque about the centre
-        of mass (world frame), and its telemetry.
+        ``angle`` is the wheel's road-wheel angle, ``axle_torque`` the vehicle's drive torque
+        from :func:`vehicle_drive` and ``curves`` the tyre curve table. Returns the tuple
+        named by ``WHEEL_OUTPUTS``: the wheel's new state, its force on the chassis and that
+        force's torque about the centre of mass (world frame), and its telemetry.
         """
         rot = kin.rotation
         ex0, ex1, ex2 = rot[v, 0, 0], rot[v, 1, 0], rot[v, 2, 0]
@@ -614,7 +662,7 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         # Tire forces: the Magic Formula or the Unity curves, carcass damping, and a friction
         # ellipse on what the damping adds.
         fwd, side, peak_fwd, peak_side, trail = tyre_forces(
-            p.magic_formula[v] > 0.5, forward_slip, sideways_slip, normal, p, v, w,
+            p.magic_formula[v] > 0.5, forward_slip, sideways_slip, normal, p, curves, v, w,
             cond.grip_scale,
         )  # fmt: skip
         carcass = p.deflection_damping[v] * normal
@@ -731,10 +779,11 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
     )
 
 
-def make_batched_vehicle_step():
+def make_batched_vehicle_step(curves: np.ndarray):
     """The whole-fleet step on JAX arrays: the element kernels under ``jax.vmap``.
 
-    Returns ``vehicle_step(kin, road, state, controls, p, cond, dt) -> (force (V,3),
+    ``curves`` is the tyre curve table (:func:`tyre_curve_table`) that ``p.tyre_curve``
+    indexes. Returns ``vehicle_step(kin, road, state, controls, p, cond, dt) -> (force (V,3),
     torque (V,3), new_state, telemetry)``, pure and traceable under ``jit``. ``road`` must
     be concrete (numpy): the ray caster unrolls over its surfaces.
     """
@@ -742,6 +791,7 @@ def make_batched_vehicle_step():
     import jax.numpy as jnp
 
     kernels = make_vehicle_step(jnp)
+    curves = jnp.asarray(curves)
 
     def vehicle_step(kin, road, state, controls, p, cond, dt):
         vehicles = jnp.arange(kin.position.shape[0])
@@ -752,7 +802,7 @@ def make_batched_vehicle_step():
         def wheel(v, w):
             angle = kernels.wheel_angle(w, left_angle[v], right_angle[v])
             return kernels.wheel_step(
-                v, w, kin, road, state, controls, p, cond, dt, angle, axle_torque[v]
+                v, w, kin, road, state, controls, p, curves, cond, dt, angle, axle_torque[v]
             )
 
         out = dict(

@@ -34,6 +34,7 @@ from maya_mj.vehicle.dynamics import (
     Telemetry,
     VehicleArrays,
     make_vehicle_step,
+    tyre_curve_table,
 )
 from maya_mj.vehicle.mjcf import ROAD_GROUP, WHEEL_NAMES, suspension_site
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
@@ -61,6 +62,14 @@ def _physics_cache() -> Iterator[None]:
         numba.config.CACHE_DIR = previous
 
 
+# How numba compiles the physics. ``error_model="numpy"`` lets a float division by zero give
+# inf or nan, as it does in numpy and JAX, instead of a branch per division that raises
+# ZeroDivisionError; the fast-math subset lets LLVM fuse multiply-adds and turn divisions
+# by one value into multiplications. It leaves out "nnan" and "ninf", so the NaN guards
+# still compile. Together they take about 15 % off the force kernels (BENCHMARKS).
+_COMPILE = {"cache": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
+
+
 def _cached(function):
     """Compile a driver of the kernels: cached, and without numba's reference counting.
 
@@ -71,11 +80,11 @@ def _cached(function):
     a driver that would allocate, so the switch cannot hide a leak.
     """
     with _physics_cache():
-        return numba.njit(cache=True, _nrt=False)(function)
+        return numba.njit(_nrt=False, **_COMPILE)(function)
 
 
 with _physics_cache():
-    kernels = make_vehicle_step(scalar_math, jit=numba.njit(cache=True, inline="always"))
+    kernels = make_vehicle_step(scalar_math, jit=numba.njit(inline="always", **_COMPILE))
 _cast_ray = kernels.cast_ray
 _suspension_compression = kernels.suspension_compression
 _vehicle_drive = kernels.vehicle_drive
@@ -145,8 +154,9 @@ def empty_telemetry(n: int) -> Telemetry:
 
 
 @_cached
-def vehicle_step(kin, road, state, controls, p, cond, dt, wrench, tel):
-    """One step of the force kernels for every vehicle, in place.
+def vehicle_step(kin, road, state, controls, p, curves, cond, dt, wrench, tel):
+    """One step of the force kernels for every vehicle, in place (``curves``: the tyre curve
+    table, :func:`pack_tyre_curves`).
 
     Updates ``state`` and ``tel`` (telemetry) and writes each chassis' force and torque
     about its centre of mass (world frame) into ``wrench`` (V, 6). Vehicle ``v``'s drive
@@ -165,7 +175,9 @@ def vehicle_step(kin, road, state, controls, p, cond, dt, wrench, tel):
         held_stroke = held_lateral = 0.0
         for w in range(4):
             angle = _wheel_angle(w, left, right)
-            out = _wheel_step(v, w, kin, road, state, controls, p, cond, dt, angle, axle_torque)
+            out = _wheel_step(
+                v, w, kin, road, state, controls, p, curves, cond, dt, angle, axle_torque
+            )
             state.wheel_speed[v, w] = out[0]
             state.forward_slip[v, w] = out[1]
             state.sideways_slip[v, w] = out[2]
@@ -216,6 +228,7 @@ def run_substeps(
     state,
     controls,
     params,
+    curves,
     conditions,
     dt,
     wrench,
@@ -225,7 +238,7 @@ def run_substeps(
     for _ in range(substeps):
         _mj_step1(model_ptr, data_ptr)
         _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr, kin)
-        vehicle_step(kin, road, state, controls, params, conditions, dt, wrench, telemetry)
+        vehicle_step(kin, road, state, controls, params, curves, conditions, dt, wrench, telemetry)
         for i in range(body_id.shape[0]):
             for r in range(6):
                 xfrc_applied[body_id[i], r] = wrench[i, r]
@@ -277,6 +290,25 @@ def road_surfaces(model: mujoco.MjModel, data: mujoco.MjData) -> RoadSurfaces:
         rotation=data.geom_xmat[index].reshape(-1, 3, 3).copy(),
         half_size=half,
     )
+
+
+def tyre_curve_shapes(
+    vehicles: Sequence[VehicleParams],
+) -> tuple[list[tuple[float, float]], np.ndarray]:
+    """The distinct pure-slip curve shapes ``(C, E)`` of the vehicles' tyres, and each wheel's
+    rows among them for its longitudinal and lateral curve, ``(V, 4, 2)``."""
+    shapes: dict[tuple[float, float], int] = {}
+    rows = np.zeros((len(vehicles), 4, 2), dtype=np.int64)
+    for i, p in enumerate(vehicles):
+        for w, tyre in enumerate((p.tire.front, p.tire.front, p.tire.rear, p.tire.rear)):
+            for d, shape in enumerate(((tyre.p_cx1, tyre.p_ex1), (tyre.p_cy1, tyre.p_ey1))):
+                rows[i, w, d] = shapes.setdefault((float(shape[0]), float(shape[1])), len(shapes))
+    return list(shapes), rows
+
+
+def pack_tyre_curves(vehicles: Sequence[VehicleParams]) -> np.ndarray:
+    """The tyre curve table that :func:`pack_params`'s ``tyre_curve`` rows index."""
+    return tyre_curve_table(tyre_curve_shapes(vehicles)[0])
 
 
 def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
@@ -367,6 +399,7 @@ def pack_params(vehicles: Sequence[VehicleParams]) -> VehicleArrays:
         drag_area=row([p.chassis.drag_area for p in vehicles]),
         magic_formula=row([float(p.tire.model == "magic_formula") for p in vehicles]),
         magic=row([magic(p) for p in vehicles]),
+        tyre_curve=tyre_curve_shapes(vehicles)[1],
         roll_bar=row([roll_bars(p) for p in vehicles]),
         steer_compliance=row([per_wheel(p.steering.compliance, 0.0) for p in vehicles]),
         caster_trail=row([per_wheel(p.steering.caster_trail, 0.0) for p in vehicles]),
@@ -462,6 +495,7 @@ class Fleet:
                         "build it with maya_mj.vehicle.mjcf.add_vehicle"
                     )
         self.arrays = pack_params(self.params)
+        self.tyre_curves = pack_tyre_curves(self.params)
         self.packed_conditions = pack_conditions(self.conditions)
         n = len(self.names)
         self.throttle = np.zeros(n)
@@ -620,6 +654,7 @@ class Fleet:
             self.state,
             self.controls(),
             self.arrays,
+            self.tyre_curves,
             self.packed_conditions,
             self.timestep,
             self._wrench,

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 
 from maya_mj.record.files import write_atomic  # noqa: E402
 from maya_mj.vehicle.dynamics import make_vehicle_step  # noqa: E402
-from maya_mj.vehicle.fleet import pack_params  # noqa: E402
+from maya_mj.vehicle.fleet import pack_params, pack_tyre_curves  # noqa: E402
 from maya_mj.vehicle.handling import STEP_LATERAL, STEP_SPEED, step_response  # noqa: E402
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams, load_vehicle  # noqa: E402
 from maya_mj.vehicle.testdrive import run_maneuver  # noqa: E402
@@ -195,10 +195,10 @@ def plot_tyres(path: Path) -> None:
     slips = np.linspace(0.0, 0.5, 200)
     load = car.tire.front.nominal_load
     fig, ax = plt.subplots(figsize=(7, 4))
-    p = pack_params([car])
+    p, curves = pack_params([car]), pack_tyre_curves([car])
     for scale, style in ((1.0, "-"), (1.8, ":"), (0.4, "--")):
         fz = scale * load
-        lateral = [kernels.magic_formula(0.0, s, fz, p, 0, 0, 1.0)[1] / fz for s in slips]
+        lateral = [kernels.magic_formula(0.0, s, fz, p, curves, 0, 0, 1.0)[1] / fz for s in slips]
         ax.plot(np.degrees(np.arctan(slips)), lateral, "C0" + style,
                 label=f"Magic Formula, {scale:g} × nominal load")  # fmt: skip
     curve = pack_params([unity_car]).sideways_curve

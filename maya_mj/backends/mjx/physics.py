@@ -142,10 +142,11 @@ def kinematics(data: Any) -> Kinematics:
     return Kinematics(data.qpos[:, 0:3], rotation, data.qvel[:, 0:3], angular)
 
 
-def make_substep(body: BodyModel, road: RoadSurfaces, cond: Conditions):
+def make_substep(body: BodyModel, road: RoadSurfaces, cond: Conditions, curves: np.ndarray):
     """``substep(data, state, controls, params) -> (data, state, telemetry)``: one physics
-    step of ``n`` vehicles (flat over worlds), pure and jit-able."""
-    vehicle_step = make_batched_vehicle_step()
+    step of ``n`` vehicles (flat over worlds), pure and jit-able; ``curves`` is the tyre
+    curve table (:func:`maya_mj.vehicle.fleet.pack_tyre_curves`)."""
+    vehicle_step = make_batched_vehicle_step(curves)
     step = jax.vmap(mjx.step, in_axes=(body.in_axes, 0))
     dt = body.timestep
 

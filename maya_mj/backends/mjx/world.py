@@ -32,7 +32,7 @@ from maya_mj.traffic.drivers import DriverConfig, profile_from_draws
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.planner import PlannerConfig
 from maya_mj.vehicle.dynamics import Controls, DriveState, make_vehicle_step
-from maya_mj.vehicle.fleet import pack_conditions, pack_params
+from maya_mj.vehicle.fleet import pack_conditions, pack_params, pack_tyre_curves
 from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
 from maya_mj.world import road_tables
 from maya_mj.world.hd_map import HDMap
@@ -160,7 +160,9 @@ class World:
         self.conditions = pack_conditions(DrivingConditions())
         self.road = physics.scene_road(hd_map, params[0], self.cfg.physics_timestep)
         self.kernels = make_vehicle_step(jnp)
-        self.substep = physics.make_substep(self.body, self.road, self.conditions)
+        self.substep = physics.make_substep(
+            self.body, self.road, self.conditions, pack_tyre_curves(params)
+        )
         self.control_cfg = default_control()
         self.control_dt = self.cfg.substeps * self.cfg.physics_timestep
         self.readout_dt = self.control_dt * self.cfg.ticks_per_readout
