@@ -294,6 +294,7 @@ def _make_view(cfg, sim: Simulation, online=None):
             )
         return lambda s: view.render(s.drawn_vehicles(), s.time, caption=_caption(s))
     from maya_mj.render.chase import ChaseCamera, ChaseCameraConfig
+    from maya_mj.render.dressing import VehicleDressing
 
     camera = ChaseCamera(
         sim.scene.model,
@@ -304,6 +305,7 @@ def _make_view(cfg, sim: Simulation, online=None):
             width=cfg.get("width", 960),
             height=cfg.get("height", 540),
         ),
+        VehicleDressing(sim.fleet),
     )
 
     def chase(s: Simulation):

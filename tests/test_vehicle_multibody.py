@@ -76,3 +76,57 @@ def test_the_throttle_reverses_and_the_suspension_moves_within_its_travel():
     travel = [car.model.jnt_range[car.model.joint(f"car/suspension_{w}").id] for w in ("fl", "rr")]
     for low, high in travel:
         assert high - low == pytest.approx(p.suspension.travel)
+
+
+def _multibody(kind: str):
+    p = load_vehicle(kind)
+    p.model = "mjcf"
+    return p
+
+
+def test_vehicle_model_mjcf_runs_the_test_track_on_the_multibody_vehicle():
+    """``vehicle.model=mjcf``: the same manoeuvres drive MuJoCo's own vehicle, which brakes,
+    holds a circle and answers a step as a car does, if not as our slip model's car."""
+    from maya_mj.vehicle.multibody_fleet import MultibodyFleet
+    from maya_mj.vehicle.params import DrivingConditions
+    from maya_mj.vehicle.testdrive import run_maneuver
+    from maya_mj.vehicle.track_runs import new_run
+
+    p = _multibody("car")
+    assert isinstance(new_run(p, DrivingConditions()).fleet, MultibodyFleet)
+    braking, _ = run_maneuver("brake", p)
+    assert 30.0 < braking["stopping_distance_m"] < 80.0
+    step, _ = run_maneuver("step_steer", p)
+    assert step["steady_lateral_accel_ms2"] == pytest.approx(4.0, abs=0.3)
+    assert 0.05 < step["yaw_rate_response_time_s"] < 0.6
+
+
+def test_the_multibody_readout_carries_the_load_on_its_tyres():
+    from maya_mj.vehicle.track import track_fleet
+
+    p = _multibody("car")
+    fleet = track_fleet([("mb", p)])
+    fleet.step(500)
+    r = fleet.readout(0)
+    weight = p.chassis.mass * 9.81
+    assert sum(r.normal_force) == pytest.approx(weight, rel=0.05)
+    front, rear = p.static_wheel_loads()
+    assert r.normal_force[0] == pytest.approx(front, rel=0.15)
+    assert r.normal_force[2] == pytest.approx(rear, rel=0.15)
+    fleet.set_controls(0, throttle=0.3, steering=0.2)
+    fleet.step(1000)
+    r = fleet.readout(0)
+    assert r.speed > 2.0 and r.steer_angle > 0.0 and r.yaw_rate > 0.0
+    with pytest.raises(ValueError, match="throttle"):
+        fleet.set_controls(0, throttle=2.0)
+
+
+def test_the_traffic_refuses_multibody_vehicles_with_a_clear_error():
+    from maya_mj.vehicle.fleet import Fleet
+    from maya_mj.vehicle.track import track_spec
+
+    p = load_vehicle("car")
+    model = track_spec([("v", p)]).compile()
+    p.model = "mjcf"
+    with pytest.raises(ValueError, match="model=mjcf"):
+        Fleet(model, [("v", p)])

@@ -8,11 +8,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from maya_mj.render.offscreen import check_offscreen_gl
+
+if TYPE_CHECKING:
+    from maya_mj.render.dressing import VehicleDressing
 
 
 @dataclass
@@ -27,9 +31,17 @@ class ChaseCameraConfig:
 
 
 class ChaseCamera:
-    def __init__(self, model: mujoco.MjModel, cfg: ChaseCameraConfig | None = None) -> None:
+    """The chase view; ``dressing`` (the fleet's wheels and lamps) is applied to each frame."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        cfg: ChaseCameraConfig | None = None,
+        dressing: VehicleDressing | None = None,
+    ) -> None:
         check_offscreen_gl()
         self.cfg = cfg or ChaseCameraConfig()
+        self.dressing = dressing
         self.renderer = mujoco.Renderer(model, self.cfg.height, self.cfg.width)
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -46,6 +58,8 @@ class ChaseCamera:
         cam.azimuth = math.degrees(yaw)
         cam.elevation = -math.degrees(math.atan2(rise, cfg.camera_distance))
         self.renderer.update_scene(data, camera=cam)
+        if self.dressing is not None:
+            self.dressing.dress(self.renderer.scene)
         return self.renderer.render()
 
     def close(self) -> None:

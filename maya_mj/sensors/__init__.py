@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 
 from maya_mj.sensors.lidar import HitKind
+from maya_mj.vehicle.looks import is_detail
 
 
 def classify_geoms(
@@ -14,7 +15,8 @@ def classify_geoms(
     """What each geom is to a sensor: ``(kind (ngeom,) HitKind, vehicle slot (ngeom,) or -1)``.
 
     Planes are the ground; the flat pavement and paint meshes are drawn over it and are not
-    solid; other world geoms are roadside objects; a vehicle's geoms are that vehicle's.
+    solid; other world geoms are roadside objects; a vehicle's geoms are that vehicle's, but
+    for its details (:func:`maya_mj.vehicle.looks.is_detail`), which no ray needs.
     """
     kind = np.full(model.ngeom, HitKind.ROADSIDE, dtype=np.uint8)
     vehicle = np.full(model.ngeom, -1, dtype=np.int32)
@@ -26,4 +28,6 @@ def classify_geoms(
         mine = root == model.body_rootid[body]
         kind[mine] = HitKind.VEHICLE
         vehicle[mine] = slot
+    detail = [g for g in np.flatnonzero(vehicle >= 0) if is_detail(model.geom(g).name)]
+    kind[detail] = HitKind.NONE
     return kind, vehicle

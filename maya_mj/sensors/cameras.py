@@ -12,11 +12,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from maya_mj.render.offscreen import check_offscreen_gl
+from maya_mj.vehicle.looks import dash_mount
+
+if TYPE_CHECKING:
+    from maya_mj.render.dressing import VehicleDressing
 
 
 @dataclass
@@ -45,12 +50,17 @@ def default_cameras(
     model: mujoco.MjModel, vehicle: str, width: int = 640, height: int = 480
 ) -> list[CameraConfig]:
     """The paper's three, placed on ``vehicle``'s own body: the dash camera just ahead of
-    the windscreen at its middle, the side cameras where the mirrors would be."""
-    screen = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{vehicle}/windscreen")
-    if screen < 0:
-        raise ValueError(f"cameras: the model has no vehicle {vehicle!r} (no windscreen geom)")
-    x, _, z = model.geom_pos[screen]
-    half_width = model.geom_size[screen][1] / 0.85
+    the windscreen at its middle (the vehicle's dash-mount site), the side cameras where the
+    mirrors would be, just outside the body."""
+    mount = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, dash_mount(vehicle))
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{vehicle}/collision")
+    if mount < 0 or body < 0:
+        raise ValueError(
+            f"cameras: the model has no vehicle {vehicle!r} (no {dash_mount(vehicle)!r} site "
+            "or collision box; build it with maya_mj.vehicle.mjcf.add_vehicle)"
+        )
+    x, _, z = model.site_pos[mount]
+    half_width = model.geom_size[body][1]
     return [
         CameraConfig("dash", (x + 0.05, 0.0, z), 0.0, -3.0, width, height, 60.0),
         CameraConfig("left", (x - 0.15, half_width + 0.12, z), 90.0, -8.0, width, height, 80.0),
@@ -86,6 +96,7 @@ class CameraRig:
     model: mujoco.MjModel
     vehicle: str
     configs: list[CameraConfig] | None = None
+    dressing: VehicleDressing | None = None  # the fleet's live wheels and lamps in each image
 
     def __post_init__(self) -> None:
         check_offscreen_gl()
@@ -148,6 +159,8 @@ class CameraRig:
             self.model.vis.global_.fovy = c.fovy
             renderer = self._renderers[c.name]
             renderer.update_scene(data, camera=cam)
+            if self.dressing is not None:
+                self.dressing.dress(renderer.scene)
             images[c.name] = renderer.render()
         return images, poses
 

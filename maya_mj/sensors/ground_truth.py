@@ -22,13 +22,22 @@ UNIT_CORNERS = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
 
 
 def body_box(model: mujoco.MjModel, body: int) -> tuple[np.ndarray, np.ndarray]:
-    """(centre (3,), half size (3,)) of the body's geoms, in the body frame."""
+    """(centre (3,), half size (3,)) of the body's geoms, in the body frame.
+
+    A mesh counts by its vertices: MuJoCo turns a mesh geom's frame to the mesh's principal
+    axes, and the corners of its box in that frame would overstate the vehicle's size.
+    """
     corners = []
     for g in np.flatnonzero(model.geom_bodyid == body):
-        centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, model.geom_quat[g])
-        local = centre + UNIT_CORNERS * half
+        mesh = model.geom_dataid[g]
+        if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and mesh >= 0:
+            start = model.mesh_vertadr[mesh]
+            local = model.mesh_vert[start : start + model.mesh_vertnum[mesh]]
+        else:
+            centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+            local = centre + UNIT_CORNERS * half
         corners.append(local @ rot.reshape(3, 3).T + model.geom_pos[g])
     points = np.concatenate(corners)
     low, high = points.min(0), points.max(0)

@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from maya_mj.record.files import write_atomic
+from maya_mj.render.dressing import VehicleDressing
 from maya_mj.sensors import classify_geoms
 from maya_mj.sensors.cameras import CameraConfig, CameraPose, CameraRig, default_cameras
 from maya_mj.sensors.ground_truth import GroundTruth, VehicleTruth
@@ -71,7 +72,7 @@ class EgoSensors:
             configs: list[CameraConfig] = default_cameras(
                 model, name, self.cfg.camera_width, self.cfg.camera_height
             )
-            self.cameras = CameraRig(model, name, configs)
+            self.cameras = CameraRig(model, name, configs, VehicleDressing(fleet))
 
     def _uid_of_slot(self) -> np.ndarray:
         table = np.full(len(self.sim.fleet.body_id), -1, dtype=np.int64)

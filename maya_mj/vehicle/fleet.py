@@ -451,7 +451,84 @@ class ControlError(ValueError):
     """A control input is NaN, infinite or out of its range; the message names it."""
 
 
-class Fleet:
+class DrivenVehicles:
+    """The driving interface that the slip model's :class:`Fleet` and the multibody vehicles'
+    (:class:`maya_mj.vehicle.multibody_fleet.MultibodyFleet`) share: the vehicles by name
+    or index, and their normalised controls, checked as they are set."""
+
+    def _init_vehicles(
+        self, vehicles: Sequence[tuple[str, VehicleParams]], conditions: DrivingConditions | None
+    ) -> None:
+        """Name the vehicles, keep their parameters and conditions, and zero their controls."""
+        self.names = [name for name, _ in vehicles]
+        self.params = [p for _, p in vehicles]
+        self.conditions = conditions or DrivingConditions()
+        self._index = {name: i for i, name in enumerate(self.names)}
+        if len(self._index) != len(self.names):
+            raise ValueError(f"vehicle names repeat: {self.names}")
+        n = len(self.names)
+        self.throttle = np.zeros(n)
+        self.brake = np.zeros(n)
+        self.handbrake = np.zeros(n)
+        self.steering = np.zeros(n)
+        self.signal_left = np.zeros(n, dtype=bool)
+        self.signal_right = np.zeros(n, dtype=bool)
+
+    def index(self, vehicle: int | str) -> int:
+        if isinstance(vehicle, str):
+            if vehicle not in self._index:
+                raise KeyError(f"no vehicle named {vehicle!r}; have {self.names}")
+            return self._index[vehicle]
+        if not 0 <= vehicle < len(self.names):
+            raise IndexError(f"vehicle index {vehicle} out of range 0..{len(self.names) - 1}")
+        return vehicle
+
+    # -- controls ------------------------------------------------------------------------
+    def set_controls(
+        self,
+        vehicle: int | str,
+        *,
+        throttle: float | None = None,
+        brake: float | None = None,
+        handbrake: float | None = None,
+        steering: float | None = None,
+        signal_left: bool | None = None,
+        signal_right: bool | None = None,
+    ) -> None:
+        """Set some of a vehicle's controls; the others keep their values.
+
+        Raises :class:`ControlError` naming the vehicle, control and value for NaN, inf or
+        out-of-range input, and then changes nothing.
+        """
+        i = self.index(vehicle)
+        given = {"throttle": throttle, "brake": brake, "handbrake": handbrake, "steering": steering}
+        checked = {}
+        for key, value in given.items():
+            if value is None:
+                continue
+            lo, hi = CONTROL_RANGES[key]
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                number = math.nan
+            if not math.isfinite(number) or not lo <= number <= hi:
+                raise ControlError(
+                    f"vehicle {self.names[i]!r}: {key}={value!r} must be a finite number "
+                    f"in [{lo:g}, {hi:g}]"
+                )
+            checked[key] = number
+        for key, number in checked.items():
+            getattr(self, key)[i] = number
+        if signal_left is not None:
+            self.signal_left[i] = bool(signal_left)
+        if signal_right is not None:
+            self.signal_right[i] = bool(signal_right)
+
+    def controls(self) -> Controls:
+        return Controls(self.throttle, self.brake, self.handbrake, self.steering)
+
+
+class Fleet(DrivenVehicles):
     """Vehicles of any types in one compiled MuJoCo model, with their drive state.
 
     ``vehicles`` pairs each vehicle body's name in ``model`` with its parameters (the body
@@ -473,12 +550,14 @@ class Fleet:
             raise ValueError("the fleet steps with mj_step1/mj_step2, which RK4 does not allow")
         self.model = model
         self.data = mujoco.MjData(model)
-        self.names = [name for name, _ in vehicles]
-        self.params = [p for _, p in vehicles]
-        self.conditions = conditions or DrivingConditions()
-        self._index = {name: i for i, name in enumerate(self.names)}
-        if len(self._index) != len(self.names):
-            raise ValueError(f"vehicle names repeat: {self.names}")
+        multibody = [name for name, p in vehicles if p.model != "slip"]
+        if multibody:
+            raise ValueError(
+                f"vehicles {multibody} are model=mjcf: the multibody vehicles run on the test "
+                "track (maya_mj.vehicle.track.track_fleet, testdrive vehicle.model=mjcf); "
+                "this fleet and the traffic run the slip model"
+            )
+        self._init_vehicles(vehicles, conditions)
 
         self.body_id = np.array([self._body(name) for name in self.names], dtype=np.int64)
         self.dof_adr = np.array(
@@ -497,13 +576,6 @@ class Fleet:
         self.arrays = pack_params(self.params)
         self.tyre_curves = pack_tyre_curves(self.params)
         self.packed_conditions = pack_conditions(self.conditions)
-        n = len(self.names)
-        self.throttle = np.zeros(n)
-        self.brake = np.zeros(n)
-        self.handbrake = np.zeros(n)
-        self.steering = np.zeros(n)
-        self.signal_left = np.zeros(n, dtype=bool)
-        self.signal_right = np.zeros(n, dtype=bool)
         self.reset()
 
     # -- set-up --------------------------------------------------------------------------
@@ -571,59 +643,6 @@ class Fleet:
         compression = np.zeros((len(self.names), 4))
         _pose_compression(self._kinematics, self.road, self.arrays, compression)
         return compression
-
-    def index(self, vehicle: int | str) -> int:
-        if isinstance(vehicle, str):
-            if vehicle not in self._index:
-                raise KeyError(f"no vehicle named {vehicle!r}; have {self.names}")
-            return self._index[vehicle]
-        if not 0 <= vehicle < len(self.names):
-            raise IndexError(f"vehicle index {vehicle} out of range 0..{len(self.names) - 1}")
-        return vehicle
-
-    # -- controls ------------------------------------------------------------------------
-    def set_controls(
-        self,
-        vehicle: int | str,
-        *,
-        throttle: float | None = None,
-        brake: float | None = None,
-        handbrake: float | None = None,
-        steering: float | None = None,
-        signal_left: bool | None = None,
-        signal_right: bool | None = None,
-    ) -> None:
-        """Set some of a vehicle's controls; the others keep their values.
-
-        Raises :class:`ControlError` naming the vehicle, control and value for NaN, inf or
-        out-of-range input, and then changes nothing.
-        """
-        i = self.index(vehicle)
-        given = {"throttle": throttle, "brake": brake, "handbrake": handbrake, "steering": steering}
-        checked = {}
-        for key, value in given.items():
-            if value is None:
-                continue
-            lo, hi = CONTROL_RANGES[key]
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                number = math.nan
-            if not math.isfinite(number) or not lo <= number <= hi:
-                raise ControlError(
-                    f"vehicle {self.names[i]!r}: {key}={value!r} must be a finite number "
-                    f"in [{lo:g}, {hi:g}]"
-                )
-            checked[key] = number
-        for key, number in checked.items():
-            getattr(self, key)[i] = number
-        if signal_left is not None:
-            self.signal_left[i] = bool(signal_left)
-        if signal_right is not None:
-            self.signal_right[i] = bool(signal_right)
-
-    def controls(self) -> Controls:
-        return Controls(self.throttle, self.brake, self.handbrake, self.steering)
 
     # -- stepping ------------------------------------------------------------------------
     @property

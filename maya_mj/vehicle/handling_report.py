@@ -30,7 +30,11 @@ from maya_mj.vehicle.handling import STEP_LATERAL, STEP_SPEED, step_response  # 
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams, load_vehicle  # noqa: E402
 from maya_mj.vehicle.testdrive import run_maneuver  # noqa: E402
 
-VEHICLES = ("car", "suv", "truck", "truck_empty")
+# A column is a vehicle type, or ``type:mjcf`` for its multibody vehicle in stock MuJoCo.
+VEHICLES = ("car", "suv", "truck", "truck_empty", "car:mjcf")
+# The manoeuvres the multibody vehicles run: the vehicle issue's comparison (braking, circle,
+# step steer) and the skidpad; the rest need the slip model's gearbox and stability.
+MULTIBODY_MANEUVERS = ("steady_circle", "step_steer", "brake", "skidpad")
 BEGIN, END = "<!-- handling-report:begin -->", "<!-- handling-report:end -->"
 
 # (figure, vehicle): the published range it is held to, from the vehicle issue's targets.
@@ -88,13 +92,28 @@ def _cell(value: object, target: tuple[float, float] | None) -> str:
     return f"{text} {'✓' if low <= value <= high else '✗'} ({low:g}-{high:g})"
 
 
+def column_params(name: str) -> VehicleParams:
+    """The vehicle of a column: ``type`` or ``type:mjcf``."""
+    kind, _, model = name.partition(":")
+    params = load_vehicle(kind)
+    params.model = model or params.model
+    return params
+
+
+def column_label(name: str) -> str:
+    return name.replace(":mjcf", ", stock MuJoCo")
+
+
 def run_all(vehicles: tuple[str, ...] = VEHICLES) -> dict[str, dict[str, dict]]:
     """Every manoeuvre of the table for every vehicle: ``results[vehicle][maneuver]``."""
     results: dict[str, dict[str, dict]] = {}
     for name in vehicles:
-        params, conditions = load_vehicle(name), DrivingConditions()
+        params, conditions = column_params(name), DrivingConditions()
         results[name] = {}
         for maneuver in dict.fromkeys(m for m, _, _ in ROWS):
+            if params.model == "mjcf" and maneuver not in MULTIBODY_MANEUVERS:
+                results[name][maneuver] = {}
+                continue
             results[name][maneuver] = run_maneuver(maneuver, params, conditions)[0]
             print(f"{name}: {maneuver} done", file=sys.stderr)
     return results
@@ -103,7 +122,7 @@ def run_all(vehicles: tuple[str, ...] = VEHICLES) -> dict[str, dict[str, dict]]:
 def table(results: dict[str, dict[str, dict]]) -> str:
     names = list(results)
     lines = [
-        "| figure | " + " | ".join(names) + " |",
+        "| figure | " + " | ".join(column_label(n) for n in names) + " |",
         "| --- | " + " | ".join("---:" for _ in names) + " |",
     ]
     for maneuver, key, label in ROWS:
@@ -153,9 +172,9 @@ def plot_step(results: dict[str, dict[str, dict]], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
     for name in results:
         angle = math.radians(results[name]["step_steer"]["road_wheel_angle_deg"])
-        _, _, t, yaw = step_response(load_vehicle(name), DrivingConditions(), STEP_SPEED, angle)
+        _, _, t, yaw = step_response(column_params(name), DrivingConditions(), STEP_SPEED, angle)
         steady = yaw[t > t[-1] - 1.0].mean()
-        ax.plot(t, yaw / steady, label=name)
+        ax.plot(t, yaw / steady, label=column_label(name))
     reference = _reference_step()
     if reference is not None:
         t, yaw = reference
@@ -172,12 +191,12 @@ def plot_circle(results: dict[str, dict[str, dict]], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
     for name in results:
         circle = results[name]["steady_circle"]
-        p: VehicleParams = load_vehicle(name)
+        p = column_params(name)
         a = np.array([q["lateral_accel_g"] for q in circle["points"]])
         speed = circle["speed_kmh"] / 3.6
         ackermann = np.degrees(p.geometry.wheelbase * a * 9.81 / speed**2)
         steer = np.array([q["steer_angle_deg"] for q in circle["points"]])
-        ax.plot(a, steer - ackermann, "o-", ms=3, label=name)
+        ax.plot(a, steer - ackermann, "o-", ms=3, label=column_label(name))
     for gradient in (2.0, 4.0):
         ax.plot([0, 1], [0, gradient], color="0.75", lw=0.8)
     ax.text(0.55, 2.3, "2-4 deg/g: road cars", color="0.5", fontsize=8)

@@ -20,6 +20,10 @@ from maya_mj.vehicle.dynamics import MIN_FRICTION_SCALE
 VEHICLE_TYPES = ("car", "suv", "truck")
 BODY_STYLES = ("sedan", "suv", "box_truck")
 TIRE_MODELS = ("magic_formula", "unity")
+# How a vehicle is simulated: our slip model (a rigid body on ray suspensions, whose tyre,
+# suspension and powertrain forces the kernels compute), or the multibody vehicle of stock
+# MuJoCo (maya_mj.vehicle.multibody), on the test track.
+VEHICLE_MODELS = ("slip", "mjcf")
 
 SHIFT_HYSTERESIS = 1.15  # an upshift's landing rpm over the downshift rpm, at least
 
@@ -203,6 +207,7 @@ class VehicleParams:
     powertrain: PowertrainParams
     brakes: BrakeParams
     steering: SteeringParams
+    model: str = "slip"  # one of VEHICLE_MODELS
 
     @property
     def wheel_spin_inertia(self) -> float:
@@ -386,6 +391,9 @@ def _validate(p: VehicleParams, source: str) -> None:
         )
     positive("tire.relaxation_length", t.relaxation_length)
     _require(t.model in TIRE_MODELS, "tire.model", t.model, f"must be one of {TIRE_MODELS}", source)
+    _require(
+        p.model in VEHICLE_MODELS, "model", p.model, f"must be one of {VEHICLE_MODELS}", source
+    )
     for axle in ("front", "rear"):
         mf: MagicFormula = getattr(t, axle)
         for key in ("nominal_load", "p_cx1", "p_dx1", "p_kx1", "p_cy1", "p_dy1", "p_ky1", "p_ky2"):

@@ -9,9 +9,13 @@ import mujoco
 
 from maya_mj.vehicle.fleet import Fleet
 from maya_mj.vehicle.mjcf import ROAD_GROUP, add_vehicle
+from maya_mj.vehicle.multibody import WHEEL_CONTYPE, add_drivable_vehicle
+from maya_mj.vehicle.multibody_fleet import MultibodyFleet
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 
 PAD_HALF_SIZE = 5000.0
+# The multibody vehicles step at 2 ms, the step their contacts were tuned at.
+MULTIBODY_TIMESTEP = 0.002
 
 
 def track_spec(
@@ -24,6 +28,8 @@ def track_spec(
     """A pad rising along +x at ``grade`` (rise over run), vehicles side by side facing +x.
 
     ``bumps`` adds road-surface boxes across the pad, each ``(x, height, length)`` in metres.
+    The vehicles are the slip model's or, where their ``model`` is ``mjcf``, the multibody
+    ones, whose tyres touch the pad through MuJoCo's contacts.
     """
     spec = mujoco.MjSpec()
     spec.modelname = "test_track"
@@ -37,6 +43,7 @@ def track_spec(
         quat=[math.cos(pitch / 2), 0.0, -math.sin(pitch / 2), 0.0],
         rgba=[0.3, 0.3, 0.32, 1.0],
         group=ROAD_GROUP,
+        conaffinity=1 | WHEEL_CONTYPE,
     )
     spec.worldbody.add_light(pos=[0, 0, 50], dir=[0, 0, -1])
     for k, (x, height, length) in enumerate(bumps):
@@ -47,9 +54,11 @@ def track_spec(
             pos=[x, 0, height / 2],
             rgba=[0.8, 0.7, 0.1, 1.0],
             group=ROAD_GROUP,
+            conaffinity=1 | WHEEL_CONTYPE,
         )
     for k, (name, params) in enumerate(vehicles):
-        body = add_vehicle(spec, params, name, pos=(0.0, k * spacing, 0.0))
+        add = add_drivable_vehicle if params.model == "mjcf" else add_vehicle
+        body = add(spec, params, name, pos=(0.0, k * spacing, 0.0))
         if grade:
             # Stand the vehicle on the slope: pitched with it, its centre of mass above it.
             body.quat = [math.cos(pitch / 2), 0.0, -math.sin(pitch / 2), 0.0]
@@ -62,9 +71,18 @@ def track_fleet(
     vehicles: Sequence[tuple[str, VehicleParams]],
     grade: float = 0.0,
     conditions: DrivingConditions | None = None,
-    timestep: float = 0.005,
+    timestep: float | None = None,
     bumps: Sequence[tuple[float, float, float]] = (),
-) -> Fleet:
-    """Compile a test track and wrap its vehicles in a :class:`Fleet`."""
-    model = track_spec(vehicles, grade=grade, timestep=timestep, bumps=bumps).compile()
+) -> Fleet | MultibodyFleet:
+    """Compile a test track and wrap its vehicles in a :class:`Fleet` (the slip model, 5 ms
+    steps unless ``timestep`` says otherwise) or, where they are ``model: mjcf``, a
+    :class:`MultibodyFleet` (2 ms). One track holds vehicles of one model."""
+    models = {p.model for _, p in vehicles}
+    if len(models) > 1:
+        raise ValueError(f"test track: vehicles of one model at a time, not {sorted(models)}")
+    multibody = models == {"mjcf"}
+    step = timestep or (MULTIBODY_TIMESTEP if multibody else 0.005)
+    model = track_spec(vehicles, grade=grade, timestep=step, bumps=bumps).compile()
+    if multibody:
+        return MultibodyFleet(model, vehicles, conditions)
     return Fleet(model, vehicles, conditions)

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from maya_mj.vehicle.fleet import Fleet, VehicleReadout
+from maya_mj.vehicle.multibody_fleet import MultibodyFleet
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 from maya_mj.vehicle.track import track_fleet
 
@@ -45,9 +46,10 @@ class Trace:
 
 @dataclass
 class Run:
-    """One vehicle on the track, stepped with a control policy, its trace recorded."""
+    """One vehicle on the track, stepped with a control policy, its trace recorded: the slip
+    model's (a :class:`Fleet`) or the multibody one (``model: mjcf``)."""
 
-    fleet: Fleet
+    fleet: Fleet | MultibodyFleet
     trace: Trace = field(default_factory=Trace)
     _next_sample: float = 0.0
 

@@ -107,6 +107,9 @@ def build_scene(
     spec.visual.map.znear = 0.002
     spec.visual.map.zfar = 15.0
     spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    # Cylinders and spheres (wheels, hubs, tree crowns) in 16 slices, not 28: no facet shows
+    # at camera resolutions, and Mesa renders the traffic's wheels a fifth faster.
+    spec.visual.quality.numslices = 16
     spec.add_texture(
         name="sky",
         type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,

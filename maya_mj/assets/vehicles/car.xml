@@ -1,6 +1,15 @@
 <mujoco model="car">
   <compiler angle="radian"/>
 
+  <asset>
+    <mesh name="car_4.6x1.85x1.45/body0" vertex="-1.7762 0.915 0.421182 -2.1542 0.915 0.391 -2.245 0.915 0.217 -2.245 0.915 -0.363 -1.7762 0.915 -0.363 -1.7762 -0.915 0.421182 -2.1542 -0.915 0.391 -2.245 -0.915 0.217 -2.245 -0.915 -0.363 -1.7762 -0.915 -0.363" face="2 1 0 3 2 0 4 3 0 6 7 5 7 8 5 8 9 5 6 5 0 1 6 0 7 6 1 2 7 1 8 7 2 3 8 2 9 8 3 4 9 3 5 9 4 0 5 4"/>
+    <mesh name="car_4.6x1.85x1.45/body1" vertex="-0.98663 0.915 0.460046 -1.2462 0.915 0.4635 -1.7762 0.915 0.421182 -1.7762 0.915 0.16 -0.98663 0.915 0.16 -0.98663 -0.915 0.460046 -1.2462 -0.915 0.4635 -1.7762 -0.915 0.421182 -1.7762 -0.915 0.16 -0.98663 -0.915 0.16" face="2 1 0 3 2 0 4 3 0 6 7 5 7 8 5 8 9 5 6 5 0 1 6 0 7 6 1 2 7 1 8 7 2 3 8 2 9 8 3 4 9 3 5 9 4 0 5 4"/>
+    <mesh name="car_4.6x1.85x1.45/body2" vertex="1.03663 0.915 0.426226 0.933 0.915 0.4345 -0.98663 0.915 0.460046 -0.98663 0.915 -0.363 1.03663 0.915 -0.363 1.03663 -0.915 0.426226 0.933 -0.915 0.4345 -0.98663 -0.915 0.460046 -0.98663 -0.915 -0.363 1.03663 -0.915 -0.363" face="2 1 0 3 2 0 4 3 0 6 7 5 7 8 5 8 9 5 6 5 0 1 6 0 7 6 1 2 7 1 8 7 2 3 8 2 9 8 3 4 9 3 5 9 4 0 5 4"/>
+    <mesh name="car_4.6x1.85x1.45/body3" vertex="1.8262 0.915 0.363182 1.03663 0.915 0.426226 1.03663 0.915 0.16 1.8262 0.915 0.16 1.8262 -0.915 0.363182 1.03663 -0.915 0.426226 1.03663 -0.915 0.16 1.8262 -0.915 0.16" face="2 1 0 3 2 0 5 6 4 6 7 4 5 4 0 1 5 0 6 5 1 2 6 1 7 6 2 3 7 2 4 7 3 0 4 3"/>
+    <mesh name="car_4.6x1.85x1.45/body4" vertex="2.295 0.915 -0.363 2.295 0.915 0.188 2.2042 0.915 0.333 1.8262 0.915 0.363182 1.8262 0.915 -0.363 2.295 -0.915 -0.363 2.295 -0.915 0.188 2.2042 -0.915 0.333 1.8262 -0.915 0.363182 1.8262 -0.915 -0.363" face="2 1 0 3 2 0 4 3 0 6 7 5 7 8 5 8 9 5 6 5 0 1 6 0 7 6 1 2 7 1 8 7 2 3 8 2 9 8 3 4 9 3 5 9 4 0 5 4"/>
+    <mesh name="car_4.6x1.85x1.45/greenhouse" vertex="1.0238 0.78366 0.391 0.1158 0.727975 1.0145 -0.1112 0.723442 1.06525 -0.8376 0.723442 1.06525 -1.0192 0.727975 1.0145 -1.5186 0.78107 0.42 1.0238 -0.78366 0.391 0.1158 -0.727975 1.0145 -0.1112 -0.723442 1.06525 -0.8376 -0.723442 1.06525 -1.0192 -0.727975 1.0145 -1.5186 -0.78107 0.42" face="2 1 0 3 2 0 4 3 0 5 4 0 7 8 6 8 9 6 9 10 6 10 11 6 7 6 0 1 7 0 8 7 1 2 8 1 9 8 2 3 9 2 10 9 3 4 10 3 11 10 4 5 11 4 6 11 5 0 6 5"/>
+  </asset>
+
   <worldbody>
     <geom name="floor" size="200 200 1" type="plane" conaffinity="5" rgba="0.35 0.35 0.35 1"/>
     <light pos="0 0 20"/>
@@ -8,9 +17,25 @@
       <inertial pos="0 0 0" mass="1300" diaginertia="600 2500 2900"/>
       <joint name="car/free" type="free"/>
       <geom name="car/collision" size="2.3 0.925 0.725" pos="0.025 0 0.362" type="box" contype="2" conaffinity="2" rgba="1 0 0 0" mass="0"/>
-      <geom name="car/body" size="2.3 0.925 0.3625" pos="0.025 0 -0.0005" type="box" contype="0" conaffinity="0" group="1" rgba="0.15 0.35 0.75 1" mass="0"/>
-      <geom name="car/cabin" size="1.15 0.851 0.3625" pos="-0.343 0 0.7245" type="box" contype="0" conaffinity="0" group="1" rgba="0.15 0.35 0.75 1" mass="0"/>
-      <geom name="car/windscreen" size="0.02 0.78625 0.29" pos="0.807 0 0.7245" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.12 0.15 1" mass="0"/>
+      <geom name="car/body0" pos="5.32907e-15 0 -3.46945e-17" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.06 0.06 0.07 1" mass="0" mesh="car_4.6x1.85x1.45/body0"/>
+      <geom name="car/body1" pos="7.32747e-15 0 -1.60982e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.06 0.06 0.07 1" mass="0" mesh="car_4.6x1.85x1.45/body1"/>
+      <geom name="car/body2" pos="-1.45717e-16 0 -3.1225e-16" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.06 0.06 0.07 1" mass="0" mesh="car_4.6x1.85x1.45/body2"/>
+      <geom name="car/body3" pos="-7.54952e-15 0 -1.4988e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.06 0.06 0.07 1" mass="0" mesh="car_4.6x1.85x1.45/body3"/>
+      <geom name="car/body4" pos="-6.21725e-15 0 4.51028e-17" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.06 0.06 0.07 1" mass="0" mesh="car_4.6x1.85x1.45/body4"/>
+      <geom name="car/greenhouse" pos="2.9976e-15 0 -6.10623e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.08 0.1 0.13 1" mass="0" mesh="car_4.6x1.85x1.45/greenhouse"/>
+      <geom name="car/roof" size="0.437 0.7265 0.018125" pos="-0.458 0 1.06887" type="box" contype="0" conaffinity="0" group="1" rgba="0.06 0.06 0.07 1" mass="0"/>
+      <geom name="car/pillar0" size="0.04 0.856 0.315375" pos="-0.297 0 0.749875" type="box" contype="0" conaffinity="0" group="1" rgba="0.06 0.06 0.07 1" mass="0"/>
+      <geom name="car/bumper_front" size="0.06 0.89725 0.10875" pos="2.265 0 -0.18175" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+      <geom name="car/bumper_rear" size="0.06 0.89725 0.10875" pos="-2.215 0 -0.18175" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+      <geom name="car/lamp_head_left" size="0.02 0.1295 0.045" pos="2.305 0.592 0.291" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.8 1" mass="0"/>
+      <geom name="car/lamp_head_right" size="0.02 0.1295 0.045" pos="2.305 -0.592 0.291" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.8 1" mass="0"/>
+      <geom name="car/lamp_signal_front_left" size="0.02 0.078625 0.045" pos="2.305 0.818625 0.291" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="car/lamp_signal_front_right" size="0.02 0.078625 0.045" pos="2.305 -0.818625 0.291" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="car/lamp_brake_left" size="0.02 0.1295 0.045" pos="-2.255 0.592 0.291" type="box" contype="0" conaffinity="0" group="1" rgba="0.35 0.02 0.02 1" mass="0"/>
+      <geom name="car/lamp_brake_right" size="0.02 0.1295 0.045" pos="-2.255 -0.592 0.291" type="box" contype="0" conaffinity="0" group="1" rgba="0.35 0.02 0.02 1" mass="0"/>
+      <geom name="car/lamp_signal_rear_left" size="0.02 0.078625 0.045" pos="-2.255 0.818625 0.291" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="car/lamp_signal_rear_right" size="0.02 0.078625 0.045" pos="-2.255 -0.818625 0.291" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <site name="car/dash_mount" size="0.03" pos="0.5698 0 0.70275" group="3"/>
       <body name="car/upright_fl" pos="1.475 0.79 -0.21">
         <inertial pos="0 0 0" mass="20" diaginertia="0.5 0.5 0.5"/>
         <joint name="car/suspension_fl" type="slide" stiffness="25000" range="-0.175052 0.124948" springref="-0.124948" damping="3500" limited="true"/>
@@ -19,7 +44,10 @@
           <inertial pos="0 0 0" mass="30" diaginertia="1.445 2.89 1.445"/>
           <joint name="car/spin_fl" damping="0.05" frictionloss="14.746" axis="0 1 0"/>
           <geom name="car/tyre_fl" size="0.34 0.1225 0.34" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="1.02 0.01 0" solref="0.0390681" rgba="0 0 0 0" mass="0"/>
-          <geom name="car/wheel_fl" size="0.34 0.1225" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
+          <geom name="car/wheel_fl" size="0.34 0.1225" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.04 0.04 0.04 1" mass="0"/>
+          <geom name="car/wheel_fl/hub" size="0.2108 0.1265" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.62 0.63 0.66 1" mass="0"/>
+          <geom name="car/wheel_fl/spoke0" size="0.204 0.1305 0.0204" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+          <geom name="car/wheel_fl/spoke1" size="0.204 0.1305 0.0204" quat="0.707107 0 0.707107 0" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
         </body>
       </body>
       <body name="car/upright_fr" pos="1.475 -0.79 -0.21">
@@ -30,7 +58,10 @@
           <inertial pos="0 0 0" mass="30" diaginertia="1.445 2.89 1.445"/>
           <joint name="car/spin_fr" damping="0.05" frictionloss="14.746" axis="0 1 0"/>
           <geom name="car/tyre_fr" size="0.34 0.1225 0.34" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="1.02 0.01 0" solref="0.0390681" rgba="0 0 0 0" mass="0"/>
-          <geom name="car/wheel_fr" size="0.34 0.1225" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
+          <geom name="car/wheel_fr" size="0.34 0.1225" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.04 0.04 0.04 1" mass="0"/>
+          <geom name="car/wheel_fr/hub" size="0.2108 0.1265" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.62 0.63 0.66 1" mass="0"/>
+          <geom name="car/wheel_fr/spoke0" size="0.204 0.1305 0.0204" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+          <geom name="car/wheel_fr/spoke1" size="0.204 0.1305 0.0204" quat="0.707107 0 0.707107 0" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
         </body>
       </body>
       <body name="car/upright_rl" pos="-1.4 0.79 -0.21">
@@ -40,7 +71,10 @@
           <inertial pos="0 0 0" mass="30" diaginertia="1.445 2.89 1.445"/>
           <joint name="car/spin_rl" damping="0.05" frictionloss="15.2726" axis="0 1 0"/>
           <geom name="car/tyre_rl" size="0.34 0.1225 0.34" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="1.02 0.01 0" solref="0.0390681" rgba="0 0 0 0" mass="0"/>
-          <geom name="car/wheel_rl" size="0.34 0.1225" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
+          <geom name="car/wheel_rl" size="0.34 0.1225" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.04 0.04 0.04 1" mass="0"/>
+          <geom name="car/wheel_rl/hub" size="0.2108 0.1265" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.62 0.63 0.66 1" mass="0"/>
+          <geom name="car/wheel_rl/spoke0" size="0.204 0.1305 0.0204" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+          <geom name="car/wheel_rl/spoke1" size="0.204 0.1305 0.0204" quat="0.707107 0 0.707107 0" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
         </body>
       </body>
       <body name="car/upright_rr" pos="-1.4 -0.79 -0.21">
@@ -50,7 +84,10 @@
           <inertial pos="0 0 0" mass="30" diaginertia="1.445 2.89 1.445"/>
           <joint name="car/spin_rr" damping="0.05" frictionloss="15.2726" axis="0 1 0"/>
           <geom name="car/tyre_rr" size="0.34 0.1225 0.34" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="1.02 0.01 0" solref="0.0390681" rgba="0 0 0 0" mass="0"/>
-          <geom name="car/wheel_rr" size="0.34 0.1225" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
+          <geom name="car/wheel_rr" size="0.34 0.1225" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.04 0.04 0.04 1" mass="0"/>
+          <geom name="car/wheel_rr/hub" size="0.2108 0.1265" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.62 0.63 0.66 1" mass="0"/>
+          <geom name="car/wheel_rr/spoke0" size="0.204 0.1305 0.0204" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+          <geom name="car/wheel_rr/spoke1" size="0.204 0.1305 0.0204" quat="0.707107 0 0.707107 0" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
         </body>
       </body>
     </body>

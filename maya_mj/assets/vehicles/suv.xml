@@ -1,6 +1,15 @@
 <mujoco model="suv">
   <compiler angle="radian"/>
 
+  <asset>
+    <mesh name="suv_4.9x1.95x1.8/body0" vertex="-1.96655 0.965 0.571199 -2.3498 0.965 0.575 -2.495 0.965 0.449 -2.495 0.965 -0.541 -1.96655 0.965 -0.541 -1.96655 -0.965 0.571199 -2.3498 -0.965 0.575 -2.495 -0.965 0.449 -2.495 -0.965 -0.541 -1.96655 -0.965 -0.541" face="2 1 0 3 2 0 4 3 0 6 7 5 7 8 5 8 9 5 6 5 0 1 6 0 7 6 1 2 7 1 8 7 2 3 8 2 9 8 3 4 9 3 5 9 4 0 5 4"/>
+    <mesh name="suv_4.9x1.95x1.8/body1" vertex="-1.09733 0.965 0.562579 -1.96655 0.965 0.571199 -1.96655 0.965 0.04 -1.09733 0.965 0.04 -1.09733 -0.965 0.562579 -1.96655 -0.965 0.571199 -1.96655 -0.965 0.04 -1.09733 -0.965 0.04" face="2 1 0 3 2 0 5 6 4 6 7 4 5 4 0 1 5 0 6 5 1 2 6 1 7 6 2 3 7 2 4 7 3 0 4 3"/>
+    <mesh name="suv_4.9x1.95x1.8/body2" vertex="0.947327 0.965 0.542301 -1.09733 0.965 0.562579 -1.09733 0.965 -0.541 0.947327 0.965 -0.541 0.947327 -0.965 0.542301 -1.09733 -0.965 0.562579 -1.09733 -0.965 -0.541 0.947327 -0.965 -0.541" face="2 1 0 3 2 0 5 6 4 6 7 4 5 4 0 1 5 0 6 5 1 2 6 1 7 6 2 3 7 2 4 7 3 0 4 3"/>
+    <mesh name="suv_4.9x1.95x1.8/body3" vertex="1.81655 0.965 0.479159 1.2802 0.965 0.539 0.947327 0.965 0.542301 0.947327 0.965 0.04 1.81655 0.965 0.04 1.81655 -0.965 0.479159 1.2802 -0.965 0.539 0.947327 -0.965 0.542301 0.947327 -0.965 0.04 1.81655 -0.965 0.04" face="2 1 0 3 2 0 4 3 0 6 7 5 7 8 5 8 9 5 6 5 0 1 6 0 7 6 1 2 7 1 8 7 2 3 8 2 9 8 3 4 9 3 5 9 4 0 5 4"/>
+    <mesh name="suv_4.9x1.95x1.8/body4" vertex="2.345 0.965 -0.541 2.345 0.965 0.215 2.2482 0.965 0.431 1.81655 0.965 0.479159 1.81655 0.965 -0.541 2.345 -0.965 -0.541 2.345 -0.965 0.215 2.2482 -0.965 0.431 1.81655 -0.965 0.479159 1.81655 -0.965 -0.541" face="2 1 0 3 2 0 4 3 0 6 7 5 7 8 5 8 9 5 6 5 0 1 6 0 7 6 1 2 7 1 8 7 2 3 8 2 9 8 3 4 9 3 5 9 4 0 5 4"/>
+    <mesh name="suv_4.9x1.95x1.8/greenhouse" vertex="1.3286 0.85995 0.503 0.409 0.8229 1.187 0.2154 0.820463 1.232 -2.2046 0.820463 1.232 -2.3498 0.823875 1.169 -2.4224 0.85995 0.503 1.3286 -0.85995 0.503 0.409 -0.8229 1.187 0.2154 -0.820463 1.232 -2.2046 -0.820463 1.232 -2.3498 -0.823875 1.169 -2.4224 -0.85995 0.503" face="2 1 0 3 2 0 4 3 0 5 4 0 7 8 6 8 9 6 9 10 6 10 11 6 7 6 0 1 7 0 8 7 1 2 8 1 9 8 2 3 9 2 10 9 3 4 10 3 11 10 4 5 11 4 6 11 5 0 6 5"/>
+  </asset>
+
   <worldbody>
     <geom name="floor" size="200 200 1" type="plane" conaffinity="5" rgba="0.35 0.35 0.35 1"/>
     <light pos="0 0 20"/>
@@ -8,9 +17,26 @@
       <inertial pos="0 0 0" mass="1980" diaginertia="900 3600 3900"/>
       <joint name="suv/free" type="free"/>
       <geom name="suv/collision" size="2.45 0.975 0.9" pos="-0.075 0 0.359" type="box" contype="2" conaffinity="2" rgba="1 0 0 0" mass="0"/>
-      <geom name="suv/body" size="2.45 0.975 0.54" pos="-0.075 0 -0.001" type="box" contype="0" conaffinity="0" group="1" rgba="0.55 0.55 0.58 1" mass="0"/>
-      <geom name="suv/cabin" size="1.715 0.897 0.36" pos="-0.663 0 0.899" type="box" contype="0" conaffinity="0" group="1" rgba="0.55 0.55 0.58 1" mass="0"/>
-      <geom name="suv/windscreen" size="0.02 0.82875 0.288" pos="1.052 0 0.899" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.12 0.15 1" mass="0"/>
+      <geom name="suv/body0" pos="5.77316e-15 0 -2.25514e-17" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.9 1" mass="0" mesh="suv_4.9x1.95x1.8/body0"/>
+      <geom name="suv/body1" pos="9.54792e-15 0 -1.88738e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.9 1" mass="0" mesh="suv_4.9x1.95x1.8/body1"/>
+      <geom name="suv/body2" pos="6.66134e-16 0 -4.85723e-17" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.9 1" mass="0" mesh="suv_4.9x1.95x1.8/body2"/>
+      <geom name="suv/body3" pos="-7.32747e-15 0 -1.4988e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.9 1" mass="0" mesh="suv_4.9x1.95x1.8/body3"/>
+      <geom name="suv/body4" pos="-5.32907e-15 0 1.38778e-16" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.9 1" mass="0" mesh="suv_4.9x1.95x1.8/body4"/>
+      <geom name="suv/greenhouse" pos="6.32827e-15 0 -7.10543e-15" quat="1 0 0 0" type="mesh" contype="0" conaffinity="0" group="1" rgba="0.08 0.1 0.13 1" mass="0" mesh="suv_4.9x1.95x1.8/greenhouse"/>
+      <geom name="suv/roof" size="1.2985 0.824 0.0225" pos="-0.9815 0 1.2365" type="box" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.9 1" mass="0"/>
+      <geom name="suv/pillar0" size="0.04 0.9215 0.3915" pos="-0.32 0 0.8405" type="box" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.9 1" mass="0"/>
+      <geom name="suv/pillar1" size="0.04 0.9215 0.3915" pos="-1.447 0 0.8405" type="box" contype="0" conaffinity="0" group="1" rgba="0.92 0.92 0.9 1" mass="0"/>
+      <geom name="suv/bumper_front" size="0.06 0.94575 0.135" pos="2.315 0 -0.316" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+      <geom name="suv/bumper_rear" size="0.06 0.94575 0.135" pos="-2.465 0 -0.316" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+      <geom name="suv/lamp_head_left" size="0.02 0.1365 0.045" pos="2.355 0.624 0.368" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.8 1" mass="0"/>
+      <geom name="suv/lamp_head_right" size="0.02 0.1365 0.045" pos="2.355 -0.624 0.368" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.8 1" mass="0"/>
+      <geom name="suv/lamp_signal_front_left" size="0.02 0.082875 0.045" pos="2.355 0.862875 0.368" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="suv/lamp_signal_front_right" size="0.02 0.082875 0.045" pos="2.355 -0.862875 0.368" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="suv/lamp_brake_left" size="0.02 0.1365 0.045" pos="-2.505 0.624 0.368" type="box" contype="0" conaffinity="0" group="1" rgba="0.35 0.02 0.02 1" mass="0"/>
+      <geom name="suv/lamp_brake_right" size="0.02 0.1365 0.045" pos="-2.505 -0.624 0.368" type="box" contype="0" conaffinity="0" group="1" rgba="0.35 0.02 0.02 1" mass="0"/>
+      <geom name="suv/lamp_signal_rear_left" size="0.02 0.082875 0.045" pos="-2.505 0.862875 0.368" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="suv/lamp_signal_rear_right" size="0.02 0.082875 0.045" pos="-2.505 -0.862875 0.368" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <site name="suv/dash_mount" size="0.03" pos="0.8688 0 0.845" group="3"/>
       <body name="suv/upright_fl" pos="1.43 0.825 -0.37">
         <inertial pos="0 0 0" mass="22" diaginertia="0.5 0.5 0.5"/>
         <joint name="suv/suspension_fl" type="slide" stiffness="36000" range="-0.157492 0.142508" springref="-0.142508" damping="5000" limited="true"/>
@@ -19,7 +45,10 @@
           <inertial pos="0 0 0" mass="33" diaginertia="1.9855 3.971 1.9855"/>
           <joint name="suv/spin_fl" damping="0.05" frictionloss="30.1636" axis="0 1 0"/>
           <geom name="suv/tyre_fl" size="0.38 0.1275 0.38" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="0.93 0.01 0" solref="0.0480819" rgba="0 0 0 0" mass="0"/>
-          <geom name="suv/wheel_fl" size="0.38 0.1275" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
+          <geom name="suv/wheel_fl" size="0.38 0.1275" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.04 0.04 0.04 1" mass="0"/>
+          <geom name="suv/wheel_fl/hub" size="0.2356 0.1315" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.62 0.63 0.66 1" mass="0"/>
+          <geom name="suv/wheel_fl/spoke0" size="0.228 0.1355 0.0228" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+          <geom name="suv/wheel_fl/spoke1" size="0.228 0.1355 0.0228" quat="0.707107 0 0.707107 0" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
         </body>
       </body>
       <body name="suv/upright_fr" pos="1.43 -0.825 -0.37">
@@ -30,7 +59,10 @@
           <inertial pos="0 0 0" mass="33" diaginertia="1.9855 3.971 1.9855"/>
           <joint name="suv/spin_fr" damping="0.05" frictionloss="30.1636" axis="0 1 0"/>
           <geom name="suv/tyre_fr" size="0.38 0.1275 0.38" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="0.93 0.01 0" solref="0.0480819" rgba="0 0 0 0" mass="0"/>
-          <geom name="suv/wheel_fr" size="0.38 0.1275" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
+          <geom name="suv/wheel_fr" size="0.38 0.1275" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.04 0.04 0.04 1" mass="0"/>
+          <geom name="suv/wheel_fr/hub" size="0.2356 0.1315" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.62 0.63 0.66 1" mass="0"/>
+          <geom name="suv/wheel_fr/spoke0" size="0.228 0.1355 0.0228" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+          <geom name="suv/wheel_fr/spoke1" size="0.228 0.1355 0.0228" quat="0.707107 0 0.707107 0" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
         </body>
       </body>
       <body name="suv/upright_rl" pos="-1.55 0.825 -0.37">
@@ -40,7 +72,10 @@
           <inertial pos="0 0 0" mass="33" diaginertia="1.9855 3.971 1.9855"/>
           <joint name="suv/spin_rl" damping="0.05" frictionloss="27.2445" axis="0 1 0"/>
           <geom name="suv/tyre_rl" size="0.38 0.1275 0.38" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="0.93 0.01 0" solref="0.0480819" rgba="0 0 0 0" mass="0"/>
-          <geom name="suv/wheel_rl" size="0.38 0.1275" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
+          <geom name="suv/wheel_rl" size="0.38 0.1275" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.04 0.04 0.04 1" mass="0"/>
+          <geom name="suv/wheel_rl/hub" size="0.2356 0.1315" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.62 0.63 0.66 1" mass="0"/>
+          <geom name="suv/wheel_rl/spoke0" size="0.228 0.1355 0.0228" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+          <geom name="suv/wheel_rl/spoke1" size="0.228 0.1355 0.0228" quat="0.707107 0 0.707107 0" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
         </body>
       </body>
       <body name="suv/upright_rr" pos="-1.55 -0.825 -0.37">
@@ -50,7 +85,10 @@
           <inertial pos="0 0 0" mass="33" diaginertia="1.9855 3.971 1.9855"/>
           <joint name="suv/spin_rr" damping="0.05" frictionloss="27.2445" axis="0 1 0"/>
           <geom name="suv/tyre_rr" size="0.38 0.1275 0.38" type="ellipsoid" contype="4" conaffinity="0" condim="6" friction="0.93 0.01 0" solref="0.0480819" rgba="0 0 0 0" mass="0"/>
-          <geom name="suv/wheel_rr" size="0.38 0.1275" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.05 0.05 0.05 1" mass="0"/>
+          <geom name="suv/wheel_rr" size="0.38 0.1275" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.04 0.04 0.04 1" mass="0"/>
+          <geom name="suv/wheel_rr/hub" size="0.2356 0.1315" quat="0.707107 0.707107 0 0" type="cylinder" contype="0" conaffinity="0" group="1" rgba="0.62 0.63 0.66 1" mass="0"/>
+          <geom name="suv/wheel_rr/spoke0" size="0.228 0.1355 0.0228" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
+          <geom name="suv/wheel_rr/spoke1" size="0.228 0.1355 0.0228" quat="0.707107 0 0.707107 0" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
         </body>
       </body>
     </body>

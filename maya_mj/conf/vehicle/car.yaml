@@ -1,6 +1,9 @@
 # Passenger car: the paper's baseline vehicle (Xing & Xiao 2017, Table 2).
 # Units: SI (m, kg, N, N·m, rad, s); engine speeds in rpm.
 name: car
+# slip: our slip model (kernels on ray suspensions); mjcf: the multibody vehicle of stock
+# MuJoCo (maya_mj/vehicle/multibody.py), on the test track only
+model: slip
 chassis:
   length: 4.6
   width: 1.85

@@ -1,6 +1,9 @@
 # Sport utility vehicle: heavier, taller and with all-wheel drive; a little slower than
 # the car and with a lower lateral limit (higher centre of mass, all-season tires).
 name: suv
+# slip: our slip model (kernels on ray suspensions); mjcf: the multibody vehicle of stock
+# MuJoCo (maya_mj/vehicle/multibody.py), on the test track only
+model: slip
 chassis:
   length: 4.9
   width: 1.95

@@ -1,6 +1,9 @@
 # Medium-duty box truck (12 t), laden, four wheels standing in for its axles. Slow to
 # accelerate, long to stop, governed to 110 km/h. truck_empty.yaml is the same truck empty.
 name: truck
+# slip: our slip model (kernels on ray suspensions); mjcf: the multibody vehicle of stock
+# MuJoCo (maya_mj/vehicle/multibody.py), on the test track only
+model: slip
 chassis:
   length: 8.5
   width: 2.5

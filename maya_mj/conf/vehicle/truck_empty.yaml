@@ -1,6 +1,9 @@
 # The box truck of truck.yaml, empty (7 t): the same chassis, tyres and driveline without
 # its 5 t of payload, so lower, lighter and front-heavy.
 name: truck_empty
+# slip: our slip model (kernels on ray suspensions); mjcf: the multibody vehicle of stock
+# MuJoCo (maya_mj/vehicle/multibody.py), on the test track only
+model: slip
 chassis:
   length: 8.5
   width: 2.5

@@ -1,0 +1,167 @@
+"""The vehicles' live looks in a rendered scene: wheels that steer, spring and spin, and lamps
+that light.
+
+The wheels and lamps are visual geoms fixed to the chassis in the model, so the physics, the
+LIDAR's copy of the model and the ground-truth boxes never see them move. After
+``mjv_updateScene`` has placed them, :class:`VehicleDressing` moves each wheel's geoms in the
+scene to the wheel's pose of the moment (its road-wheel angle, its suspension's stroke and
+the turns it has rolled) and lights the lamps from the controls: the brake lights with the
+brake, the turn signals blinking at 1.5 Hz (UN ECE R48 asks for 90 ± 30 flashes a minute),
+the head lamps as daytime running lights. Drivers read those lamps to guess an intention, so
+the cameras must show them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from maya_mj.vehicle.fleet import Fleet
+from maya_mj.vehicle.looks import LAMPS, WHEEL_PARTS, lamp_geom
+from maya_mj.vehicle.mjcf import WHEEL_NAMES
+
+BLINK_HZ = 1.5
+BRAKE_LIT_ABOVE = 0.02  # of the pedal
+LIT = {
+    "head": ((1.0, 1.0, 0.92, 1.0), 0.6),
+    "brake": ((1.0, 0.06, 0.04, 1.0), 1.0),
+    "signal": ((1.0, 0.62, 0.05, 1.0), 1.0),
+}
+
+
+def _part_name(vehicle: str, wheel: str, part: str) -> str:
+    tyre = f"{vehicle}/wheel_{wheel}"
+    return tyre if part == "tyre" else f"{tyre}/{part}"
+
+
+class VehicleDressing:
+    """Moves the wheels and lights the lamps of ``fleet``'s vehicles in a scene, in place."""
+
+    def __init__(self, fleet: Fleet) -> None:
+        self.fleet = fleet
+        model = fleet.model
+        geom_id = {model.geom(g).name: g for g in range(model.ngeom)}
+        parts, vehicle, wheel, offset, rotation = [], [], [], [], []
+        for v, name in enumerate(fleet.names):
+            for w, wheel_name in enumerate(WHEEL_NAMES):
+                tyre = geom_id.get(_part_name(name, wheel_name, "tyre"))
+                if tyre is None:
+                    continue  # a vehicle built without wheel shapes
+                for part in WHEEL_PARTS:
+                    g = geom_id.get(_part_name(name, wheel_name, part))
+                    if g is None:
+                        continue
+                    mat = np.zeros(9)
+                    mujoco.mju_quat2Mat(mat, model.geom_quat[g])
+                    parts.append(g)
+                    vehicle.append(v)
+                    wheel.append(w)
+                    offset.append(model.geom_pos[g] - model.geom_pos[tyre])
+                    rotation.append(mat.reshape(3, 3))
+        self.part_geom = np.asarray(parts, dtype=np.int64)
+        self.part_vehicle = np.asarray(vehicle, dtype=np.int64)
+        self.part_wheel = np.asarray(wheel, dtype=np.int64)
+        self.part_offset = np.asarray(offset, dtype=np.float64).reshape(-1, 3)
+        self.part_rotation = np.asarray(rotation, dtype=np.float64).reshape(-1, 3, 3)
+        # Each wheel's centre in the chassis frame at full droop; the stroke lifts it.
+        self.mounts = np.zeros((len(fleet.names), 4, 3))
+        self.travel = np.zeros(len(fleet.names))
+        for v, p in enumerate(fleet.params):
+            for w, (mx, my) in enumerate(p.wheel_mounts()):
+                self.mounts[v, w] = (mx, my, p.suspension_top() - p.suspension.travel)
+            self.travel[v] = p.suspension.travel
+        self.lamps: list[tuple[int, int, str, str]] = []  # (geom, vehicle, kind, lamp)
+        for v, name in enumerate(fleet.names):
+            for lamp in LAMPS:
+                g = geom_id.get(lamp_geom(name, lamp))
+                if g is not None:
+                    self.lamps.append((g, v, lamp.split("_")[0], lamp))
+        self.spin = np.zeros((len(fleet.names), 4))
+        self._time: float | None = None
+        self._scene_index: dict[int, int] = {}
+        self._scene_size = -1
+
+    def _advance_spin(self) -> None:
+        """Integrate the wheels' turns since the last call (a view's frame)."""
+        t = self.fleet.time
+        if self._time is not None and t > self._time:
+            self.spin = np.mod(
+                self.spin + self.fleet.state.wheel_speed * (t - self._time), 2 * math.pi
+            )
+        self._time = t
+
+    def wheel_poses(self) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (P, 3) and rotations (P, 3, 3) of every wheel part now."""
+        fleet, d = self.fleet, self.fleet.data
+        v, w = self.part_vehicle, self.part_wheel
+        chassis_pos = d.xpos[fleet.body_id][v]
+        chassis_rot = d.xmat[fleet.body_id].reshape(-1, 3, 3)[v]
+        stroke = np.clip(fleet.state.compression, 0.0, self.travel[:, None])
+        centre = self.mounts[v, w].copy()
+        centre[:, 2] += stroke[v, w]
+        steer, spin = fleet.state.wheel_angle[v, w], self.spin[v, w]
+        cs, ss, cr, sr = np.cos(steer), np.sin(steer), np.cos(spin), np.sin(spin)
+        zero, one = np.zeros_like(steer), np.ones_like(steer)
+        yaw = np.stack([cs, -ss, zero, ss, cs, zero, zero, zero, one], 1).reshape(-1, 3, 3)
+        roll = np.stack([cr, zero, sr, zero, one, zero, -sr, zero, cr], 1).reshape(-1, 3, 3)
+        turn = yaw @ roll
+        local = centre + np.einsum("pij,pj->pi", turn, self.part_offset)
+        position = chassis_pos + np.einsum("pij,pj->pi", chassis_rot, local)
+        rotation = chassis_rot @ turn @ self.part_rotation
+        return position, rotation
+
+    def lamp_states(self) -> list[bool]:
+        """Whether each lamp of :attr:`lamps` is lit now."""
+        fleet = self.fleet
+        blink_on = (fleet.time * BLINK_HZ) % 1.0 < 0.5
+        lit = []
+        for _, v, kind, lamp in self.lamps:
+            if kind == "head":
+                lit.append(True)
+            elif kind == "brake":
+                lit.append(bool(fleet.brake[v] > BRAKE_LIT_ABOVE or fleet.handbrake[v] > 0.5))
+            else:
+                signal = fleet.signal_left if lamp.endswith("left") else fleet.signal_right
+                lit.append(bool(signal[v]) and blink_on)
+        return lit
+
+    def _index(self, scene: mujoco.MjvScene) -> dict[int, int]:
+        """Scene slot of each model geom, rebuilt when the scene's geoms changed."""
+        index = self._scene_index
+        probe = next(iter(index.items()), None)
+        if (
+            probe is not None
+            and self._scene_size == scene.ngeom
+            and scene.geoms[probe[1]].objid == probe[0]
+        ):
+            return index
+        geom = int(mujoco.mjtObj.mjOBJ_GEOM)
+        index = {}
+        for slot in range(scene.ngeom):
+            s = scene.geoms[slot]
+            if s.objtype == geom:
+                index[s.objid] = slot
+        self._scene_index, self._scene_size = index, scene.ngeom
+        return index
+
+    def dress(self, scene: mujoco.MjvScene) -> None:
+        """Move the wheel geoms of ``scene`` and light its lamps (after ``update_scene``)."""
+        self._advance_spin()
+        index = self._index(scene)
+        if len(self.part_geom):
+            position, rotation = self.wheel_poses()
+            for k, g in enumerate(self.part_geom):
+                slot = index.get(int(g))
+                if slot is not None:
+                    s = scene.geoms[slot]
+                    s.pos[:] = position[k]
+                    s.mat[:] = rotation[k]
+        for (g, _, kind, _), lit in zip(self.lamps, self.lamp_states(), strict=True):
+            slot = index.get(g)
+            if slot is not None and lit:
+                rgba, emission = LIT[kind]
+                s = scene.geoms[slot]
+                s.rgba[:] = rgba
+                s.emission = emission
