@@ -37,8 +37,9 @@ def test_the_car_answers_an_iso_7401_step_with_a_damped_overshoot():
     step = figures("car", "step_steer")
     assert step["steady_lateral_accel_ms2"] == pytest.approx(4.0, abs=0.1)
     assert 5.0 <= step["overshoot_pct"] <= 20.0
-    # Published cars answer in 0.2-0.3 s; ours answers in about 0.18 s (docs/VEHICLES.md).
-    assert 0.15 <= step["yaw_rate_response_time_s"] <= 0.3
+    # Published cars answer in 0.2-0.3 s; ours in 0.205 s (one 5 ms sample of margin below
+    # 0.2 is left for another CPU's rounding).
+    assert 0.195 <= step["yaw_rate_response_time_s"] <= 0.3
     assert step["yaw_rate_response_time_s"] < step["yaw_rate_peak_time_s"] < 0.6
     # Understeer: below the neutral car's yaw-rate gain v / L.
     assert step["yaw_rate_gain_1_s"] < (80 / 3.6) / load_vehicle("car").geometry.wheelbase

@@ -41,15 +41,17 @@ suspension:
   roll_centre_rear: 0.11
 tire:
   # Pacejka's Magic Formula per axle (dynamics.py; the coefficients' meanings in
-  # params.MagicFormula), for a 245/45 R18 summer tyre. The shape and curvature factors are
+  # params.MagicFormula), for a 225/50 R17 touring tyre. The shape and curvature factors are
   # those of the ADAMS handbook's passenger tyre that CommonRoad's vehicle models ship
   # (p_cx1 1.64, p_ex1 0.46, p_cy1 1.35), the friction set for 36-42 m from 100 km/h and
   # 0.85-0.95 g on the skidpad (Car and Driver's test figures for mid-size sedans), with
   # friction falling 10-12 % per 100 % of extra load (Pacejka, Tire and Vehicle Dynamics,
   # 3rd ed., ch. 4: p_dy2 -0.05 to -0.15), and a cornering stiffness that peaks at
-  # 24 Fz0/rad (about 20 times the load at Fz0: 15-25, Pacejka ch. 1), for a peak slip
-  # angle near 7°. Front and rear are the same tyre; the understeer comes from the
+  # 19.2 Fz0/rad (about 16 times the load at Fz0: 15-25, Pacejka ch. 1), for a peak slip
+  # angle near 8°. Front and rear are the same tyre; the understeer comes from the
   # steering's compliance (steering:), the roll-stiffness split and the load sensitivity.
+  # The stiffer 24 Fz0/rad of a summer tyre answered ISO 7401's step in 0.18 s, quicker
+  # than the 0.2-0.3 s of published mid-size cars (docs/VEHICLES.md).
   model: magic_formula
   front:
     nominal_load: 3614.0    # N: the static load of a front wheel
@@ -62,7 +64,7 @@ tire:
     p_dy1: 1.02
     p_dy2: -0.12
     p_ey1: -0.5
-    p_ky1: 24.0
+    p_ky1: 19.2
     p_ky2: 1.8
     r_bx1: 13.0
     r_bx2: 10.0
@@ -81,7 +83,7 @@ tire:
     p_dy1: 1.02
     p_dy2: -0.12
     p_ey1: -0.5
-    p_ky1: 24.0
+    p_ky1: 19.2
     p_ky2: 1.8
     r_bx1: 13.0
     r_bx2: 10.0
