@@ -128,7 +128,7 @@ def test_steering_compliance_adds_understeer_and_the_controller_knows_it():
     ("key", "value", "message"),
     [
         ("tire.model", "pacejka", "tire.model='pacejka' must be one of"),
-        ("tire.front.p_ey1", 1.5, "tire.front.p_ey1=1.5 must be below 1"),
+        ("tire.front.p_ey1", 1.5, "tire.front.p_ey1=1.5 must be at most 0.9"),
         ("tire.rear.p_ky1", -3, "tire.rear.p_ky1=-3.0 must be positive"),
         ("suspension.roll_stiffness_front", -1, "suspension.roll_stiffness_front=-1.0"),
         ("steering.compliance", -1e-4, "steering.compliance=-0.0001 must not be negative"),
@@ -177,3 +177,12 @@ def test_the_kernels_tabulated_tyre_curve_is_the_magic_formula(shape):
             [kernels.magic_formula(0.0, s, load, p, curves, 0, 0, 1.0)[1] for s in slips]
         )
         assert np.abs(got - expected).max() < 1e-5 * peak, shape
+        # The longitudinal curve of a rear wheel: its own row of the table.
+        rear = car.tire.rear
+        peak_x = rear.friction(load)[0] * load
+        b_x = rear.p_kx1 * load / (rear.p_cx1 * peak_x)
+        expected_x = peak_x * pure_slip_curve(b_x * slips, rear.p_cx1, rear.p_ex1)
+        got_x = np.array(
+            [kernels.magic_formula(s, 0.0, load, p, curves, 0, 2, 1.0)[0] for s in slips]
+        )
+        assert np.abs(got_x - expected_x).max() < 1e-5 * peak_x

@@ -37,7 +37,7 @@ def test_clipping_a_convex_profile_keeps_one_side():
     assert clip(square, 1, 2.0, keep_above=True) == []
 
 
-@pytest.mark.parametrize("kind", VEHICLE_TYPES)
+@pytest.mark.parametrize("kind", [*VEHICLE_TYPES, "truck_empty"])
 def test_the_shaped_body_stays_inside_the_ground_truth_box(kind):
     """Meshes, lamps, bumpers and wheels lie inside the collision box (the LIDAR base on the
     roof is the one part above it), so the ground-truth box is still the vehicle's size."""
@@ -50,7 +50,7 @@ def test_the_shaped_body_stays_inside_the_ground_truth_box(kind):
     assert 2 * half[1] == pytest.approx(p.chassis.width, abs=1e-6)
     assert centre[0] - half[0] == pytest.approx(frame.rear, abs=1e-6)
     meshes = [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH]
-    if kind != "truck":
+    if p.chassis.style != "box_truck":
         assert len(meshes) >= 4, "the body is shaped, not boxes"
     for g in meshes:
         rot = np.zeros(9)
@@ -98,6 +98,8 @@ def test_the_views_wheels_steer_spring_and_spin():
     dressing.dress(scene)
     tyre = _scene_geom(scene, model, "v/wheel_fl")
     rest_z = float(tyre.pos[2])
+    # At rest on the flat track the drawn wheel stands on the road: its centre one radius up.
+    assert rest_z == pytest.approx(load_vehicle("car").wheels.radius, abs=0.01)
     # The front wheels steer: the tyre's axle (its cylinder axis) turns by the wheel angle.
     fleet.state.wheel_angle[0, 0] = 0.3
     fleet.state.compression[0, 0] += 0.05
@@ -115,8 +117,10 @@ def test_the_views_wheels_steer_spring_and_spin():
     scene = _scene(fleet)
     dressing.dress(scene)
     turned = _scene_geom(scene, model, "v/wheel_rl/spoke0").mat.reshape(3, 3)
-    angle = math.acos(np.clip((np.trace(spoke.T @ turned) - 1) / 2, -1, 1))
-    assert angle == pytest.approx(10.0 * 0.05, abs=1e-6)
+    # Rolling forward turns the wheel about the chassis's +y (its top moves ahead).
+    relative = chassis.T @ turned @ spoke.T @ chassis
+    assert relative[1, 1] == pytest.approx(1.0, abs=1e-9)
+    assert math.atan2(relative[0, 2], relative[0, 0]) == pytest.approx(10.0 * 0.05, abs=1e-6)
 
 
 def test_the_lamps_light_with_the_brake_and_blink_with_the_signals():

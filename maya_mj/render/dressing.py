@@ -14,13 +14,16 @@ the cameras must show them.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
-from maya_mj.vehicle.fleet import Fleet
 from maya_mj.vehicle.looks import LAMPS, WHEEL_PARTS, lamp_geom
 from maya_mj.vehicle.mjcf import WHEEL_NAMES
+
+if TYPE_CHECKING:
+    from maya_mj.vehicle.fleet import Fleet
 
 BLINK_HZ = 1.5
 BRAKE_LIT_ABOVE = 0.02  # of the pedal

@@ -95,6 +95,8 @@ def _cell(value: object, target: tuple[float, float] | None) -> str:
 def column_params(name: str) -> VehicleParams:
     """The vehicle of a column: ``type`` or ``type:mjcf``."""
     kind, _, model = name.partition(":")
+    if model not in ("", "mjcf"):
+        raise ValueError(f"report column {name!r}: write a vehicle type, or type:mjcf")
     params = load_vehicle(kind)
     params.model = model or params.model
     return params

@@ -210,18 +210,16 @@ def _mesh(
     mesh: tuple[np.ndarray, np.ndarray],
     rgba: Sequence[float],
 ) -> None:
+    """A mesh geom ``name`` on ``body``; vehicles whose meshes are the same share one asset,
+    named after a digest of its vertices."""
     vertices, faces = mesh
-    if spec.mesh(name) is None:
+    digest = zlib.crc32(np.ascontiguousarray(vertices).tobytes()) & 0xFFFFFFFF
+    asset = f"{name}_{digest:08x}"
+    if spec.mesh(asset) is None:
         spec.add_mesh(
-            name=name, uservert=vertices.ravel().tolist(), userface=faces.ravel().tolist()
+            name=asset, uservert=vertices.ravel().tolist(), userface=faces.ravel().tolist()
         )
-    _geom(
-        body,
-        f"{body.name}/{name.split('/')[-1]}",
-        rgba,
-        type=mujoco.mjtGeom.mjGEOM_MESH,
-        meshname=name,
-    )
+    _geom(body, f"{body.name}/{name}", rgba, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=asset)
 
 
 @dataclass(frozen=True)
@@ -233,9 +231,6 @@ class BodyFrame:
     floor: float
     roof: float
     half_width: float
-
-    def x(self, u: float) -> float:
-        return self.rear + u * (self.front - self.rear)
 
     def z(self, h: float) -> float:
         return self.floor + h * (self.roof - self.floor)
@@ -251,17 +246,20 @@ def body_frame(p: VehicleParams) -> BodyFrame:
     return BodyFrame(front - c.length, front, floor, floor + c.height, c.width / 2)
 
 
-def _lower_pieces(style: BodyStyle, p: VehicleParams, frame: BodyFrame) -> list[Polygon]:
+def _lower_pieces(
+    style: BodyStyle, p: VehicleParams, frame: BodyFrame, x: tuple[float, float]
+) -> list[Polygon]:
     """The painted body below the belt line, cut into convex pieces around the wheel
-    arches: the arches are open below the fender line so that the wheels show."""
+    arches (``x``: where the profile's ends lie): the arches are open below the fender line
+    so that the wheels show."""
     r = p.wheels.radius
     gap = 0.06
     axles = sorted(mx for mx, _ in p.wheel_mounts()[::2])
-    span = frame.front - frame.rear
+    span = x[1] - x[0]
     arch_top = (2.0 * r + 0.03 - (frame.floor + p.chassis.com_height)) / (frame.roof - frame.floor)
     cuts = []
     for axle in axles:
-        cuts.append(((axle - r - gap - frame.rear) / span, (axle + r + gap - frame.rear) / span))
+        cuts.append(((axle - r - gap - x[0]) / span, (axle + r + gap - x[0]) / span))
     pieces: list[Polygon] = []
     start = 0.0
     for low, high in cuts:
@@ -304,23 +302,26 @@ def _car_body(
     x = (frame.rear + inset, frame.front - inset)
     z = (frame.floor, frame.roof)
     w = frame.half_width
-    key = f"{p.name}_{p.chassis.length:g}x{p.chassis.width:g}x{p.chassis.height:g}"
-    for k, piece in enumerate(_lower_pieces(style, p, frame)):
-        _mesh(spec, body, f"{key}/body{k}", prism(piece, x, z, (w - 0.01, w - 0.01)), paint)
+
+    def shell_x(u: float) -> float:
+        return x[0] + u * (x[1] - x[0])
+
+    for k, piece in enumerate(_lower_pieces(style, p, frame, x)):
+        _mesh(spec, body, f"body{k}", prism(piece, x, z, (w - 0.01, w - 0.01)), paint)
     glass = (w * style.glass_width[0], w * style.glass_width[1])
     # The greenhouse starts at the windscreen's foot, then its top: the cameras' mount is
     # half way up it, on the glass.
     (u0, h0), (u1, h1) = style.greenhouse[0], style.greenhouse[1]
     um, hm = (u0 + u1) / 2, (h0 + h1) / 2
-    body.add_site(name=dash_mount(name), pos=[x[0] + um * (x[1] - x[0]), 0.0, frame.z(hm)],
+    body.add_site(name=dash_mount(name), pos=[shell_x(um), 0.0, frame.z(hm)],
                   size=[0.03, 0, 0], group=VISUAL_GROUP + 2)  # fmt: skip
-    _mesh(spec, body, f"{key}/greenhouse", prism(style.greenhouse, x, z, glass), GLASS)
+    _mesh(spec, body, "greenhouse", prism(style.greenhouse, x, z, glass), GLASS)
     roof_w = glass[1] + 0.005
     box(
         body,
         f"{name}/roof",
-        (frame.x(style.roof[0]), -roof_w, frame.z(0.975)),
-        (frame.x(style.roof[1]), roof_w, frame.roof),
+        (shell_x(style.roof[0]), -roof_w, frame.z(0.975)),
+        (shell_x(style.roof[1]), roof_w, frame.roof),
         paint,
     )
     for k, u in enumerate(style.pillars):
@@ -328,8 +329,8 @@ def _car_body(
         box(
             body,
             f"{name}/pillar{k}",
-            (frame.x(u) - 0.04, -pillar_w, frame.z(0.55)),
-            (frame.x(u) + 0.04, pillar_w, frame.z(0.985)),
+            (shell_x(u) - 0.04, -pillar_w, frame.z(0.55)),
+            (shell_x(u) + 0.04, pillar_w, frame.z(0.985)),
             paint,
         )
     for end, sign in (("front", 1.0), ("rear", -1.0)):
@@ -425,7 +426,8 @@ def _lamps(body: mujoco.MjsBody, name: str, frame: BodyFrame, style: BodyStyle |
         inner = edge - depth if face == "front" else edge + depth
         signal = lamp.startswith("signal")
         outer_y, inner_y = (w * 0.97, w * 0.8) if signal else (w * 0.78, w * 0.5)
-        z0 = frame.z(h) if style is not None else frame.floor + 0.3
+        # The truck's lamps sit on the cab's and the box's faces, above the chassis frame.
+        z0 = frame.z(h) if style is not None else frame.floor + 0.6
         ys = sorted((side * outer_y, side * inner_y))
         box(
             body,
@@ -442,8 +444,9 @@ WHEEL_PARTS = ("tyre", "hub", "spoke0", "spoke1")
 
 def is_detail(geom: str) -> bool:
     """Whether the geom called ``geom`` is a detail that changes no ray's hit by much: the
-    hubs and spokes inside a tyre's width, the lamps flush with the body. The LIDAR skips
-    them (a quarter of a vehicle's geoms) and still hits the tyre and the body."""
+    hubs and spokes, at most 8 mm proud of the tyre's faces, and the lamps, 4 cm deep on the
+    body's faces. The LIDAR skips them (a quarter of a vehicle's geoms) and still hits the
+    tyre and the body."""
     part = geom.rsplit("/", 1)[-1]
     return part in WHEEL_PARTS[1:] or part.startswith("lamp_")
 

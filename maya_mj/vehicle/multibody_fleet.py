@@ -116,6 +116,13 @@ class MultibodyFleet(DrivenVehicles):
             # The hand brake acts through the same dampers: the model has no rear-only lever.
             d.ctrl[self.actuators["brake"]] = np.maximum(self.brake, self.handbrake)
             mujoco.mj_step(self.model, d)
+            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+                # MuJoCo has reset the data to the initial pose: every figure after it would
+                # be of a vehicle teleported back to its start.
+                raise FloatingPointError(
+                    f"the multibody vehicles went unstable at t={d.time:.3f} s (MuJoCo reset "
+                    "them after a bad acceleration): their contacts do not hold this manoeuvre"
+                )
             blend = dt / (LOAD_FILTER_S + dt)
             self.load += blend * (self._normal_forces() - self.load)
 

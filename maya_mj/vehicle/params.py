@@ -98,12 +98,12 @@ class MagicFormula:
     p_cx1: float = 1.65  # shape factor of the longitudinal curve
     p_dx1: float = 1.15  # friction μx at Fz0
     p_dx2: float = -0.08  # μx's change with load: μx = p_dx1 (1 + p_dx2 dfz), dfz = Fz/Fz0 - 1
-    p_ex1: float = 0.3  # curvature of the longitudinal curve past its peak (< 1)
+    p_ex1: float = 0.3  # curvature of the longitudinal curve past its peak (<= 0.9)
     p_kx1: float = 22.0  # longitudinal slip stiffness over the load, Kx/Fz
     p_cy1: float = 1.3  # shape factor of the lateral curve: it keeps sin(C pi/2) of its peak
     p_dy1: float = 1.0  # friction μy at Fz0
     p_dy2: float = -0.1  # μy's change with load
-    p_ey1: float = -0.5  # curvature of the lateral curve (< 1)
+    p_ey1: float = -0.5  # curvature of the lateral curve (<= 0.9)
     # Cornering stiffness Ky = p_ky1 Fz0 sin(2 atan(Fz / (p_ky2 Fz0))): it grows with the
     # load more slowly than the load, and peaks at p_ky2 Fz0.
     p_ky1: float = 18.0
@@ -399,8 +399,10 @@ def _validate(p: VehicleParams, source: str) -> None:
         for key in ("nominal_load", "p_cx1", "p_dx1", "p_kx1", "p_cy1", "p_dy1", "p_ky1", "p_ky2"):
             positive(f"tire.{axle}.{key}", getattr(mf, key))
         for key in ("p_ex1", "p_ey1"):
-            _require(getattr(mf, key) < 1.0, f"tire.{axle}.{key}", getattr(mf, key),
-                     "must be below 1 (the curve would fold back)", source)  # fmt: skip
+            # At 1 the curve folds back; past 0.9 it creeps to its asymptote so slowly that
+            # the kernels' table (dynamics.TYRE_CURVE_POINTS) misses it by more than 1e-5.
+            _require(getattr(mf, key) <= 0.9, f"tire.{axle}.{key}", getattr(mf, key),
+                     "must be at most 0.9 (towards 1 the curve folds back)", source)  # fmt: skip
         for key in ("r_bx1", "r_by1", "trail", "trail_slip"):
             _require(getattr(mf, key) >= 0.0, f"tire.{axle}.{key}", getattr(mf, key),
                      "must not be negative", source)  # fmt: skip

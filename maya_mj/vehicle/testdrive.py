@@ -256,8 +256,12 @@ def endurance(
         }
 
     r = run.drive(seconds, policy)
+    # The slip model's drive state too; the multibody vehicle's state is all in qpos/qvel.
+    drive_state = getattr(fleet, "state", ())
     state_finite = bool(
-        np.all(np.isfinite(fleet.data.qpos)) and all(np.all(np.isfinite(a)) for a in fleet.state)
+        np.all(np.isfinite(fleet.data.qpos))
+        and np.all(np.isfinite(fleet.data.qvel))
+        and all(np.all(np.isfinite(a)) for a in drive_state)
     )
     figures = {
         "seconds": seconds,

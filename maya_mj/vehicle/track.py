@@ -81,7 +81,7 @@ def track_fleet(
     if len(models) > 1:
         raise ValueError(f"test track: vehicles of one model at a time, not {sorted(models)}")
     multibody = models == {"mjcf"}
-    step = timestep or (MULTIBODY_TIMESTEP if multibody else 0.005)
+    step = timestep if timestep is not None else (MULTIBODY_TIMESTEP if multibody else 0.005)
     model = track_spec(vehicles, grade=grade, timestep=step, bumps=bumps).compile()
     if multibody:
         return MultibodyFleet(model, vehicles, conditions)

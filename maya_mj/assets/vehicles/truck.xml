@@ -15,14 +15,14 @@
       <geom name="truck/cargo" size="3.1125 1.25 1.45" pos="-1.0375 0 0.275" type="box" contype="0" conaffinity="0" group="1" rgba="0.95 0.95 0.95 1" mass="0"/>
       <geom name="truck/bumper_front" size="0.05 1.2125 0.125" pos="4.3 0 -1.55" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
       <geom name="truck/bumper_rear" size="0.05 1.2125 0.09" pos="-4.1 0 -1.585" type="box" contype="0" conaffinity="0" group="1" rgba="0.1 0.1 0.11 1" mass="0"/>
-      <geom name="truck/lamp_head_left" size="0.02 0.175 0.045" pos="4.33 0.8 -1.33" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.8 1" mass="0"/>
-      <geom name="truck/lamp_head_right" size="0.02 0.175 0.045" pos="4.33 -0.8 -1.33" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.8 1" mass="0"/>
-      <geom name="truck/lamp_signal_front_left" size="0.02 0.10625 0.045" pos="4.33 1.10625 -1.33" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
-      <geom name="truck/lamp_signal_front_right" size="0.02 0.10625 0.045" pos="4.33 -1.10625 -1.33" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
-      <geom name="truck/lamp_brake_left" size="0.02 0.175 0.045" pos="-4.13 0.8 -1.33" type="box" contype="0" conaffinity="0" group="1" rgba="0.35 0.02 0.02 1" mass="0"/>
-      <geom name="truck/lamp_brake_right" size="0.02 0.175 0.045" pos="-4.13 -0.8 -1.33" type="box" contype="0" conaffinity="0" group="1" rgba="0.35 0.02 0.02 1" mass="0"/>
-      <geom name="truck/lamp_signal_rear_left" size="0.02 0.10625 0.045" pos="-4.13 1.10625 -1.33" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
-      <geom name="truck/lamp_signal_rear_right" size="0.02 0.10625 0.045" pos="-4.13 -1.10625 -1.33" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="truck/lamp_head_left" size="0.02 0.175 0.045" pos="4.33 0.8 -1.03" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.8 1" mass="0"/>
+      <geom name="truck/lamp_head_right" size="0.02 0.175 0.045" pos="4.33 -0.8 -1.03" type="box" contype="0" conaffinity="0" group="1" rgba="0.85 0.85 0.8 1" mass="0"/>
+      <geom name="truck/lamp_signal_front_left" size="0.02 0.10625 0.045" pos="4.33 1.10625 -1.03" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="truck/lamp_signal_front_right" size="0.02 0.10625 0.045" pos="4.33 -1.10625 -1.03" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="truck/lamp_brake_left" size="0.02 0.175 0.045" pos="-4.13 0.8 -1.03" type="box" contype="0" conaffinity="0" group="1" rgba="0.35 0.02 0.02 1" mass="0"/>
+      <geom name="truck/lamp_brake_right" size="0.02 0.175 0.045" pos="-4.13 -0.8 -1.03" type="box" contype="0" conaffinity="0" group="1" rgba="0.35 0.02 0.02 1" mass="0"/>
+      <geom name="truck/lamp_signal_rear_left" size="0.02 0.10625 0.045" pos="-4.13 1.10625 -1.03" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
+      <geom name="truck/lamp_signal_rear_right" size="0.02 0.10625 0.045" pos="-4.13 -1.10625 -1.03" type="box" contype="0" conaffinity="0" group="1" rgba="0.45 0.28 0.05 1" mass="0"/>
       <site name="truck/dash_mount" size="0.03" pos="4.3 0 0.685" group="3"/>
       <body name="truck/upright_fl" pos="2.65 1.025 -1.45">
         <inertial pos="0 0 0" mass="60" diaginertia="0.5 0.5 0.5"/>

@@ -48,7 +48,7 @@ tire:
   # friction falling 10-12 % per 100 % of extra load (Pacejka, Tire and Vehicle Dynamics,
   # 3rd ed., ch. 4: p_dy2 -0.05 to -0.15), and a cornering stiffness that peaks at
   # 19.2 Fz0/rad (about 16 times the load at Fz0: 15-25, Pacejka ch. 1), for a peak slip
-  # angle near 8°. Front and rear are the same tyre; the understeer comes from the
+  # angle near 9°. Front and rear are the same tyre; the understeer comes from the
   # steering's compliance (steering:), the roll-stiffness split and the load sensitivity.
   # The stiffer 24 Fz0/rad of a summer tyre answered ISO 7401's step in 0.18 s, quicker
   # than the 0.2-0.3 s of published mid-size cars (docs/VEHICLES.md).

@@ -36,7 +36,7 @@ suspension:
   roll_centre_rear: 0.13
 tire:
   # The Magic Formula (see car.yaml) for a 255/55 R19 all-season tyre: less friction than
-  # the car's summer tyre (36-45 m from 100 km/h and 0.75-0.85 g for mid-size SUVs, Car
+  # the car's touring tyre (36-45 m from 100 km/h and 0.75-0.85 g for mid-size SUVs, Car
   # and Driver's test figures) and a softer carcass. The rest as on the car.
   model: magic_formula
   front:
