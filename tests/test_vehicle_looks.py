@@ -143,3 +143,23 @@ def test_the_lamps_light_with_the_brake_and_blink_with_the_signals():
     fleet.data.time = 0.6 / BLINK_HZ  # the dark half
     assert emission("signal_rear_left") == 0.0
     assert emission("head_left") > 0.0  # daytime running lights
+
+
+def test_far_vehicles_keep_the_models_wheels_and_dark_lamps():
+    """Beyond the ranges a wheel or a lamp is a few pixels: the scene keeps the model's."""
+    from maya_mj.render.dressing import LAMP_RANGE
+
+    fleet = track_fleet([("v", load_vehicle("car"))])
+    fleet.set_controls(0, brake=1.0)
+    fleet.state.wheel_angle[0, 0] = 0.3
+    model = fleet.model
+    scene = mujoco.MjvScene(model, maxgeom=2000)
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = [LAMP_RANGE + 50.0, 0.0, 0.0]
+    camera.distance = 1.0
+    mujoco.mjv_updateScene(model, fleet.data, mujoco.MjvOption(), None, camera,
+                           mujoco.mjtCatBit.mjCAT_ALL, scene)  # fmt: skip
+    before = _scene_geom(scene, model, "v/wheel_fl").mat.copy()
+    VehicleDressing(fleet).dress(scene)
+    assert np.array_equal(_scene_geom(scene, model, "v/wheel_fl").mat, before)
+    assert _scene_geom(scene, model, lamp_geom("v", "brake_left")).emission == 0.0

@@ -27,6 +27,11 @@ if TYPE_CHECKING:
 
 BLINK_HZ = 1.5
 BRAKE_LIT_ABOVE = 0.02  # of the pedal
+# Beyond these distances from the camera a wheel is a few pixels tall at camera resolutions
+# and a lamp a pixel or two, so the scene keeps them as the model has them: the dressing is
+# Python work per geom, and a scene holds a highway's worth of vehicles.
+WHEEL_RANGE = 60.0  # m
+LAMP_RANGE = 250.0  # m
 LIT = {
     "head": ((1.0, 1.0, 0.92, 1.0), 0.6),
     "brake": ((1.0, 0.06, 0.04, 1.0), 1.0),
@@ -81,6 +86,9 @@ class VehicleDressing:
                 g = geom_id.get(lamp_geom(name, lamp))
                 if g is not None:
                     self.lamps.append((g, v, lamp.split("_")[0], lamp))
+        self.lamp_vehicle = np.array([v for _, v, _, _ in self.lamps], dtype=np.int64)
+        self.lamp_kind = np.array([kind for _, _, kind, _ in self.lamps])
+        self.lamp_left = np.array([lamp.endswith("left") for *_, lamp in self.lamps], dtype=bool)
         self.spin = np.zeros((len(fleet.names), 4))
         self._time: float | None = None
         self._scene_index: dict[int, int] = {}
@@ -95,10 +103,12 @@ class VehicleDressing:
             )
         self._time = t
 
-    def wheel_poses(self) -> tuple[np.ndarray, np.ndarray]:
-        """World positions (P, 3) and rotations (P, 3, 3) of every wheel part now."""
+    def wheel_poses(self, parts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """World positions (P, 3) and rotations (P, 3, 3) of the wheel parts ``parts`` (a
+        mask or indices over :attr:`part_geom`; all of them by default) now."""
         fleet, d = self.fleet, self.fleet.data
-        v, w = self.part_vehicle, self.part_wheel
+        pick = slice(None) if parts is None else parts
+        v, w = self.part_vehicle[pick], self.part_wheel[pick]
         chassis_pos = d.xpos[fleet.body_id][v]
         chassis_rot = d.xmat[fleet.body_id].reshape(-1, 3, 3)[v]
         stroke = np.clip(fleet.state.compression, 0.0, self.travel[:, None])
@@ -110,25 +120,24 @@ class VehicleDressing:
         yaw = np.stack([cs, -ss, zero, ss, cs, zero, zero, zero, one], 1).reshape(-1, 3, 3)
         roll = np.stack([cr, zero, sr, zero, one, zero, -sr, zero, cr], 1).reshape(-1, 3, 3)
         turn = yaw @ roll
-        local = centre + np.einsum("pij,pj->pi", turn, self.part_offset)
+        local = centre + np.einsum("pij,pj->pi", turn, self.part_offset[pick])
         position = chassis_pos + np.einsum("pij,pj->pi", chassis_rot, local)
-        rotation = chassis_rot @ turn @ self.part_rotation
+        rotation = chassis_rot @ turn @ self.part_rotation[pick]
         return position, rotation
 
-    def lamp_states(self) -> list[bool]:
-        """Whether each lamp of :attr:`lamps` is lit now."""
+    def lamp_states(self) -> np.ndarray:
+        """Whether each lamp of :attr:`lamps` is lit now (a mask)."""
         fleet = self.fleet
+        v = self.lamp_vehicle
         blink_on = (fleet.time * BLINK_HZ) % 1.0 < 0.5
-        lit = []
-        for _, v, kind, lamp in self.lamps:
-            if kind == "head":
-                lit.append(True)
-            elif kind == "brake":
-                lit.append(bool(fleet.brake[v] > BRAKE_LIT_ABOVE or fleet.handbrake[v] > 0.5))
-            else:
-                signal = fleet.signal_left if lamp.endswith("left") else fleet.signal_right
-                lit.append(bool(signal[v]) and blink_on)
-        return lit
+        braking = (fleet.brake > BRAKE_LIT_ABOVE) | (fleet.handbrake > 0.5)
+        signal = np.where(self.lamp_left, fleet.signal_left[v], fleet.signal_right[v])
+        kind = self.lamp_kind
+        return (
+            (kind == "head")
+            | ((kind == "brake") & braking[v])
+            | ((kind == "signal") & signal & blink_on)
+        )
 
     def _index(self, scene: mujoco.MjvScene) -> dict[int, int]:
         """Scene slot of each model geom, rebuilt when the scene's geoms changed."""
@@ -150,20 +159,27 @@ class VehicleDressing:
         return index
 
     def dress(self, scene: mujoco.MjvScene) -> None:
-        """Move the wheel geoms of ``scene`` and light its lamps (after ``update_scene``)."""
+        """Move the wheel geoms of ``scene`` and light its lamps (after ``update_scene``),
+        for the vehicles near its camera (:data:`WHEEL_RANGE`, :data:`LAMP_RANGE`)."""
         self._advance_spin()
         index = self._index(scene)
-        if len(self.part_geom):
-            position, rotation = self.wheel_poses()
-            for k, g in enumerate(self.part_geom):
+        fleet = self.fleet
+        camera = np.asarray(scene.camera[0].pos, dtype=np.float64)
+        distance = np.linalg.norm(fleet.data.xpos[fleet.body_id] - camera, axis=1)
+        parts = np.flatnonzero(distance[self.part_vehicle] < WHEEL_RANGE)
+        if len(parts):
+            position, rotation = self.wheel_poses(parts)
+            for k, g in enumerate(self.part_geom[parts]):
                 slot = index.get(int(g))
                 if slot is not None:
                     s = scene.geoms[slot]
                     s.pos[:] = position[k]
                     s.mat[:] = rotation[k]
-        for (g, _, kind, _), lit in zip(self.lamps, self.lamp_states(), strict=True):
+        lit = self.lamp_states() & (distance[self.lamp_vehicle] < LAMP_RANGE)
+        for k in np.flatnonzero(lit):
+            g, _, kind, _ = self.lamps[k]
             slot = index.get(g)
-            if slot is not None and lit:
+            if slot is not None:
                 rgba, emission = LIT[kind]
                 s = scene.geoms[slot]
                 s.rgba[:] = rgba
