@@ -80,15 +80,17 @@ class VehicleDressing:
             for w, (mx, my) in enumerate(p.wheel_mounts()):
                 self.mounts[v, w] = (mx, my, p.suspension_top() - p.suspension.travel)
             self.travel[v] = p.suspension.travel
-        self.lamps: list[tuple[int, int, str, str]] = []  # (geom, vehicle, kind, lamp)
-        for v, name in enumerate(fleet.names):
-            for lamp in LAMPS:
-                g = geom_id.get(lamp_geom(name, lamp))
-                if g is not None:
-                    self.lamps.append((g, v, lamp.split("_")[0], lamp))
-        self.lamp_vehicle = np.array([v for _, v, _, _ in self.lamps], dtype=np.int64)
-        self.lamp_kind = np.array([kind for _, _, kind, _ in self.lamps])
-        self.lamp_left = np.array([lamp.endswith("left") for *_, lamp in self.lamps], dtype=bool)
+        # Each lamp geom: its vehicle, its kind (head, brake, signal) and its side.
+        lamps = [
+            (geom_id[lamp_geom(name, lamp)], v, lamp)
+            for v, name in enumerate(fleet.names)
+            for lamp in LAMPS
+            if lamp_geom(name, lamp) in geom_id
+        ]
+        self.lamp_geom = np.array([g for g, _, _ in lamps], dtype=np.int64)
+        self.lamp_vehicle = np.array([v for _, v, _ in lamps], dtype=np.int64)
+        self.lamp_kind = np.array([lamp.split("_")[0] for _, _, lamp in lamps])
+        self.lamp_left = np.array([lamp.endswith("left") for _, _, lamp in lamps], dtype=bool)
         self.spin = np.zeros((len(fleet.names), 4))
         self._time: float | None = None
         self._scene_index: dict[int, int] = {}
@@ -126,7 +128,7 @@ class VehicleDressing:
         return position, rotation
 
     def lamp_states(self) -> np.ndarray:
-        """Whether each lamp of :attr:`lamps` is lit now (a mask)."""
+        """Whether each lamp of :attr:`lamp_geom` is lit now (a mask)."""
         fleet = self.fleet
         v = self.lamp_vehicle
         blink_on = (fleet.time * BLINK_HZ) % 1.0 < 0.5
@@ -177,10 +179,9 @@ class VehicleDressing:
                     s.mat[:] = rotation[k]
         lit = self.lamp_states() & (distance[self.lamp_vehicle] < LAMP_RANGE)
         for k in np.flatnonzero(lit):
-            g, _, kind, _ = self.lamps[k]
-            slot = index.get(g)
+            slot = index.get(int(self.lamp_geom[k]))
             if slot is not None:
-                rgba, emission = LIT[kind]
+                rgba, emission = LIT[str(self.lamp_kind[k])]
                 s = scene.geoms[slot]
                 s.rgba[:] = rgba
                 s.emission = emission

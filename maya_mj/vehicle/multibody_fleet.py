@@ -94,6 +94,8 @@ class MultibodyFleet(DrivenVehicles):
         }
         n = len(self.names)
         self.steer = np.zeros(n)  # rad at the road wheels, rate-limited as the slip model's
+        self._steer_rate = np.array([p.steering.max_rate for p in self.params])
+        self._steer_lock = np.array([p.steering.max_angle for p in self.params])
         self.load = np.zeros((n, 4))  # N on each tyre, filtered (LOAD_FILTER_S)
         mujoco.mj_forward(model, self.data)
         self.load = self._normal_forces()
@@ -107,8 +109,7 @@ class MultibodyFleet(DrivenVehicles):
         """Advance ``substeps`` physics steps: the steering turns towards its command at the
         steering's rate, the pedals go to the actuators, MuJoCo steps."""
         d, dt = self.data, self.timestep
-        rate = np.array([p.steering.max_rate for p in self.params])
-        lock = np.array([p.steering.max_angle for p in self.params])
+        rate, lock = self._steer_rate, self._steer_lock
         for _ in range(max(substeps, 0)):
             self.steer += np.clip(self.steering * lock - self.steer, -rate * dt, rate * dt)
             d.ctrl[self.actuators["steering"]] = self.steer
