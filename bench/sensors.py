@@ -61,12 +61,11 @@ def main() -> None:
     )
     if sensors.cameras is not None:
         rig = sensors.cameras
-        data = sim.fleet.data
-        rig.render(data, sensors.body)  # contexts and textures up
+        rig.render(sim.view_data(), sensors.body)  # contexts and textures up
         t0 = time.perf_counter()
         for _ in range(args.frames):
             sim.step()
-            rig.render(data, sensors.body)
+            rig.render(sim.view_data(), sensors.body)
         elapsed = time.perf_counter() - t0
         print(
             f"cameras {args.width}x{args.height}: {args.frames / elapsed:.1f} frames/s of all "

@@ -17,7 +17,7 @@ from maya_mj.realdata.labels import LabelRules  # numpy only
 from maya_mj.record.cli import nearest, option, run_tool
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.files import save_figure
-from maya_mj.record.manifest import ManifestError, read_manifest
+from maya_mj.record.manifest import ManifestError, read_manifest, shard_path
 from maya_mj.record.schema import INTENT_NAMES
 from maya_mj.record.sequence_example import SchemaError
 from maya_mj.record.tfrecord import CorruptRecordError
@@ -122,7 +122,7 @@ def _plot(manifest: dict, result: dict, folder: Path, path: Path) -> None:
         ax.legend()
     durations = []
     for shard in manifest["shards"]:
-        side = (folder / shard["file"]).with_suffix(".json")
+        side = shard_path(folder, shard["file"]).with_suffix(".json")
         if side.exists():
             durations += json.loads(side.read_text()).get("lane_change_durations", [])
     axes[2].hist(durations, bins=30, color="tab:green")

@@ -87,6 +87,6 @@ def observe(
         ranges[scan.ray] = scan.distance
         out["lidar"] = ranges
     if "camera" in observations:
-        frames, _ = sensors.cameras.render(sim.fleet.data, sensors.body)
+        frames, _ = sensors.cameras.render(sim.view_data(), sensors.body)
         out["camera"] = frames["dash"]
     return out

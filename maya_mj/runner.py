@@ -204,6 +204,7 @@ STREAM_OPTIONS = (
     "log_port_image",
     "log_port_hd_map",
     "control_port",
+    "control_token",
     "log_frequency",
     "log_lidar_frequency",
     "log_image_frequency",
@@ -305,14 +306,14 @@ def _make_view(cfg, sim: Simulation, online=None):
             width=cfg.get("width", 960),
             height=cfg.get("height", 540),
         ),
-        VehicleDressing(sim.fleet),
+        VehicleDressing(sim.fleet, sim.scene.model, sim.scene.view_body),
     )
 
     def chase(s: Simulation):
         s.scene.show_lights(s.time)
         ego = s.ego
         x, y, yaw = (ego.x, ego.y, ego.yaw) if ego is not None else (0.0, 0.0, 0.0)
-        return camera.render(s.fleet.data, x, y, yaw)[:, :, ::-1].copy()
+        return camera.render(s.view_data(), x, y, yaw)[:, :, ::-1].copy()
 
     return chase
 

@@ -11,12 +11,15 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from maya_mj.traffic.agent import Agent
-from maya_mj.traffic.control import ControlConfig, VehicleController, default_control
+from maya_mj.traffic.control import MEMORY, ControlConfig, VehicleController, default_control
 from maya_mj.traffic.drivers import DriverConfig, sample_driver
 from maya_mj.traffic.planner import Planner, PlannerConfig
+from maya_mj.traffic.tracking import VehicleTables, track
+from maya_mj.traffic.tracking import gains as tracking_gains
 from maya_mj.vehicle.fleet import Fleet
 from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
 from maya_mj.world.hd_map import HDMap
@@ -39,6 +42,22 @@ class TrafficConfig:
     turn_shares: dict[str, float] = field(
         default_factory=lambda: {"straight": 0.5, "left": 0.25, "right": 0.25}
     )
+
+    def check(self) -> None:
+        """Refuse, by name, what would otherwise be clamped in silence (a density of -5 ran
+        one vehicle)."""
+        if self.vehicles is not None and (isinstance(self.vehicles, bool) or self.vehicles < 1):
+            raise ValueError(f"traffic.vehicles={self.vehicles!r} must be at least 1")
+        if not (isinstance(self.density, int | float) and 0 < self.density < 1000):
+            raise ValueError(f"traffic.density={self.density!r} must be in (0, 1000) per km-lane")
+        if not self.spawn_spacing > 0:
+            raise ValueError(f"traffic.spawn_spacing={self.spawn_spacing} must be positive")
+        for key in ("mix", "turn_shares"):
+            shares = getattr(self, key)
+            if any(not v >= 0 for v in shares.values()) or not sum(shares.values()) > 0:
+                raise ValueError(f"traffic.{key}={shares} must be shares >= 0, not all zero")
+        if not 0 <= self.ramp_share <= 1:
+            raise ValueError(f"traffic.ramp_share={self.ramp_share} must be in [0, 1]")
 
 
 @dataclass
@@ -69,6 +88,7 @@ class SimConfig:
                 f"log_frequency={self.log_frequency} must be a multiple of control_frequency="
                 f"{self.control_frequency}"
             )
+        self.traffic.check()
 
 
 @dataclass(frozen=True)
@@ -125,8 +145,18 @@ class Simulation:
         vehicles = [(f"vehicle{i}", types[kinds[c]]) for i, c in enumerate(chosen)]
         self.kinds = [kinds[c] for c in chosen]
         self.scene: SceneModel = build_scene(hd_map, vehicles, self.cfg.physics_timestep)
-        self.fleet = Fleet(self.scene.model, vehicles, self.cfg.conditions)
+        self.fleet = Fleet(self.scene.physics, vehicles, self.cfg.conditions)
         self.planner = Planner(hd_map, self.cfg.planner, self.rng)
+        # Each slot's controller: its vehicle is the same all episode, so its models and
+        # constants are built once (a respawn reuses them) and its state is a row of one
+        # array, which the compiled tracking step reads and writes.
+        self._memory = np.zeros((len(vehicles), MEMORY))
+        self._controllers = [
+            VehicleController(self.cfg.control, params, memory=self._memory[slot])
+            for slot, (_, params) in enumerate(vehicles)
+        ]
+        self._tracking = VehicleTables(self._controllers)
+        self._gains = tracking_gains(self.cfg.control)
         self.substeps = round(self.cfg.control_frequency * TICK / self.cfg.physics_timestep)
         self.control_dt = self.substeps * self.cfg.physics_timestep
         self.ticks_per_readout = self.cfg.log_frequency // self.cfg.control_frequency
@@ -146,7 +176,7 @@ class Simulation:
         return max(1, int(round(self.cfg.traffic.density * lane_km(self.map))))
 
     def _collision_geoms(self) -> dict[int, int]:
-        model = self.scene.model
+        model = self.fleet.model  # the physics model: its contacts are the collisions
         slot_of_body = {int(b): i for i, b in enumerate(self.fleet.body_id)}
         return {
             g: slot_of_body[int(model.geom_bodyid[g])]
@@ -157,6 +187,12 @@ class Simulation:
     @property
     def time(self) -> float:
         return self.tick * self.control_dt
+
+    def view_data(self) -> mujoco.MjData:
+        """The drawn model's data (``scene.model``: every geom, for cameras, views and the
+        LIDAR), posed as the physics is now. The fleet steps a model of the collision boxes
+        alone (``scene.physics``); this poses the other one on demand."""
+        return self.scene.pose_view(self.fleet.data)
 
     def _spawn_lanes(self) -> list[Lane]:
         return [
@@ -189,7 +225,8 @@ class Simulation:
     def _spawn(self, slot: int, lane: Lane, s: float, speed: float | None = None) -> Agent:
         params = self.fleet.params[slot]
         driver = sample_driver(self.rng, self.cfg.drivers)
-        controller = VehicleController(self.cfg.control, params)
+        controller = self._controllers[slot]
+        controller.reset()
         x, y = lane.position(s)
         yaw = float(lane.heading_at(s))
         if speed is None:
@@ -312,6 +349,11 @@ class Simulation:
     def step(self) -> None:
         """One control period: sense, plan, control, then physics."""
         dt = self.control_dt
+        ego = self.agents.get(EGO_SLOT)
+        if ego is not None:
+            ego.driven_from_outside = self.ego_controls is not None
+            if ego.driven_from_outside:
+                ego.lane_change = None  # a plan of the planner's that nobody drives
         self._sense(dt)
         agents = list(self.agents.values())
         self.planner.plan(agents, self.time, dt)
@@ -324,12 +366,17 @@ class Simulation:
 
     def _sense(self, dt: float) -> None:
         data, fleet = self.fleet.data, self.fleet
+        # Every body's pose read at once, as lists: a numpy scalar a field costs more than
+        # the projection.
+        xpos, xmat, dof = data.xpos[fleet.body_id], data.xmat[fleet.body_id], fleet.dof_adr
+        xs, ys = xpos[:, 0].tolist(), xpos[:, 1].tolist()
+        cos_yaw, sin_yaw = xmat[:, 0].tolist(), xmat[:, 3].tolist()
+        speeds = (data.qvel[dof] * xmat[:, 0] + data.qvel[dof + 1] * xmat[:, 3]).tolist()
         for agent in list(self.agents.values()):
-            body, dof = fleet.body_id[agent.slot], fleet.dof_adr[agent.slot]
-            agent.x, agent.y = float(data.xpos[body, 0]), float(data.xpos[body, 1])
-            xmat = data.xmat[body]
-            agent.yaw = math.atan2(xmat[3], xmat[0])
-            agent.speed = float(data.qvel[dof] * xmat[0] + data.qvel[dof + 1] * xmat[3])
+            slot = agent.slot
+            agent.x, agent.y = xs[slot], ys[slot]
+            agent.yaw = math.atan2(sin_yaw[slot], cos_yaw[slot])
+            agent.speed = speeds[slot]
             agent.s, agent.d = agent.lane.centre.project_near(
                 agent.x, agent.y, agent.s + agent.speed * dt, 6.0
             )
@@ -339,9 +386,26 @@ class Simulation:
                         self._despawn(agent)
                     break
                 self._enter(agent, self.map.lanes[agent.route.pop(0)])
+            if agent.driven_from_outside:
+                self._follow_lane_under(agent)
             if agent.slot in self.agents and abs(agent.d) > 8.0 + agent.lane.width:
                 # Lost its lane (pushed off by a crash): take it off the map.
                 self._despawn(agent)
+
+    def _follow_lane_under(self, agent: Agent) -> None:
+        """Put a vehicle that an outside driver steers on the lane under it: it changes
+        lanes when its driver does, not when a planner decides to."""
+        for _ in range(len(self.map.roads[agent.lane.road].lanes)):
+            lane = agent.lane
+            neighbour = lane.left if agent.d > 0 else lane.right
+            if abs(agent.d) <= 0.5 * lane.width or neighbour is None:
+                return
+            other = self.map.lanes[neighbour]
+            hint = agent.s + lane.road_station - other.road_station
+            s, d = other.centre.project_near(agent.x, agent.y, hint, 30.0)
+            if abs(d) >= abs(agent.d):
+                return
+            agent.lane, agent.s, agent.d, agent.route = other, s, d, []
 
     def _enter(self, agent: Agent, lane: Lane) -> None:
         previous = agent.lane
@@ -367,35 +431,30 @@ class Simulation:
         return reference.project_near(agent.x, agent.y, agent.lane.road_station + agent.s, 30.0)[0]
 
     def _control(self, agents: list[Agent], dt: float) -> None:
-        fleet = self.fleet
+        """Every vehicle's steering and pedals for its plan (:mod:`maya_mj.traffic.tracking`,
+        one compiled call), and its turn signals: with a lane change (an attempt given up
+        too), not on the way back."""
+        index = self.planner.centres.index
+        rows = []
         for agent in agents:
             if agent.slot == EGO_SLOT and self.ego_controls is not None:
                 self._apply_ego_controls()
                 continue
-            c = agent.controller
-            preview = c.preview_distance(agent.speed)
-            px = agent.x + preview * math.cos(agent.yaw)
-            py = agent.y + preview * math.sin(agent.yaw)
-            lane, hint = agent.lane, agent.s + preview
-            if hint > lane.length and agent.route:
-                lane, hint = self.map.lanes[agent.route[0]], hint - agent.lane.length
-            s_p, d_p = lane.centre.project_near(px, py, hint, 6.0)
-            cross_track = agent.planned_offset(preview) - d_p
-            # The lane's curvature at the preview point, and the lane change's a little
-            # further ahead, to cover the lag of the steering and yaw response.
-            lead = c.cfg.curvature_lead * max(agent.speed, 0.0)
-            curvature = lane.centre.curvature_near(s_p) + agent.planned_curvature(lead)
-            fleet.steering[agent.slot] = c.steering(
-                cross_track, curvature, agent.speed, dt, transient=agent.lane_change is not None
-            )
-            throttle, brake = c.pedals(agent.planned_accel, agent.speed, agent.hold, dt)
-            fleet.throttle[agent.slot] = throttle
-            fleet.brake[agent.slot] = brake
-            # Signals with a lane change (an attempt given up too), not on the way back.
-            change = agent.lane_change
-            signalling = change is not None and not change.returning
-            fleet.signal_left[agent.slot] = signalling and change.direction > 0
-            fleet.signal_right[agent.slot] = signalling and change.direction < 0
+            change, route = agent.lane_change, agent.route
+            row = [
+                agent.slot, agent.x, agent.y, agent.yaw, agent.speed, agent.s,
+                index[agent.lane.id], index[route[0]] if route else -1, agent.planned_accel,
+                agent.hold, 0.0, 0.0, 0.0, 1.0, agent.wander, 0.0,
+            ]  # fmt: skip
+            if change is not None:
+                row[10:14] = 1.0, change.start_offset, change.elapsed, change.duration
+                row[15] = 0.0 if change.returning else change.direction
+            rows.append(row)
+        if rows:
+            track(
+                np.array(rows), self.planner.centres, self._memory, self._tracking, self._gains,
+                dt, self.fleet,
+            )  # fmt: skip
 
     def _apply_ego_controls(self) -> None:
         """An outside driver's controls (the control port) in place of the ego's planner."""
@@ -484,44 +543,51 @@ class Simulation:
     # -- readout -------------------------------------------------------------------------
     def readout(self) -> list[VehicleFrame]:
         """Every vehicle on the map now, as the recorder stores it."""
+        fleet, data = self.fleet, self.fleet.data
+        # The fleet's arrays read once as lists: a numpy scalar a field costs more than the
+        # rest of a frame.
+        body, dof = fleet.body_id, fleet.dof_adr
+        xmat = data.xmat[body]
+        accel = (data.qacc[dof] * xmat[:, 0] + data.qacc[dof + 1] * xmat[:, 3]).tolist()
+        steer, throttle = fleet.state.steer.tolist(), fleet.throttle.tolist()
+        brake, handbrake = fleet.brake.tolist(), fleet.handbrake.tolist()
+        left, right = fleet.signal_left.tolist(), fleet.signal_right.tolist()
+        tel = fleet.telemetry
+        skid = tel.skid.any(axis=1).tolist() if tel is not None else [False] * len(steer)
+        lanes = self.map.lanes
         frames = []
-        tel = self.fleet.telemetry
-        data = self.fleet.data
         for agent in self.agents.values():
             # The dataset's Frenet coordinates: s along the road's reference line, run on
             # across junctions; d the lane's offset on the road plus the offset in the lane.
-            s = self._road_station(agent) + agent.station_offset
-            d = agent.lane.road_offset + agent.d
-            heading = math.remainder(agent.yaw - float(agent.lane.heading_at(agent.s)), 2 * math.pi)
+            lane = agent.lane
+            heading = math.remainder(agent.yaw - lane.centre.heading_near(agent.s), 2 * math.pi)
             lane_here, centre = agent.physical_lane()
-            slot, dof = agent.slot, self.fleet.dof_adr[agent.slot]
-            xmat = data.xmat[self.fleet.body_id[slot]]
-            accel = float(data.qacc[dof] * xmat[0] + data.qacc[dof + 1] * xmat[3])
+            slot = agent.slot
             frames.append(
                 VehicleFrame(
                     uid=agent.uid,
                     kind=agent.kind,
                     time=self.time,
-                    s=s,
-                    d=d,
+                    s=self._road_station(agent) + agent.station_offset,
+                    d=lane.road_offset + agent.d,
                     heading=heading,
                     x=agent.x,
                     y=agent.y,
                     yaw=agent.yaw,
                     speed=agent.speed,
-                    accel=accel,
-                    steer=float(self.fleet.state.steer[slot]),
-                    throttle=float(self.fleet.throttle[slot]),
-                    brake=float(self.fleet.brake[slot]),
-                    handbrake=float(self.fleet.handbrake[slot]),
-                    signal_left=bool(self.fleet.signal_left[slot]),
-                    signal_right=bool(self.fleet.signal_right[slot]),
+                    accel=accel[slot],
+                    steer=steer[slot],
+                    throttle=throttle[slot],
+                    brake=brake[slot],
+                    handbrake=handbrake[slot],
+                    signal_left=left[slot],
+                    signal_right=right[slot],
                     lane_id=lane_here,
-                    lane_index=self.map.lanes[lane_here].index,
-                    road=agent.lane.road,
-                    skid=bool(tel.skid[slot].any()) if tel is not None else False,
+                    lane_index=lanes[lane_here].index,
+                    road=lane.road,
+                    skid=skid[slot],
                     intent=int(agent.intent),
-                    lane_width=agent.lane.width,
+                    lane_width=lane.width,
                     lane_offset=agent.d - centre,
                 )
             )

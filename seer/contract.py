@@ -5,6 +5,7 @@ is not a seer model, the ``IGNORE`` label and the majority vote. Imports torch o
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import warnings
 from collections.abc import Iterator
 
@@ -17,6 +18,34 @@ META_KEYS = ("features", "classes", "rate_hz", "seq_len", "config")
 
 class SeerModelError(ValueError):
     """A file that is not a usable seer model, with what is wrong with it."""
+
+
+WEIGHTS_KEY = "weights_sha256"
+
+
+def weights_digest(state: dict[str, torch.Tensor]) -> str:
+    """SHA-256 of a model's tensors (names, dtypes, shapes and bytes, in name order): what
+    ``meta.json``'s ``weights_sha256`` holds, so that a damaged archive is refused on load
+    instead of predicting something else without a word."""
+    digest = hashlib.sha256()
+    for name in sorted(state):
+        tensor = state[name].detach().cpu().contiguous()
+        digest.update(f"{name}:{tensor.dtype}:{tuple(tensor.shape)};".encode())
+        digest.update(tensor.numpy().tobytes())
+    return digest.hexdigest()
+
+
+def read_checkpoint(path) -> dict:
+    """A training checkpoint's contents, unpickled with ``weights_only=True``: tensors and
+    plain types only, so that a crafted file cannot run code on load. Every load of a
+    checkpoint (resume, fine-tuning, export) goes through a weights-only unpickler."""
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # noqa: BLE001 - the unpickler's refusals come as several types
+        first = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        raise SeerModelError(
+            f"{path}: not a checkpoint that a weights-only load accepts ({first})"
+        ) from None
 
 
 @contextlib.contextmanager

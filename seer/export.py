@@ -25,7 +25,14 @@ import torch
 
 from maya_mj.record.cli import run_tool
 from maya_mj.record.files import atomic_path
-from seer.contract import META_FILE, SeerModelError, quiet_jit
+from seer.contract import (
+    META_FILE,
+    WEIGHTS_KEY,
+    SeerModelError,
+    quiet_jit,
+    read_checkpoint,
+    weights_digest,
+)
 from seer.model import SeerNet
 from seer.paths import TOOLS_DIR
 
@@ -39,8 +46,9 @@ def load_checkpoint(ckpt: str | Path) -> tuple[SeerNet, dict]:
     ckpt = Path(ckpt)
     if not ckpt.is_file():
         raise FileNotFoundError(f"ckpt={ckpt}: no such checkpoint")
+    read_checkpoint(ckpt)  # refuses, by name, what a weights-only load would not take
     try:
-        module = IntentModule.load_from_checkpoint(ckpt, map_location="cpu")
+        module = IntentModule.load_from_checkpoint(ckpt, map_location="cpu", weights_only=True)
     except Exception as error:  # noqa: BLE001 - any unpickling failure means the same
         raise SeerModelError(f"{ckpt}: not a seer training checkpoint ({error})") from error
     h = module.hparams
@@ -119,6 +127,7 @@ def export_torchscript(net: SeerNet, meta: dict, out: str | Path) -> Path:
     out = Path(out)
     with quiet_jit():
         scripted = torch.jit.script(net.cpu().eval())
+        meta = {WEIGHTS_KEY: weights_digest(scripted.state_dict()), **meta}
         with atomic_path(out) as tmp:
             torch.jit.save(scripted, str(tmp), _extra_files={META_FILE: json.dumps(meta)})
     return out
@@ -216,6 +225,7 @@ def export(
     if fmt not in FORMATS:
         raise ValueError(f"format={fmt!r} must be one of {', '.join(FORMATS)}")
     net, meta = with_prior(*load_checkpoint(ckpt), prior, priors_from)
+    meta[WEIGHTS_KEY] = weights_digest(net.state_dict())  # the same in both files
     written = [export_torchscript(net, meta, out)]
     if fmt == "onnx":
         written.append(export_onnx(net, meta, Path(out).with_suffix(".onnx")))

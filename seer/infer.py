@@ -19,7 +19,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from seer.contract import META_FILE, META_KEYS, SeerModelError, majority_vote, quiet_jit
+from seer.contract import (
+    META_FILE,
+    META_KEYS,
+    WEIGHTS_KEY,
+    SeerModelError,
+    majority_vote,
+    quiet_jit,
+    weights_digest,
+)
 
 
 def load_model(path: str | Path, device: str = "cpu") -> tuple[torch.jit.ScriptModule, dict]:
@@ -43,6 +51,11 @@ def load_model(path: str | Path, device: str = "cpu") -> tuple[torch.jit.ScriptM
     missing = [key for key in META_KEYS if key not in meta]
     if missing:
         raise SeerModelError(f"{path}: {META_FILE} lacks {', '.join(missing)}")
+    # Models exported before the checksum have none to check.
+    if WEIGHTS_KEY in meta and weights_digest(model.state_dict()) != meta[WEIGHTS_KEY]:
+        raise SeerModelError(
+            f"{path}: the weights differ from {META_FILE}'s {WEIGHTS_KEY}: the file is damaged"
+        )
     return model.eval(), meta
 
 

@@ -87,11 +87,13 @@ def plain_config(cfg: DictConfig) -> dict:
 def start_from(module, ckpt: Path) -> None:
     """Fine-tuning: the network of ``ckpt`` (its normalisation included) as the start of
     ``module`` (an :class:`~seer.module.IntentModule`), for the same features and classes."""
+    from seer.contract import read_checkpoint
     from seer.module import IntentModule
 
     if not ckpt.is_file():
         raise FileNotFoundError(f"init_from={ckpt}: no such checkpoint")
-    source = IntentModule.load_from_checkpoint(ckpt, map_location="cpu")
+    read_checkpoint(ckpt)  # refuses, by name, what a weights-only load would not take
+    source = IntentModule.load_from_checkpoint(ckpt, map_location="cpu", weights_only=True)
     for key in ("features", "classes", "cell", "hidden_size", "embedding_size", "num_layers"):
         if source.hparams[key] != module.hparams[key]:
             raise ValueError(
@@ -124,9 +126,9 @@ def prepare(cfg: DictConfig, callbacks: list | None = None) -> Callable[[], floa
     from or start at. Bad input fails here, with an error naming it, before any training;
     the returned function trains (an error in it is a defect, with its traceback)."""
     import lightning as L
-    import torch
     from lightning.pytorch.callbacks import ModelCheckpoint
 
+    from seer.contract import read_checkpoint
     from seer.data import IntentDataModule
     from seer.loggers import make_logger
     from seer.module import IntentModule
@@ -183,9 +185,7 @@ def prepare(cfg: DictConfig, callbacks: list | None = None) -> Callable[[], floa
     resume_from = str(resumed) if resumed else None
     resume_step = None
     if resume_from:
-        resume_step = int(
-            torch.load(resume_from, map_location="cpu", weights_only=False)["global_step"]
-        )
+        resume_step = int(read_checkpoint(resume_from)["global_step"])
     trainer_cfg = OmegaConf.to_container(cfg.trainer)
     trainer = L.Trainer(
         **{k: v for k, v in trainer_cfg.items() if v is not None},
@@ -197,7 +197,7 @@ def prepare(cfg: DictConfig, callbacks: list | None = None) -> Callable[[], floa
 
 
 def _fit(cfg: DictConfig, trainer, module, data, resume_from: str | None, best) -> float:
-    trainer.fit(module, datamodule=data, ckpt_path=resume_from)
+    trainer.fit(module, datamodule=data, ckpt_path=resume_from, weights_only=True)
     metric = float(trainer.callback_metrics.get(cfg.optimized_metric, float("nan")))
     summary = {
         "optimized_metric": cfg.optimized_metric,

@@ -147,6 +147,51 @@ def test_files_that_are_not_seer_models_are_refused(trained, tmp_path):
     assert not (tmp_path / "x.pt").exists(), "a failed export leaves no file behind"
 
 
+def test_a_model_with_damaged_weights_is_refused(trained, tmp_path):
+    """Bytes flipped inside a weight tensor of the archive: the checksum in meta.json
+    catches what the archive's own reader does not."""
+    _, meta = load_model(trained["model"])
+    assert len(meta["weights_sha256"]) == 64
+    damaged = tmp_path / "damaged.pt"
+    data = bytearray(trained["model"].read_bytes())
+    with zipfile.ZipFile(trained["model"]) as archive:
+        storage = max(
+            (i for i in archive.infolist() if "/data/" in i.filename), key=lambda i: i.file_size
+        )
+    # The entry's data follows its local header (30 bytes, the name and the extra field).
+    name_length, extra_length = np.frombuffer(data, "<u2", 2, storage.header_offset + 26)
+    start = storage.header_offset + 30 + int(name_length) + int(extra_length)
+    for k in range(start + 8, start + 8 + 64):
+        data[k] ^= 0x5A
+    damaged.write_bytes(bytes(data))
+    with pytest.raises(SeerModelError, match="weights differ from meta.json's weights_sha256"):
+        load_model(damaged)
+    assert evaluate_main([f"model={damaged}", f"data={trained['data']}"]) == 2
+
+
+class _Payload:
+    """A pickle that runs code when unpickled."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def test_a_crafted_checkpoint_is_refused_without_running_its_code(trained, tmp_path):
+    marker = tmp_path / "ran"
+    crafted = tmp_path / "checkpoints" / "last.ckpt"
+    crafted.parent.mkdir()
+    state = torch.load(trained["ckpt"], weights_only=True)
+    state["hyper_parameters"]["payload"] = _Payload(marker)
+    torch.save(state, crafted)
+    with pytest.raises(SeerModelError, match="not a checkpoint that a weights-only load accepts"):
+        load_checkpoint(crafted)
+    assert export_main([f"ckpt={crafted}", f"out={tmp_path / 'x.pt'}"]) == 2
+    assert not marker.exists(), "the payload never ran"
+
+
 def test_export_and_loading_keep_torch_jit_warnings_out_of_sight(trained, tmp_path):
     jit_warnings = [w for w in trained["warnings"] if "torch.jit" in str(w.message)]
     assert not jit_warnings

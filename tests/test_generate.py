@@ -260,6 +260,8 @@ def test_bad_options_are_refused_by_name(tmp_path):
         config(tmp_path, drop_intents=["tailgating"])
     with pytest.raises(ValueError, match="variant='fancy'"):
         config(tmp_path, variant="fancy")
+    with pytest.raises(ValueError, match=r"traffic.density=-1.0 must be in \(0, 1000\)"):
+        config(tmp_path, traffic={"density": -1})
 
 
 def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path):
@@ -343,3 +345,43 @@ def test_a_generator_stopped_by_sigterm_takes_its_workers_with_it(tmp_path):
     out = tmp_path / "A"
     assert not list(out.glob("*/.*tmp")), "no partial shard is left"
     assert all(p.with_suffix(".json").exists() for p in out.glob("*/*.tfrecord"))
+
+
+WORKER_SCRIPT = """
+import os, sys, time
+from concurrent.futures import ProcessPoolExecutor
+import multiprocessing
+from maya_mj.generation.executors import _worker_init
+
+def work(path):
+    with open(path, "w") as f:
+        f.write(str(os.getpid()))
+    time.sleep(300)
+
+if __name__ == "__main__":
+    pool = ProcessPoolExecutor(
+        1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init
+    )
+    pool.submit(work, sys.argv[1]).result()
+"""
+
+
+def test_a_worker_follows_a_parent_killed_outright(tmp_path):
+    """SIGKILL leaves the parent no chance to stop its workers: they notice themselves."""
+    script, marker = tmp_path / "pool.py", tmp_path / "worker.pid"
+    script.write_text(WORKER_SCRIPT)
+    parent = subprocess.Popen([sys.executable, str(script), str(marker)], cwd=ROOT)
+    deadline = time.monotonic() + 60.0
+    while not (marker.exists() and marker.read_text()) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    worker = int(marker.read_text())
+    parent.kill()
+    parent.wait(timeout=30)
+    deadline = time.monotonic() + 15.0
+    while Path(f"/proc/{worker}").exists() and time.monotonic() < deadline:
+        status = Path(f"/proc/{worker}/status")
+        if status.exists() and "zombie" in status.read_text():
+            break
+        time.sleep(0.2)
+    status = Path(f"/proc/{worker}/status")
+    assert not status.exists() or "zombie" in status.read_text(), "the worker outlived its parent"

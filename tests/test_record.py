@@ -33,10 +33,12 @@ CONTEXT = {
 
 def window(length: int = 12, seed: int = 0) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(seed)
-    return {
+    frames = {
         name: rng.normal(size=length) * 100 if kind == "float" else rng.integers(-1, 7, length)
         for name, kind in FRAME_FEATURES.items()
     }
+    frames["intent"] = rng.integers(0, 7, length)
+    return frames
 
 
 def test_masked_crc_matches_tensorflows_definition():
@@ -92,14 +94,61 @@ def test_a_truncated_file_is_an_error_at_the_last_records_offset(tmp_path):
         list(read_records(path))
 
 
-def test_a_bad_length_loses_only_what_follows_it(tmp_path):
-    path, size = _three_records(tmp_path)
+def _windows(tmp_path, count: int) -> tuple:
+    """A shard of ``count`` windows, and each record's (start, end) byte range."""
+    path = tmp_path / "shard.tfrecord"
+    records = [encode_sequence_example(CONTEXT, window(seed=k)) for k in range(count)]
+    with RecordWriter(path) as writer:
+        for data in records:
+            writer.write(data)
+    ends = np.cumsum([16 + len(data) for data in records])
+    return path, records, list(zip([0, *ends[:-1]], ends, strict=True))
+
+
+def test_a_bad_length_loses_only_its_record(tmp_path):
+    path, records, spans = _windows(tmp_path, 3)
     data = bytearray(path.read_bytes())
-    data[size : size + 8] = struct.pack("<Q", 10**9)
+    start = spans[1][0]
+    data[start : start + 8] = struct.pack("<Q", 10**9)
     path.write_bytes(bytes(data))
     good, problems = scan(path)
-    assert good == [bytes([0]) * 100]
-    assert problems[0].reason == "length CRC mismatch" and problems[0].offset == size
+    assert good == [records[0], records[2]], "the framing picks up again at the next record"
+    assert problems[0].reason == "length CRC mismatch" and problems[0].offset == start
+
+
+def test_repair_keeps_every_record_that_a_random_flip_left_intact(tmp_path):
+    """Bytes flipped at random offsets (one to five a trial, anywhere: lengths, CRCs, data):
+    the scan returns every record none of whose bytes changed, and nothing else."""
+    path, records, spans = _windows(tmp_path, 30)
+    clean = path.read_bytes()
+    rng = np.random.default_rng(11)
+    for _ in range(150):
+        data = bytearray(clean)
+        hits = rng.integers(0, len(data), int(rng.integers(1, 6)))
+        for offset in hits:
+            data[offset] ^= int(rng.integers(1, 256))
+        path.write_bytes(bytes(data))
+        good, problems = scan(path)
+        intact = [
+            r for r, (a, b) in zip(records, spans, strict=True) if not any(a <= h < b for h in hits)
+        ]
+        assert good == intact
+        assert problems, "the damage is reported"
+
+
+def test_values_outside_the_schema_are_errors():
+    frames = window()
+    frames["intent"][3] = 99
+    with pytest.raises(SchemaError, match=r"'intent' holds \[99\], outside 0-6"):
+        decode_sequence_example(encode_sequence_example(CONTEXT, frames))
+    frames = window()
+    frames["speed"][0] = np.nan
+    with pytest.raises(SchemaError, match="'speed' holds a non-finite value"):
+        decode_sequence_example(encode_sequence_example(CONTEXT, frames))
+    data = encode_sequence_example({**CONTEXT, "scene": "highwaz"}, window())
+    broken = data.replace(b"highwaz", b"highwa\xff")
+    with pytest.raises(SchemaError, match="'scene' is not UTF-8"):
+        decode_sequence_example(broken)
 
 
 def test_a_sequence_example_round_trips():

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import subprocess
 import sys
 
 import cv2
+import mujoco
 import numpy as np
 import pytest
 from repository import ROOT
@@ -32,13 +34,28 @@ def maya(*overrides: str, timeout: float = 600) -> subprocess.CompletedProcess:
     )
 
 
-def test_the_scene_is_one_model_with_the_ground_as_its_only_road_surface():
+def test_the_scene_draws_everything_and_steps_the_ground_and_the_boxes_alone():
     sim = Simulation(build_urban(UrbanConfig()), SimConfig(traffic=TrafficConfig(vehicles=4)))
-    model = sim.scene.model
-    assert model.nbody == 1 + 4
-    road = road_surfaces(model, sim.fleet.data)
+    model, physics = sim.scene.model, sim.fleet.model
+    assert physics is sim.scene.physics
+    chassis = sim.scene.view_body
+    assert model.nbody == 1 + 2 * 4, "drawn: the world, each chassis and its shell"
+    assert physics.nbody == 1 + 4, "stepped: the world and each chassis"
+    assert (model.body_weldid[1:] == np.repeat(chassis, 2)).all(), "a shell welded to its chassis"
+    assert model.nq == physics.nq and (model.jnt_qposadr == physics.jnt_qposadr).all()
+    np.testing.assert_array_equal(model.body_subtreemass[chassis], physics.body_mass[1:])
+    np.testing.assert_array_equal(model.body_inertia[chassis], physics.body_inertia[1:])
+    road = road_surfaces(physics, sim.fleet.data)
     assert road.is_box.shape == (1,), "pavement and paint are visual, the wheels roll on the ground"
-    assert model.ngeom > 300, "markers, lights and props are in the model"
+    assert model.ngeom > 300, "markers, lights, props and the vehicles' looks are drawn"
+    assert physics.ngeom == 1 + 4, "the physics steps the ground and the collision boxes"
+    sim.run(2.0)
+    view = sim.view_data()  # posed at the physics' qpos now
+    now = copy.copy(sim.fleet.data)
+    mujoco.mj_kinematics(physics, now)
+    bodies = sim.fleet.body_id
+    np.testing.assert_allclose(view.xpos[chassis], now.xpos[bodies], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(view.xmat[chassis], now.xmat[bodies], rtol=0, atol=1e-12)
     sim.scene.show_lights(0.0)
     rgba = {tuple(model.geom_rgba[g]) for g in sim.scene.light_geoms.values()}
     assert len(rgba) == 2, "crossing approaches show different colours"
@@ -127,3 +144,58 @@ def test_predict_without_the_bridge_is_refused_before_the_world_is_built():
 
     with pytest.raises(RunConfigError, match="^predict=: seer in the loop is maya_mj.bridge"):
         run({"predict": "model.pt", "scene_name": "no-such-scene", "nographics": True})
+
+
+@pytest.mark.parametrize(
+    ("traffic", "complaint"),
+    [
+        ({"density": -5.0}, r"traffic.density=-5.0 must be in \(0, 1000\)"),
+        ({"vehicles": 0}, "traffic.vehicles=0 must be at least 1"),
+        ({"mix": {"car": 0.0}}, "traffic.mix=.* must be shares >= 0, not all zero"),
+        ({"ramp_share": 1.5}, r"traffic.ramp_share=1.5 must be in \[0, 1\]"),
+    ],
+)
+def test_traffic_options_out_of_range_are_refused_not_clamped(traffic, complaint):
+    with pytest.raises(ValueError, match=complaint):
+        Simulation(build_highway(HighwayConfig()), SimConfig(traffic=TrafficConfig(**traffic)))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_an_ego_driven_from_outside_is_on_the_lane_under_it(seed):
+    """The planner starts no lane change for a car it does not drive: an outside driver
+    holding its lane keeps it, and one that changes lanes takes the ego's lane along."""
+    from examples.lane_keeping_client import LaneKeeper
+    from maya_mj.io.client import Controls
+    from maya_mj.io.streams import vehicles_message
+
+    traffic = TrafficConfig(vehicles=6)  # others about, none for this driver to hit
+    sim = Simulation(build_highway(HighwayConfig()), SimConfig(seed=seed, traffic=traffic))
+    lane = sim.ego.lane
+    x, y = lane.position(100.0)  # the road's length ahead
+    sim.place_ego(float(x), float(y), float(lane.heading_at(100.0)))
+    start, keeper = sim.ego.lane, LaneKeeper(target_speed=20.0)
+    side = 1.0 if start.left else -1.0
+
+    def drive(seconds: float, aim: float = 0.0) -> None:
+        """The example client's lane keeper, aiming ``aim`` m left of its lane's centre."""
+        for at_readout in sim.steps(seconds):
+            message = vehicles_message(sim)
+            message.arrays = {**message.arrays, "lane_offset": message.arrays["lane_offset"] - aim}
+            sim.ego_controls = Controls(**keeper.controls(message))
+            ego = sim.ego
+            assert ego is not None and ego.lane_change is None, sim.time
+            if at_readout and aim == 0.0:
+                assert abs(ego.d) <= 0.5 * ego.lane.width, (sim.time, ego.lane.id, ego.d)
+
+    sim.ego_controls = Controls()  # from the first step on
+    drive(8.0)
+    assert sim.ego.lane is start
+    for _ in range(100):  # aim past the marking until the car is over it
+        drive(0.1, aim=side * 0.7 * start.width)
+        if sim.ego.lane is not start:
+            break
+    assert sim.ego.lane.id == (start.left if side > 0 else start.right), "the lane followed"
+    drive(5.0)
+    ego = sim.ego
+    under, _, _ = sim.map.nearest_lane((ego.x, ego.y), heading=ego.yaw)
+    assert under is ego.lane and under is not start

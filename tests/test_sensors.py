@@ -55,16 +55,19 @@ def test_ray_pattern_covers_the_configured_field_of_view():
 
 def test_the_broad_phase_changes_no_ray(highway, sensors):
     """The per-sector culling finds exactly what one brute-force mj_multiRay finds."""
-    scan = sensors.lidar.scan(highway.fleet.data)
-    model = copy.copy(highway.fleet.model)
-    kind, _ = classify_geoms(model, list(highway.fleet.body_id))
+    data = highway.view_data()
+    scan = sensors.lidar.scan(data)
+    model = copy.copy(highway.scene.model)
+    kind, _ = classify_geoms(model, list(highway.scene.view_body))
     model.geom_group[kind == HitKind.NONE] = EXCLUDED_GROUP
+    ego_root = model.body_rootid[sensors.body]
+    model.geom_group[model.body_rootid[model.geom_bodyid] == ego_root] = EXCLUDED_GROUP
     n = len(sensors.lidar.directions)
     geomid, dist = np.zeros(n, np.int32), np.zeros(n)
     world = sensors.lidar.directions @ scan.rotation.T
     mujoco.mj_multiRay(
         model,
-        highway.fleet.data,
+        data,
         scan.origin,
         world.reshape(-1),
         CAST_GROUPS,
@@ -109,7 +112,7 @@ def test_lidar_hits_are_what_they_say(highway, sensors):
 def test_camera_boxes_cover_their_vehicles_pixels(highway, sensors):
     """Against MuJoCo's own segmentation: each visible box holds its vehicle's pixels, and
     a vehicle with many pixels in view is marked visible."""
-    data, model = highway.fleet.data, highway.fleet.model
+    data, model = highway.view_data(), highway.scene.model
     rig = sensors.cameras
     poses = rig.poses(data, sensors.body)
     truths = sensors.ground_truth(poses)
@@ -133,7 +136,7 @@ def test_camera_boxes_cover_their_vehicles_pixels(highway, sensors):
         geom = segments[..., 0]
         obj_type = segments[..., 1]
         for t in truths:
-            body = highway.fleet.body_id[slot_of_uid[t.uid]]
+            body = highway.scene.view_body[slot_of_uid[t.uid]]
             mine = (obj_type == mujoco.mjtObj.mjOBJ_GEOM) & (geom >= 0)
             mine &= root[np.maximum(geom, 0)] == model.body_rootid[body]
             pixels = int(mine.sum())

@@ -209,7 +209,7 @@ def camera_lidar_picture(path: Path) -> None:
         sim.step()
     sensors = EgoSensors(sim, SensorConfig(camera_width=960, camera_height=540))
     try:
-        frames, poses = sensors.cameras.render(sim.fleet.data, sensors.body)
+        frames, poses = sensors.cameras.render(sim.view_data(), sensors.body)
         scan = sensors.scan()
         world = scan.points.astype(np.float64) @ scan.rotation.T + scan.origin
         name = next(n for n in frames if "dash" in n or "front" in n)

@@ -48,6 +48,7 @@ log_port_lidar: null       # the ego's LIDAR scans
 log_port_image: null       # the ego's camera images with the ground truth
 log_port_hd_map: null      # the HD map and the lights' states
 control_port: null         # the ego's controls from an outside driver
+control_token: null        # a secret the control port's TCP clients must send (meta "token")
 realtime: false            # pace the simulation to the wall clock (for outside drivers)
 log_lidar_frequency: 100   # × 10 ms
 log_image_frequency: 100

@@ -67,6 +67,8 @@ class GenerationConfig:
             raise ValueError(f"executor={self.executor!r} must be local or ray")
         if not self.scale > 0:
             raise ValueError(f"scale={self.scale} must be positive")
+        if not 0 < self.density < 1000:
+            raise ValueError(f"traffic.density={self.density} must be in (0, 1000) per km-lane")
         if self.seq_len < 1:
             raise ValueError(f"dataset.seq_len={self.seq_len} must be at least 1")
         if not 0 < self.sample_fraction <= 1:

@@ -4,16 +4,22 @@ Each worker process runs one shard at a time, and each shard runs its episodes w
 threads (:mod:`maya_mj.generation.episode`). Workers ignore Ctrl-C and leave on SIGTERM
 through Python's exit path, so that an interrupted shard deletes its temporary file. The
 parent, on Ctrl-C or SIGTERM, stops its workers before it exits: killed without that, it
-left them running their episodes, orphans, for as long as their shards took.
+left them running their episodes, orphans, for as long as their shards took. A parent
+killed outright (SIGKILL, the OOM killer) cannot stop them, so each worker and the progress
+manager also follow it: Linux sends them SIGTERM when it dies (``PR_SET_PDEATHSIG``), and
+elsewhere a watcher thread notices within a second that their parent is gone.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import multiprocessing
 import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -21,9 +27,35 @@ from multiprocessing.managers import SyncManager
 
 from maya_mj.generation.shards import generate_shard
 
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+ORPHAN_GRACE = 10.0  # s an orphaned worker gets to clean up before it leaves regardless
+
+
+def _follow_parent() -> None:
+    """End this process with SIGTERM (through Python's exit path) when its parent dies."""
+    parent = os.getppid()
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if os.getppid() != parent:  # it died before the request took hold
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os.kill(os.getpid(), signal.SIGTERM)  # through Python's exit path, as above
+        # A pool's worker loop catches the exit of the task it runs and waits for the next,
+        # which will never come: leave for good once the task's cleanup has had its time.
+        time.sleep(ORPHAN_GRACE)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="follow-parent", daemon=True).start()
+
 
 def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _follow_parent()
 
 
 def _exit_on_sigterm(signum, frame) -> None:
@@ -48,6 +80,7 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    _follow_parent()
 
 
 def run_local(

@@ -164,8 +164,10 @@ def parse_control(message: Message) -> Controls:
 class ControlClient:
     """Sends the ego vehicle's controls to the simulator's control port."""
 
-    def __init__(self, url: str, timeout: float = 10.0) -> None:
+    def __init__(self, url: str, timeout: float = 10.0, token: str | None = None) -> None:
+        """``token``: the control port's ``control_token``, if it asks for one (TCP)."""
         self.endpoint = parse_url(url)
+        self.token = token
         self._sock: socket.socket | None = None
         self._ring: RingWriter | None = None
         if self.endpoint.scheme == "tcp":
@@ -177,7 +179,10 @@ class ControlClient:
             self._ring = RingWriter(self.endpoint.name, slots=4, slot_bytes=4096)
 
     def send(self, **controls) -> None:
-        frame = encode(control_message(Controls(**controls)))
+        message = control_message(Controls(**controls))
+        if self.token is not None:
+            message.meta["token"] = self.token
+        frame = encode(message)
         if self._sock is not None:
             self._sock.sendall(frame)
         else:

@@ -124,8 +124,10 @@ def decode(body: bytes | bytearray | memoryview) -> Message:
         raise ProtocolError(f"meta length {meta_len} runs past the frame ({len(view)} bytes)")
     try:
         meta = json.loads(bytes(view[start : start + meta_len]).decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+    except (UnicodeDecodeError, ValueError) as error:  # JSONDecodeError, a 5000-digit number
         raise ProtocolError(f"meta is not UTF-8 JSON: {error}") from None
+    except RecursionError:
+        raise ProtocolError("meta is JSON nested too deep") from None
     if not isinstance(meta, dict):
         raise ProtocolError("meta is not a JSON object")
     specs = meta.pop("arrays", [])
@@ -152,7 +154,7 @@ def _spec(spec, k: int) -> tuple[str, str, tuple[int, ...]]:
     name, dtype, shape = spec.get("name"), spec.get("dtype"), spec.get("shape")
     if not isinstance(name, str) or not name:
         raise ProtocolError(f"meta.arrays[{k}].name must be a non-empty string")
-    if dtype not in DTYPES:
+    if not isinstance(dtype, str) or dtype not in DTYPES:
         raise ProtocolError(f"meta.arrays[{k}].dtype {dtype!r} is not one of {sorted(DTYPES)}")
     if (
         not isinstance(shape, list)

@@ -127,9 +127,25 @@ class RingReader:
             raise RingError(f"shm://{name}: no such ring (is the simulator running?)") from None
         self.name = name
         self._buf = self._shm.buf
+        if len(self._buf) < HEADER_BYTES:
+            size = len(self._buf)
+            self.close()
+            raise RingError(f"shm://{name}: {size} bytes, shorter than a ring's header")
         magic, version, slots, slot_bytes, next_seq = RING_HEADER.unpack_from(self._buf, 0)
         if magic != RING_MAGIC or version != RING_VERSION:
+            self.close()
             raise RingError(f"shm://{name}: not a maya_mj ring (version {version})")
+        # Whoever made the ring may be hostile or broken: its geometry must fit the segment.
+        largest = MAX_MESSAGE_BYTES + SLOT_HEADER.size + LENGTH.size
+        if slots < 2 or not SLOT_HEADER.size + LENGTH.size <= slot_bytes <= largest:
+            self.close()
+            raise RingError(f"shm://{name}: slots={slots}, slot_bytes={slot_bytes} make no ring")
+        if HEADER_BYTES + slots * slot_bytes > len(self._buf):
+            size = len(self._buf)
+            self.close()
+            raise RingError(
+                f"shm://{name}: {slots} slots of {slot_bytes} bytes do not fit its {size} bytes"
+            )
         self.slots, self.slot_bytes = slots, slot_bytes
         self.next = next_seq
         self.stats = RingStats()
@@ -157,7 +173,7 @@ class RingReader:
         start = base + SLOT_HEADER.size
         frame = self._buf[start : start + length]
         self.next += 1
-        if length < LENGTH.size:
+        if not LENGTH.size <= length <= self.slot_bytes - SLOT_HEADER.size:
             raise ProtocolError(f"shm://{self.name}: frame {seq} is {length} bytes long")
         message = decode(frame[LENGTH.size :])
         if SLOT_HEADER.unpack_from(self._buf, base)[0] != stamp:

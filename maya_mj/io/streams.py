@@ -27,7 +27,7 @@ import numpy as np
 from maya_mj.io.client import Controls, parse_control, parse_url
 from maya_mj.io.protocol import Message, MessageType, ProtocolError, encode
 from maya_mj.io.shm import RingError, RingReader, RingWriter
-from maya_mj.io.tcp import TcpPublisher, TcpReceiver
+from maya_mj.io.tcp import RateLimitedLog, TcpPublisher, TcpReceiver
 
 log = logging.getLogger(__name__)
 
@@ -70,6 +70,9 @@ class StreamConfig:
     queue_frames: int = 8
     ring_slots: int = 16
     ring_slot_bytes: int = 8 << 20
+    # A shared secret the control port's TCP clients must send in their first frame (meta
+    # "token"); None lets any client that can connect drive the ego.
+    control_token: str | None = None
 
     @property
     def any(self) -> bool:
@@ -141,32 +144,54 @@ class _ShmControl:
         self.name, self.on_message = name, on_message
         self.reader: RingReader | None = None
         self.rejected = 0
+        self._warn = RateLimitedLog(log)
 
     def poll(self) -> None:
         if self.reader is None:
             try:
                 self.reader = RingReader(self.name)
                 self.reader.next = 0
-            except RingError:
+            except RingError as error:
+                if "no such ring" not in str(error):  # not yet made is fine; made wrong is not
+                    self._warn.warning("%s", error)
                 return
         while True:
             try:
                 got = self.reader.poll()
             except ProtocolError as error:
                 self.rejected += 1
-                log.warning("shm://%s: dropped a control frame: %s", self.name, error)
+                self._warn.warning("shm://%s: dropped a control frame: %s", self.name, error)
                 continue
+            except Exception as error:  # noqa: BLE001 - a ring gone bad: let go of it
+                self.rejected += 1
+                self._warn.warning("shm://%s: left the control ring: %s", self.name, error)
+                self.reader.close()
+                self.reader = None
+                return
             if got is None:
                 return
             try:
+                got[0].meta.pop("token", None)  # the token is the TCP port's; a ring is local
                 self.on_message(got[0])
-            except ProtocolError as error:
+            except Exception as error:  # noqa: BLE001 - bad contents, or a handler's failure
                 self.rejected += 1
-                log.warning("shm://%s: dropped a control message: %s", self.name, error)
+                self._warn.warning("shm://%s: dropped a control message: %s", self.name, error)
 
     def close(self) -> None:
         if self.reader is not None:
             self.reader.close()
+
+
+def show_transport_warnings() -> None:
+    """Send the transports' warnings (a client dropped, and why) to stderr: the command
+    line's logging config (Hydra's, disabled) would otherwise swallow them."""
+    logger = logging.getLogger("maya_mj.io")
+    if not logger.handlers:
+        handler = logging.StreamHandler()
+        handler.setFormatter(logging.Formatter("%(name)s: %(levelname)s: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.WARNING)
+        logger.propagate = False
 
 
 class Streams:
@@ -174,6 +199,7 @@ class Streams:
     control message to the ego vehicle."""
 
     def __init__(self, sim, cfg: StreamConfig, sensors=None) -> None:
+        show_transport_warnings()
         self.sim, self.cfg, self.sensors = sim, cfg, sensors
         self.publishers = {}
         for kind, url in (
@@ -200,7 +226,9 @@ class Streams:
         if cfg.control_port:
             endpoint = parse_url(cfg.control_port)
             if endpoint.scheme == "tcp":
-                self.control = TcpReceiver(self._on_control, endpoint.host, endpoint.port)
+                self.control = TcpReceiver(
+                    self._on_control, endpoint.host, endpoint.port, token=cfg.control_token
+                )
             else:
                 self.control = _ShmControl(endpoint.name, self._on_control)
         self._map_clients = 0

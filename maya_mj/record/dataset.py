@@ -11,7 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
-from maya_mj.record.manifest import missing_features, read_manifest, write_manifest
+from maya_mj.record.manifest import (
+    ManifestError,
+    missing_features,
+    read_manifest,
+    regular_shard,
+    write_manifest,
+)
 from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES
 from maya_mj.record.sequence_example import SchemaError, decode_sequence_example
 from maya_mj.record.tfrecord import CorruptRecordError, RecordWriter, read_records, scan
@@ -30,7 +36,7 @@ class Sequences:
 
 def shard_files(folder: str | os.PathLike, split: str) -> list[Path]:
     manifest = read_manifest(folder)
-    return [Path(folder) / s["file"] for s in manifest["shards"] if s["split"] == split]
+    return [regular_shard(folder, s["file"]) for s in manifest["shards"] if s["split"] == split]
 
 
 def read_split(folder: str | os.PathLike, split: str) -> Sequences:
@@ -183,10 +189,9 @@ PARALLEL_BYTES = 32 << 20
 
 
 def _check_shards(
-    folder: Path, shards: list[dict], workers: int | None, missing: tuple[str, ...]
+    paths: list[Path], shards: list[dict], workers: int | None, missing: tuple[str, ...]
 ) -> list[ShardCheck]:
-    paths = [folder / s["file"] for s in shards]
-    sums = [s["sha256"] for s in shards]
+    sums = [s.get("sha256") for s in shards]
     gaps = [missing] * len(shards)
     if workers is None:
         large = sum(s.get("bytes", 0) for s in shards) >= PARALLEL_BYTES
@@ -219,32 +224,73 @@ def _repair_shard(path: Path, entry: dict, missing: tuple[str, ...]) -> int:
 def verify(
     folder: str | os.PathLike, repair: bool = False, workers: int | None = None
 ) -> VerifyReport:
-    """Check every shard against the manifest's checksum, every record's CRCs and schema.
+    """Check every shard against the manifest (its file in the folder, its checksum and its
+    count of sequences), every record's CRCs and schema and every value's range, each
+    split's total, and that every shard file in the folder is in the manifest.
 
     Shards are checked in ``workers`` processes (default: one a CPU for a dataset of more
     than ``PARALLEL_BYTES``, else in this process). With ``repair``, a shard with bad
     records is rewritten without them (through a temporary file); every good record is
-    kept, and the manifest's checksum is updated.
+    kept, and the manifest's checksums and counts are updated. A shard the manifest places
+    outside the folder, or that is not a regular file, is never opened; a file the manifest
+    does not list is reported, not deleted.
     """
     folder = Path(folder)
     manifest = read_manifest(folder)
     shards = manifest["shards"]
     report = VerifyReport(files=len(shards))
+
+    def problem(text: str, resolved: bool = False) -> None:
+        report.problems.append(text)
+        if not resolved:
+            report.unresolved.append(text)
+
+    usable, paths = [], []
+    for entry in shards:
+        try:
+            paths.append(regular_shard(folder, entry.get("file")))
+            usable.append(entry)
+        except ManifestError as error:
+            problem(str(error))
     missing = missing_features(manifest)
-    checks = _check_shards(folder, shards, workers, missing)
-    for entry, check in zip(shards, checks, strict=True):
+    checks = _check_shards(paths, usable, workers, missing)
+    recount = False
+    for entry, path, check in zip(usable, paths, checks, strict=True):
         report.records += check.records
-        report.problems += check.problems
         if repair and check.damaged:
-            path = folder / entry["file"]
+            report.problems += check.problems
             report.skipped += _repair_shard(path, entry, missing)
             report.repaired.append(str(path))
-        else:
-            report.unresolved += check.problems
-    if report.repaired:
+            recount = True
+            continue
+        for text in check.problems:
+            problem(text)
+        if not check.damaged and check.records != entry.get("sequences"):
+            problem(
+                f"{path}: the manifest says {entry.get('sequences')} sequences, the file "
+                f"holds {check.records}",
+                resolved=repair,
+            )
+            if repair:
+                entry["sequences"], recount = check.records, True
+    for split, info in manifest["splits"].items():
+        total = sum(s.get("sequences", 0) for s in shards if s.get("split") == split)
+        if info.get("sequences") != total:
+            problem(
+                f"{folder}: split {split!r} says {info.get('sequences')} sequences, its "
+                f"shards {total}",
+                resolved=repair,
+            )
+            recount = recount or repair
+    listed = {path.resolve() for path in paths}
+    for path in sorted(folder.rglob("*.tfrecord")):
+        if path.resolve() not in listed:
+            problem(f"{path}: a shard file that the manifest does not list")
+    if recount:
         for split, info in manifest["splits"].items():
             info["sequences"] = sum(s["sequences"] for s in shards if s["split"] == split)
-        manifest.setdefault("repairs", []).append({"skipped_records": report.skipped})
+        if report.repaired:
+            manifest.setdefault("repairs", []).append({"skipped_records": report.skipped})
         write_manifest(folder, manifest)
     return report
 

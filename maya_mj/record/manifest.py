@@ -140,6 +140,28 @@ def count_labels(labels, sequences: Counter, frames: Counter, transitions: Count
             transitions[f"{INTENT_NAMES[a]}>{INTENT_NAMES[b]}"] += 1
 
 
+def shard_path(folder: str | os.PathLike, name: object) -> Path:
+    """The shard ``name`` of a manifest in ``folder``, as a path inside it. A manifest names
+    files of its own folder: a name that leaves it (``..``, an absolute path, a link out)
+    is a :class:`ManifestError`, so no reader or repair ever opens, let alone rewrites, a
+    file elsewhere."""
+    if not isinstance(name, str) or not name:
+        raise ManifestError(f"{folder}: a shard's file is {name!r}, not a path in the folder")
+    root = Path(folder).resolve()
+    path = Path(folder) / name
+    if Path(name).is_absolute() or not path.resolve().is_relative_to(root):
+        raise ManifestError(f"{folder}: shard file {name!r} lies outside the dataset folder")
+    return path
+
+
+def regular_shard(folder: str | os.PathLike, name: object) -> Path:
+    """:func:`shard_path`, which must also be a regular file (not a device or a folder)."""
+    path = shard_path(folder, name)
+    if path.exists() and not path.is_file():
+        raise ManifestError(f"{path}: shard is not a regular file")
+    return path
+
+
 def write_manifest(folder: str | os.PathLike, manifest: dict) -> Path:
     path = Path(folder) / MANIFEST
     return write_atomic(path, json.dumps(manifest, indent=1))

@@ -11,12 +11,13 @@ mirror those ``.proto`` files, so that parsing runs in protobuf's C implementati
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Collection, Mapping
 
 import numpy as np
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
-from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES
+from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES, INTENT_NAMES
 
 # -- encoding ------------------------------------------------------------------------------
 
@@ -206,6 +207,21 @@ def _values(feature, kind: str) -> list:
     return list(getattr(feature, _LIST[kind]).value)
 
 
+def _check_values(context: dict[str, object], frames: dict[str, np.ndarray]) -> None:
+    """Values the schema allows: finite numbers, intents that name one."""
+    for name, kind in CONTEXT_FEATURES.items():
+        if kind == "float" and not math.isfinite(context[name]):
+            raise SchemaError(f"context feature {name!r} is {context[name]}, not finite")
+    for name, kind in FRAME_FEATURES.items():
+        values = frames[name]
+        if kind == "float" and not np.isfinite(values).all():
+            raise SchemaError(f"frame feature {name!r} holds a non-finite value")
+    intents = frames["intent"]
+    if intents.size and (intents.min() < 0 or intents.max() >= len(INTENT_NAMES)):
+        bad = sorted({int(v) for v in intents if not 0 <= v < len(INTENT_NAMES)})
+        raise SchemaError(f"frame feature 'intent' holds {bad}, outside 0-{len(INTENT_NAMES) - 1}")
+
+
 def decode_sequence_example(
     data: bytes, missing: Collection[str] = ()
 ) -> tuple[dict[str, object], dict[str, np.ndarray]]:
@@ -224,7 +240,10 @@ def decode_sequence_example(
     for name, kind in CONTEXT_FEATURES.items():
         if name not in features:
             raise SchemaError(f"context feature {name!r} is missing")
-        values = _values(features[name], kind)
+        try:
+            values = _values(features[name], kind)
+        except UnicodeDecodeError as error:
+            raise SchemaError(f"context feature {name!r} is not UTF-8: {error}") from None
         if len(values) != 1:
             raise SchemaError(f"context feature {name!r} holds {len(values)} {kind} values, not 1")
         context[name] = values[0]
@@ -255,4 +274,5 @@ def decode_sequence_example(
     for name in missing:
         kind = FRAME_FEATURES[name]
         frames[name] = np.zeros(length or 0, dtype=np.float32 if kind == "float" else np.int64)
+    _check_values(context, frames)
     return context, frames

@@ -8,6 +8,7 @@ that names the file and the byte offset where the record starts.
 from __future__ import annotations
 
 import os
+import re
 import struct
 import tempfile
 from collections.abc import Iterator
@@ -77,8 +78,9 @@ def scan(path: str | os.PathLike) -> tuple[list[bytes], list[CorruptRecordError]
     """Every good record of ``path`` and every problem found, for ``verify repair=true``.
 
     After a record with a bad data CRC the framing is still trusted (its length checked
-    out), so reading resumes at the next record. After a bad length, nothing after it can
-    be located: the rest of the file is reported lost from that offset.
+    out), so reading resumes at the next record. After a bad length (or a truncated record)
+    the framing is lost: reading resynchronises at the next offset where a whole record
+    checks out, both CRCs, so that only the damaged records are lost.
     """
     with open(path, "rb") as f:
         buffer = f.read()
@@ -94,8 +96,25 @@ def scan(path: str | os.PathLike) -> tuple[list[bytes], list[CorruptRecordError]
                 (length,) = _HEADER.unpack_from(buffer, offset)
                 offset += 16 + length
             else:
-                break
+                offset = _resynchronise(buffer, offset + 1, path)
     return good, problems
+
+
+# Where a record can start: a length below 2**32 (its high four bytes zero) and, past its
+# length CRC, the first byte of a SequenceExample or Example (field 1 or 2, length-delimited).
+_CANDIDATE = re.compile(rb"(?=[\s\S]{4}\x00\x00\x00\x00[\s\S]{4}[\x0a\x12])")
+
+
+def _resynchronise(buffer: bytes, start: int, path) -> int:
+    """The first offset from ``start`` where a record parses with both CRCs, else the end."""
+    for match in _CANDIDATE.finditer(buffer, start):
+        offset = match.start()
+        try:
+            _parse(buffer, offset, len(buffer), path, verify=True)
+        except CorruptRecordError:
+            continue
+        return offset
+    return len(buffer)
 
 
 class RecordWriter:

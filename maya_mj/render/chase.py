@@ -59,7 +59,7 @@ class ChaseCamera:
         cam.elevation = -math.degrees(math.atan2(rise, cfg.camera_distance))
         self.renderer.update_scene(data, camera=cam)
         if self.dressing is not None:
-            self.dressing.dress(self.renderer.scene)
+            self.dressing.dress(self.renderer.scene, data)
         return self.renderer.render()
 
     def close(self) -> None:

@@ -45,11 +45,22 @@ def _part_name(vehicle: str, wheel: str, part: str) -> str:
 
 
 class VehicleDressing:
-    """Moves the wheels and lights the lamps of ``fleet``'s vehicles in a scene, in place."""
+    """Moves the wheels and lights the lamps of ``fleet``'s vehicles in a scene, in place.
 
-    def __init__(self, fleet: Fleet) -> None:
+    ``model`` is the drawn model whose geoms the scenes hold and ``body_id`` the vehicles'
+    chassis in it (the fleet's own by default; a traffic scene draws ``scene.model`` while
+    its fleet steps ``scene.physics``).
+    """
+
+    def __init__(
+        self,
+        fleet: Fleet,
+        model: mujoco.MjModel | None = None,
+        body_id: np.ndarray | None = None,
+    ) -> None:
         self.fleet = fleet
-        model = fleet.model
+        model = fleet.model if model is None else model
+        self.body_id = fleet.body_id if body_id is None else np.asarray(body_id)
         geom_id = {model.geom(g).name: g for g in range(model.ngeom)}
         parts, vehicle, wheel, offset, rotation = [], [], [], [], []
         for v, name in enumerate(fleet.names):
@@ -105,14 +116,18 @@ class VehicleDressing:
             )
         self._time = t
 
-    def wheel_poses(self, parts: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def wheel_poses(
+        self, parts: np.ndarray | None = None, data: mujoco.MjData | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """World positions (P, 3) and rotations (P, 3, 3) of the wheel parts ``parts`` (a
-        mask or indices over :attr:`part_geom`; all of them by default) now."""
-        fleet, d = self.fleet, self.fleet.data
+        mask or indices over :attr:`part_geom`; all of them by default) now, on the chassis
+        poses of ``data`` (the drawn data; the fleet's by default)."""
+        fleet = self.fleet
+        d = fleet.data if data is None else data
         pick = slice(None) if parts is None else parts
         v, w = self.part_vehicle[pick], self.part_wheel[pick]
-        chassis_pos = d.xpos[fleet.body_id][v]
-        chassis_rot = d.xmat[fleet.body_id].reshape(-1, 3, 3)[v]
+        chassis_pos = d.xpos[self.body_id][v]
+        chassis_rot = d.xmat[self.body_id].reshape(-1, 3, 3)[v]
         stroke = np.clip(fleet.state.compression, 0.0, self.travel[:, None])
         centre = self.mounts[v, w].copy()
         centre[:, 2] += stroke[v, w]
@@ -160,17 +175,19 @@ class VehicleDressing:
         self._scene_index, self._scene_size = index, scene.ngeom
         return index
 
-    def dress(self, scene: mujoco.MjvScene) -> None:
-        """Move the wheel geoms of ``scene`` and light its lamps (after ``update_scene``),
-        for the vehicles near its camera (:data:`WHEEL_RANGE`, :data:`LAMP_RANGE`)."""
+    def dress(self, scene: mujoco.MjvScene, data: mujoco.MjData | None = None) -> None:
+        """Move the wheel geoms of ``scene`` and light its lamps (after ``update_scene``
+        with ``data``, the fleet's by default), for the vehicles near its camera
+        (:data:`WHEEL_RANGE`, :data:`LAMP_RANGE`)."""
         self._advance_spin()
         index = self._index(scene)
         fleet = self.fleet
+        d = fleet.data if data is None else data
         camera = np.asarray(scene.camera[0].pos, dtype=np.float64)
-        distance = np.linalg.norm(fleet.data.xpos[fleet.body_id] - camera, axis=1)
+        distance = np.linalg.norm(d.xpos[self.body_id] - camera, axis=1)
         parts = np.flatnonzero(distance[self.part_vehicle] < WHEEL_RANGE)
         if len(parts):
-            position, rotation = self.wheel_poses(parts)
+            position, rotation = self.wheel_poses(parts, d)
             for k, g in enumerate(self.part_geom[parts]):
                 slot = index.get(int(g))
                 if slot is not None:

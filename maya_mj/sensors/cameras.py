@@ -160,7 +160,7 @@ class CameraRig:
             renderer = self._renderers[c.name]
             renderer.update_scene(data, camera=cam)
             if self.dressing is not None:
-                self.dressing.dress(renderer.scene)
+                self.dressing.dress(renderer.scene, data)
             images[c.name] = renderer.render()
         return images, poses
 

@@ -22,13 +22,14 @@ UNIT_CORNERS = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
 
 
 def body_box(model: mujoco.MjModel, body: int) -> tuple[np.ndarray, np.ndarray]:
-    """(centre (3,), half size (3,)) of the body's geoms, in the body frame.
+    """(centre (3,), half size (3,)) of the body's geoms, in the body frame: its own and
+    those of the bodies welded to it at its origin (a vehicle's visual shell).
 
     A mesh counts by its vertices: MuJoCo turns a mesh geom's frame to the mesh's principal
     axes, and the corners of its box in that frame would overstate the vehicle's size.
     """
     corners = []
-    for g in np.flatnonzero(model.geom_bodyid == body):
+    for g in np.flatnonzero(model.body_weldid[model.geom_bodyid] == body):
         rot = np.zeros(9)
         mujoco.mju_quat2Mat(rot, model.geom_quat[g])
         mesh = model.geom_dataid[g]
@@ -103,13 +104,25 @@ class GroundTruth:
     ) -> bool:
         geomid = np.zeros(1, np.int32)
         root = self.model.body_rootid[body]
+        ego_root = self.model.body_rootid[self.ego_body]
         for target in targets:
             direction = target - pose.position
-            dist = mujoco.mj_ray(
-                self.model, data, pose.position, direction, None, 1, self.ego_body, geomid
-            )
-            if 0.0 <= dist <= 1.0 and self._root_of_geom[geomid[0]] == root:
-                return True
+            # ``mj_ray`` excludes one body, the chassis; a ray that leaves through the ego's
+            # own shell (a camera inside its glass) casts on from just past it.
+            travelled = 0.0
+            for _ in range(4):
+                start = pose.position + travelled * direction
+                dist = mujoco.mj_ray(
+                    self.model, data, start, direction, None, 1, self.ego_body, geomid
+                )
+                if dist < 0.0 or travelled + dist > 1.0:
+                    break
+                hit = self._root_of_geom[geomid[0]]
+                if hit != ego_root:
+                    if hit == root:
+                        return True
+                    break
+                travelled += dist + 1e-6
         return False
 
     def vehicle(

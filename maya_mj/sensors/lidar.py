@@ -104,7 +104,10 @@ class Lidar:
         self.geom_kind, self.geom_vehicle = geom_kind, geom_vehicle
         self.directions = ray_pattern(self.cfg)
         self._model = copy.copy(model)
-        solid = geom_kind != HitKind.NONE
+        # Never the scanning vehicle itself: ``mj_multiRay`` excludes one body, and the
+        # vehicle's visual shell is a body of its own, welded to the chassis.
+        own = model.body_rootid[model.geom_bodyid] == model.body_rootid[self.body]
+        solid = (geom_kind != HitKind.NONE) & ~own
         self._groups = np.where(solid, model.geom_group, EXCLUDED_GROUP).astype(np.int32)
         self._plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
         n = len(self.directions)

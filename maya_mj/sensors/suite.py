@@ -60,19 +60,20 @@ class EgoSensors:
             raise ValueError("sensors: the simulation has no ego vehicle")
         self.slot = ego.slot
         fleet = sim.fleet
-        model = fleet.model
-        self.body = int(fleet.body_id[self.slot])
+        model = sim.scene.model  # the drawn model: the rays and cameras see its geoms
+        bodies = sim.scene.view_body  # the vehicles' chassis in the drawn model
+        self.body = int(bodies[self.slot])
         name = fleet.names[self.slot]
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{name}/lidar")
-        kind, vehicle = classify_geoms(model, list(fleet.body_id))
+        kind, vehicle = classify_geoms(model, list(bodies))
         self.lidar = Lidar(model, site, self.body, kind, vehicle, self.cfg.lidar)
-        self.truth = GroundTruth(model, list(fleet.body_id), self.body)
+        self.truth = GroundTruth(model, list(bodies), self.body)
         self.cameras: CameraRig | None = None
         if self.cfg.cameras:
             configs: list[CameraConfig] = default_cameras(
                 model, name, self.cfg.camera_width, self.cfg.camera_height
             )
-            self.cameras = CameraRig(model, name, configs, VehicleDressing(fleet))
+            self.cameras = CameraRig(model, name, configs, VehicleDressing(fleet, model, bodies))
 
     def _uid_of_slot(self) -> np.ndarray:
         table = np.full(len(self.sim.fleet.body_id), -1, dtype=np.int64)
@@ -82,7 +83,7 @@ class EgoSensors:
 
     def scan(self) -> LidarScan:
         """A LIDAR sweep; ``scan.vehicle`` holds the uid of each vehicle hit (-1 for none)."""
-        scan = self.lidar.scan(self.sim.fleet.data)
+        scan = self.lidar.scan(self.sim.view_data())
         uids = self._uid_of_slot()
         scan.vehicle = np.where(scan.vehicle >= 0, uids[np.maximum(scan.vehicle, 0)], -1).astype(
             np.int64
@@ -91,7 +92,7 @@ class EgoSensors:
 
     def ground_truth(self, poses: dict[str, CameraPose] | None = None) -> list[VehicleTruth]:
         """Every other vehicle on the map, in the LIDAR frame and in the camera images."""
-        sim, data = self.sim, self.sim.fleet.data
+        sim, data = self.sim, self.sim.view_data()
         site = self.lidar.site
         origin = data.site_xpos[site]
         rotation = data.site_xmat[site].reshape(3, 3)
@@ -104,7 +105,7 @@ class EgoSensors:
                 data, slot, origin, rotation, poses
             )
             body = int(fleet.body_id[slot])
-            velocity = _linear_velocity(fleet.model, data, body)
+            velocity = _linear_velocity(fleet.model, fleet.data, body)
             steer = fleet.state.steer[slot]
             left, right = _tire_angles(agent.params, float(steer))
             out.append(
@@ -137,7 +138,7 @@ class EgoSensors:
         config turns them off, and the ground truth they show."""
         if self.cameras is None:
             raise ValueError("sensors: cameras are off (SensorConfig.cameras=False)")
-        frames, poses = self.cameras.render(self.sim.fleet.data, self.body)
+        frames, poses = self.cameras.render(self.sim.view_data(), self.body)
         truths = self.ground_truth(poses)
         if not (self.cfg.no_bbox and self.cfg.no_vehicle_name):
             for name, image in frames.items():

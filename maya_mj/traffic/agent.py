@@ -93,6 +93,9 @@ class Agent:
     # passes from one road to the next (junctions, ramps).
     station_offset: float = 0.0
     wander: float = 0.0  # m, the driver's current drift off the lane's centre (lane keeping)
+    # An outside driver (the control port, a scoring planner, an RL agent) steers it: the
+    # planner starts no lane change for it, and its lane is the one under it.
+    driven_from_outside: bool = False
 
     @property
     def length(self) -> float:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -23,24 +23,51 @@ class PIDGains:
     integral_limit: float = 1.0
 
 
+# A controller's state, one row of floats (:attr:`VehicleController.memory`): the steering
+# PID's integral, previous error and whether it has one, the speed PID's three, and the
+# reference speed and whether it has one. A traffic world keeps its controllers' rows in
+# one array, which :mod:`maya_mj.traffic.tracking` steps in one compiled call.
+STEER_STATE, SPEED_STATE, REFERENCE_STATE = slice(0, 3), slice(3, 6), slice(6, 8)
+MEMORY = 8
+
+
 @dataclass
 class PID:
-    """A PID with a clamped integral (anti wind-up) and the derivative on the error."""
+    """A PID with a clamped integral (anti wind-up) and the derivative on the error.
+
+    Its state is ``state``, three floats (integral, previous error, whether there is one),
+    by default its own; a :class:`VehicleController` gives it a view of its memory.
+    """
 
     gains: PIDGains
-    integral: float = 0.0
-    previous: float | None = None
+    state: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    @property
+    def integral(self) -> float:
+        return float(self.state[0])
+
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state[0] = value
+
+    @property
+    def previous(self) -> float | None:
+        return float(self.state[1]) if self.state[2] else None
+
+    @previous.setter
+    def previous(self, value: float | None) -> None:
+        self.state[1], self.state[2] = (0.0, 0.0) if value is None else (value, 1.0)
 
     def reset(self) -> None:
-        self.integral, self.previous = 0.0, None
+        self.state[:] = 0.0
 
     def __call__(self, error: float, dt: float, integrate: bool = True) -> float:
-        g = self.gains
-        out, self.integral = CPU.pid(
-            error, self.integral, self.previous or 0.0, self.previous is not None, dt,
+        g, state = self.gains, self.state
+        out, state[0] = CPU.pid(
+            error, state[0], state[1], bool(state[2]), dt,
             g.kp, g.ki, g.kd, g.integral_limit, integrate,
         )  # fmt: skip
-        self.previous = error
+        state[1], state[2] = error, 1.0
         return out
 
 
@@ -184,20 +211,37 @@ class VehicleController:
     speed that integrates the planned acceleration.
     """
 
-    def __init__(self, cfg: ControlConfig, params: VehicleParams) -> None:
+    def __init__(
+        self,
+        cfg: ControlConfig,
+        params: VehicleParams,
+        longitudinal: LongitudinalModel | None = None,
+        memory: np.ndarray | None = None,
+    ) -> None:
+        """``longitudinal``: the vehicle's model if already built (its full-throttle table
+        costs a millisecond, and a traffic world respawns into the same bodies). ``memory``:
+        where to keep the state (:data:`MEMORY` floats, cleared here), by default its own."""
         self.cfg = cfg
         self.wheelbase = params.geometry.wheelbase
         self.max_steer = params.steering.max_angle
         self.understeer = params.linear_understeer()
-        self.longitudinal = LongitudinalModel.from_params(params)
-        self.steer_pid = PID(cfg.steer)
-        self.speed_pid = PID(cfg.speed)
-        self.reference_speed: float | None = None
+        self.longitudinal = longitudinal or LongitudinalModel.from_params(params)
+        self.memory = np.zeros(MEMORY) if memory is None else memory
+        self.memory[:] = 0.0
+        self.steer_pid = PID(cfg.steer, self.memory[STEER_STATE])
+        self.speed_pid = PID(cfg.speed, self.memory[SPEED_STATE])
+
+    @property
+    def reference_speed(self) -> float | None:
+        value, has = self.memory[REFERENCE_STATE]
+        return float(value) if has else None
+
+    @reference_speed.setter
+    def reference_speed(self, value: float | None) -> None:
+        self.memory[REFERENCE_STATE] = (0.0, 0.0) if value is None else (value, 1.0)
 
     def reset(self) -> None:
-        self.steer_pid.reset()
-        self.speed_pid.reset()
-        self.reference_speed = None
+        self.memory[:] = 0.0
 
     def preview_distance(self, speed: float) -> float:
         return max(self.cfg.min_preview, self.cfg.preview_time * abs(speed))

@@ -49,11 +49,18 @@ def add_wheel_shape(
     looks.add_wheel_parts(body, name, p, pos)
 
 
-def _body_shape(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, p: VehicleParams) -> None:
+def _body_shape(
+    spec: mujoco.MjSpec,
+    body: mujoco.MjsBody,
+    shell: mujoco.MjsBody | None,
+    name: str,
+    p: VehicleParams,
+) -> None:
     """The body's shape in the chassis frame (z = 0 at the centre of mass).
 
-    One transparent box, the vehicle's bounding box, is its collision shape; the meshes
-    and boxes of :mod:`maya_mj.vehicle.looks` inside it are visual.
+    One transparent box on the chassis ``body``, the vehicle's bounding box, is its
+    collision shape; the meshes and boxes of :mod:`maya_mj.vehicle.looks` inside it are
+    visual, on ``shell`` (none without one).
     """
     frame = looks.body_frame(p)
     c = p.chassis
@@ -68,7 +75,12 @@ def _body_shape(spec: mujoco.MjSpec, body: mujoco.MjsBody, name: str, p: Vehicle
         group=0,
         mass=0.0,
     )
-    looks.add_body(spec, body, name, p, looks.paint(name))
+    if shell is not None:
+        looks.add_body(spec, shell, name, p, looks.paint(name))
+
+
+def shell_body(vehicle: str) -> str:
+    return f"{vehicle}/shell"
 
 
 def add_vehicle(
@@ -77,11 +89,21 @@ def add_vehicle(
     name: str,
     pos: tuple[float, float, float] = (0.0, 0.0, 0.0),
     yaw: float = 0.0,
+    drawn: bool = True,
 ) -> mujoco.MjsBody:
     """Add a vehicle body called ``name`` to ``spec``; ``pos`` is the road point below it.
 
     The body starts at its static ride height, so a vehicle dropped on a flat road settles
     without a bounce.
+
+    The chassis body holds the collision box and the sites alone; the visual geoms (body,
+    wheels, lamps) are on a massless child body welded to it at its origin
+    (:func:`shell_body`), so their frame is the chassis's. MuJoCo's collision detection
+    bounds a body by all its geoms: with the forty visual ones on the chassis, its
+    broadphase and midphase cost half of a traffic step's physics. Without ``drawn`` there is no
+    shell: the vehicle of a physics model that draws nothing
+    (:func:`maya_mj.world.scene.build_scene`), one body with the same joint. (A chassis
+    without children is also one that MuJoCo's mass matrix treats as a simple body.)
     """
     x, y, z = pos
     body = spec.worldbody.add_body(
@@ -94,12 +116,14 @@ def add_vehicle(
     body.mass = p.chassis.mass
     body.ipos = [0.0, 0.0, 0.0]
     body.inertia = list(p.chassis.inertia)
-    _body_shape(spec, body, name, p)
+    shell = body.add_body(name=shell_body(name)) if drawn else None
+    _body_shape(spec, body, shell, name, p)
 
     r, wheel_z = p.wheels.radius, p.wheels.radius - p.chassis.com_height
     top = p.suspension_top()
     for wheel, (mx, my) in zip(WHEEL_NAMES, p.wheel_mounts(), strict=True):
-        add_wheel_shape(body, f"{name}/wheel_{wheel}", p, (mx, my, wheel_z))
+        if drawn:
+            add_wheel_shape(shell, f"{name}/wheel_{wheel}", p, (mx, my, wheel_z))
         # Where the suspension ray starts; its z axis points down the suspension (a half
         # turn about x). The force kernel casts the ray itself, against the road only.
         body.add_site(
@@ -113,9 +137,11 @@ def add_vehicle(
     body.add_site(
         name=f"{name}/lidar", pos=[0, 0, roof + 0.15], size=[0.08, 0, 0], group=VISUAL_GROUP + 2
     )
-    looks.box(
-        body, f"{name}/lidar_base", (-0.12, -0.12, roof), (0.12, 0.12, roof + 0.14), looks.TRIM
-    )
+    if drawn:
+        looks.box(
+            shell, f"{name}/lidar_base", (-0.12, -0.12, roof), (0.12, 0.12, roof + 0.14),
+            looks.TRIM,
+        )  # fmt: skip
     return body
 
 

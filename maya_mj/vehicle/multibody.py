@@ -61,7 +61,7 @@ def add_drivable_vehicle(
     chassis.mass = c.mass - 4.0 * unsprung
     chassis.ipos = [0.0, 0.0, 0.0]
     chassis.inertia = list(c.inertia)
-    _body_shape(spec, chassis, name, p)
+    _body_shape(spec, chassis, chassis, name, p)
     # The body's shapes are visual, but its bounding box collides with other vehicles.
     loads = p.static_wheel_loads()
     wheel_z = w.radius - c.com_height

@@ -37,6 +37,12 @@ def _project_near(stations, points, directions, lengths, x, y, s_hint, window):
     return best_s, best_d
 
 
+@numba.njit(cache=True)
+def _heading_near(stations, headings, s):
+    """:meth:`Polyline.heading_at` of one station, on the polyline's arrays."""
+    return np.interp(min(max(s, 0.0), stations[-1]), stations, headings)
+
+
 class Polyline:
     """A planar curve through way points, with arc length and Frenet projection.
 
@@ -56,7 +62,7 @@ class Polyline:
         self.segment_length = length
         self.direction = step / length[:, None]
         self.stations = np.concatenate([[0.0], np.cumsum(length)])
-        self._curvature: tuple[list, list] | None = None
+        self._curvature: list[float] | None = None
         self.length = float(self.stations[-1])
         heading = np.arctan2(self.direction[:, 1], self.direction[:, 0])
         # Heading at each way point: the mean of the adjacent segments' (unwrapped).
@@ -85,18 +91,25 @@ class Polyline:
         s = np.clip(np.asarray(s, dtype=np.float64), 0.0, self.length)
         return np.interp(s, self.stations, self._point_heading)
 
+    def heading_near(self, s: float) -> float:
+        """:meth:`heading_at` for one station, compiled: the readouts' fast path."""
+        return _heading_near(self.stations, self._point_heading, float(s))
+
     def curvature_at(self, s) -> np.ndarray:
         """Signed curvature (1/m, positive turning left) from the heading's rate along s."""
         s = np.asarray(s, dtype=np.float64)
         ds = 2.0
         return (self.heading_at(s + ds) - self.heading_at(s - ds)) / (2 * ds)
 
+    def curvature_table(self) -> np.ndarray:
+        """:meth:`curvature_at` every metre from the start: :meth:`curvature_near`'s table."""
+        return self.curvature_at(np.arange(0.0, self.length + 1.0, 1.0))
+
     def curvature_near(self, s: float) -> float:
         """:meth:`curvature_at` for one station, from a table: the controllers' fast path."""
         if self._curvature is None:
-            stations = np.arange(0.0, self.length + 1.0, 1.0)
-            self._curvature = (stations.tolist(), self.curvature_at(stations).tolist())
-        stations, values = self._curvature
+            self._curvature = self.curvature_table().tolist()
+        values = self._curvature
         k = min(max(int(s), 0), len(values) - 1)
         return values[k]
 

@@ -1,10 +1,18 @@
-"""A scene as one MuJoCo model: the ground, the HD map's pavement and paint, traffic lights,
+"""A scene as MuJoCo models: the ground, the HD map's pavement and paint, traffic lights,
 roadside objects and the vehicles, built with MjSpec.
 
 The ground plane is the only road surface the wheel rays test (``ROAD_GROUP``): the maps are
 flat, and the pavement and paint are thin visual meshes on top of it that nothing collides
 with. Props and light poles do not collide either (traffic keeps off them); the LIDAR sees
 every geom.
+
+Two models of the same bodies, joints and sites come out: :attr:`SceneModel.model`, all of
+it, which cameras draw and the LIDAR casts against, and :attr:`SceneModel.physics`, the
+ground and the vehicles' collision boxes alone, which the fleet steps. MuJoCo poses every
+geom of a model each step; the drawn model's thousand (the vehicles' looks, markings,
+props) would cost the physics a third of its time and change nothing it computes. The
+drawn model is posed from the physics model's ``qpos`` when something looks
+(:meth:`SceneModel.pose_view`).
 """
 
 from __future__ import annotations
@@ -79,10 +87,27 @@ def _visual(geom: mujoco.MjsGeom, rgba) -> None:
 class SceneModel:
     """The compiled scene and the handles the simulation needs into it."""
 
-    model: mujoco.MjModel
+    model: mujoco.MjModel  # drawn and sensed: every geom
     hd_map: HDMap
     vehicles: list[tuple[str, VehicleParams]]
-    light_geoms: dict[str, int]  # traffic light id -> lamp geom id
+    light_geoms: dict[str, int]  # traffic light id -> lamp geom id in ``model``
+    physics: mujoco.MjModel  # stepped: the ground and the collision boxes
+    view: mujoco.MjData  # ``model``'s data, posed by :meth:`pose_view`
+    view_body: np.ndarray  # each vehicle's chassis body in ``model``
+
+    def pose_view(self, physics: mujoco.MjData) -> mujoco.MjData:
+        """:attr:`view` posed as ``physics`` (the physics model's data) is now: positions,
+        velocities and time copied, then the poses of bodies, geoms, sites, cameras and
+        lights. The joints of the two models are the same (the drawn model's vehicles have
+        a jointless shell body each besides: :attr:`view_body` are their chassis there).
+        Velocities and accelerations are the physics data's to read."""
+        view = self.view
+        view.time = physics.time
+        view.qpos[:] = physics.qpos
+        view.qvel[:] = physics.qvel
+        mujoco.mj_kinematics(self.model, view)
+        mujoco.mj_camlight(self.model, view)
+        return view
 
     def show_lights(self, t: float) -> None:
         """Colour the lamps for time ``t`` (they are drawn, not simulated)."""
@@ -201,12 +226,43 @@ def build_scene(
         )
         _visual(lamp, LIGHT_RGBA[LightState.RED])
 
-    for k, (name, params) in enumerate(vehicles):
-        x, y = depot_position(k)
-        add_vehicle(spec, params, name, pos=(x, y, 0.0))
+    _add_vehicles(spec, vehicles, drawn=True)
     model = spec.compile()
     light_geoms = {
         light_id: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"{light_id}/lamp")
         for light_id in hd_map.traffic_lights
     }
-    return SceneModel(model, hd_map, list(vehicles), light_geoms)
+    physics = _physics_model(hd_map.name, timestep, vehicles)
+    view_body = np.array(
+        [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) for name, _ in vehicles],
+        dtype=np.int64,
+    )
+    return SceneModel(
+        model, hd_map, list(vehicles), light_geoms, physics, mujoco.MjData(model), view_body
+    )
+
+
+def _add_vehicles(
+    spec: mujoco.MjSpec, vehicles: Sequence[tuple[str, VehicleParams]], drawn: bool
+) -> None:
+    for k, (name, params) in enumerate(vehicles):
+        x, y = depot_position(k)
+        add_vehicle(spec, params, name, pos=(x, y, 0.0), drawn=drawn)
+
+
+def _physics_model(
+    name: str, timestep: float, vehicles: Sequence[tuple[str, VehicleParams]]
+) -> mujoco.MjModel:
+    """The scene as the physics sees it: the ground and the vehicles without their looks,
+    in the drawn model's order, so that their joints and degrees of freedom have the same
+    ids (their bodies do not: the drawn vehicles' shells are bodies of their own)."""
+    spec = mujoco.MjSpec()
+    spec.modelname = f"{name}/physics"
+    spec.option.timestep = timestep
+    ground = spec.worldbody.add_geom(
+        name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0], group=ROAD_GROUP
+    )
+    ground.conaffinity = 0
+    ground.contype = 0
+    _add_vehicles(spec, vehicles, drawn=False)
+    return spec.compile()

@@ -13,9 +13,10 @@ from maya_mj.traffic.planner.config import PATH_HORIZON, PATH_POINTS, PlannerCon
 from maya_mj.traffic.planner.labels import IntentLabels
 from maya_mj.traffic.planner.lane_changes import LaneChangeDecisions
 from maya_mj.traffic.planner.perception import Perception, connector_conflicts
-from maya_mj.traffic.planner.routing import Routing, distance_ahead, route_positions
+from maya_mj.traffic.planner.routing import Routing, planned_travel
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane
+from maya_mj.world.packed import PackedCentres, route_points
 
 
 class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
@@ -29,6 +30,7 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         self.cfg = cfg
         self.rng = rng
         self._conflicts = connector_conflicts(hd_map)
+        self.centres = PackedCentres(hd_map.lanes)  # for the compiled paths and tracking
         self.completed_lane_changes: list[dict] = []
 
     def desired_speed(self, agent: Agent, lanes: list[tuple[Lane, float]]) -> float:
@@ -114,7 +116,7 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
 
         # Lane changes are considered twice a second, staggered over the vehicles.
         decide = int(round(t / dt)) % self.cfg.decision_ticks == agent.uid % self.cfg.decision_ticks
-        if agent.lane_change is None and decide:
+        if agent.lane_change is None and decide and not agent.driven_from_outside:
             self._consider_lane_change(agent, occupancy, leader, follow, t)
 
         intent = self._intent(agent, leader, stop, free, follow, stopping, desired, speed, t)
@@ -130,9 +132,37 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
     def plan_paths(self, agents: list[Agent], t: float) -> None:
         """Way points of the next ``PATH_HORIZON`` s for each agent: along its route at the
         planned speed and lateral offset. Only the views and trajectory prediction need
-        them, so they are made at the readout rate, not every control tick."""
+        them, so they are made at the readout rate, not every control tick, in two compiled
+        calls for all agents."""
+        if not agents:
+            return
         times = np.linspace(0.0, PATH_HORIZON, PATH_POINTS + 1)[1:]
-        for agent in agents:
-            travelled = distance_ahead(max(agent.speed, 0.0), agent.planned_accel, times)
-            offsets = np.array([agent.planned_offset(ahead) for ahead in travelled])
-            agent.path = route_positions(self.route_lanes(agent), travelled, offsets)
+        n = len(agents)
+        state = np.zeros((6, n))
+        changing = np.zeros(n, dtype=np.bool_)
+        routes = [self.route_lanes(agent) for agent in agents]
+        width = max(len(route) for route in routes)
+        route_lane = np.zeros((n, width), dtype=np.int64)
+        route_start = np.zeros((n, width))
+        route_count = np.zeros(n, dtype=np.int64)
+        index = self.centres.index
+        for v, (agent, route) in enumerate(zip(agents, routes, strict=True)):
+            change = agent.lane_change
+            if change is not None:
+                changing[v] = True
+                state[2:5, v] = change.start_offset, change.elapsed, change.duration
+            state[0, v], state[1, v], state[5, v] = agent.speed, agent.planned_accel, agent.wander
+            route_count[v] = len(route)
+            for k, (lane, start) in enumerate(route):
+                route_lane[v, k], route_start[v, k] = index[lane.id], start
+        distances, offsets = planned_travel(
+            times, state[0], state[1], changing, state[2], state[3], state[4], state[5]
+        )
+        packed = self.centres
+        points = route_points(
+            packed.points, packed.stations, packed.direction, packed.point_start,
+            route_lane, route_start, route_count, distances, offsets,
+            np.empty((n, len(times), 2)),
+        )  # fmt: skip
+        for v, agent in enumerate(agents):
+            agent.path = points[v]

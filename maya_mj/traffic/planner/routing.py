@@ -3,9 +3,11 @@ lanes its route needs it in, and positions along a route."""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from maya_mj.traffic.agent import Agent
+from maya_mj.traffic.kernels import CPU, MIN_PACE_SPEED
 from maya_mj.traffic.planner.config import LOOKAHEAD
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane, LaneKind
@@ -118,3 +120,32 @@ def moves_toward(hd_map: HDMap, lane: Lane, target: Lane, wanted: set[str]) -> b
         return True
     indices = [hd_map.lanes[w].index for w in wanted]
     return min(abs(target.index - i) for i in indices) < min(abs(lane.index - i) for i in indices)
+
+
+_quintic = CPU.quintic
+
+
+@numba.njit(cache=True)
+def planned_travel(times, speed, accel, changing, start_offset, elapsed, duration, wander):
+    """(distances, offsets), each (vehicles, len(times)): how far each vehicle gets in
+    ``times`` at its planned acceleration (:func:`distance_ahead`), and its planned offset
+    on its lane there (:meth:`maya_mj.traffic.agent.Agent.planned_offset`: the lane
+    change's quintic, or the driver's drift)."""
+    n, m = speed.shape[0], times.shape[0]
+    distances, offsets = np.empty((n, m)), np.empty((n, m))
+    for v in range(n):
+        v0, a = max(speed[v], 0.0), accel[v]
+        pace = max(speed[v], MIN_PACE_SPEED)
+        for j in range(m):
+            t = times[j]
+            travelled = v0 * t + 0.5 * a * t * t
+            if a < 0.0 and t > v0 / -a:
+                travelled = v0 * (v0 / -a) / 2
+            travelled = max(travelled, 0.0)
+            distances[v, j] = travelled
+            if changing[v]:
+                u = (elapsed[v] + travelled / pace) / duration[v]
+                offsets[v, j] = start_offset[v] * (1.0 - _quintic(u))
+            else:
+                offsets[v, j] = wander[v]
+    return distances, offsets

@@ -1,0 +1,84 @@
+"""All lane centre lines of a map in flat arrays, for compiled code that walks routes.
+
+A :class:`~maya_mj.world.lanes.Polyline` is a Python object with its own arrays; numba
+cannot take a list of them. :class:`PackedCentres` lays every lane's way points end to end
+(lane ``k``'s points are rows ``point_start[k]:point_start[k + 1]``, its segments the same
+rows less the last) so that one compiled call can place points along any vehicle's route,
+or project every vehicle onto its lane.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from maya_mj.world.lanes import Lane
+
+
+class PackedCentres:
+    """The centre lines of ``lanes`` in flat arrays; :attr:`index` maps a lane id to its row."""
+
+    def __init__(self, lanes: dict[str, Lane]) -> None:
+        self.index = {lane_id: k for k, lane_id in enumerate(lanes)}
+        lines = [lane.centre for lane in lanes.values()]
+        counts = np.array([len(line.points) for line in lines], dtype=np.int64)
+        self.point_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.points = np.concatenate([line.points for line in lines])
+        self.stations = np.concatenate([line.stations for line in lines])
+        # A segment row per point (the lane's last point's row is never read).
+        self.direction = np.concatenate(
+            [np.vstack([line.direction, line.direction[-1:]]) for line in lines]
+        )
+        self.segment_length = np.concatenate(
+            [np.append(line.segment_length, 0.0) for line in lines]
+        )
+        self.lane_length = np.array([line.length for line in lines])
+        # Each lane's curvature every metre (:meth:`Polyline.curvature_near`'s table).
+        tables = [line.curvature_table() for line in lines]
+        self.curvature_start = np.concatenate([[0], np.cumsum([len(t) for t in tables])]).astype(
+            np.int64
+        )
+        self.curvature = np.concatenate(tables)
+
+
+@numba.njit(cache=True)
+def _position(points, stations, direction, first, last, s, d):
+    """:meth:`Polyline.position` of one point on the line of rows ``first..last``."""
+    lo, hi = first, last  # the segment: the last row at or before s, within the line
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if stations[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    k = lo
+    along = s - stations[k]
+    ux, uy = direction[k, 0], direction[k, 1]
+    return points[k, 0] + ux * along - uy * d, points[k, 1] + uy * along + ux * d
+
+
+@numba.njit(cache=True)
+def route_points(
+    points, stations, direction, point_start, route_lane, route_start, route_count,
+    distances, offsets, out,
+):  # fmt: skip
+    """Way points of every vehicle: ``distances[v, j]`` m ahead along vehicle ``v``'s route
+    (its lanes ``route_lane[v, :route_count[v]]``, each with the distance from the vehicle to
+    its start in ``route_start``) at lateral ``offsets[v, j]``, into ``out[v, j]``. As
+    :func:`maya_mj.traffic.planner.routing.route_positions`: a distance falls on the last lane
+    that starts at or before it, and past a lane's ends the line runs on straight."""
+    for v in range(distances.shape[0]):
+        n = route_count[v]
+        for j in range(distances.shape[1]):
+            distance = distances[v, j]
+            k = 0
+            while k + 1 < n and route_start[v, k + 1] <= distance:
+                k += 1
+            lane = route_lane[v, k]
+            first, end = point_start[lane], point_start[lane + 1] - 2  # last segment's row
+            x, y = _position(
+                points, stations, direction, first, end + 1,
+                distance - route_start[v, k], offsets[v, j],
+            )  # fmt: skip
+            out[v, j, 0], out[v, j, 1] = x, y
+    return out
