@@ -15,6 +15,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from maya_mj.record.cli import UsageError, check_field_types
 from maya_mj.sim import SimConfig, Simulation, TrafficConfig
 from maya_mj.traffic.control import ControlConfig, PIDGains, default_control
 from maya_mj.traffic.intents import Intent
@@ -63,6 +64,10 @@ def _options(config_type, prefix: str, options: dict):
         raise RunConfigError(
             f"{', '.join(f'{prefix}.{k}' for k in unknown)}: not an option; have {sorted(known)}"
         )
+    try:
+        check_field_types(config_type, options, f"{prefix}.")
+    except UsageError as error:
+        raise RunConfigError(str(error)) from None
     return config_type(**options)
 
 

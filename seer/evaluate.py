@@ -270,7 +270,7 @@ def evaluate_checkpoint(
     ckpt = Path(ckpt)
     if not ckpt.is_file():
         raise FileNotFoundError(f"ckpt={ckpt}: no such checkpoint")
-    module = IntentModule.load_from_checkpoint(ckpt, map_location="cpu")
+    module = IntentModule.load_from_checkpoint(ckpt, map_location="cpu", weights_only=True)
     module.net.eval()
     features, classes = list(module.hparams.features), list(module.hparams.classes)
     seq_len = int(module.hparams.get("seq_len") or load_seq_len(data_dir))

@@ -153,3 +153,35 @@ def test_a_typo_on_the_command_line_is_one_line_and_exit_2(command, tmp_path):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and "not an option" in lines[0]
     assert not list(tmp_path.iterdir()), "nothing is written"
+
+
+@pytest.mark.parametrize(
+    ("command", "message"),
+    [
+        (
+            ["maya_mj", "lane_width=wide", "duration=1"],
+            "error: lane_width='wide': must be a number",
+        ),
+        (
+            ["maya_mj", "traffic.vehicles=many", "duration=1"],
+            "error: traffic.vehicles='many': must be a whole number",
+        ),
+        (
+            ["maya_mj", "traffic.density=-5", "duration=1"],
+            "error: traffic.density=-5 must be in (0, 1000)",
+        ),
+        (
+            ["maya_mj.vehicle.testdrive", "vehicle=car", "maneuver=nope"],
+            "error: maneuver='nope' is not one of all, accel",
+        ),
+    ],
+)
+def test_a_value_out_of_range_or_of_the_wrong_kind_is_one_line_and_exit_2(
+    command, message, tmp_path
+):
+    out = subprocess.run(
+        [sys.executable, "-m", *command], capture_output=True, text=True, cwd=tmp_path, timeout=300
+    )
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(message), lines

@@ -83,6 +83,43 @@ def test_repair_never_opens_a_file_outside_the_dataset(tmp_path, where):
         read_split(folder, "train")
 
 
+def test_repair_rewrites_no_file_but_a_shard(tmp_path):
+    _dataset(tmp_path)
+    notes = tmp_path / "train" / "README.txt"
+    notes.write_text("my notes")
+    _edit(tmp_path, lambda m: m["shards"][0].update(file="train/README.txt"))
+    report = verify(tmp_path, repair=True)
+    assert not report.ok and any("not a .tfrecord file" in p for p in report.problems)
+    assert notes.read_text() == "my notes"
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda m: m.update(splits=[]),
+        lambda m: m["splits"].update(train=3),
+        lambda m: m["shards"].append("x"),
+        lambda m: m["shards"][0].update(sequences="4"),
+        lambda m: m["shards"][0].pop("split"),
+    ],
+)
+def test_a_malformed_manifest_is_one_named_error(tmp_path, change, capsys):
+    _dataset(tmp_path)
+    _edit(tmp_path, change)
+    with pytest.raises(ManifestError, match="manifest.json: "):
+        verify(tmp_path, repair=True)
+    assert dataset_main(["verify", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.startswith("error: ")
+
+
+def test_repair_keeps_the_count_of_a_shard_that_is_missing(tmp_path):
+    _dataset(tmp_path)
+    (tmp_path / "test" / "shard-00000.tfrecord").unlink()
+    report = verify(tmp_path, repair=True)
+    assert not report.ok and any("missing" in p for p in report.problems)
+    assert read_manifest(tmp_path)["shards"][1]["sequences"] == 3
+
+
 def test_edited_counts_and_an_unlisted_shard_are_found_and_counts_repaired(tmp_path):
     _dataset(tmp_path)
     _edit(tmp_path, lambda m: m["splits"]["train"].update(sequences=40))

@@ -148,6 +148,22 @@ def test_the_control_port_caps_clients_and_buffered_bytes():
         receiver.close()
 
 
+def test_a_client_that_never_shows_the_token_loses_its_place():
+    receiver = TcpReceiver(lambda m: None, token=1234, max_clients=2, token_wait=0.3)
+    url = f"tcp://{receiver.address[0]}:{receiver.address[1]}"
+    try:
+        idle = [socket.create_connection(receiver.address) for _ in range(2)]
+        assert wait_for(lambda: receiver.stats.rejected == 2), "the idle ones are dropped"
+        assert "no control token within 0.3 s" in receiver.stats.rejections[-1]
+        with ControlClient(url, token="1234") as client:  # a number on the command line
+            client.send(throttle=0.5)
+            assert wait_for(lambda: receiver.stats.received == 1)
+        for sock in idle:
+            sock.close()
+    finally:
+        receiver.close()
+
+
 def test_a_control_token_is_required_when_set():
     got: list[Message] = []
     receiver = TcpReceiver(got.append, token="s3cret")

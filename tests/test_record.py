@@ -116,6 +116,15 @@ def test_a_bad_length_loses_only_its_record(tmp_path):
     assert problems[0].reason == "length CRC mismatch" and problems[0].offset == start
 
 
+def test_bytes_gone_missing_inside_a_record_lose_only_that_record(tmp_path):
+    path, records, spans = _windows(tmp_path, 4)
+    data = bytearray(path.read_bytes())
+    del data[spans[0][0] + 40]  # one byte of the first record's data
+    path.write_bytes(bytes(data))
+    good, problems = scan(path)
+    assert good == records[1:] and len(problems) == 1
+
+
 def test_repair_keeps_every_record_that_a_random_flip_left_intact(tmp_path):
     """Bytes flipped at random offsets (one to five a trial, anywhere: lengths, CRCs, data):
     the scan returns every record none of whose bytes changed, and nothing else."""

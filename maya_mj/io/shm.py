@@ -47,17 +47,27 @@ class _ReadOnlySegment:
     def __init__(self, name: str) -> None:
         import _posixshmem
 
-        fd = _posixshmem.shm_open("/" + name, os.O_RDONLY, mode=0o600)
+        self._fd = _posixshmem.shm_open("/" + name, os.O_RDONLY, mode=0o600)
         try:
-            size = os.fstat(fd).st_size
-            self._mmap = mmap.mmap(fd, size, mmap.MAP_SHARED, mmap.PROT_READ)
-        finally:
-            os.close(fd)
+            self.size = os.fstat(self._fd).st_size
+            if self.size == 0:  # made, not yet sized: shm_open comes before ftruncate
+                raise RingError(f"shm://{name}: no such ring yet (an empty segment)")
+            self._mmap = mmap.mmap(self._fd, self.size, mmap.MAP_SHARED, mmap.PROT_READ)
+        except BaseException:
+            os.close(self._fd)
+            raise
         self.buf = memoryview(self._mmap)
+
+    def intact(self) -> bool:
+        """Whether the segment still has the size it was mapped with: reading a mapping
+        whose segment its creator shrank would kill this process (SIGBUS)."""
+        return os.fstat(self._fd).st_size >= self.size
 
     def close(self) -> None:
         self.buf.release()
         self._mmap.close()
+        with contextlib.suppress(OSError):
+            os.close(self._fd)
 
 
 class RingWriter:
@@ -156,6 +166,8 @@ class RingReader:
     def poll(self) -> tuple[Message, memoryview] | None:
         """The next message, or None if there is none yet. The message's arrays are views
         into the ring: check :meth:`valid` (or copy them) before trusting them later."""
+        if not self._shm.intact():
+            raise RingError(f"shm://{self.name}: the ring shrank under its reader")
         head = self._head()
         if self.next >= head:
             return None

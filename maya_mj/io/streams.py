@@ -74,6 +74,10 @@ class StreamConfig:
     # "token"); None lets any client that can connect drive the ego.
     control_token: str | None = None
 
+    def __post_init__(self) -> None:
+        if self.control_token is not None:  # Hydra reads control_token=1234 as a number
+            self.control_token = str(self.control_token)
+
     @property
     def any(self) -> bool:
         return any(
@@ -155,6 +159,9 @@ class _ShmControl:
                 if "no such ring" not in str(error):  # not yet made is fine; made wrong is not
                     self._warn.warning("%s", error)
                 return
+            except (OSError, ValueError) as error:  # not ours to read (another user's), ...
+                self._warn.warning("shm://%s: cannot attach: %s", self.name, error)
+                return
         while True:
             try:
                 got = self.reader.poll()
@@ -186,12 +193,12 @@ def show_transport_warnings() -> None:
     """Send the transports' warnings (a client dropped, and why) to stderr: the command
     line's logging config (Hydra's, disabled) would otherwise swallow them."""
     logger = logging.getLogger("maya_mj.io")
-    if not logger.handlers:
-        handler = logging.StreamHandler()
-        handler.setFormatter(logging.Formatter("%(name)s: %(levelname)s: %(message)s"))
-        logger.addHandler(handler)
-        logger.setLevel(logging.WARNING)
-        logger.propagate = False
+    if logger.handlers or logging.getLogger().handlers:
+        return  # the application shows them already
+    handler = logging.StreamHandler()
+    handler.setLevel(logging.WARNING)
+    handler.setFormatter(logging.Formatter("%(name)s: %(levelname)s: %(message)s"))
+    logger.addHandler(handler)
 
 
 class Streams:

@@ -34,6 +34,7 @@ MAX_QUEUE_BYTES = 128 << 20  # bytes queued for one reader
 MAX_WRITERS = 16  # the control port's clients at once
 MAX_CONTROL_FRAME = 64 << 10  # a control frame's bytes; the controls are a few numbers
 MAX_BUFFERED = 16 << 20  # bytes the control port holds for all its clients together
+TOKEN_WAIT = 5.0  # s a client of a port with a control token has to send it
 
 
 class RateLimitedLog:
@@ -232,6 +233,7 @@ class ReceiverStats:
 class _Incoming:
     def __init__(self, sock: socket.socket, authorised: bool) -> None:
         self.sock = sock
+        self.since = time.monotonic()
         self.buffer = bytearray()
         self.need: int | None = None  # the body length once the prefix is in
         self.authorised = authorised  # has shown the control token (or none is needed)
@@ -253,11 +255,13 @@ class TcpReceiver:
         max_clients: int = MAX_WRITERS,
         max_frame: int = MAX_CONTROL_FRAME,
         max_buffered: int = MAX_BUFFERED,
+        token_wait: float = TOKEN_WAIT,
     ) -> None:
         self.on_message = on_message
+        self.token_wait = token_wait
         self.stats = ReceiverStats()
         self._warn = RateLimitedLog(log)  # this port's: one port's flood hides no other's
-        self.token = token
+        self.token = None if token is None else str(token)
         self.max_clients, self.max_frame, self.max_buffered = max_clients, max_frame, max_buffered
         self._clients: set[_Incoming] = set()
         self._server = socket.create_server((host, port))
@@ -293,9 +297,16 @@ class TcpReceiver:
                 events = self._selector.select(timeout=0.2)
             except (OSError, ValueError):  # closed under us
                 return
+            if self.token is not None:  # a client that never shows the token holds no place
+                now = time.monotonic()
+                for client in [c for c in self._clients if not c.authorised]:
+                    if now - client.since > self.token_wait:
+                        self._reject(client, f"no control token within {self.token_wait:g} s")
             for key, _ in events:
                 if key.data is None:
                     self._accept()
+                    continue
+                if key.data not in self._clients:  # dropped earlier in this round
                     continue
                 try:
                     self._read(key.data)

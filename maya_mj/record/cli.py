@@ -278,3 +278,38 @@ def option(cfg: Any, key: str, kind: type, least: float | None = None, most: flo
     if most is not None and value > most:
         raise UsageError(f"{text}: must be at most {most:g}")
     return kind(value)
+
+
+_KIND_WORDS = {float: "a number", int: "a whole number", bool: "true or false", str: "text"}
+
+
+def check_field_types(config_type: type, options: dict, prefix: str = "") -> None:
+    """Refuse, by name, an option whose value is not of its dataclass field's type
+    (``lane_width=wide``): a :class:`UsageError` here, not a ``TypeError`` deep in the
+    model later. Numbers, whole numbers, flags and text are checked (an int is a number;
+    a flag is neither); other fields are left to the dataclass's own checks."""
+    import dataclasses
+    import types
+    import typing
+
+    hints = typing.get_type_hints(config_type)
+    for field in dataclasses.fields(config_type):
+        if field.name not in options:
+            continue
+        value, hint = options[field.name], hints.get(field.name)
+        kinds = typing.get_args(hint) if isinstance(hint, types.UnionType) else (hint,)
+        if value is None and type(None) in kinds:
+            continue
+        kind = next((k for k in kinds if k in _KIND_WORDS), None)
+        if kind is None:
+            continue
+        ok = (
+            isinstance(value, bool)
+            if kind is bool
+            else isinstance(value, str)
+            if kind is str
+            else not isinstance(value, bool)
+            and isinstance(value, int | float if kind is float else int)
+        )
+        if not ok:
+            raise UsageError(f"{prefix}{field.name}={value!r}: must be {_KIND_WORDS[kind]}")

@@ -265,7 +265,7 @@ def verify(
             continue
         for text in check.problems:
             problem(text)
-        if not check.damaged and check.records != entry.get("sequences"):
+        if path.exists() and not check.damaged and check.records != entry.get("sequences"):
             problem(
                 f"{path}: the manifest says {entry.get('sequences')} sequences, the file "
                 f"holds {check.records}",
@@ -284,7 +284,12 @@ def verify(
             recount = recount or repair
     listed = {path.resolve() for path in paths}
     for path in sorted(folder.rglob("*.tfrecord")):
-        if path.resolve() not in listed:
+        try:
+            known = path.resolve() in listed
+        except (OSError, RuntimeError) as error:  # a link loop
+            problem(f"{path}: {error}")
+            continue
+        if not known:
             problem(f"{path}: a shard file that the manifest does not list")
     if recount:
         for split, info in manifest["splits"].items():

@@ -145,12 +145,19 @@ def shard_path(folder: str | os.PathLike, name: object) -> Path:
     files of its own folder: a name that leaves it (``..``, an absolute path, a link out)
     is a :class:`ManifestError`, so no reader or repair ever opens, let alone rewrites, a
     file elsewhere."""
-    if not isinstance(name, str) or not name:
+    if not isinstance(name, str) or not name or "\0" in name:
         raise ManifestError(f"{folder}: a shard's file is {name!r}, not a path in the folder")
-    root = Path(folder).resolve()
     path = Path(folder) / name
-    if Path(name).is_absolute() or not path.resolve().is_relative_to(root):
+    try:
+        inside = not Path(name).is_absolute() and path.resolve().is_relative_to(
+            Path(folder).resolve()
+        )
+    except (OSError, RuntimeError) as error:  # a link loop
+        raise ManifestError(f"{folder}: shard file {name!r}: {error}") from None
+    if not inside:
         raise ManifestError(f"{folder}: shard file {name!r} lies outside the dataset folder")
+    if not name.endswith(".tfrecord"):  # nor may a manifest have repair rewrite its notes
+        raise ManifestError(f"{folder}: shard file {name!r} is not a .tfrecord file")
     return path
 
 
@@ -171,12 +178,15 @@ def read_manifest(folder: str | os.PathLike) -> dict:
     path = Path(folder) / MANIFEST
     if not path.exists():
         raise ManifestError(f"{folder}: no {MANIFEST}; not a dataset folder (or not finished)")
+    if not path.is_file() or path.stat().st_size > MAX_MANIFEST_BYTES:
+        raise ManifestError(f"{path}: not a regular file of at most {MAX_MANIFEST_BYTES} bytes")
     try:
         manifest = json.loads(path.read_text())
-    except json.JSONDecodeError as error:
-        raise ManifestError(f"{path}: not JSON: {error}") from error
-    if manifest.get("schema") != "maya_mj.dataset":
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as error:
+        raise ManifestError(f"{path}: not JSON: {error}") from None
+    if not isinstance(manifest, dict) or manifest.get("schema") != "maya_mj.dataset":
         raise ManifestError(f"{path}: not a maya_mj dataset manifest")
+    _check_structure(path, manifest)
     version = manifest.get("schema_version")
     if version not in READABLE_VERSIONS:
         raise ManifestError(
@@ -187,6 +197,30 @@ def read_manifest(folder: str | os.PathLike) -> dict:
         absent = manifest.setdefault("absent_features", [])
         absent += [name for name in missing if name not in absent]
     return manifest
+
+
+MAX_MANIFEST_BYTES = 64 << 20
+
+
+def _check_structure(path: Path, manifest: dict) -> None:
+    """The keys and types every reader of a manifest relies on, each named when wrong."""
+
+    def whole(value) -> bool:
+        return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+    splits, shards = manifest.get("splits"), manifest.get("shards")
+    if not isinstance(splits, dict) or not isinstance(shards, list):
+        raise ManifestError(f"{path}: 'splits' must be an object and 'shards' a list")
+    for split, info in splits.items():
+        if not isinstance(info, dict) or not whole(info.get("sequences")):
+            raise ManifestError(f"{path}: splits.{split}.sequences must be a whole number")
+    for k, entry in enumerate(shards):
+        if not isinstance(entry, dict):
+            raise ManifestError(f"{path}: shards[{k}] is not an object")
+        if not isinstance(entry.get("split"), str) or not whole(entry.get("sequences")):
+            raise ManifestError(
+                f"{path}: shards[{k}] needs a 'split' name and a whole number of 'sequences'"
+            )
 
 
 def missing_features(manifest: dict) -> tuple[str, ...]:

@@ -77,10 +77,10 @@ def _parse(buffer: bytes, offset: int, size: int, path, verify: bool) -> tuple[b
 def scan(path: str | os.PathLike) -> tuple[list[bytes], list[CorruptRecordError]]:
     """Every good record of ``path`` and every problem found, for ``verify repair=true``.
 
-    After a record with a bad data CRC the framing is still trusted (its length checked
-    out), so reading resumes at the next record. After a bad length (or a truncated record)
-    the framing is lost: reading resynchronises at the next offset where a whole record
-    checks out, both CRCs, so that only the damaged records are lost.
+    After a damaged record reading goes on where its length says the next one starts, if
+    a whole record checks out there (both CRCs); else (a damaged length, a record cut off,
+    bytes gone missing from its data) it resynchronises at the next offset, from inside the
+    damaged record, where one does. Only damaged records are lost.
     """
     with open(path, "rb") as f:
         buffer = f.read()
@@ -92,17 +92,30 @@ def scan(path: str | os.PathLike) -> tuple[list[bytes], list[CorruptRecordError]
             good.append(data)
         except CorruptRecordError as error:
             problems.append(error)
-            if error.reason == "data CRC mismatch":
-                (length,) = _HEADER.unpack_from(buffer, offset)
-                offset += 16 + length
-            else:
-                offset = _resynchronise(buffer, offset + 1, path)
+            offset = _next_record(buffer, offset, error, path)
     return good, problems
 
 
 # Where a record can start: a length below 2**32 (its high four bytes zero) and, past its
 # length CRC, the first byte of a SequenceExample or Example (field 1 or 2, length-delimited).
 _CANDIDATE = re.compile(rb"(?=[\s\S]{4}\x00\x00\x00\x00[\s\S]{4}[\x0a\x12])")
+
+
+def _next_record(buffer: bytes, offset: int, error: CorruptRecordError, path) -> int:
+    """Where reading goes on after the damaged record at ``offset``: where its length says
+    the next one starts, if a whole record checks out there (a flipped data byte), else
+    the next offset where one does (a damaged length, bytes gone missing)."""
+    if error.reason == "data CRC mismatch":
+        (length,) = _HEADER.unpack_from(buffer, offset)
+        following = offset + 16 + length
+        if following == len(buffer):
+            return following
+        try:
+            _parse(buffer, following, len(buffer), path, verify=True)
+            return following
+        except CorruptRecordError:
+            pass
+    return _resynchronise(buffer, offset + 1, path)
 
 
 def _resynchronise(buffer: bytes, start: int, path) -> int:

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import sys
 from collections.abc import Callable
 
 import numpy as np
@@ -321,6 +323,17 @@ def main() -> None:
 
     @hydra.main(version_base=None, config_path=str(CONF_DIR), config_name="testdrive")
     def _run(cfg: DictConfig) -> None:
+        try:
+            _drive(cfg)
+        except ValueError as error:  # a bad option or vehicle file: one line, exit 2
+            if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                raise
+            print(f"error: {error}", file=sys.stderr)
+            sys.exit(2)
+
+    def _drive(cfg: DictConfig) -> None:
+        if cfg.maneuver != "all" and cfg.maneuver not in MANEUVERS:
+            raise ValueError(f"maneuver={cfg.maneuver!r} is not one of all, {', '.join(MANEUVERS)}")
         params = vehicle_params(cfg.vehicle, source=f"vehicle={cfg.vehicle.name}")
         conditions = DrivingConditions(
             traction=cfg.traction,

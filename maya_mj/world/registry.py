@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import fields
 
+from maya_mj.record.cli import check_field_types
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.highway import HighwayConfig, build_highway
 from maya_mj.world.urban import UrbanConfig, build_urban
@@ -25,7 +26,7 @@ def build_scene_map(name: str, options: Mapping | None = None) -> HDMap:
     those keys are read: a run's whole config may be passed)."""
     config_type = scene_config_type(name)
     options = options or {}
-    config = config_type(
-        **{f.name: options[f.name] for f in fields(config_type) if f.name in options}
-    )
+    chosen = {f.name: options[f.name] for f in fields(config_type) if f.name in options}
+    check_field_types(config_type, chosen)
+    config = config_type(**chosen)
     return SCENES[name][1](config)
