@@ -116,3 +116,14 @@ class IntentModule(L.LightningModule):
             "optimizer": optimizer,
             "lr_scheduler": {"scheduler": scheduler, "interval": "step"},
         }
+
+    def lr_scheduler_step(self, scheduler, metric=None) -> None:
+        """Step the schedule, which ends where it ends: a run resumed with more epochs than
+        it began with restores its one-cycle schedule (its length included) and goes on at
+        that schedule's last, lowest rate, instead of stepping past its end (an error)."""
+        if (
+            isinstance(scheduler, torch.optim.lr_scheduler.OneCycleLR)
+            and scheduler.last_epoch >= scheduler.total_steps
+        ):
+            return
+        scheduler.step()

@@ -301,6 +301,30 @@ def test_seer_trains_exports_and_evaluates_with_mujoco_and_jax_absent(data_root,
     assert "change_lane_left" in scored.stdout
 
 
+def test_a_run_resumes_with_more_epochs_than_it_began_with(data_root, tmp_path):
+    """The one-cycle schedule the run began with ends; the added epochs go on at its last
+    rate (it crashed, stepping past the schedule's end)."""
+    root = tiny_dataset(data_root, "A")
+    options = [
+        "+experiment=datasetA_gru",
+        "logger=csv",
+        "trainer.enable_progress_bar=false",
+        "evaluate=false",
+        "data.batch_size=16",  # batches enough for a schedule
+    ]
+    train(compose_train(root, tmp_path, *options, "trainer.max_epochs=2"))
+    first = torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=True)
+    assert first["lr_schedulers"], "the run had a schedule"
+    run(compose_train(root, tmp_path, *options, "trainer.max_epochs=3", "resume=true"), tmp_path)
+    done = torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=True)
+    assert done["global_step"] == first["global_step"] * 3 // 2, "one more epoch ran"
+    schedule = done["lr_schedulers"][0]
+    assert schedule["total_steps"] == first["lr_schedulers"][0]["total_steps"]
+    assert done["optimizer_states"][0]["param_groups"][0]["lr"] == pytest.approx(
+        schedule["_last_lr"][0]
+    )
+
+
 def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(data_root, tmp_path):
     root = tiny_dataset(data_root, "A")
     base = [
