@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint assets bench results clean
+.PHONY: install demo docs test lint assets bench results clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -19,6 +19,9 @@ install: $(STAMP)
 
 demo: install
 	MUJOCO_GL=egl $(PY) -m maya_mj.bridge.demo
+
+docs: install  # the pictures docs/ commits, from the same run as make demo
+	MUJOCO_GL=egl $(PY) -m maya_mj.bridge.demo pictures=docs
 
 test: install
 	$(PY) -m pytest -q

@@ -1,13 +1,14 @@
 """``make demo``: the whole pipeline as far as it is built, on a small default.
 
-Today: a test drive of each vehicle type (``docs/testdrive.png``); both scenes with
+Today: a test drive of each vehicle type (``testdrive.png``); both scenes with
 traffic (a short skeleton-view video, stills of the highway and the urban grid, a frame of
 the 3D chase camera); dataset A at 1 %, verified, with its statistics plotted; and a brief
 training of the seer net on it, which prints the paper's table; the trained net exported to
 TorchScript (and ONNX), run back over the test split from the exported file, and streamed
 frame by frame through the per-vehicle predictor; then the exported net in the simulation
 loop, as a skeleton video of its intents, predicted paths and risk boxes
-(``outputs/demo_online.mp4``).
+(``outputs/demo_online.mp4``). The pictures go to ``pictures=`` (``outputs/demo``;
+``make docs`` gives ``pictures=docs``, the ones the repository commits).
 """
 
 from __future__ import annotations
@@ -18,10 +19,8 @@ from omegaconf import OmegaConf
 from rich.console import Console
 from rich.table import Table
 
-DOCS = Path("docs")  # the pictures go to the working directory's docs/ (the repository's)
 
-
-def traffic_demo(console: Console) -> None:
+def traffic_demo(console: Console, pictures: Path) -> None:
     from maya_mj.bridge.online import run
 
     base = {"seed": 0, "progress": False, "width": 960, "height": 540}
@@ -35,8 +34,8 @@ def traffic_demo(console: Console) -> None:
                 "width": 640,
                 "height": 360,
                 "pixels_per_metre": 5.0,
-                "video": str(DOCS / "skeleton_highway.mp4"),
-                "frame": str(DOCS / "skeleton_highway.png"),
+                "video": str(pictures / "skeleton_highway.mp4"),
+                "frame": str(pictures / "skeleton_highway.png"),
             },
         ),
         (
@@ -46,7 +45,7 @@ def traffic_demo(console: Console) -> None:
                 "duration": 45.0,
                 "skeleton": True,
                 "pixels_per_metre": 3.0,
-                "frame": str(DOCS / "skeleton_urban.png"),
+                "frame": str(pictures / "skeleton_urban.png"),
             },
         ),
         (
@@ -54,11 +53,11 @@ def traffic_demo(console: Console) -> None:
             {
                 "scene_name": "highway",
                 "duration": 6.0,
-                "frame": str(DOCS / "chase_highway.png"),
+                "frame": str(pictures / "chase_highway.png"),
             },
         ),
     ]
-    table = Table(title="Traffic runs (written under docs/)")
+    table = Table(title=f"Traffic runs (written under {pictures}/)")
     for column in ("run", "simulated s", "vehicles", "lane changes", "collisions"):
         table.add_column(column, justify="right", no_wrap=True)
     for title, options in runs:
@@ -79,8 +78,8 @@ def _scene_defaults(name: str) -> dict:
     return dict(OmegaConf.load(CONF_DIR / "scene" / f"{name}.yaml"))
 
 
-def dataset_demo(console: Console) -> None:
-    """Dataset A at 1 %, verified, with its statistics plotted into docs/."""
+def dataset_demo(console: Console, pictures: Path) -> None:
+    """Dataset A at 1 %, verified, with its statistics plotted into ``pictures``."""
     from maya_mj.dataset import stats
     from maya_mj.generate import config_from, generate
     from maya_mj.paths import CONF_DIR
@@ -96,7 +95,7 @@ def dataset_demo(console: Console) -> None:
         f"{manifest['splits']['test']['sequences']:,} test sequences in {out} "
         f"({'verified' if report.ok else 'FAILED verification'})"
     )
-    stats(out, DOCS / "dataset_A_stats.png")
+    stats(out, pictures / "dataset_A_stats.png")
 
 
 def training_demo(console: Console):
@@ -213,9 +212,12 @@ def _demo(cfg) -> int:
     from maya_mj.vehicle import demo as vehicle_demo
 
     console = Console(width=120)
-    vehicle_demo.main([])
-    traffic_demo(console)
-    dataset_demo(console)
+    # make demo leaves the checkout as it was; make docs refreshes the committed pictures
+    pictures = Path(str(cfg.pictures))
+    pictures.mkdir(parents=True, exist_ok=True)
+    vehicle_demo.main([f"out={pictures / 'testdrive.png'}"])
+    traffic_demo(console, pictures)
+    dataset_demo(console, pictures)
     model = inference_demo(console, training_demo(console))
     online_demo(console, model)
     real_traffic_demo(console, model)
