@@ -147,14 +147,10 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
                     counts[Intent(frame.intent).label] += 1
                 if online is not None:
                     online.update()
-            if (
-                view is not None
-                and (video is not None or cfg.get("frame"))
-                and sim.tick % frame_ticks == 0
-            ):
+            # A video draws every frame; frame= alone is drawn once, at the end.
+            if video is not None and sim.tick % frame_ticks == 0:
                 last_frame = view(sim)
-                if video is not None:
-                    video.write(last_frame)
+                video.write(last_frame)
             if dumper is not None:
                 dumper.update()
             if progress is not None:

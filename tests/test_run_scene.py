@@ -199,3 +199,19 @@ def test_an_ego_driven_from_outside_is_on_the_lane_under_it(seed):
     ego = sim.ego
     under, _, _ = sim.map.nearest_lane((ego.x, ego.y), heading=ego.yaw)
     assert under is ego.lane and under is not start
+
+
+def test_a_frame_without_a_video_is_drawn_once_at_the_end(tmp_path, monkeypatch):
+    """frame= keeps the last view: drawing one every 0.1 s to keep the last cost 10x the run."""
+    from maya_mj.render.chase import ChaseCamera
+    from maya_mj.runner import run
+
+    calls = []
+    draw = ChaseCamera.render
+    monkeypatch.setattr(
+        ChaseCamera, "render", lambda self, *a, **k: calls.append(a) or draw(self, *a, **k)
+    )
+    frame = tmp_path / "last.png"
+    options = {"scene_name": "highway", "duration": 3.0, "progress": False, "frame": str(frame)}
+    run({**options, "width": 320, "height": 180})
+    assert len(calls) == 1 and frame.stat().st_size > 1000
