@@ -117,6 +117,7 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
         raise RunConfigError(
             "predict=: seer in the loop is maya_mj.bridge.online.run (or python -m maya_mj)"
         )
+    paced = _paced(cfg)
     sim = make_simulation(cfg)
     online = online(sim) if online is not None else None
     view = None if cfg.get("nographics", False) else _make_view(cfg, sim, online)
@@ -137,7 +138,7 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
         for at_readout in sim.steps(duration, streams.before_step if streams else None):
             if streams is not None:
                 streams.after_step()
-            if cfg.get("realtime", False):  # pace the world to the wall clock
+            if paced:  # pace the world to the wall clock
                 ahead = start + sim.time - time.perf_counter()
                 if ahead > 0:
                     time.sleep(ahead)
@@ -197,6 +198,24 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
             else None
         ),
     }
+
+
+def _paced(cfg) -> bool:
+    """Whether to pace the world to the wall clock (``realtime=true``, for an outside
+    driver). ``batchmode=true`` is the paper's data collection: no window (there never is
+    one here, drawing is offscreen) and no pacing, with the dumps, streams and video as set;
+    ``realtime=true`` beside it is a contradiction, refused rather than one silently
+    dropped."""
+    batchmode, realtime = cfg.get("batchmode", False), cfg.get("realtime", False)
+    for key, value in (("batchmode", batchmode), ("realtime", realtime)):
+        if not isinstance(value, bool):
+            raise RunConfigError(f"{key}={value!r}: must be true or false")
+    if batchmode and realtime:
+        raise RunConfigError(
+            "realtime=true: batchmode=true runs as fast as it can, not to the wall clock; "
+            "drop one of them"
+        )
+    return realtime
 
 
 STREAM_OPTIONS = (

@@ -241,7 +241,10 @@ def evaluate(
     scores (``result["events"]``, None otherwise) of any model given by its ``logits``;
     ``min_hold`` and ``threshold`` shape the online decisions
     (:meth:`seer.tracks.TrackPredictions.scores`)."""
-    x, y, _ = load_split(data_dir, split, features, ClassMap.from_config(classes))
+    # A model trained on the last frames of longer windows is scored on the same frames.
+    frames = load_seq_len(data_dir)
+    cut = seq_len if seq_len < frames else None
+    x, y, _ = load_split(data_dir, split, features, ClassMap.from_config(classes), cut)
     with torch.inference_mode():
         predicted = torch.cat(
             [logits(x[k : k + 8192]).argmax(-1).cpu() for k in range(0, len(x), 8192)]

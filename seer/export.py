@@ -168,12 +168,7 @@ def export_onnx(net: SeerNet, meta: dict, out: str | Path) -> Path:
             f"{out}: torch.onnx fixed the input's axes at {pinned} (an export after the first "
             "in this process); export to ONNX from a fresh process"
         )
-    # The exporter's shape inference pins the output's time axis to the example's length
-    # (the graph itself is dynamic): name both axes as the input does.
-    dims = model.graph.output[0].type.tensor_type.shape.dim
-    for dim, name in zip(dims[:2], ("batch", "time"), strict=True):
-        dim.Clear()
-        dim.dim_param = name
+    model = dynamic_shapes(model)
     entry = model.metadata_props.add()
     entry.key, entry.value = META_FILE, json.dumps(meta)
     with atomic_path(out) as tmp:
@@ -182,14 +177,38 @@ def export_onnx(net: SeerNet, meta: dict, out: str | Path) -> Path:
     return out
 
 
+def dynamic_shapes(model):
+    """The shapes the graph declares, inferred anew from its symbolic input.
+
+    The exporter annotates intermediate values and the output with shapes from the
+    example it traced (the recurrent layer's output at the example's length, the logits
+    at ``time=5``), though the graph computes any length. Runtimes then warn at every other
+    length, and engine builders that trust the annotations would fix it. ONNX's own shape
+    inference, from ``x``'s ``batch`` and ``time``, keeps both symbolic all the way through.
+    """
+    import onnx
+
+    del model.graph.value_info[:]
+    for output in model.graph.output:
+        dims = output.type.tensor_type.shape.dim
+        for dim, name in zip(dims[:2], ("batch", "time"), strict=True):
+            dim.Clear()
+            dim.dim_param = name
+    return onnx.shape_inference.infer_shapes(model, strict_mode=True, data_prop=True)
+
+
+CHECK_SHAPES = ((1, 1), (4, 12), (7, 6), (2, 31))  # (batch, time); none is the example's
+
+
 def check_onnx(net: SeerNet, path: str | Path, atol: float = 1e-5) -> None:
-    """onnxruntime and eager PyTorch agree on random batches of a few shapes."""
+    """onnxruntime and eager PyTorch agree on random batches of a few shapes; the
+    runtime's warnings stay on (a shape the graph declares and breaks shows there)."""
     import onnxruntime as ort
 
     options = ort.SessionOptions()
-    options.log_severity_level = 3
+    options.log_severity_level = 2  # warnings and worse
     session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-    for batch, time in ((1, 1), (4, 12), (7, 6)):
+    for batch, time in CHECK_SHAPES:
         x = example_input(net.features, batch, time, seed=batch * 100 + time)
         with torch.no_grad():
             expected = net(x).numpy()

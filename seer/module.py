@@ -96,6 +96,17 @@ class IntentModule(L.LightningModule):
     def on_test_epoch_end(self) -> None:
         self._log_epoch(self.test_frames, self.test_sequences, "test")
 
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        """The global RNG's state (dropout draws from it), so that a resumed run goes on
+        with the draws the uninterrupted one made; a tensor, for weights-only loading."""
+        checkpoint["torch_rng_state"] = torch.get_rng_state()
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        # Only a run that continues restores it; loading weights to evaluate leaves the
+        # caller's RNG alone.
+        if self._trainer is not None and "torch_rng_state" in checkpoint:
+            torch.set_rng_state(checkpoint["torch_rng_state"])
+
     def configure_optimizers(self):
         optimizer = torch.optim.AdamW(
             self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay

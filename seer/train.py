@@ -13,6 +13,7 @@ checkpoints. ``resume=true`` continues the newest run of the same data, cell and
 from __future__ import annotations
 
 import json
+import logging
 import sys
 import warnings
 from collections.abc import Callable
@@ -43,6 +44,34 @@ def run_folder(family: str, resume, stamp: str) -> str:
         return str(latest.resolve()) if latest.is_symlink() else str(latest)
     path = Path(str(resume))
     return str(path.parent.parent if path.suffix == ".ckpt" else path)
+
+
+def window_frames(data_dir: str, seq_len) -> str:
+    """The frames a run trains on, for folder names (``T12``): ``data.seq_len``, else the
+    dataset's window (``?`` where its manifest cannot be read: the run then fails by name)."""
+    if seq_len not in (None, "None", "null"):
+        return str(seq_len)
+    from maya_mj.record.manifest import read_manifest
+
+    try:
+        return str(int(read_manifest(data_dir)["seq_len"]))
+    except Exception:  # noqa: BLE001 - a name only; prepare() reports the dataset's fault
+        return "?"
+
+
+def window_tag(seq_len) -> str:
+    """``_T6`` in a run family's name when ``data.seq_len`` cuts the windows, so that
+    ``resume=true`` continues a run of the same length; nothing otherwise."""
+    return "" if seq_len in (None, "None", "null") else f"_T{seq_len}"
+
+
+RESOLVERS = {"seer_run_dir": run_folder, "seer_frames": window_frames, "seer_window": window_tag}
+
+
+def register_resolvers() -> None:
+    """The resolvers train.yaml's folder names use; the entry point registers them."""
+    for name, resolver in RESOLVERS.items():
+        OmegaConf.register_new_resolver(name, resolver, replace=True)
 
 
 def link_latest(run_dir: Path) -> None:
@@ -116,6 +145,33 @@ def _class_frequencies(data_dir, class_map) -> dict | None:
         return None
 
 
+class _NoTips(logging.Filter):
+    """Lightning's advertisements ("Tip: try installing ...") are not the run's news."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "Tip:" not in record.getMessage()
+
+
+def quiet_lightning() -> None:
+    """Lightning's lines once, without tips or deprecation notices of its own internals.
+
+    ``import lightning`` gives its logger a console handler of its own and lets records
+    propagate too, so under Hydra's logging (the root's handlers: console and the run's
+    log file) each line printed twice. Where the root has handlers, Lightning's goes.
+    """
+    lightning_log = logging.getLogger("lightning")
+    if logging.getLogger().handlers:
+        for handler in list(lightning_log.handlers):
+            if type(handler) is logging.StreamHandler:
+                lightning_log.removeHandler(handler)
+    rank_zero = logging.getLogger("lightning.pytorch.utilities.rank_zero")
+    if not any(isinstance(f, _NoTips) for f in rank_zero.filters):
+        rank_zero.addFilter(_NoTips())
+    # Its own use of torch's pytree API (lightning/pytorch/utilities/_pytree.py); nothing
+    # a user of seer can act on.
+    warnings.filterwarnings("ignore", ".*isinstance\\(treespec, LeafSpec\\).*")
+
+
 def train(cfg: DictConfig, callbacks: list | None = None) -> float:
     """Train, checkpoint and evaluate one run; returns the optimised metric."""
     return prepare(cfg, callbacks)()
@@ -134,6 +190,7 @@ def prepare(cfg: DictConfig, callbacks: list | None = None) -> Callable[[], floa
     from seer.module import IntentModule
 
     warnings.filterwarnings("ignore", ".*does not have many workers.*")
+    quiet_lightning()
     L.seed_everything(cfg.seed, workers=True)
     run_dir = Path(cfg.run_dir)
     data = IntentDataModule(
@@ -144,12 +201,8 @@ def prepare(cfg: DictConfig, callbacks: list | None = None) -> Callable[[], floa
         val_fraction=cfg.data.val_fraction,
         num_workers=cfg.data.num_workers,
         seed=cfg.seed,
+        seq_len=cfg.data.seq_len,
     )
-    if cfg.data.seq_len is not None and int(cfg.data.seq_len) != data.seq_len:
-        raise ValueError(
-            f"data.seq_len={cfg.data.seq_len}, but {cfg.data.dir} holds sequences of "
-            f"{data.seq_len} frames"
-        )
     model = {k: v for k, v in OmegaConf.to_container(cfg.model).items()}
     module = IntentModule(
         features=list(cfg.features.columns),
@@ -263,8 +316,7 @@ if __name__ == "__main__":
     from maya_mj.record.cli import checked
 
     checked(str(CONF_DIR), "train")  # an unknown option: one line naming the nearest
-    # hydra.run.dir's resolver (train.yaml); registered by the entry point, not on import.
-    OmegaConf.register_new_resolver("seer_run_dir", run_folder, replace=True)
+    register_resolvers()  # train.yaml's folder names; by the entry point, not on import
     try:
         _check_resume(sys.argv[1:])
     except FileNotFoundError as error:

@@ -3,6 +3,7 @@ the nearest valid one, instead of ignoring it or printing a traceback."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -185,3 +186,60 @@ def test_a_value_out_of_range_or_of_the_wrong_kind_is_one_line_and_exit_2(
     assert out.returncode == 2, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(message), lines
+
+
+def test_the_papers_spellings_become_hydra_overrides():
+    from maya_mj.__main__ import paper_spellings, top_level_options
+
+    known = top_level_options()
+    assert {"log_frequency", "dump_png", "num_lane_left", "intersections_x", "scene"} <= known
+    argv = ["-batchmode", "--log_frequency", "20", "--seed=-1", "--traction", "-0.5", "--cfg",
+            "job", "scene=urban", "--start_position", "[1,2,3]", "-nographics", "-m"]  # fmt: skip
+    assert paper_spellings(argv, known) == [
+        "batchmode=true", "log_frequency=20", "seed=-1", "traction=-0.5", "--cfg", "job",
+        "scene=urban", "start_position=[1,2,3]", "nographics=true", "-m",
+    ]  # fmt: skip
+    with pytest.raises(UsageError, match=r"^--log_frequency: needs a value"):
+        paper_spellings(["--log_frequency", "-batchmode"], known)
+    with pytest.raises(UsageError, match=r"^--log_frequency: needs a value"):
+        paper_spellings(["--log_frequency", "duration=1"], known)
+    with pytest.raises(UsageError, match=r"^--log_frequncy: not an option; did you mean --log_fr"):
+        paper_spellings(["--log_frequncy=5"], known)
+
+
+def _maya(*argv: str, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "maya_mj", "progress=false", *argv],
+        capture_output=True, text=True, cwd=cwd, timeout=300,
+    )  # fmt: skip
+
+
+def test_a_batch_run_in_the_papers_spellings_reads_out_and_dumps_at_their_rates(tmp_path):
+    argv = ["-batchmode", "-nographics", "--log_frequency", "50", "--dump_lidar", "true",
+            "--dump_lidar_frequency=100", "--scene=urban", "duration=2"]  # fmt: skip
+    out = _maya(*argv, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout.strip().splitlines()[-1])
+    assert summary["scene"] == "urban" and summary["vehicles"] == summary["vehicles_seen"]
+    readouts = sum(summary["readouts_by_intent"].values())
+    assert readouts == summary["vehicles"] * 4, "every 0.5 s for 2 s, not every 0.2 s"
+    assert summary["dumped_files"] == 2, "batch mode keeps the dumps: a scan every 1 s"
+    assert len(list((tmp_path / "dumps" / "lidar").glob("*.npz"))) == 2
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--foo", "1"], "error: --foo: not an option"),
+        (["-batchmod"], "error: -batchmod: not an option; did you mean -batchmode?"),
+        (["--log_frequency"], "error: --log_frequency: needs a value"),
+        (["-batchmode", "realtime=true"], "error: realtime=true: batchmode=true runs as fast"),
+        (["batchmode=yes"], "error: batchmode='yes': must be true or false"),
+    ],
+)
+def test_a_dashed_word_that_names_no_option_is_one_line_and_exit_2(argv, message, tmp_path):
+    out = _maya(*argv, "duration=1", "nographics=true", cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(message), lines
+    assert not list(tmp_path.iterdir()), "nothing is written"

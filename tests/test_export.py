@@ -99,6 +99,30 @@ def test_eager_torchscript_and_onnx_agree(trained, batch, time):
     np.testing.assert_allclose(onnx_out, eager, atol=1e-5, rtol=0)
 
 
+def test_onnx_is_dynamic_in_batch_and_time_all_the_way_through(trained, capfd):
+    """No shape the graph declares holds the export example's length, so the runtime runs
+    any T without a warning (it warned at every T but 5)."""
+    import onnx
+
+    graph = onnx.load(str(trained["onnx"])).graph
+
+    def dims(value) -> list:
+        return [d.dim_param or d.dim_value for d in value.type.tensor_type.shape.dim]
+
+    assert dims(graph.input[0])[:2] == dims(graph.output[0])[:2] == ["batch", "time"]
+    batched = [dims(v) for v in graph.value_info if dims(v)[:1] == ["batch"]]
+    sequences = [d for d in batched if len(d) == 3]
+    assert len(sequences) > 5, "the intermediate sequences are declared"
+    assert all(isinstance(d[1], str) for d in sequences), "a time axis fixed at a length"
+    options = ort.SessionOptions()
+    options.log_severity_level = 1  # info and worse: nothing may show at warning level
+    session = ort.InferenceSession(str(trained["onnx"]), options, ["CPUExecutionProvider"])
+    capfd.readouterr()
+    for time in (1, 3, 5, 8, 12, 50):
+        session.run(None, {"x": grid_windows(2, time, seed=time).numpy()})
+    assert "VerifyOutputSizes" not in capfd.readouterr().err
+
+
 def test_onnx_carries_the_same_meta(trained):
     import onnx
 

@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 
+import av
 import cv2
 import mujoco
 import numpy as np
@@ -125,6 +126,47 @@ def test_skeleton_mode_writes_a_video(tmp_path):
     capture = cv2.VideoCapture(str(video))
     frames = int(capture.get(cv2.CAP_PROP_FRAME_COUNT))
     assert frames == pytest.approx(30, abs=1)  # 10 Hz for 3 s
+    with av.open(str(video)) as container:
+        assert container.streams.video[0].codec_context.name == "h264", "browsers play it"
+
+
+def _probe(path) -> tuple[str, str, int, int, int]:
+    """Codec, pixel format, width, height and decoded frames, as PyAV reads them."""
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        context = stream.codec_context
+        frames = sum(1 for _ in container.decode(stream))
+        return context.name, context.pix_fmt, stream.width, stream.height, frames
+
+
+def test_a_video_is_h264_in_yuv420p_padded_to_even_and_appears_only_when_closed(tmp_path):
+    from maya_mj.render.video import VideoWriter
+
+    path = tmp_path / "clip.mp4"
+    frame = np.zeros((91, 161, 3), np.uint8)  # odd both ways: 4:2:0 needs even
+    with VideoWriter(path, fps=10.0) as video:
+        for i in range(7):
+            frame[:, : 20 * i] = (0, 0, 255)
+            video.write(frame)
+            assert not path.exists(), "under its name only once closed"
+    assert video.frames == 7 and video.size == (162, 92)
+    assert _probe(path) == ("h264", "yuv420p", 162, 92, 7)
+    assert not video.partial.exists()
+    with (  # an error inside the block aborts the file
+        pytest.raises(ValueError, match="frame of 320×180 in a video of 162×92"),
+        VideoWriter(tmp_path / "sizes.mp4", fps=10.0) as video,
+    ):
+        video.write(frame)
+        video.write(np.zeros((180, 320, 3), np.uint8))
+    aborted = VideoWriter(tmp_path / "aborted.mp4", fps=10.0)
+    aborted.write(frame)
+    aborted.abort()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["clip.mp4"], "nothing else is left"
+    with VideoWriter(tmp_path / "still.avi", fps=5.0) as video:
+        video.write(frame[:90, :160])
+    assert _probe(tmp_path / "still.avi")[0] == "mjpeg"
+    with pytest.raises(ValueError, match=r"video='clip.mkv': the file must end in .mp4 or .avi"):
+        VideoWriter("clip.mkv", fps=10.0)
 
 
 def test_the_3d_view_renders_the_road_from_the_chase_camera(tmp_path):

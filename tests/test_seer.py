@@ -343,7 +343,11 @@ def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(da
     assert nothing_yet.returncode == 2 and "resume=true" in nothing_yet.stderr
     assert not family.exists(), "a refused resume makes no folder"
     for _ in range(2):
-        assert seer_train("trainer.max_epochs=1").returncode == 0
+        trained = seer_train("trainer.max_epochs=1")
+        assert trained.returncode == 0
+    printed = trained.stdout + trained.stderr
+    assert printed.count("GPU available") == 1, "Lightning's lines print once"
+    assert "Tip:" not in printed and "deprecated" not in printed
     runs = sorted(p for p in family.iterdir() if not p.is_symlink())
     assert len(runs) == 2 and all((r / "checkpoints" / "best.ckpt").exists() for r in runs)
     assert (family / "latest").resolve() == runs[-1], "latest is the newest run"
@@ -365,3 +369,78 @@ def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(da
     missing = seer_train(f"resume={tmp_path / 'no_such_run'}")
     assert missing.returncode == 2 and not (tmp_path / "no_such_run").exists()
     assert missing.stderr.strip().splitlines()[-1].startswith("error: resume=")
+
+
+def _validation_losses(run_dir: Path) -> list[float]:
+    with open(run_dir / "csv" / "metrics.csv", newline="") as f:
+        return [float(r["val/loss"]) for r in csv.DictReader(f) if r.get("val/loss")]
+
+
+def test_a_resumed_run_reproduces_the_uninterrupted_one(data_root, tmp_path):
+    """Killed after its first epoch and resumed, a run sees the batches, in the order, and
+    the dropout draws the uninterrupted run saw: the same losses and the same weights."""
+    root = tiny_dataset(data_root, "A")
+    options = [
+        "+experiment=datasetA_lstm",
+        "logger=csv",
+        "trainer.enable_progress_bar=false",
+        "evaluate=false",
+        "trainer.max_epochs=3",
+        "data.batch_size=16",  # several batches an epoch: their order matters
+        "model.num_layers=2",
+        "model.dropout=0.3",  # draws from the global RNG
+    ]
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    run(compose_train(root, whole, *options), whole)
+    with pytest.raises(Killed):
+        train(compose_train(root, parts, *options), callbacks=[KillAtEpoch(1)])
+    run(compose_train(root, parts, *options, "resume=true"), parts)
+    assert _validation_losses(parts) == _validation_losses(whole)
+    assert len(_validation_losses(whole)) == 3
+    a = torch.load(whole / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+    b = torch.load(parts / "checkpoints" / "last.ckpt", weights_only=True)["state_dict"]
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_the_epoch_order_depends_on_the_seed_and_the_epoch_alone():
+    from seer.data import EpochShuffle
+
+    def order(seed: int, epoch: int) -> list[int]:
+        sampler = EpochShuffle(50, seed)
+        sampler.set_epoch(epoch)
+        return list(sampler)
+
+    assert order(0, 1) == order(0, 1) and sorted(order(0, 1)) == list(range(50))
+    assert len({tuple(order(s, e)) for s in (0, 1) for e in (0, 1)}) == 4
+
+
+def test_seq_len_trains_and_scores_the_last_frames_of_each_window(data_root, tmp_path):
+    root = tiny_dataset(data_root, "A")  # 12-frame windows
+    options = [
+        "+experiment=datasetA_lstm",
+        "logger=csv",
+        "trainer.enable_progress_bar=false",
+        "trainer.max_epochs=1",
+        "data.seq_len=4",
+    ]
+    run(compose_train(root, tmp_path, *options), tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["seq_len"] == 4 and "test" in summary
+    best = torch.load(tmp_path / "checkpoints" / "best.ckpt", weights_only=True)
+    assert best["hyper_parameters"]["seq_len"] == 4, "the export's meta gets the window"
+    with pytest.raises(ValueError, match=r"data.seq_len=13: .* windows of 12 frames"):
+        train(compose_train(root, tmp_path / "long", *options[:-1], "data.seq_len=13"))
+
+
+def test_a_sweep_over_seq_len_names_each_folder_by_its_window(data_root, tmp_path):
+    root = tiny_dataset(data_root, "A")
+    swept = subprocess.run(
+        [sys.executable, "-m", "seer.train", "-m", "+experiment=datasetA_lstm",
+         f"paths.data_root={root}", "logger=csv", "trainer.enable_progress_bar=false",
+         "evaluate=false", "trainer.fast_dev_run=1", "data.seq_len=null,6",
+         "hydra.sweep.dir=sweep"],
+        capture_output=True, text=True, cwd=tmp_path, timeout=600,
+    )  # fmt: skip
+    assert swept.returncode == 0, swept.stderr[-2000:]
+    names = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
+    assert names == ["0_A_lstm_xy_heading_T12", "1_A_lstm_xy_heading_T6"]

@@ -15,7 +15,10 @@ video: null                # write the run to this .mp4
 predict: null              # an exported seer model (seer.export): its intents, paths and risk zones live
 predict_device: cpu        # cpu or cuda
 frame: null                # write the last frame to this .png
-batchmode: false           # no window, no prompts (there is never a window: offscreen only)
+# The paper's batch mode for data collection (-batchmode): no window (there never is one,
+# drawing is offscreen) and no wall-clock pacing (realtime=true beside it is refused); the
+# dumps, streams, video and frame= stay as set. nographics=true (-nographics) draws nothing.
+batchmode: false
 nographics: false          # render nothing at all
 width: 960
 height: 540
@@ -77,6 +80,12 @@ control:
 progress: true
 
 hydra:
+  help:  # --help: this header, then the groups and the composed config
+    header: |
+      python -m maya_mj scene=highway duration=60 [skeleton=true] [video=out.mp4]
+      Options are key=value (Hydra overrides). The paper's spellings work as well:
+      --key value or --key=value for a top-level option (--log_frequency 20),
+      -batchmode for batchmode=true and -nographics for nographics=true.
   output_subdir: null
   run:
     dir: .

@@ -19,9 +19,9 @@ paths:
 
 hydra:
   run:  # a folder per run; latest beside them points at the newest (seer.train's docstring)
-    dir: ${seer_run_dir:outputs/train/${data.name}_${model.cell}_${features.name},${resume},${now:%Y-%m-%d_%H-%M-%S_%f}}
+    dir: ${seer_run_dir:outputs/train/${data.name}_${model.cell}_${features.name}${seer_window:${data.seq_len}},${resume},${now:%Y-%m-%d_%H-%M-%S_%f}}
   sweep:
     dir: multirun/train/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.num}_${data.name}_${model.cell}_${features.name}_T${data.seq_len}
+    subdir: ${hydra.job.num}_${data.name}_${model.cell}_${features.name}_T${seer_frames:${data.dir},${data.seq_len}}
   job:
     chdir: false

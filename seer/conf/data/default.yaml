@@ -1,6 +1,6 @@
 name: A
 dir: ${paths.data_root}/${data.name}
-seq_len: null          # checked against the dataset's manifest; for sweeps over 6 and 12 frames
+seq_len: null          # null: the dataset's windows; N: their last N frames (-m data.seq_len=4,6,8,12)
 batch_size: 256
 val_fraction: 0.1      # of the training episodes, held out by seed
 num_workers: 0
