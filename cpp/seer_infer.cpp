@@ -8,6 +8,8 @@
 // prints each window's majority-vote intent and its per-frame intents, and with --out
 // writes the logits (B, T, C) for Python's torch.load. With --repeat it times N calls,
 // host-to-device and back included, and prints the median and mean latency.
+// A model whose weights differ from meta.json's weights_sha256 (a damaged file) is
+// refused with exit status 2, as seer.infer refuses it.
 #include <torch/script.h>
 #include <torch/torch.h>
 
@@ -18,11 +20,14 @@
 #endif
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <iterator>
+#include <map>
 #include <numeric>
 #include <optional>
 #include <stdexcept>
@@ -107,6 +112,126 @@ std::vector<int64_t> majority_vote(const torch::Tensor& frames, int64_t classes)
   return {vote.data_ptr<int64_t>(), vote.data_ptr<int64_t>() + vote.numel()};
 }
 
+// SHA-256 (FIPS 180-4), enough of it to check meta.json's weights_sha256 without a crypto
+// library beside libtorch.
+class Sha256 {
+ public:
+  void update(const void* data, size_t size) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    total_ += size;
+    while (size > 0) {
+      size_t take = std::min(size, size_t{64} - used_);
+      std::copy(p, p + take, block_.begin() + used_);
+      used_ += take, p += take, size -= take;
+      if (used_ == 64) compress(), used_ = 0;
+    }
+  }
+  void update(const std::string& s) { update(s.data(), s.size()); }
+
+  std::string hex() {
+    uint64_t bits = total_ * 8;
+    const uint8_t one = 0x80, zero = 0;
+    update(&one, 1);
+    while (used_ != 56) update(&zero, 1);
+    uint8_t length[8];
+    for (int i = 0; i < 8; ++i) length[i] = static_cast<uint8_t>(bits >> (56 - 8 * i));
+    update(length, 8);
+    static const char* digits = "0123456789abcdef";
+    std::string out;
+    for (uint32_t word : h_)
+      for (int shift = 28; shift >= 0; shift -= 4) out += digits[(word >> shift) & 0xf];
+    return out;
+  }
+
+ private:
+  static uint32_t rotr(uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
+
+  void compress() {
+    static const uint32_t k[64] = {
+        0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4,
+        0xab1c5ed5, 0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe,
+        0x9bdc06a7, 0xc19bf174, 0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f,
+        0x4a7484aa, 0x5cb0a9dc, 0x76f988da, 0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7,
+        0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967, 0x27b70a85, 0x2e1b2138, 0x4d2c6dfc,
+        0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85, 0xa2bfe8a1, 0xa81a664b,
+        0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070, 0x19a4c116,
+        0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
+        0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7,
+        0xc67178f2};
+    uint32_t w[64];
+    for (int i = 0; i < 16; ++i)
+      w[i] = uint32_t{block_[4 * i]} << 24 | uint32_t{block_[4 * i + 1]} << 16 |
+             uint32_t{block_[4 * i + 2]} << 8 | uint32_t{block_[4 * i + 3]};
+    for (int i = 16; i < 64; ++i) {
+      uint32_t s0 = rotr(w[i - 15], 7) ^ rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
+      uint32_t s1 = rotr(w[i - 2], 17) ^ rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
+      w[i] = w[i - 16] + s0 + w[i - 7] + s1;
+    }
+    uint32_t a = h_[0], b = h_[1], c = h_[2], d = h_[3], e = h_[4], f = h_[5], g = h_[6],
+             h = h_[7];
+    for (int i = 0; i < 64; ++i) {
+      uint32_t t1 = h + (rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25)) + ((e & f) ^ (~e & g)) + k[i] + w[i];
+      uint32_t t2 = (rotr(a, 2) ^ rotr(a, 13) ^ rotr(a, 22)) + ((a & b) ^ (a & c) ^ (b & c));
+      h = g, g = f, f = e, e = d + t1, d = c, c = b, b = a, a = t1 + t2;
+    }
+    uint32_t add[8] = {a, b, c, d, e, f, g, h};
+    for (int i = 0; i < 8; ++i) h_[i] += add[i];
+  }
+
+  std::array<uint8_t, 64> block_{};
+  size_t used_ = 0;
+  uint64_t total_ = 0;
+  uint32_t h_[8] = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
+                    0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
+};
+
+// Python's str(dtype) without "torch.", for the dtypes a model holds.
+std::string dtype_name(c10::ScalarType type) {
+  switch (type) {
+    case c10::kFloat: return "float32";
+    case c10::kDouble: return "float64";
+    case c10::kHalf: return "float16";
+    case c10::kBFloat16: return "bfloat16";
+    case c10::kLong: return "int64";
+    case c10::kInt: return "int32";
+    case c10::kShort: return "int16";
+    case c10::kChar: return "int8";
+    case c10::kByte: return "uint8";
+    case c10::kBool: return "bool";
+    default: return c10::toString(type);
+  }
+}
+
+// seer.contract.weights_digest in C++: SHA-256 over each tensor of the state (parameters
+// and buffers) in name order, "name:torch.dtype:(shape);" and then its bytes.
+std::string weights_digest(const torch::jit::Module& model) {
+  std::map<std::string, torch::Tensor> state;
+  for (const auto& p : model.named_parameters(/*recurse=*/true)) state[p.name] = p.value;
+  for (const auto& b : model.named_buffers(/*recurse=*/true)) state[b.name] = b.value;
+  Sha256 digest;
+  for (const auto& [name, value] : state) {
+    auto tensor = value.detach().to(torch::kCPU).contiguous();
+    std::string shape = "(";
+    for (int64_t i = 0; i < tensor.dim(); ++i)
+      shape += (i ? ", " : "") + std::to_string(tensor.size(i));
+    shape += tensor.dim() == 1 ? ",)" : ")";
+    digest.update(name + ":torch." + dtype_name(tensor.scalar_type()) + ":" + shape + ";");
+    digest.update(tensor.data_ptr(), tensor.numel() * tensor.element_size());
+  }
+  return digest.hex();
+}
+
+// The string value of meta.json's `key` ("" where it has none).
+std::string json_string(const std::string& json, const std::string& key) {
+  auto at = json.find("\"" + key + "\"");
+  if (at == std::string::npos) return "";
+  auto open = json.find('"', json.find(':', at) + 1);
+  auto close = json.find('"', open + 1);
+  return open == std::string::npos || close == std::string::npos
+             ? ""
+             : json.substr(open + 1, close - open - 1);
+}
+
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
@@ -142,6 +267,14 @@ int main(int argc, char** argv) {
   }
   if (extra["meta.json"].empty()) {
     std::cerr << "error: " << o.model << ": no meta.json inside: not a seer model\n";
+    return 2;
+  }
+  // A damaged archive is refused, as seer.infer.load_model refuses it, rather than
+  // predicting something else without a word (models exported before the digest have none).
+  const auto expected = json_string(extra["meta.json"], "weights_sha256");
+  if (!expected.empty() && weights_digest(model) != expected) {
+    std::cerr << "error: " << o.model
+              << ": the weights differ from meta.json's weights_sha256: the file is damaged\n";
     return 2;
   }
   model.eval();

@@ -171,14 +171,11 @@ def test_files_that_are_not_seer_models_are_refused(trained, tmp_path):
     assert not (tmp_path / "x.pt").exists(), "a failed export leaves no file behind"
 
 
-def test_a_model_with_damaged_weights_is_refused(trained, tmp_path):
-    """Bytes flipped inside a weight tensor of the archive: the checksum in meta.json
-    catches what the archive's own reader does not."""
-    _, meta = load_model(trained["model"])
-    assert len(meta["weights_sha256"]) == 64
-    damaged = tmp_path / "damaged.pt"
-    data = bytearray(trained["model"].read_bytes())
-    with zipfile.ZipFile(trained["model"]) as archive:
+def damage_weights(model: Path, damaged: Path) -> Path:
+    """A copy of ``model`` with 64 bytes flipped inside its largest weight tensor (the
+    archive's stored entries keep no checksum of their own that the reader checks)."""
+    data = bytearray(model.read_bytes())
+    with zipfile.ZipFile(model) as archive:
         storage = max(
             (i for i in archive.infolist() if "/data/" in i.filename), key=lambda i: i.file_size
         )
@@ -188,6 +185,15 @@ def test_a_model_with_damaged_weights_is_refused(trained, tmp_path):
     for k in range(start + 8, start + 8 + 64):
         data[k] ^= 0x5A
     damaged.write_bytes(bytes(data))
+    return damaged
+
+
+def test_a_model_with_damaged_weights_is_refused(trained, tmp_path):
+    """Bytes flipped inside a weight tensor of the archive: the checksum in meta.json
+    catches what the archive's own reader does not."""
+    _, meta = load_model(trained["model"])
+    assert len(meta["weights_sha256"]) == 64
+    damaged = damage_weights(trained["model"], tmp_path / "damaged.pt")
     with pytest.raises(SeerModelError, match="weights differ from meta.json's weights_sha256"):
         load_model(damaged)
     assert evaluate_main([f"model={damaged}", f"data={trained['data']}"]) == 2
@@ -390,6 +396,14 @@ def test_cpp_program_matches_python(trained, tmp_path):
         text=True,
     )
     assert refused.returncode == 2 and "not a TorchScript archive" in refused.stderr
+    damaged = damage_weights(trained["model"], tmp_path / "damaged.pt")
+    refused = subprocess.run(
+        [str(build / "seer_infer"), str(damaged), str(tmp_path / "in.pt")],
+        capture_output=True,
+        text=True,
+    )
+    assert refused.returncode == 2 and "differ from meta.json's weights_sha256" in refused.stderr
+    assert refused.stdout == "", "a damaged model predicts nothing"
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
