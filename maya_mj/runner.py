@@ -139,9 +139,11 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
             if streams is not None:
                 streams.after_step()
             if paced:  # pace the world to the wall clock
-                ahead = start + sim.time - time.perf_counter()
+                ahead = start + sim.time / paced - time.perf_counter()
                 if ahead > 0:
                     time.sleep(ahead)
+                elif ahead < -PACING_SLACK:  # a stall is not made up in a burst of frames
+                    start -= ahead
             if at_readout:
                 sim.planner.plan_paths(list(sim.agents.values()), sim.time)
                 for frame in sim.readout():
@@ -200,10 +202,17 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
     }
 
 
-def _paced(cfg) -> bool:
-    """Whether to pace the world to the wall clock (``realtime=true``, for an outside
-    driver). ``batchmode=true`` is the paper's data collection: no window (there never is
-    one here, drawing is offscreen) and no pacing, with the dumps, streams and video as set;
+# s of wall time the paced world may fall behind the clock and catch up by running faster
+# (the frames of a second behind, in a burst, would overflow an outside driver's queue):
+# further behind (the first tick's compilation, a slow frame), the clock starts again.
+PACING_SLACK = 0.1
+
+
+def _paced(cfg) -> float | None:
+    """The simulated seconds per wall second to pace the world to (``realtime=true``, for
+    an outside driver: ``realtime_factor``, 1 by default), or None for as fast as it can.
+    ``batchmode=true`` is the paper's data collection: no window (there never is one here,
+    drawing is offscreen) and no pacing, with the dumps, streams and video as set;
     ``realtime=true`` beside it is a contradiction, refused rather than one silently
     dropped."""
     batchmode, realtime = cfg.get("batchmode", False), cfg.get("realtime", False)
@@ -215,7 +224,13 @@ def _paced(cfg) -> bool:
             "realtime=true: batchmode=true runs as fast as it can, not to the wall clock; "
             "drop one of them"
         )
-    return realtime
+    factor = cfg.get("realtime_factor", 1.0)
+    if isinstance(factor, bool) or not isinstance(factor, int | float) or not 0 < factor < math.inf:
+        raise RunConfigError(
+            f"realtime_factor={factor!r}: must be a positive number (simulated seconds per "
+            "wall second)"
+        )
+    return float(factor) if realtime else None
 
 
 STREAM_OPTIONS = (

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -133,20 +134,36 @@ class Simulation:
         count = tc.vehicles if tc.vehicles is not None else self._count_from_density()
         if count < 1:
             raise ValueError(f"traffic.vehicles={count} must be at least 1")
-        types = {kind: load_vehicle(kind) for kind in VEHICLE_TYPES}
-        kinds = list(tc.mix)
-        unknown = [k for k in kinds if k not in types]
+        # Loaded once: a reset that changes the fleet's vehicle types builds from these.
+        self._types = {kind: load_vehicle(kind) for kind in VEHICLE_TYPES}
+        unknown = [k for k in tc.mix if k not in self._types]
         if unknown:
             raise ValueError(
-                f"traffic.mix names unknown vehicle types {unknown}; have {list(types)}"
+                f"traffic.mix names unknown vehicle types {unknown}; have {list(self._types)}"
             )
-        shares = np.array([tc.mix[k] for k in kinds], dtype=float)
-        chosen = self.rng.choice(len(kinds), size=count, p=shares / shares.sum())
-        vehicles = [(f"vehicle{i}", types[kinds[c]]) for i, c in enumerate(chosen)]
-        self.kinds = [kinds[c] for c in chosen]
-        self.scene: SceneModel = build_scene(hd_map, vehicles, self.cfg.physics_timestep)
-        self.fleet = Fleet(self.scene.physics, vehicles, self.cfg.conditions)
+        self.kinds = self._draw_kinds(count)
+        self._build_fleet()
         self.planner = Planner(hd_map, self.cfg.planner, self.rng)
+        self._gains = tracking_gains(self.cfg.control)
+        self.substeps = round(self.cfg.control_frequency * TICK / self.cfg.physics_timestep)
+        self.control_dt = self.substeps * self.cfg.physics_timestep
+        self.ticks_per_readout = self.cfg.log_frequency // self.cfg.control_frequency
+        self._start()
+
+    def _draw_kinds(self, count: int) -> list[str]:
+        """Each slot's vehicle type, the first draws of the seed's generator."""
+        mix = self.cfg.traffic.mix
+        kinds = list(mix)
+        shares = np.array([mix[k] for k in kinds], dtype=float)
+        chosen = self.rng.choice(len(kinds), size=count, p=shares / shares.sum())
+        return [kinds[c] for c in chosen]
+
+    def _build_fleet(self) -> None:
+        """The compiled scene for :attr:`kinds`, its fleet and each slot's controller: the
+        part of a world that costs a second to build and that a reset keeps."""
+        vehicles = [(f"vehicle{i}", self._types[kind]) for i, kind in enumerate(self.kinds)]
+        self.scene: SceneModel = build_scene(self.map, vehicles, self.cfg.physics_timestep)
+        self.fleet = Fleet(self.scene.physics, vehicles, self.cfg.conditions)
         # Each slot's controller: its vehicle is the same all episode, so its models and
         # constants are built once (a respawn reuses them) and its state is a row of one
         # array, which the compiled tracking step reads and writes.
@@ -156,10 +173,11 @@ class Simulation:
             for slot, (_, params) in enumerate(vehicles)
         ]
         self._tracking = VehicleTables(self._controllers)
-        self._gains = tracking_gains(self.cfg.control)
-        self.substeps = round(self.cfg.control_frequency * TICK / self.cfg.physics_timestep)
-        self.control_dt = self.substeps * self.cfg.physics_timestep
-        self.ticks_per_readout = self.cfg.log_frequency // self.cfg.control_frequency
+        self._vehicle_geoms = self._collision_geoms()
+
+    def _start(self) -> None:
+        """The episode's state at time 0, and the first vehicles placed: what a reset
+        renews (the fleet's physics data and the controllers' memory already fresh)."""
         self.agents: dict[int, Agent] = {}  # slot -> agent on the map
         # Set by an outside driver (the control port): the ego's controls, in place of its
         # planner's. Any object with the fields of maya_mj.io.client.Controls.
@@ -168,8 +186,38 @@ class Simulation:
         self.tick = 0
         self.collisions: list[tuple[float, int, int]] = []
         self.red_light_violations: list[tuple[float, int, str]] = []
-        self._vehicle_geoms = self._collision_geoms()
+        self.planner.completed_lane_changes = []
         self._spawn_initial()
+
+    def reset(self, seed: int, keep_fleet: bool = False) -> bool:
+        """Start the world again from time 0 as ``Simulation(map, cfg with seed=seed)``
+        would, reusing the compiled model: a new episode costs milliseconds, not the
+        second or more of building the scene.
+
+        The seed's first draws choose each slot's vehicle type. Where they differ from the
+        fleet's, the scene is built anew for them (as slow as the constructor: sensors and
+        views built on the old :attr:`scene` must then be rebuilt) unless ``keep_fleet``:
+        then the fleet keeps its types and everything after those draws (placement,
+        drivers, routes) comes from the seed as before, so that the same fleet and seed
+        give the same episode. Returns whether the scene was built anew.
+        """
+        self.cfg = replace(self.cfg, seed=seed)
+        # In place: the planner draws from the same generator.
+        self.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
+        kinds = self._draw_kinds(len(self.kinds))
+        rebuilt = not keep_fleet and kinds != self.kinds
+        if rebuilt:
+            self.kinds = kinds
+            self._build_fleet()
+        else:
+            fleet = self.fleet
+            fleet.reset()  # mj_resetData, the drive state
+            for controls in (fleet.throttle, fleet.brake, fleet.handbrake, fleet.steering,
+                             fleet.signal_left, fleet.signal_right):  # fmt: skip
+                controls[:] = 0
+            self._memory[:] = 0.0
+        self._start()
+        return rebuilt
 
     # -- set-up --------------------------------------------------------------------------
     def _count_from_density(self) -> int:
@@ -201,6 +249,34 @@ class Simulation:
             if lane.kind == LaneKind.DRIVING and lane.length > 40.0
         ]
 
+    @cached_property
+    def road_ahead(self) -> dict[str, float]:
+        """How far a vehicle can drive from the start of each lane along the lane graph:
+        the longest way to a lane with no successor (a highway's end, an acceleration
+        lane's), or inf where the way leads into a loop (a town's streets with their U-turn
+        bulbs). Where the ego spawns is chosen on it; the map does not change, so it is
+        worked out once."""
+        lanes, ahead = self.map.lanes, {}
+        for root in lanes:
+            if root in ahead:
+                continue
+            stack, on_path = [(root, iter(lanes[root].successors))], {root}
+            while stack:  # depth first without recursion: a town's ways run deep
+                lane_id, successors = stack[-1]
+                nxt = next(successors, None)
+                if nxt is None:
+                    stack.pop()
+                    on_path.discard(lane_id)
+                    lane = lanes[lane_id]
+                    # A successor still on the path (not yet in ``ahead``) closes a loop.
+                    ahead[lane_id] = lane.length + max(
+                        (ahead.get(n, math.inf) for n in lane.successors), default=0.0
+                    )
+                elif nxt not in ahead and nxt not in on_path:
+                    on_path.add(nxt)
+                    stack.append((nxt, iter(lanes[nxt].successors)))
+        return ahead
+
     def _spawn_initial(self) -> None:
         candidates = []
         for lane in self._spawn_lanes():
@@ -208,6 +284,17 @@ class Simulation:
             for s in np.arange(15.0, end, self.cfg.traffic.spawn_spacing):
                 candidates.append((lane, float(s)))
         order = self.rng.permutation(len(candidates))
+        if candidates:
+            # The ego takes the first place in the shuffled order with the most road ahead
+            # (a highway carriageway from its start; any street of a town, whose routes
+            # loop), so that an outside driver can drive the whole road before the ego
+            # leaves the map. It swaps with the vehicle that would have had that place: the
+            # rest of the traffic starts where it did, and the draws are the same.
+            ahead = self.road_ahead
+            room = [ahead[lane.id] - s for lane, s in candidates]
+            most = max(room)
+            pick = next(i for i, k in enumerate(order) if room[k] >= most - 1.0)
+            order[[0, pick]] = order[[pick, 0]]
         slots = list(range(len(self.kinds)))
         placed = 0
         for k in order:
@@ -248,10 +335,13 @@ class Simulation:
             spawned_at=self.time,
         )
         self._next_uid += 1
-        agent.exiting = (
+        exiting = (
             bool(self.planner.exit_lanes(lane.road))
             and self.rng.random() < self.cfg.planner.exit_share
         )
+        # The ego keeps to the carriageway (the exit ramp ends the map): drawn all the same,
+        # so that the traffic's draws do not depend on which slot is the ego.
+        agent.exiting = exiting and slot != EGO_SLOT
         self._choose_turn(agent)
         self.fleet.place(slot, float(x), float(y), yaw, speed=speed)
         self.fleet.throttle[slot] = self.fleet.brake[slot] = self.fleet.steering[slot] = 0.0
@@ -268,7 +358,8 @@ class Simulation:
         del self.agents[agent.slot]
 
     def _respawn(self) -> None:
-        """Fill empty slots at the map's entries when there is room."""
+        """Fill empty slots at the map's entries when there is room (the ego's at the first
+        entry onto the main road that has room)."""
         free = [slot for slot in range(len(self.kinds)) if slot not in self.agents]  # ego first
         if not free:
             return
@@ -282,12 +373,16 @@ class Simulation:
         occupancy = self.planner.occupancy(list(self.agents.values()))
         for slot in free:
             pool = ramps if ramps and self.rng.random() < self.cfg.traffic.ramp_share else mains
-            lane = pool[int(self.rng.integers(len(pool)))]
+            drawn = pool[int(self.rng.integers(len(pool)))]
             s = 5.0
-            nearest = min(
-                (abs(other_s - s) for other_s, _ in occupancy.get(lane.id, ())), default=math.inf
-            )
-            if nearest < self.cfg.traffic.spawn_spacing:
+            for lane in [drawn] if slot != EGO_SLOT else self._ego_entries(mains, drawn):
+                nearest = min(
+                    (abs(other_s - s) for other_s, _ in occupancy.get(lane.id, ())),
+                    default=math.inf,
+                )
+                if nearest >= self.cfg.traffic.spawn_spacing:
+                    break
+            else:
                 continue
             leader_speed = min(
                 (a.speed for other_s, a in occupancy.get(lane.id, ()) if other_s < 120.0),
@@ -298,6 +393,15 @@ class Simulation:
                 agent.speed = min(agent.speed, leader_speed)
                 self.fleet.place(slot, agent.x, agent.y, agent.yaw, speed=agent.speed)
             occupancy[lane.id].append((s, agent))
+
+    def _ego_entries(self, mains: list[Lane], drawn: Lane) -> list[Lane]:
+        """Where a new ego may enter, in the order tried: the entries onto the main road
+        with the most road ahead (never a ramp, whose lane ends), the one drawn first, so
+        that the ego is back at the first respawn that finds room on any of them."""
+        ahead = self.road_ahead
+        most = max((ahead[lane.id] for lane in mains), default=0.0)
+        through = [lane for lane in mains if ahead[lane.id] >= most - 1.0]
+        return sorted(through, key=lambda lane: lane is not drawn)
 
     def _choose_turn(self, agent: Agent) -> None:
         """Pick the movement at the end of the agent's link (urban streets)."""

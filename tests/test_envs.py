@@ -1,7 +1,13 @@
 """The Gymnasium environments: they pass Gymnasium's own checker, a seed gives the same
-episode, the reward can be replaced, and leaving the road ends an episode."""
+episode (a reset reuses the world), the reward can be replaced, leaving the road ends an
+episode and the ego's lane is the one under it; they register by name, serialise, and
+render in a window."""
 
 from __future__ import annotations
+
+import os
+import subprocess
+import sys
 
 import gymnasium
 import numpy as np
@@ -71,3 +77,104 @@ def test_driving_straight_earns_progress():
     total = sum(env.step(STRAIGHT)[1] for _ in range(30))
     assert total > 5.0
     env.close()
+
+
+IDLE = np.zeros(6, np.float32)
+
+
+@pytest.mark.parametrize("env_id", ["maya_mj/Highway-v0", "maya_mj/Urban-v0"])
+def test_the_ego_lane_is_the_lane_under_the_car(env_id):
+    """Idle or straight for a few steps, the car keeps its lane: the offset stays within
+    half a lane (a lane under the planner's lane change read a whole width, and ended
+    10-15 % of episodes as off the road)."""
+    env = gymnasium.make(env_id)
+    for seed in range(40):
+        env.reset(seed=seed)
+        ego = env.unwrapped.sim.ego
+        x0, y0, yaw0 = ego.x, ego.y, ego.yaw
+        for action in (IDLE, IDLE, STRAIGHT, STRAIGHT, STRAIGHT):
+            observation, _, terminated, _, info = env.step(action)
+            if info["ego_left_map"] or info["collision"]:
+                break
+            ego = env.unwrapped.sim.ego
+            lateral = -np.sin(yaw0) * (ego.x - x0) + np.cos(yaw0) * (ego.y - y0)
+            assert abs(lateral) < 0.3, (seed, lateral)  # the car has not moved across
+            assert abs(info["lane_offset"]) < info["lane_width"] / 2, (seed, info)
+            assert observation["ego"][2] == np.float32(info["lane_offset"])
+            assert not terminated, (seed, info)
+    env.close()
+
+
+def test_reset_reuses_the_world_and_a_seed_gives_its_episode_whatever_ran_before():
+    env = gymnasium.make("maya_mj/Highway-v0")
+    env.reset(seed=1)
+    model = env.unwrapped.sim.fleet.model
+    for _ in range(15):
+        env.step(STRAIGHT)
+    observation, _ = env.reset(seed=42)
+    assert env.unwrapped.sim.fleet.model is model  # built once
+    runs = [observation["vehicles"].copy()]
+    fresh = gymnasium.make("maya_mj/Highway-v0")
+    runs.append(fresh.reset(seed=42)[0]["vehicles"])
+    np.testing.assert_array_equal(runs[0], runs[1])
+    np.testing.assert_array_equal(env.step(STRAIGHT)[0]["map"], fresh.step(STRAIGHT)[0]["map"])
+    env.reset(seed=0, options={"scene_options": {"road_length": 1200.0}})
+    assert env.unwrapped.sim.fleet.model is not model  # new options: a new world
+    env.close()
+    fresh.close()
+
+
+def test_the_spec_serialises_and_makes_the_same_environment():
+    env = gymnasium.make("maya_mj/Urban-v0", num_vehicles=4)
+    text = env.spec.to_json()
+    again = gymnasium.make(gymnasium.envs.registration.EnvSpec.from_json(text))
+    assert again.unwrapped.scene == "urban" and again.unwrapped.num_vehicles == 4
+    assert env.unwrapped.metadata["render_modes"] == ["human", "rgb_array"]
+    env.close()
+    again.close()
+
+
+def _fresh_python(code: str, **env: str | None) -> subprocess.CompletedProcess:
+    """``code`` in a new interpreter, with ``env`` over this one's variables (None: unset)."""
+    environ = {k: v for k, v in {**os.environ, **env}.items() if v is not None}
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=environ, timeout=300
+    )
+
+
+def test_the_environments_register_without_importing_the_simulator():
+    out = _fresh_python(
+        "import sys, gymnasium, maya_mj; "
+        "assert 'maya_mj.bridge.envs' not in sys.modules; "
+        "env = gymnasium.make('maya_mj/Highway-v0'); print(env.spec.to_json())"
+    )
+    assert out.returncode == 0, out.stderr
+    assert '"entry_point": "maya_mj.bridge.envs:MayaDrivingEnv"' in out.stdout
+    out = _fresh_python(  # Gymnasium first, no maya_mj import: the id names the module
+        "import gymnasium; env = gymnasium.make('maya_mj.bridge.envs:maya_mj/Urban-v0'); "
+        "print(env.unwrapped.scene)"
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-1] == "urban"
+    out = _fresh_python("import sys, maya_mj; print('gymnasium' in sys.modules)")
+    assert out.stdout.split()[-1] == "False", out.stderr  # import maya_mj stays cheap
+
+
+def test_human_rendering_shows_the_skeleton_view_or_says_why_not():
+    pytest.importorskip("pygame")
+    out = _fresh_python(
+        "import gymnasium, numpy as np, maya_mj.bridge.envs; "
+        "env = gymnasium.make('maya_mj/Highway-v0', render_mode='human'); env.reset(seed=0); "
+        "env.step(np.zeros(6, np.float32)); "
+        "import pygame; print(pygame.display.get_surface().get_size()); env.close()",
+        SDL_VIDEODRIVER="dummy",
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines()[-1] == "(640, 360)"
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        out = _fresh_python(
+            "import gymnasium, maya_mj.bridge.envs; "
+            "gymnasium.make('maya_mj/Highway-v0', render_mode='human')",
+            SDL_VIDEODRIVER=None,
+        )
+        assert out.returncode != 0 and 'render_mode="human" found no display' in out.stderr

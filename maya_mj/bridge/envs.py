@@ -1,8 +1,25 @@
 """Gymnasium environments: the ego vehicle in traffic, driven by the agent's controls.
 
     import gymnasium
-    import maya_mj.bridge.envs  # registers maya_mj/Highway-v0 and maya_mj/Urban-v0
-    env = gymnasium.make("maya_mj/Highway-v0", observations=("ego", "vehicles", "map"))
+    env = gymnasium.make("maya_mj.bridge.envs:maya_mj/Highway-v0", observations=("ego", "map"))
+
+**Registration**: ``maya_mj/Highway-v0`` and ``maya_mj/Urban-v0``, by an entry-point
+string (so that ``env.spec.to_json()`` works; keep ``make``'s own kwargs plain too: a
+``reward_fn`` cannot be written to JSON). Importing this module registers them, and so does
+``import maya_mj`` in a process that has already imported Gymnasium (see
+:func:`maya_mj.register_gymnasium_envs`). Gymnasium 1.x loads no plugins: it dropped
+``load_plugin_envs`` and its ``gymnasium.envs`` entry points in 1.0, so a packaging entry
+point would never be read. The id's ``module:`` prefix above is Gymnasium's own way to name
+the module that registers an environment, and works in a fresh interpreter.
+
+**Episodes**: the world (HD map, compiled MuJoCo model, fleet) is built at the first
+``reset`` and again only when the scene options change (``reset(options={"scene_options":
+{...}})``); each ``reset`` after that starts it again (:meth:`Simulation.reset`: about
+20 ms, against a second to build it). The traffic's vehicle types (car, SUV, truck in each
+slot) are what the compiled model holds: they are drawn once per environment, from
+``fleet_seed``. Everything else of an episode (where the vehicles start, their drivers,
+routes, the ego's start) comes from ``reset``'s seed, so a seed gives the same episode
+whatever ran before.
 
 **Action**: the ego's controls, ``Box(6)``: throttle in [-1, 1] (negative: reverse),
 brake, hand brake in [0, 1], steering in [-1, 1] (positive: left), and the left and right
@@ -25,16 +42,28 @@ along the road this step over 30 m/s × the step; minus 0.1 × (lane offset / ha
 width)², minus 10 for a collision, minus 5 for leaving the road. An episode **terminates**
 on a collision, on leaving the road (more than a lane width off any lane) or when the ego
 leaves the map, and is **truncated** after ``max_steps``.
+
+**Rendering**: the skeleton view (:mod:`maya_mj.render.skeleton`, the map from above with
+every vehicle, its intent and planned path), 640 × 360, following the ego.
+``render_mode="rgb_array"`` returns it; ``"human"`` shows it in a window at ``render_fps``
+(real time), drawn by pygame (``pip install pygame-ce``; highway-env brings it): the
+project's OpenCV is opencv-python-headless, whose ``imshow`` has no window system to open
+one on. Without pygame, or without a display (SDL falling back to its ``offscreen``
+driver), ``render_mode="human"`` is refused at construction with what to do; an explicit
+``SDL_VIDEODRIVER=dummy`` or ``offscreen`` draws to no window, on purpose (tests).
 """
 
 from __future__ import annotations
 
+import json
+import os
 from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from maya_mj import register_gymnasium_envs
 from maya_mj.io.client import Controls
 from maya_mj.observation import OBSERVATIONS, observe
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation
@@ -52,8 +81,11 @@ def default_reward(env: MayaDrivingEnv, info: dict) -> float:
     return float(reward)
 
 
+VIEW_SIZE = (640, 360)  # px: the skeleton view that render() draws
+
+
 class MayaDrivingEnv(gym.Env):
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -67,18 +99,29 @@ class MayaDrivingEnv(gym.Env):
         lidar_rays: int = 2000,
         camera_size: tuple[int, int] = (96, 128),
         render_mode: str | None = None,
+        scene_options: dict | None = None,
+        fleet_seed: int = 0,
     ) -> None:
         unknown = [o for o in observations if o not in OBSERVATIONS]
         if unknown or not observations:
             raise ValueError(f"observations {unknown or '()'}: choose from {list(OBSERVATIONS)}")
         if scene not in ("highway", "urban"):
             raise ValueError(f"scene={scene!r} must be highway or urban")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode={render_mode!r}: choose from {self.metadata['render_modes']}"
+            )
         self.scene, self.observations = scene, tuple(observations)
+        self.scene_options = dict(scene_options or {})
+        self.fleet_seed = int(fleet_seed)
         self.num_vehicles, self.map_points = num_vehicles, map_points
         self.frame_skip, self.max_steps = frame_skip, max_steps
         self.reward_fn = reward_fn or default_reward
         self.lidar_rays, self.camera_size = lidar_rays, camera_size
         self.render_mode = render_mode
+        self._window = None
+        if render_mode == "human":
+            _open_display()
         self.action_space = spaces.Box(
             low=np.array([-1, 0, 0, -1, 0, 0], np.float32),
             high=np.array([1, 1, 1, 1, 1, 1], np.float32),
@@ -95,19 +138,22 @@ class MayaDrivingEnv(gym.Env):
         self.observation_space = spaces.Dict({k: parts[k] for k in self.observations})
         self.sim: Simulation | None = None
         self.sensors = None
+        self._world_key: str | None = None
 
     @property
     def step_seconds(self) -> float:
         return self.frame_skip * (self.sim.control_dt if self.sim else 0.05)
 
-    def _build(self, seed: int) -> None:
+    def _build(self) -> None:
+        """The world for the scene and its options: map, compiled model, fleet, sensors.
+        Once per environment, or when the options change: it costs a second or more."""
         from maya_mj.world.registry import build_scene_map
 
         if self.sensors is not None:
             self.sensors.close()
             self.sensors = None
-        hd_map = build_scene_map(self.scene)
-        self.sim = Simulation(hd_map, SimConfig(seed=seed))
+        hd_map = build_scene_map(self.scene, self.scene_options)
+        self.sim = Simulation(hd_map, SimConfig(seed=self.fleet_seed))
         if "lidar" in self.observations or "camera" in self.observations:
             from maya_mj.sensors.lidar import LidarConfig
             from maya_mj.sensors.suite import EgoSensors, SensorConfig
@@ -127,13 +173,25 @@ class MayaDrivingEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if options and "scene_options" in options:
+            self.scene_options = dict(options["scene_options"] or {})
+        key = json.dumps([self.scene, self.scene_options], sort_keys=True, default=str)
+        if self.sim is None or key != self._world_key:
+            self._build()
+            self._world_key = key
         world_seed = int(self.np_random.integers(0, 2**31 - 1))
-        self._build(world_seed)
+        self.sim.reset(world_seed, keep_fleet=True)  # the fleet, so the model, is kept
+        dressing = self.sensors.cameras.dressing if self.sensors and self.sensors.cameras else None
+        if dressing is not None:
+            dressing.spin = np.zeros_like(dressing.spin)  # the wheels as a new rig has them
         self._ego_uid = self.sim.ego.uid
         self._steps = 0
         self._collisions = 0
         self._station = self._road_station()
-        return self._observe(), self._info(progress=0.0)
+        observation, info = self._observe(), self._info(progress=0.0)
+        if self.render_mode == "human":
+            self.render()
+        return observation, info
 
     def _road_station(self) -> float:
         ego = self.sim.ego
@@ -164,6 +222,8 @@ class MayaDrivingEnv(gym.Env):
         terminated = bool(gone or info["collision"] or info["off_road"])
         truncated = self._steps >= self.max_steps and not terminated
         observation = self._observe() if not gone else self._last_observation
+        if self.render_mode == "human":
+            self.render()
         return observation, self.reward_fn(self, info), terminated, truncated, info
 
     def _ego_gone(self) -> bool:
@@ -193,27 +253,74 @@ class MayaDrivingEnv(gym.Env):
         return out
 
     def render(self):
-        if self.render_mode != "rgb_array":
+        """The skeleton view now: an RGB array (``rgb_array``), or shown in the window
+        (``human``, which :meth:`reset` and :meth:`step` call by themselves)."""
+        if self.render_mode is None or self.sim is None:
             return None
         from maya_mj.render.skeleton import SkeletonConfig, SkeletonView
 
         if getattr(self, "_view_map", None) is not self.sim.map:
-            self._view = SkeletonView(self.sim.map, SkeletonConfig(width=640, height=360))
+            width, height = VIEW_SIZE
+            self._view = SkeletonView(self.sim.map, SkeletonConfig(width=width, height=height))
             self._view_map = self.sim.map
         frame = self._view.render(self.sim.drawn_vehicles(), self.sim.time)
-        return np.ascontiguousarray(frame[..., ::-1])  # BGR to RGB
+        rgb = np.ascontiguousarray(frame[..., ::-1])  # BGR to RGB
+        if self.render_mode == "rgb_array":
+            return rgb
+        self._show(rgb)
+        return None
+
+    def _show(self, rgb: np.ndarray) -> None:
+        import pygame
+
+        if self._window is None:
+            self._window = pygame.display.set_mode(VIEW_SIZE)
+            pygame.display.set_caption(f"maya_mj/{self.scene}")
+            self._clock = pygame.time.Clock()
+        pygame.event.pump()  # keeps the window responsive
+        self._window.blit(pygame.surfarray.make_surface(rgb.swapaxes(0, 1)), (0, 0))
+        pygame.display.flip()
+        self._clock.tick(self.metadata["render_fps"])
 
     def close(self) -> None:
         if self.sensors is not None:
             self.sensors.close()
             self.sensors = None
+        if self.render_mode == "human":
+            import pygame
+
+            pygame.display.quit()
+            self._window = None
+
+
+def _open_display() -> None:
+    """Refuse ``render_mode="human"`` now, saying why and what to do, where no window can
+    be shown: rather than at the first frame, or never (SDL falls back to drawing off
+    screen in silence)."""
+    try:
+        import pygame
+    except ImportError as error:
+        raise gym.error.DependencyNotInstalled(
+            'render_mode="human" shows the skeleton view in a pygame window: pip install '
+            "pygame-ce (the project's OpenCV, opencv-python-headless, opens no windows); "
+            'or use render_mode="rgb_array" and show the frames yourself'
+        ) from error
+    pygame.display.init()
+    driver = pygame.display.get_driver()
+    if driver in ("offscreen", "dummy") and os.environ.get("SDL_VIDEODRIVER") != driver:
+        pygame.display.quit()
+        raise RuntimeError(
+            f'render_mode="human" found no display: SDL fell back to its {driver!r} driver, '
+            "which draws to no window. Run it on a desktop (an X or Wayland session: DISPLAY "
+            'or WAYLAND_DISPLAY set), or use render_mode="rgb_array"; set '
+            f"SDL_VIDEODRIVER={driver} to draw to no window on purpose"
+        )
 
 
 def register() -> None:
-    for name, scene in (("Highway-v0", "highway"), ("Urban-v0", "urban")):
-        env_id = f"maya_mj/{name}"
-        if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=MayaDrivingEnv, kwargs={"scene": scene})
+    """Register ``maya_mj/Highway-v0`` and ``maya_mj/Urban-v0`` (see the module's
+    docstring)."""
+    register_gymnasium_envs()
 
 
 register()

@@ -53,6 +53,7 @@ log_port_hd_map: null      # the HD map and the lights' states
 control_port: null         # the ego's controls from an outside driver
 control_token: null        # a secret the control port's TCP clients must send (meta "token")
 realtime: false            # pace the simulation to the wall clock (for outside drivers)
+realtime_factor: 1.0       # with realtime=true: simulated seconds per wall second (4: 4x the clock)
 log_lidar_frequency: 100   # × 10 ms
 log_image_frequency: 100
 log_hd_map_frequency: 5000

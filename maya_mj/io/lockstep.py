@@ -52,6 +52,7 @@ class LockstepPlanner:
         self._latest: Controls | None = None
         self._answers = 0
         self.frames_sent = 0
+        self._ego = None  # the frames' watch on the ego slot (streams.EgoWatch), made at once
 
     @property
     def urls(self) -> dict[str, str]:
@@ -75,13 +76,14 @@ class LockstepPlanner:
             time.sleep(0.01)
 
     def __call__(self, observation: dict, info: dict) -> dict:
-        from maya_mj.io.streams import vehicles_message
+        from maya_mj.io.streams import EgoWatch, vehicles_message
 
         if self.frames_sent == 0:
             self._wait_for_client()
+            self._ego = EgoWatch()
         with self._answer:
             answered = self._answers
-        self._publisher.publish(encode(vehicles_message(info["sim"])))
+        self._publisher.publish(encode(vehicles_message(info["sim"], self._ego)))
         self.frames_sent += 1
         with self._answer:
             if not self._answer.wait_for(

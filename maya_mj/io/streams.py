@@ -10,6 +10,13 @@
 - ``control_port``: CONTROL messages in; the newest valid one drives the ego vehicle in
   place of its planner.
 
+The ego is whichever vehicle holds the ego slot. When it leaves the map (the end of a
+finite road) or loses its lane (a crash), another vehicle takes the slot a moment later: a
+handover. Each VEHICLES frame says so (:class:`EgoWatch`: ``ego_handovers`` counts them,
+``ego_previous`` and ``ego_left`` name the last ego to leave and why), and the control
+port forgets the controls it holds at every change of the slot, so that the new ego is
+driven by its planner until a control message comes after the change.
+
 Each port takes ``tcp://HOST:PORT`` or ``shm://NAME``. Drop policy: a TCP reader gets its
 own queue of ``queue_frames`` frames; when it is full the oldest is dropped. A shared-memory
 ring of ``ring_slots`` slots is overwritten in turn, and a reader that falls behind skips
@@ -91,7 +98,62 @@ class StreamConfig:
         )
 
 
-def vehicles_message(sim) -> Message:
+class EgoWatch:
+    """Follows the vehicle in the ego slot from one look to the next, so that a stream can
+    announce a handover instead of a client finding a stranger's uid in ``meta.ego``.
+
+    A handover is counted when an ego leaves (``meta.ego`` is then None until the next
+    vehicle takes the slot, at the next respawn with room, or at once on a reset). A count,
+    not a one-frame flag: a reader that lost frames to the drop policy still sees it.
+    """
+
+    def __init__(self, sim=None) -> None:
+        self.agent = sim.ego if sim is not None else None  # the ego of the last look
+        self.handovers = 0
+        self.previous: int | None = None  # uid of the last ego to leave
+        self.reason: str | None = None  # why it left: see :meth:`_why_left`
+        self.left_at: float | None = None  # sim time of that look
+
+    def update(self, sim) -> bool:
+        """Look at the ego slot now; whether it holds another vehicle than at the last look
+        (the ego left, or a new one came)."""
+        ego = sim.ego
+        if ego is self.agent:
+            return False
+        old, self.agent = self.agent, ego
+        if old is not None:
+            self.handovers += 1
+            self.previous, self.reason, self.left_at = old.uid, _why_left(old), sim.time
+        return True
+
+    def meta(self) -> dict:
+        return {
+            "ego_handovers": self.handovers,
+            "ego_previous": self.previous,
+            "ego_left": self.reason,
+            "ego_left_at": self.left_at,
+        }
+
+
+def _why_left(agent) -> str:
+    """Why an ego left its slot, read off its last state by the rules that take a vehicle
+    off the map (:meth:`maya_mj.sim.Simulation._sense`): ``end_of_road`` (it ran off the
+    end of a lane with no way on: a highway's end), ``off_road`` (it lost its lane, pushed
+    off in a crash), else ``replaced`` (``place_ego``, a reset)."""
+    lane = agent.lane
+    if agent.s > lane.length and not agent.route and not lane.successors:
+        return "end_of_road"
+    if abs(agent.d) > 8.0 + lane.width:
+        return "off_road"
+    return "replaced"
+
+
+def vehicles_message(sim, ego: EgoWatch | None = None) -> Message:
+    """Every vehicle's state now. ``ego``: the stream's watch on the ego slot, looked
+    through now (without one, a stateless frame: no handover seen yet)."""
+    if ego is None:
+        ego = EgoWatch(sim)
+    ego.update(sim)
     frames = sim.readout()
     arrays = {
         name: np.array([getattr(f, name) for f in frames], dtype=dtype)
@@ -104,6 +166,7 @@ def vehicles_message(sim) -> Message:
         "kinds": list(KINDS),
         "lane_ids": [f.lane_id for f in frames],
         "ego": sim.ego.uid if sim.ego is not None else None,
+        **ego.meta(),
     }
     return Message(MessageType.VEHICLES, arrays, meta)
 
@@ -229,6 +292,7 @@ class Streams:
         self._control_lock = threading.Lock()
         self._latest: Controls | None = None
         self.controls_received = 0
+        self.ego = EgoWatch(sim)
         self.control = None
         if cfg.control_port:
             endpoint = parse_url(cfg.control_port)
@@ -261,11 +325,21 @@ class Streams:
         """Apply the newest control message (if any came) to the ego."""
         if isinstance(self.control, _ShmControl):
             self.control.poll()
+        self._watch_ego()
         with self._control_lock:
             if self._latest is not None:
                 self.sim.ego_controls = self._latest
 
+    def _watch_ego(self) -> None:
+        """At a change of the ego slot, forget the controls meant for the vehicle that held
+        it: the new ego is its planner's until a control message comes after the change."""
+        if self.ego.update(self.sim):
+            with self._control_lock:
+                self._latest = None
+                self.sim.ego_controls = None
+
     def after_step(self) -> None:
+        self._watch_ego()  # a handover in this step shows in the frames it sends
         t = self.sim.time
         for kind, publisher in self.publishers.items():
             fresh_reader = (
@@ -281,7 +355,7 @@ class Streams:
 
     def _message(self, kind: str) -> Message:
         if kind == "vehicles":
-            return vehicles_message(self.sim)
+            return vehicles_message(self.sim, self.ego)
         if kind == "lidar":
             return lidar_message(self.sensors)
         if kind == "image":
