@@ -25,6 +25,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from maya_mj.backends.mjx.physics import DEFAULT_MASS_MATRIX, LAYOUTS
 from maya_mj.backends.mjx.world import World, WorldConfig
 from maya_mj.record.files import write_atomic
 from maya_mj.world.highway import HighwayConfig, build_highway
@@ -93,9 +94,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--worlds", type=int, default=16384)
     parser.add_argument("--vehicles", type=int, default=20)
-    parser.add_argument(
-        "--mass-matrix", choices=["dense", "sparse"], help="default: sparse, measured best"
-    )
+    parser.add_argument("--mass-matrix", choices=LAYOUTS, help=f"default: {DEFAULT_MASS_MATRIX}")
     parser.add_argument("--readouts", type=int, default=5, help="readouts in the profiled chunk")
     parser.add_argument("--top", type=int, default=15)
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_profile.json"))

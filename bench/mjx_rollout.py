@@ -23,6 +23,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
+from maya_mj.backends.mjx.physics import DEFAULT_MASS_MATRIX, LAYOUTS
 from maya_mj.backends.mjx.world import World, WorldConfig
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.world.highway import HighwayConfig, build_highway
@@ -59,9 +60,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--worlds", default="1,16,256,1024,4096,16384")
     parser.add_argument("--vehicles", type=int, default=20)
-    parser.add_argument(
-        "--mass-matrix", choices=["dense", "sparse"], help="default: sparse, measured best"
-    )
+    parser.add_argument("--mass-matrix", choices=LAYOUTS, help=f"default: {DEFAULT_MASS_MATRIX}")
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--chunk", type=int, default=25, help="readouts per jitted call")
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rollout.json"))

@@ -80,7 +80,7 @@ def _chassis_step(mass_matrix: str | None):
 
 
 @pytest.mark.parametrize(
-    "mass_matrix, calls", [(None, set()), ("dense", {"lapack_dpotrf_ffi", "lapack_dtrsm_ffi"})]
+    "mass_matrix, calls", [("sparse", set()), ("dense", {"lapack_dpotrf_ffi", "lapack_dtrsm_ffi"})]
 )
 def test_on_cpu_jax_the_chassis_mass_matrix_is_factored_without_lapack(mass_matrix, calls):
     """A dense mass matrix goes through jaxlib's batched LAPACK on CPU, which hung at 3,000
@@ -105,6 +105,44 @@ def test_the_dense_and_sparse_mass_matrices_move_the_chassis_alike():
         pushed.append(np.asarray(data.qpos))
     assert np.abs(pushed[0][:, 0]).min() > 5.0  # they moved
     np.testing.assert_allclose(pushed[0], pushed[1], rtol=0, atol=1e-9)
+
+
+def test_the_closed_form_free_body_moves_the_chassis_as_mjx_step_does():
+    """The diagonal layout's step against mjx.step, for three vehicle types pushed by a
+    wrench and tumbling (the gyroscopic term ω × Iω at work), over 1 s."""
+    mjx_body, mjx_step = _chassis_step("sparse")
+    params = [load_vehicle(kind) for kind in ("car", "suv", "truck")]
+    free = physics.body_model(params, 0.005, 0, "diagonal")
+    zero = jnp.zeros(3)
+    start = (zero, zero, jnp.asarray([0.3, -0.2, 0.1]), jnp.full(3, 0.5), jnp.full(3, 10.0))
+    wrench = jnp.array(
+        [[900.0, 150.0, -20.0, 40.0, -60.0, 300.0], [-300.0, 800.0, 9000.0, 500.0, 20.0, -90.0],
+         [2000.0, -100.0, 1e5, -800.0, 900.0, 40.0]]
+    )  # fmt: skip
+    spin = jnp.array([[0.4, -0.3, 0.8], [1.5, 0.2, -0.6], [0.0, 0.9, 0.1]])
+
+    def spun(data):
+        return data.replace(qvel=data.qvel.at[:, 3:].set(spin))
+
+    reference = spun(physics.place(physics.initial_bodies(mjx_body, 3), *start))
+    reference = reference.replace(xfrc_applied=reference.xfrc_applied.at[:, 1].set(wrench))
+    chassis = spun(physics.place(physics.initial_bodies(free, 3), *start))
+    assert isinstance(chassis, physics.Chassis)
+    step = jax.jit(physics.free_body_step, static_argnums=(3, 4))
+    for _ in range(200):
+        reference = mjx_step(mjx_body.model, reference)
+        chassis = step(chassis, wrench, free.model, 0.005, free.gravity)
+    assert np.abs(np.asarray(chassis.qpos[:, :2])).max(axis=1).min() > 5.0, "they moved"
+    for field in ("qpos", "qvel", "qacc"):
+        np.testing.assert_allclose(
+            getattr(chassis, field), getattr(reference, field), rtol=0, atol=1e-9, err_msg=field
+        )
+
+
+def test_the_diagonal_layout_refuses_an_integrator_it_does_not_integrate_as():
+    params = [load_vehicle("car")]
+    with pytest.raises(ValueError, match="integrator=1: the diagonal layout"):
+        physics.body_model(params, 0.005, 1, "diagonal")
 
 
 def test_an_unknown_mass_matrix_layout_is_refused_by_name():

@@ -58,7 +58,7 @@ class VehicleTable(NamedTuple):
     max_steer: Any  # rad
     understeer: Any  # rad per m/s² (VehicleParams.linear_understeer)
     com_height: Any  # m
-    model: Any  # the chassis' mjx.Model, with this slot's mass and inertia
+    model: Any  # the chassis' mass and inertia (physics.RigidBody, or an mjx.Model)
 
 
 class WorldState(NamedTuple):
@@ -92,7 +92,8 @@ class WorldConfig:
     ticks_per_readout: int = 4  # 5 Hz
     planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(exit_share=0.0))
     drivers: DriverConfig = field(default_factory=DriverConfig)
-    # "dense" or "sparse" (physics.MASS_MATRIX_LAYOUTS); None: sparse, measured best
+    # "diagonal" (the closed-form free body), "dense" or "sparse" (mjx.step's layouts,
+    # physics.MASS_MATRIX_LAYOUTS); None: diagonal
     mass_matrix: str | None = None
 
 
@@ -178,12 +179,19 @@ class World:
             max_steer=self.max_steer[kind],
             understeer=self.understeer[kind],
             com_height=self.com_height[kind],
-            model=self.body.model.tree_replace(
-                {
-                    "body_mass": self.body.model.body_mass[kind],
-                    "body_inertia": self.body.model.body_inertia[kind],
-                }
-            ),
+            model=self._chassis_of(kind),
+        )
+
+    def _chassis_of(self, kind):
+        """The chassis' mass and inertia of each slot: a RigidBody for the diagonal layout,
+        the mjx.Model with those fields replaced for ``mjx.step``'s."""
+        if self.body.mass_matrix == "diagonal":
+            return physics.RigidBody(*(a[kind] for a in self.body.model))
+        return self.body.model.tree_replace(
+            {
+                "body_mass": self.body.model.body_mass[kind],
+                "body_inertia": self.body.model.body_inertia[kind],
+            }
         )
 
     # -- spawning -----------------------------------------------------------------------
