@@ -2,13 +2,15 @@
 
     python bench/mjx_rollout.py [--worlds 1,16,256,1024,4096,16384] [--vehicles 20]
         [--seconds 10] [--plot docs/mjx_rollout.png] [--cpu-rate VEHICLE_S_PER_S]
+        [--mass-matrix diagonal|sparse|dense] [--devices N]
     python bench/mjx_rollout.py --from-json run.json --plot docs/mjx_rollout.png
 
 Each world is the highway's main carriageways with ``--vehicles`` vehicles of all three
 types; a vehicle-step is one 5 ms physics step of one vehicle, with its share of planning
 (20 Hz) and control included. The first chunk (compilation) is not timed. ``--cpu-rate``
 puts the CPU backend's simulated vehicle-seconds per second per core (bench/traffic.py) on
-the plot.
+the plot. The worlds are shared out over all visible devices (``--devices N``: the first
+N), as :func:`maya_mj.backends.mjx.world.rollout` does; the peak memory is theirs together.
 """
 
 from __future__ import annotations
@@ -24,14 +26,16 @@ import jax
 import numpy as np
 
 from maya_mj.backends.mjx.physics import DEFAULT_MASS_MATRIX, LAYOUTS
-from maya_mj.backends.mjx.world import World, WorldConfig
+from maya_mj.backends.mjx.world import World, WorldConfig, world_sharding
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.world.highway import HighwayConfig, build_highway
 
 
-def measure(world: World, worlds: int, seconds: float, chunk: int) -> dict:
+def measure(world: World, worlds: int, seconds: float, chunk: int, devices: list) -> dict:
+    if worlds % len(devices):
+        raise SystemExit(f"--worlds {worlds}: not a multiple of the {len(devices)} devices")
     step = world.make_rollout(chunk)
-    states = world.init_many(np.arange(worlds))
+    states = jax.device_put(world.init_many(np.arange(worlds)), world_sharding(devices))
     states, frames = step(states)  # compile and warm up
     jax.block_until_ready(frames)
     chunks = max(1, int(round(seconds / (chunk * world.readout_dt))))
@@ -44,7 +48,8 @@ def measure(world: World, worlds: int, seconds: float, chunk: int) -> dict:
     vehicles = worlds * world.cfg.vehicles
     steps = vehicles * simulated / world.cfg.physics_timestep
     active = float(np.asarray(frames["active"]).mean())
-    memory = (jax.devices()[0].memory_stats() or {}).get("peak_bytes_in_use")
+    peaks = [(d.memory_stats() or {}).get("peak_bytes_in_use") for d in devices]
+    memory = None if None in peaks else sum(peaks)  # all the devices', together
     return {
         "peak_bytes": memory,
         "worlds": worlds,
@@ -67,27 +72,38 @@ def main() -> None:
     parser.add_argument("--plot", type=Path)
     parser.add_argument("--cpu-rate", type=float, help="CPU backend vehicle-s/s per core")
     parser.add_argument("--from-json", type=Path, help="only draw --plot from a saved run")
+    parser.add_argument(
+        "--devices", type=int, help="share the worlds over the first N devices (default: all)"
+    )
     args = parser.parse_args()
     if args.from_json:
         plot(json.loads(args.from_json.read_text()), args.cpu_rate, args.plot)
         return
-    device = jax.devices()[0]
+    devices = jax.devices()[: args.devices]
+    device = devices[0]
     config = WorldConfig(vehicles=args.vehicles, mass_matrix=args.mass_matrix)
     world = World(build_highway(HighwayConfig()), config)
     print(
         f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
-        f"JAX {jax.__version__} on {device.device_kind}; {world.body.mass_matrix} mass matrix"
+        f"JAX {jax.__version__} on {len(devices)} x {device.device_kind}; "
+        f"{world.body.mass_matrix} mass matrix"
     )
     rows = []
     for n in [int(w) for w in args.worlds.split(",")]:
         try:
-            row = measure(world, n, args.seconds, args.chunk)
+            row = measure(world, n, args.seconds, args.chunk, devices)
         except Exception as error:  # out of memory: report where the curve ends
             print(f"  {n} worlds: {str(error).splitlines()[0][:200]}")
             break
         rows.append(row)
         # saved after each row, so that a cut-short run keeps the rows it has
-        save(args.json, device.device_kind, args.vehicles, world.body.mass_matrix, rows)
+        save(
+            args.json,
+            f"{len(devices)} x {device.device_kind}",
+            args.vehicles,
+            world.body.mass_matrix,
+            rows,
+        )
         print(
             f"  {n:>6} worlds: {row['vehicle_steps_per_s'] / 1e6:8.2f} M vehicle-steps/s, "
             f"{row['vehicle_seconds_per_s']:12,.0f} vehicle-s/s ({row['wall_s']:.1f} s wall)"

@@ -106,6 +106,9 @@ class EgoFollower:
                 "reason": meta.get("ego_left"),
                 "left_at": meta.get("ego_left_at"),
                 "count": count,
+                # More than 1 where the drop policy took the frames between: an ego that
+                # came and went unseen.
+                "handovers": count - self.handovers,
             }
             self.record.handovers.append(handover)
             log.info(
@@ -136,9 +139,10 @@ def drive(
     stop_at_handover: bool = False,
 ) -> Drive:
     """Drive until the stream ends (or for ``readouts`` messages), following handovers;
-    ``stop_at_handover``: end at the first one instead. Every frame is answered (a frame
-    without an ego with no pedals: those controls drive nothing), so that a lockstep
-    server (``maya_mj.io.lockstep``) never waits."""
+    ``stop_at_handover``: end at the first one instead. Every frame is answered, so that
+    a lockstep server (``maya_mj.io.lockstep``) never waits, and every answer names the
+    ego it is for (``ego``), so that the port never applies it to another: a frame
+    without an ego gets no pedals, addressed to the ego that left."""
     keeper = keeper or LaneKeeper()
     record = Drive()
     follower = EgoFollower(record)
@@ -152,12 +156,19 @@ def drive(
                 log.info("stopping at the handover, as asked (--stop-at-handover)")
                 record.stopped_at_handover = True
                 break
-            if message.meta.get("ego") is None:
-                control.send(**COAST)
+            meta = message.meta
+            if meta.get("ego") is None:
+                # Addressed to the ego that left: the port drops it, and it can never
+                # reach the next one.
+                answer = {**COAST, "ego": meta.get("ego_previous")}
             else:
                 if record.readouts:  # the first frame's ego was still its planner's
                     record.note(message)
-                control.send(**keeper.controls(message))
+                answer = {**keeper.controls(message), "ego": meta["ego"]}
+            try:
+                control.send(**answer)
+            except (ConnectionError, TimeoutError):  # the simulator ended
+                break
             record.readouts += 1
             record.last_time = message.meta["time"]
             if record.first_time is None:
@@ -176,7 +187,13 @@ def main() -> None:
     )
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    record = drive(args.vehicles, args.control, stop_at_handover=args.stop_at_handover)
+    try:
+        record = drive(args.vehicles, args.control, stop_at_handover=args.stop_at_handover)
+    except ConnectionRefusedError:
+        raise SystemExit(
+            f"error: nothing listens at {args.vehicles} or {args.control}: start the "
+            "simulator first (docs/STREAMS.md)"
+        ) from None
     print(
         f"drove for {record.readouts} readouts: egos {record.egos}, "
         f"{len(record.handovers)} handovers, {record.unannounced} unannounced ego changes"

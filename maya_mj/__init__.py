@@ -19,6 +19,8 @@ import sys
 __version__ = "0.1.0"
 
 GYMNASIUM_ENVS = {"maya_mj/Highway-v0": "highway", "maya_mj/Urban-v0": "urban"}  # id: scene
+# gymnasium.make_vec's entry point where the MJX backend batches the worlds on a device
+VECTOR_ENTRY_POINTS = {"maya_mj/Highway-v0": "maya_mj.bridge.vector_env:MayaVectorEnv"}
 
 
 def register_gymnasium_envs() -> None:
@@ -32,6 +34,7 @@ def register_gymnasium_envs() -> None:
             gymnasium.register(
                 id=env_id,
                 entry_point="maya_mj.bridge.envs:MayaDrivingEnv",
+                vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id),
                 kwargs={"scene": scene},
             )
 

@@ -133,17 +133,18 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
     streams = _make_streams(cfg, sim, sensors)
     last_frame = None
     start = time.perf_counter()
+    clock = start  # the pacing's origin: the wall time at which the world's time was 0
     progress = _progress(cfg, duration)
     try:
         for at_readout in sim.steps(duration, streams.before_step if streams else None):
             if streams is not None:
                 streams.after_step()
             if paced:  # pace the world to the wall clock
-                ahead = start + sim.time / paced - time.perf_counter()
+                ahead = clock + sim.time / paced - time.perf_counter()
                 if ahead > 0:
                     time.sleep(ahead)
                 elif ahead < -PACING_SLACK:  # a stall is not made up in a burst of frames
-                    start -= ahead
+                    clock -= ahead
             if at_readout:
                 sim.planner.plan_paths(list(sim.agents.values()), sim.time)
                 for frame in sim.readout():
@@ -229,6 +230,11 @@ def _paced(cfg) -> float | None:
         raise RunConfigError(
             f"realtime_factor={factor!r}: must be a positive number (simulated seconds per "
             "wall second)"
+        )
+    if factor != 1.0 and not realtime:
+        raise RunConfigError(
+            f"realtime_factor={factor!r} paces realtime=true, which is not set: add "
+            "realtime=true, or drop realtime_factor"
         )
     return float(factor) if realtime else None
 

@@ -344,7 +344,12 @@ class Simulation:
         agent.exiting = exiting and slot != EGO_SLOT
         self._choose_turn(agent)
         self.fleet.place(slot, float(x), float(y), yaw, speed=speed)
-        self.fleet.throttle[slot] = self.fleet.brake[slot] = self.fleet.steering[slot] = 0.0
+        fleet = self.fleet
+        fleet.throttle[slot] = fleet.brake[slot] = fleet.steering[slot] = 0.0
+        # An outside driver's hand brake and signals are the only controls that the
+        # planner's tracking step never writes: the slot's next vehicle starts without them.
+        fleet.handbrake[slot] = 0.0
+        fleet.signal_left[slot] = fleet.signal_right[slot] = False
         self.agents[slot] = agent
         return agent
 
@@ -490,9 +495,11 @@ class Simulation:
                         self._despawn(agent)
                     break
                 self._enter(agent, self.map.lanes[agent.route.pop(0)])
+            if slot not in self.agents:  # left the map: its last state stays as it was
+                continue
             if agent.driven_from_outside:
                 self._follow_lane_under(agent)
-            if agent.slot in self.agents and abs(agent.d) > 8.0 + agent.lane.width:
+            if abs(agent.d) > 8.0 + agent.lane.width:
                 # Lost its lane (pushed off by a crash): take it off the map.
                 self._despawn(agent)
 

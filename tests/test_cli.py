@@ -236,6 +236,7 @@ def test_a_batch_run_in_the_papers_spellings_reads_out_and_dumps_at_their_rates(
         (["-batchmode", "realtime=true"], "error: realtime=true: batchmode=true runs as fast"),
         (["batchmode=yes"], "error: batchmode='yes': must be true or false"),
         (["realtime=true", "realtime_factor=0"], "error: realtime_factor=0: must be a positive"),
+        (["realtime_factor=4"], "error: realtime_factor=4 paces realtime=true, which is not"),
     ],
 )
 def test_a_dashed_word_that_names_no_option_is_one_line_and_exit_2(argv, message, tmp_path):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import re
 import signal
 import socket
 import struct
@@ -18,7 +19,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from maya_mj.io.client import ControlClient, Controls, Subscriber, control_message, parse_url
+from maya_mj.io.client import (
+    ControlClient,
+    Controls,
+    Subscriber,
+    control_message,
+    parse_control,
+    parse_url,
+)
 from maya_mj.io.protocol import (
     HEADER,
     LENGTH,
@@ -359,3 +367,16 @@ def test_the_example_client_keeps_the_ego_in_its_lane():
     assert sim.ego_controls is not None and sim.ego.lane.road == lane.road
     assert settled.max() < 0.5, "the outside driver keeps to the middle of its lane"
     assert abs(np.mean(speeds[200:]) - 22.0) < 2.0
+
+
+@pytest.mark.parametrize(
+    ("ego", "complaint"),
+    [(True, "control.ego=True"), (-1, "control.ego=-1"), (2.5, "control.ego=2.5"),
+     ("7", "control.ego='7'")],
+)  # fmt: skip
+def test_a_control_message_names_its_ego_by_uid_or_not_at_all(ego, complaint):
+    assert parse_control(control_message(Controls(throttle=0.5, ego=7))).ego == 7
+    plain = control_message(Controls(throttle=0.5))
+    assert "ego" not in plain.meta and parse_control(plain).ego is None
+    with pytest.raises(ProtocolError, match=re.escape(complaint)):
+        parse_control(Message(MessageType.CONTROL, {}, {"throttle": 0.5, "ego": ego}))

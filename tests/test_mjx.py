@@ -90,6 +90,15 @@ def test_on_cpu_jax_the_chassis_mass_matrix_is_factored_without_lapack(mass_matr
     assert set(re.findall(r"custom_call @(\w+)", module)) == calls
 
 
+def test_the_default_chassis_step_is_the_closed_form_with_no_library_calls():
+    params = [load_vehicle(kind) for kind in ("car", "suv", "truck")]
+    body = physics.body_model(params, 0.005, 0)
+    assert body.mass_matrix == "diagonal"
+    step = jax.jit(lambda c, w: physics.free_body_step(c, w, body.model, 0.005, body.gravity))
+    module = step.lower(physics.initial_bodies(body, 3), jnp.zeros((3, 6))).as_text()
+    assert "custom_call" not in module and "while" not in module, "nothing factored or looped"
+
+
 def test_the_dense_and_sparse_mass_matrices_move_the_chassis_alike():
     pushed = []
     for layout in ("dense", "sparse"):

@@ -70,14 +70,14 @@ def test_a_handover_is_announced_and_the_port_forgets_the_old_egos_controls():
             ControlClient(streams.urls["control"]) as control,
         ):
             assert wait_for(lambda: streams.publishers["vehicles"].stats.clients == 1)
-            control.send(throttle=0.4)
+            control.send(throttle=0.4, handbrake=0.02, signal_left=True, ego=old.uid)
             assert wait_for(lambda: streams.controls_received == 1)
             _step(sim, streams, 20.0, lambda: sim.ego is not old)
             assert old.driven_from_outside, "the port drove the old ego to the end"
             assert sim.ego_controls is None, "the old ego's controls are forgotten"
             meta = vehicles_message(sim, streams.ego).meta
             assert meta["ego_handovers"] == 1 and meta["ego_previous"] == old.uid
-            assert meta["ego_left"] == "end_of_road" and meta["ego_left_at"] <= sim.time
+            assert meta["ego_left"] == "end_of_road" and meta["ego_left_at"] == sim.time
             # The client reads the frames in turn: the old ego, then the announcement (in
             # the next frame due, within one readout).
             _step(sim, streams, 0.2)
@@ -90,10 +90,19 @@ def test_a_handover_is_announced_and_the_port_forgets_the_old_egos_controls():
             assert new.lane.kind == LaneKind.DRIVING and not new.lane.predecessors
             assert new.s < 15.0 and not new.exiting, "at the start of the carriageway"
             assert sim.ego_controls is None and not new.driven_from_outside
-            control.send(throttle=0.0, brake=1.0)
+            slot = new.slot
+            assert sim.fleet.handbrake[slot] == 0.0 and not sim.fleet.signal_left[slot], (
+                "the old ego's hand brake and signal are not the new one's"
+            )
+            # An answer to a frame of the old ego, arriving after the change: dropped.
+            control.send(throttle=1.0, ego=old.uid)
             assert wait_for(lambda: streams.controls_received == 2)
             _step(sim, streams, 0.05, lambda: True)
-            assert new.driven_from_outside, "a control message after the handover drives it"
+            assert not new.driven_from_outside and streams.controls_stale == 1
+            control.send(throttle=0.0, brake=1.0, ego=new.uid)
+            assert wait_for(lambda: streams.controls_received == 3)
+            _step(sim, streams, 0.05, lambda: True)
+            assert new.driven_from_outside, "a control message for the new ego drives it"
             while new.uid not in record.egos:
                 follower.follow(client.receive(timeout=2.0).meta)
     finally:
@@ -166,7 +175,10 @@ def _check_the_drive(record: Drive, summary: dict, seconds: float) -> None:
     assert record.first_time < 2.0 and record.last_time > seconds - 0.5, "to the run's end"
     missed = round((record.last_time - record.first_time) / 0.2) + 1 - record.readouts
     assert missed == 0, "paced, the client answers every frame"
-    assert summary["streams"]["control"] == {"received": record.readouts, "rejected": 0}
+    control = summary["streams"]["control"]
+    assert control["received"] == record.readouts and control["rejected"] == 0
+    # Answers to frames without an ego, addressed to the one that left, are all dropped.
+    assert control["stale"] >= len(record.handovers)
     assert record.unannounced == 0, "every change of ego was announced"
     assert len(record.egos) == len(record.handovers) + 1
     assert all(h["reason"] == "end_of_road" for h in record.handovers)

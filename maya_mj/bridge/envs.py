@@ -64,7 +64,7 @@ import numpy as np
 from gymnasium import spaces
 
 from maya_mj import register_gymnasium_envs
-from maya_mj.io.client import Controls
+from maya_mj.io.client import ACTION_HIGH, ACTION_LOW, Controls
 from maya_mj.observation import OBSERVATIONS, observe
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation
 
@@ -82,6 +82,26 @@ def default_reward(env: MayaDrivingEnv, info: dict) -> float:
 
 
 VIEW_SIZE = (640, 360)  # px: the skeleton view that render() draws
+
+
+def observation_space(
+    observations: tuple[str, ...],
+    num_vehicles: int = 8,
+    map_points: int = 12,
+    lidar_rays: int = 2000,
+    camera_size: tuple[int, int] = (96, 128),
+) -> spaces.Dict:
+    """The ``Dict`` space of ``observations`` (see the module's docstring); the MJX batch
+    (:mod:`maya_mj.bridge.vector_env`) has the same parts."""
+    big = 1e4  # m, m/s: beyond anything on a map
+    parts = {
+        "ego": spaces.Box(-big, big, (6,), np.float32),
+        "vehicles": spaces.Box(-big, big, (num_vehicles, 6), np.float32),
+        "map": spaces.Box(-big, big, (3, map_points, 3), np.float32),
+        "lidar": spaces.Box(0.0, big, (lidar_rays,), np.float32),
+        "camera": spaces.Box(0, 255, (*camera_size, 3), np.uint8),
+    }
+    return spaces.Dict({k: parts[k] for k in observations})
 
 
 class MayaDrivingEnv(gym.Env):
@@ -122,20 +142,10 @@ class MayaDrivingEnv(gym.Env):
         self._window = None
         if render_mode == "human":
             _open_display()
-        self.action_space = spaces.Box(
-            low=np.array([-1, 0, 0, -1, 0, 0], np.float32),
-            high=np.array([1, 1, 1, 1, 1, 1], np.float32),
-            dtype=np.float32,
+        self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
+        self.observation_space = observation_space(
+            self.observations, num_vehicles, map_points, lidar_rays, camera_size
         )
-        big = 1e4  # m, m/s: beyond anything on a map
-        parts = {
-            "ego": spaces.Box(-big, big, (6,), np.float32),
-            "vehicles": spaces.Box(-big, big, (num_vehicles, 6), np.float32),
-            "map": spaces.Box(-big, big, (3, map_points, 3), np.float32),
-            "lidar": spaces.Box(0.0, big, (lidar_rays,), np.float32),
-            "camera": spaces.Box(0, 255, (*camera_size, 3), np.uint8),
-        }
-        self.observation_space = spaces.Dict({k: parts[k] for k in self.observations})
         self.sim: Simulation | None = None
         self.sensors = None
         self._world_key: str | None = None

@@ -16,6 +16,8 @@ import socket
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from maya_mj.io.protocol import Message, MessageType, ProtocolError, encode
 from maya_mj.io.shm import RingError, RingReader, RingWriter
 from maya_mj.io.tcp import read_frame
@@ -116,6 +118,11 @@ CONTROL_FIELDS = {
     "steering": (-1.0, 1.0),  # positive: left
 }
 SIGNAL_FIELDS = ("signal_left", "signal_right")
+# The controls as one vector, an RL agent's action (maya_mj.bridge.envs, the MJX batch):
+# CONTROL_FIELDS in their order, then the signals (on above 0.5).
+ACTION_LOW = np.array([low for low, _ in CONTROL_FIELDS.values()] + [0.0, 0.0], np.float32)
+ACTION_HIGH = np.array([high for _, high in CONTROL_FIELDS.values()] + [1.0, 1.0], np.float32)
+ADDRESS_FIELD = "ego"  # the uid of the ego that controls are meant for
 
 
 @dataclass
@@ -126,10 +133,17 @@ class Controls:
     steering: float = 0.0
     signal_left: bool = False
     signal_right: bool = False
+    # The uid of the ego these controls are for (a VEHICLES frame's meta.ego): the control
+    # port applies them to no other vehicle, so that an answer to a frame of the ego
+    # before a handover never drives the next one. None: whoever holds the ego slot.
+    ego: int | None = None
 
 
 def control_message(controls: Controls) -> Message:
-    return Message(MessageType.CONTROL, {}, dict(controls.__dict__))
+    meta = dict(controls.__dict__)
+    if meta[ADDRESS_FIELD] is None:
+        del meta[ADDRESS_FIELD]
+    return Message(MessageType.CONTROL, {}, meta)
 
 
 def parse_control(message: Message) -> Controls:
@@ -138,7 +152,7 @@ def parse_control(message: Message) -> Controls:
     if message.type != MessageType.CONTROL:
         raise ProtocolError(f"the control port takes CONTROL messages, not {message.type.name}")
     meta = message.meta
-    unknown = sorted(set(meta) - set(CONTROL_FIELDS) - set(SIGNAL_FIELDS))
+    unknown = sorted(set(meta) - set(CONTROL_FIELDS) - set(SIGNAL_FIELDS) - {ADDRESS_FIELD})
     if unknown:
         raise ProtocolError(f"control: unknown fields {unknown}")
     values = {}
@@ -158,7 +172,10 @@ def parse_control(message: Message) -> Controls:
         if not isinstance(value, bool):
             raise ProtocolError(f"control.{name}={value!r} must be true or false")
         values[name] = value
-    return Controls(**values)
+    ego = meta.get(ADDRESS_FIELD)
+    if ego is not None and (isinstance(ego, bool) or not isinstance(ego, int) or ego < 0):
+        raise ProtocolError(f"control.{ADDRESS_FIELD}={ego!r} must be a vehicle's uid or null")
+    return Controls(**values, ego=ego)
 
 
 class ControlClient:

@@ -292,6 +292,7 @@ class Streams:
         self._control_lock = threading.Lock()
         self._latest: Controls | None = None
         self.controls_received = 0
+        self.controls_stale = 0  # addressed to an ego that no longer holds the slot
         self.ego = EgoWatch(sim)
         self.control = None
         if cfg.control_port:
@@ -322,13 +323,21 @@ class Streams:
         return out
 
     def before_step(self) -> None:
-        """Apply the newest control message (if any came) to the ego."""
+        """Apply the newest control message (if any came) to the ego, unless it names
+        another ego (``Controls.ego``): that one is stale, counted and dropped."""
         if isinstance(self.control, _ShmControl):
             self.control.poll()
         self._watch_ego()
         with self._control_lock:
-            if self._latest is not None:
-                self.sim.ego_controls = self._latest
+            latest = self._latest
+            if latest is None:
+                return
+            ego = self.sim.ego
+            if latest.ego is not None and (ego is None or latest.ego != ego.uid):
+                self.controls_stale += 1
+                self._latest = None
+                return
+            self.sim.ego_controls = latest
 
     def _watch_ego(self) -> None:
         """At a change of the ego slot, forget the controls meant for the vehicle that held
@@ -376,7 +385,11 @@ class Streams:
                 if isinstance(self.control, TcpReceiver)
                 else self.control.rejected
             )
-            out["control"] = {"received": self.controls_received, "rejected": rejected}
+            out["control"] = {
+                "received": self.controls_received,
+                "rejected": rejected,
+                "stale": self.controls_stale,
+            }
         return out
 
     def close(self) -> None:

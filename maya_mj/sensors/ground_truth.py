@@ -3,8 +3,9 @@ image, with a visible flag, and its velocity, tire angles and controls.
 
 A vehicle's box is the union of its geoms' bounding boxes in its body frame, computed once
 from the model, so it fits what the LIDAR hits and the cameras draw. A box is visible in a
-camera when it projects into the image and a ray from the camera reaches the vehicle at its
-centre or the middle of one of its faces first.
+camera when it projects into the image, at least ``MIN_BOX_PIXELS`` across and high, and a
+ray from the camera reaches the vehicle at its centre or the middle of one of its faces
+first.
 """
 
 from __future__ import annotations
@@ -16,6 +17,11 @@ import mujoco
 import numpy as np
 
 from maya_mj.sensors.cameras import CameraPose
+
+# px: a box narrower or lower than this is not visible. A vehicle that far off covers no
+# pixel centre, so the camera draws none of it, though a ray may still reach it (a car at
+# 296 m was a 1.6 x 1.5 px box with nothing drawn in a 320 x 240 image).
+MIN_BOX_PIXELS = 2.0
 
 # The 8 corners of a unit box, in the order (x, y, z) in {-1, 1}³.
 UNIT_CORNERS = np.array(list(itertools.product((-1.0, 1.0), repeat=3)))
@@ -155,7 +161,7 @@ class GroundTruth:
             x1, y1 = pixels[front].max(0)
             x0, x1 = float(np.clip(x0, 0, pose.width)), float(np.clip(x1, 0, pose.width))
             y0, y1 = float(np.clip(y0, 0, pose.height)), float(np.clip(y1, 0, pose.height))
-            inside = x1 - x0 >= 1.0 and y1 - y0 >= 1.0
+            inside = x1 - x0 >= MIN_BOX_PIXELS and y1 - y0 >= MIN_BOX_PIXELS
             faces = world_centre + (np.vstack([np.zeros(3), np.eye(3), -np.eye(3)]) * half) @ xmat.T
             visible = inside and self._visible(data, pose, body, faces)
             images[name] = ImageBox((x0, y0, x1, y1), visible)

@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from maya_mj.backends.mjx import configure_jax, physics, roads, traffic
 from maya_mj.traffic.control import LongitudinalModel, default_control
@@ -39,6 +40,7 @@ from maya_mj.world.hd_map import HDMap
 from maya_mj.world.road_tables import WorldMap
 
 NEVER = -1e9
+EGO_SLOT = 0  # the slot an outside driver drives (tick's ego), as the CPU backend's
 RESPAWN_TICKS = 20  # control ticks between respawns (1 s), as the CPU backend's
 RESPAWN_STREAM = 20  # folded into a world's key for its respawn's draws
 READOUT_FIELDS = (
@@ -406,6 +408,21 @@ class World:
         state = state._replace(vehicles=v, change=change)
         return self._park(state, gone)
 
+    def _ego_on_the_lane_under_it(self, m: WorldMap, state: WorldState) -> WorldState:
+        """Slot :data:`EGO_SLOT` on the lane its centre is in: an outside driver changes
+        lanes without the planner, so the lane it had is the neighbour's once the car is
+        over the marking (the station is the road's, shared by its lanes)."""
+        v, lanes = state.vehicles, m.lanes
+        lane, d = v.lane[EGO_SLOT], v.d[EGO_SLOT]
+        half = 0.5 * lanes.width[lane]
+        side = jnp.where(
+            d > half, lanes.left_lane[lane], jnp.where(d < -half, lanes.right_lane[lane], -1)
+        )
+        new = jnp.where(side >= 0, side, lane)
+        d = d + lanes.road_offset[lane] - lanes.road_offset[new]
+        v = v._replace(lane=v.lane.at[EGO_SLOT].set(new), d=v.d.at[EGO_SLOT].set(d))
+        return state._replace(vehicles=v)
+
     def _park(self, state: WorldState, mask) -> WorldState:
         """Take the vehicles of ``mask`` off the map, to the depot, braked."""
         n = mask.shape[0]
@@ -414,13 +431,19 @@ class World:
         placed = physics.place(state.body, x, y, jnp.zeros(n), state.table.com_height, jnp.zeros(n))
         return state._replace(body=traffic.by_slot(mask, placed, state.body))
 
-    def tick(self, m: WorldMap, state: WorldState) -> WorldState:
+    def tick(self, m: WorldMap, state: WorldState, ego: Controls | None = None) -> WorldState:
         """One control tick of one world: sense, plan, control, then the physics substeps
-        (the respawn is the rollout's, every RESPAWN_TICKS ticks)."""
+        (the respawn is the rollout's, every RESPAWN_TICKS ticks).
+
+        ``ego``: controls (scalars) that drive slot :data:`EGO_SLOT` in place of its
+        planner's, an outside driver's (the RL environment's); its lane is then the lane
+        under the car, not one the planner chose."""
         cfg = self.cfg
         dt, t = self.control_dt, state.time
         key, k_plan = jax.random.split(state.key)
         state = self._sense(m, state)
+        if ego is not None:
+            state = self._ego_on_the_lane_under_it(m, state)
         v, table, drivers = state.vehicles, state.table, state.drivers
         plan = traffic.plan(
             cfg.planner, m.lanes, drivers, table.lon, table.length,
@@ -454,6 +477,11 @@ class World:
             jnp.zeros_like(throttle),
             jnp.where(active, steering, 0.0),
         )
+        if ego is not None:
+            driven = active & (jnp.arange(active.shape[0]) == EGO_SLOT)
+            controls = Controls(
+                *(jnp.where(driven, e, c) for e, c in zip(ego, controls, strict=True))
+            )
 
         def physics_step(carry, _):
             body, drive = carry
@@ -634,7 +662,27 @@ class World:
         return jax.tree.map(jnp.asarray, road_tables.stack_maps(packed))
 
 
-CPU_GROUP = 32  # worlds per call on CPU JAX (see rollout)
+CPU_GROUP = 32  # worlds per device and call on CPU JAX (see rollout)
+
+
+def world_sharding(devices: list | None = None) -> NamedSharding:
+    """The worlds split along their first axis over ``devices`` (None: all that JAX sees),
+    an equal share on each. The worlds never exchange anything, so ``jit`` runs each share
+    on its own device: the same code steps one GPU or a host of them."""
+    devices = list(jax.devices() if devices is None else devices)
+    return NamedSharding(Mesh(np.array(devices), ("worlds",)), PartitionSpec("worlds"))
+
+
+def _world_groups(count: int, devices: int, per_call: int | None) -> list[tuple[np.ndarray, int]]:
+    """The worlds of each call, at most ``per_call`` (None: all), and how many are its
+    own: each group is padded to a multiple of ``devices`` by repeating its last world (the
+    copies are stepped and left out of what comes back)."""
+    calls = 1 if per_call is None else -(-count // per_call)
+    groups = []
+    for part in np.array_split(np.arange(count), calls):
+        pad = -len(part) % devices
+        groups.append((np.concatenate([part, np.repeat(part[-1:], pad)]), len(part)))
+    return groups
 
 
 def rollout(
@@ -644,29 +692,42 @@ def rollout(
     chunk_readouts: int = 25,
     maps: WorldMap | None = None,
     capacity=None,
+    devices: list | None = None,
 ):
     """Yield ``(first readout index, frames)`` chunks of numpy arrays for every world of
     ``seeds``, over ``seconds`` of simulated time; ``maps`` and ``capacity``, per world, as
     :meth:`World.init_many` takes them.
 
-    On an accelerator all worlds step in one call, and the next chunk is dispatched before
-    the last one is copied to the host, so the device keeps stepping while the host
-    records. On CPU JAX the worlds go in groups of ``CPU_GROUP``, each chunk finished
-    before the next: with about 100 worlds in one call (or one chunk run ahead), XLA's CPU
-    runtime stalled with every thread waiting (JAX 0.10.2).
+    The worlds are shared out over ``devices`` (None: every device JAX sees;
+    :func:`world_sharding`), a number of worlds that does not divide among them padded
+    with copies; with one device nothing changes. On an accelerator all worlds step in one
+    call, and the next chunk is dispatched before the last one is copied to the host, so
+    the devices keep stepping while the host records. On CPU JAX the worlds go in groups of
+    ``CPU_GROUP`` a device, each chunk finished before the next: with about 100 worlds in
+    one call (or one chunk run ahead), XLA's CPU runtime stalled with every thread waiting
+    (JAX 0.10.2).
     """
     seeds = np.asarray(seeds)
+    if len(seeds) == 0:
+        raise ValueError("seeds: no worlds to roll out")
+    sharding = world_sharding(devices)
+    shares = sharding.mesh.size
     total = int(round(seconds / world.readout_dt))
     step = world.make_rollout(chunk_readouts)
-    ahead = jax.devices()[0].platform != "cpu"
-    count = 1 if ahead else -(-len(seeds) // CPU_GROUP)
-    parts = np.array_split(np.arange(len(seeds)), count)
+    ahead = sharding.mesh.devices.flat[0].platform != "cpu"
+    groups, kept = zip(
+        *_world_groups(len(seeds), shares, None if ahead else CPU_GROUP * shares), strict=True
+    )
     group_maps = [
-        None if maps is None else jax.tree.map(lambda a, p=part: a[p], maps) for part in parts
+        None if maps is None else jax.device_put(jax.tree.map(lambda a, g=g: a[g], maps), sharding)
+        for g in groups
     ]
     states = [
-        world.init_many(seeds[part], m, None if capacity is None else np.asarray(capacity)[part])
-        for part, m in zip(parts, group_maps, strict=True)
+        jax.device_put(
+            world.init_many(seeds[g], m, None if capacity is None else np.asarray(capacity)[g]),
+            sharding,
+        )
+        for g, m in zip(groups, group_maps, strict=True)
     ]
     done = 0
     pending = None
@@ -680,14 +741,22 @@ def rollout(
         states = [o[0] for o in outputs]
         frames = [o[1] for o in outputs]
         if pending is not None:
-            yield pending[0], _gather(pending[1])
+            yield pending[0], _gather(pending[1], kept)
         pending = (done, frames)
         done += chunk_readouts
     if pending is not None:
-        yield pending[0], _gather(pending[1])
-    world.last_collisions = np.concatenate([np.asarray(s.collisions) for s in states])
+        yield pending[0], _gather(pending[1], kept)
+    world.last_collisions = np.concatenate(
+        [np.asarray(s.collisions)[:n] for s, n in zip(states, kept, strict=True)]
+    )
 
 
-def _gather(frames: list[dict]) -> dict:
-    """Groups' frames (readouts, worlds, vehicles) side by side, on the host."""
-    return {k: np.concatenate([np.asarray(f[k]) for f in frames], axis=1) for k in frames[0]}
+def _gather(frames: list[dict], kept: list[int]) -> dict:
+    """Groups' frames (readouts, worlds, vehicles) side by side, on the host, each group's
+    first ``kept`` worlds (the rest are the padding's copies)."""
+    return {
+        k: np.concatenate(
+            [np.asarray(f[k])[:, :n] for f, n in zip(frames, kept, strict=True)], axis=1
+        )
+        for k in frames[0]
+    }

@@ -1,0 +1,83 @@
+"""The vectorised RL environment on the MJX backend: env steps per second as the batch grows.
+
+    python bench/mjx_rl_env.py [--envs 1,64,1024,4096] [--steps 50] [--vehicles 20]
+
+Each environment is a highway world of ``--vehicles`` vehicles whose ego takes the actions
+(:class:`maya_mj.backends.mjx.rl.DrivingEnv`); a step is 0.1 s (two control ticks of ten
+5 ms physics substeps), ended episodes reset in the same step, as an RL loop runs it.
+Actions are uniform over the action space, drawn on the host once and reused; the first
+call (compilation) is not timed. The issue's target is 1 M env steps/s at 4,096
+environments on one H100.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
+from maya_mj.io.client import ACTION_HIGH, ACTION_LOW
+from maya_mj.record.files import write_atomic
+
+
+def measure(env: DrivingEnv, envs: int, steps: int) -> dict:
+    state, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), envs))
+    rng = np.random.default_rng(0)
+    actions = jnp.asarray(rng.uniform(ACTION_LOW, ACTION_HIGH, (envs, len(ACTION_LOW))))
+    state, obs, *_ = env.step_batch(state, actions)  # compile and warm up
+    jax.block_until_ready(obs)
+    ended = 0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        state, obs, reward, terminated, truncated, _ = env.step_batch(state, actions)
+        ended += terminated | truncated
+    jax.block_until_ready(obs)
+    wall = time.perf_counter() - t0
+    return {
+        "envs": envs,
+        "wall_s": wall,
+        "env_steps_per_s": envs * steps / wall,
+        "simulated_s_per_s": envs * steps * env.step_seconds / wall,
+        "episodes_ended": int(np.asarray(ended).sum()),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--envs", default="1,64,1024,4096")
+    parser.add_argument("--steps", type=int, default=50)
+    parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rl_env.json"))
+    args = parser.parse_args()
+    env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles))
+    device = jax.devices()[0]
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; JAX "
+        f"{jax.__version__} on {device.device_kind}; {args.vehicles} vehicles a world, "
+        f"{args.steps} steps of {env.step_seconds:.2f} s"
+    )
+    rows = []
+    for n in [int(e) for e in args.envs.split(",")]:
+        row = measure(env, n, args.steps)
+        rows.append(row)
+        write_atomic(
+            args.json,
+            json.dumps({"device": device.device_kind, "vehicles": args.vehicles, "rows": rows}),
+        )
+        print(
+            f"  {n:>6} envs: {row['env_steps_per_s']:12,.0f} env steps/s, "
+            f"{row['simulated_s_per_s']:12,.0f} simulated s/s, "
+            f"{row['episodes_ended']} episodes ended ({row['wall_s']:.2f} s wall)"
+        )
+
+
+if __name__ == "__main__":
+    main()

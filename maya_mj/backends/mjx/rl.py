@@ -1,0 +1,187 @@
+"""The RL environment on the MJX backend, in the functional style of Brax and MuJoCo
+Playground: pure ``reset`` and ``step`` over one environment's state, which ``vmap`` and
+``jit`` batch over thousands of them on a device.
+
+    env = DrivingEnv()
+    state, obs = jax.jit(jax.vmap(env.reset))(jax.random.split(key, 4096))
+    state, obs, reward, terminated, truncated = env.step_batch(state, actions)
+
+Each environment is one highway world of :class:`~maya_mj.backends.mjx.world.World` (the
+MJX backend's: main carriageways, the basic planner's traffic) whose slot
+:data:`~maya_mj.backends.mjx.world.EGO_SLOT` the agent drives. The action, observation,
+reward and episode rules are those of ``maya_mj/Highway-v0`` (:mod:`maya_mj.bridge.envs`)
+with the ``ego`` and ``vehicles`` observations:
+
+- **action** ``(6,)``: throttle in [-1, 1], brake, hand brake in [0, 1], steering in
+  [-1, 1] (positive: left), the signals (not modelled on MJX: ignored); held for
+  ``frame_skip`` control ticks;
+- **observation** ``ego`` ``(6,)``: speed, the planner's acceleration for the ego's
+  situation, lane offset (left of the lane's centre), heading against the lane, lane width,
+  the planner's intent; ``vehicles`` ``(num_vehicles, 6)``: the nearest others in the ego
+  frame (x, y, relative velocity along x and y, relative yaw, 1 for a present row);
+- **reward**: progress along the road over 30 m/s × the step, minus 0.1 × (offset / half
+  the lane width)², minus 10 for a collision, minus 5 for leaving the road;
+- an episode **terminates** on a collision, on leaving the road or the map, and is
+  **truncated** after ``max_steps``. :meth:`DrivingEnv.step_batch` resets the ended ones in
+  the same step (the observation returned is the new episode's first).
+
+The ego keeps to its lane unless the agent steers it over: its driver's lane-change
+threshold is infinite, so the planner never decides a change for it, and its lane is the
+lane under the car (:meth:`World.tick` with ``ego``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from maya_mj.backends.mjx import physics, roads
+from maya_mj.backends.mjx.world import EGO_SLOT, RESPAWN_TICKS, World, WorldConfig, WorldState
+from maya_mj.io.client import ACTION_HIGH, ACTION_LOW
+from maya_mj.vehicle.dynamics import Controls
+from maya_mj.world.hd_map import HDMap
+
+PROGRESS_SPEED = 30.0  # m/s: the progress that earns a reward of 1 a step
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    vehicles: int = 20  # per world, the ego included
+    num_vehicles: int = 8  # rows of the ``vehicles`` observation
+    frame_skip: int = 2  # control ticks per step: 10 Hz
+    max_steps: int = 500  # steps before an episode is truncated (50 s)
+
+
+class EnvState(NamedTuple):
+    """One environment: its world, the episode's step count and the ego's last station."""
+
+    world: WorldState
+    steps: Any  # env steps in this episode
+    station: Any  # m, the ego's station on its road at the last step
+    uid: Any  # the ego's uid: a new one in the slot is another vehicle
+    key: Any  # for the next episode's world
+
+
+class DrivingEnv:
+    """Pure ``reset(key)`` and ``step(state, action)`` of one environment, and their
+    batched, jitted forms with the same-step reset of ended episodes."""
+
+    def __init__(self, hd_map: HDMap | None = None, cfg: EnvConfig | None = None) -> None:
+        from maya_mj.world.highway import HighwayConfig, build_highway
+
+        self.cfg = cfg or EnvConfig()
+        if self.cfg.vehicles < 1 or self.cfg.frame_skip < 1 or self.cfg.max_steps < 1:
+            raise ValueError(f"{self.cfg}: vehicles, frame_skip and max_steps must be >= 1")
+        self.world = World(hd_map or build_highway(HighwayConfig()), WorldConfig(self.cfg.vehicles))
+        self.step_seconds = self.cfg.frame_skip * self.world.control_dt
+        self.step_batch = jax.jit(self._step_batch, donate_argnums=0)
+        self.reset_batch = jax.jit(jax.vmap(self.reset))
+
+    # -- one environment -------------------------------------------------------------------
+    def reset(self, key) -> tuple[EnvState, dict]:
+        """A new episode: a world drawn from ``key``, the ego in slot EGO_SLOT."""
+        k_world, key = jax.random.split(key)
+        seed = jax.random.randint(k_world, (), 0, 2**31 - 1)
+        m = self.world.map
+        world = self.world.init(seed, m, self.cfg.vehicles)
+        drivers = world.drivers
+        threshold = drivers.lane_change_threshold.at[EGO_SLOT].set(jnp.inf)
+        world = world._replace(drivers=drivers._replace(lane_change_threshold=threshold))
+        state = EnvState(world, jnp.zeros((), jnp.int32), world.vehicles.s[EGO_SLOT],
+                         world.vehicles.uid[EGO_SLOT], key)  # fmt: skip
+        return state, self.observe(state)
+
+    def step(self, state: EnvState, action) -> tuple[EnvState, dict, Any, Any, Any]:
+        """One step of one environment: ``(state, observation, reward, terminated,
+        truncated)``; an ended episode is left as it ended (see :meth:`step_batch`)."""
+        a = jnp.clip(jnp.asarray(action, jnp.float64), ACTION_LOW, ACTION_HIGH)
+        ego = Controls(a[0], a[1], a[2], a[3])
+        m, world = self.world.map, state.world
+        before = world.collisions
+
+        def tick(_, w):
+            w = self.world.tick(m, w, ego)
+            return jax.lax.cond(
+                w.tick % RESPAWN_TICKS == 0, lambda x: self.world._respawn(m, x), lambda x: x, w
+            )
+
+        world = jax.lax.fori_loop(0, self.cfg.frame_skip, tick, world)
+        # Where the ego ended the step, on the lane under it.
+        world = self.world._ego_on_the_lane_under_it(m, self.world._sense(m, world))
+        v, lanes = world.vehicles, m.lanes
+        here = v.active[EGO_SLOT] & (v.uid[EGO_SLOT] == state.uid)
+        lane = v.lane[EGO_SLOT]
+        end_of_road = v.s[EGO_SLOT] > lanes.length[lane]
+        collided = here & v.colliding[EGO_SLOT] & (world.collisions > before)
+        off_road = ~here & ~end_of_road
+        station = jnp.where(here, v.s[EGO_SLOT], state.station)
+        half = jnp.maximum(0.5 * lanes.width[lane], 0.5)
+        offset = jnp.where(here, v.d[EGO_SLOT], 0.0)
+        reward = (station - state.station) / (PROGRESS_SPEED * self.step_seconds)
+        reward = reward - 0.1 * (offset / half) ** 2 - 10.0 * collided - 5.0 * off_road
+        steps = state.steps + 1
+        terminated = ~here | collided
+        truncated = (steps >= self.cfg.max_steps) & ~terminated
+        state = state._replace(world=world, steps=steps, station=station)
+        return state, self.observe(state), reward, terminated, truncated
+
+    def observe(self, state: EnvState) -> dict:
+        """The ``ego`` and ``vehicles`` observations of :mod:`maya_mj.bridge.envs`."""
+        world, m = state.world, self.world.map
+        v, lanes = world.vehicles, m.lanes
+        lane = v.lane[EGO_SLOT]
+        road_heading = roads.heading(m.roads, lanes.road[lane], v.s[EGO_SLOT])
+        yaw = v.yaw[EGO_SLOT]
+        heading = jnp.remainder(yaw - road_heading + jnp.pi, 2 * jnp.pi) - jnp.pi
+        ego = jnp.stack([v.speed[EGO_SLOT], v.planned_accel[EGO_SLOT], v.d[EGO_SLOT], heading,
+                         lanes.width[lane], v.intent[EGO_SLOT]])  # fmt: skip
+        return {"ego": ego.astype(jnp.float32), "vehicles": self._vehicle_table(world)}
+
+    def _vehicle_table(self, world: WorldState):
+        v = world.vehicles
+        rows = self.cfg.num_vehicles
+        c, s = jnp.cos(v.yaw[EGO_SLOT]), jnp.sin(v.yaw[EGO_SLOT])
+        dx, dy = v.x - v.x[EGO_SLOT], v.y - v.y[EGO_SLOT]
+        others = v.active & (jnp.arange(v.active.shape[0]) != EGO_SLOT)
+        distance = jnp.where(others, dx * dx + dy * dy, jnp.inf)
+        nearest = jnp.argsort(distance, stable=True)[:rows]  # ties as the CPU env's sort
+        present = jnp.isfinite(distance[nearest])
+        ux = v.speed * jnp.cos(v.yaw) - v.speed[EGO_SLOT] * c
+        uy = v.speed * jnp.sin(v.yaw) - v.speed[EGO_SLOT] * s
+        yaw = jnp.remainder(v.yaw - v.yaw[EGO_SLOT] + jnp.pi, 2 * jnp.pi) - jnp.pi
+        table = jnp.stack([c * dx + s * dy, -s * dx + c * dy, c * ux + s * uy,
+                           -s * ux + c * uy, yaw, jnp.ones_like(yaw)], axis=-1)  # fmt: skip
+        table = jnp.where(present[:, None], table[nearest], 0.0)
+        pad = rows - table.shape[0]  # fewer others than rows
+        return jnp.pad(table, ((0, max(pad, 0)), (0, 0))).astype(jnp.float32)
+
+    # -- a batch of environments -------------------------------------------------------------
+    def _step_batch(self, state: EnvState, actions):
+        """:meth:`step` of every environment, the ended ones reset in the same step: the
+        observation is then the new episode's first, and ``final_observation`` the last
+        one of the episode that ended."""
+        state, obs, reward, terminated, truncated = jax.vmap(self.step)(state, actions)
+        done = terminated | truncated
+
+        def renew(state, obs):
+            keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.key)
+            fresh, first = jax.vmap(self.reset)(keys)
+            pick = lambda new, old: jnp.where(  # noqa: E731
+                done.reshape(done.shape + (1,) * (new.ndim - 1)), new, old
+            )
+            return jax.tree.map(pick, fresh, state), jax.tree.map(pick, first, obs)
+
+        # Reset only on steps where an episode ended (batch-wide: inside vmap a cond would
+        # run both branches for every environment).
+        final = obs
+        state, obs = jax.lax.cond(done.any(), renew, lambda s, o: (s, o), state, obs)
+        return state, obs, reward, terminated, truncated, final
+
+
+def kinematics_of_ego(state: EnvState) -> physics.Kinematics:
+    """The ego chassis' pose and velocities (for drawing, or a custom reward)."""
+    body = jax.tree.map(lambda a: a[EGO_SLOT : EGO_SLOT + 1], state.world.body)
+    return physics.kinematics(body)

@@ -1,0 +1,88 @@
+"""The vectorised RL environment on the MJX backend (CPU JAX): Gymnasium's make_vec gives
+it for Highway-v0, its episodes follow the CPU environment's rules, and the functional core
+is pure."""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+
+jax = pytest.importorskip("jax")
+pytest.importorskip("mujoco.mjx")
+
+import maya_mj.bridge.envs  # noqa: E402, F401 - registers the environments
+from maya_mj.bridge.vector_env import MayaVectorEnv  # noqa: E402
+
+STRAIGHT = np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0], np.float32)
+NUM_ENVS, MAX_STEPS = 3, 25
+
+
+@pytest.fixture(scope="module")
+def envs():
+    """One batch for the module: each new one compiles its step (about a minute here)."""
+    envs = gymnasium.make_vec(
+        "maya_mj/Highway-v0", num_envs=NUM_ENVS, vehicles=8, max_steps=MAX_STEPS
+    )
+    yield envs
+    envs.close()
+
+
+def test_make_vec_gives_the_mjx_batch_with_the_cpu_envs_spaces(envs):
+    assert isinstance(envs.unwrapped, MayaVectorEnv)
+    assert envs.metadata["autoreset_mode"] == gymnasium.vector.AutoresetMode.SAME_STEP
+    cpu = gymnasium.make("maya_mj/Highway-v0", observations=("ego", "vehicles"))
+    assert envs.single_action_space == cpu.action_space
+    assert envs.single_observation_space == cpu.observation_space
+    obs, _ = envs.reset(seed=0)
+    assert envs.observation_space.contains(obs)
+    assert obs["ego"].shape == (NUM_ENVS, 6) and obs["vehicles"].shape == (NUM_ENVS, 8, 6)
+    speed, _, offset, heading, width, _ = obs["ego"].T
+    assert (speed > 15).all() and (np.abs(offset) < 0.5).all() and (width > 3).all()
+    present = obs["vehicles"][:, :, 5]
+    assert (present[:, :7] == 1).all() and (obs["vehicles"][:, 7] == 0).all(), "7 others"
+
+
+def test_an_episode_pays_progress_and_ends_in_the_same_step_reset(envs):
+    obs, _ = envs.reset(seed=1)
+    first = obs
+    rewards = []
+    for step in range(MAX_STEPS):
+        obs, reward, terminated, truncated, info = envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
+        rewards.append(reward)
+        assert not terminated.any()
+        if step < MAX_STEPS - 1:
+            assert not truncated.any() and "final_obs" not in info
+    assert truncated.all(), "truncated after max_steps"
+    assert info["_final_obs"].all() and info["final_obs"]["ego"].shape == (NUM_ENVS, 6)
+    assert not np.array_equal(info["final_obs"]["ego"], obs["ego"]), "a new episode's start"
+    # On the lane's centre, the reward is the progress: speed × step over 30 m/s × step.
+    speed = info["final_obs"]["ego"][:, 0]
+    np.testing.assert_allclose(rewards[-1], speed / 30.0, rtol=0.05)
+    # The same seed gives the same episodes.
+    again, _ = envs.reset(seed=1)
+    np.testing.assert_array_equal(again["ego"], first["ego"])
+
+
+def test_the_ego_steered_over_the_marking_is_on_the_lane_under_it(envs):
+    obs, _ = envs.reset(seed=2)
+    left = np.tile(np.array([0.3, 0, 0, 0.02, 0, 0], np.float32), (NUM_ENVS, 1))
+    offsets = []
+    for _ in range(MAX_STEPS - 1):
+        obs, _, terminated, truncated, _ = envs.step(left)
+        offsets.append(obs["ego"][:, 2])
+    offsets = np.array(offsets)
+    width = obs["ego"][:, 4]
+    # The offset never reads more than half a lane: past the marking it is the next lane's.
+    assert (np.abs(offsets) <= 0.5 * width + 0.2).all(), offsets
+    crossed = (np.diff(offsets, axis=0) < -0.5 * width).any(axis=0)
+    assert crossed.any(), f"steering left took no ego over a marking: {offsets.T}"
+
+
+def test_bad_options_are_named():
+    with pytest.raises(ValueError, match="scene='urban'"):
+        MayaVectorEnv(2, scene="urban")
+    with pytest.raises(ValueError, match=r"observations \['map'\]"):
+        MayaVectorEnv(2, observations=("ego", "map"))
+    with pytest.raises(ValueError, match="num_envs=0"):
+        MayaVectorEnv(0)
