@@ -51,8 +51,10 @@ def test_an_episode_pays_progress_and_ends_in_the_same_step_reset(envs):
         obs, reward, terminated, truncated, info = envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
         rewards.append(reward)
         assert not terminated.any()
+        assert not (info["collision"] | info["off_road"] | info["end_of_road"]).any()
         if step < MAX_STEPS - 1:
             assert not truncated.any() and "final_obs" not in info
+            np.testing.assert_allclose(info["progress"], obs["ego"][:, 0] * 0.1, rtol=0.1)
     assert truncated.all(), "truncated after max_steps"
     assert info["_final_obs"].all() and info["final_obs"]["ego"].shape == (NUM_ENVS, 6)
     assert not np.array_equal(info["final_obs"]["ego"], obs["ego"]), "a new episode's start"
@@ -86,3 +88,21 @@ def test_bad_options_are_named():
         MayaVectorEnv(2, observations=("ego", "map"))
     with pytest.raises(ValueError, match="num_envs=0"):
         MayaVectorEnv(0)
+
+
+def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs):
+    """Straight on, an ego leaves the map only at the road's end: end_of_road, never
+    off_road (a respawn into the slot in the same step once read as leaving the road)."""
+    batch = envs.unwrapped
+    batch.reset(seed=3)
+    ends = {"collision": 0, "off_road": 0, "end_of_road": 0}
+    for _ in range(400):  # 40 s: the whole road, from wherever an ego starts
+        state = batch._state  # noqa: SLF001 - held short of max_steps, to reach the end
+        batch._state = state._replace(steps=state.steps * 0)  # noqa: SLF001
+        _, reward, terminated, _, info = batch.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
+        reasons = np.stack([info[k] for k in ends])
+        assert (reasons.sum(axis=0) == terminated).all(), "one reason for each ended episode"
+        for k in ends:
+            ends[k] += int(info[k].sum())
+        assert (reward[info["end_of_road"]] >= 0).all(), "no penalty for reaching the end"
+    assert ends["off_road"] == 0 and ends["end_of_road"] >= NUM_ENVS, ends

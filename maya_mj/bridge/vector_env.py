@@ -14,7 +14,9 @@ functional core, for training loops written in JAX, is
 reward and episode rules, which are the CPU environment's with the ``ego`` and
 ``vehicles`` observations.
 
-Ended episodes are reset in the same step (``metadata["autoreset_mode"]`` is
+``info`` has, for every environment, ``collision``, ``off_road`` and ``end_of_road`` (why
+an episode ended) and ``progress`` (m along the road this step), each with Gymnasium's
+``_key`` mask. Ended episodes are reset in the same step (``metadata["autoreset_mode"]`` is
 ``SAME_STEP``): the observation returned for them is the new episode's first, and
 ``info["final_obs"]`` (with the mask ``info["_final_obs"]``) holds the last of the one
 that ended, as Gymnasium's same-step vector environments give it.
@@ -98,15 +100,18 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         actions = np.asarray(actions, np.float64)
         if actions.shape != (self.num_envs, 6):
             raise ValueError(f"actions of shape {actions.shape}: expected ({self.num_envs}, 6)")
-        self._state, obs, reward, terminated, truncated, final = self.env.step_batch(
+        self._state, obs, reward, terminated, truncated, out = self.env.step_batch(
             self._state, jnp.asarray(actions)
         )
         terminated, truncated = np.asarray(terminated), np.asarray(truncated)
+        every = np.ones(self.num_envs, bool)
         info = {}
+        for key in ("collision", "off_road", "end_of_road", "progress"):
+            info[key], info[f"_{key}"] = np.asarray(out[key]), every
         done = terminated | truncated
         if done.any():
-            info = {"final_obs": self._numpy(final), "_final_obs": done}
+            info["final_obs"], info["_final_obs"] = self._numpy(out["final_obs"]), done
         return self._numpy(obs), np.asarray(reward, np.float64), terminated, truncated, info
 
     def _numpy(self, obs: dict) -> dict:
-        return {k: np.asarray(obs[k]) for k in self.observations}
+        return {k: np.array(obs[k]) for k in self.observations}  # copies, writable

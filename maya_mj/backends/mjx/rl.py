@@ -4,7 +4,7 @@ Playground: pure ``reset`` and ``step`` over one environment's state, which ``vm
 
     env = DrivingEnv()
     state, obs = jax.jit(jax.vmap(env.reset))(jax.random.split(key, 4096))
-    state, obs, reward, terminated, truncated = env.step_batch(state, actions)
+    state, obs, reward, terminated, truncated, info = env.step_batch(state, actions)
 
 Each environment is one highway world of :class:`~maya_mj.backends.mjx.world.World` (the
 MJX backend's: main carriageways, the basic planner's traffic) whose slot
@@ -94,39 +94,56 @@ class DrivingEnv:
                          world.vehicles.uid[EGO_SLOT], key)  # fmt: skip
         return state, self.observe(state)
 
-    def step(self, state: EnvState, action) -> tuple[EnvState, dict, Any, Any, Any]:
+    def step(self, state: EnvState, action) -> tuple[EnvState, dict, Any, Any, Any, dict]:
         """One step of one environment: ``(state, observation, reward, terminated,
-        truncated)``; an ended episode is left as it ended (see :meth:`step_batch`)."""
+        truncated, info)``, ``info`` saying why an episode ended (``collision``,
+        ``off_road``, ``end_of_road``) and the ``progress`` along the road (m); an ended
+        episode is left as it ended (see :meth:`step_batch`)."""
         a = jnp.clip(jnp.asarray(action, jnp.float64), ACTION_LOW, ACTION_HIGH)
         ego = Controls(a[0], a[1], a[2], a[3])
         m, world = self.world.map, state.world
         before = world.collisions
 
-        def tick(_, w):
-            w = self.world.tick(m, w, ego)
-            return jax.lax.cond(
+        def ran_off_the_end(w):
+            """The ego has just been taken off the map past the end of its lane (before a
+            respawn gives the slot to another vehicle)."""
+            v = w.vehicles
+            gone = (v.uid[EGO_SLOT] == state.uid) & ~v.active[EGO_SLOT]
+            return gone & (v.s[EGO_SLOT] > m.lanes.length[v.lane[EGO_SLOT]])
+
+        def tick(_, carry):
+            w, ended = carry
+            w = self.world.tick(m, w, ego)  # its sensing takes a vehicle off the map
+            ended = ended | ran_off_the_end(w)
+            w = jax.lax.cond(
                 w.tick % RESPAWN_TICKS == 0, lambda x: self.world._respawn(m, x), lambda x: x, w
             )
+            return w, ended
 
-        world = jax.lax.fori_loop(0, self.cfg.frame_skip, tick, world)
+        world, end_of_road = jax.lax.fori_loop(
+            0, self.cfg.frame_skip, tick, (world, jnp.zeros((), bool))
+        )
         # Where the ego ended the step, on the lane under it.
         world = self.world._ego_on_the_lane_under_it(m, self.world._sense(m, world))
+        end_of_road = end_of_road | ran_off_the_end(world)
         v, lanes = world.vehicles, m.lanes
         here = v.active[EGO_SLOT] & (v.uid[EGO_SLOT] == state.uid)
         lane = v.lane[EGO_SLOT]
-        end_of_road = v.s[EGO_SLOT] > lanes.length[lane]
         collided = here & v.colliding[EGO_SLOT] & (world.collisions > before)
         off_road = ~here & ~end_of_road
         station = jnp.where(here, v.s[EGO_SLOT], state.station)
         half = jnp.maximum(0.5 * lanes.width[lane], 0.5)
         offset = jnp.where(here, v.d[EGO_SLOT], 0.0)
-        reward = (station - state.station) / (PROGRESS_SPEED * self.step_seconds)
+        state_station = state.station
+        reward = (station - state_station) / (PROGRESS_SPEED * self.step_seconds)
         reward = reward - 0.1 * (offset / half) ** 2 - 10.0 * collided - 5.0 * off_road
         steps = state.steps + 1
         terminated = ~here | collided
         truncated = (steps >= self.cfg.max_steps) & ~terminated
         state = state._replace(world=world, steps=steps, station=station)
-        return state, self.observe(state), reward, terminated, truncated
+        info = {"collision": collided, "off_road": off_road, "end_of_road": end_of_road,
+                "progress": station - state_station}  # fmt: skip
+        return state, self.observe(state), reward, terminated, truncated, info
 
     def observe(self, state: EnvState) -> dict:
         """The ``ego`` and ``vehicles`` observations of :mod:`maya_mj.bridge.envs`."""
@@ -161,9 +178,9 @@ class DrivingEnv:
     # -- a batch of environments -------------------------------------------------------------
     def _step_batch(self, state: EnvState, actions):
         """:meth:`step` of every environment, the ended ones reset in the same step: the
-        observation is then the new episode's first, and ``final_observation`` the last
+        observation is then the new episode's first, and ``info["final_obs"]`` the last
         one of the episode that ended."""
-        state, obs, reward, terminated, truncated = jax.vmap(self.step)(state, actions)
+        state, obs, reward, terminated, truncated, info = jax.vmap(self.step)(state, actions)
         done = terminated | truncated
 
         def renew(state, obs):
@@ -178,7 +195,7 @@ class DrivingEnv:
         # run both branches for every environment).
         final = obs
         state, obs = jax.lax.cond(done.any(), renew, lambda s, o: (s, o), state, obs)
-        return state, obs, reward, terminated, truncated, final
+        return state, obs, reward, terminated, truncated, {**info, "final_obs": final}
 
 
 def kinematics_of_ego(state: EnvState) -> physics.Kinematics:
