@@ -44,6 +44,7 @@ print(json.dumps({
 """
 
 
+@pytest.mark.slow
 def test_four_devices_share_the_worlds_and_step_them_as_one_device_does():
     environ = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "XLA_"))}
     environ |= {"JAX_PLATFORMS": "cpu", "XLA_FLAGS": "--xla_force_host_platform_device_count=4"}

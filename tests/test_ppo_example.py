@@ -42,6 +42,7 @@ def test_the_adapter_gives_sb3_the_last_observation_and_the_time_limit():
     venv.close()
 
 
+@pytest.mark.slow
 def test_ppo_trains_and_writes_its_curve_and_model(tmp_path):
     rows = train(ENVS, 2 * 128 * ENVS, tmp_path, max_steps=MAX_STEPS, vehicles=VEHICLES)
     assert rows and all(r["episodes"] > 0 for r in rows)

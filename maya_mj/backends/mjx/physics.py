@@ -97,9 +97,11 @@ LAYOUTS = ("diagonal", *MASS_MATRIX_LAYOUTS)
 
 
 # The closed form: no factorisation, no library calls to break XLA's fusion, and a state of
-# 19 numbers a vehicle. Of mjx.step's layouts the sparse one ran best (on a GPU cuSOLVER
-# and cuBLAS took 30 % of the dense layout's kernel time at 16k worlds; on CPU jaxlib's
-# batched LAPACK Cholesky hung at 3,000 vehicles on two cores). All give the same motion.
+# 19 numbers a vehicle: 2.8x the sparse mjx.step on an H100 at 16k worlds (215 M
+# vehicle-steps/s, 49 kernels a substep against 608; docs/BENCHMARKS.md). Of mjx.step's
+# layouts the sparse one ran best (on a GPU cuSOLVER and cuBLAS took 30 % of the dense
+# layout's kernel time at 16k worlds; on CPU jaxlib's batched LAPACK Cholesky hung at 3,000
+# vehicles on two cores). All give the same motion.
 DEFAULT_MASS_MATRIX = "diagonal"
 
 
