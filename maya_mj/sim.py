@@ -353,7 +353,10 @@ class Simulation:
         self.agents[slot] = agent
         return agent
 
-    def _despawn(self, agent: Agent) -> None:
+    def _despawn(self, agent: Agent, reason: str) -> None:
+        """Take ``agent`` off the map, to its slot's depot; ``reason`` is kept as
+        :attr:`Agent.left` (the streams announce it for an ego)."""
+        agent.left = reason
         x, y = depot_position(agent.slot)
         self.fleet.place(agent.slot, x, y, 0.0)
         self.fleet.throttle[agent.slot] = 0.0
@@ -492,7 +495,7 @@ class Simulation:
             while agent.s > agent.lane.length:
                 if not agent.route:
                     if not agent.lane.successors:
-                        self._despawn(agent)
+                        self._despawn(agent, "end_of_road")
                     break
                 self._enter(agent, self.map.lanes[agent.route.pop(0)])
             if slot not in self.agents:  # left the map: its last state stays as it was
@@ -501,7 +504,7 @@ class Simulation:
                 self._follow_lane_under(agent)
             if abs(agent.d) > 8.0 + agent.lane.width:
                 # Lost its lane (pushed off by a crash): take it off the map.
-                self._despawn(agent)
+                self._despawn(agent, "off_road")
 
     def _follow_lane_under(self, agent: Agent) -> None:
         """Put a vehicle that an outside driver steers on the lane under it: it changes
@@ -611,7 +614,7 @@ class Simulation:
         if not others:
             raise ValueError("place_vehicle: there is no other vehicle to move")
         far = max(others, key=lambda a: math.hypot(a.x - ego.x, a.y - ego.y) if ego else a.uid)
-        self._despawn(far)
+        self._despawn(far, "replaced")
         lane = self.map.lanes[lane_id]
         return self._spawn(far.slot, lane, min(max(s, 0.0), lane.length), speed)
 
@@ -624,7 +627,7 @@ class Simulation:
                 f"({lane.id}); put it on a lane"
             )
         if EGO_SLOT in self.agents:
-            del self.agents[EGO_SLOT]
+            self.agents.pop(EGO_SLOT).left = "replaced"
         agent = self._spawn(EGO_SLOT, lane, min(max(s, 0.0), lane.length))
         self.fleet.place(EGO_SLOT, x, y, yaw, speed=agent.speed)
         agent.x, agent.y, agent.yaw = x, y, yaw

@@ -111,7 +111,7 @@ class EgoWatch:
         self.agent = sim.ego if sim is not None else None  # the ego of the last look
         self.handovers = 0
         self.previous: int | None = None  # uid of the last ego to leave
-        self.reason: str | None = None  # why it left: see :meth:`_why_left`
+        self.reason: str | None = None  # why it left: its Agent.left
         self.left_at: float | None = None  # sim time of that look
 
     def update(self, sim) -> bool:
@@ -123,7 +123,9 @@ class EgoWatch:
         old, self.agent = self.agent, ego
         if old is not None:
             self.handovers += 1
-            self.previous, self.reason, self.left_at = old.uid, _why_left(old), sim.time
+            # A vehicle a reset dropped with the old world was replaced too.
+            reason = old.left or "replaced"
+            self.previous, self.reason, self.left_at = old.uid, reason, sim.time
         return True
 
     def meta(self) -> dict:
@@ -133,19 +135,6 @@ class EgoWatch:
             "ego_left": self.reason,
             "ego_left_at": self.left_at,
         }
-
-
-def _why_left(agent) -> str:
-    """Why an ego left its slot, read off its last state by the rules that take a vehicle
-    off the map (:meth:`maya_mj.sim.Simulation._sense`): ``end_of_road`` (it ran off the
-    end of a lane with no way on: a highway's end), ``off_road`` (it lost its lane, pushed
-    off in a crash), else ``replaced`` (``place_ego``, a reset)."""
-    lane = agent.lane
-    if agent.s > lane.length and not agent.route and not lane.successors:
-        return "end_of_road"
-    if abs(agent.d) > 8.0 + lane.width:
-        return "off_road"
-    return "replaced"
 
 
 def vehicles_message(sim, ego: EgoWatch | None = None) -> Message:

@@ -39,8 +39,9 @@ import jax
 import jax.numpy as jnp
 
 from maya_mj.backends.mjx import physics, roads
-from maya_mj.backends.mjx.world import EGO_SLOT, RESPAWN_TICKS, World, WorldConfig, WorldState
+from maya_mj.backends.mjx.world import RESPAWN_TICKS, World, WorldConfig, WorldState
 from maya_mj.io.client import ACTION_HIGH, ACTION_LOW
+from maya_mj.sim import EGO_SLOT
 from maya_mj.vehicle.dynamics import Controls
 from maya_mj.world.hd_map import HDMap
 
@@ -134,15 +135,15 @@ class DrivingEnv:
         station = jnp.where(here, v.s[EGO_SLOT], state.station)
         half = jnp.maximum(0.5 * lanes.width[lane], 0.5)
         offset = jnp.where(here, v.d[EGO_SLOT], 0.0)
-        state_station = state.station
-        reward = (station - state_station) / (PROGRESS_SPEED * self.step_seconds)
+        progress = station - state.station
+        reward = progress / (PROGRESS_SPEED * self.step_seconds)
         reward = reward - 0.1 * (offset / half) ** 2 - 10.0 * collided - 5.0 * off_road
         steps = state.steps + 1
         terminated = ~here | collided
         truncated = (steps >= self.cfg.max_steps) & ~terminated
         state = state._replace(world=world, steps=steps, station=station)
         info = {"collision": collided, "off_road": off_road, "end_of_road": end_of_road,
-                "progress": station - state_station}  # fmt: skip
+                "progress": progress}  # fmt: skip
         return state, self.observe(state), reward, terminated, truncated, info
 
     def observe(self, state: EnvState) -> dict:

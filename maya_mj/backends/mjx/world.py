@@ -28,6 +28,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from maya_mj.backends.mjx import configure_jax, physics, roads, traffic
+from maya_mj.sim import EGO_SLOT  # the slot an outside driver drives, on both backends
 from maya_mj.traffic.control import LongitudinalModel, default_control
 from maya_mj.traffic.drivers import DriverConfig, profile_from_draws
 from maya_mj.traffic.intents import Intent
@@ -40,7 +41,6 @@ from maya_mj.world.hd_map import HDMap
 from maya_mj.world.road_tables import WorldMap
 
 NEVER = -1e9
-EGO_SLOT = 0  # the slot an outside driver drives (tick's ego), as the CPU backend's
 RESPAWN_TICKS = 20  # control ticks between respawns (1 s), as the CPU backend's
 RESPAWN_STREAM = 20  # folded into a world's key for its respawn's draws
 READOUT_FIELDS = (
