@@ -168,6 +168,18 @@ def frames():
     return {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}, world
 
 
+def test_a_world_carries_its_state_alone_and_reads_out_in_the_recorded_precision(frames):
+    """The vehicle types' parameters are gathered by kind where they are used, not copied
+    into each world's state (they were 80 % of its bytes, moved through every step); the
+    frames come back in the dataset's float32 and int32."""
+    f, world = frames
+    state = world.init(0, world.map, 12)
+    per_vehicle = sum(leaf.nbytes for leaf in jax.tree.leaves(state)) / 12
+    assert per_vehicle < 1000, per_vehicle
+    assert f["x"].dtype == np.float32 and f["uid"].dtype == np.int32
+    assert f["active"].dtype == bool
+
+
 def test_a_world_is_its_seed(frames):
     f, _ = frames
     for key, values in f.items():
@@ -464,7 +476,8 @@ def test_behind_a_standing_vehicle_close_ahead_a_car_queues_instead_of_changing(
 
     world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=2))
     state = world.init(0, world.map, 2)
-    length = np.asarray(state.table.length)
+    table = world.vehicle_table(state.kind)
+    length = np.asarray(table.length)
     v = state.vehicles._replace(
         active=jnp.ones(2, bool),
         uid=jnp.array([0, 1]),
@@ -477,7 +490,7 @@ def test_behind_a_standing_vehicle_close_ahead_a_car_queues_instead_of_changing(
     )
     tick = world.cfg.planner.decision_ticks * 10  # a decision tick for uid 0
     plan = traffic.plan(
-        world.cfg.planner, world.map.lanes, state.drivers, state.table.lon, state.table.length,
+        world.cfg.planner, world.map.lanes, state.drivers, table.lon, table.length,
         v, state.change, 50.0, tick, world.control_dt, jax.random.PRNGKey(0),
     )  # fmt: skip
     assert bool(plan.change.active[0]) is changes

@@ -88,6 +88,8 @@ def test_bad_options_are_named():
         MayaVectorEnv(2, observations=("ego", "map"))
     with pytest.raises(ValueError, match="num_envs=0"):
         MayaVectorEnv(0)
+    with pytest.raises(ValueError, match="reset_pool=0: must be at least 1"):
+        MayaVectorEnv(2, reset_pool=0)
 
 
 def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs):
@@ -98,7 +100,8 @@ def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs
     ends = {"collision": 0, "off_road": 0, "end_of_road": 0}
     for _ in range(400):  # 40 s: the whole road, from wherever an ego starts
         state = batch._state  # noqa: SLF001 - held short of max_steps, to reach the end
-        batch._state = state._replace(steps=state.steps * 0)  # noqa: SLF001
+        held = state.envs._replace(steps=state.envs.steps * 0)
+        batch._state = state._replace(envs=held)  # noqa: SLF001
         _, reward, terminated, _, info = batch.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
         reasons = np.stack([info[k] for k in ends])
         assert (reasons.sum(axis=0) == terminated).all(), "one reason for each ended episode"
@@ -106,3 +109,31 @@ def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs
             ends[k] += int(info[k].sum())
         assert (reward[info["end_of_road"]] >= 0).all(), "no penalty for reaching the end"
     assert ends["off_road"] == 0 and ends["end_of_road"] >= NUM_ENVS, ends
+
+
+def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
+    """The same-step reset takes the pool's next entries in order, gives each new episode a
+    key of its own, and redraws the pool's oldest entry each step."""
+    env = envs.unwrapped.env
+    assert env.pool_sizes(NUM_ENVS) == (16, 1)
+    envs.reset(seed=3)
+    for _ in range(MAX_STEPS - 1):
+        envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
+    before = jax.tree.map(np.asarray, envs.unwrapped._state)
+    obs, _, _, truncated, _ = envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
+    after = envs.unwrapped._state
+    assert truncated.all()
+    taken = (before.cursor + np.arange(NUM_ENVS)) % 16
+    np.testing.assert_array_equal(obs["ego"], before.pool_obs["ego"][taken])
+    np.testing.assert_array_equal(after.envs.steps, 0)
+    np.testing.assert_array_equal(after.envs.world.vehicles.x, before.pool.world.vehicles.x[taken])
+    keys = np.asarray(after.envs.world.key)
+    assert not (keys == before.pool.world.key[taken]).all(axis=1).any(), "keys of their own"
+    assert len({tuple(k) for k in keys}) == NUM_ENVS
+    assert int(after.cursor) == (before.cursor + NUM_ENVS) % 16
+    # The oldest entry was drawn anew, the others kept.
+    pool_x = np.asarray(after.pool.world.vehicles.x)
+    changed = ~np.all(pool_x == before.pool.world.vehicles.x, axis=1)
+    np.testing.assert_array_equal(np.flatnonzero(changed), [before.refresh])
+    assert int(after.refresh) == (before.refresh + 1) % 16
+    assert env.step_batch._cache_size() == 1, "the batch's types are stable: no retracing"

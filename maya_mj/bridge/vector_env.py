@@ -51,6 +51,8 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         max_steps: int = 500,
         vehicles: int = 20,
         render_mode: str | None = None,
+        reset_pool: int | None = None,
+        pool_refresh: int | None = None,
     ) -> None:
         if scene != "highway":
             raise ValueError(
@@ -69,7 +71,7 @@ class MayaVectorEnv(gym.vector.VectorEnv):
             raise ValueError(f"num_envs={num_envs!r} must be a whole number, at least 1")
         from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
 
-        cfg = EnvConfig(vehicles, num_vehicles, frame_skip, max_steps)
+        cfg = EnvConfig(vehicles, num_vehicles, frame_skip, max_steps, reset_pool, pool_refresh)
         self.env = DrivingEnv(cfg=cfg)
         self.num_envs = num_envs
         self.observations = tuple(observations)

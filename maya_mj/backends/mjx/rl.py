@@ -3,7 +3,7 @@ Playground: pure ``reset`` and ``step`` over one environment's state, which ``vm
 ``jit`` batch over thousands of them on a device.
 
     env = DrivingEnv()
-    state, obs = jax.jit(jax.vmap(env.reset))(jax.random.split(key, 4096))
+    state, obs = env.reset_batch(jax.random.split(key, 4096))
     state, obs, reward, terminated, truncated, info = env.step_batch(state, actions)
 
 Each environment is one highway world of :class:`~maya_mj.backends.mjx.world.World` (the
@@ -24,6 +24,19 @@ with the ``ego`` and ``vehicles`` observations:
 - an episode **terminates** on a collision, on leaving the road or the map, and is
   **truncated** after ``max_steps``. :meth:`DrivingEnv.step_batch` resets the ended ones in
   the same step (the observation returned is the new episode's first).
+
+**Resets come from a pool**, as Brax's and Playground's auto-reset wrappers keep first
+states instead of drawing them in the step. Drawing a world (its vehicles' types, places
+and drivers, the bodies placed on the road) costs several steps' work, and in a batch of
+thousands some episode ends on nearly every step, so drawing anew for the ended ones meant
+drawing for the whole batch nearly every step (a ``cond`` inside ``vmap`` runs both
+branches). :meth:`DrivingEnv.reset_batch` draws ``reset_pool`` first states beside the
+batch (:class:`BatchState`); an ended episode takes the next one, with a key of its own for
+the traffic's randomness, so two episodes from one entry part ways at the traffic's first
+random event (a new cruise speed, a respawn: a few a second in a world); and each step
+redraws ``pool_refresh`` of the entries, so that no entry is more than
+``reset_pool / pool_refresh`` steps old (``pool_refresh=reset_pool`` redraws the whole pool
+every step: every episode then starts from a world of its own).
 
 The ego keeps to its lane unless the agent steers it over: its driver's lane-change
 threshold is infinite, so the planner never decides a change for it, and its lane is the
@@ -54,6 +67,10 @@ class EnvConfig:
     num_vehicles: int = 8  # rows of the ``vehicles`` observation
     frame_skip: int = 2  # control ticks per step: 10 Hz
     max_steps: int = 500  # steps before an episode is truncated (50 s)
+    # First states drawn ahead for the ended episodes (see the module's docstring); None:
+    # a quarter of the batch, at least 16
+    reset_pool: int | None = None
+    pool_refresh: int | None = None  # entries redrawn each step; None: 1/32 of the pool
 
 
 class EnvState(NamedTuple):
@@ -66,6 +83,20 @@ class EnvState(NamedTuple):
     key: Any  # for the next episode's world
 
 
+class BatchState(NamedTuple):
+    """A batch of environments (``envs``, batched :class:`EnvState`) and the pool of first
+    states that their next episodes start from (``pool`` and its observations
+    ``pool_obs``); ``cursor`` is the pool's next entry to take, ``refresh`` the next to
+    redraw, from ``key``."""
+
+    envs: EnvState
+    pool: EnvState
+    pool_obs: dict
+    cursor: Any
+    refresh: Any
+    key: Any
+
+
 class DrivingEnv:
     """Pure ``reset(key)`` and ``step(state, action)`` of one environment, and their
     batched, jitted forms with the same-step reset of ended episodes."""
@@ -76,10 +107,14 @@ class DrivingEnv:
         self.cfg = cfg or EnvConfig()
         if self.cfg.vehicles < 1 or self.cfg.frame_skip < 1 or self.cfg.max_steps < 1:
             raise ValueError(f"{self.cfg}: vehicles, frame_skip and max_steps must be >= 1")
+        for name in ("reset_pool", "pool_refresh"):
+            value = getattr(self.cfg, name)
+            if value is not None and value < 1:
+                raise ValueError(f"{name}={value}: must be at least 1")
         self.world = World(hd_map or build_highway(HighwayConfig()), WorldConfig(self.cfg.vehicles))
         self.step_seconds = self.cfg.frame_skip * self.world.control_dt
         self.step_batch = jax.jit(self._step_batch, donate_argnums=0)
-        self.reset_batch = jax.jit(jax.vmap(self.reset))
+        self.reset_batch = jax.jit(self._reset_batch)
 
     # -- one environment -------------------------------------------------------------------
     def reset(self, key) -> tuple[EnvState, dict]:
@@ -177,26 +212,57 @@ class DrivingEnv:
         return jnp.pad(table, ((0, max(pad, 0)), (0, 0))).astype(jnp.float32)
 
     # -- a batch of environments -------------------------------------------------------------
-    def _step_batch(self, state: EnvState, actions):
+    def pool_sizes(self, num_envs: int) -> tuple[int, int]:
+        """``(reset_pool, pool_refresh)`` for a batch of ``num_envs``."""
+        size = self.cfg.reset_pool
+        size = max(16, num_envs // 4) if size is None else size
+        refresh = self.cfg.pool_refresh or max(1, size // 32)
+        return size, min(refresh, size)
+
+    def _reset_batch(self, keys) -> tuple[BatchState, dict]:
+        """Every environment of the batch anew (one per key), and the pool drawn beside."""
+        envs, obs = jax.vmap(self.reset)(keys)
+        size, _ = self.pool_sizes(keys.shape[0])
+        pool_key, key = jax.random.split(jax.random.fold_in(keys[0], POOL_STREAM))
+        pool, pool_obs = jax.vmap(self.reset)(jax.random.split(pool_key, size))
+        zero = jnp.zeros((), jnp.int32)
+        return BatchState(envs, pool, pool_obs, zero, zero, key), obs
+
+    def _step_batch(self, batch: BatchState, actions):
         """:meth:`step` of every environment, the ended ones reset in the same step: the
         observation is then the new episode's first, and ``info["final_obs"]`` the last
         one of the episode that ended."""
-        state, obs, reward, terminated, truncated, info = jax.vmap(self.step)(state, actions)
+        state, obs, reward, terminated, truncated, info = jax.vmap(self.step)(batch.envs, actions)
         done = terminated | truncated
+        size, refresh = self.pool_sizes(done.shape[0])
+        # The ended ones take the pool's next entries, each with a key of its own.
+        entry = (batch.cursor + jnp.cumsum(done) - 1) % size
+        fresh, first = jax.tree.map(lambda a: a[entry], (batch.pool, batch.pool_obs))
+        k_world, k_next = jax.vmap(jax.random.split, out_axes=1)(state.key)
+        fresh = fresh._replace(world=fresh.world._replace(key=k_world), key=k_next)
+        new_state, new_obs = _where(done, (fresh, first), (state, obs))
+        # Then the pool's oldest ``refresh`` entries are drawn anew.
+        k_pool, key = jax.random.split(batch.key)
+        redraw = (batch.refresh + jnp.arange(refresh)) % size
+        drawn = jax.vmap(self.reset)(jax.random.split(k_pool, refresh))
+        pool, pool_obs = jax.tree.map(
+            lambda a, b: a.at[redraw].set(b), (batch.pool, batch.pool_obs), drawn
+        )
+        cursor = ((batch.cursor + done.sum()) % size).astype(batch.cursor.dtype)
+        batch = BatchState(new_state, pool, pool_obs, cursor, (batch.refresh + refresh) % size, key)
+        return batch, new_obs, reward, terminated, truncated, {**info, "final_obs": obs}
 
-        def renew(state, obs):
-            keys = jax.vmap(lambda k: jax.random.split(k)[0])(state.key)
-            fresh, first = jax.vmap(self.reset)(keys)
-            pick = lambda new, old: jnp.where(  # noqa: E731
-                done.reshape(done.shape + (1,) * (new.ndim - 1)), new, old
-            )
-            return jax.tree.map(pick, fresh, state), jax.tree.map(pick, first, obs)
 
-        # Reset only on steps where an episode ended (batch-wide: inside vmap a cond would
-        # run both branches for every environment).
-        final = obs
-        state, obs = jax.lax.cond(done.any(), renew, lambda s, o: (s, o), state, obs)
-        return state, obs, reward, terminated, truncated, {**info, "final_obs": final}
+POOL_STREAM = 7  # folded into the first key for the pool's draws
+
+
+def _where(mask, new, old):
+    """``new`` where ``mask`` (per environment), else ``old``, over matching pytrees."""
+
+    def pick(a, b):
+        return jnp.where(mask.reshape(mask.shape + (1,) * (a.ndim - 1)), a, b)
+
+    return jax.tree.map(pick, new, old)
 
 
 def kinematics_of_ego(state: EnvState) -> physics.Kinematics:

@@ -1,12 +1,12 @@
 """Whole traffic worlds, N at once: spawn, sense, plan, control and physics in pure JAX.
 
-:func:`make_world` builds the static tables (lanes, vehicle types) and the jitted
+:class:`World` builds the static tables (lanes, vehicle types) and the jitted
 functions; :func:`rollout` steps every world ``readouts`` times at the readout rate inside
 ``jax.lax.scan`` (control ticks inside, physics substeps inside those), and returns the
 readouts stacked, so nothing comes back to Python between them. Each world has its own
 seed, vehicle types and drivers (per-world ``in_axes``). A world's state is a
 :class:`WorldState`, named tuples all the way down (the planner's :class:`traffic.Vehicles`,
-its lane changes, the controllers, each slot's :class:`VehicleTable`), so ``vmap`` and
+its lane changes, the controllers), so ``vmap`` and
 ``scan`` carry it as a pytree and every field has a name and a unit.
 
 The MJX backend models the highway's main carriageways, straight or bending, without the
@@ -50,7 +50,10 @@ READOUT_FIELDS = (
 
 
 class VehicleTable(NamedTuple):
-    """Each slot's vehicle type, as the kernels take it: fixed when the world is made."""
+    """Each slot's vehicle type, as the kernels take it (:meth:`World.vehicle_table`). It
+    is gathered from the World's few types by each slot's ``kind`` where it is used, not
+    carried in the state: in the state it was 80 % of a world's bytes, copied through
+    every step of a rollout."""
 
     arrays: Any  # the force kernels' parameters (maya_mj.vehicle.fleet.pack_params)
     lon: traffic.Longitudinal  # the inverted longitudinal model
@@ -67,7 +70,6 @@ class WorldState(NamedTuple):
     """One world's state (a pytree: ``vmap`` batches it over worlds)."""
 
     kind: Any  # (V,) int, each slot's vehicle type (index into World.types)
-    table: VehicleTable
     capacity: Any  # the slots this world fills (its traffic density), the first ones
     time: Any  # s
     tick: Any  # control ticks so far
@@ -171,7 +173,9 @@ class World:
         self.readout_dt = self.control_dt * self.cfg.ticks_per_readout
 
     # -- per-vehicle tables ---------------------------------------------------------------
-    def _of(self, kind):
+    def vehicle_table(self, kind) -> VehicleTable:
+        """The parameters of each slot's vehicle type, ``kind`` (V,) its index into
+        :attr:`types`."""
         return VehicleTable(
             arrays=jax.tree.map(lambda a: a[kind], self.arrays),
             lon=jax.tree.map(lambda a: a[kind], self.lon),
@@ -218,7 +222,7 @@ class World:
     def _place(self, m: WorldMap, state: WorldState, slot_mask, lane, s, speed):
         """Put the vehicles of ``slot_mask`` on ``lane`` at ``s`` rolling at ``speed``: their
         bodies, their drives, and their poses ``(x, y, yaw)``."""
-        table = state.table
+        table = self.vehicle_table(state.kind)
         road, offset = m.lanes.road[lane], m.lanes.road_offset[lane]
         x, y = jax.vmap(lambda r, at, e: roads.position(m.roads, r, at, e))(road, s, offset)
         yaw = jax.vmap(lambda r, at: roads.heading(m.roads, r, at))(road, s)
@@ -299,7 +303,7 @@ class World:
         n = self.cfg.vehicles
         shares = jnp.asarray([self.cfg.mix.get(t, 0.0) for t in self.types])
         kind = jax.random.choice(k_kind, len(self.types), (n,), p=shares / shares.sum())
-        table = self._of(kind)
+        table = self.vehicle_table(kind)
         length = self.map_np.lanes.length  # the template's; a world's roads are no shorter
         candidates = [
             (k, s)
@@ -320,7 +324,6 @@ class World:
         false = jnp.zeros(n, bool)
         state = WorldState(
             kind=kind,
-            table=table,
             capacity=jnp.asarray(capacity, jnp.int64),
             time=jnp.zeros(()),
             tick=jnp.zeros((), jnp.int64),
@@ -428,7 +431,8 @@ class World:
         n = mask.shape[0]
         slot = jnp.arange(n)
         x, y = -2000.0 - 20.0 * (slot % 50), -2000.0 - 20.0 * (slot // 50)
-        placed = physics.place(state.body, x, y, jnp.zeros(n), state.table.com_height, jnp.zeros(n))
+        height = self.com_height[state.kind]
+        placed = physics.place(state.body, x, y, jnp.zeros(n), height, jnp.zeros(n))
         return state._replace(body=traffic.by_slot(mask, placed, state.body))
 
     def tick(self, m: WorldMap, state: WorldState, ego: Controls | None = None) -> WorldState:
@@ -444,7 +448,8 @@ class World:
         state = self._sense(m, state)
         if ego is not None:
             state = self._ego_on_the_lane_under_it(m, state)
-        v, table, drivers = state.vehicles, state.table, state.drivers
+        v, drivers = state.vehicles, state.drivers
+        table = self.vehicle_table(state.kind)
         plan = traffic.plan(
             cfg.planner, m.lanes, drivers, table.lon, table.length,
             v, state.change, t, state.tick, dt, k_plan,
@@ -485,7 +490,10 @@ class World:
 
         def physics_step(carry, _):
             body, drive = carry
-            body, drive, telemetry = self.substep(body, drive, controls, table.arrays, table.model)
+            # Gathered here, in the loop, for XLA to fuse into the kernels that read it.
+            arrays = jax.tree.map(lambda a: a[state.kind], self.arrays)
+            model = self._chassis_of(state.kind)
+            body, drive, telemetry = self.substep(body, drive, controls, arrays, model)
             return (body, drive), telemetry.skid.any(axis=1)
 
         (body, drive), skid = jax.lax.scan(
@@ -611,7 +619,8 @@ class World:
         def rollout(states, maps=None):
             def readout_step(carry, _):
                 carry = jax.lax.fori_loop(0, self.cfg.ticks_per_readout, one_tick(maps), carry)
-                return carry, on_worlds(self.readout, carry[0], maps)
+                frames = on_worlds(self.readout, carry[0], maps)
+                return carry, jax.tree.map(as_recorded, frames)
 
             start = (states, states.tick[0])
             (states, _), frames = jax.lax.scan(readout_step, start, None, length=readouts)
@@ -663,6 +672,18 @@ class World:
 
 
 CPU_GROUP = 32  # worlds per device and call on CPU JAX (see rollout)
+
+
+def as_recorded(values):
+    """A readout field in the precision the dataset keeps (float32, int32; the schema's
+    integers are small): the world steps in float64, but the frames it stacks over a rollout
+    chunk are most of the memory a chunk adds, and half of it would be bits the recorder
+    drops."""
+    if jnp.issubdtype(values.dtype, jnp.floating):
+        return values.astype(jnp.float32)
+    if jnp.issubdtype(values.dtype, jnp.integer):
+        return values.astype(jnp.int32)
+    return values
 
 
 def world_sharding(devices: list | None = None) -> NamedSharding:
