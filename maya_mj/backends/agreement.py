@@ -1,0 +1,138 @@
+"""Do the CPU and MJX backends make the same traffic? Samples of both, for comparing
+distributions (``bench/mjx_equivalence.py``, ``tests/test_backend_agreement.py``).
+
+Both run the highway's main carriageways (no ramp traffic: ``ramp_share=0``,
+``exit_share=0``), the same vehicle count and seeds, readouts at 5 Hz after a warm-up. The
+random streams differ (numpy's against JAX's), so no trajectory is the other's: what must
+agree is the traffic they make. Every sample is taken the same way from both backends'
+readouts (uid, intent, speed and the world pose), and each is one number per independent
+unit: a vehicle's mean speed, a lane change's duration, an episode's share of every intent
+and its lane changes per vehicle-hour, and the time headways of the readouts.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from maya_mj.generation.batched import lane_change_durations
+from maya_mj.record.schema import INTENT_NAMES
+from maya_mj.traffic.intents import Intent
+from maya_mj.world.highway import HighwayConfig, build_highway
+
+READOUT_S = 0.2
+LANE_HALF_WIDTH = 1.5  # m: another vehicle this close to one's heading line is in its lane
+MAX_HEADWAY_S = 10.0  # a leader further ahead in time is free road, not following
+_CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
+
+
+@dataclass
+class TrafficSamples:
+    """The samples of one backend's episodes."""
+
+    mean_speed: list[float] = field(default_factory=list)  # m/s, one a vehicle
+    lane_change_s: list[float] = field(default_factory=list)  # s, one a whole lane change
+    headway_s: list[float] = field(default_factory=list)  # s, one a following readout
+    lane_changes_per_hour: list[float] = field(default_factory=list)  # one an episode
+    shares: dict[str, list[float]] = field(default_factory=dict)  # intent: one an episode
+
+
+def time_headways(x, y, yaw, speed) -> np.ndarray:
+    """Each vehicle's time gap to the nearest vehicle ahead in its lane (centre to centre,
+    over its own speed) at one readout, for those that have one within
+    :data:`MAX_HEADWAY_S` and are moving. Taken from the world poses alone, so that both
+    backends' readouts give it alike."""
+    dx, dy = x[None, :] - x[:, None], y[None, :] - y[:, None]
+    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    ahead, across = c * dx + s * dy, -s * dx + c * dy
+    same_way = np.cos(yaw[None, :] - yaw[:, None]) > 0.5
+    lane = (ahead > 0) & (np.abs(across) < LANE_HALF_WIDTH) & same_way
+    distance = np.where(lane, ahead, np.inf).min(axis=1)
+    moving = speed > 1.0
+    gap = np.where(moving, distance / np.maximum(speed, 1.0), np.inf)
+    return gap[np.isfinite(gap) & (gap < MAX_HEADWAY_S)]
+
+
+def samples(readouts: Iterable[tuple[int, dict[str, np.ndarray]]]) -> TrafficSamples:
+    """The samples of ``(episode, readout)`` pairs in time order, each readout a dict of
+    arrays over the vehicles on the map: ``uid``, ``intent``, ``speed``, ``x``, ``y``,
+    ``yaw``."""
+    tracks: dict[tuple[int, int], tuple[list, list]] = {}
+    out = TrafficSamples()
+    for episode, frame in readouts:
+        out.headway_s += time_headways(
+            frame["x"], frame["y"], frame["yaw"], frame["speed"]
+        ).tolist()
+        for uid, intent, speed in zip(frame["uid"], frame["intent"], frame["speed"], strict=True):
+            intents, speeds = tracks.setdefault((episode, int(uid)), ([], []))
+            intents.append(int(intent))
+            speeds.append(float(speed))
+    per_episode: dict[int, list[np.ndarray]] = {}
+    for (episode, _), (intents, speeds) in tracks.items():
+        intents = np.asarray(intents)
+        out.mean_speed.append(float(np.mean(speeds)))
+        per_episode.setdefault(episode, []).append(intents)
+        out.lane_change_s += lane_change_durations(intents, READOUT_S)  # whole changes only
+    for name_id, name in enumerate(INTENT_NAMES):
+        out.shares[name] = [
+            float(np.mean(np.concatenate(v) == name_id)) for v in per_episode.values()
+        ]
+    for vehicles in per_episode.values():
+        starts = sum(_change_starts(v) for v in vehicles)
+        hours = sum(len(v) for v in vehicles) * READOUT_S / 3600.0
+        out.lane_changes_per_hour.append(starts / hours)
+    return out
+
+
+def _change_starts(intents: np.ndarray) -> int:
+    changing = np.isin(intents, _CHANGES)
+    return int(np.sum(changing[1:] & ~changing[:-1]))
+
+
+def cpu_readouts(seeds, seconds: float, vehicles: int, warmup: float, progress: bool = False):
+    """``(seed, readout)`` of the CPU backend's episodes, after ``warmup`` s."""
+    from maya_mj.sim import SimConfig, Simulation, TrafficConfig
+    from maya_mj.traffic.planner import PlannerConfig
+
+    for seed in tqdm(seeds, desc="CPU backend episodes", disable=not progress):
+        cfg = SimConfig(
+            seed=int(seed),
+            traffic=TrafficConfig(vehicles=vehicles, ramp_share=0.0),
+            planner=PlannerConfig(exit_share=0.0),
+        )
+        sim = Simulation(build_highway(HighwayConfig()), cfg)
+        for at_readout in sim.steps(warmup + seconds):
+            if at_readout and sim.time > warmup + 1e-9:
+                frames = sim.readout()
+                yield (
+                    int(seed),
+                    {
+                        name: np.array([getattr(f, name) for f in frames], dtype=float)
+                        for name in ("uid", "intent", "speed", "x", "y", "yaw")
+                    },
+                )
+
+
+def mjx_readouts(seeds, seconds: float, vehicles: int, warmup: float, progress: bool = False):
+    """``(seed, readout)`` of the MJX backend's worlds, after ``warmup`` s."""
+    from maya_mj.backends.mjx.world import World, WorldConfig, rollout
+
+    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=vehicles))
+    first = int(round(warmup / world.readout_dt))
+    chunks = rollout(world, np.asarray(seeds), warmup + seconds)
+    for start, frames in tqdm(chunks, desc="MJX backend chunks", disable=not progress):
+        for r in range(frames["active"].shape[0]):
+            if start + r < first:
+                continue
+            for w, seed in enumerate(seeds):
+                on = frames["active"][r, w]
+                yield (
+                    int(seed),
+                    {
+                        name: frames[name][r, w][on].astype(float)
+                        for name in ("uid", "intent", "speed", "x", "y", "yaw")
+                    },
+                )
