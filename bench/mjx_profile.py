@@ -7,7 +7,8 @@ Prints XLA's cost analysis of one control tick as this device's build compiles i
 and bytes accessed after its fusion, per vehicle; XLA counts the body of the tick's
 10-substep ``scan`` once), then runs one rollout chunk of ``--readouts`` readouts under
 ``jax.profiler`` and sums the GPU kernels' time by kernel name from the Perfetto trace
-(on CPU JAX there are no kernel rows, so only the cost analysis is printed). It answers
+(on CPU JAX there are no kernel rows, so only the cost analysis is printed), and the
+bytes a vehicle of the chunk's buffers as XLA assigns them (``memory_analysis``). It answers
 the question that bench/mjx_rollout.py leaves open: which kernels move the bytes, and how
 many kernels a substep launches.
 """
@@ -37,6 +38,20 @@ def cost(compiled) -> dict:
     if isinstance(analysis, list):  # older JAX returns one dict per device
         analysis = analysis[0]
     return {key: float(analysis.get(key, 0.0)) for key in ("flops", "bytes accessed")}
+
+
+def memory(compiled, vehicles: int) -> dict:
+    """The bytes a vehicle of the compiled program's buffers, as XLA assigns them: its
+    arguments (the worlds' state), outputs (the state and the chunk's frames) and
+    temporaries; ``total`` is their sum, before donation lets the output reuse the input."""
+    analysis = compiled.memory_analysis()
+    sizes = {
+        "state": analysis.argument_size_in_bytes,
+        "outputs": analysis.output_size_in_bytes,
+        "temporaries": analysis.temp_size_in_bytes,
+    }
+    sizes["total"] = sum(sizes.values())
+    return {key: value / vehicles for key, value in sizes.items()}
 
 
 def gpu_kernels(trace: dict) -> tuple[str, dict[str, list[float]]] | None:
@@ -116,6 +131,11 @@ def main() -> None:
         f"cost analysis of one control tick, per vehicle (substep counted once): "
         f"{counted['flops']:,.0f} FLOPs, {counted['bytes accessed']:,.0f} bytes accessed"
     )
+    buffers = memory(step.lower(states).compile(), vehicles)
+    print(
+        f"buffers of a {args.readouts}-readout rollout chunk, bytes a vehicle: "
+        + ", ".join(f"{key} {value:,.0f}" for key, value in buffers.items())
+    )
     states, frames = step(states)  # compile and warm up outside the trace
     jax.block_until_ready(frames)
     out = {
@@ -125,6 +145,7 @@ def main() -> None:
         "mass_matrix": world.body.mass_matrix,
         "substeps": substeps,
         "tick_cost_per_vehicle": counted,
+        "chunk_buffers_per_vehicle": buffers,
     }
     with tempfile.TemporaryDirectory() as log_dir:
         t0 = time.perf_counter()
