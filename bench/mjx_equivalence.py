@@ -7,8 +7,9 @@ Both backends run the highway's main carriageways (no ramp traffic: ``ramp_share
 5 Hz after a 10 s warm-up. Each seed's random streams differ between the backends (numpy's
 against JAX's), so the comparison is of distributions, with two-sample Kolmogorov-Smirnov
 tests on samples that are independent: each vehicle's mean speed, each lane change's
-duration (its run of lane-change frames), the time headways, and each episode's share of
-every intent and its lane changes per vehicle-hour (:mod:`maya_mj.backends.agreement`).
+duration (its run of lane-change frames), each vehicle's median time headway, and each
+episode's share of every intent and its lane changes per vehicle-hour
+(:mod:`maya_mj.backends.agreement`).
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ def main() -> None:
 
     row("vehicle mean speed, m/s", cpu.mean_speed, mjx.mean_speed)
     row("lane change duration, s", cpu.lane_change_s, mjx.lane_change_s)
-    row("time headway, s", cpu.headway_s, mjx.headway_s)
+    row("vehicle median time headway, s", cpu.headway_s, mjx.headway_s)
     row("episode's lane changes per vehicle-hour", cpu.lane_changes_per_hour,
         mjx.lane_changes_per_hour)  # fmt: skip
     for name in INTENT_NAMES:

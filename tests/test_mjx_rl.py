@@ -112,28 +112,36 @@ def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs
 
 
 def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
-    """The same-step reset takes the pool's next entries in order, gives each new episode a
-    key of its own, and redraws the pool's oldest entry each step."""
+    """The same-step reset gives the ended environments (here the first and the last, not
+    the middle one) the pool's next entries in order, each a key of its own; the entries
+    taken are drawn anew."""
     env = envs.unwrapped.env
     assert env.pool_sizes(NUM_ENVS) == (16, 1)
     envs.reset(seed=3)
-    for _ in range(MAX_STEPS - 1):
+    envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
+    compiled = env.step_batch._cache_size()
+    for _ in range(2):
         envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
-    before = jax.tree.map(np.asarray, envs.unwrapped._state)
+    assert env.step_batch._cache_size() == compiled, "the batch's types are stable: no retrace"
+    state = envs.unwrapped._state  # noqa: SLF001
+    ending = np.array([True, False, True])
+    steps = np.where(ending, MAX_STEPS - 1, 3).astype(np.int32)
+    envs.unwrapped._state = state._replace(envs=state.envs._replace(steps=steps))  # noqa: SLF001
+    before = jax.tree.map(np.asarray, envs.unwrapped._state)  # noqa: SLF001
     obs, _, _, truncated, _ = envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
-    after = envs.unwrapped._state
-    assert truncated.all()
-    taken = (before.cursor + np.arange(NUM_ENVS)) % 16
-    np.testing.assert_array_equal(obs["ego"], before.pool_obs["ego"][taken])
-    np.testing.assert_array_equal(after.envs.steps, 0)
-    np.testing.assert_array_equal(after.envs.world.vehicles.x, before.pool.world.vehicles.x[taken])
-    keys = np.asarray(after.envs.world.key)
+    after = envs.unwrapped._state  # noqa: SLF001
+    np.testing.assert_array_equal(truncated, ending)
+    taken = (before.cursor + np.arange(2)) % 16
+    np.testing.assert_array_equal(obs["ego"][ending], before.pool_obs["ego"][taken])
+    np.testing.assert_array_equal(after.envs.steps, [0, 4, 0])
+    x = np.asarray(after.envs.world.vehicles.x)
+    np.testing.assert_array_equal(x[ending], before.pool.world.vehicles.x[taken])
+    assert not np.array_equal(x[1], before.pool.world.vehicles.x[taken[0]])
+    keys = np.asarray(after.envs.world.key)[ending]
     assert not (keys == before.pool.world.key[taken]).all(axis=1).any(), "keys of their own"
-    assert len({tuple(k) for k in keys}) == NUM_ENVS
-    assert int(after.cursor) == (before.cursor + NUM_ENVS) % 16
-    # The oldest entry was drawn anew, the others kept.
+    assert not (keys[0] == keys[1]).all()
+    assert int(after.cursor) == (before.cursor + 2) % 16
+    # The first entry taken was drawn anew (pool_refresh 1), the others kept.
     pool_x = np.asarray(after.pool.world.vehicles.x)
     changed = ~np.all(pool_x == before.pool.world.vehicles.x, axis=1)
-    np.testing.assert_array_equal(np.flatnonzero(changed), [before.refresh])
-    assert int(after.refresh) == (before.refresh + 1) % 16
-    assert env.step_batch._cache_size() == 1, "the batch's types are stable: no retracing"
+    np.testing.assert_array_equal(np.flatnonzero(changed), [before.cursor])

@@ -5,9 +5,9 @@ Both run the highway's main carriageways (no ramp traffic: ``ramp_share=0``,
 ``exit_share=0``), the same vehicle count and seeds, readouts at 5 Hz after a warm-up. The
 random streams differ (numpy's against JAX's), so no trajectory is the other's: what must
 agree is the traffic they make. Every sample is taken the same way from both backends'
-readouts (uid, intent, speed and the world pose), and each is one number per independent
-unit: a vehicle's mean speed, a lane change's duration, an episode's share of every intent
-and its lane changes per vehicle-hour, and the time headways of the readouts.
+readouts (uid, intent, speed, lane width and the world pose), and each is one number per
+independent unit: a vehicle's mean speed and its median time headway, a lane change's
+duration, an episode's share of every intent and its lane changes per vehicle-hour.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from maya_mj.traffic.intents import Intent
 from maya_mj.world.highway import HighwayConfig, build_highway
 
 READOUT_S = 0.2
-LANE_HALF_WIDTH = 1.5  # m: another vehicle this close to one's heading line is in its lane
+FIELDS = ("uid", "intent", "speed", "x", "y", "yaw", "lane_width")  # what is sampled
 MAX_HEADWAY_S = 10.0  # a leader further ahead in time is free road, not following
 _CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
 
@@ -35,45 +35,47 @@ class TrafficSamples:
 
     mean_speed: list[float] = field(default_factory=list)  # m/s, one a vehicle
     lane_change_s: list[float] = field(default_factory=list)  # s, one a whole lane change
-    headway_s: list[float] = field(default_factory=list)  # s, one a following readout
+    headway_s: list[float] = field(default_factory=list)  # s, a vehicle's median
     lane_changes_per_hour: list[float] = field(default_factory=list)  # one an episode
     shares: dict[str, list[float]] = field(default_factory=dict)  # intent: one an episode
 
 
-def time_headways(x, y, yaw, speed) -> np.ndarray:
+def time_headways(x, y, yaw, speed, lane_width) -> np.ndarray:
     """Each vehicle's time gap to the nearest vehicle ahead in its lane (centre to centre,
-    over its own speed) at one readout, for those that have one within
-    :data:`MAX_HEADWAY_S` and are moving. Taken from the world poses alone, so that both
-    backends' readouts give it alike."""
+    over its own speed) at one readout: NaN for one without a leader within
+    :data:`MAX_HEADWAY_S`, or standing. A leader is within half the follower's lane width of
+    its heading line and drives its way (the other carriageway's traffic does not); taken
+    from the world poses alone, so that both backends' readouts give it alike."""
     dx, dy = x[None, :] - x[:, None], y[None, :] - y[:, None]
     c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
     ahead, across = c * dx + s * dy, -s * dx + c * dy
     same_way = np.cos(yaw[None, :] - yaw[:, None]) > 0.5
-    lane = (ahead > 0) & (np.abs(across) < LANE_HALF_WIDTH) & same_way
+    lane = (ahead > 0) & (np.abs(across) < 0.5 * lane_width[:, None]) & same_way
     distance = np.where(lane, ahead, np.inf).min(axis=1)
-    moving = speed > 1.0
-    gap = np.where(moving, distance / np.maximum(speed, 1.0), np.inf)
-    return gap[np.isfinite(gap) & (gap < MAX_HEADWAY_S)]
+    gap = distance / np.maximum(speed, 1.0)
+    return np.where((speed > 1.0) & (gap < MAX_HEADWAY_S), gap, np.nan)
 
 
 def samples(readouts: Iterable[tuple[int, dict[str, np.ndarray]]]) -> TrafficSamples:
     """The samples of ``(episode, readout)`` pairs in time order, each readout a dict of
-    arrays over the vehicles on the map: ``uid``, ``intent``, ``speed``, ``x``, ``y``,
-    ``yaw``."""
-    tracks: dict[tuple[int, int], tuple[list, list]] = {}
+    arrays over the vehicles on the map, :data:`FIELDS`."""
+    tracks: dict[tuple[int, int], tuple[list, list, list]] = {}
     out = TrafficSamples()
     for episode, frame in readouts:
-        out.headway_s += time_headways(
-            frame["x"], frame["y"], frame["yaw"], frame["speed"]
-        ).tolist()
-        for uid, intent, speed in zip(frame["uid"], frame["intent"], frame["speed"], strict=True):
-            intents, speeds = tracks.setdefault((episode, int(uid)), ([], []))
+        headways = time_headways(*(frame[k] for k in ("x", "y", "yaw", "speed", "lane_width")))
+        for uid, intent, speed, headway in zip(
+            frame["uid"], frame["intent"], frame["speed"], headways, strict=True
+        ):
+            intents, speeds, gaps = tracks.setdefault((episode, int(uid)), ([], [], []))
             intents.append(int(intent))
             speeds.append(float(speed))
+            gaps.append(float(headway))
     per_episode: dict[int, list[np.ndarray]] = {}
-    for (episode, _), (intents, speeds) in tracks.items():
+    for (episode, _), (intents, speeds, gaps) in tracks.items():
         intents = np.asarray(intents)
         out.mean_speed.append(float(np.mean(speeds)))
+        if np.isfinite(gaps).sum() >= 5:  # a vehicle that followed for a second at least
+            out.headway_s.append(float(np.nanmedian(gaps)))
         per_episode.setdefault(episode, []).append(intents)
         out.lane_change_s += lane_change_durations(intents, READOUT_S)  # whole changes only
     for name_id, name in enumerate(INTENT_NAMES):
@@ -111,7 +113,7 @@ def cpu_readouts(seeds, seconds: float, vehicles: int, warmup: float, progress: 
                     int(seed),
                     {
                         name: np.array([getattr(f, name) for f in frames], dtype=float)
-                        for name in ("uid", "intent", "speed", "x", "y", "yaw")
+                        for name in FIELDS
                     },
                 )
 
@@ -122,17 +124,15 @@ def mjx_readouts(seeds, seconds: float, vehicles: int, warmup: float, progress: 
 
     world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=vehicles))
     first = int(round(warmup / world.readout_dt))
+    end = int(round((warmup + seconds) / world.readout_dt))  # chunks are whole: cut at it
     chunks = rollout(world, np.asarray(seeds), warmup + seconds)
     for start, frames in tqdm(chunks, desc="MJX backend chunks", disable=not progress):
         for r in range(frames["active"].shape[0]):
-            if start + r < first:
+            if not first <= start + r < end:
                 continue
             for w, seed in enumerate(seeds):
                 on = frames["active"][r, w]
                 yield (
                     int(seed),
-                    {
-                        name: frames[name][r, w][on].astype(float)
-                        for name in ("uid", "intent", "speed", "x", "y", "yaw")
-                    },
+                    {name: frames[name][r, w][on].astype(float) for name in FIELDS},
                 )

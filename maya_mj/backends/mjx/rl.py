@@ -33,10 +33,11 @@ drawing for the whole batch nearly every step (a ``cond`` inside ``vmap`` runs b
 branches). :meth:`DrivingEnv.reset_batch` draws ``reset_pool`` first states beside the
 batch (:class:`BatchState`); an ended episode takes the next one, with a key of its own for
 the traffic's randomness, so two episodes from one entry part ways at the traffic's first
-random event (a new cruise speed, a respawn: a few a second in a world); and each step
-redraws ``pool_refresh`` of the entries, so that no entry is more than
-``reset_pool / pool_refresh`` steps old (``pool_refresh=reset_pool`` redraws the whole pool
-every step: every episode then starts from a world of its own).
+random event (a new cruise speed, a respawn: a few a second in a world). On a step where
+episodes ended, the first ``pool_refresh`` of the entries just taken are drawn anew. So an
+entry serves again before it is redrawn only where more episodes end in a step than
+``pool_refresh``, and serves several in one step where more end than the pool holds: at the
+first truncation of a batch reset all at once, every episode ends together.
 
 The ego keeps to its lane unless the agent steers it over: its driver's lane-change
 threshold is infinite, so the planner never decides a change for it, and its lane is the
@@ -70,7 +71,7 @@ class EnvConfig:
     # First states drawn ahead for the ended episodes (see the module's docstring); None:
     # a quarter of the batch, at least 16
     reset_pool: int | None = None
-    pool_refresh: int | None = None  # entries redrawn each step; None: 1/32 of the pool
+    pool_refresh: int | None = None  # entries redrawn a step; None: 1/32 of the pool, >= 1
 
 
 class EnvState(NamedTuple):
@@ -86,14 +87,13 @@ class EnvState(NamedTuple):
 class BatchState(NamedTuple):
     """A batch of environments (``envs``, batched :class:`EnvState`) and the pool of first
     states that their next episodes start from (``pool`` and its observations
-    ``pool_obs``); ``cursor`` is the pool's next entry to take, ``refresh`` the next to
-    redraw, from ``key``."""
+    ``pool_obs``); ``cursor`` is the pool's next entry to take; ``key`` draws the new
+    entries."""
 
     envs: EnvState
     pool: EnvState
     pool_obs: dict
     cursor: Any
-    refresh: Any
     key: Any
 
 
@@ -225,8 +225,7 @@ class DrivingEnv:
         size, _ = self.pool_sizes(keys.shape[0])
         pool_key, key = jax.random.split(jax.random.fold_in(keys[0], POOL_STREAM))
         pool, pool_obs = jax.vmap(self.reset)(jax.random.split(pool_key, size))
-        zero = jnp.zeros((), jnp.int32)
-        return BatchState(envs, pool, pool_obs, zero, zero, key), obs
+        return BatchState(envs, pool, pool_obs, jnp.zeros((), jnp.int32), key), obs
 
     def _step_batch(self, batch: BatchState, actions):
         """:meth:`step` of every environment, the ended ones reset in the same step: the
@@ -241,15 +240,19 @@ class DrivingEnv:
         k_world, k_next = jax.vmap(jax.random.split, out_axes=1)(state.key)
         fresh = fresh._replace(world=fresh.world._replace(key=k_world), key=k_next)
         new_state, new_obs = _where(done, (fresh, first), (state, obs))
-        # Then the pool's oldest ``refresh`` entries are drawn anew.
+        # Then the first ``refresh`` of the entries just taken are drawn anew, on steps where
+        # some were taken (a batch-wide cond: outside vmap it skips the draw).
         k_pool, key = jax.random.split(batch.key)
-        redraw = (batch.refresh + jnp.arange(refresh)) % size
-        drawn = jax.vmap(self.reset)(jax.random.split(k_pool, refresh))
-        pool, pool_obs = jax.tree.map(
-            lambda a, b: a.at[redraw].set(b), (batch.pool, batch.pool_obs), drawn
-        )
+
+        def redraw(pool):
+            taken = (batch.cursor + jnp.arange(refresh)) % size
+            drawn = jax.vmap(self.reset)(jax.random.split(k_pool, refresh))
+            return jax.tree.map(lambda a, b: a.at[taken].set(b), pool, drawn)
+
+        pool = (batch.pool, batch.pool_obs)
+        pool = jax.lax.cond(done.any(), redraw, lambda p: p, pool)
         cursor = ((batch.cursor + done.sum()) % size).astype(batch.cursor.dtype)
-        batch = BatchState(new_state, pool, pool_obs, cursor, (batch.refresh + refresh) % size, key)
+        batch = BatchState(new_state, *pool, cursor, key)
         return batch, new_obs, reward, terminated, truncated, {**info, "final_obs": obs}
 
 

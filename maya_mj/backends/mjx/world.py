@@ -675,10 +675,9 @@ CPU_GROUP = 32  # worlds per device and call on CPU JAX (see rollout)
 
 
 def as_recorded(values):
-    """A readout field in the precision the dataset keeps (float32, int32; the schema's
-    integers are small): the world steps in float64, but the frames it stacks over a rollout
-    chunk are most of the memory a chunk adds, and half of it would be bits the recorder
-    drops."""
+    """A readout field in float32, as the dataset keeps it, or int32 (the schema's integers
+    are small): the world steps in float64, but the frames it stacks over a rollout chunk
+    are most of the memory a chunk adds, and half of it would be bits the recorder drops."""
     if jnp.issubdtype(values.dtype, jnp.floating):
         return values.astype(jnp.float32)
     if jnp.issubdtype(values.dtype, jnp.integer):
