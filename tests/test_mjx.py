@@ -171,7 +171,7 @@ def frames():
 def test_a_world_carries_its_state_alone_and_reads_out_in_the_recorded_precision(frames):
     """The vehicle types' parameters are gathered by kind where they are used, not copied
     into each world's state (they were 80 % of its bytes, moved through every step); the
-    frames come back in the dataset's float32 and int32."""
+    frames come back in float32, as the dataset keeps them, and int32."""
     f, world = frames
     state = world.init(0, world.map, 12)
     per_vehicle = sum(leaf.nbytes for leaf in jax.tree.leaves(state)) / 12
