@@ -141,6 +141,7 @@ def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     assert not (keys == before.pool.world.key[taken]).all(axis=1).any(), "keys of their own"
     assert not (keys[0] == keys[1]).all()
     assert int(after.cursor) == (before.cursor + 2) % 16
+    assert int(after.clock) == before.clock + 2, "the batch's clock, which times respawns"
     # The first entry taken was drawn anew (pool_refresh 1), the others kept.
     pool_x = np.asarray(after.pool.world.vehicles.x)
     changed = ~np.all(pool_x == before.pool.world.vehicles.x, axis=1)

@@ -88,13 +88,14 @@ class BatchState(NamedTuple):
     """A batch of environments (``envs``, batched :class:`EnvState`) and the pool of first
     states that their next episodes start from (``pool`` and its observations
     ``pool_obs``); ``cursor`` is the pool's next entry to take; ``key`` draws the new
-    entries."""
+    entries; ``clock`` counts the batch's control ticks, which time the worlds' respawns."""
 
     envs: EnvState
     pool: EnvState
     pool_obs: dict
     cursor: Any
     key: Any
+    clock: Any
 
 
 class DrivingEnv:
@@ -134,7 +135,16 @@ class DrivingEnv:
         """One step of one environment: ``(state, observation, reward, terminated,
         truncated, info)``, ``info`` saying why an episode ended (``collision``,
         ``off_road``, ``end_of_road``) and the ``progress`` along the road (m); an ended
-        episode is left as it ended (see :meth:`step_batch`)."""
+        episode is left as it ended (see :meth:`step_batch`). The world respawns on its own
+        clock, every RESPAWN_TICKS of its ticks."""
+        return self._step(state, action, state.world.tick)
+
+    def _step(self, state: EnvState, action, clock):
+        """:meth:`step`, the respawns timed by ``clock``, the ticks so far of the clock that
+        times them. In a batch that clock is the batch's, one number outside ``vmap``: on a
+        clock of each world's own, ``vmap`` would run the respawn (masked) on every tick of
+        every world. The worlds of a batch then respawn at the same ticks, each still once a
+        second."""
         a = jnp.clip(jnp.asarray(action, jnp.float64), ACTION_LOW, ACTION_HIGH)
         ego = Controls(a[0], a[1], a[2], a[3])
         m, world = self.world.map, state.world
@@ -147,13 +157,12 @@ class DrivingEnv:
             gone = (v.uid[EGO_SLOT] == state.uid) & ~v.active[EGO_SLOT]
             return gone & (v.s[EGO_SLOT] > m.lanes.length[v.lane[EGO_SLOT]])
 
-        def tick(_, carry):
+        def tick(k, carry):
             w, ended = carry
             w = self.world.tick(m, w, ego)  # its sensing takes a vehicle off the map
             ended = ended | ran_off_the_end(w)
-            w = jax.lax.cond(
-                w.tick % RESPAWN_TICKS == 0, lambda x: self.world._respawn(m, x), lambda x: x, w
-            )
+            due = (clock + k + 1) % RESPAWN_TICKS == 0
+            w = jax.lax.cond(due, lambda x: self.world._respawn(m, x), lambda x: x, w)
             return w, ended
 
         world, end_of_road = jax.lax.fori_loop(
@@ -225,34 +234,39 @@ class DrivingEnv:
         size, _ = self.pool_sizes(keys.shape[0])
         pool_key, key = jax.random.split(jax.random.fold_in(keys[0], POOL_STREAM))
         pool, pool_obs = jax.vmap(self.reset)(jax.random.split(pool_key, size))
-        return BatchState(envs, pool, pool_obs, jnp.zeros((), jnp.int32), key), obs
+        zero = jnp.zeros((), jnp.int32)
+        return BatchState(envs, pool, pool_obs, zero, key, zero), obs
 
     def _step_batch(self, batch: BatchState, actions):
         """:meth:`step` of every environment, the ended ones reset in the same step: the
         observation is then the new episode's first, and ``info["final_obs"]`` the last
         one of the episode that ended."""
-        state, obs, reward, terminated, truncated, info = jax.vmap(self.step)(batch.envs, actions)
+        step = jax.vmap(self._step, in_axes=(0, 0, None))
+        state, obs, reward, terminated, truncated, info = step(batch.envs, actions, batch.clock)
         done = terminated | truncated
         size, refresh = self.pool_sizes(done.shape[0])
-        # The ended ones take the pool's next entries, each with a key of its own.
-        entry = (batch.cursor + jnp.cumsum(done) - 1) % size
-        fresh, first = jax.tree.map(lambda a: a[entry], (batch.pool, batch.pool_obs))
-        k_world, k_next = jax.vmap(jax.random.split, out_axes=1)(state.key)
-        fresh = fresh._replace(world=fresh.world._replace(key=k_world), key=k_next)
-        new_state, new_obs = _where(done, (fresh, first), (state, obs))
-        # Then the first ``refresh`` of the entries just taken are drawn anew, on steps where
-        # some were taken (a batch-wide cond: outside vmap it skips the draw).
         k_pool, key = jax.random.split(batch.key)
 
-        def redraw(pool):
+        def renew(carry):
+            """The ended ones take the pool's next entries, each with a key of its own;
+            then the first ``refresh`` of the entries taken are drawn anew."""
+            state, obs, pool, pool_obs = carry
+            entry = (batch.cursor + jnp.cumsum(done) - 1) % size
+            fresh, first = jax.tree.map(lambda a: a[entry], (pool, pool_obs))
+            k_world, k_next = jax.vmap(jax.random.split, out_axes=1)(state.key)
+            fresh = fresh._replace(world=fresh.world._replace(key=k_world), key=k_next)
+            state, obs = _where(done, (fresh, first), (state, obs))
             taken = (batch.cursor + jnp.arange(refresh)) % size
             drawn = jax.vmap(self.reset)(jax.random.split(k_pool, refresh))
-            return jax.tree.map(lambda a, b: a.at[taken].set(b), pool, drawn)
+            pool, pool_obs = jax.tree.map(lambda a, b: a.at[taken].set(b), (pool, pool_obs), drawn)
+            return state, obs, pool, pool_obs
 
-        pool = (batch.pool, batch.pool_obs)
-        pool = jax.lax.cond(done.any(), redraw, lambda p: p, pool)
+        # Only on steps where an episode ended: a cond on the batch, outside vmap, skips.
+        carry = (state, obs, batch.pool, batch.pool_obs)
+        new_state, new_obs, pool, pool_obs = jax.lax.cond(done.any(), renew, lambda c: c, carry)
         cursor = ((batch.cursor + done.sum()) % size).astype(batch.cursor.dtype)
-        batch = BatchState(new_state, *pool, cursor, key)
+        clock = (batch.clock + self.cfg.frame_skip).astype(batch.clock.dtype)
+        batch = BatchState(new_state, pool, pool_obs, cursor, key, clock)
         return batch, new_obs, reward, terminated, truncated, {**info, "final_obs": obs}
 
 
