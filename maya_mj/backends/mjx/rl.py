@@ -26,18 +26,20 @@ with the ``ego`` and ``vehicles`` observations:
   the same step (the observation returned is the new episode's first).
 
 **Resets come from a pool**, as Brax's and Playground's auto-reset wrappers keep first
-states instead of drawing them in the step. Drawing a world (its vehicles' types, places
-and drivers, the bodies placed on the road) costs several steps' work, and in a batch of
-thousands some episode ends on nearly every step, so drawing anew for the ended ones meant
-drawing for the whole batch nearly every step (a ``cond`` inside ``vmap`` runs both
-branches). :meth:`DrivingEnv.reset_batch` draws ``reset_pool`` first states beside the
-batch (:class:`BatchState`); an ended episode takes the next one, with a key of its own for
-the traffic's randomness, so two episodes from one entry part ways at the traffic's first
-random event (a new cruise speed, a respawn: a few a second in a world). On a step where
-episodes ended, the first ``pool_refresh`` of the entries just taken are drawn anew. So an
-entry serves again before it is redrawn only where more episodes end in a step than
-``pool_refresh``, and serves several in one step where more end than the pool holds: at the
-first truncation of a batch reset all at once, every episode ends together.
+states instead of drawing them in the step. In a batch of thousands some episode ends on
+nearly every step, so drawing worlds anew (vehicles' types, places and drivers, the bodies
+placed on the road) for the ended ones meant drawing for the whole batch nearly every step
+(a ``cond`` inside ``vmap`` runs both branches). :meth:`DrivingEnv.reset_batch` draws
+``reset_pool`` first states beside the batch (:class:`BatchState`); an ended episode takes
+the next one, with a key of its own for the traffic's randomness, so two episodes from one
+entry part ways at the traffic's first random event (a driver's new cruise speed, which each
+draws about every 45 s, or a vehicle entering the road). On a step where episodes ended, the
+first ``pool_refresh`` of the entries just taken are drawn anew. So an entry serves again
+before it is redrawn only where more episodes end in a step than ``pool_refresh``, and
+serves several in one step where more end than the pool holds: at the first truncation of a
+batch reset all at once, every episode ends together. The worlds of a batch respawn on the
+batch's clock (:attr:`BatchState.clock`), not each on its own, so that the respawn runs on
+its ticks only and not, masked, on every tick of every world.
 
 The ego keeps to its lane unless the agent steers it over: its driver's lane-change
 threshold is infinite, so the planner never decides a change for it, and its lane is the
