@@ -1,7 +1,7 @@
 """The CPU and MJX (CPU JAX) backends make the same highway traffic: speeds, lane changes,
 headways and the intent mix agree in distribution over a dozen seeds. Their random streams
-differ, so single trajectories do not; a planner rule that one backend changed and the
-other did not moves these figures well past the bounds."""
+differ, so single trajectories do not: the bounds are on the traffic's distributions, which
+a planner rule changed in one backend alone would move."""
 
 from __future__ import annotations
 

@@ -62,6 +62,7 @@ from maya_mj.vehicle.dynamics import Controls
 from maya_mj.world.hd_map import HDMap
 
 PROGRESS_SPEED = 30.0  # m/s: the progress that earns a reward of 1 a step
+POOL_STREAM = 7  # folded into the batch's first key for the pool's draws
 
 
 @dataclass(frozen=True)
@@ -270,9 +271,6 @@ class DrivingEnv:
         clock = (batch.clock + self.cfg.frame_skip).astype(batch.clock.dtype)
         batch = BatchState(new_state, pool, pool_obs, cursor, key, clock)
         return batch, new_obs, reward, terminated, truncated, {**info, "final_obs": obs}
-
-
-POOL_STREAM = 7  # folded into the first key for the pool's draws
 
 
 def _where(mask, new, old):
