@@ -1,7 +1,7 @@
 """Where the MJX backend's time goes: the device kernels of one rollout chunk, by time.
 
     python bench/mjx_profile.py [--worlds 16384] [--vehicles 20] [--readouts 5]
-        [--json outputs/bench/mjx_profile.json]
+        [--rl] [--json outputs/bench/mjx_profile.json]
 
 Prints XLA's cost analysis of one control tick as this device's build compiles it (FLOPs
 and bytes accessed after its fusion, per vehicle; XLA counts the body of the tick's
@@ -10,7 +10,8 @@ and bytes accessed after its fusion, per vehicle; XLA counts the body of the tic
 (on CPU JAX there are no kernel rows, so only the cost analysis is printed), and the
 bytes a vehicle of the chunk's buffers as XLA assigns them (``memory_analysis``). It answers
 the question that bench/mjx_rollout.py leaves open: which kernels move the bytes, and how
-many kernels a substep launches.
+many kernels a substep launches. With ``--rl`` it profiles the RL batch's step
+(:class:`maya_mj.backends.mjx.rl.DrivingEnv`) the same way, per env step.
 """
 
 from __future__ import annotations
@@ -105,16 +106,34 @@ def read_trace(log_dir: Path) -> dict:
         return json.load(f)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--worlds", type=int, default=16384)
-    parser.add_argument("--vehicles", type=int, default=20)
-    parser.add_argument("--mass-matrix", choices=LAYOUTS, help=f"default: {DEFAULT_MASS_MATRIX}")
-    parser.add_argument("--readouts", type=int, default=5, help="readouts in the profiled chunk")
-    parser.add_argument("--top", type=int, default=15)
-    parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_profile.json"))
-    args = parser.parse_args()
-    device = jax.devices()[0]
+def traced_kernels(run, wall_label: str, top: int, per: int, unit: str) -> dict:
+    """Run ``run()`` under ``jax.profiler`` and print the GPU kernels' time by name, per
+    ``unit`` (``per`` of them in the run); the table (empty on CPU JAX)."""
+    with tempfile.TemporaryDirectory() as log_dir:
+        t0 = time.perf_counter()
+        with jax.profiler.trace(log_dir, create_perfetto_trace=True):
+            jax.block_until_ready(run())
+        wall = time.perf_counter() - t0
+        found = gpu_kernels(read_trace(Path(log_dir)))
+    if found is None:
+        print(f"no GPU in the profiler trace ({wall * 1e3:.0f} ms wall): no kernel times")
+        return {}
+    process, kernels = found
+    out = {**kernel_table(kernels, wall, top), "process": process}
+    print(
+        f"{process}: {out['kernels']:,} kernels, {out['kernels'] / per:.0f} a {unit}; "
+        f"{out['kernel_time_us'] / 1e3:.1f} ms of kernel time in {wall * 1e3:.0f} ms wall "
+        f"({out['kernel_time_us'] / per:.0f} µs a {unit}) {wall_label}"
+    )
+    for row in out["top"]:
+        print(
+            f"  {row['share']:6.1%} {row['calls']:>7} calls  "
+            f"{row['total_us'] / row['calls']:9.1f} µs  {row['kernel'][:90]}"
+        )
+    return out
+
+
+def profile_rollout(args, device) -> dict:
     config = WorldConfig(vehicles=args.vehicles, mass_matrix=args.mass_matrix)
     world = World(build_highway(HighwayConfig()), config)
     step = world.make_rollout(args.readouts)
@@ -147,28 +166,71 @@ def main() -> None:
         "tick_cost_per_vehicle": counted,
         "chunk_buffers_per_vehicle": buffers,
     }
-    with tempfile.TemporaryDirectory() as log_dir:
-        t0 = time.perf_counter()
-        with jax.profiler.trace(log_dir, create_perfetto_trace=True):
-            states, frames = step(states)
-            jax.block_until_ready(frames)
-        wall = time.perf_counter() - t0
-        found = gpu_kernels(read_trace(Path(log_dir)))
-    if found is None:
-        print(f"no GPU in the profiler trace ({wall * 1e3:.0f} ms wall): no kernel times")
-    else:
-        process, kernels = found
-        out.update(kernel_table(kernels, wall, args.top), process=process)
-        print(
-            f"{process}: {out['kernels']:,} kernels, {out['kernels'] / substeps:.0f} a substep; "
-            f"{out['kernel_time_us'] / 1e3:.1f} ms of kernel time in {wall * 1e3:.0f} ms wall "
-            f"({out['kernel_time_us'] / substeps:.0f} µs a substep)"
-        )
-        for row in out["top"]:
-            print(
-                f"  {row['share']:6.1%} {row['calls']:>7} calls  "
-                f"{row['total_us'] / row['calls']:9.1f} µs  {row['kernel'][:90]}"
-            )
+    out.update(traced_kernels(lambda: step(states)[1], "(rollout chunk)", args.top, substeps,
+                              "substep"))  # fmt: skip
+    return out
+
+
+def profile_rl(args, device) -> dict:
+    """The same for one step of the RL batch (:class:`DrivingEnv`, ``--worlds``
+    environments): what an env step costs beyond the rollout's ticks."""
+    from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
+    from maya_mj.io.client import ACTION_HIGH, ACTION_LOW
+
+    env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles))
+    batch, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), args.worlds))
+    rng = np.random.default_rng(0)
+    actions = jax.numpy.asarray(rng.uniform(ACTION_LOW, ACTION_HIGH, (args.worlds, 6)))
+    compiled = env.step_batch.lower(batch, actions).compile()
+    vehicles = args.worlds * args.vehicles
+    counted = {key: value / vehicles for key, value in cost(compiled).items()}
+    ticks = env.cfg.frame_skip
+    print(
+        f"# {device.device_kind}, JAX {jax.__version__}: RL batch of {args.worlds} envs x "
+        f"{args.vehicles}, {ticks} control ticks a step"
+    )
+    print(
+        f"cost analysis of one env step, per vehicle (loop bodies counted once): "
+        f"{counted['flops']:,.0f} FLOPs, {counted['bytes accessed']:,.0f} bytes accessed"
+    )
+    buffers = memory(compiled, vehicles)
+    print(
+        "buffers of one env step, bytes a vehicle: "
+        + ", ".join(f"{key} {value:,.0f}" for key, value in buffers.items())
+    )
+    state = {"batch": env.step_batch(batch, actions)[0]}  # warm up outside the trace
+
+    def steps():
+        for _ in range(args.readouts):
+            state["batch"], obs, *_ = env.step_batch(state["batch"], actions)
+        return obs
+
+    out = {
+        "device": device.device_kind,
+        "envs": args.worlds,
+        "vehicles_per_world": args.vehicles,
+        "steps": args.readouts,
+        "step_cost_per_vehicle": counted,
+        "step_buffers_per_vehicle": buffers,
+    }
+    out.update(traced_kernels(steps, "(env steps)", args.top, args.readouts, "env step"))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--worlds", type=int, default=16384, help="worlds, or envs with --rl")
+    parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument("--mass-matrix", choices=LAYOUTS, help=f"default: {DEFAULT_MASS_MATRIX}")
+    parser.add_argument(
+        "--readouts", type=int, default=5, help="readouts in the profiled chunk (--rl: steps)"
+    )
+    parser.add_argument("--rl", action="store_true", help="profile the RL batch's step instead")
+    parser.add_argument("--top", type=int, default=15)
+    parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_profile.json"))
+    args = parser.parse_args()
+    device = jax.devices()[0]
+    out = profile_rl(args, device) if args.rl else profile_rollout(args, device)
     write_atomic(args.json, json.dumps(out, indent=1))
 
 

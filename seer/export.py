@@ -1,5 +1,9 @@
 """``python -m seer.export ckpt=... out=model.pt [format=torchscript|onnx]``.
 
+``ckpt`` may name several checkpoints trained alike (a comma list or Hydra's ``[..]``):
+they are exported as one ensemble (:class:`seer.model.SeerEnsemble`) under the same
+contract.
+
 Writes the exported model of the contract in ``DESIGN.md``: a TorchScript archive whose
 ``forward(x[B, T, F]) -> logits[B, T, C]`` takes raw features in the dataset's units
 (the normalisation, and the choice and order of the features, are inside it), with
@@ -33,7 +37,7 @@ from seer.contract import (
     read_checkpoint,
     weights_digest,
 )
-from seer.model import SeerNet
+from seer.model import SeerEnsemble, SeerNet
 from seer.paths import TOOLS_DIR
 
 FORMATS = ("torchscript", "onnx")
@@ -122,7 +126,7 @@ def with_prior(
     return shifted.eval(), {**meta, "prior": entry}
 
 
-def export_torchscript(net: SeerNet, meta: dict, out: str | Path) -> Path:
+def export_torchscript(net: SeerNet | SeerEnsemble, meta: dict, out: str | Path) -> Path:
     """Script ``net`` and save it with ``meta.json`` inside; returns the path."""
     out = Path(out)
     with quiet_jit():
@@ -133,7 +137,7 @@ def export_torchscript(net: SeerNet, meta: dict, out: str | Path) -> Path:
     return out
 
 
-def export_onnx(net: SeerNet, meta: dict, out: str | Path) -> Path:
+def export_onnx(net: SeerNet | SeerEnsemble, meta: dict, out: str | Path) -> Path:
     """ONNX with dynamic batch and time axes, ``meta.json`` in the metadata, and a check
     against onnxruntime on a random batch; returns the path."""
     import onnx
@@ -200,7 +204,7 @@ def dynamic_shapes(model):
 CHECK_SHAPES = ((1, 1), (4, 12), (7, 6), (2, 31))  # (batch, time); none is the example's
 
 
-def check_onnx(net: SeerNet, path: str | Path, atol: float = 1e-5) -> None:
+def check_onnx(net: SeerNet | SeerEnsemble, path: str | Path, atol: float = 1e-5) -> None:
     """onnxruntime and eager PyTorch agree on random batches of a few shapes; the
     runtime's warnings stay on (a shape the graph declares and breaks shows there)."""
     import onnxruntime as ort
@@ -232,18 +236,57 @@ def example_input(features: list[str], batch: int, time: int, seed: int = 0) -> 
     return x
 
 
+# What every member of an ensemble must share: the inputs, the outputs and their meaning.
+SHARED_META = ("features", "classes", "rate_hz", "seq_len")
+
+
+def ensemble(members: list[tuple[SeerNet, dict]], names: list[str]) -> tuple[SeerEnsemble, dict]:
+    """One model of several exported networks (:func:`with_prior` applied to each) and its
+    ``meta``: the first member's, with ``ensemble`` naming every member's checkpoint and
+    seed, and the prior the members share (or each one's, where they differ)."""
+    first = members[0][1]
+    for name, (_, meta) in zip(names[1:], members[1:], strict=True):
+        for key in SHARED_META:
+            if meta.get(key) != first.get(key):
+                raise ValueError(
+                    f"ckpt={name}: its {key} {meta.get(key)!r} is not the first "
+                    f"checkpoint's ({names[0]}: {first.get(key)!r}); an ensemble's members "
+                    "must be trained alike"
+                )
+    priors = [meta["prior"] for _, meta in members]
+    if len({prior["for"] for prior in priors}) != 1:
+        raise ValueError("ckpt: the members' priors are for different traffic")
+    shared = priors[0] if all(p == priors[0] for p in priors) else {
+        "for": priors[0]["for"], "members": priors}  # fmt: skip
+    seeds = [(meta.get("config") or {}).get("seed") for _, meta in members]
+    meta = {
+        **first,
+        "prior": shared,
+        "ensemble": {"checkpoints": names, "seeds": seeds},
+    }
+    return SeerEnsemble([net for net, _ in members]).eval(), meta
+
+
 def export(
-    ckpt: str | Path,
+    ckpt: str | Path | list[str | Path],
     out: str | Path,
     fmt: str = "torchscript",
     prior: str = "recorded",
     priors_from: str | Path | None = None,
 ) -> list[Path]:
-    """Export the checkpoint for ``prior``'s class frequencies (:func:`with_prior`);
-    ``fmt="onnx"`` writes ``<out>.onnx`` beside the archive."""
+    """Export the checkpoint, or the ensemble of a list of them, for ``prior``'s class
+    frequencies (:func:`with_prior`); ``fmt="onnx"`` writes ``<out>.onnx`` beside the
+    archive."""
     if fmt not in FORMATS:
         raise ValueError(f"format={fmt!r} must be one of {', '.join(FORMATS)}")
-    net, meta = with_prior(*load_checkpoint(ckpt), prior, priors_from)
+    ckpts = [ckpt] if isinstance(ckpt, str | Path) else list(ckpt)
+    if not ckpts:
+        raise ValueError("ckpt: no checkpoint given")
+    members = [with_prior(*load_checkpoint(path), prior, priors_from) for path in ckpts]
+    if len(members) == 1:
+        net, meta = members[0]
+    else:
+        net, meta = ensemble(members, [str(path) for path in ckpts])
     meta[WEIGHTS_KEY] = weights_digest(net.state_dict())  # the same in both files
     written = [export_torchscript(net, meta, out)]
     if fmt == "onnx":
@@ -259,7 +302,9 @@ def main(argv: list[str] | None = None) -> int:
 def _export(cfg) -> int:
     try:
         priors_from = None if cfg.priors_from is None else str(cfg.priors_from)
-        written = export(str(cfg.ckpt), str(cfg.out), str(cfg.format), str(cfg.prior), priors_from)
+        ckpt = cfg.ckpt
+        ckpts = str(ckpt).split(",") if isinstance(ckpt, str) else [str(c) for c in ckpt]
+        written = export(ckpts, str(cfg.out), str(cfg.format), str(cfg.prior), priors_from)
     except (FileNotFoundError, ValueError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -99,3 +99,39 @@ class SeerNet(nn.Module):
         h = self.embedding(self.normalizer(x))
         out, _ = self.rnn(h)
         return self.head(self.dropout(out))
+
+
+class SeerEnsemble(nn.Module):
+    """Several networks trained alike (the same data and settings, other seeds) as one
+    model: the mean of their class probabilities, given as logits (its logarithm), so that
+    the softmax of the output is that mean.
+
+    Why: two trainings of realistic dataset A that score the same in the simulator raise
+    threefold different false-alarm rates on real lane keeping (``docs/RESULTS.md``). What
+    the simulator cannot tell apart is the training's own spread, and an average of several
+    trainings has less of it (deep ensembles, Lakshminarayanan et al., 2017). The members
+    share the input features, so the exported contract is unchanged."""
+
+    def __init__(self, members: list[SeerNet]) -> None:
+        super().__init__()
+        if len(members) < 2:
+            raise ValueError(f"an ensemble needs at least two members, got {len(members)}")
+        first = members[0]
+        for k, member in enumerate(members[1:], 1):
+            if member.features != first.features or member.num_classes != first.num_classes:
+                raise ValueError(
+                    f"ensemble member {k} takes features {member.features} and gives "
+                    f"{member.num_classes} classes; member 0 takes {first.features} and "
+                    f"gives {first.num_classes}"
+                )
+        self.features = list(first.features)
+        self.num_classes = first.num_classes
+        self.members = nn.ModuleList(members)
+        self.register_buffer("log_count", torch.tensor(float(len(members))).log())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Logits (B, T, C): the log of the members' mean probabilities."""
+        log_probabilities = []
+        for member in self.members:
+            log_probabilities.append(torch.log_softmax(member(x), dim=-1))
+        return torch.logsumexp(torch.stack(log_probabilities), dim=0) - self.log_count

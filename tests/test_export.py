@@ -3,6 +3,7 @@ keeps its contract, streams of frames work per vehicle, and C++ gives Python's n
 
 from __future__ import annotations
 
+import copy
 import json
 import shutil
 import subprocess
@@ -18,11 +19,20 @@ from repository import ROOT
 from seer_data import tiny_dataset
 from test_seer import compose_train
 
+from seer.contract import quiet_jit
 from seer.evaluate import evaluate_checkpoint, evaluate_exported, table_markdown
 from seer.evaluate import main as evaluate_main
-from seer.export import SeerModelError, export, load_checkpoint, with_prior
+from seer.export import (
+    SHARED_META,
+    SeerModelError,
+    ensemble,
+    export,
+    load_checkpoint,
+    with_prior,
+)
 from seer.export import main as export_main
 from seer.infer import Predictor, StreamingPredictor, load_model
+from seer.model import SeerEnsemble
 from seer.train import train
 
 
@@ -344,6 +354,52 @@ def test_a_checkpoint_without_frequencies_takes_them_from_its_training_set(train
     again, again_meta = with_prior(net, old, priors_from=trained["data"])
     assert again_meta["prior"]["shift"] == pytest.approx(trained["meta"]["prior"]["shift"])
     assert again_meta["prior"]["from"] == str(trained["data"])
+
+
+def test_an_ensemble_gives_the_mean_of_its_members_probabilities(trained):
+    """Two different members: the softmax of the ensemble's logits is the average of theirs,
+    frame by frame, and it keeps the contract (any B and T, offsets in s and d ignored)."""
+    first = trained["net"]
+    second = copy.deepcopy(first)
+    with torch.no_grad():
+        second.head.bias += torch.tensor([1.5, -0.5, 0.25, 0.0, -1.0])
+        second.rnn.weight_hh_l0.mul_(0.5)
+    both = SeerEnsemble([first, second]).eval()
+    x = grid_windows(6, 9, seed=4)
+    with torch.no_grad():
+        mean = (first(x).softmax(-1) + second(x).softmax(-1)) / 2
+        got = both(x).softmax(-1)
+        assert not torch.allclose(first(x).softmax(-1), mean, atol=1e-3)
+        np.testing.assert_allclose(got.numpy(), mean.numpy(), atol=1e-6, rtol=0)
+        with quiet_jit():
+            scripted = torch.jit.script(both)
+        np.testing.assert_allclose(scripted(x + 512.0 * torch.tensor([1.0, 1.0, 0.0])).numpy(),
+                                   both(x).numpy(), atol=1e-5, rtol=0)  # fmt: skip
+        assert scripted(x[:1, :1]).shape == (1, 1, 5)
+    with pytest.raises(ValueError, match="at least two members"):
+        SeerEnsemble([first])
+
+
+def test_checkpoints_export_as_one_ensemble(trained, tmp_path, capsys):
+    """``ckpt=a,b`` writes one archive under the same contract, naming its members; members
+    trained on other features are refused, by checkpoint."""
+    out = tmp_path / "ensemble.pt"
+    ckpt = trained["ckpt"]
+    assert export_main([f"ckpt={ckpt},{ckpt}", f"out={out}"]) == 0
+    model, meta = load_model(out)
+    assert meta["ensemble"] == {"checkpoints": [str(ckpt)] * 2, "seeds": [0, 0]}
+    assert meta["prior"] == trained["meta"]["prior"]
+    assert {k: meta[k] for k in SHARED_META} == {k: trained["meta"][k] for k in SHARED_META}
+    x = grid_windows(5, 12, seed=5)
+    np.testing.assert_allclose(
+        Predictor(out)(x).probabilities, Predictor(trained["model"])(x).probabilities, atol=1e-6
+    )
+    other = {**trained["meta"], "features": ["s", "d", "lane_offset"]}
+    with pytest.raises(ValueError, match=r"ckpt=b\.ckpt: its features .* not the first"):
+        ensemble([(trained["net"], trained["meta"]), (trained["net"], other)], ["a.ckpt", "b.ckpt"])
+    assert export_main(["ckpt=", f"out={tmp_path / 'none.pt'}"]) == 2
+    assert "no such checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "none.pt").exists()
 
 
 def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys, tmp_path):

@@ -1,8 +1,10 @@
-# usage: python -m seer.export ckpt=PATH [out=model.pt] [format=torchscript|onnx]
+# usage: python -m seer.export ckpt=PATH[,PATH...] [out=model.pt] [format=torchscript|onnx]
 # A trained checkpoint as the exported-model contract (docs/ARCHITECTURE.md): a
 # TorchScript archive with meta.json inside, and with format=onnx an .onnx file beside it.
+# Several checkpoints trained alike (other seeds) export as one ensemble: the mean of their
+# class probabilities (seer/model.py, SeerEnsemble).
 
-ckpt: ???             # the checkpoint (outputs/train/<run>/latest/checkpoints/best.ckpt)
+ckpt: ???             # the checkpoint (outputs/train/<run>/latest/checkpoints/best.ckpt), or a list
 out: model.pt         # the archive to write
 format: torchscript   # torchscript, or onnx for both
 # The class frequencies the logits are for (seer/priors.py): recorded, the traffic the
