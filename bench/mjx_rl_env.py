@@ -1,13 +1,16 @@
 """The vectorised RL environment on the MJX backend: env steps per second as the batch grows.
 
     python bench/mjx_rl_env.py [--envs 1,64,1024,4096] [--steps 50] [--vehicles 20]
+        [--breakdown]
 
 Each environment is a highway world of ``--vehicles`` vehicles whose ego takes the actions
 (:class:`maya_mj.backends.mjx.rl.DrivingEnv`); a step is 0.1 s (two control ticks of ten
 5 ms physics substeps), ended episodes reset in the same step, as an RL loop runs it.
 Actions are uniform over the action space, drawn on the host once and reused; the first
 call (compilation) is not timed. The issue's target is 1 M env steps/s at 4,096
-environments on one H100.
+environments on one H100. ``--breakdown`` also times, at each size, one control tick of
+every world alone, and the observation alone, each jitted by itself: what a step costs
+beyond the ticks it runs.
 """
 
 from __future__ import annotations
@@ -50,11 +53,52 @@ def measure(env: DrivingEnv, envs: int, steps: int) -> dict:
     }
 
 
+def breakdown(env: DrivingEnv, envs: int, reps: int = 10) -> dict:
+    """Seconds of one control tick of every world (the ego driven), of the observation, and
+    of a whole ``step_batch`` (``frame_skip`` ticks), each jitted alone, mean of ``reps``."""
+    from maya_mj.vehicle.dynamics import Controls
+
+    world = env.world
+    batch, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), envs))
+    rng = np.random.default_rng(0)
+    actions = jnp.asarray(rng.uniform(ACTION_LOW, ACTION_HIGH, (envs, len(ACTION_LOW))))
+
+    def ego_tick(state, a):
+        return world.tick(world.map, state, Controls(a[0], a[1], a[2], a[3]))
+
+    tick = jax.jit(jax.vmap(ego_tick))
+    observe = jax.jit(jax.vmap(env.observe))
+    held = {"batch": batch}
+
+    def step():
+        held["batch"], obs, *_ = env.step_batch(held["batch"], actions)
+        return obs
+
+    def timed(run) -> float:
+        jax.block_until_ready(run())  # compile and warm up
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            out = run()
+        jax.block_until_ready(out)
+        return (time.perf_counter() - t0) / reps
+
+    row = {
+        "tick_s": timed(lambda: tick(batch.envs.world, actions)),
+        "observe_s": timed(lambda: observe(batch.envs)),
+        "step_s": timed(step),
+    }
+    row["step_over_ticks"] = row["step_s"] / (env.cfg.frame_skip * row["tick_s"])
+    return row
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", default="1,64,1024,4096")
     parser.add_argument("--steps", type=int, default=50)
     parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument(
+        "--breakdown", action="store_true", help="time a tick and the observation alone too"
+    )
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rl_env.json"))
     args = parser.parse_args()
     env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles))
@@ -67,6 +111,8 @@ def main() -> None:
     rows = []
     for n in [int(e) for e in args.envs.split(",")]:
         row = measure(env, n, args.steps)
+        if args.breakdown:
+            row.update(breakdown(env, n))
         rows.append(row)
         write_atomic(
             args.json,
@@ -77,6 +123,12 @@ def main() -> None:
             f"{row['simulated_s_per_s']:12,.0f} simulated s/s, "
             f"{row['episodes_ended']} episodes ended ({row['wall_s']:.2f} s wall)"
         )
+        if args.breakdown:
+            print(
+                f"          a tick of every world {row['tick_s'] * 1e3:.2f} ms, the observation "
+                f"{row['observe_s'] * 1e3:.2f} ms, a step {row['step_s'] * 1e3:.2f} ms: "
+                f"{row['step_over_ticks']:.2f}x its {env.cfg.frame_skip} ticks"
+            )
 
 
 if __name__ == "__main__":
