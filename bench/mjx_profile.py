@@ -180,7 +180,9 @@ def profile_rl(args, device) -> dict:
     env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles))
     batch, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), args.worlds))
     rng = np.random.default_rng(0)
-    actions = jax.numpy.asarray(rng.uniform(ACTION_LOW, ACTION_HIGH, (args.worlds, 6)))
+    actions = jax.numpy.asarray(
+        rng.uniform(ACTION_LOW, ACTION_HIGH, (args.worlds, len(ACTION_LOW)))
+    )
     compiled = env.step_batch.lower(batch, actions).compile()
     vehicles = args.worlds * args.vehicles
     counted = {key: value / vehicles for key, value in cost(compiled).items()}
@@ -229,6 +231,10 @@ def main() -> None:
     parser.add_argument("--top", type=int, default=15)
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_profile.json"))
     args = parser.parse_args()
+    if args.readouts < 1:
+        parser.error(f"--readouts {args.readouts}: must be at least 1")
+    if args.rl and args.mass_matrix:
+        parser.error("--mass-matrix: the RL batch's worlds take the default layout")
     device = jax.devices()[0]
     out = profile_rl(args, device) if args.rl else profile_rollout(args, device)
     write_atomic(args.json, json.dumps(out, indent=1))

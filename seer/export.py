@@ -238,33 +238,59 @@ def example_input(features: list[str], batch: int, time: int, seed: int = 0) -> 
 
 # What every member of an ensemble must share: the inputs, the outputs and their meaning.
 SHARED_META = ("features", "classes", "rate_hz", "seq_len")
+# Settings of the training data that do not change what a member learns to predict.
+LOADER_SETTINGS = ("batch_size", "num_workers")
+
+
+def _trained_on(meta: dict) -> dict:
+    """The training data a member was trained on, from its config, less the loader's
+    settings: members of other data would average predictions of other traffic."""
+    data = dict((meta.get("config") or {}).get("data") or {})
+    return {k: v for k, v in data.items() if k not in LOADER_SETTINGS}
 
 
 def ensemble(members: list[tuple[SeerNet, dict]], names: list[str]) -> tuple[SeerEnsemble, dict]:
     """One model of several exported networks (:func:`with_prior` applied to each) and its
     ``meta``: the first member's, with ``ensemble`` naming every member's checkpoint and
-    seed, and the prior the members share (or each one's, where they differ)."""
+    seed. The members must take the same inputs to the same classes and have been trained
+    on the same data (so their priors are one), with other seeds or settings."""
+    if len(set(names)) != len(names):
+        twice = sorted({name for name in names if names.count(name) > 1})
+        raise ValueError(f"ckpt: {', '.join(twice)} given more than once")
     first = members[0][1]
     for name, (_, meta) in zip(names[1:], members[1:], strict=True):
-        for key in SHARED_META:
-            if meta.get(key) != first.get(key):
+        for key, mine, theirs in [(k, meta.get(k), first.get(k)) for k in SHARED_META] + [
+            ("training data", _trained_on(meta), _trained_on(first))
+        ]:
+            if mine != theirs:
                 raise ValueError(
-                    f"ckpt={name}: its {key} {meta.get(key)!r} is not the first "
-                    f"checkpoint's ({names[0]}: {first.get(key)!r}); an ensemble's members "
-                    "must be trained alike"
+                    f"ckpt={name}: its {key} {mine!r} is not the first checkpoint's "
+                    f"({names[0]}: {theirs!r}); an ensemble's members must be trained alike"
                 )
-    priors = [meta["prior"] for _, meta in members]
-    if len({prior["for"] for prior in priors}) != 1:
-        raise ValueError("ckpt: the members' priors are for different traffic")
-    shared = priors[0] if all(p == priors[0] for p in priors) else {
-        "for": priors[0]["for"], "members": priors}  # fmt: skip
+        if meta["prior"] != first["prior"]:
+            raise ValueError(
+                f"ckpt={name}: its prior {meta['prior']} is not the first checkpoint's "
+                f"({names[0]}: {first['prior']})"
+            )
     seeds = [(meta.get("config") or {}).get("seed") for _, meta in members]
-    meta = {
-        **first,
-        "prior": shared,
-        "ensemble": {"checkpoints": names, "seeds": seeds},
-    }
+    meta = {**first, "ensemble": {"checkpoints": names, "seeds": seeds}}
     return SeerEnsemble([net for net, _ in members]).eval(), meta
+
+
+def checkpoint_list(value) -> list[str]:
+    """The checkpoints of ``ckpt=``: a list (Hydra's ``[a,b]``), or a comma list, or one
+    path that holds a comma (a file of that name)."""
+    if not isinstance(value, str):
+        items = [str(item) for item in value]
+    elif Path(value).is_file():
+        items = [value]
+    else:
+        items = value.split(",")
+    items = [item.strip() for item in items]
+    for k, item in enumerate(items, 1):
+        if not item:
+            raise ValueError(f"ckpt: item {k} of {value!r} is empty")
+    return items
 
 
 def export(
@@ -302,8 +328,7 @@ def main(argv: list[str] | None = None) -> int:
 def _export(cfg) -> int:
     try:
         priors_from = None if cfg.priors_from is None else str(cfg.priors_from)
-        ckpt = cfg.ckpt
-        ckpts = str(ckpt).split(",") if isinstance(ckpt, str) else [str(c) for c in ckpt]
+        ckpts = checkpoint_list(cfg.ckpt)
         written = export(ckpts, str(cfg.out), str(cfg.format), str(cfg.prior), priors_from)
     except (FileNotFoundError, ValueError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)

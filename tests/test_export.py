@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 import shutil
 import subprocess
 import warnings
@@ -371,6 +372,8 @@ def test_an_ensemble_gives_the_mean_of_its_members_probabilities(trained):
         got = both(x).softmax(-1)
         assert not torch.allclose(first(x).softmax(-1), mean, atol=1e-3)
         np.testing.assert_allclose(got.numpy(), mean.numpy(), atol=1e-6, rtol=0)
+        # The logits are the log of that mean, not merely proportional to it.
+        np.testing.assert_allclose(both(x).exp().numpy(), mean.numpy(), atol=1e-6, rtol=0)
         with quiet_jit():
             scripted = torch.jit.script(both)
         np.testing.assert_allclose(scripted(x + 512.0 * torch.tensor([1.0, 1.0, 0.0])).numpy(),
@@ -380,26 +383,65 @@ def test_an_ensemble_gives_the_mean_of_its_members_probabilities(trained):
         SeerEnsemble([first])
 
 
+def another_training(ckpt: Path, out: Path, seed: int, **data) -> Path:
+    """A copy of checkpoint ``ckpt`` as if trained with ``seed`` (its head's weights moved,
+    so that it predicts otherwise), and on other ``data`` settings where given."""
+    state = torch.load(ckpt, map_location="cpu", weights_only=True)
+    with torch.no_grad():
+        state["state_dict"]["net.head.bias"] += torch.tensor([1.0, -0.5, 0.5, 0.0, -1.0])
+        state["state_dict"]["net.head.weight"].mul_(0.7)
+    config = state["hyper_parameters"]["config"]
+    config["seed"] = seed
+    config["data"] = {**config["data"], **data}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(state, out)
+    return out
+
+
 def test_checkpoints_export_as_one_ensemble(trained, tmp_path, capsys):
-    """``ckpt=a,b`` writes one archive under the same contract, naming its members; members
-    trained on other features are refused, by checkpoint."""
+    """``ckpt=a,b`` writes one archive under the same contract, naming its members, whose
+    probabilities are the mean of the members' exported alone, each with its prior."""
+    first = trained["ckpt"]
+    second = another_training(first, tmp_path / "seed 1, moved" / "best.ckpt", seed=1)
+    alone = export(second, tmp_path / "second.pt")[0]
     out = tmp_path / "ensemble.pt"
-    ckpt = trained["ckpt"]
-    assert export_main([f"ckpt={ckpt},{ckpt}", f"out={out}"]) == 0
+    assert export_main([f"ckpt=[{first},'{second}']", f"out={out}"]) == 0
     model, meta = load_model(out)
-    assert meta["ensemble"] == {"checkpoints": [str(ckpt)] * 2, "seeds": [0, 0]}
+    assert meta["ensemble"] == {"checkpoints": [str(first), str(second)], "seeds": [0, 1]}
     assert meta["prior"] == trained["meta"]["prior"]
     assert {k: meta[k] for k in SHARED_META} == {k: trained["meta"][k] for k in SHARED_META}
     x = grid_windows(5, 12, seed=5)
-    np.testing.assert_allclose(
-        Predictor(out)(x).probabilities, Predictor(trained["model"])(x).probabilities, atol=1e-6
-    )
+    one, two = Predictor(trained["model"])(x).probabilities, Predictor(alone)(x).probabilities
+    assert np.abs(one - two).max() > 0.05
+    np.testing.assert_allclose(Predictor(out)(x).probabilities, (one + two) / 2, atol=1e-6)
+    # A path with a comma in it, given alone, is one checkpoint.
+    assert export_main([f"ckpt={second}", f"out={tmp_path / 'comma.pt'}"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("ckpt", "message"),
+    [
+        ("{a},{a}", "given more than once"),
+        ("{a},", "item 2 of .* is empty"),
+        ("", "item 1 of '' is empty"),
+        ("{a},{town}", r"its training data .* not the first checkpoint's"),
+        ("{a},{gone}", "no such checkpoint"),
+    ],
+)
+def test_an_ensemble_of_unlike_or_missing_checkpoints_is_refused(
+    trained, tmp_path, capsys, ckpt, message
+):
+    """Each refusal is one line naming the checkpoint or item, and writes nothing."""
+    town = another_training(trained["ckpt"], tmp_path / "town.ckpt", seed=1, name="C")
+    line = ckpt.format(a=trained["ckpt"], town=town, gone=tmp_path / "gone.ckpt")
+    out = tmp_path / "none.pt"
+    assert export_main([f"ckpt={line}", f"out={out}"]) == 2
+    error = capsys.readouterr().err
+    assert error.count("\n") == 1 and re.search(message, error), error
+    assert not out.exists()
     other = {**trained["meta"], "features": ["s", "d", "lane_offset"]}
     with pytest.raises(ValueError, match=r"ckpt=b\.ckpt: its features .* not the first"):
         ensemble([(trained["net"], trained["meta"]), (trained["net"], other)], ["a.ckpt", "b.ckpt"])
-    assert export_main(["ckpt=", f"out={tmp_path / 'none.pt'}"]) == 2
-    assert "no such checkpoint" in capsys.readouterr().err
-    assert not (tmp_path / "none.pt").exists()
 
 
 def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys, tmp_path):

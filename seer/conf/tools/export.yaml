@@ -4,7 +4,8 @@
 # Several checkpoints trained alike (other seeds) export as one ensemble: the mean of their
 # class probabilities (seer/model.py, SeerEnsemble).
 
-ckpt: ???             # the checkpoint (outputs/train/<run>/latest/checkpoints/best.ckpt), or a list
+ckpt: ???             # the checkpoint (outputs/train/<run>/latest/checkpoints/best.ckpt), or a
+                      # list: a,b,c or ['a','b'] (quoted, for a path with a comma)
 out: model.pt         # the archive to write
 format: torchscript   # torchscript, or onnx for both
 # The class frequencies the logits are for (seer/priors.py): recorded, the traffic the
