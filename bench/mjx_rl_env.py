@@ -10,7 +10,8 @@ Actions are uniform over the action space, drawn on the host once and reused; th
 call (compilation) is not timed. The issue's target is 1 M env steps/s at 4,096
 environments on one H100. ``--breakdown`` also times, at each size, one control tick of
 every world alone, and the observation alone, each jitted by itself: what a step costs
-beyond the ticks it runs.
+beyond the ticks it runs; and a step at which every episode ends (each at its step limit),
+so that all are renewed from the pool.
 """
 
 from __future__ import annotations
@@ -54,8 +55,9 @@ def measure(env: DrivingEnv, envs: int, steps: int) -> dict:
 
 
 def breakdown(env: DrivingEnv, envs: int, reps: int = 10) -> dict:
-    """Seconds of one control tick of every world (the ego driven), of the observation, and
-    of a whole ``step_batch`` (``frame_skip`` ticks), each jitted alone, mean of ``reps``."""
+    """Seconds of one control tick of every world (the ego driven), of the observation, of
+    a whole ``step_batch`` (``frame_skip`` ticks), and of one at which every episode ends,
+    each jitted alone, mean of ``reps``."""
     from maya_mj.vehicle.dynamics import Controls
 
     world = env.world
@@ -82,10 +84,18 @@ def breakdown(env: DrivingEnv, envs: int, reps: int = 10) -> dict:
         jax.block_until_ready(out)
         return (time.perf_counter() - t0) / reps
 
+    def step_all_ending():
+        """A step at which every episode reaches its step limit: all are renewed."""
+        envs = held["batch"].envs
+        last = jnp.full_like(envs.steps, env.cfg.max_steps - 1)
+        held["batch"] = held["batch"]._replace(envs=envs._replace(steps=last))
+        return step()
+
     row = {
         "tick_s": timed(lambda: tick(batch.envs.world, actions)),
         "observe_s": timed(lambda: observe(batch.envs)),
         "step_s": timed(step),
+        "step_all_ending_s": timed(step_all_ending),
     }
     row["step_over_ticks"] = row["step_s"] / (env.cfg.frame_skip * row["tick_s"])
     return row
@@ -127,7 +137,8 @@ def main() -> None:
             print(
                 f"          a tick of every world {row['tick_s'] * 1e3:.2f} ms, the observation "
                 f"{row['observe_s'] * 1e3:.2f} ms, a step {row['step_s'] * 1e3:.2f} ms: "
-                f"{row['step_over_ticks']:.2f}x its {env.cfg.frame_skip} ticks"
+                f"{row['step_over_ticks']:.2f}x its {env.cfg.frame_skip} ticks; a step at "
+                f"which every episode ends {row['step_all_ending_s'] * 1e3:.2f} ms"
             )
 
 

@@ -22,6 +22,7 @@ import json
 import logging
 import sys
 import warnings
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -277,7 +278,7 @@ def ensemble(members: list[tuple[SeerNet, dict]], names: list[str]) -> tuple[See
     return SeerEnsemble([net for net, _ in members]).eval(), meta
 
 
-def checkpoint_list(value) -> list[str]:
+def checkpoint_list(value: str | Iterable[object]) -> list[str]:
     """The checkpoints of ``ckpt=``: a list (Hydra's ``[a,b]``), or a comma list, or one
     path that holds a comma (a file of that name)."""
     if not isinstance(value, str):
