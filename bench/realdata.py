@@ -19,10 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import torch
-
 from maya_mj.realdata.importer import ImportConfig, import_commonroad
-from seer.evaluate import evaluate
 
 CLASSES = ["lane_keep", "change_lane_right", "change_lane_left", "decelerate", "accelerate"]
 FEATURES = ["s", "d", "heading"]
@@ -47,6 +44,12 @@ def main() -> None:
     )
     parser.add_argument("--model", type=Path, default=None)
     args = parser.parse_args()
+    # torch and seer are imported here, not at the top: the importer's worker processes
+    # start by importing this module, and should not pay for what only the scoring needs.
+    import torch
+
+    from seer.evaluate import evaluate
+
     torch.set_num_threads(os.cpu_count() or 1)
     logits, features, classes, seq_len = model_logits(args.model)
     print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs")

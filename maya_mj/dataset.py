@@ -152,6 +152,7 @@ def import_config(cfg):
             max_gap_s=option(cfg, "max_gap_s", float),
             overwrite=option(cfg, "overwrite", bool),
             labels=LabelRules(**rules),
+            workers=None if cfg.workers is None else option(cfg, "workers", int, least=1),
         )
     except (TypeError, ValueError) as error:
         raise ValueError(f"import-commonroad: {error}") from None

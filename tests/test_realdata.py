@@ -376,3 +376,20 @@ def test_a_vehicle_that_drives_off_the_map_is_kept_only_while_on_it(tmp_path):
     import_commonroad(ImportConfig(tmp_path, tmp_path / "out"))
     track = tracks(tmp_path / "out")[109]
     assert 795.0 <= track["x"].max() <= 801.5  # the lanelet's end and the margin past it
+
+
+def test_the_import_is_the_same_in_one_process_and_in_several(tmp_path):
+    """Files read and recordings placed in worker processes give the dataset of one
+    process, shard for shard; a bad worker count is refused by name."""
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    for k in range(3):  # three recordings, each of its own file
+        vehicles = [straight_vehicle(300 + k, 20.0, y=lambda t: quintic_lane_change(t, 6.0, 5.0)),
+                    straight_vehicle(310 + k, 20.0, x0=60.0)]  # fmt: skip
+        write_scenario(folder / f"ZAM_Test{k}-1_1_T-1.xml", vehicles)
+    alone = import_commonroad(ImportConfig(folder, tmp_path / "alone", workers=1))
+    shared = import_commonroad(ImportConfig(folder, tmp_path / "shared", workers=2))
+    assert len(alone["source"]["recordings"]) == 3
+    assert alone["shards"] == shared["shards"] and alone["tracks"] == shared["tracks"]
+    with pytest.raises(ValueError, match="workers=0: must be at least 1"):
+        import_commonroad(ImportConfig(folder, tmp_path / "none", workers=0))

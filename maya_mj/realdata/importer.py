@@ -15,17 +15,24 @@ A track's windows all go to one split, chosen by a hash of recording and vehicle
 Features that recordings don't carry (controls, signal lights, skid) are written as zeros
 and listed as ``absent_features`` in the manifest; ``seer`` refuses to train on them.
 
-The folder is built under a temporary name and renamed into place when complete.
+The folder is built under a temporary name and renamed into place when complete. Reading
+the files and placing each recording's tracks run in ``workers`` processes (all cores by
+default); the tracks are then deduplicated and written in the recordings' order, so the
+dataset does not depend on the number of workers.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import shutil
 import tempfile
 import zlib
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +44,7 @@ from maya_mj.realdata.scenario import (
     NoTrajectoriesError,
     Recording,
     ScenarioError,
+    ScenarioWindow,
     group_recordings,
     read_scenario,
 )
@@ -61,6 +69,7 @@ class ImportConfig:
     max_gap_s: float = 0.5  # a track with a longer gap in its recorded states is split there
     overwrite: bool = False
     labels: LabelRules = field(default_factory=LabelRules)
+    workers: int | None = None  # processes that read and place; None: the cores available
 
     def check(self) -> None:
         if self.rate_hz <= 0:
@@ -71,6 +80,8 @@ class ImportConfig:
             raise ValueError(f"test_fraction={self.test_fraction}: must be in [0, 1]")
         if self.shard_sequences < 1:
             raise ValueError(f"shard_sequences={self.shard_sequences}: must be at least 1")
+        if self.workers is not None and self.workers < 1:
+            raise ValueError(f"workers={self.workers}: must be at least 1")
         if not self.source.exists():
             raise FileNotFoundError(f"{self.source}: no such file or folder")
         if (self.out / "manifest.json").exists() and not self.overwrite:
@@ -318,6 +329,47 @@ class RecordedOnce:
         return False
 
 
+def _read(path: Path) -> ScenarioWindow | NoTrajectoriesError:
+    """One file's window, or the error that says it has no trajectories (a file to skip,
+    returned so that the files after it are still read)."""
+    try:
+        return read_scenario(path)
+    except NoTrajectoriesError as error:
+        return error
+
+
+def _in_order(function: Callable, items: list, workers: int) -> Iterator:
+    """``function`` of each of ``items``, in their order: in ``workers`` spawned processes
+    (as the generator's), or here for one worker or one item. An error raised for an item
+    is raised here when its turn comes."""
+    if workers <= 1 or len(items) <= 1:
+        yield from map(function, items)
+        return
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(min(workers, len(items)), mp_context=context) as pool:
+        futures = [pool.submit(function, item) for item in items]
+        try:
+            for future in futures:
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+
+def _workers(cfg: ImportConfig) -> int:
+    if cfg.workers is not None:
+        return cfg.workers
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def _placed(cfg: ImportConfig, job: tuple[int, Recording]) -> list[TrackFrames]:
+    index, recording = job
+    return recording_tracks(recording, index, cfg)
+
+
 def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     """Import ``cfg.source`` into ``cfg.out``; returns the manifest.
 
@@ -325,14 +377,16 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     """
     cfg.check()
     files = _source_files(cfg.source)
+    workers = _workers(cfg)
     windows, skipped_files = [], {}
-    for k, path in enumerate(files):
-        try:
-            windows.append(read_scenario(path))
-        except NoTrajectoriesError as error:
+    read = _in_order(_read, files, workers)
+    for k, (path, window) in enumerate(zip(files, read, strict=True)):
+        if isinstance(window, NoTrajectoriesError):
             if len(files) == 1:
-                raise
-            skipped_files[str(path.relative_to(cfg.source))] = str(error).split(": ", 1)[1]
+                raise window
+            skipped_files[str(path.relative_to(cfg.source))] = str(window).split(": ", 1)[1]
+        else:
+            windows.append(window)
         if progress is not None:
             progress(k + 1, len(files))
     recordings = group_recordings(windows)
@@ -342,11 +396,14 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     writers = {s: _SplitWriter(staging, s, cfg.shard_sequences) for s in ("train", "test")}
     changes, skipped_users, tracks_by_split = [], Counter(), Counter()
     frames, recorded, copies = 0, RecordedOnce(), 0
+    placed: Iterator[list[TrackFrames]] = _in_order(
+        partial(_placed, cfg), list(enumerate(recordings)), workers
+    )
     try:
-        for index, recording in enumerate(recordings):
+        for index, (recording, tracks) in enumerate(zip(recordings, placed, strict=True)):
             skipped_users.update(recording.skipped)
             anchors = RecordedOnce.anchors(recording.lanelets)
-            for track in recording_tracks(recording, index, cfg):
+            for track in tracks:
                 if recorded.copies_earlier(track, anchors):
                     copies += 1
                     continue
@@ -438,6 +495,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
         staging.rename(cfg.out)
         return manifest
     except BaseException:
+        placed.close()  # the placing processes, if any are still at work
         for writer in writers.values():
             writer.abort()
         shutil.rmtree(staging, ignore_errors=True)
