@@ -53,8 +53,9 @@ def measure(scene: str, count: int, seconds: float, parts: bool = False) -> dict
     traffic = TrafficConfig(vehicles=count)
     sim = Simulation(build_scene_map(scene), SimConfig(seed=0, traffic=traffic))
     sim.run(10.0)
-    totals = dict.fromkeys([label for label, _, _ in (PARTS if parts else PARTS[:1])], 0.0)
-    for label, owner, method in PARTS if parts else PARTS[:1]:
+    timed = PARTS if parts else PARTS[:1]  # the physics alone, for its share
+    totals = {label: 0.0 for label, _, _ in timed}
+    for label, owner, method in timed:
         _timed(getattr(sim, owner) if owner else sim, method, totals, label)
     on_map = 0.0
     ticks = 0

@@ -400,7 +400,8 @@ def another_training(ckpt: Path, out: Path, seed: int, **data) -> Path:
 
 def test_checkpoints_export_as_one_ensemble(trained, tmp_path, capsys):
     """``ckpt=a,b`` writes one archive under the same contract, naming its members, whose
-    probabilities are the mean of the members' exported alone, each with its prior."""
+    probabilities are the mean of the members' exported alone, each with its prior;
+    members of other features are refused, by checkpoint."""
     first = trained["ckpt"]
     second = another_training(first, tmp_path / "seed 1, moved" / "best.ckpt", seed=1)
     alone = export(second, tmp_path / "second.pt")[0]
@@ -416,6 +417,9 @@ def test_checkpoints_export_as_one_ensemble(trained, tmp_path, capsys):
     np.testing.assert_allclose(Predictor(out)(x).probabilities, (one + two) / 2, atol=1e-6)
     # A path with a comma in it, given alone, is one checkpoint.
     assert export_main([f"ckpt={second}", f"out={tmp_path / 'comma.pt'}"]) == 0
+    other = {**trained["meta"], "features": ["s", "d", "lane_offset"]}
+    with pytest.raises(ValueError, match=r"ckpt=b\.ckpt: its features .* not the first"):
+        ensemble([(trained["net"], trained["meta"]), (trained["net"], other)], ["a.ckpt", "b.ckpt"])
 
 
 @pytest.mark.parametrize(
@@ -439,9 +443,6 @@ def test_an_ensemble_of_unlike_or_missing_checkpoints_is_refused(
     error = capsys.readouterr().err
     assert error.count("\n") == 1 and re.search(message, error), error
     assert not out.exists()
-    other = {**trained["meta"], "features": ["s", "d", "lane_offset"]}
-    with pytest.raises(ValueError, match=r"ckpt=b\.ckpt: its features .* not the first"):
-        ensemble([(trained["net"], trained["meta"]), (trained["net"], other)], ["a.ckpt", "b.ckpt"])
 
 
 def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys, tmp_path):

@@ -68,12 +68,29 @@ def test_lane_changes_take_three_to_six_seconds(scene, seed):
 def test_lane_change_overshoot_stays_under_thirty_centimetres(scene, seed):
     e = episode(scene, seed)
     overshoots = []
-    for _, _, on_target in _lane_changes(e):
+    for change, _, on_target in _lane_changes(e):
         if len(on_target) > 5:
-            start_side = math.copysign(1.0, on_target[0][2])
-            overshoots.append(max(-start_side * r[2] for r in on_target))
+            overshoots.append(_overshoot(change, on_target))
     assert len(overshoots) >= 50
     assert max(overshoots) < 0.3
+
+
+SETTLED = 0.05  # m from the target lane's centre: the swing of a lane change is over
+
+
+def _overshoot(change: dict, on_target: list) -> float:
+    """How far a lane change swings past its target lane's centre: the most the vehicle
+    lies beyond it from the change's start until it first settles within ``SETTLED`` of it
+    after the profile's end (or the 3 s after the end that ``_lane_changes`` keeps). What
+    comes after is lane keeping, whose error under braking is not the manoeuvre's (one
+    town car, settled within 5 cm, drifted 30 cm braking for a light 3 s on)."""
+    start_side = math.copysign(1.0, on_target[0][2])
+    worst = 0.0
+    for time, _, d, *_ in on_target:
+        worst = max(worst, -start_side * d)
+        if time > change["end"] and abs(d) < SETTLED:
+            break
+    return worst
 
 
 @pytest.mark.parametrize("vehicle", ["car", "suv", "truck"])

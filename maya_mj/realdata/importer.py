@@ -356,15 +356,6 @@ def _in_order(function: Callable, items: list, workers: int) -> Iterator:
                 future.cancel()
 
 
-def _workers(cfg: ImportConfig) -> int:
-    if cfg.workers is not None:
-        return cfg.workers
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def _placed(cfg: ImportConfig, job: tuple[int, Recording]) -> list[TrackFrames]:
     index, recording = job
     return recording_tracks(recording, index, cfg)
@@ -377,7 +368,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     """
     cfg.check()
     files = _source_files(cfg.source)
-    workers = _workers(cfg)
+    workers = cfg.workers or os.cpu_count() or 1  # as the generator's
     windows, skipped_files = [], {}
     read = _in_order(_read, files, workers)
     for k, (path, window) in enumerate(zip(files, read, strict=True)):
