@@ -2,13 +2,14 @@
 
     python bench/mjx_equivalence.py [--seeds 100] [--seconds 60] [--json F]
 
-Both backends run the highway's main carriageways (no ramp traffic: ``ramp_share=0``,
-``exit_share=0``) with the same vehicle count, from ``--seeds`` seeds each, readouts at
-5 Hz after a 10 s warm-up. Each seed's random streams differ between the backends (numpy's
-against JAX's), so the comparison is of distributions, with two-sample Kolmogorov-Smirnov
-tests on samples that are independent: each vehicle's mean speed, each lane change's
-duration (its run of lane-change frames), each vehicle's median time headway, and each
-episode's share of every intent and its lane changes per vehicle-hour
+Both backends run the paper's highway with its ramps' traffic (the CPU backend's
+defaults) with the same vehicle count, from ``--seeds`` seeds each, readouts at 5 Hz after
+a 10 s warm-up. Each seed's random streams differ between the backends (numpy's against
+JAX's), so the comparison is of distributions, with two-sample Kolmogorov-Smirnov tests on
+samples that are independent: each vehicle's mean speed, each lane change's duration (its
+run of lane-change frames), each vehicle's median time headway, and each episode's share
+of every intent and its lane changes per vehicle-hour; and the shares of vehicles that
+came in by the entrance ramp and left by the exit, over all episodes
 (:mod:`maya_mj.backends.agreement`).
 """
 
@@ -69,6 +70,10 @@ def main() -> None:
         mjx.lane_changes_per_hour)  # fmt: skip
     for name in INTENT_NAMES:
         row(f"episode share of {name}", cpu.shares[name], mjx.shares[name])
+    for part, label in (("by_ramp", "came in by the ramp"), ("by_exit", "left by the exit")):
+        a, b = getattr(cpu, part), getattr(mjx, part)
+        rows[f"vehicles that {label}"] = {"cpu": [a, cpu.vehicles], "mjx": [b, mjx.vehicles]}
+        print(f"| vehicles that {label} | {a} of {cpu.vehicles} | {b} of {mjx.vehicles} | | |")
     write_atomic(args.json, json.dumps(rows, indent=1))
 
 

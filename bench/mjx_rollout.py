@@ -5,7 +5,8 @@
         [--mass-matrix diagonal|sparse|dense] [--devices N]
     python bench/mjx_rollout.py --from-json run.json --plot docs/mjx_rollout.png
 
-Each world is the highway's main carriageways with ``--vehicles`` vehicles of all three
+Each world is the highway, its ramps' traffic included (the defaults of
+:class:`~maya_mj.backends.mjx.world.WorldConfig`), with ``--vehicles`` vehicles of all three
 types; a vehicle-step is one 5 ms physics step of one vehicle, with its share of planning
 (20 Hz) and control included. The first chunk (compilation) is not timed. ``--cpu-rate``
 puts the CPU backend's simulated vehicle-seconds per second per core (bench/traffic.py) on

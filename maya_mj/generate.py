@@ -65,10 +65,9 @@ def _variant(cfg) -> str:
 
 
 def _ramp_traffic(cfg) -> bool:
-    """Whether highway traffic uses the ramps; unset, the backend decides (the MJX backend
-    has none)."""
+    """Whether highway traffic uses the ramps (unset: it does, on either backend)."""
     value = cfg.get("ramp_traffic")
-    return str(cfg.get("backend", "cpu")) != "mjx" if value is None else bool(value)
+    return True if value is None else bool(value)
 
 
 def generate(generation: GenerationConfig, progress: bool = True) -> dict:

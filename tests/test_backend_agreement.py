@@ -1,5 +1,6 @@
-"""The CPU and MJX (CPU JAX) backends make the same highway traffic: speeds, lane changes,
-headways and the intent mix agree in distribution over a dozen seeds. Their random streams
+"""The CPU and MJX (CPU JAX) backends make the same highway traffic, its ramps' included:
+speeds, lane changes, headways, the intent mix and the ramp entries agree in distribution
+over two dozen seeds. Their random streams
 differ, so single trajectories do not: the bounds are on the traffic's distributions, which
 a planner rule changed in one backend alone would move."""
 
@@ -14,7 +15,9 @@ pytest.importorskip("mujoco.mjx")
 from maya_mj.backends.agreement import cpu_readouts, mjx_readouts, samples  # noqa: E402
 from maya_mj.record.schema import INTENT_NAMES  # noqa: E402
 
-SEEDS, SECONDS, VEHICLES, WARMUP = list(range(12)), 40.0, 20, 10.0
+# Enough traffic for the rarer parts: with the ramps, a dozen 40 s episodes drew on MJX half
+# the CPU's vehicles bound for the exit by chance, and their car following with them.
+SEEDS, SECONDS, VEHICLES, WARMUP = list(range(24)), 60.0, 20, 10.0
 
 
 @pytest.fixture(scope="module")
@@ -45,3 +48,17 @@ def test_lane_changes_and_the_intent_mix_agree(both):
     for name in INTENT_NAMES:
         a, b = np.mean(cpu.shares[name]), np.mean(mjx.shares[name])
         assert abs(a - b) < 0.02 + 0.15 * max(a, b), (name, a, b)
+
+
+@pytest.mark.slow
+def test_the_ramps_traffic_agrees(both):
+    """As many vehicles come in by the entrance ramp on either backend (shares of some
+    1,300 vehicles each, within three standard errors of their difference), and some leave
+    by the exit on both: few do, since a change into the deceleration lane needs room for
+    the longest lane change ahead in it."""
+    cpu, mjx = both
+    a, b = cpu.by_ramp / cpu.vehicles, mjx.by_ramp / mjx.vehicles
+    pooled = (cpu.by_ramp + mjx.by_ramp) / (cpu.vehicles + mjx.vehicles)
+    error = np.sqrt(pooled * (1 - pooled) * (1 / cpu.vehicles + 1 / mjx.vehicles))
+    assert a > 0.05 and abs(a - b) < 3 * error, (a, b)
+    assert cpu.by_exit > 0 and mjx.by_exit > 0

@@ -216,11 +216,14 @@ def _realistic(jitter: float) -> WorldConfig:
 
     from maya_mj.traffic.drivers import DriverConfig
 
-    cfg = WorldConfig(vehicles=12)
+    # The carriageways' traffic alone, as the drift was calibrated on: no merges or exits.
+    cfg = WorldConfig(vehicles=12, ramp_share=0.0)
     return dataclasses.replace(
         cfg,
         drivers=DriverConfig(lateral_wander=(0.25, 0.75), lane_position=0.2),
-        planner=dataclasses.replace(cfg.planner, lane_change_jitter=jitter, wander_time=5.0),
+        planner=dataclasses.replace(
+            cfg.planner, lane_change_jitter=jitter, wander_time=5.0, exit_share=0.0
+        ),
     )
 
 
@@ -355,9 +358,9 @@ def test_a_lane_change_given_up_steers_back_to_the_lane_it_left(own_roads):
 
 def test_a_map_of_another_shape_is_refused_by_index():
     world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=4))
-    with pytest.raises(ValueError, match="map 0 has 4 driving lanes"):
+    with pytest.raises(ValueError, match="map 0 has 8 lanes of traffic"):
         world.world_maps([build_highway(HighwayConfig(num_lane_left=2, num_lane_right=2))])
-    with pytest.raises(ValueError, match="map 0 has a road or a segment shorter"):
+    with pytest.raises(ValueError, match="map 0 has a carriageway shorter"):
         world.world_maps([build_highway(HighwayConfig(road_length=900.0))])
 
 
@@ -368,8 +371,8 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
     from maya_mj.record.dataset import read_split, verify
     from maya_mj.record.schema import INTENT_NAMES
 
-    cfg = config(tmp_path, "A", backend="mjx", density=3.0)  # no ramps: the backend default
-    assert not cfg.ramp_traffic and cfg.variant == "realistic"
+    cfg = config(tmp_path, "A", backend="mjx", density=3.0)  # with the ramps' traffic
+    assert cfg.ramp_traffic and cfg.variant == "realistic"
     manifest = generate(cfg, progress=False)
     assert manifest["splits"]["train"]["sequences"] == 516
     assert verify(cfg.out).ok
@@ -395,10 +398,8 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
     durations = manifest["splits"]["train"]["lane_change_durations"]
     assert durations["p90"] - durations["p10"] > 2.0
     # The MJX backend refuses what it does not model, naming the option.
-    with pytest.raises(ValueError, match="ramp_traffic=false"):
-        config(tmp_path, "A", backend="mjx", ramp_traffic=True)
-    with pytest.raises(ValueError, match="backend=mjx models the highway's carriageways"):
-        config(tmp_path, "C", backend="mjx", ramp_traffic=False)
+    with pytest.raises(ValueError, match="backend=mjx models the highway and its ramps"):
+        config(tmp_path, "C", backend="mjx")
 
 
 def test_the_recording_workers_import_no_jax():
@@ -416,7 +417,6 @@ def test_the_recording_workers_import_no_jax():
 @pytest.mark.parametrize(
     ("part", "option", "value"),
     [
-        ("planner", "exit_share", 0.3),
         ("planner", "lane_change_notice", "body"),
     ],
 )
@@ -434,9 +434,18 @@ def test_an_option_the_backend_does_not_model_is_refused_by_name(part, option, v
         World(build_highway(HighwayConfig()), changed)
 
 
+@pytest.mark.parametrize("cfg", [{"ramp_share": 1.5}, {"planner": {"exit_share": -0.1}}])
+def test_a_share_out_of_range_is_refused_by_name(cfg):
+    from maya_mj.traffic.planner import PlannerConfig
+
+    planner = PlannerConfig(**cfg.pop("planner", {}))
+    with pytest.raises(ValueError, match=r"(ramp_share=1.5|planner.exit_share=-0.1) must be in"):
+        World(build_highway(HighwayConfig()), WorldConfig(planner=planner, **cfg))
+
+
 @pytest.mark.slow
 def test_the_backends_make_alike_realistic_data(tmp_path):
-    """Realistic dataset A without ramp traffic, from each backend (same seeds, each
+    """Realistic dataset A with the ramps' traffic, from each backend (same seeds, each
     world its episode's road, density and tracker): the same intent frequencies, lane
     change durations and speeds, within what a hundred episodes' sampling allows."""
     from test_generate import config
@@ -446,7 +455,7 @@ def test_the_backends_make_alike_realistic_data(tmp_path):
 
     made = {}
     for backend in ("cpu", "mjx"):
-        cfg = config(tmp_path / backend, "A", backend=backend, ramp_traffic=False, scale=0.01)
+        cfg = config(tmp_path / backend, "A", backend=backend, scale=0.01)
         manifest = generate(cfg, progress=False)
         recorded: dict[str, int] = {}
         for split in manifest["splits"].values():
@@ -494,3 +503,88 @@ def test_behind_a_standing_vehicle_close_ahead_a_car_queues_instead_of_changing(
         v, state.change, 50.0, tick, world.control_dt, jax.random.PRNGKey(0),
     )  # fmt: skip
     assert bool(plan.change.active[0]) is changes
+
+
+@pytest.fixture(scope="module")
+def ramps():
+    """Two worlds of 36 vehicles for 90 s, half the new vehicles entering by the ramp and all
+    of those on the exit's carriageway bound for the exit. A change into the deceleration
+    lane needs room for the longest change ahead in it, which at 30 m/s and the default 6 s
+    it has for a few metres only: here the longest is 4.5 s, so that more of them leave."""
+    import dataclasses
+
+    cfg = WorldConfig(vehicles=36, ramp_share=0.5)
+    planner = dataclasses.replace(cfg.planner, exit_share=1.0, max_lane_change_time=4.5)
+    cfg = dataclasses.replace(cfg, planner=planner)
+    world = World(build_highway(HighwayConfig()), cfg)
+    chunks = list(rollout(world, np.array([5, 6]), 90.0, chunk_readouts=75))
+    return {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}, world
+
+
+def _tracks(f, w):
+    """Each vehicle's readouts in world ``w``: uid -> (readout indices, slot)."""
+    tracks = {}
+    for uid in np.unique(f["uid"][:, w][f["active"][:, w]]):
+        readout, slot = np.nonzero((f["uid"][:, w] == uid) & f["active"][:, w])
+        tracks[int(uid)] = (readout, slot[0])
+    return tracks
+
+
+def test_ramp_traffic_merges_onto_the_carriageway_and_leaves_by_the_exit(ramps):
+    """Vehicles enter by the ramp, merge left off the acceleration lane before it ends, with
+    the signal on, and those who leave change right into the deceleration lane and drive
+    off on the exit ramp; s and d run on across each ramp's joint."""
+    f, world = ramps
+    cfg = HighwayConfig()
+    outer = world.map_np.lanes.road_offset[world.lane_ids.index("east_accel")]
+    merged = exited = 0
+    for w in range(2):
+        for readout, slot in _tracks(f, w).values():
+            x, y = f["x"][readout, w, slot], f["y"][readout, w, slot]
+            s, d = f["s"][readout, w, slot], f["d"][readout, w, slot]
+            index, intent = f["lane_index"][readout, w, slot], f["intent"][readout, w, slot]
+            if len(readout) > 1:
+                assert np.abs(np.diff(s)).max() < 10.0 and np.abs(np.diff(d)).max() < 1.0
+            on_accel = (index == -1) & (x < cfg.entrance_at + cfg.entrance_length + 5)
+            if y[0] < outer - 5.0 and on_accel.any():  # came in on the ramp
+                after = index[np.argmax(on_accel) :]
+                if readout[-1] < len(f["x"]) - 1:  # it left the map before the end
+                    assert (after == 0).any(), "left on the acceleration lane"
+                if (after == 0).any():
+                    merged += 1
+                    crossing = np.argmax(after == 0) + np.argmax(on_accel)
+                    assert intent[crossing - 2] == int(Intent.CHANGE_LANE_LEFT)
+                    assert f["signal_left"][readout[crossing - 2], w, slot]
+            if ((y < outer - 10.0) & (x > cfg.exit_at)).any():  # went off on the exit ramp
+                exited += 1
+                assert x[0] < cfg.exit_at and ((index == -1) & (x > cfg.exit_at)).any()
+    assert merged >= 10 and exited >= 3, (merged, exited)
+    assert world.last_collisions.tolist() == [0, 0]
+
+
+def test_a_ramp_vehicle_that_finds_no_gap_stops_at_the_lane_end():
+    """On the acceleration lane, with the carriageway beside it full, a vehicle brakes for
+    the lane's end and stands 2 m short of it, held on the brake: a stop, to the labels."""
+    from maya_mj.backends.mjx import traffic
+
+    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=2))
+    state = world.init(0, world.map, 2)
+    table = world.vehicle_table(state.kind)
+    accel, east_0 = world.lane_ids.index("east_accel"), world.lane_ids.index("east_0")
+    end = float(world.map_np.lanes.length[accel])
+    v = state.vehicles._replace(
+        active=jnp.ones(2, bool),
+        lane=jnp.array([accel, east_0]),
+        s=jnp.array([end - 0.5 * float(table.length[0]) - 2.5, end - 2.0]),
+        d=jnp.zeros(2),
+        speed=jnp.array([0.3, 0.0]),  # the vehicle beside it blocks the merge
+        intent=jnp.full(2, int(Intent.LANE_KEEP)),
+        intent_since=jnp.zeros(2),
+    )
+    plan = traffic.plan(
+        world.cfg.planner, world.map.lanes, state.drivers, table.lon, table.length,
+        v, state.change, 50.0, 0, world.control_dt, jax.random.PRNGKey(0),
+    )  # fmt: skip
+    assert bool(plan.hold[0]) and float(plan.planned_accel[0]) <= 0.0
+    assert int(plan.intent[0]) == int(Intent.STOP) and not bool(plan.change.active[0])
+    assert not bool(plan.hold[1])  # the carriageway does not end

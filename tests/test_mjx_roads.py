@@ -74,8 +74,9 @@ def test_maps_of_one_scene_stack_and_other_layouts_are_refused():
     straight = pack_map(build_highway(HighwayConfig(lane_width=3.5, road_width=30.0)), 501, 1200)
     bent = pack_map(build_highway(BENDY), 501, 1200)
     stacked = stack_maps([straight, bent])
-    assert stacked.roads.points.shape == (2, 2, 501, 2)
-    assert stacked.lanes.width.tolist() == [[3.5] * 6, [3.6] * 6]
+    # Two carriageways and the two ramps' roads; six lanes, four of the ramps'.
+    assert stacked.roads.points.shape == (2, 4, 501, 2)
+    assert stacked.lanes.width.tolist() == [[3.5] * 10, [3.6] * 10]
     with pytest.raises(ValueError, match="more than points=400"):
         pack_map(build_highway(BENDY), 400)
     # A lane that does not run at its offset from its road's line is refused by name.
@@ -83,3 +84,41 @@ def test_maps_of_one_scene_stack_and_other_layouts_are_refused():
     skewed.lanes["east_1"].road_offset += 1.0
     with pytest.raises(ValueError, match=r"lane 'east_1' strays 1.00 m from its road's"):
         pack_map(skewed)
+
+
+def test_the_ramps_are_roads_of_their_own_that_lead_onto_the_carriageway():
+    """Each ramp is a road whose lane is its reference line; the acceleration and
+    deceleration lanes lie on the carriageway over their stations; the lanes are joined
+    as the HD map joins them, and the dataset's d runs on from the ramp onto its lane."""
+    from maya_mj.world.road_tables import MAIN_ENTRY, NO_ENTRY, RAMP_ENTRY, traffic_lanes
+
+    cfg = HighwayConfig()
+    hd_map = build_highway(cfg)
+    ids = [lane.id for lane in traffic_lanes(hd_map)]
+    assert ids[:6] == ["east_0", "east_1", "east_2", "west_0", "west_1", "west_2"]
+    k = {name: ids.index(name) for name in ids}
+    lanes = pack_map(hd_map).lanes
+    ramp_in, accel, decel, ramp_out = (k[n] for n in ("ramp_in", "east_accel", "east_decel",
+                                                     "ramp_out"))  # fmt: skip
+    assert lanes.successor[ramp_in] == accel and lanes.predecessor[accel] == ramp_in
+    assert lanes.successor[decel] == ramp_out and lanes.successor[k["east_0"]] == -1
+    assert lanes.road[ramp_in] not in (lanes.road[k["east_0"]], lanes.road[ramp_out])
+    assert lanes.road[accel] == lanes.road[decel] == lanes.road[k["east_0"]]
+    assert lanes.road_offset[ramp_in] == 0.0
+    assert (
+        lanes.recorded_offset[ramp_in]
+        == lanes.road_offset[accel]
+        == hd_map.lanes["east_accel"].road_offset
+    )
+    assert (lanes.start[accel], lanes.length[accel]) == (
+        cfg.entrance_at, cfg.entrance_at + cfg.entrance_length
+    )  # fmt: skip
+    assert lanes.left_lane[accel] == k["east_0"] and lanes.right_lane[k["east_0"]] == decel
+    assert lanes.exit_lane[k["east_2"]] == decel and lanes.exit_lane[k["west_0"]] == -1
+    assert lanes.entry[ramp_in] == RAMP_ENTRY and lanes.entry[k["west_2"]] == MAIN_ENTRY
+    assert lanes.entry[accel] == NO_ENTRY
+    assert lanes.sink[ramp_out] and lanes.sink[k["east_0"]] and not lanes.sink[accel]
+    # A lane of two successors (a town's junction) is refused by name.
+    hd_map.lanes["east_decel"].successors.append("east_0")
+    with pytest.raises(ValueError, match=r"lane 'east_decel' forks"):
+        pack_map(hd_map)

@@ -1,13 +1,16 @@
 """Do the CPU and MJX backends make the same traffic? Samples of both, for comparing
 distributions (``bench/mjx_equivalence.py``, ``tests/test_backend_agreement.py``).
 
-Both run the highway's main carriageways (no ramp traffic: ``ramp_share=0``,
-``exit_share=0``), the same vehicle count and seeds, readouts at 5 Hz after a warm-up. The
-random streams differ (numpy's against JAX's), so no trajectory is the other's: what must
-agree is the traffic they make. Every sample is taken the same way from both backends'
-readouts (uid, intent, speed, lane width and the world pose), and each is one number per
-independent unit: a vehicle's mean speed and its median time headway, a lane change's
-duration, an episode's share of every intent and its lane changes per vehicle-hour.
+Both run the paper's highway with its ramps' traffic (the CPU backend's defaults: a fifth
+of the new vehicles by the entrance ramp, ``exit_share`` of those on the exit's
+carriageway bound for the exit), the same vehicle count and seeds, readouts at 5 Hz after
+a warm-up. The random streams differ (numpy's against JAX's), so no trajectory is the
+other's: what must agree is the traffic they make. Every sample is taken the same way from
+both backends' readouts (uid, intent, speed, lane width and the world pose), and each is
+one number per independent unit: a vehicle's mean speed and its median time headway, a
+lane change's duration, an episode's share of every intent and its lane changes per
+vehicle-hour; over all episodes, the share of vehicles that came in by the ramp and of
+those that left by the exit.
 """
 
 from __future__ import annotations
@@ -26,6 +29,10 @@ from maya_mj.world.highway import HighwayConfig, build_highway
 READOUT_S = 0.2
 FIELDS = ("uid", "intent", "speed", "x", "y", "yaw", "lane_width")  # what is sampled
 MAX_HEADWAY_S = 10.0  # a leader further ahead in time is free road, not following
+HIGHWAY = HighwayConfig()
+# A pose this far right of the outer lane's centre (on the east carriageway, y < 0) is on a
+# ramp's curve: before the entrance, the entrance ramp; past the exit, the exit ramp.
+RAMP_Y = -(HIGHWAY.median / 2 + HIGHWAY.num_lane_right * HIGHWAY.lane_width + 6.0)
 _CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
 
 
@@ -38,6 +45,9 @@ class TrafficSamples:
     headway_s: list[float] = field(default_factory=list)  # s, a vehicle's median
     lane_changes_per_hour: list[float] = field(default_factory=list)  # one an episode
     shares: dict[str, list[float]] = field(default_factory=dict)  # intent: one an episode
+    vehicles: int = 0  # seen over all episodes
+    by_ramp: int = 0  # of them, came in by the entrance ramp
+    by_exit: int = 0  # left by the exit ramp
 
 
 def time_headways(x, y, yaw, speed, lane_width) -> np.ndarray:
@@ -59,20 +69,27 @@ def time_headways(x, y, yaw, speed, lane_width) -> np.ndarray:
 def samples(readouts: Iterable[tuple[int, dict[str, np.ndarray]]]) -> TrafficSamples:
     """The samples of ``(episode, readout)`` pairs in time order, each readout a dict of
     arrays over the vehicles on the map, :data:`FIELDS`."""
-    tracks: dict[tuple[int, int], tuple[list, list, list]] = {}
+    tracks: dict[tuple[int, int], tuple[list, list, list, list]] = {}
     out = TrafficSamples()
     for episode, frame in readouts:
         headways = time_headways(*(frame[k] for k in ("x", "y", "yaw", "speed", "lane_width")))
-        for uid, intent, speed, headway in zip(
-            frame["uid"], frame["intent"], frame["speed"], headways, strict=True
-        ):
-            intents, speeds, gaps = tracks.setdefault((episode, int(uid)), ([], [], []))
+        for uid, intent, speed, headway, x, y in zip(
+            frame["uid"], frame["intent"], frame["speed"], headways, frame["x"], frame["y"],
+            strict=True,
+        ):  # fmt: skip
+            intents, speeds, gaps, poses = tracks.setdefault((episode, int(uid)), ([], [], [], []))
             intents.append(int(intent))
             speeds.append(float(speed))
             gaps.append(float(headway))
+            poses.append((float(x), float(y)))
     per_episode: dict[int, list[np.ndarray]] = {}
-    for (episode, _), (intents, speeds, gaps) in tracks.items():
+    for (episode, _), (intents, speeds, gaps, poses) in tracks.items():
         intents = np.asarray(intents)
+        x, y = np.asarray(poses).T
+        on_ramp = y < RAMP_Y
+        out.vehicles += 1
+        out.by_ramp += bool((on_ramp & (x < HIGHWAY.entrance_at)).any())
+        out.by_exit += bool((on_ramp & (x > HIGHWAY.exit_at)).any())
         out.mean_speed.append(float(np.mean(speeds)))
         if np.isfinite(gaps).sum() >= 5:  # a vehicle that followed for a second at least
             out.headway_s.append(float(np.nanmedian(gaps)))
@@ -97,15 +114,10 @@ def _change_starts(intents: np.ndarray) -> int:
 def cpu_readouts(seeds, seconds: float, vehicles: int, warmup: float, progress: bool = False):
     """``(seed, readout)`` of the CPU backend's episodes, after ``warmup`` s."""
     from maya_mj.sim import SimConfig, Simulation, TrafficConfig
-    from maya_mj.traffic.planner import PlannerConfig
 
     for seed in tqdm(seeds, desc="CPU backend episodes", disable=not progress):
-        cfg = SimConfig(
-            seed=int(seed),
-            traffic=TrafficConfig(vehicles=vehicles, ramp_share=0.0),
-            planner=PlannerConfig(exit_share=0.0),
-        )
-        sim = Simulation(build_highway(HighwayConfig()), cfg)
+        cfg = SimConfig(seed=int(seed), traffic=TrafficConfig(vehicles=vehicles))
+        sim = Simulation(build_highway(HIGHWAY), cfg)
         for at_readout in sim.steps(warmup + seconds):
             if at_readout and sim.time > warmup + 1e-9:
                 frames = sim.readout()
@@ -122,7 +134,7 @@ def mjx_readouts(seeds, seconds: float, vehicles: int, warmup: float, progress: 
     """``(seed, readout)`` of the MJX backend's worlds, after ``warmup`` s."""
     from maya_mj.backends.mjx.world import World, WorldConfig, rollout
 
-    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=vehicles))
+    world = World(build_highway(HIGHWAY), WorldConfig(vehicles=vehicles))
     first = int(round(warmup / world.readout_dt))
     end = int(round((warmup + seconds) / world.readout_dt))  # chunks are whole: cut at it
     chunks = rollout(world, np.asarray(seeds), warmup + seconds)

@@ -12,7 +12,7 @@ variant: realistic         # roads, drivers and a tracker calibrated on real tra
                            # (maya_mj/conf/realism/); plain: the paper's presets
 seed: 0                    # the dataset's seed: train and test seed ranges derive from it
 backend: cpu               # cpu: maya_mj.sim on all cores; mjx: batched worlds on the GPU (highway)
-ramp_traffic: null         # highway traffic uses the ramps; null: yes on cpu, no on mjx (it has none)
+ramp_traffic: true         # highway traffic enters and leaves by the ramps too (both backends)
 executor: local            # local: a process pool over all cores; ray: a Ray cluster
 workers: null              # local processes; null: one per core
 ray_address: null          # executor=ray: null starts a local Ray instance

@@ -67,10 +67,11 @@ class EpisodeSetup:
 
 
 def episode_setup(cfg: dict, seed: int, map_size: tuple[int, int]) -> EpisodeSetup:
-    """The CPU backend's episode world for ``seed`` (:func:`episode_world`), without ramp
-    traffic, as a world of a batch: its map packed at ``map_size``."""
+    """The CPU backend's episode world for ``seed`` (:func:`episode_world`), with ramp
+    traffic or without (``cfg["ramp_traffic"]``), as a world of a batch: its map packed at
+    ``map_size``."""
     world = episode_world(
-        cfg["scene"], cfg["variant"], seed, cfg["density"], False,
+        cfg["scene"], cfg["variant"], seed, cfg["density"], cfg["ramp_traffic"],
         Realism.from_dict(cfg["realism"]),
     )  # fmt: skip
     sim = world.sim_config

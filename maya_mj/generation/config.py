@@ -50,13 +50,8 @@ class GenerationConfig:
             raise ValueError(f"backend={self.backend!r} must be cpu or mjx")
         if self.backend == "mjx" and self.scene != "highway":
             raise ValueError(
-                f"backend=mjx models the highway's carriageways; dataset.scene={self.scene!r} "
+                f"backend=mjx models the highway and its ramps; dataset.scene={self.scene!r} "
                 "needs backend=cpu"
-            )
-        if self.backend == "mjx" and self.ramp_traffic:
-            raise ValueError(
-                "backend=mjx has no ramps: ramp_traffic=true needs backend=cpu "
-                "(or set ramp_traffic=false)"
             )
         if self.scene not in ("highway", "urban"):
             raise ValueError(f"dataset.scene={self.scene!r} must be highway or urban")

@@ -1,11 +1,14 @@
-"""An HD map's driving lanes and their roads' reference lines, as arrays: the MJX backend's map.
+"""An HD map's lanes for traffic and their roads' reference lines, as arrays: the MJX backend's map.
 
-Every lane of a road runs parallel to the road's reference line (``Lane.road_offset`` m to
-its left), as the highway builds them (:func:`maya_mj.world.highway.build_highway`). So a
-vehicle's place on such a map is its road's Frenet frame: ``s`` the station on the
-reference line, which every lane of the road shares, and ``d`` the offset from its lane's
-centre. The tables are numpy here, so that the processes that build a batch of episode maps
-import no JAX; :mod:`maya_mj.backends.mjx.roads` searches them on the device.
+Every lane of a road runs parallel to the road's reference line, as the highway builds
+them (:func:`maya_mj.world.highway.build_highway`): the carriageways' lanes at
+``Lane.road_offset`` m to its left, over the whole road or, like the acceleration and
+deceleration lanes, over a range of its stations; each ramp is a road of its own, its
+lane its reference line. So a vehicle's place on such a map is its road's Frenet frame:
+``s`` the station on the reference line, which every lane of the road shares, and ``d``
+the offset from its lane's centre; a lane's end hands a vehicle on to its successor, on
+another road. The tables are numpy here, so that the processes that build a batch of
+episode maps import no JAX; :mod:`maya_mj.backends.mjx.roads` searches them on the device.
 """
 
 from __future__ import annotations
@@ -18,19 +21,37 @@ from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import LaneKind, Polyline
 
 CURVATURE_STEP = 1.0  # m between entries of the curvature table, as Polyline.curvature_near
+TRAFFIC_KINDS = (LaneKind.DRIVING, LaneKind.ENTRANCE_RAMP, LaneKind.EXIT_RAMP)
+# Lanes.kind: the LaneKind of each lane, as a number
+DRIVING, ENTRANCE, EXIT = range(len(TRAFFIC_KINDS))
+# Lanes.entry: where new vehicles enter the map (the CPU backend's respawn points)
+NO_ENTRY, MAIN_ENTRY, RAMP_ENTRY = range(3)
 
 
 class Lanes(NamedTuple):
-    """The driving lanes (L,): each on a road (:class:`Roads`), neighbours -1 where none."""
+    """The lanes of traffic (L,): each on a road (:class:`Roads`), over a range of its
+    stations; neighbours, successor and predecessor -1 where none."""
 
     road: Any  # int, the road whose reference line the lane follows
-    length: Any  # m, its road's length: the stations where the lane ends
+    start: Any  # m, the road's station where the lane begins (Lane.road_station)
+    length: Any  # m, the road's station where the lane ends (its start plus its length)
     width: Any  # m
     speed_limit: Any  # m/s
     left_lane: Any  # int
     right_lane: Any  # int
     road_offset: Any  # m, the lane centre's d on its road's reference line
     index: Any  # int, the lane's index on its road (0: outermost)
+    kind: Any  # int: DRIVING, ENTRANCE or EXIT
+    successor: Any  # int, the lane a vehicle drives on onto at the end (a ramp's)
+    predecessor: Any  # int
+    change_from: Any  # m, road stations between which a change into the lane is allowed
+    change_to: Any
+    exit_lane: Any  # int, the lane that leads off this lane's road (-1: none)
+    entry: Any  # int: NO_ENTRY, MAIN_ENTRY (a carriageway's start) or RAMP_ENTRY
+    sink: Any  # bool: its end leaves the map (a carriageway's, the exit ramp's)
+    # m, the d that the dataset gives the lane's centre (Lane.road_offset): on a ramp, whose
+    # reference line is its own centre, the acceleration lane's, so that d runs on
+    recorded_offset: Any
 
 
 class Roads(NamedTuple):
@@ -59,34 +80,79 @@ def driving_lanes(hd_map: HDMap) -> list:
     return [lane for lane in hd_map.lanes.values() if lane.kind == LaneKind.DRIVING]
 
 
+def traffic_lanes(hd_map: HDMap) -> list:
+    """The lanes that the MJX backend drives: the driving lanes, then the ramps' (in the
+    map's order, so that the driving lanes keep their indices)."""
+    return driving_lanes(hd_map) + [
+        lane for lane in hd_map.lanes.values() if lane.kind in TRAFFIC_KINDS[1:]
+    ]
+
+
 def lane_km(hd_map: HDMap) -> float:
     """Kilometres of driving lane: what a traffic density (vehicles a lane-km) counts on."""
     return sum(lane.length for lane in driving_lanes(hd_map)) / 1000.0
 
 
 def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = None) -> WorldMap:
-    """``hd_map``'s driving lanes and their roads as a :class:`WorldMap` of numpy arrays;
+    """``hd_map``'s lanes of traffic and their roads as a :class:`WorldMap` of numpy arrays;
     ``points`` and ``curvature`` pad the reference lines and tables to a common size so that
-    maps of one scene stack. An error names a lane that does not run parallel to its road."""
-    chosen = driving_lanes(hd_map)
+    maps of one scene stack. An error names a lane that does not run parallel to its road,
+    or one that forks."""
+    chosen = traffic_lanes(hd_map)
     ids = [lane.id for lane in chosen]
     road_ids = list(dict.fromkeys(lane.road for lane in chosen))
     lines = [hd_map.roads[r].reference for r in road_ids]
+    offsets = [_offset_on_road(lane, hd_map.roads[lane.road].reference) for lane in chosen]
     for lane in chosen:
-        _check_parallel(lane, hd_map.roads[lane.road].reference)
+        if len(lane.successors) > 1 or len(lane.predecessors) > 1:
+            raise ValueError(
+                f"lane {lane.id!r} forks ({lane.successors} after it, {lane.predecessors} "
+                "before): the MJX backend models lanes of one successor (the highway's)"
+            )
 
     def neighbour(name):
         return ids.index(name) if name in ids else -1
 
+    def kind(lane):
+        return TRAFFIC_KINDS.index(lane.kind)
+
+    def exit_lane(lane):
+        road = hd_map.roads[lane.road].lanes
+        exits = [i for i in road if hd_map.lanes[i].kind == LaneKind.EXIT_RAMP]
+        return neighbour(exits[0]) if exits and lane.kind != LaneKind.EXIT_RAMP else -1
+
+    def entry(lane):
+        if lane.predecessors:
+            return NO_ENTRY
+        return {LaneKind.DRIVING: MAIN_ENTRY, LaneKind.ENTRANCE_RAMP: RAMP_ENTRY}.get(
+            lane.kind, NO_ENTRY
+        )
+
+    start = np.array([lane.road_station for lane in chosen])
+    # The road's station at each lane's end: its length on a straight road, but a lane
+    # beside the reference line on a bend is shorter or longer than its stretch of it.
+    end = np.array([_end_station(lane, hd_map.roads[lane.road].reference) for lane in chosen])
     lanes = Lanes(
         road=np.array([road_ids.index(lane.road) for lane in chosen]),
-        length=np.array([hd_map.roads[lane.road].reference.length for lane in chosen]),
+        start=start,
+        length=end,
         width=np.array([lane.width for lane in chosen]),
         speed_limit=np.array([lane.speed_limit for lane in chosen]),
         left_lane=np.array([neighbour(lane.left) for lane in chosen]),
         right_lane=np.array([neighbour(lane.right) for lane in chosen]),
-        road_offset=np.array([lane.road_offset for lane in chosen]),
+        road_offset=np.array(offsets),
         index=np.array([lane.index for lane in chosen]),
+        kind=np.array([kind(lane) for lane in chosen]),
+        successor=np.array([neighbour(next(iter(lane.successors), None)) for lane in chosen]),
+        predecessor=np.array([neighbour(next(iter(lane.predecessors), None)) for lane in chosen]),
+        change_from=start + np.array([lane.change_from for lane in chosen]),
+        change_to=start + np.minimum([lane.change_to for lane in chosen], 1e9),
+        exit_lane=np.array([exit_lane(lane) for lane in chosen]),
+        entry=np.array([entry(lane) for lane in chosen]),
+        sink=np.array(
+            [not lane.successors and lane.kind != LaneKind.ENTRANCE_RAMP for lane in chosen]
+        ),
+        recorded_offset=np.array([lane.road_offset for lane in chosen]),
     )
     p = points or max(len(line.points) for line in lines)
     c = curvature or max(_curvature_size(line) for line in lines)
@@ -125,15 +191,28 @@ def _road_rows(line: Polyline, p: int, c: int) -> tuple:
             heading, table)  # fmt: skip
 
 
-def _check_parallel(lane, reference: Polyline) -> None:
-    """A lane the backend would misplace is refused by name: its centre must lie
-    ``road_offset`` m left of the road's reference line all along."""
+def _end_station(lane, reference: Polyline) -> float:
+    """The station on ``reference`` abreast of the lane's last way point (the line's
+    length for a lane that runs to the road's end or is the line)."""
+    if lane.centre is reference:
+        return float(reference.length)
+    s, _ = reference.local_coordinates(lane.centre.points[-1:])
+    return float(min(s[0], reference.length))
+
+
+def _offset_on_road(lane, reference: Polyline) -> float:
+    """The lane centre's ``d`` on its road's reference line: ``road_offset``, or 0 for the
+    lane that is the line (a ramp, whose ``road_offset`` is the acceleration lane's). A
+    lane the backend would misplace is refused by name: its centre must lie at that offset
+    all along."""
     sample = lane.centre.points[:: max(1, len(lane.centre.points) // 50)]
     _, d = reference.local_coordinates(sample)
-    off = float(np.abs(d - lane.road_offset).max())
+    offset = 0.0 if lane.centre is reference else lane.road_offset
+    off = float(np.abs(d - offset).max())
     if off > 0.05:
         raise ValueError(
             f"lane {lane.id!r} strays {off:.2f} m from its road's reference line at "
-            f"road_offset={lane.road_offset}: the MJX backend models lanes parallel to their "
-            "road (the highway's carriageways, not its ramps or the town's junctions)"
+            f"road_offset={offset}: the MJX backend models lanes parallel to their road "
+            "(the highway's carriageways and ramps, not the town's junctions)"
         )
+    return offset

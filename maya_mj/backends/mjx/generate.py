@@ -31,46 +31,55 @@ from maya_mj.generation.episode import EpisodeResult
 from maya_mj.generation.realism import Realism
 from maya_mj.generation.scenes import episode_world
 from maya_mj.generation.shards import ShardFiller
-from maya_mj.traffic.planner import PlannerConfig
-from maya_mj.world.highway import HighwayConfig, build_highway
+from maya_mj.world.highway import SAMPLE_SPACING, HighwayConfig, build_highway
 from maya_mj.world.road_tables import lane_km
 
 # The realistic highway's tightest sway (40 m over 700 m, maya_mj/generation/scenes.py)
 # makes its roads 3.2 % longer than straight ones; the map tables hold 10 % more.
 ROAD_ROOM = 1.1
+# On its bends the ramps' way points, SAMPLE_SPACING apart on a straight road, close up:
+# to 1.80 m at the least over 300 episodes' roads. The projection's search is sized for
+# 15 % closer.
+SEGMENT_ROOM = 0.85
 
 
 def highway_world(cfg: dict) -> World:
-    """The highway's carriageways (no exits: the MJX backend has no ramps). Plain: the
-    paper's highway, the CPU backend's vehicle count for the density. Realistic: a
-    straight template of the realistic roads, every world's own road and density coming
-    with its episode (:func:`episode_setups`), and room for the densest."""
+    """The highway, its ramps' traffic as the CPU backend's episodes have it (none with
+    ``ramp_traffic=false``). Plain: the paper's highway, the CPU backend's vehicle count
+    for the density. Realistic: a straight template of the realistic roads, every world's
+    own road and density coming with its episode (:func:`episode_setups`), and room for
+    the densest."""
     ticks = round(100.0 / cfg["rate_hz"] / 5.0)
+    ramps = cfg["ramp_traffic"]
     if cfg["variant"] == "plain":
         hd_map = build_highway(HighwayConfig())
+        sim = episode_world("highway", "plain", 0, cfg["density"], ramps).sim_config
         return World(
             hd_map,
             WorldConfig(
                 vehicles=max(1, round(cfg["density"] * lane_km(hd_map))),
+                ramp_share=sim.traffic.ramp_share,
                 ticks_per_readout=ticks,
-                planner=PlannerConfig(exit_share=0.0),
+                planner=sim.planner,
             ),
         )
     realism = Realism.from_dict(cfg["realism"])
     width = realism.lane_width[0]
     template = build_highway(HighwayConfig(lane_width=width, road_width=6 * width + 4.0))
     # The drivers and planner of every episode (episode_setups checks that they are).
-    sample = episode_world("highway", "realistic", 0, cfg["density"], False, realism).sim_config
+    sample = episode_world("highway", "realistic", 0, cfg["density"], ramps, realism).sim_config
     most = cfg["density"] * realism.density_factor[1] * lane_km(template) * ROAD_ROOM
     points = len(template.roads["east"].reference.points)
     entries = math.ceil(template.roads["east"].reference.length * ROAD_ROOM) + 2
     config = WorldConfig(
         vehicles=math.ceil(most),
+        ramp_share=sample.traffic.ramp_share,
         ticks_per_readout=ticks,
         planner=sample.planner,
         drivers=sample.drivers,
     )
-    return World(template, config, map_size=(points, entries))
+    shortest = SEGMENT_ROOM * SAMPLE_SPACING
+    return World(template, config, map_size=(points, entries), shortest_segment=shortest)
 
 
 def episode_setups(

@@ -2,9 +2,12 @@
 
 This is :mod:`maya_mj.traffic.planner` and :mod:`maya_mj.traffic.control` for the lanes
 that the MJX backend models, lanes parallel to their road's reference line
-(:mod:`.roads`): the IDM behind the nearest leader, MOBIL's discretionary lane changes with
-the same gap acceptance, safety limits, keep-right bias and cool-down (and none behind a
-standing vehicle too close to steer out from), the quintic
+(:mod:`.roads`), the highway's ramps included: the IDM behind the nearest leader on the
+lane or the one it leads onto, MOBIL's discretionary lane changes with the same gap
+acceptance, safety limits, keep-right bias and cool-down (and none behind a standing
+vehicle too close to steer out from), the route's mandatory ones (the merge off the
+acceleration lane, the way to the exit) with their halved gaps, the stop at a lane that
+ends, the slowing ahead of a slower ramp, the quintic
 lane-change profile whose clock slows at low speed, the changes that drivers give up
 before the marking and steer back from, the intent rules with their hysteresis and minimum
 hold, cruise-speed changes, the preview steering PID with the lane's and the lane change's
@@ -26,10 +29,11 @@ from maya_mj.backends.mjx import roads
 from maya_mj.traffic.control import ControlConfig, LongitudinalModel
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.kernels import FREE_ROAD, MIN_PACE_SPEED, make_traffic_kernels
-from maya_mj.traffic.planner import PlannerConfig
-from maya_mj.world.road_tables import Lanes, WorldMap
+from maya_mj.traffic.planner import LOOKAHEAD, PlannerConfig
+from maya_mj.world.road_tables import DRIVING, ENTRANCE, EXIT, Lanes, WorldMap
 
 BIG = FREE_ROAD
+LANE_END_MARGIN = 2.0  # m a vehicle stops short of a lane's end (the CPU planner's)
 K = make_traffic_kernels(jnp)  # the CPU planner's rules, on JAX arrays
 
 
@@ -155,6 +159,10 @@ class Vehicles(NamedTuple):
     colliding: Any  # bool, its footprint overlaps another's
     vehicle_width: Any  # m
     wander: Any  # m, the lane keeper's drift off the lane's centre
+    exiting: Any  # bool: its route leaves by the exit ramp
+    # m, added to the road's station in the readout, so that s runs on from one road onto
+    # the next (a ramp onto its carriageway), as the CPU backend's Agent.station_offset
+    station_offset: Any
 
 
 class Plan(NamedTuple):
@@ -171,6 +179,7 @@ class Plan(NamedTuple):
     last_change: Any
     steer_reset: Any  # bool: a lane change began, so the steering PID restarts
     wander: Any  # m, the drift off the lane's centre of those keeping their lane
+    hold: Any  # bool: standing at a lane's end, held on the brake
 
 
 class LaneChangeState(NamedTuple):
@@ -315,25 +324,47 @@ def plan(
     # Occupancy: a vehicle is on its lane, and on its source lane until its body has left it.
     now = v._replace(lane=lane, d=d)
     other = ~jnp.eye(n, dtype=bool)
-
-    def on(lane_of_row):  # (V, V): another vehicle j occupies lane_of_row[i]
-        return other & occupancy(now, change, lane_of_row)
-
-    ahead = s[None, :] - s[:, None]
     half = 0.5 * (length[:, None] + length[None, :])
-    gap_ahead, behind_gap = ahead - half, -ahead - half
 
-    def leader_on(lane_of_row):
-        return _nearest(on(lane_of_row) & (ahead > 0.0), gap_ahead)
+    def along(lane_of_row, s_of_row, reach):
+        """(V, V): how far vehicle j is ahead of the point ``s_of_row[i]`` of lane
+        ``lane_of_row[i]`` (negative: behind), where j is on that lane, on its successor
+        (if its start lies within ``reach`` m ahead) or on its predecessor; NaN elsewhere."""
+        nxt, prev = lanes.successor[lane_of_row], lanes.predecessor[lane_of_row]
+        to_end = (lanes.length[lane_of_row] - s_of_row)[:, None]
+        on_lane = other & occupancy(now, change, lane_of_row)
+        on_next = other & occupancy(now, change, nxt) & ((nxt >= 0)[:, None] & (to_end <= reach))
+        on_prev = other & occupancy(now, change, prev) & (prev >= 0)[:, None]
+        past_end = to_end + s[None, :] - lanes.start[nxt][:, None]
+        before_start = (lanes.start[lane_of_row] - s_of_row)[:, None] - (
+            lanes.length[prev][:, None] - s[None, :]
+        )
+        here = s[None, :] - s_of_row[:, None]
+        return jnp.where(
+            on_lane, here, jnp.where(on_next, past_end, jnp.where(on_prev, before_start, jnp.nan))
+        )
+
+    def leader_on(lane_of_row, reach=BIG):
+        """The nearest vehicle ahead on a lane and, within ``reach``, the next one."""
+        ahead = along(lane_of_row, s, reach)
+        return _nearest(ahead > 0.0, ahead - half)
 
     def follower_on(lane_of_row):
-        return _nearest(on(lane_of_row) & (ahead < 0.0), behind_gap)
+        ahead = along(lane_of_row, s, -BIG)
+        return _nearest(ahead < 0.0, -ahead - half)
 
-    desired = jnp.minimum(
-        lanes.speed_limit[lane] * drivers.speed_factor * cruise, lon.max_speed - 1.0
-    )
-    gap, leader = leader_on(lane)
-    source_gap, source_leader = leader_on(jnp.where(change.active, change.source, lane))
+    # The route ahead: the lane, and its successor once that starts within LOOKAHEAD m.
+    nxt = lanes.successor[lane]
+    to_end = lanes.length[lane] - s
+    next_in_view = (nxt >= 0) & (to_end <= LOOKAHEAD)
+    own = jnp.minimum(lanes.speed_limit[lane] * drivers.speed_factor * cruise, lon.max_speed - 1.0)
+    # Slower ahead (the exit ramp): arrive at its limit.
+    limit = lanes.speed_limit[nxt] * jnp.minimum(drivers.speed_factor * cruise, 1.0)
+    slowing = next_in_view & (limit < own)
+    arrive = jnp.sqrt(limit * limit + 2.0 * drivers.comfort_decel * 0.8 * jnp.maximum(to_end, 0.0))
+    desired = jnp.where(slowing, jnp.minimum(own, arrive), own)
+    gap, leader = leader_on(lane, LOOKAHEAD)
+    source_gap, source_leader = leader_on(jnp.where(change.active, change.source, lane), -BIG)
     # Until its centre is over the marking, a changing vehicle also keeps clear of the
     # source lane's leader (the CPU planner's rule); past it, what is left behind there is
     # no longer in the way, and on the way back of a change given up it never is.
@@ -342,13 +373,39 @@ def plan(
     gap = jnp.where(use_source, source_gap, gap)
     leader = jnp.where(use_source, source_leader, leader)
     leader_speed = jnp.where(leader >= 0, v.speed[jnp.maximum(leader, 0)], 0.0)
+    # A lane that ends without leading on (the acceleration lane): plan to stop at its end
+    # once it is time to brake comfortably for it; until then the merge may still come.
+    ends = (nxt < 0) & ~lanes.sink[lane]
+    next_ends = next_in_view & (lanes.successor[nxt] < 0) & ~lanes.sink[nxt]
+    end = jnp.where(ends, to_end, to_end + lanes.length[nxt] - lanes.start[nxt])
+    braking = speed * speed / (2.0 * drivers.comfort_decel)
+    stop = (ends | next_ends) & (end < jnp.maximum(30.0, braking + 10.0))
+    stop_gap = end - 0.5 * length - LANE_END_MARGIN
     free = idm(drivers, speed, desired)
     follow = idm(drivers, speed, desired, gap, leader_speed)
+    stopping = jnp.where(stop, idm(drivers, speed, desired, jnp.maximum(stop_gap, 0.0), 0.0), free)
     accel = jnp.minimum(
-        jnp.maximum(jnp.minimum(free, follow), -cfg.max_decel), max_accel(lon, speed)
+        jnp.maximum(jnp.minimum(jnp.minimum(free, follow), stopping), -cfg.max_decel),
+        max_accel(lon, speed),
     )
+    hold = stop & (stop_gap < 3.0) & (speed < 0.5)
+    accel = jnp.where(hold, jnp.minimum(accel, 0.0), accel)
 
-    # Lane changes, considered twice a second, staggered over the vehicles.
+    # Lane changes, considered twice a second, staggered over the vehicles. The route's
+    # own (mandatory: a merge off the acceleration lane, toward the exit for those who
+    # leave) need half the time gap and brake 1 m/s² harder, and no incentive.
+    kind = lanes.kind[lane]
+    exit_lane = lanes.exit_lane[lane]
+    toward_exit = v.exiting & (exit_lane >= 0)
+    merge = (kind == ENTRANCE) & (lanes.left_lane[lane] >= 0) & (nxt < 0)
+    beside_exit = lanes.left_lane[exit_lane] == lane
+    wanted = jnp.where(
+        merge,
+        lanes.left_lane[lane],
+        jnp.where(toward_exit, jnp.where(beside_exit, exit_lane, lanes.left_lane[exit_lane]), -1),
+    )
+    mandatory = wanted >= 0
+    keep_to_exit = v.exiting & (kind == EXIT)  # in the lane its route goes on from
     uid = v.uid
     # Behind a standing vehicle that it would reach before its centre crosses the marking,
     # a car has no room to steer out: it queues instead (the CPU planner's rule).
@@ -361,26 +418,41 @@ def plan(
         active
         & ~change.active
         & (tick % cfg.decision_ticks == uid % cfg.decision_ticks)
-        & (speed >= 3.0)
-        & (t - last_change >= cfg.lane_change_cooldown)
+        & ((speed >= 3.0) | (kind == ENTRANCE))
+        & (mandatory | (t - last_change >= cfg.lane_change_cooldown))
         & ~boxed_in
+        & ~keep_to_exit
     )
     best_score = jnp.full(n, -BIG)
     best_target = lane
     best_direction = jnp.zeros(n, dtype=lane.dtype)
     best_d = d
     min_gap = drivers.min_gap + 1.0
+    headway = cfg.accepted_time_gap * jnp.where(mandatory, 0.5, 1.0)
+    limit = cfg.safe_decel + jnp.where(mandatory, 1.0, 0.0)
+    index = lanes.index
     for direction, neighbours in ((1, lanes.left_lane), (-1, lanes.right_lane)):
         target = neighbours[lane]
         exists = target >= 0
         target = jnp.maximum(target, 0)
+        toward = (target == wanted) | (
+            jnp.abs(index[target] - index[wanted]) < jnp.abs(index[lane] - index[wanted])
+        )
         d_target = d + lanes.road_offset[lane] - lanes.road_offset[target]  # one road's frame
-        room = lanes.length[target] - s >= speed * cfg.max_lane_change_time
+        allowed = (
+            (lanes.change_from[target] <= s)
+            & (s <= lanes.change_to[target])
+            & (s >= lanes.change_from[lane])
+        )
+        merging = (kind == ENTRANCE) & (lanes.start[target] <= s) & (s <= lanes.length[target])
+        goes_on = lanes.successor[target]
+        on_road = (goes_on >= 0) & (lanes.road[goes_on] == lanes.road[target])
+        room = (lanes.length[target] - s >= speed * cfg.max_lane_change_time) | on_road
+        open_to = (lanes.kind[target] == DRIVING) | ((lanes.kind[target] == EXIT) & v.exiting)
         ahead_gap, ahead_j = leader_on(target)
         behind, behind_j = follower_on(target)
         ahead_speed = jnp.where(ahead_j >= 0, v.speed[jnp.maximum(ahead_j, 0)], 0.0)
         behind_speed = jnp.where(behind_j >= 0, v.speed[jnp.maximum(behind_j, 0)], 0.0)
-        headway = cfg.accepted_time_gap
         gaps_ok = K.gap_accepted(ahead_gap, min_gap, headway, speed) & K.gap_accepted(
             behind, min_gap, headway, behind_speed
         )
@@ -389,12 +461,16 @@ def plan(
         after = idm(follower_drivers, behind_speed, v.target_speed[jb], behind, speed)
         after = jnp.where(behind_j >= 0, after, 0.0)
         new_accel = idm(drivers, speed, v.target_speed, ahead_gap, ahead_speed)
-        safe = (after >= -cfg.safe_decel) & (new_accel >= -cfg.safe_decel)
+        safe = (after >= -limit) & (new_accel >= -limit)
         incentive = K.mobil_incentive(new_accel, follow, drivers.politeness, after)
         bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
-        wanted = incentive > drivers.lane_change_threshold + bias
-        ok = decide & exists & room & gaps_ok & safe & wanted & (incentive > best_score)
-        best_score = jnp.where(ok, incentive, best_score)
+        wanted_here = jnp.where(mandatory, toward, incentive > drivers.lane_change_threshold + bias)
+        score = incentive + jnp.where(mandatory, 100.0, 0.0)
+        ok = (
+            decide & exists & (allowed | merging) & room & open_to & gaps_ok & safe
+            & wanted_here & (score > best_score)
+        )  # fmt: skip
+        best_score = jnp.where(ok, score, best_score)
         best_target = jnp.where(ok, target, best_target)
         best_direction = jnp.where(ok, direction, best_direction)
         best_d = jnp.where(ok, d_target, best_d)
@@ -402,7 +478,7 @@ def plan(
     duration = _lane_change_duration(cfg, drivers, jnp.abs(best_d), k_jitter)
     # Some drivers give a discretionary change up before the marking (progress 0.5).
     k_give_up, k_when = jax.random.split(k_abort)
-    gives_up = jax.random.uniform(k_give_up, (n,)) < cfg.lane_change_abort_share
+    gives_up = (jax.random.uniform(k_give_up, (n,)) < cfg.lane_change_abort_share) & ~mandatory
     abort_at = jnp.where(
         gives_up, jax.random.uniform(k_when, (n,), minval=0.2, maxval=0.4), NO_ABORT
     )
@@ -450,7 +526,21 @@ def plan(
     # A change to be given up, and the way back, are lane keeping to the labels, as to a
     # recording's (which need a crossing).
     labelled = change.active & ~change.returning & (change.abort_at == NO_ABORT)
-    new_intent = jnp.where(labelled, changing, jnp.where(held, intent, rule))
+    # A stop ahead that needs braking, or holds the vehicle at it.
+    stopping_rule = stop & (
+        hold
+        | (stopping < jnp.minimum(free, follow) - 0.3)
+        & (speed * speed / (2.0 * jnp.maximum(stop_gap, 0.5)) > cfg.stop_decel)
+    )
+    new_intent = jnp.where(
+        labelled,
+        changing,
+        jnp.where(
+            stopping_rule,
+            int(Intent.STOP),
+            jnp.where(held & (intent != int(Intent.STOP)), intent, rule),
+        ),
+    )
     since = jnp.where(new_intent != intent, t, v.intent_since)
     return Plan(
         planned_accel=accel,
@@ -464,6 +554,7 @@ def plan(
         last_change=last_change,
         steer_reset=start | aborting,
         wander=wander,
+        hold=hold,
     )
 
 
@@ -488,19 +579,27 @@ def control(
     v: Vehicles,
     change: LaneChangeState,
     planned_accel,
+    hold,
     state: ControllerState,
     dt,
 ):
-    """Steering, throttle and brake (:class:`maya_mj.traffic.control.VehicleController`)."""
-    speed, lane = v.speed, v.lane
+    """Steering, throttle and brake (:class:`maya_mj.traffic.control.VehicleController`);
+    ``hold`` keeps a standing vehicle braked. A preview point past the lane's end is
+    taken on the lane it leads onto, as the CPU's tracking does."""
+    speed = v.speed
     lanes, road_lines = world_map.lanes, world_map.roads
-    road, offset = lanes.road[lane], lanes.road_offset[lane]
     preview = jnp.maximum(cfg.min_preview, cfg.preview_time * jnp.abs(speed))
+    hint = v.s + preview
+    onto = lanes.successor[v.lane]
+    beyond = (hint > lanes.length[v.lane]) & (onto >= 0)
+    lane = jnp.where(beyond, onto, v.lane)
+    hint = jnp.where(beyond, hint - lanes.length[v.lane] + lanes.start[onto], hint)
+    road, offset = lanes.road[lane], lanes.road_offset[lane]
     px = v.x + preview * jnp.cos(v.yaw)
     py = v.y + preview * jnp.sin(v.yaw)
     s_preview, e_preview = jax.vmap(
-        lambda r, x, y, hint: roads.project_near(road_lines, r, x, y, hint, 6.0, segments)
-    )(road, px, py, v.s + preview)
+        lambda r, x, y, at: roads.project_near(road_lines, r, x, y, at, 6.0, segments)
+    )(road, px, py, hint)
     pace = jnp.maximum(speed, MIN_PACE_SPEED)
     cross_track = planned_offset(change, preview / pace, v.wander) - (e_preview - offset)
     # The lane's curvature at the preview point, and the lane change's a little further
@@ -525,13 +624,15 @@ def control(
     )  # fmt: skip
     command = planned_accel + trim
     throttle, brake = pedals_for(lon, command, speed)
+    held = hold & (speed < 0.5)  # the speed PID reset and no reference: on the brake
+    throttle, brake = jnp.where(held, 0.0, throttle), jnp.where(held, 0.4, brake)
     new_state = ControllerState(
         steer_integral=integral,
         steer_previous=error,
         steer_has_previous=jnp.ones_like(state.steer_has_previous),
-        speed_integral=speed_integral,
-        speed_previous=reference - speed,
-        reference=reference,
-        has_reference=jnp.ones_like(state.has_reference),
+        speed_integral=jnp.where(held, 0.0, speed_integral),
+        speed_previous=jnp.where(held, 0.0, reference - speed),
+        reference=jnp.where(held, 0.0, reference),
+        has_reference=~held,
     )
     return steering, throttle, brake, new_state

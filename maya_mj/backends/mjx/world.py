@@ -9,12 +9,14 @@ seed, vehicle types and drivers (per-world ``in_axes``). A world's state is a
 its lane changes, the controllers), so ``vmap`` and
 ``scan`` carry it as a pytree and every field has a name and a unit.
 
-The MJX backend models the highway's main carriageways, straight or bending, without the
-ramps: traffic enters at the road's ends and leaves at the other, as the CPU backend's
-does with ``ramp_share=0`` and ``exit_share=0``. A vehicle's place is its road's Frenet
-frame (:mod:`.roads`). All worlds share the World's map, or each has its own
+The MJX backend models the highway, straight or bending, with its ramps: traffic enters
+at the carriageways' starts and, ``ramp_share`` of the new vehicles, by the entrance ramp,
+merging off the acceleration lane; ``exit_share`` of those on the exit's carriageway
+leave by the exit ramp; the rest leave at the road's end, as on the CPU backend. A
+vehicle's place is its road's Frenet frame (:mod:`.roads`), and a lane's end hands it on
+to the next road's. All worlds share the World's map, or each has its own
 (:meth:`World.world_maps`: the realistic variant's episodes), with as many vehicles as its
-``capacity``. Ramps and junctions are the CPU backend's alone.
+``capacity``. The town's junctions are the CPU backend's alone.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from maya_mj.vehicle.fleet import pack_conditions, pack_params, pack_tyre_curves
 from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
 from maya_mj.world import road_tables
 from maya_mj.world.hd_map import HDMap
-from maya_mj.world.road_tables import WorldMap
+from maya_mj.world.road_tables import DRIVING, EXIT, MAIN_ENTRY, RAMP_ENTRY, WorldMap
 
 NEVER = -1e9
 RESPAWN_TICKS = 20  # control ticks between respawns (1 s), as the CPU backend's
@@ -91,10 +93,11 @@ class WorldConfig:
     vehicles: int = 36  # per world: the CPU backend's count at density 6 on the highway
     mix: dict[str, float] = field(default_factory=lambda: {"car": 0.7, "suv": 0.2, "truck": 0.1})
     spawn_spacing: float = 35.0
+    ramp_share: float = 0.2  # of new vehicles that enter by the ramp (TrafficConfig's)
     physics_timestep: float = 0.005
     substeps: int = 10  # per control tick (20 Hz)
     ticks_per_readout: int = 4  # 5 Hz
-    planner: PlannerConfig = field(default_factory=lambda: PlannerConfig(exit_share=0.0))
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
     drivers: DriverConfig = field(default_factory=DriverConfig)
     # "diagonal" (the closed-form free body), "dense" or "sparse" (mjx.step's layouts,
     # physics.MASS_MATRIX_LAYOUTS); None: diagonal
@@ -105,14 +108,18 @@ class WorldConfig:
 # behaves as: any other is refused by name, never ignored.
 FIXED_OPTIONS = {
     "planner": {
-        "exit_share": 0.0,  # no ramps
         "lane_change_notice": "decision",  # followers see a lane change from its decision
     },
 }
 
 
 def check_supported(cfg: WorldConfig) -> None:
-    """Refuse, by name, an option of ``cfg`` that the MJX backend would ignore."""
+    """Refuse, by name, an option of ``cfg`` that the MJX backend would ignore, or a share
+    out of [0, 1]."""
+    shares = {"ramp_share": cfg.ramp_share, "planner.exit_share": cfg.planner.exit_share}
+    for name, share in shares.items():
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"{name}={share!r} must be in [0, 1]")
     for part, fixed in FIXED_OPTIONS.items():
         for name, value in fixed.items():
             given = getattr(getattr(cfg, part), name)
@@ -131,19 +138,23 @@ class World:
         hd_map: HDMap,
         cfg: WorldConfig | None = None,
         map_size: tuple[int, int] | None = None,
+        shortest_segment: float | None = None,
     ) -> None:
         """``hd_map`` is the worlds' map, or for worlds of a map each (:meth:`world_maps`)
-        the template of their scene: none of theirs may be shorter, and ``map_size``
-        (points a reference line, entries of its curvature table; None: ``hd_map``'s)
-        must hold the longest."""
+        the template of their scene: none of theirs may be shorter, ``map_size`` (points a
+        reference line, entries of its curvature table; None: ``hd_map``'s) must hold the
+        longest, and ``shortest_segment`` (m; None: ``hd_map``'s) bounds their reference
+        lines' segments from below (it sizes the projection's search)."""
         self.cfg = cfg or WorldConfig()
         check_supported(self.cfg)
         configure_jax()
         self.map_np = road_tables.pack_map(hd_map, *(map_size or (None, None)))
         self.map_size = self.map_np.roads.points.shape[1], self.map_np.roads.curvature.shape[1]
         self.map = jax.tree.map(jnp.asarray, self.map_np)
-        self.lane_ids = [lane.id for lane in road_tables.driving_lanes(hd_map)]
-        self.segments = roads.window_segments(6.0, road_tables.shortest_segment(self.map_np))
+        self.lane_ids = [lane.id for lane in road_tables.traffic_lanes(hd_map)]
+        floor = road_tables.shortest_segment(self.map_np)
+        self.shortest_segment = floor if shortest_segment is None else min(floor, shortest_segment)
+        self.segments = roads.window_segments(6.0, self.shortest_segment)
         self.types = list(VEHICLE_TYPES)
         params = [load_vehicle(kind) for kind in self.types]
         self.type_params = params
@@ -248,7 +259,10 @@ class World:
         ``speed`` (NaN: their drivers' cruise on the lane), at most ``cap``."""
         n = slot_mask.shape[0]
         v = state.vehicles
-        drivers = self._drivers(key, n)
+        # Streams of their own: fold_in(key, 1) is split(key, 5)[1], one of the drivers'
+        # draws, which made those bound for the exit the drivers of one kind.
+        k_drivers, k_exit = jax.random.split(key)
+        drivers = self._drivers(k_drivers, n)
         speed = jnp.where(
             jnp.isnan(speed),
             m.lanes.speed_limit[lane] * drivers.speed_factor * 0.85,
@@ -259,6 +273,10 @@ class World:
         body, drive, (x, y, yaw) = self._place(m, state, slot_mask, lane, s, speed)
         order = jnp.cumsum(slot_mask) - 1
         t = state.time
+        # Some of those on a carriageway with an exit leave by it (never the ego: the exit
+        # ramp ends the map), drawn at the start as on the CPU backend.
+        leaves = jax.random.uniform(k_exit, (n,)) < self.cfg.planner.exit_share
+        exiting = (m.lanes.exit_lane[lane] >= 0) & leaves & (jnp.arange(n) != EGO_SLOT)
         fresh = {
             "active": jnp.ones(n, bool),
             "uid": state.next_uid + order,
@@ -277,6 +295,8 @@ class World:
             "planned_accel": jnp.zeros(n),
             "colliding": jnp.zeros(n, bool),
             "wander": jnp.zeros(n),
+            "exiting": exiting,
+            "station_offset": jnp.zeros(n),
         }
         # No lane change, no controller history, and the pedals at rest (not the depot's brake).
         kept = (state.change, state.controller, state.controls)
@@ -304,11 +324,12 @@ class World:
         shares = jnp.asarray([self.cfg.mix.get(t, 0.0) for t in self.types])
         kind = jax.random.choice(k_kind, len(self.types), (n,), p=shares / shares.sum())
         table = self.vehicle_table(kind)
-        length = self.map_np.lanes.length  # the template's; a world's roads are no shorter
-        candidates = [
+        lanes = self.map_np.lanes  # the template's; a world's roads are no shorter
+        candidates = [  # the carriageways', as the CPU backend's first spawn
             (k, s)
             for k in range(len(self.lane_ids))
-            for s in np.arange(15.0, length[k] - 60.0, self.cfg.spawn_spacing)
+            if lanes.kind[k] == DRIVING
+            for s in np.arange(15.0, lanes.length[k] - 60.0, self.cfg.spawn_spacing)
         ]
         if len(candidates) < n:
             raise ValueError(
@@ -349,6 +370,8 @@ class World:
                 colliding=false,
                 vehicle_width=table.vehicle_width,
                 wander=zeros,
+                exiting=false,
+                station_offset=zeros,
             ),
             change=traffic.LaneChangeState(
                 active=false,
@@ -399,29 +422,46 @@ class World:
         rot, vel = kin.rotation, kin.velocity
         yaw = jnp.arctan2(rot[:, 1, 0], rot[:, 0, 0])
         speed = vel[:, 0] * rot[:, 0, 0] + vel[:, 1] * rot[:, 1, 0]
-        lane = v.lane
+        # A vehicle about to pass its lane's end is placed on the lane it leads onto (on
+        # another road: a ramp's and its carriageway's) and ends a lane change there: one
+        # is planned on one road. One projection a vehicle, onto the road it will be on.
+        hint = v.s + speed * self.control_dt
+        onto = lanes.successor[v.lane]
+        hand_on = v.active & (hint > lanes.length[v.lane]) & (onto >= 0)
+        lane = jnp.where(hand_on, onto, v.lane)
+        joint = lanes.length[v.lane] - lanes.start[onto]  # the old road's station less the new
+        hint = jnp.where(hand_on, hint - joint, hint)
         s, e = jax.vmap(
-            lambda r, px, py, hint: roads.project_near(m.roads, r, px, py, hint, 6.0, self.segments)
-        )(lanes.road[lane], x, y, v.s + speed * self.control_dt)
+            lambda r, px, py, at: roads.project_near(m.roads, r, px, py, at, 6.0, self.segments)
+        )(lanes.road[lane], x, y, hint)
         d = e - lanes.road_offset[lane]
         gone = v.active & ((s > lanes.length[lane]) | (jnp.abs(d) > 8.0 + lanes.width[lane]))
         active = v.active & ~gone
-        v = v._replace(x=x, y=y, yaw=yaw, speed=speed, s=s, d=d, active=active)
-        change = state.change._replace(active=state.change.active & active)
+        ended = hand_on & state.change.active
+        v = v._replace(
+            x=x, y=y, yaw=yaw, speed=speed, s=s, d=d, active=active, lane=lane,
+            station_offset=v.station_offset + jnp.where(hand_on, joint, 0.0),
+            exiting=v.exiting & ~(hand_on & (lanes.kind[lane] == EXIT)),  # on its way out
+            last_change=jnp.where(ended, state.time, v.last_change),
+            wander=jnp.where(ended, 0.0, v.wander),
+        )  # fmt: skip
+        change = state.change._replace(active=state.change.active & active & ~hand_on)
         state = state._replace(vehicles=v, change=change)
         return self._park(state, gone)
 
     def _ego_on_the_lane_under_it(self, m: WorldMap, state: WorldState) -> WorldState:
         """Slot :data:`EGO_SLOT` on the lane its centre is in: an outside driver changes
         lanes without the planner, so the lane it had is the neighbour's once the car is
-        over the marking (the station is the road's, shared by its lanes)."""
+        over the marking (the station is the road's, shared by its lanes), where that lane
+        is: the deceleration lane lies beside the carriageway over its stations only."""
         v, lanes = state.vehicles, m.lanes
-        lane, d = v.lane[EGO_SLOT], v.d[EGO_SLOT]
+        lane, d, s = v.lane[EGO_SLOT], v.d[EGO_SLOT], v.s[EGO_SLOT]
         half = 0.5 * lanes.width[lane]
         side = jnp.where(
             d > half, lanes.left_lane[lane], jnp.where(d < -half, lanes.right_lane[lane], -1)
         )
-        new = jnp.where(side >= 0, side, lane)
+        there = (lanes.start[side] <= s) & (s <= lanes.length[side])
+        new = jnp.where((side >= 0) & there, side, lane)
         d = d + lanes.road_offset[lane] - lanes.road_offset[new]
         v = v._replace(lane=v.lane.at[EGO_SLOT].set(new), d=v.d.at[EGO_SLOT].set(d))
         return state._replace(vehicles=v)
@@ -474,7 +514,7 @@ class World:
         )
         steering, throttle, brake, ctrl = traffic.control(
             self.control_cfg, m, self.segments, table.lon, table.wheelbase, table.max_steer,
-            table.understeer, v, plan.change, plan.planned_accel, ctrl, dt,
+            table.understeer, v, plan.change, plan.planned_accel, plan.hold, ctrl, dt,
         )  # fmt: skip
         controls = Controls(
             jnp.where(active, throttle, 0.0),
@@ -520,29 +560,38 @@ class World:
         return state
 
     def _respawn(self, m: WorldMap, state: WorldState) -> WorldState:
-        """Fill the world's empty slots at the lanes' starts where there is room: the CPU's
-        rule, each empty slot drawing a lane, no faster than the traffic just ahead.
+        """Fill the world's empty slots at the map's entries where there is room: the CPU's
+        rule, each empty slot drawing the ramp (``ramp_share`` of them; never the ego) or
+        a carriageway's start, then one of those lanes, no faster than the traffic just
+        ahead.
 
         Slot by slot, a spawn on a lane leaves no room there for the slots after it, and
         changes nothing on the other lanes; so the slots that spawn are, at once, the first
         of those that drew each lane with room (one pass, not a loop over the slots)."""
-        v = state.vehicles
+        v, lanes = state.vehicles, m.lanes
         n = v.active.shape[0]
-        k_lane, k_drv = jax.random.split(jax.random.fold_in(state.key, RESPAWN_STREAM))
-        n_lanes = m.lanes.length.shape[0]
-        lane = jax.random.randint(k_lane, (n,), 0, n_lanes)
-        on = traffic.occupancy(v, state.change, jnp.arange(n_lanes))  # (L, V)
-        nearest = jnp.min(jnp.where(on, jnp.abs(v.s - 5.0), jnp.inf), axis=1)
-        leader_speed = jnp.min(jnp.where(on & (v.s < 120.0), v.speed, jnp.inf), axis=1)
+        key = jax.random.fold_in(state.key, RESPAWN_STREAM)
+        k_pool, k_lane, k_drv = jax.random.split(key, 3)
+        n_lanes = lanes.length.shape[0]
         slot = jnp.arange(n)
+        ramps, mains = lanes.entry == RAMP_ENTRY, lanes.entry == MAIN_ENTRY
+        by_ramp = (jax.random.uniform(k_pool, (n,)) < self.cfg.ramp_share) & (slot != EGO_SLOT)
+        pool = jnp.where((by_ramp & ramps.any())[:, None], ramps[None, :], mains[None, :])
+        pick = jnp.floor(jax.random.uniform(k_lane, (n,)) * pool.sum(axis=1))
+        lane = jnp.argmax(jnp.cumsum(pool, axis=1) > pick[:, None], axis=1)
+        on = traffic.occupancy(v, state.change, jnp.arange(n_lanes))  # (L, V)
+        along = v.s[None, :] - lanes.start[:, None]  # m from each lane's start
+        nearest = jnp.min(jnp.where(on, jnp.abs(along - 5.0), jnp.inf), axis=1)
+        leader_speed = jnp.min(jnp.where(on & (along < 120.0), v.speed, jnp.inf), axis=1)
         candidate = ~v.active & (slot < state.capacity) & (nearest[lane] >= self.cfg.spawn_spacing)
         earlier = (
             candidate[None, :] & (lane[None, :] == lane[:, None]) & (slot[None, :] < slot[:, None])
         )
         go = candidate & ~earlier.any(axis=1)
         return self._spawn(
-            m, state, go, lane, jnp.full(n, 5.0), jnp.full(n, jnp.nan), k_drv, leader_speed[lane]
-        )
+            m, state, go, lane, lanes.start[lane] + 5.0, jnp.full(n, jnp.nan), k_drv,
+            leader_speed[lane],
+        )  # fmt: skip
 
     # -- readouts --------------------------------------------------------------------------
     def readout(self, m: WorldMap, state: WorldState) -> dict:
@@ -564,8 +613,8 @@ class World:
             "active": v.active,
             "uid": v.uid,
             "kind": state.kind,
-            "s": v.s,
-            "d": lanes.road_offset[lane] + v.d,
+            "s": v.s + v.station_offset,
+            "d": lanes.recorded_offset[lane] + v.d,
             "heading": jnp.remainder(v.yaw - heading + jnp.pi, 2 * jnp.pi) - jnp.pi,
             "x": v.x,
             "y": v.y,
@@ -646,10 +695,11 @@ class World:
 
     def world_maps(self, maps: list[HDMap | WorldMap]) -> WorldMap:
         """One map per world, stacked for :meth:`make_rollout`: each a variant of this
-        World's scene (an HD map, or one packed at :attr:`map_size`), with as many driving
-        lanes, and no road and no reference-line segment shorter than its template's
-        (the spawn points and the projection's window were sized by them)."""
+        World's scene (an HD map, or one packed at :attr:`map_size`), with as many lanes of
+        traffic, and no carriageway and no reference-line segment shorter than its
+        template's (the spawn points and the projection's window were sized by them)."""
         template = self.map_np
+        carriageway = template.lanes.kind == DRIVING
         packed = []
         for k, m in enumerate(maps):
             if isinstance(m, HDMap):
@@ -657,15 +707,16 @@ class World:
             shape = m.roads.points.shape[1], m.roads.curvature.shape[1]
             if m.lanes.road.shape != template.lanes.road.shape or shape != self.map_size:
                 raise ValueError(
-                    f"map {k} has {m.lanes.road.shape[0]} driving lanes and tables of "
+                    f"map {k} has {m.lanes.road.shape[0]} lanes of traffic and tables of "
                     f"{shape}, the World's {template.lanes.road.shape[0]} and "
                     f"{self.map_size}: one World runs maps of one scene"
                 )
-            shortest = road_tables.shortest_segment
-            if (m.lanes.length < template.lanes.length).any() or (shortest(m) < shortest(template)):
+            shorter = m.lanes.length[carriageway] < template.lanes.length[carriageway]
+            if shorter.any() or road_tables.shortest_segment(m) < self.shortest_segment:
                 raise ValueError(
-                    f"map {k} has a road or a segment shorter than the World's template: "
-                    "make the World with the scene's smallest variant"
+                    f"map {k} has a carriageway shorter than the World's template or a "
+                    f"segment shorter than its shortest_segment={self.shortest_segment:.3f} "
+                    "m: make the World with the scene's smallest variant"
                 )
             packed.append(m)
         return jax.tree.map(jnp.asarray, road_tables.stack_maps(packed))
