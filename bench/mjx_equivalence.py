@@ -1,6 +1,6 @@
 """Do the MJX and CPU backends make the same traffic? Distributions over many seeds.
 
-    python bench/mjx_equivalence.py [--seeds 100] [--seconds 60] [--json F]
+    python bench/mjx_equivalence.py [--seeds 100] [--seconds 60] [--json F] [--plot F]
 
 Both backends run the paper's highway with its ramps' traffic (the CPU backend's
 defaults) with the same vehicle count, from ``--seeds`` seeds each, readouts at 5 Hz after
@@ -10,7 +10,8 @@ samples that are independent: each vehicle's mean speed, each lane change's dura
 run of lane-change frames), each vehicle's median time headway, and each episode's share
 of every intent and its lane changes per vehicle-hour; and the shares of vehicles that
 came in by the entrance ramp and left by the exit, over all episodes
-(:mod:`maya_mj.backends.agreement`).
+(:mod:`maya_mj.backends.agreement`). ``--plot`` draws where the merges cross into the
+carriageway and how long the lane changes last, both backends over each other.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--vehicles", type=int, default=36)
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_equivalence.json"))
+    parser.add_argument("--plot", type=Path, help="a PNG of the merges and lane changes")
     args = parser.parse_args()
     seeds = list(range(args.seeds))
     # The MJX rollout first: XLA's thread pool deadlocked here (every thread in a futex
@@ -70,11 +72,48 @@ def main() -> None:
         mjx.lane_changes_per_hour)  # fmt: skip
     for name in INTENT_NAMES:
         row(f"episode share of {name}", cpu.shares[name], mjx.shares[name])
+    row("where a merge crosses into the carriageway, m", cpu.merge_x, mjx.merge_x)
     for part, label in (("by_ramp", "came in by the ramp"), ("by_exit", "left by the exit")):
         a, b = getattr(cpu, part), getattr(mjx, part)
         rows[f"vehicles that {label}"] = {"cpu": [a, cpu.vehicles], "mjx": [b, mjx.vehicles]}
         print(f"| vehicles that {label} | {a} of {cpu.vehicles} | {b} of {mjx.vehicles} | | |")
     write_atomic(args.json, json.dumps(rows, indent=1))
+    if args.plot:
+        run = f"{args.seeds} seeds of {args.seconds:g} s, {args.vehicles} vehicles"
+        plot(cpu, mjx, args.plot, run)
+
+
+def plot(cpu, mjx, path: Path, title: str) -> None:
+    """Two histograms, each backend's over the other's: the merges' crossing points along
+    the acceleration lane, and the lane changes' durations."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from maya_mj.backends.agreement import HIGHWAY
+    from maya_mj.record.files import save_figure
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    start = HIGHWAY.entrance_at
+    panels = (
+        (axes[0], "merge_x", np.arange(start, start + HIGHWAY.entrance_length + 10, 10),
+         "x where a merge crosses into the carriageway, m"),
+        (axes[1], "lane_change_s", np.arange(2.0, 8.01, 0.2), "lane change duration, s"),
+    )  # fmt: skip
+    for ax, field, bins, label in panels:
+        for backend, name, style in ((cpu, "CPU", "step"), (mjx, "MJX", "stepfilled")):
+            values = getattr(backend, field)
+            alpha = 0.5 if style == "stepfilled" else 1.0
+            ax.hist(values, bins=bins, density=True, histtype=style, alpha=alpha,
+                    label=f"{name} (n={len(values)})")  # fmt: skip
+        ax.set_xlabel(label)
+        ax.legend()
+    axes[0].set_ylabel("density")
+    fig.suptitle(f"CPU and MJX backends, the highway with its ramps' traffic: {title}")
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -62,3 +62,8 @@ def test_the_ramps_traffic_agrees(both):
     error = np.sqrt(pooled * (1 - pooled) * (1 / cpu.vehicles + 1 / mjx.vehicles))
     assert a > 0.05 and abs(a - b) < 3 * error, (a, b)
     assert cpu.by_exit > 0 and mjx.by_exit > 0
+    # The merges cross into the carriageway at the same places along the lane (100 seeds
+    # of bench/mjx_equivalence.py: medians and means within 1 m, KS p 0.84).
+    assert len(cpu.merge_x) > 80 and len(mjx.merge_x) > 80
+    assert abs(np.median(cpu.merge_x) - np.median(mjx.merge_x)) < 10.0
+    assert abs(np.mean(cpu.merge_x) - np.mean(mjx.merge_x)) < 15.0

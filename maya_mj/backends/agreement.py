@@ -33,6 +33,8 @@ HIGHWAY = HighwayConfig()
 # A pose this far right of the outer lane's centre (on the east carriageway, y < 0) is on a
 # ramp's curve: before the entrance, the entrance ramp; past the exit, the exit ramp.
 RAMP_Y = -(HIGHWAY.median / 2 + HIGHWAY.num_lane_right * HIGHWAY.lane_width + 6.0)
+# The marking between the acceleration lane and the outer lane: a merge crosses it.
+MERGE_Y = -(HIGHWAY.median / 2 + HIGHWAY.num_lane_right * HIGHWAY.lane_width)
 _CHANGES = (int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT))
 
 
@@ -48,6 +50,7 @@ class TrafficSamples:
     vehicles: int = 0  # seen over all episodes
     by_ramp: int = 0  # of them, came in by the entrance ramp
     by_exit: int = 0  # left by the exit ramp
+    merge_x: list[float] = field(default_factory=list)  # m, where each by the ramp merged
 
 
 def time_headways(x, y, yaw, speed, lane_width) -> np.ndarray:
@@ -88,7 +91,11 @@ def samples(readouts: Iterable[tuple[int, dict[str, np.ndarray]]]) -> TrafficSam
         x, y = np.asarray(poses).T
         on_ramp = y < RAMP_Y
         out.vehicles += 1
-        out.by_ramp += bool((on_ramp & (x < HIGHWAY.entrance_at)).any())
+        by_ramp = bool((on_ramp & (x < HIGHWAY.entrance_at)).any())
+        out.by_ramp += by_ramp
+        crossed = y > MERGE_Y
+        if by_ramp and crossed.any():
+            out.merge_x.append(float(x[np.argmax(crossed)]))
         out.by_exit += bool((on_ramp & (x > HIGHWAY.exit_at)).any())
         out.mean_speed.append(float(np.mean(speeds)))
         if np.isfinite(gaps).sum() >= 5:  # a vehicle that followed for a second at least
