@@ -52,16 +52,17 @@ def test_lane_changes_and_the_intent_mix_agree(both):
 
 @pytest.mark.slow
 def test_the_ramps_traffic_agrees(both):
-    """As many vehicles come in by the entrance ramp on either backend (shares of some
-    1,300 vehicles each, within three standard errors of their difference), and some leave
-    by the exit on both: few do, since a change into the deceleration lane needs room for
-    the longest lane change ahead in it."""
+    """As many vehicles come in by the entrance ramp and leave by the exit on either
+    backend: shares of some 1,300 vehicles each, within three standard errors of their
+    difference. Few leave by the exit (a few in a thousand), since a change into the
+    deceleration lane needs room for the longest lane change ahead in it."""
     cpu, mjx = both
-    a, b = cpu.by_ramp / cpu.vehicles, mjx.by_ramp / mjx.vehicles
-    pooled = (cpu.by_ramp + mjx.by_ramp) / (cpu.vehicles + mjx.vehicles)
-    error = np.sqrt(pooled * (1 - pooled) * (1 / cpu.vehicles + 1 / mjx.vehicles))
-    assert a > 0.05 and abs(a - b) < 3 * error, (a, b)
-    assert cpu.by_exit > 0 and mjx.by_exit > 0
+    for part in ("by_ramp", "by_exit"):
+        a, b = getattr(cpu, part) / cpu.vehicles, getattr(mjx, part) / mjx.vehicles
+        pooled = (getattr(cpu, part) + getattr(mjx, part)) / (cpu.vehicles + mjx.vehicles)
+        error = np.sqrt(pooled * (1 - pooled) * (1 / cpu.vehicles + 1 / mjx.vehicles))
+        assert a > 0 and b > 0 and abs(a - b) < 3 * error, (part, a, b)
+    assert cpu.by_ramp / cpu.vehicles > 0.05
     # The merges cross into the carriageway at the same places along the lane (100 seeds
     # of bench/mjx_equivalence.py: medians and means within 1 m, KS p 0.84).
     assert len(cpu.merge_x) > 80 and len(mjx.merge_x) > 80

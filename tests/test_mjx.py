@@ -562,29 +562,107 @@ def test_ramp_traffic_merges_onto_the_carriageway_and_leaves_by_the_exit(ramps):
     assert world.last_collisions.tolist() == [0, 0]
 
 
-def test_a_ramp_vehicle_that_finds_no_gap_stops_at_the_lane_end():
-    """On the acceleration lane, with the carriageway beside it full, a vehicle brakes for
-    the lane's end and stands 2 m short of it, held on the brake: a stop, to the labels."""
+def _plan(world: World, vehicles: list[dict], t: float = 50.0, tick: int = 0):
+    """One planning tick of ``world``'s planner for vehicles placed by hand: each a dict of
+    their fields (``lane`` a lane id), uids 0, 1, ... (uid 0 decides at tick 0)."""
     from maya_mj.backends.mjx import traffic
 
-    world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=2))
-    state = world.init(0, world.map, 2)
+    n = len(vehicles)
+    state = world.init(0, world.map, n)
     table = world.vehicle_table(state.kind)
-    accel, east_0 = world.lane_ids.index("east_accel"), world.lane_ids.index("east_0")
-    end = float(world.map_np.lanes.length[accel])
-    v = state.vehicles._replace(
-        active=jnp.ones(2, bool),
-        lane=jnp.array([accel, east_0]),
-        s=jnp.array([end - 0.5 * float(table.length[0]) - 2.5, end - 2.0]),
-        d=jnp.zeros(2),
-        speed=jnp.array([0.3, 0.0]),  # the vehicle beside it blocks the merge
-        intent=jnp.full(2, int(Intent.LANE_KEEP)),
-        intent_since=jnp.zeros(2),
-    )
-    plan = traffic.plan(
+    fields = {"active": jnp.ones(n, bool), "uid": jnp.arange(n), "d": jnp.zeros(n),
+              "intent": jnp.full(n, int(Intent.LANE_KEEP)), "intent_since": jnp.zeros(n),
+              "last_change": jnp.full(n, -100.0), "exiting": jnp.zeros(n, bool)}  # fmt: skip
+    for name in ("lane", "s", "speed", "target_speed", "exiting", "last_change"):
+        given = [v.get(name) for v in vehicles]
+        if given[0] is not None:
+            values = [world.lane_ids.index(g) for g in given] if name == "lane" else given
+            fields[name] = jnp.asarray(values)
+    v = state.vehicles._replace(**fields)
+    return traffic.plan(
         world.cfg.planner, world.map.lanes, state.drivers, table.lon, table.length,
-        v, state.change, 50.0, 0, world.control_dt, jax.random.PRNGKey(0),
-    )  # fmt: skip
-    assert bool(plan.hold[0]) and float(plan.planned_accel[0]) <= 0.0
-    assert int(plan.intent[0]) == int(Intent.STOP) and not bool(plan.change.active[0])
-    assert not bool(plan.hold[1])  # the carriageway does not end
+        v, state.change, t, tick, world.control_dt, jax.random.PRNGKey(0),
+    ), state, table  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def plain_world():
+    return World(build_highway(HighwayConfig()), WorldConfig(vehicles=2))
+
+
+@pytest.mark.parametrize("blocked", [True, False])
+def test_a_ramp_vehicle_stops_at_the_lane_end_or_merges_from_a_standstill(plain_world, blocked):
+    """Standing 2.5 m short of the acceleration lane's end, a vehicle is held on the brake:
+    with the carriageway beside it taken, that is a stop to the labels; with it free, it
+    merges from the standstill (below 3 m/s only an entering vehicle starts a change)."""
+    world = plain_world
+    end = float(world.map_np.lanes.length[world.lane_ids.index("east_accel")])
+    half = 0.5 * float(world.length.max())
+    beside = {"lane": "east_0", "s": end - 2.0} if blocked else {"lane": "west_0", "s": 500.0}
+    plan, _, _ = _plan(world, [
+        {"lane": "east_accel", "s": end - half - 2.5, "speed": 0.3, "target_speed": 30.0},
+        {**beside, "speed": 0.0, "target_speed": 30.0},
+    ])  # fmt: skip
+    assert bool(plan.hold[0]) and not bool(plan.hold[1])  # the carriageway does not end
+    assert (int(plan.intent[0]) == int(Intent.STOP)) is blocked
+    assert bool(plan.change.active[0]) is not blocked
+    if not blocked:
+        assert world.lane_ids[int(plan.lane[0])] == "east_0" and int(plan.change.direction[0]) == 1
+        assert float(plan.change.abort_at[0]) > 1.0  # a merge is never given up
+
+
+@pytest.mark.parametrize(("time_gap", "merges"), [(0.9, True), (0.4, False)])
+def test_a_merge_takes_half_the_gap_and_no_cool_down(plain_world, time_gap, merges):
+    """A merge is the route's: it takes a gap of 0.9 s to the vehicle ahead in the
+    carriageway (pulling away, so that IDM's safety bound does not decide), less than the
+    1.2 s a discretionary change needs, and a lane change that ended a second ago does not
+    hold it back; 0.4 s it does not take."""
+    world = plain_world
+    _, state, table = _plan(world, [{"lane": "east_0", "s": 0.0}] * 2)
+    speed = 25.0
+    min_gap = float(state.drivers.min_gap[0]) + 1.0
+    bumpers = min_gap + time_gap * speed + 0.5 * float(table.length[0] + table.length[1])
+    plan, _, _ = _plan(world, [
+        {"lane": "east_accel", "s": 300.0, "speed": speed, "target_speed": speed,
+         "last_change": 49.0},
+        {"lane": "east_0", "s": 300.0 + bumpers, "speed": speed + 7.0, "target_speed": 35.0,
+         "last_change": -100.0},
+    ])  # fmt: skip
+    assert bool(plan.change.active[0]) is merges
+    assert world.cfg.planner.accepted_time_gap == 1.2 > time_gap
+
+
+@pytest.mark.parametrize("exiting", [True, False])
+def test_only_those_bound_for_the_exit_change_into_its_lane(plain_world, exiting):
+    """Beside the deceleration lane, behind a slow car: one bound for the exit changes
+    right into it; another, whose gain it would be as much, does not."""
+    world = plain_world
+    plan, _, _ = _plan(world, [
+        {"lane": "east_0", "s": 655.0, "speed": 20.0, "target_speed": 30.0,
+         "exiting": exiting},
+        {"lane": "east_0", "s": 690.0, "speed": 8.0, "target_speed": 8.0, "exiting": False},
+    ])  # fmt: skip
+    into_exit = world.lane_ids[int(plan.lane[0])] == "east_decel"
+    assert into_exit is exiting
+
+
+def test_a_vehicle_past_a_lanes_end_is_handed_on_not_taken_off(plain_world):
+    """A vehicle found just past the end of the deceleration lane, where the station it
+    was expected at still lay before it (braking, or on a bend's inside), is handed on to
+    the exit ramp at the next tick instead of leaving the map."""
+    world = plain_world
+    m = world.map
+    decel = world.lane_ids.index("east_decel")
+    end = float(world.map_np.lanes.length[decel])
+    state = world.init(0, m, 2)
+    n = state.vehicles.active.shape[0]
+    lane = jnp.full(n, decel)
+    body, drive, (x, y, yaw) = world._place(m, state, jnp.arange(n) == 0, lane,
+                                            jnp.full(n, end + 0.3), jnp.zeros(n))  # fmt: skip
+    v = state.vehicles._replace(lane=lane, s=jnp.full(n, end - 0.5))
+    state = state._replace(body=body, drive=drive, vehicles=v)
+    once = world._sense(m, state)
+    assert bool(once.vehicles.active[0]) and int(once.vehicles.lane[0]) == decel
+    twice = world._sense(m, once)
+    assert bool(twice.vehicles.active[0])
+    assert world.lane_ids[int(twice.vehicles.lane[0])] == "ramp_out"

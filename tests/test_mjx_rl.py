@@ -146,3 +146,40 @@ def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     pool_x = np.asarray(after.pool.world.vehicles.x)
     changed = ~np.all(pool_x == before.pool.world.vehicles.x, axis=1)
     np.testing.assert_array_equal(np.flatnonzero(changed), [before.cursor])
+
+
+def test_progress_runs_on_across_the_joint_onto_the_exit_ramp(envs):
+    """An ego on the deceleration lane drives on onto the exit ramp, a road of its own whose
+    stations start again at 0: its progress is measured on the station that runs on across
+    the joint, as the CPU environment's, not the jump back (it read -798 m, a reward of -266)."""
+    import jax.numpy as jnp
+
+    from maya_mj.sim import EGO_SLOT
+
+    batch = envs.unwrapped
+    envs.reset(seed=5)
+    world = batch.env.world
+    m, decel = world.map, world.lane_ids.index("east_decel")
+
+    def onto_the_exit(ws):
+        n = ws.vehicles.active.shape[0]
+        lane = ws.vehicles.lane.at[EGO_SLOT].set(decel)
+        s = ws.vehicles.s.at[EGO_SLOT].set(790.0)
+        speed = ws.vehicles.speed.at[EGO_SLOT].set(20.0)
+        body, drive, (x, y, yaw) = world._place(m, ws, jnp.arange(n) == EGO_SLOT, lane, s, speed)
+        v = ws.vehicles._replace(lane=lane, s=s, speed=speed, x=x, y=y, yaw=yaw,
+                                 d=ws.vehicles.d.at[EGO_SLOT].set(0.0))  # fmt: skip
+        return ws._replace(body=body, drive=drive, vehicles=v)
+
+    envs_now = batch._state.envs
+    placed = envs_now._replace(
+        world=jax.vmap(onto_the_exit)(envs_now.world), station=jnp.full(NUM_ENVS, 790.0)
+    )
+    batch._state = batch._state._replace(envs=placed)
+    progress, lanes = [], []
+    for _ in range(8):
+        _, _, _, _, info = envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
+        progress.append(info["progress"])
+        lanes.append(np.asarray(batch._state.envs.world.vehicles.lane[:, EGO_SLOT]))
+    assert (np.array(lanes) == world.lane_ids.index("ramp_out")).any(), "no ego reached the ramp"
+    assert (np.array(progress) > -1.0).all(), progress

@@ -122,3 +122,16 @@ def test_the_ramps_are_roads_of_their_own_that_lead_onto_the_carriageway():
     hd_map.lanes["east_decel"].successors.append("east_0")
     with pytest.raises(ValueError, match=r"lane 'east_decel' forks"):
         pack_map(hd_map)
+
+
+def test_a_saved_and_loaded_highway_packs_as_the_built_one(tmp_path):
+    """The ramps are told by their geometry (a lane that is its road's line), not by the
+    object: a map loaded from its file holds two equal lines, not one."""
+    from maya_mj.world.hd_map import HDMap
+
+    built = build_highway(BENDY)
+    built.save(tmp_path / "highway.json")
+    loaded = pack_map(HDMap.load(tmp_path / "highway.json"))
+    for name, values in pack_map(built).lanes._asdict().items():
+        # The file keeps way points to the millimetre.
+        np.testing.assert_allclose(getattr(loaded.lanes, name), values, atol=5e-3, err_msg=name)

@@ -13,6 +13,7 @@ episode maps import no JAX; :mod:`maya_mj.backends.mjx.roads` searches them on t
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -49,6 +50,10 @@ class Lanes(NamedTuple):
     exit_lane: Any  # int, the lane that leads off this lane's road (-1: none)
     entry: Any  # int: NO_ENTRY, MAIN_ENTRY (a carriageway's start) or RAMP_ENTRY
     sink: Any  # bool: its end leaves the map (a carriageway's, the exit ramp's)
+    # the lane's length over its stretch of road stations: on a bend a lane beside the
+    # reference line is longer or shorter than its stretch (the room a change needs in it
+    # is measured along the lane, as on the CPU backend)
+    stretch: Any
     # m, the d that the dataset gives the lane's centre (Lane.road_offset): on a ramp, whose
     # reference line is its own centre, the acceleration lane's, so that d runs on
     recorded_offset: Any
@@ -129,9 +134,14 @@ def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = N
         )
 
     start = np.array([lane.road_station for lane in chosen])
-    # The road's station at each lane's end: its length on a straight road, but a lane
-    # beside the reference line on a bend is shorter or longer than its stretch of it.
-    end = np.array([_end_station(lane, hd_map.roads[lane.road].reference) for lane in chosen])
+
+    # Stations along a lane (its end, its change window) as the road's: on a straight road
+    # its start plus them, but a lane beside the reference line on a bend is shorter or
+    # longer than its stretch of it.
+    def on_road(lane, along: float) -> float:
+        return _road_station_of(lane, hd_map.roads[lane.road].reference, along)
+
+    end = np.array([on_road(lane, lane.length) for lane in chosen])
     lanes = Lanes(
         road=np.array([road_ids.index(lane.road) for lane in chosen]),
         start=start,
@@ -145,14 +155,20 @@ def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = N
         kind=np.array([kind(lane) for lane in chosen]),
         successor=np.array([neighbour(next(iter(lane.successors), None)) for lane in chosen]),
         predecessor=np.array([neighbour(next(iter(lane.predecessors), None)) for lane in chosen]),
-        change_from=start + np.array([lane.change_from for lane in chosen]),
-        change_to=start + np.minimum([lane.change_to for lane in chosen], 1e9),
+        change_from=np.array([on_road(lane, lane.change_from) for lane in chosen]),
+        change_to=np.array(
+            [
+                on_road(lane, lane.change_to) if math.isfinite(lane.change_to) else 1e9
+                for lane in chosen
+            ]
+        ),  # fmt: skip
         exit_lane=np.array([exit_lane(lane) for lane in chosen]),
         entry=np.array([entry(lane) for lane in chosen]),
         sink=np.array(
             [not lane.successors and lane.kind != LaneKind.ENTRANCE_RAMP for lane in chosen]
         ),
         recorded_offset=np.array([lane.road_offset for lane in chosen]),
+        stretch=np.array([lane.length for lane in chosen]) / np.maximum(end - start, 1e-9),
     )
     p = points or max(len(line.points) for line in lines)
     c = curvature or max(_curvature_size(line) for line in lines)
@@ -191,13 +207,20 @@ def _road_rows(line: Polyline, p: int, c: int) -> tuple:
             heading, table)  # fmt: skip
 
 
-def _end_station(lane, reference: Polyline) -> float:
-    """The station on ``reference`` abreast of the lane's last way point (the line's
-    length for a lane that runs to the road's end or is the line)."""
-    if lane.centre is reference:
-        return float(reference.length)
-    s, _ = reference.local_coordinates(lane.centre.points[-1:])
-    return float(min(s[0], reference.length))
+def _is_reference(lane, reference: Polyline) -> bool:
+    """Whether the lane's centre is its road's reference line (a ramp's), by geometry: a
+    map saved and loaded again holds two equal lines, not one."""
+    points = lane.centre.points
+    return points.shape == reference.points.shape and np.allclose(points, reference.points)
+
+
+def _road_station_of(lane, reference: Polyline, along: float) -> float:
+    """The station on ``reference`` abreast of the point ``along`` m down the lane (at most
+    the line's length)."""
+    if _is_reference(lane, reference):
+        return float(min(along, reference.length))
+    s, _ = reference.local_coordinates(lane.centre.position(np.array([along]))[None])
+    return float(min(s.ravel()[0], reference.length))
 
 
 def _offset_on_road(lane, reference: Polyline) -> float:
@@ -207,7 +230,7 @@ def _offset_on_road(lane, reference: Polyline) -> float:
     all along."""
     sample = lane.centre.points[:: max(1, len(lane.centre.points) // 50)]
     _, d = reference.local_coordinates(sample)
-    offset = 0.0 if lane.centre is reference else lane.road_offset
+    offset = 0.0 if _is_reference(lane, reference) else lane.road_offset
     off = float(np.abs(d - offset).max())
     if off > 0.05:
         raise ValueError(

@@ -7,7 +7,8 @@ Playground: pure ``reset`` and ``step`` over one environment's state, which ``vm
     state, obs, reward, terminated, truncated, info = env.step_batch(state, actions)
 
 Each environment is one highway world of :class:`~maya_mj.backends.mjx.world.World` (the
-MJX backend's: main carriageways, the basic planner's traffic) whose slot
+MJX backend's: the highway with its ramps' traffic, as the CPU environment's, and the
+basic planner) whose slot
 :data:`~maya_mj.backends.mjx.world.EGO_SLOT` the agent drives. The action, observation,
 reward and episode rules are those of ``maya_mj/Highway-v0`` (:mod:`maya_mj.bridge.envs`)
 with the ``ego`` and ``vehicles`` observations:
@@ -63,6 +64,12 @@ from maya_mj.world.hd_map import HDMap
 
 PROGRESS_SPEED = 30.0  # m/s: the progress that earns a reward of 1 a step
 POOL_STREAM = 7  # folded into the batch's first key for the pool's draws
+
+
+def road_station(v) -> Any:
+    """The ego's station along the road, run on across a ramp's joint (the progress is
+    measured on it, as the CPU environment's ``station_offset``)."""
+    return v.s[EGO_SLOT] + v.station_offset[EGO_SLOT]
 
 
 @dataclass(frozen=True)
@@ -130,8 +137,9 @@ class DrivingEnv:
         drivers = world.drivers
         threshold = drivers.lane_change_threshold.at[EGO_SLOT].set(jnp.inf)
         world = world._replace(drivers=drivers._replace(lane_change_threshold=threshold))
-        state = EnvState(world, jnp.zeros((), jnp.int32), world.vehicles.s[EGO_SLOT],
-                         world.vehicles.uid[EGO_SLOT], key)  # fmt: skip
+        v = world.vehicles
+        state = EnvState(world, jnp.zeros((), jnp.int32), road_station(v),
+                         v.uid[EGO_SLOT], key)  # fmt: skip
         return state, self.observe(state)
 
     def step(self, state: EnvState, action) -> tuple[EnvState, dict, Any, Any, Any, dict]:
@@ -179,7 +187,7 @@ class DrivingEnv:
         lane = v.lane[EGO_SLOT]
         collided = here & v.colliding[EGO_SLOT] & (world.collisions > before)
         off_road = ~here & ~end_of_road
-        station = jnp.where(here, v.s[EGO_SLOT], state.station)
+        station = jnp.where(here, road_station(v), state.station)
         half = jnp.maximum(0.5 * lanes.width[lane], 0.5)
         offset = jnp.where(here, v.d[EGO_SLOT], 0.0)
         progress = station - state.station

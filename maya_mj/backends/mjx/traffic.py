@@ -359,9 +359,10 @@ def plan(
     next_in_view = (nxt >= 0) & (to_end <= LOOKAHEAD)
     own = jnp.minimum(lanes.speed_limit[lane] * drivers.speed_factor * cruise, lon.max_speed - 1.0)
     # Slower ahead (the exit ramp): arrive at its limit.
-    limit = lanes.speed_limit[nxt] * jnp.minimum(drivers.speed_factor * cruise, 1.0)
-    slowing = next_in_view & (limit < own)
-    arrive = jnp.sqrt(limit * limit + 2.0 * drivers.comfort_decel * 0.8 * jnp.maximum(to_end, 0.0))
+    next_limit = lanes.speed_limit[nxt] * jnp.minimum(drivers.speed_factor * cruise, 1.0)
+    slowing = next_in_view & (next_limit < own)
+    reach = jnp.maximum(to_end, 0.0)
+    arrive = jnp.sqrt(next_limit * next_limit + 2.0 * drivers.comfort_decel * 0.8 * reach)
     desired = jnp.where(slowing, jnp.minimum(own, arrive), own)
     gap, leader = leader_on(lane, LOOKAHEAD)
     source_gap, source_leader = leader_on(jnp.where(change.active, change.source, lane), -BIG)
@@ -447,7 +448,8 @@ def plan(
         merging = (kind == ENTRANCE) & (lanes.start[target] <= s) & (s <= lanes.length[target])
         goes_on = lanes.successor[target]
         on_road = (goes_on >= 0) & (lanes.road[goes_on] == lanes.road[target])
-        room = (lanes.length[target] - s >= speed * cfg.max_lane_change_time) | on_road
+        left_in_lane = (lanes.length[target] - s) * lanes.stretch[target]  # m along it
+        room = (left_in_lane >= speed * cfg.max_lane_change_time) | on_road
         open_to = (lanes.kind[target] == DRIVING) | ((lanes.kind[target] == EXIT) & v.exiting)
         ahead_gap, ahead_j = leader_on(target)
         behind, behind_j = follower_on(target)

@@ -435,7 +435,10 @@ class World:
             lambda r, px, py, at: roads.project_near(m.roads, r, px, py, at, 6.0, self.segments)
         )(lanes.road[lane], x, y, hint)
         d = e - lanes.road_offset[lane]
-        gone = v.active & ((s > lanes.length[lane]) | (jnp.abs(d) > 8.0 + lanes.width[lane]))
+        # Past the end of a lane that leads on (the prediction fell short, braking or on a
+        # bend's inside) it is handed on at the next tick, not taken off the map.
+        past_end = (s > lanes.length[lane]) & (lanes.successor[lane] < 0)
+        gone = v.active & (past_end | (jnp.abs(d) > 8.0 + lanes.width[lane]))
         active = v.active & ~gone
         ended = hand_on & state.change.active
         v = v._replace(
