@@ -148,6 +148,7 @@ def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     np.testing.assert_array_equal(np.flatnonzero(changed), [before.cursor])
 
 
+@pytest.mark.slow  # 33 s here with a cold compilation cache (placing the egos compiles)
 def test_progress_runs_on_across_the_joint_onto_the_exit_ramp(envs):
     """An ego on the deceleration lane drives on onto the exit ramp, a road of its own whose
     stations start again at 0: its progress is measured on the station that runs on across
