@@ -111,8 +111,10 @@ def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = N
     for lane in chosen:
         if len(lane.successors) > 1 or len(lane.predecessors) > 1:
             raise ValueError(
-                f"lane {lane.id!r} forks ({lane.successors} after it, {lane.predecessors} "
-                "before): the MJX backend models lanes of one successor (the highway's)"
+                f"lane {lane.id!r} forks: {len(lane.successors)} successors "
+                f"{lane.successors} and {len(lane.predecessors)} predecessors; the MJX "
+                "backend models lanes of one of each at most (the highway's; the town's "
+                "junctions are the CPU backend's)"
             )
 
     def neighbour(name):
