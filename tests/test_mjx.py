@@ -302,13 +302,16 @@ BENDY = HighwayConfig(lane_width=3.6, road_width=30.0, curve_amplitude=40.0, cur
 def own_roads():
     """Two worlds of one World, each on a road of its own: a straight one with 3.75 m lanes
     holding 8 vehicles, and the realistic highway's tightest bend holding 12. Every
-    driver gives up every lane change."""
+    driver gives up every lane change, and all are discretionary: no ramp traffic (a merge
+    is never given up)."""
     import dataclasses
 
-    cfg = WorldConfig(vehicles=12)
-    cfg.planner = dataclasses.replace(cfg.planner, lane_change_abort_share=1.0)
+    cfg = WorldConfig(vehicles=12, ramp_share=0.0)
+    cfg.planner = dataclasses.replace(cfg.planner, lane_change_abort_share=1.0, exit_share=0.0)
     template = build_highway(HighwayConfig(lane_width=3.5, road_width=30.0))
-    world = World(template, cfg, map_size=(501, 1200))
+    # On the bend the ramps' way points close up (1.80 m at the least): the search is sized
+    # for 1.7 m, as the realistic generator's.
+    world = World(template, cfg, map_size=(501, 1200), shortest_segment=1.7)
     maps = world.world_maps(
         [build_highway(HighwayConfig(lane_width=3.75, road_width=30.0)), build_highway(BENDY)]
     )
@@ -321,8 +324,9 @@ def test_each_world_drives_its_own_road_with_its_own_traffic(own_roads):
     f = own_roads
     active = f["active"].sum(axis=2)
     assert active[:, 0].max() == 8 and active[:, 1].max() == 12
-    assert set(np.unique(f["lane_width"][:, 0][f["active"][:, 0]])) == {3.75}
-    assert set(np.unique(f["lane_width"][:, 1][f["active"][:, 1]])) == {3.6}
+    # The frames' float32, as the dataset keeps them.
+    assert set(np.unique(f["lane_width"][:, 0][f["active"][:, 0]])) == {np.float32(3.75)}
+    assert set(np.unique(f["lane_width"][:, 1][f["active"][:, 1]])) == {np.float32(3.6)}
     # No vehicle is ever read out at the depot, nor braking as it was parked there, as one
     # was on the tick of its spawn: the first frame of a vehicle that enters at the road's
     # start has its pedals at rest.

@@ -714,12 +714,18 @@ class World:
                     f"{shape}, the World's {template.lanes.road.shape[0]} and "
                     f"{self.map_size}: one World runs maps of one scene"
                 )
-            shorter = m.lanes.length[carriageway] < template.lanes.length[carriageway]
-            if shorter.any() or road_tables.shortest_segment(m) < self.shortest_segment:
+            if (m.lanes.length[carriageway] < template.lanes.length[carriageway]).any():
                 raise ValueError(
-                    f"map {k} has a carriageway shorter than the World's template or a "
-                    f"segment shorter than its shortest_segment={self.shortest_segment:.3f} "
-                    "m: make the World with the scene's smallest variant"
+                    f"map {k} has a carriageway shorter than the World's template: make the "
+                    "World with the scene's smallest variant"
+                )
+            segment = road_tables.shortest_segment(m)
+            if segment < self.shortest_segment:
+                raise ValueError(
+                    f"map {k} has a reference-line segment of {segment:.3f} m, shorter than "
+                    f"the World's shortest_segment={self.shortest_segment:.3f} m (a ramp's "
+                    "way points close up on a bend's inside): make the World with "
+                    f"shortest_segment={segment:.3f} or less"
                 )
             packed.append(m)
         return jax.tree.map(jnp.asarray, road_tables.stack_maps(packed))
