@@ -35,7 +35,7 @@ class Lanes(NamedTuple):
 
     road: Any  # int, the road whose reference line the lane follows
     start: Any  # m, the road's station where the lane begins (Lane.road_station)
-    length: Any  # m, the road's station where the lane ends (its start plus its length)
+    length: Any  # m, the road's station abreast of the lane's end
     width: Any  # m
     speed_limit: Any  # m/s
     left_lane: Any  # int
@@ -120,9 +120,6 @@ def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = N
     def neighbour(name):
         return ids.index(name) if name in ids else -1
 
-    def kind(lane):
-        return TRAFFIC_KINDS.index(lane.kind)
-
     def exit_lane(lane):
         road = hd_map.roads[lane.road].lanes
         exits = [i for i in road if hd_map.lanes[i].kind == LaneKind.EXIT_RAMP]
@@ -154,7 +151,7 @@ def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = N
         right_lane=np.array([neighbour(lane.right) for lane in chosen]),
         road_offset=np.array(offsets),
         index=np.array([lane.index for lane in chosen]),
-        kind=np.array([kind(lane) for lane in chosen]),
+        kind=np.array([TRAFFIC_KINDS.index(lane.kind) for lane in chosen]),
         successor=np.array([neighbour(next(iter(lane.successors), None)) for lane in chosen]),
         predecessor=np.array([neighbour(next(iter(lane.predecessors), None)) for lane in chosen]),
         change_from=np.array([on_road(lane, lane.change_from) for lane in chosen]),
@@ -163,7 +160,7 @@ def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = N
                 on_road(lane, lane.change_to) if math.isfinite(lane.change_to) else 1e9
                 for lane in chosen
             ]
-        ),  # fmt: skip
+        ),
         exit_lane=np.array([exit_lane(lane) for lane in chosen]),
         entry=np.array([entry(lane) for lane in chosen]),
         sink=np.array(
@@ -221,8 +218,8 @@ def _road_station_of(lane, reference: Polyline, along: float) -> float:
     the line's length)."""
     if _is_reference(lane, reference):
         return float(min(along, reference.length))
-    s, _ = reference.local_coordinates(lane.centre.position(np.array([along]))[None])
-    return float(min(s.ravel()[0], reference.length))
+    s, _ = reference.local_coordinates(lane.centre.position(along))
+    return float(min(s, reference.length))
 
 
 def _offset_on_road(lane, reference: Polyline) -> float:

@@ -52,8 +52,8 @@ def highway_world(cfg: dict) -> World:
     ticks = round(100.0 / cfg["rate_hz"] / 5.0)
     ramps = cfg["ramp_traffic"]
     if cfg["variant"] == "plain":
-        hd_map = build_highway(HighwayConfig())
-        sim = episode_world("highway", "plain", 0, cfg["density"], ramps).sim_config
+        episode = episode_world("highway", "plain", 0, cfg["density"], ramps)
+        hd_map, sim = episode.hd_map, episode.sim_config
         return World(
             hd_map,
             WorldConfig(

@@ -326,31 +326,31 @@ def plan(
     other = ~jnp.eye(n, dtype=bool)
     half = 0.5 * (length[:, None] + length[None, :])
 
-    def along(lane_of_row, s_of_row, reach):
-        """(V, V): how far vehicle j is ahead of the point ``s_of_row[i]`` of lane
+    def along(lane_of_row, reach):
+        """(V, V): how far vehicle j is ahead of vehicle i's station on lane
         ``lane_of_row[i]`` (negative: behind), where j is on that lane, on its successor
         (if its start lies within ``reach`` m ahead) or on its predecessor; NaN elsewhere."""
         nxt, prev = lanes.successor[lane_of_row], lanes.predecessor[lane_of_row]
-        to_end = (lanes.length[lane_of_row] - s_of_row)[:, None]
+        to_end = (lanes.length[lane_of_row] - s)[:, None]
         on_lane = other & occupancy(now, change, lane_of_row)
         on_next = other & occupancy(now, change, nxt) & ((nxt >= 0)[:, None] & (to_end <= reach))
         on_prev = other & occupancy(now, change, prev) & (prev >= 0)[:, None]
         past_end = to_end + s[None, :] - lanes.start[nxt][:, None]
-        before_start = (lanes.start[lane_of_row] - s_of_row)[:, None] - (
+        before_start = (lanes.start[lane_of_row] - s)[:, None] - (
             lanes.length[prev][:, None] - s[None, :]
         )
-        here = s[None, :] - s_of_row[:, None]
+        here = s[None, :] - s[:, None]
         return jnp.where(
             on_lane, here, jnp.where(on_next, past_end, jnp.where(on_prev, before_start, jnp.nan))
         )
 
     def leader_on(lane_of_row, reach=BIG):
         """The nearest vehicle ahead on a lane and, within ``reach``, the next one."""
-        ahead = along(lane_of_row, s, reach)
+        ahead = along(lane_of_row, reach)
         return _nearest(ahead > 0.0, ahead - half)
 
     def follower_on(lane_of_row):
-        ahead = along(lane_of_row, s, -BIG)
+        ahead = along(lane_of_row, -BIG)
         return _nearest(ahead < 0.0, -ahead - half)
 
     # The route ahead: the lane, and its successor once that starts within LOOKAHEAD m.
