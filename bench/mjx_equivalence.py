@@ -1,17 +1,19 @@
 """Do the MJX and CPU backends make the same traffic? Distributions over many seeds.
 
-    python bench/mjx_equivalence.py [--seeds 100] [--seconds 60] [--json F] [--plot F]
+    python bench/mjx_equivalence.py [--scene highway|urban] [--seeds 100] [--seconds 60]
+        [--vehicles N] [--json F] [--plot F]
 
-Both backends run the paper's highway with its ramps' traffic (the CPU backend's
-defaults) with the same vehicle count, from ``--seeds`` seeds each, readouts at 5 Hz after
-a 10 s warm-up. Each seed's random streams differ between the backends (numpy's against
-JAX's), so the comparison is of distributions, with two-sample Kolmogorov-Smirnov tests on
-samples that are independent: each vehicle's mean speed, each lane change's duration (its
-run of lane-change frames), each vehicle's median time headway, and each episode's share
-of every intent and its lane changes per vehicle-hour; and the shares of vehicles that
-came in by the entrance ramp and left by the exit, over all episodes
-(:mod:`maya_mj.backends.agreement`). ``--plot`` draws where the merges cross into the
-carriageway and how long the lane changes last, both backends over each other.
+Both backends run the paper's highway with its ramps' traffic (the CPU backend's defaults),
+or the default town with its lights and junctions, with the same vehicle count, from
+``--seeds`` seeds each, readouts at 5 Hz after a 10 s warm-up. Each seed's random streams
+differ between the backends (numpy's against JAX's), so the comparison is of distributions,
+with two-sample Kolmogorov-Smirnov tests on samples that are independent: each vehicle's
+mean speed, each lane change's duration (its run of lane-change frames), each vehicle's
+median time headway, and each episode's share of every intent and its lane changes per
+vehicle-hour; and the shares of vehicles that came in by the entrance ramp and left by the
+exit, over all episodes; in the town, each episode's quarter turns to the left and right per
+vehicle-hour (:mod:`maya_mj.backends.agreement`). ``--plot`` draws where the merges cross
+into the carriageway and how long the lane changes last, both backends over each other.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ WARMUP = 10.0
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scene", choices=("highway", "urban"), default="highway")
     parser.add_argument("--seeds", type=int, default=100)
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--vehicles", type=int, default=36)
@@ -43,11 +46,15 @@ def main() -> None:
     # The MJX rollout first: XLA's thread pool deadlocked here (every thread in a futex
     # wait) when it started after 100 CPU-backend episodes in the same process.
     t0 = time.time()
-    mjx = samples(mjx_readouts(seeds, args.seconds, args.vehicles, WARMUP, progress=True))
+    run = (seeds, args.seconds, args.vehicles, WARMUP, True, args.scene)
+    mjx = samples(mjx_readouts(*run))
     t1 = time.time()
-    cpu = samples(cpu_readouts(seeds, args.seconds, args.vehicles, WARMUP, progress=True))
+    cpu = samples(cpu_readouts(*run))
     t2 = time.time()
-    print(f"# {args.seeds} seeds x {args.seconds:g} s; MJX {t1 - t0:.0f} s, CPU {t2 - t1:.0f} s")
+    print(
+        f"# {args.scene}, {args.seeds} seeds x {args.seconds:g} s; MJX {t1 - t0:.0f} s, "
+        f"CPU {t2 - t1:.0f} s"
+    )
     print("| quantity | CPU | MJX | KS statistic | p |\n| --- | --- | --- | --- | --- |")
     rows = {}
 
@@ -72,13 +79,19 @@ def main() -> None:
         mjx.lane_changes_per_hour)  # fmt: skip
     for name in INTENT_NAMES:
         row(f"episode share of {name}", cpu.shares[name], mjx.shares[name])
-    row("where a merge crosses into the carriageway, m", cpu.merge_x, mjx.merge_x)
-    for part, label in (("by_ramp", "came in by the ramp"), ("by_exit", "left by the exit")):
-        a, b = getattr(cpu, part), getattr(mjx, part)
-        rows[f"vehicles that {label}"] = {"cpu": [a, cpu.vehicles], "mjx": [b, mjx.vehicles]}
-        print(f"| vehicles that {label} | {a} of {cpu.vehicles} | {b} of {mjx.vehicles} | | |")
+    if args.scene == "urban":
+        for side in ("left", "right"):
+            part = f"{side}_turns_per_hour"
+            row(f"episode's quarter turns to the {side} per vehicle-hour",
+                getattr(cpu, part), getattr(mjx, part))  # fmt: skip
+    else:
+        row("where a merge crosses into the carriageway, m", cpu.merge_x, mjx.merge_x)
+        for part, label in (("by_ramp", "came in by the ramp"), ("by_exit", "left by the exit")):
+            a, b = getattr(cpu, part), getattr(mjx, part)
+            rows[f"vehicles that {label}"] = {"cpu": [a, cpu.vehicles], "mjx": [b, mjx.vehicles]}
+            print(f"| vehicles that {label} | {a} of {cpu.vehicles} | {b} of {mjx.vehicles} | | |")
     write_atomic(args.json, json.dumps(rows, indent=1))
-    if args.plot:
+    if args.plot and args.scene == "highway":
         run = f"{args.seeds} seeds of {args.seconds:g} s, {args.vehicles} vehicles"
         plot(cpu, mjx, args.plot, run)
 

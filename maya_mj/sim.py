@@ -536,6 +536,10 @@ class Simulation:
             agent.station_offset += before - self._road_station(agent)
         if lane.kind == LaneKind.DRIVING or lane.kind == LaneKind.EXIT_RAMP:
             self._choose_turn(agent)
+            # The way on from this lane was picked for the driver's last movement, before
+            # the new one: the planner picks it again (one who meant to go straight on
+            # turned right because the last junction's turn had been a right).
+            agent.route = []
             if lane.kind == LaneKind.EXIT_RAMP:
                 agent.exiting = False
 

@@ -1,8 +1,8 @@
-"""The CPU and MJX (CPU JAX) backends make the same highway traffic, its ramps' included:
-speeds, lane changes, headways, the intent mix and the ramp entries agree in distribution
-over two dozen seeds. Their random streams
-differ, so single trajectories do not: the bounds are on the traffic's distributions, which
-a planner rule changed in one backend alone would move."""
+"""The CPU and MJX (CPU JAX) backends make the same traffic, on the highway with its ramps'
+and in the town with its lights and junctions: speeds, lane changes, headways, the intent
+mix, the ramp entries and exits and the turns agree in distribution over two dozen seeds.
+Their random streams differ, so single trajectories do not: the bounds are on the traffic's
+distributions, which a planner rule changed in one backend alone would move."""
 
 from __future__ import annotations
 
@@ -27,9 +27,18 @@ def both():
     return cpu, mjx
 
 
+@pytest.fixture(scope="module")
+def town():
+    """The default town, 24 vehicles (48 seeds of bench/mjx_equivalence.py --scene urban:
+    every KS p above 0.05, car following's share 0.129 against 0.119 the lowest, p 0.06)."""
+    run = (SEEDS, SECONDS, 24, WARMUP, False, "urban")
+    return samples(cpu_readouts(*run)), samples(mjx_readouts(*run))
+
+
 @pytest.mark.slow
-def test_speeds_and_headways_agree(both):
-    cpu, mjx = both
+@pytest.mark.parametrize("scene", ["both", "town"])
+def test_speeds_and_headways_agree(scene, request):
+    cpu, mjx = request.getfixturevalue(scene)
     assert len(cpu.mean_speed) > 200 and len(mjx.mean_speed) > 200
     assert abs(np.mean(cpu.mean_speed) - np.mean(mjx.mean_speed)) < 1.0
     assert abs(np.std(cpu.mean_speed) - np.std(mjx.mean_speed)) < 1.0
@@ -39,8 +48,9 @@ def test_speeds_and_headways_agree(both):
 
 
 @pytest.mark.slow
-def test_lane_changes_and_the_intent_mix_agree(both):
-    cpu, mjx = both
+@pytest.mark.parametrize("scene", ["both", "town"])
+def test_lane_changes_and_the_intent_mix_agree(scene, request):
+    cpu, mjx = request.getfixturevalue(scene)
     assert len(cpu.lane_change_s) > 50 and len(mjx.lane_change_s) > 50
     assert abs(np.median(cpu.lane_change_s) - np.median(mjx.lane_change_s)) < 0.4
     rate_cpu, rate_mjx = np.mean(cpu.lane_changes_per_hour), np.mean(mjx.lane_changes_per_hour)
@@ -68,3 +78,13 @@ def test_the_ramps_traffic_agrees(both):
     assert len(cpu.merge_x) > 80 and len(mjx.merge_x) > 80
     assert abs(np.median(cpu.merge_x) - np.median(mjx.merge_x)) < 10.0
     assert abs(np.mean(cpu.merge_x) - np.mean(mjx.merge_x)) < 15.0
+
+
+@pytest.mark.slow
+def test_the_towns_turns_agree(town):
+    """As many quarter turns each way a vehicle-hour: the movements drivers pick, the turn
+    lanes they reach in time and the U-turns at the streets' ends."""
+    cpu, mjx = town
+    for side in ("left_turns_per_hour", "right_turns_per_hour"):
+        a, b = np.mean(getattr(cpu, side)), np.mean(getattr(mjx, side))
+        assert a > 10 and 0.8 < b / a < 1.25, (side, a, b)

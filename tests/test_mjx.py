@@ -11,6 +11,7 @@ jax = pytest.importorskip("jax")
 pytest.importorskip("mujoco.mjx")
 
 import jax.numpy as jnp  # noqa: E402
+from mjx_plans import plan_tick  # noqa: E402
 
 from maya_mj.backends.mjx import configure_jax, physics  # noqa: E402
 from maya_mj.backends.mjx.world import World, WorldConfig, rollout  # noqa: E402
@@ -364,7 +365,7 @@ def test_a_map_of_another_shape_is_refused_by_index():
     world = World(build_highway(HighwayConfig()), WorldConfig(vehicles=4))
     with pytest.raises(ValueError, match="map 0 has 8 lanes of traffic"):
         world.world_maps([build_highway(HighwayConfig(num_lane_left=2, num_lane_right=2))])
-    with pytest.raises(ValueError, match="map 0 has a carriageway shorter"):
+    with pytest.raises(ValueError, match="map 0 has a carriageway or link shorter"):
         world.world_maps([build_highway(HighwayConfig(road_length=900.0))])
 
 
@@ -401,9 +402,6 @@ def test_generate_on_mjx_writes_the_schema_and_verifies(tmp_path):
     assert np.std(np.diff(train.frames["heading"], axis=1)) > 1e-3  # the tracker's jitter
     durations = manifest["splits"]["train"]["lane_change_durations"]
     assert durations["p90"] - durations["p10"] > 2.0
-    # The MJX backend refuses what it does not model, naming the option.
-    with pytest.raises(ValueError, match="backend=mjx models the highway and its ramps"):
-        config(tmp_path, "C", backend="mjx")
 
 
 def test_the_recording_workers_import_no_jax():
@@ -566,29 +564,6 @@ def test_ramp_traffic_merges_onto_the_carriageway_and_leaves_by_the_exit(ramps):
     assert world.last_collisions.tolist() == [0, 0]
 
 
-def _plan(world: World, vehicles: list[dict], t: float = 50.0, tick: int = 0):
-    """One planning tick of ``world``'s planner for vehicles placed by hand: each a dict of
-    their fields (``lane`` a lane id), uids 0, 1, ... (uid 0 decides at tick 0)."""
-    from maya_mj.backends.mjx import traffic
-
-    n = len(vehicles)
-    state = world.init(0, world.map, n)
-    table = world.vehicle_table(state.kind)
-    fields = {"active": jnp.ones(n, bool), "uid": jnp.arange(n), "d": jnp.zeros(n),
-              "intent": jnp.full(n, int(Intent.LANE_KEEP)), "intent_since": jnp.zeros(n),
-              "last_change": jnp.full(n, -100.0), "exiting": jnp.zeros(n, bool)}  # fmt: skip
-    for name in ("lane", "s", "speed", "target_speed", "exiting", "last_change"):
-        given = [v.get(name) for v in vehicles]
-        if given[0] is not None:
-            values = [world.lane_ids.index(g) for g in given] if name == "lane" else given
-            fields[name] = jnp.asarray(values)
-    v = state.vehicles._replace(**fields)
-    return traffic.plan(
-        world.cfg.planner, world.map.lanes, state.drivers, table.lon, table.length,
-        v, state.change, t, tick, world.control_dt, jax.random.PRNGKey(0),
-    ), state, table  # fmt: skip
-
-
 @pytest.fixture(scope="module")
 def plain_world():
     return World(build_highway(HighwayConfig()), WorldConfig(vehicles=2))
@@ -603,7 +578,7 @@ def test_a_ramp_vehicle_stops_at_the_lane_end_or_merges_from_a_standstill(plain_
     end = float(world.map_np.lanes.length[world.lane_ids.index("east_accel")])
     half = 0.5 * float(world.length.max())
     beside = {"lane": "east_0", "s": end - 2.0} if blocked else {"lane": "west_0", "s": 500.0}
-    plan, _, _ = _plan(world, [
+    plan, _, _ = plan_tick(world, [
         {"lane": "east_accel", "s": end - half - 2.5, "speed": 0.3, "target_speed": 30.0},
         {**beside, "speed": 0.0, "target_speed": 30.0},
     ])  # fmt: skip
@@ -622,11 +597,11 @@ def test_a_merge_takes_half_the_gap_and_no_cool_down(plain_world, time_gap, merg
     1.2 s a discretionary change needs, and a lane change that ended a second ago does not
     hold it back; 0.4 s it does not take."""
     world = plain_world
-    _, state, table = _plan(world, [{"lane": "east_0", "s": 0.0}] * 2)
+    _, state, table = plan_tick(world, [{"lane": "east_0", "s": 0.0}] * 2)
     speed = 25.0
     min_gap = float(state.drivers.min_gap[0]) + 1.0
     bumpers = min_gap + time_gap * speed + 0.5 * float(table.length[0] + table.length[1])
-    plan, _, _ = _plan(world, [
+    plan, _, _ = plan_tick(world, [
         {"lane": "east_accel", "s": 300.0, "speed": speed, "target_speed": speed,
          "last_change": 49.0},
         {"lane": "east_0", "s": 300.0 + bumpers, "speed": speed + 7.0, "target_speed": 35.0,
@@ -641,7 +616,7 @@ def test_only_those_bound_for_the_exit_change_into_its_lane(plain_world, exiting
     """Beside the deceleration lane, behind a slow car: one bound for the exit changes
     right into it; another, whose gain it would be as much, does not."""
     world = plain_world
-    plan, _, _ = _plan(world, [
+    plan, _, _ = plan_tick(world, [
         {"lane": "east_0", "s": 655.0, "speed": 20.0, "target_speed": 30.0,
          "exiting": exiting},
         {"lane": "east_0", "s": 690.0, "speed": 8.0, "target_speed": 8.0, "exiting": False},

@@ -118,10 +118,6 @@ def test_the_ramps_are_roads_of_their_own_that_lead_onto_the_carriageway():
     assert lanes.entry[ramp_in] == RAMP_ENTRY and lanes.entry[k["west_2"]] == MAIN_ENTRY
     assert lanes.entry[accel] == NO_ENTRY
     assert lanes.sink[ramp_out] and lanes.sink[k["east_0"]] and not lanes.sink[accel]
-    # A lane of two successors (a town's junction) is refused by name.
-    hd_map.lanes["east_decel"].successors.append("east_0")
-    with pytest.raises(ValueError, match=r"lane 'east_decel' forks"):
-        pack_map(hd_map)
 
 
 def test_a_saved_and_loaded_highway_packs_as_the_built_one(tmp_path):

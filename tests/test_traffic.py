@@ -259,3 +259,27 @@ def test_a_car_abreast_in_the_next_lane_blocks_a_lane_change():
     s, _ = target.centre.project_near(ego.x, ego.y, ego.s, 10.0)
     behind = sim.planner.follower(ego, target, s, occupancy)
     assert behind is not None and behind.vehicle is beside and behind.gap < 0
+
+
+def test_in_town_a_driver_takes_the_connector_of_the_movement_they_picked(monkeypatch):
+    """At every junction whose lane makes the movement its driver picked on entering the
+    link, the vehicle takes that movement's connector. (The way on used to be picked for
+    the last junction's movement, so one who meant to go straight on turned right.)"""
+    from maya_mj.world.lanes import LaneKind
+
+    taken = []
+    enter = Simulation._enter
+
+    def record(self, agent, lane):
+        if lane.kind == LaneKind.CONNECTOR:
+            makes = {self.map.lanes[c].turn.value for c in agent.lane.successors}
+            taken.append((agent.turn, lane.turn.value, agent.turn in makes))
+        enter(self, agent, lane)
+
+    monkeypatch.setattr(Simulation, "_enter", record)
+    sim = Simulation(build_urban(UrbanConfig()), SimConfig(seed=0))
+    for _ in sim.steps(180.0):
+        pass
+    able = [(picked, took) for picked, took, could in taken if could]
+    assert len(able) > 50
+    assert all(picked == took for picked, took in able), [x for x in able if x[0] != x[1]]

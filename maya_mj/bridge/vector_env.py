@@ -56,8 +56,9 @@ class MayaVectorEnv(gym.vector.VectorEnv):
     ) -> None:
         if scene != "highway":
             raise ValueError(
-                f"scene={scene!r}: the MJX backend models the highway alone; vectorise the "
-                "CPU environment with gymnasium.make_vec(..., vectorization_mode='sync')"
+                f"scene={scene!r}: the MJX vector environment is the highway's "
+                "(maya_mj/Highway-v0); vectorise the CPU environment with "
+                "gymnasium.make_vec(..., vectorization_mode='sync')"
             )
         unknown = [o for o in observations if o not in OBSERVATIONS]
         if unknown or not observations:

@@ -48,11 +48,6 @@ class GenerationConfig:
     def check(self) -> None:
         if self.backend not in ("cpu", "mjx"):
             raise ValueError(f"backend={self.backend!r} must be cpu or mjx")
-        if self.backend == "mjx" and self.scene != "highway":
-            raise ValueError(
-                f"backend=mjx models the highway and its ramps; dataset.scene={self.scene!r} "
-                "needs backend=cpu"
-            )
         if self.scene not in ("highway", "urban"):
             raise ValueError(f"dataset.scene={self.scene!r} must be highway or urban")
         if self.variant not in ("plain", "realistic"):

@@ -1,14 +1,19 @@
 """An HD map's lanes for traffic and their roads' reference lines, as arrays: the MJX backend's map.
 
-Every lane of a road runs parallel to the road's reference line, as the highway builds
-them (:func:`maya_mj.world.highway.build_highway`): the carriageways' lanes at
+Every lane of a road runs parallel to the road's reference line, as the highway and the
+town build them (:func:`maya_mj.world.highway.build_highway`,
+:func:`maya_mj.world.urban.build_urban`): the carriageways' and streets' lanes at
 ``Lane.road_offset`` m to its left, over the whole road or, like the acceleration and
-deceleration lanes, over a range of its stations; each ramp is a road of its own, its
-lane its reference line. So a vehicle's place on such a map is its road's Frenet frame:
-``s`` the station on the reference line, which every lane of the road shares, and ``d``
-the offset from its lane's centre; a lane's end hands a vehicle on to its successor, on
-another road. The tables are numpy here, so that the processes that build a batch of
-episode maps import no JAX; :mod:`maya_mj.backends.mjx.roads` searches them on the device.
+deceleration lanes and a street's links between junctions, over a range of its stations;
+each ramp, junction connector and U-turn is a road of its own, its lane its reference
+line. So a vehicle's place on such a map is its road's Frenet frame: ``s`` the station on
+the reference line, which every lane of the road shares, and ``d`` the offset from its
+lane's centre; a lane's end hands a vehicle on to one of its successors, on another road.
+The junctions' rules come as tables too: each approach's traffic light (:class:`Lights`),
+the connectors that cross each connector, the ones a left turn yields to, and which lanes
+of a link lead to which turns. The tables are numpy here, so that the processes that
+build a batch of episode maps import no JAX; :mod:`maya_mj.backends.mjx.roads` searches
+them on the device.
 """
 
 from __future__ import annotations
@@ -19,12 +24,24 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from maya_mj.world.hd_map import HDMap
-from maya_mj.world.lanes import LaneKind, Polyline
+from maya_mj.world.junctions import connector_conflicts
+from maya_mj.world.lanes import LaneKind, Polyline, Turn
+from maya_mj.world.traffic_lights import LightState
 
 CURVATURE_STEP = 1.0  # m between entries of the curvature table, as Polyline.curvature_near
-TRAFFIC_KINDS = (LaneKind.DRIVING, LaneKind.ENTRANCE_RAMP, LaneKind.EXIT_RAMP)
+TRAFFIC_KINDS = (
+    LaneKind.DRIVING, LaneKind.ENTRANCE_RAMP, LaneKind.EXIT_RAMP, LaneKind.CONNECTOR,
+    LaneKind.U_TURN,
+)  # fmt: skip
 # Lanes.kind: the LaneKind of each lane, as a number
-DRIVING, ENTRANCE, EXIT = range(len(TRAFFIC_KINDS))
+DRIVING, ENTRANCE, EXIT, CONNECTOR, U_TURN = range(len(TRAFFIC_KINDS))
+# Lanes.turn: the movement a lane makes (Turn, as a number; a link's is STRAIGHT)
+TURNS = tuple(Turn)
+STRAIGHT, LEFT, RIGHT, U_TURN_MOVE = range(len(TURNS))
+FAR = 99  # Lanes.turn_distance where no lane of the link leads to the turn
+# Lights.state: each phase's LightState, as a number
+LIGHT_STATES = (LightState.GREEN, LightState.YELLOW, LightState.RED)
+GREEN, YELLOW, RED = range(len(LIGHT_STATES))
 # Lanes.entry: where new vehicles enter the map (the CPU backend's respawn points)
 NO_ENTRY, MAIN_ENTRY, RAMP_ENTRY = range(3)
 
@@ -57,6 +74,23 @@ class Lanes(NamedTuple):
     # m, the d that the dataset gives the lane's centre (Lane.road_offset): on a ramp, whose
     # reference line is its own centre, the acceleration lane's, so that d runs on
     recorded_offset: Any
+    # (L, S) and (L, P): every successor and predecessor (-1 padded); ``successor`` and
+    # ``predecessor`` are the first of them
+    successors: Any
+    predecessors: Any
+    turn: Any  # int: the movement the lane makes (TURNS; a connector's, else STRAIGHT)
+    # (L, T) bool: the movements that the lane's link (its road's lanes abreast of it) leads
+    # to at its end, the choice a driver makes on entering it
+    link_turns: Any
+    # (L, T) int: lanes between the lane and the nearest lane of its link that leads to
+    # each movement (0: it does itself; FAR: none does)
+    turn_distance: Any
+    light: Any  # int: the traffic light at the lane's end (its stop line; -1: none)
+    # (L, C) int: the connectors crossing this one, on which a vehicle keeps it from entering
+    conflicts: Any
+    # (L, Y) int: the connectors this one yields to (an unprotected left turn: the oncoming
+    # straight and right turns)
+    yields_to: Any
 
 
 class Roads(NamedTuple):
@@ -70,9 +104,19 @@ class Roads(NamedTuple):
     curvature: Any  # (R, C) 1/m every CURVATURE_STEP m, as Polyline.curvature_near's table
 
 
+class Lights(NamedTuple):
+    """Each traffic light's fixed-time plan (G, K phases; padded with phases of no
+    duration), as :class:`maya_mj.world.traffic_lights.TrafficLight` holds it."""
+
+    offset: Any  # (G,) s into the cycle at t = 0
+    duration: Any  # (G, K) s
+    state: Any  # (G, K) int: GREEN, YELLOW or RED
+
+
 class WorldMap(NamedTuple):
     lanes: Lanes
     roads: Roads
+    lights: Lights
 
 
 def shortest_segment(world_map: WorldMap) -> float:
@@ -98,27 +142,40 @@ def lane_km(hd_map: HDMap) -> float:
     return sum(lane.length for lane in driving_lanes(hd_map)) / 1000.0
 
 
-def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = None) -> WorldMap:
+def pack_map(
+    hd_map: HDMap,
+    points: int | None = None,
+    curvature: int | None = None,
+    crossings: int | None = None,
+) -> WorldMap:
     """``hd_map``'s lanes of traffic and their roads as a :class:`WorldMap` of numpy arrays;
-    ``points`` and ``curvature`` pad the reference lines and tables to a common size so that
-    maps of one scene stack. An error names a lane that does not run parallel to its road,
-    or one that forks."""
+    ``points``, ``curvature`` and ``crossings`` pad the reference lines, their curvature
+    tables and the connectors' conflicts to a common size, so that maps of one scene stack
+    (:func:`map_size` gives a map's). An error names a lane that does not run parallel to
+    its road, or a map that needs more room than it is given."""
     chosen = traffic_lanes(hd_map)
     ids = [lane.id for lane in chosen]
     road_ids = list(dict.fromkeys(lane.road for lane in chosen))
     lines = [hd_map.roads[r].reference for r in road_ids]
     offsets = [_offset_on_road(lane, hd_map.roads[lane.road].reference) for lane in chosen]
-    for lane in chosen:
-        if len(lane.successors) > 1 or len(lane.predecessors) > 1:
-            raise ValueError(
-                f"lane {lane.id!r} forks: {len(lane.successors)} successors "
-                f"{lane.successors} and {len(lane.predecessors)} predecessors; the MJX "
-                "backend models lanes of one of each at most (the highway's; the town's "
-                "junctions are the CPU backend's)"
-            )
 
     def neighbour(name):
         return ids.index(name) if name in ids else -1
+
+    def table(lists, width=None):
+        """Lane ids per lane as (L, width) indices (None: the most), -1 padded."""
+        most = max(1, max(len(names) for names in lists))
+        if width is not None and most > width:
+            raise ValueError(
+                f"a connector of {hd_map.name!r} crosses {most} others, more than crossings={width}"
+            )
+        width = width or most
+        return np.array([[neighbour(n) for n in names] + [-1] * (width - len(names))
+                         for names in lists])  # fmt: skip
+
+    conflicts = connector_conflicts(hd_map)
+    links = [_link_of(hd_map, lane) for lane in chosen]
+    light_ids = list(hd_map.traffic_lights)
 
     def exit_lane(lane):
         road = hd_map.roads[lane.road].lanes
@@ -168,6 +225,29 @@ def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = N
         ),
         recorded_offset=np.array([lane.road_offset for lane in chosen]),
         stretch=np.array([lane.length for lane in chosen]) / np.maximum(end - start, 1e-9),
+        successors=table([lane.successors for lane in chosen]),
+        predecessors=table([lane.predecessors for lane in chosen]),
+        turn=np.array([TURNS.index(lane.turn) for lane in chosen]),
+        link_turns=np.array(
+            [[any(_turns_to(hd_map, x, t) for x in link) for t in TURNS] for link in links]
+        ),
+        turn_distance=np.array(
+            [
+                [
+                    min(
+                        (abs(x.index - lane.index) for x in link if _turns_to(hd_map, x, t)),
+                        default=FAR,
+                    )
+                    for t in TURNS
+                ]
+                for lane, link in zip(chosen, links, strict=True)
+            ]
+        ),  # fmt: skip
+        light=np.array(
+            [light_ids.index(lane.traffic_light) if lane.traffic_light else -1 for lane in chosen]
+        ),
+        conflicts=table([conflicts.get(lane.id, []) for lane in chosen], crossings),
+        yields_to=table([lane.yields_to for lane in chosen]),
     )
     p = points or max(len(line.points) for line in lines)
     c = curvature or max(_curvature_size(line) for line in lines)
@@ -175,15 +255,53 @@ def pack_map(hd_map: HDMap, points: int | None = None, curvature: int | None = N
         raise ValueError(f"a road of {hd_map.name!r} has more than points={p} way points")
     rows = [_road_rows(line, p, c) for line in lines]
     roads = Roads(*(np.stack([row[k] for row in rows]) for k in range(len(Roads._fields))))
-    return WorldMap(lanes, roads)
+    return WorldMap(lanes, roads, _pack_lights(hd_map))
+
+
+def _link_of(hd_map: HDMap, lane) -> list:
+    """The lanes of ``lane``'s road abreast of it (a street's link between two junctions;
+    the CPU planner's siblings)."""
+    road = [hd_map.lanes[i] for i in hd_map.roads[lane.road].lanes]
+    return [x for x in road if abs(x.road_station - lane.road_station) < 1.0] or [lane]
+
+
+def _turns_to(hd_map: HDMap, lane, turn: Turn) -> bool:
+    return any(hd_map.lanes[c].turn == turn for c in lane.successors)
+
+
+def _pack_lights(hd_map: HDMap) -> Lights:
+    """The map's traffic lights as a :class:`Lights` (one that never shows red where the
+    map has none, so that the tables keep their shapes)."""
+    lights = list(hd_map.traffic_lights.values())
+    if not lights:
+        return Lights(np.zeros(1), np.ones((1, 1)), np.zeros((1, 1), dtype=np.int64))
+    k = max(len(light.phases) for light in lights)
+
+    def padded(light, f, fill):
+        return [f(p) for p in light.phases] + [fill] * (k - len(light.phases))
+
+    return Lights(
+        offset=np.array([light.offset for light in lights]),
+        duration=np.array([padded(light, lambda p: p.duration, 0.0) for light in lights]),
+        state=np.array(
+            [padded(light, lambda p: LIGHT_STATES.index(p.state), RED) for light in lights]
+        ),
+    )
+
+
+def map_size(world_map: WorldMap) -> tuple[int, int, int]:
+    """The sizes :func:`pack_map` padded ``world_map`` to: way points a reference line,
+    entries of a curvature table, conflicts a connector."""
+    return (world_map.roads.points.shape[1], world_map.roads.curvature.shape[1],
+            world_map.lanes.conflicts.shape[1])  # fmt: skip
 
 
 def stack_maps(maps: list[WorldMap]) -> WorldMap:
     """One map per world, stacked on a leading world axis (all of one shape)."""
-    return WorldMap(
-        Lanes(*(np.stack([m.lanes[k] for m in maps]) for k in range(len(Lanes._fields)))),
-        Roads(*(np.stack([m.roads[k] for m in maps]) for k in range(len(Roads._fields)))),
-    )
+    return WorldMap(*(
+        type(part)(*(np.stack([m[i][k] for m in maps]) for k in range(len(part))))
+        for i, part in enumerate(maps[0])
+    ))  # fmt: skip
 
 
 def _curvature_size(line: Polyline) -> int:
@@ -235,6 +353,6 @@ def _offset_on_road(lane, reference: Polyline) -> float:
         raise ValueError(
             f"lane {lane.id!r} strays {off:.2f} m from its road's reference line at "
             f"road_offset={offset}: the MJX backend models lanes parallel to their road "
-            "(the highway's carriageways and ramps, not the town's junctions)"
+            "(the highway's carriageways and ramps, the town's streets and connectors)"
         )
     return offset

@@ -7,10 +7,12 @@ each world's tracks into windows with the CPU backend's own recorder (through
 hands them to the shards' :class:`maya_mj.generation.shards.ShardFiller` s, so the
 schema, sampling and sidecars are the CPU backend's.
 
-The realistic variant gives every world the episode the CPU backend would draw for its
-seed (:func:`maya_mj.generation.scenes.episode_world`): its road (lane width, sway, speed
-limit), its traffic density and its tracker's noise, with the CPU backend's realistic
-drivers and planner. The same processes draw them, before the round's rollout.
+Both scenes: the highway with its ramps (datasets A and B) and the town (C and D). The
+realistic variant gives every world the episode the CPU backend would draw for its seed
+(:func:`maya_mj.generation.scenes.episode_world`): its road (lane width, sway, speed
+limit; a town's blocks, approaches and signal plan), its traffic density and its tracker's
+noise, with the CPU backend's realistic drivers and planner. The same processes draw them,
+before the round's rollout.
 """
 
 from __future__ import annotations
@@ -31,16 +33,76 @@ from maya_mj.generation.episode import EpisodeResult
 from maya_mj.generation.realism import Realism
 from maya_mj.generation.scenes import episode_world
 from maya_mj.generation.shards import ShardFiller
+from maya_mj.world import road_tables
 from maya_mj.world.highway import SAMPLE_SPACING, HighwayConfig, build_highway
 from maya_mj.world.road_tables import lane_km
+from maya_mj.world.urban import UrbanConfig, build_urban
 
 # The realistic highway's tightest sway (40 m over 700 m, maya_mj/generation/scenes.py)
 # makes its roads 3.2 % longer than straight ones; the map tables hold 10 % more.
 ROAD_ROOM = 1.1
 # On its bends the ramps' way points, SAMPLE_SPACING apart on a straight road, close up:
 # to 1.80 m at the least over 300 episodes' roads. The projection's search is sized for
-# 15 % closer.
+# 15 % closer. (A town's connectors' closest way points, 0.54 m at the least over 150
+# realistic episodes against the template's 0.556 m, get the same room.)
 SEGMENT_ROOM = 0.85
+
+
+def scene_world(cfg: dict) -> World:
+    """The World of ``cfg["scene"]``'s episodes (:func:`highway_world`, :func:`town_world`)."""
+    return town_world(cfg) if cfg["scene"] == "urban" else highway_world(cfg)
+
+
+def _world_config(cfg: dict, sim, vehicles: int) -> WorldConfig:
+    """The CPU backend's traffic, planner and drivers of an episode's ``sim`` config."""
+    return WorldConfig(
+        vehicles=vehicles,
+        ramp_share=sim.traffic.ramp_share,
+        turn_shares=dict(sim.traffic.turn_shares),
+        ticks_per_readout=round(100.0 / cfg["rate_hz"] / 5.0),
+        planner=sim.planner,
+        drivers=sim.drivers,
+    )
+
+
+def town_world(cfg: dict) -> World:
+    """The town. Plain: the default grid, the CPU backend's vehicle count for the density.
+    Realistic: a template of the realistic towns' shortest links (the shortest blocks and
+    approaches at the widest lanes, whose junction boxes are the largest), tables sized for
+    the longest streets, every world's own town and density coming with its episode
+    (:func:`episode_setups`), and room for the densest."""
+    if cfg["variant"] == "plain":
+        episode = episode_world("urban", "plain", 0, cfg["density"])
+        vehicles = max(1, round(cfg["density"] * lane_km(episode.hd_map)))
+        return World(episode.hd_map, _world_config(cfg, episode.sim_config, vehicles))
+    realism = Realism.from_dict(cfg["realism"])
+    width = realism.lane_width[1]
+    (short_block, long_block), (short_way, long_way) = (
+        realism.urban_block_length, realism.urban_approach_length
+    )  # fmt: skip
+    template = build_urban(
+        UrbanConfig(lane_width=width, block_length=short_block, approach_length=short_way)
+    )
+    largest = build_urban(
+        UrbanConfig(lane_width=width, block_length=long_block, approach_length=long_way)
+    )
+    size = tuple(
+        max(a, b)
+        for a, b in zip(
+            road_tables.map_size(road_tables.pack_map(template)),
+            road_tables.map_size(road_tables.pack_map(largest)),
+            strict=True,
+        )
+    )
+    sample = episode_world("urban", "realistic", 0, cfg["density"], True, realism).sim_config
+    most = cfg["density"] * realism.density_factor[1] * lane_km(largest)
+    shortest = SEGMENT_ROOM * road_tables.shortest_segment(road_tables.pack_map(template))
+    return World(
+        template,
+        _world_config(cfg, sample, math.ceil(most)),
+        map_size=size,
+        shortest_segment=shortest,
+    )
 
 
 def highway_world(cfg: dict) -> World:
@@ -49,19 +111,12 @@ def highway_world(cfg: dict) -> World:
     for the density. Realistic: a straight template of the realistic roads, every world's
     own road and density coming with its episode (:func:`episode_setups`), and room for
     the densest."""
-    ticks = round(100.0 / cfg["rate_hz"] / 5.0)
     ramps = cfg["ramp_traffic"]
     if cfg["variant"] == "plain":
         episode = episode_world("highway", "plain", 0, cfg["density"], ramps)
         hd_map, sim = episode.hd_map, episode.sim_config
         return World(
-            hd_map,
-            WorldConfig(
-                vehicles=max(1, round(cfg["density"] * lane_km(hd_map))),
-                ramp_share=sim.traffic.ramp_share,
-                ticks_per_readout=ticks,
-                planner=sim.planner,
-            ),
+            hd_map, _world_config(cfg, sim, max(1, round(cfg["density"] * lane_km(hd_map))))
         )
     realism = Realism.from_dict(cfg["realism"])
     width = realism.lane_width[0]
@@ -71,13 +126,7 @@ def highway_world(cfg: dict) -> World:
     most = cfg["density"] * realism.density_factor[1] * lane_km(template) * ROAD_ROOM
     points = len(template.roads["east"].reference.points)
     entries = math.ceil(template.roads["east"].reference.length * ROAD_ROOM) + 2
-    config = WorldConfig(
-        vehicles=math.ceil(most),
-        ramp_share=sample.traffic.ramp_share,
-        ticks_per_readout=ticks,
-        planner=sample.planner,
-        drivers=sample.drivers,
-    )
+    config = _world_config(cfg, sample, math.ceil(most))
     shortest = SEGMENT_ROOM * SAMPLE_SPACING
     return World(template, config, map_size=(points, entries), shortest_segment=shortest)
 
@@ -138,7 +187,7 @@ def generate_shards(
 ) -> list[dict]:
     """Write ``shards`` (the generation plan's) on the MJX backend; their sidecars.
     ``timings`` (if given) gets the rounds, worlds and seconds of :func:`run_episodes`."""
-    world = highway_world(cfg)
+    world = scene_world(cfg)
     fillers = [ShardFiller(cfg, shard) for shard in shards]
     # Recording is Python; it runs on every core, in fresh processes (JAX does not fork).
     # They start now, so that they are ready by the time the first round's readouts are.

@@ -2,19 +2,21 @@
 
 This is :mod:`maya_mj.traffic.planner` and :mod:`maya_mj.traffic.control` for the lanes
 that the MJX backend models, lanes parallel to their road's reference line
-(:mod:`.roads`), the highway's ramps included: the IDM behind the nearest leader on the
-lane or the one it leads onto, MOBIL's discretionary lane changes with the same gap
-acceptance, safety limits, keep-right bias and cool-down (and none behind a standing
-vehicle too close to steer out from), the route's mandatory ones (the merge off the
-acceleration lane, the way to the exit) with their halved gaps, the stop at a lane that
-ends, the slowing ahead of a slower ramp, the quintic
-lane-change profile whose clock slows at low speed, the changes that drivers give up
-before the marking and steer back from, the intent rules with their hysteresis and minimum
-hold, cruise-speed changes, the preview steering PID with the lane's and the lane change's
-curvature fed forward, and the inverted longitudinal model with its speed PID. Each rule is
-the CPU planner's, written as masks over the (V, V) pairs of one world instead of loops over
-lane occupancy; the CPU planner's sequential updates within one tick become a snapshot of
-the tick's start.
+(:mod:`.roads`), the highway's ramps and the town's junctions included: the IDM behind the
+nearest leader on the lane or the ones its route leads onto, MOBIL's discretionary lane
+changes with the same gap acceptance, safety limits, keep-right bias and cool-down (and
+none behind a standing vehicle too close to steer out from), the route's mandatory ones
+(the merge off the acceleration lane, the way to the exit, the lane a junction's turn
+leaves from) with their halved gaps, the stop at a lane that ends, the slowing ahead of a
+slower ramp or turn, the stop at a red or stoppable yellow light and at a junction that a
+crossing vehicle blocks or oncoming traffic leaves no gap in (a left turn's), the
+movement each driver picks at a junction, the quintic lane-change profile whose clock
+slows at low speed, the changes that drivers give up before the marking and steer back
+from, the intent rules with their hysteresis and minimum hold, cruise-speed changes, the
+preview steering PID with the lane's and the lane change's curvature fed forward, and the
+inverted longitudinal model with its speed PID. Each rule is the CPU planner's, written as
+masks over the (V, V) pairs of one world instead of loops over lane occupancy; the CPU
+planner's sequential updates within one tick become a snapshot of the tick's start.
 """
 
 from __future__ import annotations
@@ -29,8 +31,20 @@ from maya_mj.backends.mjx import roads
 from maya_mj.traffic.control import ControlConfig, LongitudinalModel
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.kernels import FREE_ROAD, MIN_PACE_SPEED, make_traffic_kernels
-from maya_mj.traffic.planner import LOOKAHEAD, PlannerConfig
-from maya_mj.world.road_tables import DRIVING, ENTRANCE, EXIT, Lanes, WorldMap
+from maya_mj.traffic.planner import FORK_LENGTH, LOOKAHEAD, STOP_LINE_MARGIN, PlannerConfig
+from maya_mj.world.road_tables import (
+    DRIVING,
+    ENTRANCE,
+    EXIT,
+    FAR,
+    GREEN,
+    LEFT,
+    RED,
+    YELLOW,
+    Lanes,
+    Lights,
+    WorldMap,
+)
 
 BIG = FREE_ROAD
 LANE_END_MARGIN = 2.0  # m a vehicle stops short of a lane's end (the CPU planner's)
@@ -114,6 +128,7 @@ class Drivers(NamedTuple):
     lane_change_duration: Any
     lateral_wander: Any  # m, std of the driver's drift off their line in the lane
     lane_position: Any  # m, the line the driver holds, off the lane's centre (left positive)
+    gap_acceptance: Any  # s of oncoming time gap an unprotected left turn needs
 
 
 def idm(drivers: Drivers, speed, desired, gap=BIG, leader_speed=0.0):
@@ -163,6 +178,8 @@ class Vehicles(NamedTuple):
     # m, added to the road's station in the readout, so that s runs on from one road onto
     # the next (a ramp onto its carriageway), as the CPU backend's Agent.station_offset
     station_offset: Any
+    turn: Any  # int: the movement the driver means to make at the link's end (-1: any)
+    route_draw: Any  # in [0, 1): picks the successor where the turn does not decide it
 
 
 class Plan(NamedTuple):
@@ -196,6 +213,31 @@ class LaneChangeState(NamedTuple):
 
 
 NO_ABORT = 2.0  # an abort_at that progress (at most 1) never reaches
+NO_TURN = -1  # Vehicles.turn: no movement chosen (any successor will do)
+
+
+def next_lane(lanes: Lanes, lane, turn, draw):
+    """The successor each vehicle drives onto at its lane's end (-1: none), the CPU
+    planner's route: the one that makes its ``turn``, else the one ``draw`` picks."""
+    options = lanes.successors[lane]  # (V, S), the -1 padding last
+    valid = options >= 0
+    count = valid.sum(axis=1)
+    makes = valid & (lanes.turn[jnp.maximum(options, 0)] == turn[:, None])
+    pick = jnp.clip(jnp.floor(draw * count), 0, jnp.maximum(count - 1, 0)).astype(lane.dtype)
+    column = jnp.where(makes.any(axis=1), jnp.argmax(makes, axis=1), pick)
+    return jnp.where(count > 0, jnp.take_along_axis(options, column[:, None], 1)[:, 0], -1)
+
+
+def light_state(lights: Lights, light, t):
+    """The state (GREEN, YELLOW or RED) of each ``light`` at time ``t``
+    (:meth:`maya_mj.world.traffic_lights.TrafficLight.phase_at`); GREEN where -1."""
+    g = jnp.maximum(light, 0)
+    duration = lights.duration[g]  # (V, K)
+    into = jnp.remainder(t + lights.offset[g], duration.sum(axis=1))
+    phase = jnp.sum(jnp.cumsum(duration, axis=1) <= into[:, None], axis=1)
+    phase = jnp.minimum(phase, duration.shape[1] - 1)
+    state = jnp.take_along_axis(lights.state[g], phase[:, None], 1)[:, 0]
+    return jnp.where(light >= 0, state, GREEN)
 
 
 def planned_offset(change: LaneChangeState, ahead_s, wander):
@@ -276,9 +318,12 @@ def plan(
     tick,
     dt,
     key,
+    lights: Lights | None = None,
 ) -> Plan:
     """One tick of the basic planner for one world's vehicles ``v`` and their lane
-    changes."""
+    changes. ``lights``: the map's traffic lights, for a map with junctions (their rules
+    cost nothing on one without: None)."""
+    junctions = lights is not None
     active, lane, s, d, speed = v.active, v.lane, v.s, v.d, jnp.maximum(v.speed, 0)
     change, done, aborting = advance_lane_change(change, v.speed, dt)
     last_change = jnp.where(done | aborting, t, v.last_change)
@@ -326,35 +371,61 @@ def plan(
     other = ~jnp.eye(n, dtype=bool)
     half = 0.5 * (length[:, None] + length[None, :])
 
-    def along(lane_of_row, reach):
+    def along(lane_of_row, next_of_row, reach, after_of_row=None):
         """(V, V): how far vehicle j is ahead of vehicle i's station on lane
-        ``lane_of_row[i]`` (negative: behind), where j is on that lane, on its successor
-        (if its start lies within ``reach`` m ahead) or on its predecessor; NaN elsewhere."""
-        nxt, prev = lanes.successor[lane_of_row], lanes.predecessor[lane_of_row]
+        ``lane_of_row[i]`` (negative: behind), where j is on that lane; on
+        ``next_of_row[i]``, the lane it leads onto, if that starts within ``reach`` m (or on
+        one of the lane's other successors, within FORK_LENGTH m of their start: until the
+        branches part, one that has just taken another is still in the way); on the lane
+        after that, ``after_of_row[i]``, likewise; or on one of its predecessors; NaN
+        elsewhere (the first of these that holds)."""
         to_end = (lanes.length[lane_of_row] - s)[:, None]
-        on_lane = other & occupancy(now, change, lane_of_row)
-        on_next = other & occupancy(now, change, nxt) & ((nxt >= 0)[:, None] & (to_end <= reach))
-        on_prev = other & occupancy(now, change, prev) & (prev >= 0)[:, None]
-        past_end = to_end + s[None, :] - lanes.start[nxt][:, None]
-        before_start = (lanes.start[lane_of_row] - s)[:, None] - (
-            lanes.length[prev][:, None] - s[None, :]
-        )
-        here = s[None, :] - s[:, None]
-        return jnp.where(
-            on_lane, here, jnp.where(on_next, past_end, jnp.where(on_prev, before_start, jnp.nan))
-        )
+        result = jnp.where(other & occupancy(now, change, lane_of_row), s[None, :] - s[:, None],
+                           jnp.nan)  # fmt: skip
 
-    def leader_on(lane_of_row, reach=BIG):
-        """The nearest vehicle ahead on a lane and, within ``reach``, the next one."""
-        ahead = along(lane_of_row, reach)
+        def also(lane_k, within, distance):
+            nonlocal result
+            on = other & occupancy(now, change, lane_k) & ((lane_k >= 0)[:, None] & within)
+            result = jnp.where(jnp.isnan(result) & on, distance, result)
+
+        def past(offset, lane_k):
+            """m from vehicle i to vehicle j on lane_k, which starts ``offset`` m ahead."""
+            return offset + s[None, :] - lanes.start[lane_k][:, None]
+
+        in_reach = to_end <= reach
+        also(next_of_row, in_reach, past(to_end, next_of_row))
+        if junctions:
+            for k in range(lanes.successors.shape[-1]):
+                sibling = lanes.successors[lane_of_row, k]
+                sibling = jnp.where(sibling == next_of_row, -1, sibling)
+                into = s[None, :] - lanes.start[sibling][:, None]  # m along the sibling
+                also(sibling, in_reach & (into < FORK_LENGTH), past(to_end, sibling))
+        if after_of_row is not None:
+            onto = jnp.maximum(next_of_row, 0)
+            to_after = to_end + (lanes.length[onto] - lanes.start[onto])[:, None]
+            after = jnp.where(next_of_row >= 0, after_of_row, -1)
+            also(after, to_after <= reach, past(to_after, after))
+        for k in range(lanes.predecessors.shape[-1]):
+            prev = lanes.predecessors[lane_of_row, k]
+            before_start = (lanes.start[lane_of_row] - s)[:, None] - (
+                lanes.length[prev][:, None] - s[None, :]
+            )
+            also(prev, True, before_start)
+        return result
+
+    def leader_on(lane_of_row, next_of_row, reach=BIG, after_of_row=None):
+        """The nearest vehicle ahead on a lane and, within ``reach``, the next ones."""
+        ahead = along(lane_of_row, next_of_row, reach, after_of_row)
         return _nearest(ahead > 0.0, ahead - half)
 
     def follower_on(lane_of_row):
-        ahead = along(lane_of_row, -BIG)
+        ahead = along(lane_of_row, lanes.successor[lane_of_row], -BIG)
         return _nearest(ahead < 0.0, -ahead - half)
 
-    # The route ahead: the lane, and its successor once that starts within LOOKAHEAD m.
-    nxt = lanes.successor[lane]
+    # The route ahead: the lane, the one it leads onto (the driver's choice at a junction)
+    # once that starts within LOOKAHEAD m, and in a town the one after.
+    nxt = next_lane(lanes, lane, v.turn, v.route_draw)
+    after = next_lane(lanes, jnp.maximum(nxt, 0), v.turn, v.route_draw) if junctions else None
     to_end = lanes.length[lane] - s
     next_in_view = (nxt >= 0) & (to_end <= LOOKAHEAD)
     own = jnp.minimum(lanes.speed_limit[lane] * drivers.speed_factor * cruise, lon.max_speed - 1.0)
@@ -364,8 +435,9 @@ def plan(
     reach = jnp.maximum(to_end, 0.0)
     arrive = jnp.sqrt(next_limit * next_limit + 2.0 * drivers.comfort_decel * 0.8 * reach)
     desired = jnp.where(slowing, jnp.minimum(own, arrive), own)
-    gap, leader = leader_on(lane, LOOKAHEAD)
-    source_gap, source_leader = leader_on(jnp.where(change.active, change.source, lane), -BIG)
+    gap, leader = leader_on(lane, nxt, LOOKAHEAD, after)
+    source = jnp.where(change.active, change.source, lane)
+    source_gap, source_leader = leader_on(source, lanes.successor[source], -BIG)
     # Until its centre is over the marking, a changing vehicle also keeps clear of the
     # source lane's leader (the CPU planner's rule); past it, what is left behind there is
     # no longer in the way, and on the way back of a change given up it never is.
@@ -381,7 +453,28 @@ def plan(
     end = jnp.where(ends, to_end, to_end + lanes.length[nxt] - lanes.start[nxt])
     braking = speed * speed / (2.0 * drivers.comfort_decel)
     stop = (ends | next_ends) & (end < jnp.maximum(30.0, braking + 10.0))
-    stop_gap = end - 0.5 * length - LANE_END_MARGIN
+    stop_gap = jnp.where(stop, end - 0.5 * length - LANE_END_MARGIN, BIG)
+    if junctions:
+        # A stop line (the lane's end, or the next lane's within LOOKAHEAD m) that the light
+        # or the junction closes: the nearer holds.
+        occupied = occupancy(now, change, jnp.arange(lanes.road.shape[0])).any(axis=1)
+        crossing = _junction_blocked(lanes, occupied, now, nxt, drivers.gap_acceptance)
+        onto = jnp.maximum(nxt, 0)
+        to_next_end = to_end + lanes.length[onto] - lanes.start[onto]
+        for here, following, distance, seen in (
+            (lane, nxt, to_end, True),
+            (onto, after, to_next_end, next_in_view),
+        ):
+            closed = seen & _stop_line_closed(
+                lanes, lights, here, following, distance, speed, drivers.comfort_decel, t
+            )
+            closed = closed | (
+                seen & (lanes.light[here] >= 0) & (following >= 0) & (distance > -0.5)
+                & (distance < 40.0) & crossing(following)
+            )  # fmt: skip
+            line_gap = distance - 0.5 * length - STOP_LINE_MARGIN
+            stop_gap = jnp.where(closed, jnp.minimum(stop_gap, line_gap), stop_gap)
+            stop = stop | closed
     free = idm(drivers, speed, desired)
     follow = idm(drivers, speed, desired, gap, leader_speed)
     stopping = jnp.where(stop, idm(drivers, speed, desired, jnp.maximum(stop_gap, 0.0), 0.0), free)
@@ -405,7 +498,13 @@ def plan(
         lanes.left_lane[lane],
         jnp.where(toward_exit, jnp.where(beside_exit, exit_lane, lanes.left_lane[exit_lane]), -1),
     )
-    mandatory = wanted >= 0
+    # A driver who means to turn at the junction ahead wants the lanes of the link that
+    # lead to that turn: into them (the nearer first) is mandatory, and from one of them
+    # only into another.
+    turn = jnp.maximum(v.turn, 0)
+    turn_here = jnp.where(v.turn >= 0, lanes.turn_distance[lane, turn], FAR)
+    by_turn = turn_here < FAR
+    mandatory = (wanted >= 0) | (by_turn & (turn_here > 0))
     keep_to_exit = v.exiting & (kind == EXIT)  # in the lane its route goes on from
     uid = v.uid
     # Behind a standing vehicle that it would reach before its centre crosses the marking,
@@ -439,6 +538,9 @@ def plan(
         toward = (target == wanted) | (
             jnp.abs(index[target] - index[wanted]) < jnp.abs(index[lane] - index[wanted])
         )
+        turn_there = lanes.turn_distance[target, turn]
+        toward_turn = ~by_turn | jnp.where(turn_here > 0, turn_there < turn_here, turn_there == 0)
+        toward = jnp.where(wanted >= 0, toward, toward_turn)
         d_target = d + lanes.road_offset[lane] - lanes.road_offset[target]  # one road's frame
         allowed = (
             (lanes.change_from[target] <= s)
@@ -446,12 +548,12 @@ def plan(
             & (s >= lanes.change_from[lane])
         )
         merging = (kind == ENTRANCE) & (lanes.start[target] <= s) & (s <= lanes.length[target])
-        goes_on = lanes.successor[target]
+        goes_on = lanes.successor[target]  # the first successor (the CPU planner's)
         on_road = (goes_on >= 0) & (lanes.road[goes_on] == lanes.road[target])
         left_in_lane = (lanes.length[target] - s) * lanes.stretch[target]  # m along it
         room = (left_in_lane >= speed * cfg.max_lane_change_time) | on_road
         open_to = (lanes.kind[target] == DRIVING) | ((lanes.kind[target] == EXIT) & v.exiting)
-        ahead_gap, ahead_j = leader_on(target)
+        ahead_gap, ahead_j = leader_on(target, lanes.successor[target])
         behind, behind_j = follower_on(target)
         ahead_speed = jnp.where(ahead_j >= 0, v.speed[jnp.maximum(ahead_j, 0)], 0.0)
         behind_speed = jnp.where(behind_j >= 0, v.speed[jnp.maximum(behind_j, 0)], 0.0)
@@ -466,7 +568,7 @@ def plan(
         safe = (after >= -limit) & (new_accel >= -limit)
         incentive = K.mobil_incentive(new_accel, follow, drivers.politeness, after)
         bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
-        wanted_here = jnp.where(mandatory, toward, incentive > drivers.lane_change_threshold + bias)
+        wanted_here = toward & (mandatory | (incentive > drivers.lane_change_threshold + bias))
         score = incentive + jnp.where(mandatory, 100.0, 0.0)
         ok = (
             decide & exists & (allowed | merging) & room & open_to & gaps_ok & safe
@@ -560,6 +662,44 @@ def plan(
     )
 
 
+def _stop_line_closed(lanes: Lanes, lights: Lights, lane, following, end, speed, decel, t):
+    """Whether the light at ``lane``'s end (``end`` m ahead) tells a vehicle bound for
+    ``following`` to stop: red, or yellow with room to stop comfortably or before a left
+    turn (the CPU planner's ``stop_ahead``)."""
+    state = light_state(lights, lanes.light[lane], t)
+    comfortable = speed * speed / (2.0 * decel * 1.5)
+    left = lanes.turn[jnp.maximum(following, 0)] == LEFT
+    governed = (lanes.light[lane] >= 0) & (following >= 0) & (end > -0.5)
+    return governed & ((state == RED) | ((state == YELLOW) & ((end > comfortable) | left)))
+
+
+def _junction_blocked(lanes: Lanes, occupied, v: Vehicles, nxt, gap_acceptance):
+    """``crossing(connector) -> (V,) bool``: whether entering each vehicle's ``connector``
+    now would cross a vehicle with right of way (the CPU planner's ``_junction_blocked``):
+    one on a connector that crosses it, or, for a left turn, one on the oncoming
+    connectors or on their approach, bound for them and due within the driver's
+    ``gap_acceptance``. ``occupied`` (L,) says which lanes hold a vehicle; ``nxt`` (V,) is
+    where each vehicle goes on at its lane's end."""
+    due = (lanes.length[v.lane] - v.s) / jnp.maximum(v.speed, 2.0)  # (V,) s to its lane's end
+
+    def crossing(connector):
+        c = jnp.maximum(connector, 0)
+        conflicts, yields = lanes.conflicts[c], lanes.yields_to[c]  # (V, C), (V, Y)
+        busy = ((conflicts >= 0) & occupied[jnp.maximum(conflicts, 0)]).any(axis=1)
+        busy = busy | ((yields >= 0) & occupied[jnp.maximum(yields, 0)]).any(axis=1)
+        approach = lanes.predecessors[jnp.maximum(yields, 0), 0]  # (V, Y)
+        coming = (
+            (yields >= 0)[:, :, None]
+            & v.active[None, None, :]
+            & (v.lane[None, None, :] == approach[:, :, None])
+            & (nxt[None, None, :] == yields[:, :, None])
+            & (due[None, None, :] < gap_acceptance[:, None, None])
+        )
+        return busy | coming.any(axis=(1, 2))
+
+    return crossing
+
+
 class ControllerState(NamedTuple):
     steer_integral: Any
     steer_previous: Any
@@ -592,7 +732,7 @@ def control(
     lanes, road_lines = world_map.lanes, world_map.roads
     preview = jnp.maximum(cfg.min_preview, cfg.preview_time * jnp.abs(speed))
     hint = v.s + preview
-    onto = lanes.successor[v.lane]
+    onto = next_lane(lanes, v.lane, v.turn, v.route_draw)
     beyond = (hint > lanes.length[v.lane]) & (onto >= 0)
     lane = jnp.where(beyond, onto, v.lane)
     hint = jnp.where(beyond, hint - lanes.length[v.lane] + lanes.start[onto], hint)

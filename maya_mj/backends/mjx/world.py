@@ -9,14 +9,16 @@ seed, vehicle types and drivers (per-world ``in_axes``). A world's state is a
 its lane changes, the controllers), so ``vmap`` and
 ``scan`` carry it as a pytree and every field has a name and a unit.
 
-The MJX backend models the highway, straight or bending, with its ramps: traffic enters
-at the carriageways' starts and, ``ramp_share`` of the new vehicles, by the entrance ramp,
-merging off the acceleration lane; ``exit_share`` of those on the exit's carriageway
-leave by the exit ramp; the rest leave at the road's end, as on the CPU backend. A
-vehicle's place is its road's Frenet frame (:mod:`.roads`), and a lane's end hands it on
-to the next road's. All worlds share the World's map, or each has its own
-(:meth:`World.world_maps`: the realistic variant's episodes), with as many vehicles as its
-``capacity``. The town's junctions are the CPU backend's alone.
+The MJX backend models both scenes. On the highway, straight or bending, with its ramps,
+traffic enters at the carriageways' starts and, ``ramp_share`` of the new vehicles, by the
+entrance ramp, merging off the acceleration lane; ``exit_share`` of those on the exit's
+carriageway leave by the exit ramp; the rest leave at the road's end. In the town, traffic
+enters at the streets' ends, picks a movement (``turn_shares``) on each link it enters,
+crosses the junctions on their connectors under the lights' fixed-time plans, and leaves
+at a street's end or turns round in its bulb. All as on the CPU backend. A vehicle's place
+is its road's Frenet frame (:mod:`.roads`), and a lane's end hands it on to the next
+road's. All worlds share the World's map, or each has its own (:meth:`World.world_maps`:
+the realistic variant's episodes), with as many vehicles as its ``capacity``.
 """
 
 from __future__ import annotations
@@ -40,11 +42,23 @@ from maya_mj.vehicle.fleet import pack_conditions, pack_params, pack_tyre_curves
 from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
 from maya_mj.world import road_tables
 from maya_mj.world.hd_map import HDMap
-from maya_mj.world.road_tables import DRIVING, EXIT, MAIN_ENTRY, RAMP_ENTRY, WorldMap
+from maya_mj.world.road_tables import (
+    CONNECTOR,
+    DRIVING,
+    EXIT,
+    MAIN_ENTRY,
+    RAMP_ENTRY,
+    STRAIGHT,
+    TURNS,
+    U_TURN,
+    U_TURN_MOVE,
+    WorldMap,
+)
 
 NEVER = -1e9
 RESPAWN_TICKS = 20  # control ticks between respawns (1 s), as the CPU backend's
 RESPAWN_STREAM = 20  # folded into a world's key for its respawn's draws
+TURN_STREAM = 21  # folded into a world's key for the movements picked on entering a link
 READOUT_FIELDS = (
     "s", "d", "heading", "x", "y", "yaw", "speed", "accel", "steer", "throttle", "brake",
     "handbrake", "signal_left", "signal_right", "lane_index", "lane_offset", "skid", "intent",
@@ -94,6 +108,10 @@ class WorldConfig:
     mix: dict[str, float] = field(default_factory=lambda: {"car": 0.7, "suv": 0.2, "truck": 0.1})
     spawn_spacing: float = 35.0
     ramp_share: float = 0.2  # of new vehicles that enter by the ramp (TrafficConfig's)
+    # the movements drivers pick at a town's junctions (TrafficConfig's)
+    turn_shares: dict[str, float] = field(
+        default_factory=lambda: {"straight": 0.5, "left": 0.25, "right": 0.25}
+    )
     physics_timestep: float = 0.005
     substeps: int = 10  # per control tick (20 Hz)
     ticks_per_readout: int = 4  # 5 Hz
@@ -120,6 +138,12 @@ def check_supported(cfg: WorldConfig) -> None:
     for name, share in shares.items():
         if not 0.0 <= share <= 1.0:
             raise ValueError(f"{name}={share!r} must be in [0, 1]")
+    moves = {t.value for t in TURNS}
+    unknown = sorted(set(cfg.turn_shares) - moves)
+    if unknown or any(not w >= 0 for w in cfg.turn_shares.values()):
+        raise ValueError(
+            f"turn_shares={cfg.turn_shares}: shares >= 0 of the movements {sorted(moves)}"
+        )
     for part, fixed in FIXED_OPTIONS.items():
         for name, value in fixed.items():
             given = getattr(getattr(cfg, part), name)
@@ -137,21 +161,28 @@ class World:
         self,
         hd_map: HDMap,
         cfg: WorldConfig | None = None,
-        map_size: tuple[int, int] | None = None,
+        map_size: tuple[int, ...] | None = None,
         shortest_segment: float | None = None,
     ) -> None:
         """``hd_map`` is the worlds' map, or for worlds of a map each (:meth:`world_maps`)
-        the template of their scene: none of theirs may be shorter, ``map_size`` (points a
-        reference line, entries of its curvature table; None: ``hd_map``'s) must hold the
-        longest, and ``shortest_segment`` (m; None: ``hd_map``'s) bounds their reference
+        the template of their scene: none of their carriageways or links may be shorter,
+        ``map_size`` (points a reference line, entries of its curvature table, conflicts a
+        connector: :func:`road_tables.map_size`; None: ``hd_map``'s) must hold the largest,
+        and ``shortest_segment`` (m; None: ``hd_map``'s) bounds their reference
         lines' segments from below (it sizes the projection's search)."""
         self.cfg = cfg or WorldConfig()
         check_supported(self.cfg)
         configure_jax()
-        self.map_np = road_tables.pack_map(hd_map, *(map_size or (None, None)))
-        self.map_size = self.map_np.roads.points.shape[1], self.map_np.roads.curvature.shape[1]
+        self.map_np = road_tables.pack_map(hd_map, *(map_size or ()))
+        self.map_size = road_tables.map_size(self.map_np)
         self.map = jax.tree.map(jnp.asarray, self.map_np)
         self.lane_ids = [lane.id for lane in road_tables.traffic_lanes(hd_map)]
+        # A town's junctions: their rules are traced only for maps that have them.
+        kinds = self.map_np.lanes.kind
+        self.junctions = bool(((kinds == CONNECTOR) | (kinds == U_TURN)).any())
+        self.turn_weights = jnp.asarray(
+            [float(self.cfg.turn_shares.get(t.value, 0.0)) for t in TURNS]
+        )
         floor = road_tables.shortest_segment(self.map_np)
         self.shortest_segment = floor if shortest_segment is None else min(floor, shortest_segment)
         self.segments = roads.window_segments(6.0, self.shortest_segment)
@@ -261,7 +292,10 @@ class World:
         v = state.vehicles
         # Streams of their own: fold_in(key, 1) is split(key, 5)[1], one of the drivers'
         # draws, which made those bound for the exit the drivers of one kind.
-        k_drivers, k_exit = jax.random.split(key)
+        if self.junctions:
+            k_drivers, k_exit, k_turn = jax.random.split(key, 3)
+        else:  # the highway's streams as they were before the town came
+            (k_drivers, k_exit), k_turn = jax.random.split(key), None
         drivers = self._drivers(k_drivers, n)
         speed = jnp.where(
             jnp.isnan(speed),
@@ -297,6 +331,7 @@ class World:
             "wander": jnp.zeros(n),
             "exiting": exiting,
             "station_offset": jnp.zeros(n),
+            **self._route(m, lane, k_turn),
         }
         # No lane change, no controller history, and the pedals at rest (not the depot's brake).
         kept = (state.change, state.controller, state.controls)
@@ -314,6 +349,31 @@ class World:
             next_uid=state.next_uid + jnp.sum(slot_mask),
         )
 
+    def _route(self, m: WorldMap, lane, key) -> dict:
+        """The movement the drivers on ``lane`` pick for the end of its link, and the draw
+        that picks a successor where the movement does not (the CPU backend's
+        ``_choose_turn``): none off a link or where the link only goes straight on; the
+        U-turn where the street ends; else one of the link's movements by
+        ``turn_shares``."""
+        lanes, n = m.lanes, lane.shape[0]
+        if not self.junctions:
+            return {"turn": jnp.full(n, traffic.NO_TURN, lane.dtype), "route_draw": jnp.zeros(n)}
+        k_turn, k_draw = jax.random.split(key)
+        turns = lanes.link_turns[lane]  # (V, T)
+        successors = (lanes.successors[lane] >= 0).sum(axis=1)
+        only_straight = turns[:, STRAIGHT] & ~jnp.delete(turns, STRAIGHT, axis=1).any(axis=1)
+        none = (
+            ~turns.any(axis=1) | (lanes.kind[lane] != DRIVING) | (only_straight & (successors <= 1))
+        )
+        weights = jnp.where(turns, self.turn_weights[None, :], 0.0)
+        draw = jax.random.uniform(k_turn, (n,)) * weights.sum(axis=1)
+        pick = jnp.argmax(jnp.cumsum(weights, axis=1) > draw[:, None], axis=1)
+        turn = jnp.where(turns[:, U_TURN_MOVE], U_TURN_MOVE, pick)
+        return {
+            "turn": jnp.where(none, traffic.NO_TURN, turn).astype(lane.dtype),
+            "route_draw": jax.random.uniform(k_draw, (n,)),
+        }
+
     def init(self, seed, m: WorldMap, capacity) -> WorldState:
         """One world's state on map ``m``: vehicle types from the mix, ``capacity`` of the
         slots (at most ``cfg.vehicles``) spawned over all lanes as the CPU backend does
@@ -324,22 +384,12 @@ class World:
         shares = jnp.asarray([self.cfg.mix.get(t, 0.0) for t in self.types])
         kind = jax.random.choice(k_kind, len(self.types), (n,), p=shares / shares.sum())
         table = self.vehicle_table(kind)
-        lanes = self.map_np.lanes  # the template's; a world's roads are no shorter
-        candidates = [  # the carriageways', as the CPU backend's first spawn
-            (k, s)
-            for k in range(len(self.lane_ids))
-            if lanes.kind[k] == DRIVING
-            for s in np.arange(15.0, lanes.length[k] - 60.0, self.cfg.spawn_spacing)
-        ]
-        if len(candidates) < n:
-            raise ValueError(
-                f"vehicles={n} do not fit on the map at spawn_spacing="
-                f"{self.cfg.spawn_spacing} m (room for {len(candidates)})"
-            )
-        chosen = jax.random.permutation(k_pos, len(candidates))[:n]
-        cand = jnp.asarray(candidates)
-        lane = cand[chosen, 0].astype(jnp.int64)
-        s = cand[chosen, 1]
+        # A random order of the map's spawn places, those of this world's map first.
+        lane_of, offset, fits = self._spawn_places(m.lanes, jnp)
+        order = jax.random.permutation(k_pos, lane_of.shape[0])
+        chosen = order[jnp.argsort(~fits[order], stable=True)][:n]
+        lane = lane_of[chosen]
+        s = m.lanes.start[lane] + offset[chosen]
         zeros = jnp.zeros(n)
         body = physics.initial_bodies(self.body, n)
         false = jnp.zeros(n, bool)
@@ -372,6 +422,8 @@ class World:
                 wander=zeros,
                 exiting=false,
                 station_offset=zeros,
+                turn=jnp.full(n, traffic.NO_TURN, jnp.int64),
+                route_draw=zeros,
             ),
             change=traffic.LaneChangeState(
                 active=false,
@@ -426,7 +478,7 @@ class World:
         # another road: a ramp's and its carriageway's) and ends a lane change there: one
         # is planned on one road. One projection a vehicle, onto the road it will be on.
         hint = v.s + speed * self.control_dt
-        onto = lanes.successor[v.lane]
+        onto = traffic.next_lane(lanes, v.lane, v.turn, v.route_draw)
         hand_on = v.active & (hint > lanes.length[v.lane]) & (onto >= 0)
         lane = jnp.where(hand_on, onto, v.lane)
         joint = lanes.length[v.lane] - lanes.start[onto]  # the old road's station less the new
@@ -441,12 +493,19 @@ class World:
         gone = v.active & (past_end | (jnp.abs(d) > 8.0 + lanes.width[lane]))
         active = v.active & ~gone
         ended = hand_on & state.change.active
+        # On a new link the driver picks the movement at its end.
+        route = self._route(
+            m, lane, None if not self.junctions else jax.random.fold_in(state.key, TURN_STREAM)
+        )
+        new_link = hand_on & ((lanes.kind[lane] == DRIVING) | (lanes.kind[lane] == EXIT))
         v = v._replace(
             x=x, y=y, yaw=yaw, speed=speed, s=s, d=d, active=active, lane=lane,
             station_offset=v.station_offset + jnp.where(hand_on, joint, 0.0),
             exiting=v.exiting & ~(hand_on & (lanes.kind[lane] == EXIT)),  # on its way out
             last_change=jnp.where(ended, state.time, v.last_change),
             wander=jnp.where(ended, 0.0, v.wander),
+            turn=jnp.where(new_link, route["turn"], v.turn),
+            route_draw=jnp.where(new_link, route["route_draw"], v.route_draw),
         )  # fmt: skip
         change = state.change._replace(active=state.change.active & active & ~hand_on)
         state = state._replace(vehicles=v, change=change)
@@ -495,7 +554,7 @@ class World:
         table = self.vehicle_table(state.kind)
         plan = traffic.plan(
             cfg.planner, m.lanes, drivers, table.lon, table.length,
-            v, state.change, t, state.tick, dt, k_plan,
+            v, state.change, t, state.tick, dt, k_plan, m.lights if self.junctions else None,
         )  # fmt: skip
         active = v.active
         v = v._replace(
@@ -680,9 +739,27 @@ class World:
 
         return jax.jit(rollout, donate_argnums=0)
 
+    def _spawn_places(self, lanes, xp):
+        """The first spawn's places, as the CPU backend's: every ``spawn_spacing`` m of the
+        carriageways and links over 40 m, from 15 m to 60 m before the end (30 m before a
+        stop line). As (lane, m from its start, whether it lies on ``lanes``) over every
+        lane and offset that a map of this World's size may have, so that each world draws
+        from its own map's (``xp``: numpy or jax.numpy)."""
+        kind = self.map_np.lanes.kind
+        offsets = np.arange(15.0, self.map_size[1] * road_tables.CURVATURE_STEP,
+                            self.cfg.spawn_spacing)  # fmt: skip
+        drivable = np.flatnonzero(kind == DRIVING)
+        lane_of = xp.asarray(np.repeat(drivable, len(offsets)))
+        offset = xp.asarray(np.tile(offsets, len(drivable)))
+        # [..., lane]: one world's lanes (L,), or a batch's (W, L)
+        room = lanes.length[..., lane_of] - lanes.start[..., lane_of]
+        margin = xp.where(lanes.light[..., lane_of] >= 0, 30.0, 60.0)
+        return lane_of, offset, (room > 40.0) & (offset < room - margin)
+
     def init_many(self, seeds, maps: WorldMap | None = None, capacity=None) -> Any:
         """The states of the worlds ``seeds``, on ``maps`` (None: this World's) with
-        ``capacity`` vehicles each (None: ``cfg.vehicles``; at most that)."""
+        ``capacity`` vehicles each (None: ``cfg.vehicles``; at most that, and no more
+        than a world's map has places for)."""
         seeds = jnp.asarray(seeds)
         capacity = np.full(len(seeds), self.cfg.vehicles) if capacity is None else capacity
         capacity = np.asarray(capacity)
@@ -690,6 +767,14 @@ class World:
             raise ValueError(
                 f"capacity={capacity.tolist()}: each world holds 1 to vehicles="
                 f"{self.cfg.vehicles} vehicles"
+            )
+        lanes = self.map_np.lanes if maps is None else jax.tree.map(np.asarray, maps.lanes)
+        room = np.broadcast_to(self._spawn_places(lanes, np)[2].sum(axis=-1), capacity.shape)
+        if (capacity > room).any():
+            w = int(np.argmax(capacity > room))
+            raise ValueError(
+                f"vehicles={capacity[w]} do not fit on world {w}'s map at spawn_spacing="
+                f"{self.cfg.spawn_spacing} m (room for {room[w]})"
             )
         if maps is None:
             init = jax.vmap(lambda seed, c: self.init(seed, self.map, c))
@@ -699,25 +784,29 @@ class World:
     def world_maps(self, maps: list[HDMap | WorldMap]) -> WorldMap:
         """One map per world, stacked for :meth:`make_rollout`: each a variant of this
         World's scene (an HD map, or one packed at :attr:`map_size`), with as many lanes of
-        traffic, and no carriageway and no reference-line segment shorter than its
+        traffic, and no carriageway or link and no reference-line segment shorter than its
         template's (the spawn points and the projection's window were sized by them)."""
         template = self.map_np
         carriageway = template.lanes.kind == DRIVING
+
+        def stretch(lanes):
+            return (lanes.length - lanes.start)[carriageway]
+
         packed = []
         for k, m in enumerate(maps):
             if isinstance(m, HDMap):
                 m = road_tables.pack_map(m, *self.map_size)
-            shape = m.roads.points.shape[1], m.roads.curvature.shape[1]
+            shape = road_tables.map_size(m)
             if m.lanes.road.shape != template.lanes.road.shape or shape != self.map_size:
                 raise ValueError(
                     f"map {k} has {m.lanes.road.shape[0]} lanes of traffic and tables of "
                     f"{shape}, the World's {template.lanes.road.shape[0]} and "
                     f"{self.map_size}: one World runs maps of one scene"
                 )
-            if (m.lanes.length[carriageway] < template.lanes.length[carriageway]).any():
+            if (stretch(m.lanes) < stretch(template.lanes) - 1e-6).any():
                 raise ValueError(
-                    f"map {k} has a carriageway shorter than the World's template: make the "
-                    "World with the scene's smallest variant"
+                    f"map {k} has a carriageway or link shorter than the World's template: "
+                    "make the World with the scene's smallest variant"
                 )
             segment = road_tables.shortest_segment(m)
             if segment < self.shortest_segment:

@@ -12,9 +12,10 @@ from maya_mj.traffic.kernels import CPU
 from maya_mj.traffic.planner.config import PATH_HORIZON, PATH_POINTS, PlannerConfig
 from maya_mj.traffic.planner.labels import IntentLabels
 from maya_mj.traffic.planner.lane_changes import LaneChangeDecisions
-from maya_mj.traffic.planner.perception import Perception, connector_conflicts
+from maya_mj.traffic.planner.perception import Perception
 from maya_mj.traffic.planner.routing import Routing, planned_travel
 from maya_mj.world.hd_map import HDMap
+from maya_mj.world.junctions import connector_conflicts
 from maya_mj.world.lanes import Lane
 from maya_mj.world.packed import PackedCentres, route_points
 
