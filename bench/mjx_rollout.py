@@ -1,12 +1,13 @@
 """MJX backend throughput: vehicle-steps per second as the number of worlds grows.
 
     python bench/mjx_rollout.py [--worlds 1,16,256,1024,4096,16384] [--vehicles 20]
-        [--seconds 10] [--plot docs/mjx_rollout.png] [--cpu-rate VEHICLE_S_PER_S]
-        [--mass-matrix diagonal|sparse|dense] [--devices N]
+        [--scene highway|urban] [--seconds 10] [--plot docs/mjx_rollout.png]
+        [--cpu-rate VEHICLE_S_PER_S] [--mass-matrix diagonal|sparse|dense] [--devices N]
     python bench/mjx_rollout.py --from-json run.json --plot docs/mjx_rollout.png
 
-Each world is the highway, its ramps' traffic included (the defaults of
-:class:`~maya_mj.backends.mjx.world.WorldConfig`), with ``--vehicles`` vehicles of all three
+Each world is the highway, its ramps' traffic included, or the default town with its
+lights and junctions (``--scene urban``), under the defaults of
+:class:`~maya_mj.backends.mjx.world.WorldConfig`, with ``--vehicles`` vehicles of all three
 types; a vehicle-step is one 5 ms physics step of one vehicle, with its share of planning
 (20 Hz) and control included. The first chunk (compilation) is not timed. ``--cpu-rate``
 puts the CPU backend's simulated vehicle-seconds per second per core (bench/traffic.py) on
@@ -30,6 +31,7 @@ from maya_mj.backends.mjx.physics import DEFAULT_MASS_MATRIX, LAYOUTS
 from maya_mj.backends.mjx.world import World, WorldConfig, world_sharding
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.world.highway import HighwayConfig, build_highway
+from maya_mj.world.urban import UrbanConfig, build_urban
 
 
 def measure(world: World, worlds: int, seconds: float, chunk: int, devices: list) -> dict:
@@ -66,6 +68,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--worlds", default="1,16,256,1024,4096,16384")
     parser.add_argument("--vehicles", type=int, default=20)
+    parser.add_argument("--scene", choices=("highway", "urban"), default="highway")
     parser.add_argument("--mass-matrix", choices=LAYOUTS, help=f"default: {DEFAULT_MASS_MATRIX}")
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--chunk", type=int, default=25, help="readouts per jitted call")
@@ -83,9 +86,10 @@ def main() -> None:
     devices = jax.devices()[: args.devices]
     device = devices[0]
     config = WorldConfig(vehicles=args.vehicles, mass_matrix=args.mass_matrix)
-    world = World(build_highway(HighwayConfig()), config)
+    hd_map = build_urban(UrbanConfig()) if args.scene == "urban" else build_highway(HighwayConfig())
+    world = World(hd_map, config)
     print(
-        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
+        f"# {args.scene}; {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
         f"JAX {jax.__version__} on {len(devices)} x {device.device_kind}; "
         f"{world.body.mass_matrix} mass matrix"
     )
@@ -104,6 +108,7 @@ def main() -> None:
             args.vehicles,
             world.body.mass_matrix,
             rows,
+            args.scene,
         )
         print(
             f"  {n:>6} worlds: {row['vehicle_steps_per_s'] / 1e6:8.2f} M vehicle-steps/s, "
@@ -114,9 +119,11 @@ def main() -> None:
         plot(json.loads(args.json.read_text()), args.cpu_rate, args.plot)
 
 
-def save(path: Path, device: str, vehicles: int, mass_matrix: str, rows: list[dict]) -> None:
-    out = {"device": device, "vehicles_per_world": vehicles, "mass_matrix": mass_matrix,
-           "rows": rows}  # fmt: skip
+def save(
+    path: Path, device: str, vehicles: int, mass_matrix: str, rows: list[dict], scene: str
+) -> None:
+    out = {"device": device, "scene": scene, "vehicles_per_world": vehicles,
+           "mass_matrix": mass_matrix, "rows": rows}  # fmt: skip
     write_atomic(path, json.dumps(out, indent=1))
 
 

@@ -405,6 +405,11 @@ def plan(
             to_after = to_end + (lanes.length[onto] - lanes.start[onto])[:, None]
             after = jnp.where(next_of_row >= 0, after_of_row, -1)
             also(after, to_after <= reach, past(to_after, after))
+            for k in range(lanes.successors.shape[-1]):  # the fork at the next lane's end
+                sibling = jnp.where(next_of_row >= 0, lanes.successors[onto, k], -1)
+                sibling = jnp.where(sibling == after, -1, sibling)
+                into = s[None, :] - lanes.start[sibling][:, None]
+                also(sibling, (to_after <= reach) & (into < FORK_LENGTH), past(to_after, sibling))
         for k in range(lanes.predecessors.shape[-1]):
             prev = lanes.predecessors[lane_of_row, k]
             before_start = (lanes.start[lane_of_row] - s)[:, None] - (
@@ -419,8 +424,10 @@ def plan(
         return _nearest(ahead > 0.0, ahead - half)
 
     def follower_on(lane_of_row):
+        """The nearest vehicle behind (one exactly abreast counts, with a negative gap: a
+        car beside must not be invisible to a lane change's gap check, as on the CPU)."""
         ahead = along(lane_of_row, lanes.successor[lane_of_row], -BIG)
-        return _nearest(ahead < 0.0, -ahead - half)
+        return _nearest(ahead <= 0.0, -ahead - half)
 
     # The route ahead: the lane, the one it leads onto (the driver's choice at a junction)
     # once that starts within LOOKAHEAD m, and in a town the one after.
@@ -461,9 +468,11 @@ def plan(
         crossing = _junction_blocked(lanes, occupied, now, nxt, drivers.gap_acceptance)
         onto = jnp.maximum(nxt, 0)
         to_next_end = to_end + lanes.length[onto] - lanes.start[onto]
+        # A light counts where the lane after its line is in view (starts within
+        # LOOKAHEAD m), as the CPU planner's route has it.
         for here, following, distance, seen in (
-            (lane, nxt, to_end, True),
-            (onto, after, to_next_end, next_in_view),
+            (lane, nxt, to_end, next_in_view),
+            (onto, after, to_next_end, next_in_view & (to_next_end <= LOOKAHEAD)),
         ):
             closed = seen & _stop_line_closed(
                 lanes, lights, here, following, distance, speed, drivers.comfort_decel, t
