@@ -1,7 +1,7 @@
 """Where the MJX backend's time goes: the device kernels of one rollout chunk, by time.
 
     python bench/mjx_profile.py [--worlds 16384] [--vehicles 20] [--readouts 5]
-        [--rl] [--json outputs/bench/mjx_profile.json]
+        [--scene highway|urban] [--rl] [--json outputs/bench/mjx_profile.json]
 
 Prints XLA's cost analysis of one control tick as this device's build compiles it (FLOPs
 and bytes accessed after its fusion, per vehicle; XLA counts the body of the tick's
@@ -31,6 +31,7 @@ from maya_mj.backends.mjx.physics import DEFAULT_MASS_MATRIX, LAYOUTS
 from maya_mj.backends.mjx.world import World, WorldConfig
 from maya_mj.record.files import write_atomic
 from maya_mj.world.highway import HighwayConfig, build_highway
+from maya_mj.world.urban import UrbanConfig, build_urban
 
 
 def cost(compiled) -> dict:
@@ -135,7 +136,8 @@ def traced_kernels(run, wall_label: str, top: int, per: int, unit: str) -> dict:
 
 def profile_rollout(args, device) -> dict:
     config = WorldConfig(vehicles=args.vehicles, mass_matrix=args.mass_matrix)
-    world = World(build_highway(HighwayConfig()), config)
+    hd_map = build_urban(UrbanConfig()) if args.scene == "urban" else build_highway(HighwayConfig())
+    world = World(hd_map, config)
     step = world.make_rollout(args.readouts)
     states = world.init_many(np.arange(args.worlds))
     vehicles = args.worlds * args.vehicles
@@ -143,7 +145,8 @@ def profile_rollout(args, device) -> dict:
     counted = {key: value / vehicles for key, value in cost(tick).items()}
     substeps = args.readouts * world.cfg.ticks_per_readout * world.cfg.substeps
     print(
-        f"# {device.device_kind}, JAX {jax.__version__}: {args.worlds} worlds x {args.vehicles}, "
+        f"# {args.scene}; {device.device_kind}, JAX {jax.__version__}: {args.worlds} worlds x "
+        f"{args.vehicles}, "
         f"{world.body.mass_matrix} mass matrix"
     )
     print(
@@ -227,6 +230,7 @@ def main() -> None:
     parser.add_argument(
         "--readouts", type=int, default=5, help="readouts in the profiled chunk (--rl: steps)"
     )
+    parser.add_argument("--scene", choices=("highway", "urban"), default="highway")
     parser.add_argument("--rl", action="store_true", help="profile the RL batch's step instead")
     parser.add_argument("--top", type=int, default=15)
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_profile.json"))
@@ -235,6 +239,8 @@ def main() -> None:
         parser.error(f"--readouts {args.readouts}: must be at least 1")
     if args.rl and args.mass_matrix:
         parser.error("--mass-matrix: the RL batch's worlds take the default layout")
+    if args.rl and args.scene != "highway":
+        parser.error(f"--scene {args.scene}: the RL batch drives the highway")
     device = jax.devices()[0]
     out = profile_rl(args, device) if args.rl else profile_rollout(args, device)
     write_atomic(args.json, json.dumps(out, indent=1))
