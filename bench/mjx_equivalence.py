@@ -13,7 +13,8 @@ median time headway, and each episode's share of every intent and its lane chang
 vehicle-hour; and the shares of vehicles that came in by the entrance ramp and left by the
 exit, over all episodes; in the town, each episode's quarter turns to the left and right per
 vehicle-hour (:mod:`maya_mj.backends.agreement`). ``--plot`` draws where the merges cross
-into the carriageway and how long the lane changes last, both backends over each other.
+into the carriageway and how long the lane changes last, both backends over each other (in
+the town: the vehicles' speeds, the lane changes' durations and the intent mix).
 """
 
 from __future__ import annotations
@@ -91,9 +92,9 @@ def main() -> None:
             rows[f"vehicles that {label}"] = {"cpu": [a, cpu.vehicles], "mjx": [b, mjx.vehicles]}
             print(f"| vehicles that {label} | {a} of {cpu.vehicles} | {b} of {mjx.vehicles} | | |")
     write_atomic(args.json, json.dumps(rows, indent=1))
-    if args.plot and args.scene == "highway":
+    if args.plot:
         run = f"{args.seeds} seeds of {args.seconds:g} s, {args.vehicles} vehicles"
-        plot(cpu, mjx, args.plot, run)
+        (plot_town if args.scene == "urban" else plot)(cpu, mjx, args.plot, run)
 
 
 def plot(cpu, mjx, path: Path, title: str) -> None:
@@ -124,6 +125,45 @@ def plot(cpu, mjx, path: Path, title: str) -> None:
         ax.legend()
     axes[0].set_ylabel("density")
     fig.suptitle(f"CPU and MJX backends, the highway with its ramps' traffic: {title}")
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    print(f"wrote {path}")
+
+
+def plot_town(cpu, mjx, path: Path, title: str) -> None:
+    """The town: each vehicle's mean speed and each lane change's duration, each backend's
+    histogram over the other's, and the intent mix (the episodes' mean shares)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from maya_mj.record.files import save_figure
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    panels = (
+        (axes[0], "mean_speed", np.arange(0.0, 14.01, 0.5), "vehicle's mean speed, m/s"),
+        # bins centred on the readouts' 0.2 s grid, which the durations lie on
+        (axes[1], "lane_change_s", np.arange(1.9, 10.0, 0.2), "lane change duration, s"),
+    )
+    for ax, field, bins, label in panels:
+        for backend, name, style in ((cpu, "CPU", "step"), (mjx, "MJX", "stepfilled")):
+            values = getattr(backend, field)
+            alpha = 0.5 if style == "stepfilled" else 1.0
+            ax.hist(values, bins=bins, density=True, histtype=style, alpha=alpha,
+                    label=f"{name} (n={len(values)})")  # fmt: skip
+        ax.set_xlabel(label)
+        ax.legend()
+    axes[0].set_ylabel("density")
+    x = np.arange(len(INTENT_NAMES))
+    for offset, backend, name in ((-0.2, cpu, "CPU"), (0.2, mjx, "MJX")):
+        axes[2].bar(x + offset, [np.mean(backend.shares[k]) for k in INTENT_NAMES], 0.4,
+                    label=name)  # fmt: skip
+    axes[2].set_xticks(x, [k.replace("change_lane_", "lane ") for k in INTENT_NAMES],
+                       rotation=30, ha="right")  # fmt: skip
+    axes[2].set_ylabel("share of the frames")
+    axes[2].legend()
+    fig.suptitle(f"CPU and MJX backends, the town with its lights and junctions: {title}")
     fig.tight_layout()
     save_figure(fig, path, dpi=110)
     print(f"wrote {path}")

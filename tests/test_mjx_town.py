@@ -166,3 +166,9 @@ def test_dataset_c_on_mjx_has_the_schema_and_the_towns_traffic(tmp_path):
     assert shares[INTENT_NAMES.index("change_lane_left")] > 0.02
     assert shares[INTENT_NAMES.index("change_lane_right")] > 0.02
     assert shares[INTENT_NAMES.index("car_follow")] == 0.0  # dropped, as on the CPU backend
+
+
+@pytest.mark.parametrize("shares", [{"sideways": 1.0}, {"left": -0.5}])
+def test_turn_shares_of_no_movement_or_below_zero_are_refused_by_name(shares):
+    with pytest.raises(ValueError, match=r"turn_shares=.* shares >= 0 of the movements"):
+        World(build_urban(UrbanConfig()), WorldConfig(turn_shares=shares))
