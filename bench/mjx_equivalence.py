@@ -97,6 +97,19 @@ def main() -> None:
         (plot_town if args.scene == "urban" else plot)(cpu, mjx, args.plot, run)
 
 
+def _overlaid(cpu, mjx, panels) -> None:
+    """Each panel's histogram of a sample, each backend's over the other's; ``panels`` of
+    (axes, the samples' field, bins, label)."""
+    for ax, field, bins, label in panels:
+        for backend, name, style in ((cpu, "CPU", "step"), (mjx, "MJX", "stepfilled")):
+            values = getattr(backend, field)
+            alpha = 0.5 if style == "stepfilled" else 1.0
+            ax.hist(values, bins=bins, density=True, histtype=style, alpha=alpha,
+                    label=f"{name} (n={len(values)})")  # fmt: skip
+        ax.set_xlabel(label)
+        ax.legend()
+
+
 def plot(cpu, mjx, path: Path, title: str) -> None:
     """Two histograms, each backend's over the other's: the merges' crossing points along
     the acceleration lane, and the lane changes' durations."""
@@ -115,14 +128,7 @@ def plot(cpu, mjx, path: Path, title: str) -> None:
          "x where a merge crosses into the carriageway, m"),
         (axes[1], "lane_change_s", np.arange(2.0, 8.01, 0.2), "lane change duration, s"),
     )  # fmt: skip
-    for ax, field, bins, label in panels:
-        for backend, name, style in ((cpu, "CPU", "step"), (mjx, "MJX", "stepfilled")):
-            values = getattr(backend, field)
-            alpha = 0.5 if style == "stepfilled" else 1.0
-            ax.hist(values, bins=bins, density=True, histtype=style, alpha=alpha,
-                    label=f"{name} (n={len(values)})")  # fmt: skip
-        ax.set_xlabel(label)
-        ax.legend()
+    _overlaid(cpu, mjx, panels)
     axes[0].set_ylabel("density")
     fig.suptitle(f"CPU and MJX backends, the highway with its ramps' traffic: {title}")
     fig.tight_layout()
@@ -146,14 +152,7 @@ def plot_town(cpu, mjx, path: Path, title: str) -> None:
         # bins centred on the readouts' 0.2 s grid, which the durations lie on
         (axes[1], "lane_change_s", np.arange(1.9, 10.0, 0.2), "lane change duration, s"),
     )
-    for ax, field, bins, label in panels:
-        for backend, name, style in ((cpu, "CPU", "step"), (mjx, "MJX", "stepfilled")):
-            values = getattr(backend, field)
-            alpha = 0.5 if style == "stepfilled" else 1.0
-            ax.hist(values, bins=bins, density=True, histtype=style, alpha=alpha,
-                    label=f"{name} (n={len(values)})")  # fmt: skip
-        ax.set_xlabel(label)
-        ax.legend()
+    _overlaid(cpu, mjx, panels)
     axes[0].set_ylabel("density")
     x = np.arange(len(INTENT_NAMES))
     for offset, backend, name in ((-0.2, cpu, "CPU"), (0.2, mjx, "MJX")):
