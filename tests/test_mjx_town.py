@@ -172,3 +172,60 @@ def test_dataset_c_on_mjx_has_the_schema_and_the_towns_traffic(tmp_path):
 def test_turn_shares_of_no_movement_or_below_zero_are_refused_by_name(shares):
     with pytest.raises(ValueError, match=r"turn_shares=.* shares >= 0 of the movements"):
         World(build_urban(UrbanConfig()), WorldConfig(turn_shares=shares))
+
+
+def test_a_queue_at_red_moves_off_at_green_as_on_the_cpu_backend():
+    """Five cars queued at a red light (the northbound approach: red until 27.5 s), the
+    same drivers on both backends, straight on: each crosses the stop line at the same
+    readout on both, sensing, planning, control, physics and the hand-on to the connector
+    all in the loop."""
+    from planner_pairs import DRIVER
+
+    from maya_mj.sim import SimConfig, Simulation, TrafficConfig
+    from maya_mj.traffic.drivers import DriverProfile
+    from maya_mj.traffic.planner import PlannerConfig
+
+    town, n, seconds = build_urban(UrbanConfig()), 5, 45.0
+    lane = town.lanes["v0_n0_1"]
+    spots = [lane.length - 4.4 - 7.5 * k for k in range(n)]
+    planner = PlannerConfig(speed_change_rate=0.0)  # no new cruise speeds: no draws
+    cfg = SimConfig(seed=0, traffic=TrafficConfig(vehicles=n, mix={"car": 1.0}), planner=planner)
+    sim = Simulation(town, cfg)
+    for agent in list(sim.agents.values()):
+        sim._despawn(agent, "replaced")
+    uids = []
+    for slot, s in enumerate(spots):
+        agent = sim._spawn(slot, lane, s, 0.0)
+        agent.driver, agent.turn, agent.cruise = DriverProfile(**DRIVER), "straight", 1.0
+        uids.append(agent.uid)
+    cpu = []
+    for at_readout in sim.steps(seconds):
+        if at_readout:
+            frames = {f.uid: f.s for f in sim.readout()}
+            cpu.append([frames.get(u, np.nan) for u in uids])
+
+    world = World(town, WorldConfig(vehicles=n, mix={"car": 1.0}, planner=planner))
+    k = world.lane_ids.index("v0_n0_1")
+    state = world.init(0, world.map, n)
+    state = world._spawn(
+        world.map, state._replace(next_uid=jnp.asarray(0)), jnp.ones(n, bool), jnp.full(n, k),
+        jnp.asarray([world.map_np.lanes.start[k] + s for s in spots]), jnp.zeros(n),
+        jax.random.PRNGKey(1),
+    )  # fmt: skip
+    same = {f: jnp.full(n, DRIVER[f]) for f in traffic.Drivers._fields if f in DRIVER}
+    state = state._replace(
+        vehicles=state.vehicles._replace(turn=jnp.full(n, STRAIGHT), cruise=jnp.ones(n)),
+        drivers=state.drivers._replace(**same),
+    )
+    state = jax.tree.map(lambda a: a[None], world._sense(world.map, state))
+    _, frames = world.make_rollout(int(round(seconds / world.readout_dt)))(state)
+    mjx = np.where(np.asarray(frames["active"])[:, 0], np.asarray(frames["s"])[:, 0], np.nan)
+
+    line = lane.road_station + lane.length
+
+    def crossings(s):  # the readout at which each car is first past the line
+        return [int(np.argmax(np.nan_to_num(s[:, j], nan=-1.0) > line)) for j in range(n)]
+
+    first = crossings(np.asarray(cpu))
+    assert 27.5 / 0.2 < first[0] < first[1] < first[-1] < seconds / 0.2  # at green, in turn
+    assert crossings(mjx) == first
