@@ -1,7 +1,9 @@
 """The town on the MJX backend: its lights' tables, the movement each driver takes at a
 junction, the stop for red, the left turn's wait for oncoming traffic, the change into a
-lane that makes the turn, and whole worlds of town traffic. Plan-level checks place
-vehicles by hand and run one planning tick (:func:`mjx_plans.plan_tick`)."""
+lane that makes the turn, whole worlds of town traffic, a queue at red that moves off as
+on the CPU backend, dataset C (slow) and the refusal of turn shares it cannot use.
+Plan-level checks place vehicles by hand and run one planning tick
+(:func:`mjx_plans.plan_tick`)."""
 
 from __future__ import annotations
 
