@@ -48,9 +48,9 @@ def main() -> None:
     # wait) when it started after 100 CPU-backend episodes in the same process.
     t0 = time.time()
     run = (seeds, args.seconds, args.vehicles, WARMUP, True, args.scene)
-    mjx = samples(mjx_readouts(*run))
+    mjx = samples(mjx_readouts(*run), args.scene)
     t1 = time.time()
-    cpu = samples(cpu_readouts(*run))
+    cpu = samples(cpu_readouts(*run), args.scene)
     t2 = time.time()
     print(
         f"# {args.scene}, {args.seeds} seeds x {args.seconds:g} s; MJX {t1 - t0:.0f} s, "

@@ -414,9 +414,7 @@ class Simulation:
     def _choose_turn(self, agent: Agent) -> None:
         """Pick the movement at the end of the agent's link (urban streets)."""
         lane = agent.lane
-        siblings = [self.map.lanes[i] for i in self.map.roads[lane.road].lanes]
-        siblings = [x for x in siblings if abs(x.road_station - lane.road_station) < 1.0]
-        turns = {self.map.lanes[c].turn.value for x in siblings for c in x.successors}
+        turns = {self.map.lanes[c].turn.value for x in self.map.link(lane) for c in x.successors}
         if (
             not turns
             or lane.kind != LaneKind.DRIVING

@@ -4,13 +4,12 @@ agents) and the MJX one (:func:`maya_mj.backends.mjx.traffic.plan`).
 
 A vehicle is a dict: ``lane`` (an id), ``s`` (m along the lane), ``speed``, and optionally
 ``turn`` (a Turn's value), ``exiting`` (bound for the highway's exit), ``uid``,
-``target_speed`` and ``draw (the MJX route's draw,
-where the turn leaves the successor open: give such a vehicle a turn its lane makes)."""
+``target_speed`` and ``draw`` (the MJX route's draw, where the turn leaves the successor
+open: give such a vehicle a turn its lane makes)."""
 
 from __future__ import annotations
 
-import jax
-import jax.numpy as jnp
+from mjx_plans import plan_tick
 
 from maya_mj.backends.mjx import traffic
 from maya_mj.backends.mjx.world import World, WorldConfig
@@ -39,38 +38,25 @@ def _world(hd_map: HDMap, n: int) -> World:
 
 
 def mjx_plan(hd_map: HDMap, vehicles: list[dict], t: float, tick: int = 0) -> list[dict]:
-    n = len(vehicles)
-    world = _world(hd_map, n)
-    state = world.init(0, world.map, n)
-    table = world.vehicle_table(state.kind)
-    ids = world.lane_ids
-    lane = [ids.index(v["lane"]) for v in vehicles]
+    world = _world(hd_map, len(vehicles))
     start = world.map_np.lanes.start
-    fields = {
-        "active": jnp.ones(n, bool),
-        "uid": jnp.asarray([v.get("uid", i) for i, v in enumerate(vehicles)]),
-        "lane": jnp.asarray(lane),
-        "s": jnp.asarray([start[k] + v["s"] for k, v in zip(lane, vehicles, strict=True)]),
-        "d": jnp.zeros(n),
-        "speed": jnp.asarray([float(v["speed"]) for v in vehicles]),
-        "target_speed": jnp.asarray([float(v.get("target_speed", 13.9)) for v in vehicles]),
-        "intent": jnp.full(n, int(Intent.LANE_KEEP)),
-        "intent_since": jnp.zeros(n),
-        "last_change": jnp.full(n, -100.0),
-        "exiting": jnp.asarray([bool(v.get("exiting")) for v in vehicles]),
-        "turn": jnp.asarray([TURN_INDEX[v["turn"]] if v.get("turn") else -1 for v in vehicles]),
-        "route_draw": jnp.asarray([v.get("draw", 0.5) for v in vehicles]),
-    }
-    drivers = state.drivers._replace(
-        **{k: jnp.full(n, DRIVER[k]) for k in traffic.Drivers._fields if k in DRIVER},
-        lateral_wander=jnp.zeros(n),
-        lane_position=jnp.zeros(n),
-    )
-    plan = traffic.plan(
-        world.cfg.planner, world.map.lanes, drivers, table.lon, table.length,
-        state.vehicles._replace(**fields), state.change, t, tick, world.control_dt,
-        jax.random.PRNGKey(0), world.map.lights if world.junctions else None,
-    )  # fmt: skip
+    placed = [
+        {
+            "lane": v["lane"],
+            "s": start[world.lane_ids.index(v["lane"])] + v["s"],
+            "speed": float(v["speed"]),
+            "target_speed": float(v.get("target_speed", 13.9)),
+            "exiting": bool(v.get("exiting")),
+            "turn": TURN_INDEX[v["turn"]] if v.get("turn") else -1,
+            "uid": v.get("uid", i),
+            "route_draw": v.get("draw", 0.5),
+        }
+        for i, v in enumerate(vehicles)
+    ]
+    same = {k: DRIVER[k] for k in traffic.Drivers._fields if k in DRIVER}
+    same.update(lateral_wander=0.0, lane_position=0.0)  # as DriverProfile's defaults
+    plan, _, _ = plan_tick(world, placed, t, tick, drivers=same)
+    ids = world.lane_ids
     return [
         {
             "accel": float(plan.planned_accel[i]),
@@ -79,7 +65,7 @@ def mjx_plan(hd_map: HDMap, vehicles: list[dict], t: float, tick: int = 0) -> li
             "change": int(plan.change.direction[i]) if bool(plan.change.active[i]) else 0,
             "hold": bool(plan.hold[i]),
         }
-        for i in range(n)
+        for i in range(len(vehicles))
     ]
 
 

@@ -32,7 +32,7 @@ def town():
     """The default town, 24 vehicles (48 seeds of bench/mjx_equivalence.py --scene urban:
     every KS p above 0.05, car following's share 0.129 against 0.119 the lowest, p 0.06)."""
     run = (SEEDS, SECONDS, 24, WARMUP, False, "urban")
-    return samples(cpu_readouts(*run)), samples(mjx_readouts(*run))
+    return samples(cpu_readouts(*run), "urban"), samples(mjx_readouts(*run), "urban")
 
 
 @pytest.mark.slow

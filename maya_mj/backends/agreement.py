@@ -77,9 +77,13 @@ def time_headways(x, y, yaw, speed, lane_width) -> np.ndarray:
     return np.where((speed > 1.0) & (gap < MAX_HEADWAY_S), gap, np.nan)
 
 
-def samples(readouts: Iterable[tuple[int, dict[str, np.ndarray]]]) -> TrafficSamples:
+def samples(
+    readouts: Iterable[tuple[int, dict[str, np.ndarray]]], scene: str = "highway"
+) -> TrafficSamples:
     """The samples of ``(episode, readout)`` pairs in time order, each readout a dict of
-    arrays over the vehicles on the map, :data:`FIELDS`."""
+    arrays over the vehicles on the map, :data:`FIELDS`; the ramps' (by the ramp, by the
+    exit, where the merges cross) on the highway only, whose poses they read."""
+    ramps = scene == "highway"
     tracks: dict[tuple[int, int], tuple[list, list, list, list]] = {}
     out = TrafficSamples()
     for episode, frame in readouts:
@@ -102,14 +106,15 @@ def samples(readouts: Iterable[tuple[int, dict[str, np.ndarray]]]) -> TrafficSam
         turns[episode] = turns.get(episode, 0) + np.array(
             [np.sum(quarter == 1), np.sum(quarter == 3)]
         )
-        on_ramp = y < RAMP_Y
         out.vehicles += 1
-        by_ramp = bool((on_ramp & (x < HIGHWAY.entrance_at)).any())
-        out.by_ramp += by_ramp
-        crossed = y > MERGE_Y
-        if by_ramp and crossed.any():
-            out.merge_x.append(float(x[np.argmax(crossed)]))
-        out.by_exit += bool((on_ramp & (x > HIGHWAY.exit_at)).any())
+        if ramps:
+            on_ramp = y < RAMP_Y
+            by_ramp = bool((on_ramp & (x < HIGHWAY.entrance_at)).any())
+            out.by_ramp += by_ramp
+            crossed = y > MERGE_Y
+            if by_ramp and crossed.any():
+                out.merge_x.append(float(x[np.argmax(crossed)]))
+            out.by_exit += bool((on_ramp & (x > HIGHWAY.exit_at)).any())
         out.mean_speed.append(float(np.mean(speeds)))
         if np.isfinite(gaps).sum() >= 5:  # a vehicle that followed for a second at least
             out.headway_s.append(float(np.nanmedian(gaps)))

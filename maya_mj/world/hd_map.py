@@ -87,6 +87,12 @@ class HDMap:
         except KeyError:
             raise KeyError(f"map {self.name!r} has no lane {lane_id!r}") from None
 
+    def link(self, lane: Lane) -> list[Lane]:
+        """The lanes of ``lane``'s road abreast of it, itself included: a street's link
+        between two junctions, whose lanes together lead to the movements at its end."""
+        road = [self.lanes[i] for i in self.roads[lane.road].lanes]
+        return [x for x in road if abs(x.road_station - lane.road_station) < 1.0]
+
     def light_state(self, lane: Lane, t: float) -> tuple[LightState, float] | None:
         """The state of the light that governs ``lane``'s end, and its time left, if any."""
         if lane.traffic_light is None:

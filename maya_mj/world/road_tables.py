@@ -59,7 +59,7 @@ class Lanes(NamedTuple):
     right_lane: Any  # int
     road_offset: Any  # m, the lane centre's d on its road's reference line
     index: Any  # int, the lane's index on its road (0: outermost)
-    kind: Any  # int: DRIVING, ENTRANCE or EXIT
+    kind: Any  # int: DRIVING, ENTRANCE, EXIT, CONNECTOR or U_TURN
     successor: Any  # int, the lane a vehicle drives on onto at the end (a ramp's)
     predecessor: Any  # int
     change_from: Any  # m, road stations between which a change into the lane is allowed
@@ -174,7 +174,7 @@ def pack_map(
                          for names in lists])  # fmt: skip
 
     conflicts = connector_conflicts(hd_map)
-    links = [_link_of(hd_map, lane) for lane in chosen]
+    links = [hd_map.link(lane) for lane in chosen]
     light_ids = list(hd_map.traffic_lights)
 
     def exit_lane(lane):
@@ -256,13 +256,6 @@ def pack_map(
     rows = [_road_rows(line, p, c) for line in lines]
     roads = Roads(*(np.stack([row[k] for row in rows]) for k in range(len(Roads._fields))))
     return WorldMap(lanes, roads, _pack_lights(hd_map))
-
-
-def _link_of(hd_map: HDMap, lane) -> list:
-    """The lanes of ``lane``'s road abreast of it (a street's link between two junctions;
-    the CPU planner's siblings)."""
-    road = [hd_map.lanes[i] for i in hd_map.roads[lane.road].lanes]
-    return [x for x in road if abs(x.road_station - lane.road_station) < 1.0] or [lane]
 
 
 def _turns_to(hd_map: HDMap, lane, turn: Turn) -> bool:

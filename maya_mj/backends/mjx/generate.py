@@ -86,21 +86,17 @@ def town_world(cfg: dict) -> World:
     largest = build_urban(
         UrbanConfig(lane_width=width, block_length=long_block, approach_length=long_way)
     )
-    size = tuple(
-        max(a, b)
-        for a, b in zip(
-            road_tables.map_size(road_tables.pack_map(template)),
-            road_tables.map_size(road_tables.pack_map(largest)),
-            strict=True,
-        )
+    packed = road_tables.pack_map(template)
+    size = np.maximum(
+        road_tables.map_size(packed), road_tables.map_size(road_tables.pack_map(largest))
     )
     sample = episode_world("urban", "realistic", 0, cfg["density"], True, realism).sim_config
     most = cfg["density"] * realism.density_factor[1] * lane_km(largest)
-    shortest = SEGMENT_ROOM * road_tables.shortest_segment(road_tables.pack_map(template))
+    shortest = SEGMENT_ROOM * road_tables.shortest_segment(packed)
     return World(
         template,
         _world_config(cfg, sample, math.ceil(most)),
-        map_size=size,
+        map_size=tuple(int(k) for k in size),
         shortest_segment=shortest,
     )
 

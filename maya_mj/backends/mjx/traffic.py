@@ -47,7 +47,6 @@ from maya_mj.world.road_tables import (
 )
 
 BIG = FREE_ROAD
-LANE_END_MARGIN = 2.0  # m a vehicle stops short of a lane's end (the CPU planner's)
 K = make_traffic_kernels(jnp)  # the CPU planner's rules, on JAX arrays
 
 
@@ -460,7 +459,7 @@ def plan(
     end = jnp.where(ends, to_end, to_end + lanes.length[nxt] - lanes.start[nxt])
     braking = speed * speed / (2.0 * drivers.comfort_decel)
     stop = (ends | next_ends) & (end < jnp.maximum(30.0, braking + 10.0))
-    stop_gap = jnp.where(stop, end - 0.5 * length - LANE_END_MARGIN, BIG)
+    stop_gap = jnp.where(stop, end - 0.5 * length - STOP_LINE_MARGIN, BIG)
     if junctions:
         # A stop line (the lane's end, or the next lane's within LOOKAHEAD m) that the light
         # or the junction closes: the nearer holds.

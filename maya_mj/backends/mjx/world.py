@@ -292,10 +292,7 @@ class World:
         v = state.vehicles
         # Streams of their own: fold_in(key, 1) is split(key, 5)[1], one of the drivers'
         # draws, which made those bound for the exit the drivers of one kind.
-        if self.junctions:
-            k_drivers, k_exit, k_turn = jax.random.split(key, 3)
-        else:  # the highway's streams as they were before the town came
-            (k_drivers, k_exit), k_turn = jax.random.split(key), None
+        k_drivers, k_exit, k_turn = jax.random.split(key, 3)
         drivers = self._drivers(k_drivers, n)
         speed = jnp.where(
             jnp.isnan(speed),
@@ -356,7 +353,7 @@ class World:
         U-turn where the street ends; else one of the link's movements by
         ``turn_shares``."""
         lanes, n = m.lanes, lane.shape[0]
-        if not self.junctions:
+        if not self.junctions:  # no movement to pick, and nothing to trace for it
             return {"turn": jnp.full(n, traffic.NO_TURN, lane.dtype), "route_draw": jnp.zeros(n)}
         k_turn, k_draw = jax.random.split(key)
         turns = lanes.link_turns[lane]  # (V, T)
@@ -494,9 +491,7 @@ class World:
         active = v.active & ~gone
         ended = hand_on & state.change.active
         # On a new link the driver picks the movement at its end.
-        route = self._route(
-            m, lane, None if not self.junctions else jax.random.fold_in(state.key, TURN_STREAM)
-        )
+        route = self._route(m, lane, jax.random.fold_in(state.key, TURN_STREAM))
         new_link = hand_on & ((lanes.kind[lane] == DRIVING) | (lanes.kind[lane] == EXIT))
         v = v._replace(
             x=x, y=y, yaw=yaw, speed=speed, s=s, d=d, active=active, lane=lane,

@@ -135,7 +135,7 @@ class Perception:
                 # still come.
                 braking = speed * speed / (2.0 * agent.driver.comfort_decel)
                 if end < max(30.0, braking + 10.0):
-                    return Obstacle(end - 0.5 * agent.length - 2.0, 0.0, None)
+                    return Obstacle(end - 0.5 * agent.length - STOP_LINE_MARGIN, 0.0, None)
                 return None
         return None
 

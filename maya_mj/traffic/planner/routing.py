@@ -79,11 +79,9 @@ class Routing:
                 return beside or {e.left for e in exits if e.left}
         if agent.turn is None:
             return None
-        siblings = [self.map.lanes[i] for i in self.map.roads[lane.road].lanes]
-        siblings = [x for x in siblings if abs(x.road_station - lane.road_station) < 1.0]
         able = {
             x.id
-            for x in siblings
+            for x in self.map.link(lane)
             if any(self.map.lanes[c].turn.value == agent.turn for c in x.successors)
         }
         return able or None
