@@ -161,6 +161,31 @@ def floor_spec(name: str, timestep: float, half_size: float, **floor) -> mujoco.
     return spec
 
 
+def free_body_spec(
+    mass: float,
+    inertia: tuple[float, float, float],
+    timestep: float,
+    integrator: int = mujoco.mjtIntegrator.mjINT_EULER,
+    jacobian: int = mujoco.mjtJacobian.mjJAC_SPARSE,
+) -> mujoco.MjSpec:
+    """A spec of one chassis as a free body (frame at its centre of mass, on its principal
+    axes) and nothing else: what the MJX backend steps for each vehicle, the wheels being
+    forces on it. Contacts are off. Kept free of JAX so that other engines (MuJoCo Warp)
+    load the same body."""
+    spec = mujoco.MjSpec()
+    spec.option.timestep = timestep
+    spec.option.integrator = integrator
+    spec.option.jacobian = jacobian
+    body = spec.worldbody.add_body(name="chassis")
+    body.add_freejoint(name="free")
+    body.explicitinertial = True
+    body.mass = mass
+    body.ipos = [0.0, 0.0, 0.0]
+    body.inertia = list(inertia)
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1, 0, 0], contype=0, conaffinity=0)
+    return spec
+
+
 def vehicle_showroom(p: VehicleParams) -> mujoco.MjSpec:
     """A standalone spec with one of the simulator's vehicle bodies on a floor."""
     spec = floor_spec(p.name, 0.005, 50.0, group=ROAD_GROUP)

@@ -47,6 +47,7 @@ from maya_mj.vehicle.dynamics import (
     VehicleArrays,
     make_batched_vehicle_step,
 )
+from maya_mj.vehicle.mjcf import free_body_spec
 from maya_mj.vehicle.params import VehicleParams
 
 # MJX prints to stdout that MuJoCo Warp is missing; this backend is the JAX one, which
@@ -126,17 +127,10 @@ def body_model(
             jnp.asarray([list(p.chassis.inertia) for p in params]),
         )
         return BodyModel(body, RigidBody(0, 0), timestep, layout)
-    spec = mujoco.MjSpec()
-    spec.option.timestep = timestep
-    spec.option.integrator = integrator
-    spec.option.jacobian = MASS_MATRIX_LAYOUTS[layout]
-    body = spec.worldbody.add_body(name="chassis")
-    body.add_freejoint(name="free")
-    body.explicitinertial = True
-    body.mass = params[0].chassis.mass
-    body.ipos = [0.0, 0.0, 0.0]
-    body.inertia = list(params[0].chassis.inertia)
-    body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.1, 0, 0], contype=0, conaffinity=0)
+    spec = free_body_spec(
+        params[0].chassis.mass, params[0].chassis.inertia, timestep, integrator,
+        MASS_MATRIX_LAYOUTS[layout],
+    )  # fmt: skip
     compiled = spec.compile()
     model = mjx.put_model(compiled)
     mass = np.array([[0.0, p.chassis.mass] for p in params])
