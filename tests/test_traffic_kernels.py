@@ -96,6 +96,40 @@ def test_car_following_and_the_lane_change_rules_agree(situations):
     assert (cpu_idm[np.isinf(s["gap"])] > -np.inf).all() and np.isfinite(cpu_idm).all()
 
 
+def test_the_speed_plan_and_its_intent_label_agree(situations):
+    """The plan and the label, written once, on both backends: the terms, the plan and the
+    hold to 1e-9, the label exactly, every intent among the labels."""
+    s = situations
+    rng = np.random.default_rng(11)
+    driver = [s[k] for k in ("comfort_accel", "comfort_decel", "time_headway", "min_gap")]
+    gap = np.where(np.isinf(s["gap"]), traffic.BIG, s["gap"])
+    stop = rng.random(N) < 0.4
+    stop_gap = np.where(stop, rng.uniform(-2.0, 60.0, N), traffic.BIG)
+    speed = np.maximum(s["speed"], 0.0)
+    capability = rng.uniform(0.5, 4.0, N)
+    plan_in = [speed, s["desired"], gap, s["leader_speed"], stop, stop_gap, *driver,
+               np.full(N, 7.0), capability]  # fmt: skip
+    cpu_plan = [CPU.speed_plan(*(c[i].item() for c in plan_in)) for i in range(N)]
+    jax_plan = traffic.K.speed_plan(*map(jnp.asarray, plan_in))
+    for k, name in enumerate(("free", "follow", "stopping", "planned", "hold")):
+        column = np.array([row[k] for row in cpu_plan])
+        np.testing.assert_allclose(np.asarray(jax_plan[k]), column, **TOLERANCE, err_msg=name)
+    hold = np.array([row[4] for row in cpu_plan])
+    assert hold.any() and not hold.all()
+    free, follow, stopping, planned = (np.array([row[k] for row in cpu_plan]) for k in range(4))
+    intent = rng.integers(0, 7, N)
+    label_in = [
+        intent, rng.uniform(0.0, 3.0, N), np.full(N, 3.0), rng.random(N) < 0.15,
+        np.where(rng.random(N) < 0.5, 1, 2), stop, hold, stop_gap, free, follow, stopping,
+        speed, s["desired"], planned, gap, s["leader_speed"], *driver,
+        *(np.full(N, v) for v in (1.0, 0.6, 0.35, 0.15, 1.0, 0.5)),
+    ]  # fmt: skip
+    cpu_label = np.array([CPU.intent_label(*(c[i].item() for c in label_in)) for i in range(N)])
+    jax_label = np.asarray(traffic.K.intent_label(*map(jnp.asarray, label_in)))
+    np.testing.assert_array_equal(jax_label, cpu_label)
+    assert set(cpu_label.tolist()) == set(range(7))
+
+
 def test_gap_acceptance_and_the_duration_agree_exactly(situations):
     s = situations
     columns = [s["gap"], s["min_gap"], np.full(N, 1.2), s["speed"]]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -29,6 +30,12 @@ class DriverProfile:
     # m, the line the driver holds, off the lane's centre (left positive): drivers keep to
     # one side of their lane, and the drift wanders about that line, not the centre.
     lane_position: float = 0.0
+
+    @cached_property
+    def idm_terms(self) -> tuple[float, float, float, float]:
+        """``(comfort_accel, comfort_decel, time_headway, min_gap)``: IDM's parameters in the
+        traffic kernels' order (:mod:`maya_mj.traffic.kernels`), read once a driver."""
+        return self.comfort_accel, self.comfort_decel, self.time_headway, self.min_gap
 
 
 @dataclass

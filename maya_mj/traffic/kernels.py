@@ -36,6 +36,10 @@ FREE_ROAD = 1e9  # m: a gap this long or longer (math.inf included) is a free ro
 MIN_PACE_SPEED = 3.0  # m/s
 FULL_PACE_SPEED = 8.0  # m/s: below this (or a change's start speed) its clock slows
 ENVELOPE_STEP = 0.5  # m/s between the rows of the full-throttle force table
+# The intents' values (maya_mj.traffic.intents.Intent, DESIGN.md's table) as the kernels'
+# plain integers: an IntEnum is no type that numba or JAX computes with.
+INTENT_LANE_KEEP, INTENT_CHANGE_RIGHT, INTENT_CHANGE_LEFT = 0, 1, 2
+INTENT_DECELERATE, INTENT_ACCELERATE, INTENT_CAR_FOLLOW, INTENT_STOP = 3, 4, 5, 6
 
 
 def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | None = None):
@@ -63,6 +67,69 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         free = xp.where(desired < speed, xp.maximum(free, -decel / accel), free)
         share = idm_interaction(speed, gap, leader_speed, accel, decel, time_headway, min_gap)
         return accel * (free - share)
+
+    @compiled
+    def speed_plan(
+        speed, desired, leader_gap, leader_speed, stop, stop_gap,
+        accel, decel, time_headway, min_gap, max_decel, capability,
+    ):  # fmt: skip
+        """(free, follow, stopping, planned, hold): IDM's free-road term, its term behind the
+        leader (``leader_gap`` :data:`FREE_ROAD` where there is none: then the free one), its
+        term for a ``stop`` line or lane end ``stop_gap`` m ahead (a standing leader), and
+        the plan, the least of the three within the hardest braking allowed and what full
+        throttle gives at ``speed`` (``capability``: a plan the vehicle cannot follow would
+        carry an ``accelerate`` label that its motion does not show). A vehicle standing at
+        its stop (``hold``) plans no more than 0."""
+        free = idm(speed, desired, FREE_ROAD, 0.0, accel, decel, time_headway, min_gap)
+        follow = idm(speed, desired, leader_gap, leader_speed, accel, decel, time_headway, min_gap)
+        at_stop = idm(
+            speed, desired, xp.maximum(stop_gap, 0.0), 0.0, accel, decel, time_headway, min_gap
+        )
+        stopping = xp.where(stop, at_stop, free)
+        least = xp.minimum(xp.minimum(free, follow), stopping)
+        planned = xp.minimum(xp.maximum(least, -max_decel), capability)
+        hold = stop & (stop_gap < 3.0) & (speed < 0.5)
+        return free, follow, stopping, xp.where(hold, xp.minimum(planned, 0.0), planned), hold
+
+    @compiled
+    def intent_label(
+        intent, since, t, changing, change_intent, stop, hold, stop_gap,
+        free, follow, stopping, speed, desired, planned, leader_gap, leader_speed,
+        accel, decel, time_headway, min_gap,
+        min_intent_time, stop_decel, follow_enter, follow_exit, change_accel, change_exit,
+    ):  # fmt: skip
+        """The intent (an :class:`~maya_mj.traffic.intents.Intent` value) that a plan shows:
+        the term that governs it, held ``min_intent_time`` so that it names a manoeuvre, not
+        a flicker of the car-following term. ``intent`` and ``since`` are the last label and
+        when it began; ``changing`` a lane change under way that counts (not one to be given
+        up, nor the way back: lane keeping to the labels, as to a recording's, which need a
+        crossing), ``change_intent`` its label. The rest are :func:`speed_plan`'s inputs and
+        outputs, and the label rules' thresholds (``PlannerConfig``)."""
+        # A lane change's label is not held past its end.
+        was_kept = (intent != INTENT_CHANGE_LEFT) & (intent != INTENT_CHANGE_RIGHT)
+        held = (t - since < min_intent_time) & was_kept
+        # A stop ahead that needs braking, or holds the vehicle at it.
+        braking = speed * speed / (2.0 * xp.maximum(stop_gap, 0.5)) > stop_decel
+        stopping_rule = stop & (hold | (stopping < xp.minimum(free, follow) - 0.3) & braking)
+        share = idm_interaction(
+            speed, leader_gap, leader_speed, accel, decel, time_headway, min_gap
+        )
+        threshold = xp.where(intent == INTENT_CAR_FOLLOW, follow_exit, follow_enter)
+        following = (leader_gap < FREE_ROAD) & (share > threshold) & (follow <= free)
+        # A clear change of speed toward a new target, with hysteresis.
+        speeding_up = planned > xp.where(intent == INTENT_ACCELERATE, change_exit, change_accel)
+        slowing = planned < -xp.where(intent == INTENT_DECELERATE, change_exit, change_accel)
+        rule = xp.where(
+            following,
+            INTENT_CAR_FOLLOW,
+            xp.where(
+                (desired - speed > 1.0) & speeding_up,
+                INTENT_ACCELERATE,
+                xp.where((speed - desired > 0.5) & slowing, INTENT_DECELERATE, INTENT_LANE_KEEP),
+            ),
+        )
+        kept = xp.where(held & (intent != INTENT_STOP), intent, rule)
+        return xp.where(changing, change_intent, xp.where(stopping_rule, INTENT_STOP, kept))
 
     # -- lane changes -------------------------------------------------------------------
     @compiled
@@ -258,6 +325,8 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         full_throttle_force=full_throttle_force,
         max_accel=max_accel,
         pedals=pedals,
+        speed_plan=speed_plan,
+        intent_label=intent_label,
     )
 
 

@@ -138,6 +138,11 @@ def idm(drivers: Drivers, speed, desired, gap=BIG, leader_speed=0.0):
     )  # fmt: skip
 
 
+def _idm_terms(drivers: Drivers) -> tuple:
+    """The drivers' IDM parameters in the kernels' order."""
+    return drivers.comfort_accel, drivers.comfort_decel, drivers.time_headway, drivers.min_gap
+
+
 def interaction(drivers: Drivers, speed, gap, leader_speed):
     """:func:`maya_mj.traffic.idm.interaction_share` (0 on a free road)."""
     return K.idm_interaction(
@@ -483,15 +488,10 @@ def plan(
             line_gap = distance - 0.5 * length - STOP_LINE_MARGIN
             stop_gap = jnp.where(closed, jnp.minimum(stop_gap, line_gap), stop_gap)
             stop = stop | closed
-    free = idm(drivers, speed, desired)
-    follow = idm(drivers, speed, desired, gap, leader_speed)
-    stopping = jnp.where(stop, idm(drivers, speed, desired, jnp.maximum(stop_gap, 0.0), 0.0), free)
-    accel = jnp.minimum(
-        jnp.maximum(jnp.minimum(jnp.minimum(free, follow), stopping), -cfg.max_decel),
+    free, follow, stopping, accel, hold = K.speed_plan(
+        speed, desired, gap, leader_speed, stop, stop_gap, *_idm_terms(drivers), cfg.max_decel,
         max_accel(lon, speed),
-    )
-    hold = stop & (stop_gap < 3.0) & (speed < 0.5)
-    accel = jnp.where(hold, jnp.minimum(accel, 0.0), accel)
+    )  # fmt: skip
 
     # Lane changes, considered twice a second, staggered over the vehicles. The route's
     # own (mandatory: a merge off the acceleration lane, toward the exit for those who
@@ -606,53 +606,19 @@ def plan(
     new_lane = jnp.where(start, best_target, lane)
     new_d = jnp.where(start, best_d, d)
 
-    # The intent: the term that governs the plan, held at least min_intent_time.
+    # The intent: the term that governs the plan, held at least min_intent_time. A change
+    # to be given up, and the way back, are lane keeping to the labels.
     intent = v.intent
     changing = jnp.where(
         change.direction > 0, int(Intent.CHANGE_LANE_LEFT), int(Intent.CHANGE_LANE_RIGHT)
     )
-    was_change = (intent == int(Intent.CHANGE_LANE_LEFT)) | (
-        intent == int(Intent.CHANGE_LANE_RIGHT)
-    )
-    held = (t - v.intent_since < cfg.min_intent_time) & ~was_change
-    share = interaction(drivers, speed, gap, leader_speed)
-    threshold = jnp.where(intent == int(Intent.CAR_FOLLOW), cfg.follow_exit, cfg.follow_enter)
-    following = (leader >= 0) & (share > threshold) & (follow <= free)
-    keep_accel = intent == int(Intent.ACCELERATE)
-    accelerating = (desired - speed > 1.0) & (
-        accel > jnp.where(keep_accel, cfg.speed_change_exit, cfg.speed_change_accel)
-    )
-    keep_decel = intent == int(Intent.DECELERATE)
-    decelerating = (speed - desired > 0.5) & (
-        accel < -jnp.where(keep_decel, cfg.speed_change_exit, cfg.speed_change_accel)
-    )
-    rule = jnp.where(
-        following,
-        int(Intent.CAR_FOLLOW),
-        jnp.where(
-            accelerating,
-            int(Intent.ACCELERATE),
-            jnp.where(decelerating, int(Intent.DECELERATE), int(Intent.LANE_KEEP)),
-        ),
-    )
-    # A change to be given up, and the way back, are lane keeping to the labels, as to a
-    # recording's (which need a crossing).
     labelled = change.active & ~change.returning & (change.abort_at == NO_ABORT)
-    # A stop ahead that needs braking, or holds the vehicle at it.
-    stopping_rule = stop & (
-        hold
-        | (stopping < jnp.minimum(free, follow) - 0.3)
-        & (speed * speed / (2.0 * jnp.maximum(stop_gap, 0.5)) > cfg.stop_decel)
-    )
-    new_intent = jnp.where(
-        labelled,
-        changing,
-        jnp.where(
-            stopping_rule,
-            int(Intent.STOP),
-            jnp.where(held & (intent != int(Intent.STOP)), intent, rule),
-        ),
-    )
+    new_intent = K.intent_label(
+        intent, v.intent_since, t, labelled, changing, stop, hold, stop_gap, free, follow,
+        stopping, speed, desired, accel, gap, leader_speed, *_idm_terms(drivers),
+        cfg.min_intent_time, cfg.stop_decel, cfg.follow_enter, cfg.follow_exit,
+        cfg.speed_change_accel, cfg.speed_change_exit,
+    )  # fmt: skip
     since = jnp.where(new_intent != intent, t, v.intent_since)
     return Plan(
         planned_accel=accel,

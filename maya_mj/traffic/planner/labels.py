@@ -1,11 +1,15 @@
 """The intent label of a plan: the term that governs it, held ``min_intent_time`` so that
-it names a manoeuvre, not a flicker of the car-following term."""
+it names a manoeuvre, not a flicker of the car-following term. The rules are one traffic
+kernel (:func:`maya_mj.traffic.kernels.make_traffic_kernels`'s ``intent_label``), which the
+MJX backend maps over its vehicles."""
 
 from __future__ import annotations
 
-from maya_mj.traffic.idm import interaction_share
 from maya_mj.traffic.intents import Intent
+from maya_mj.traffic.kernels import CPU
 from maya_mj.traffic.planner.config import PlannerConfig
+
+_INTENTS = tuple(Intent)  # by value
 
 
 class IntentLabels:
@@ -13,40 +17,25 @@ class IntentLabels:
 
     cfg: PlannerConfig
 
-    def _intent(self, agent, leader, stop, free, follow, stopping, desired, speed, t) -> Intent:
+    def _intent(
+        self, agent, leader_gap, leader_speed, stop, stop_gap, free, follow, stopping, desired,
+        speed, t,
+    ) -> Intent:  # fmt: skip
+        """The label of ``agent``'s plan this tick: the speed plan's terms (``free``,
+        ``follow``, ``stopping``, from ``CPU.speed_plan`` with these leader and ``stop``
+        inputs) and the agent's plan (``planned_accel``, ``hold``) and lane change."""
         cfg = self.cfg
         change = agent.lane_change
         # An attempt given up before the marking, and the way back, are lane keeping to the
         # labels, as to a recording's (which need a crossing).
-        if change is not None and not change.returning and change.abort_at is None:
-            return Intent.CHANGE_LANE_LEFT if change.direction > 0 else Intent.CHANGE_LANE_RIGHT
-        held = t - agent.intent_since < cfg.min_intent_time and agent.intent not in (
-            Intent.CHANGE_LANE_LEFT,
-            Intent.CHANGE_LANE_RIGHT,
-        )
-        if stop is not None and (
-            agent.hold
-            or stopping < min(free, follow) - 0.3
-            and speed * speed / (2.0 * max(stop.gap, 0.5)) > cfg.stop_decel
-        ):
-            return Intent.STOP
-        if held and agent.intent != Intent.STOP:
-            return agent.intent
-        if leader is not None:
-            share = interaction_share(agent.driver, speed, leader.gap, leader.speed)
-            threshold = cfg.follow_exit if agent.intent == Intent.CAR_FOLLOW else cfg.follow_enter
-            if share > threshold and follow <= free:
-                return Intent.CAR_FOLLOW
-        # A clear change of speed toward a new target, with hysteresis.
-        accel = agent.planned_accel
-        keep = agent.intent == Intent.ACCELERATE
-        if desired - speed > 1.0 and accel > (
-            cfg.speed_change_exit if keep else cfg.speed_change_accel
-        ):
-            return Intent.ACCELERATE
-        keep = agent.intent == Intent.DECELERATE
-        if speed - desired > 0.5 and accel < -(
-            cfg.speed_change_exit if keep else cfg.speed_change_accel
-        ):
-            return Intent.DECELERATE
-        return Intent.LANE_KEEP
+        changing = change is not None and not change.returning and change.abort_at is None
+        left = change is not None and change.direction > 0
+        label = CPU.intent_label(
+            int(agent.intent), agent.intent_since, t, changing,
+            int(Intent.CHANGE_LANE_LEFT if left else Intent.CHANGE_LANE_RIGHT), stop,
+            agent.hold, stop_gap, free, follow, stopping, speed, desired, agent.planned_accel,
+            leader_gap, leader_speed, *agent.driver.idm_terms, cfg.min_intent_time,
+            cfg.stop_decel, cfg.follow_enter, cfg.follow_exit, cfg.speed_change_accel,
+            cfg.speed_change_exit,
+        )  # fmt: skip
+        return _INTENTS[label]

@@ -7,8 +7,7 @@ import math
 import numpy as np
 
 from maya_mj.traffic.agent import Agent
-from maya_mj.traffic.idm import idm_acceleration
-from maya_mj.traffic.kernels import CPU
+from maya_mj.traffic.kernels import CPU, FREE_ROAD
 from maya_mj.traffic.planner.config import PATH_HORIZON, PATH_POINTS, PlannerConfig
 from maya_mj.traffic.planner.labels import IntentLabels
 from maya_mj.traffic.planner.lane_changes import LaneChangeDecisions
@@ -91,27 +90,18 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
                 leader = other
         stop = self.stop_ahead(agent, lanes, occupancy, t)
         speed = max(agent.speed, 0.0)
-        free = idm_acceleration(agent.driver, speed, desired)
-        follow = (
-            idm_acceleration(agent.driver, speed, desired, leader.gap, leader.speed)
-            if leader is not None
-            else free
-        )
-        stopping = (
-            idm_acceleration(agent.driver, speed, desired, max(stop.gap, 0.0), 0.0)
-            if stop is not None
-            else free
-        )
-        # What the engine can give at this speed: a plan the vehicle cannot follow would
-        # carry an ``accelerate`` label that its motion does not show.
-        capability = agent.controller.longitudinal.max_accel(speed)
-        accel = min(max(min(free, follow, stopping), -cfg.max_decel), capability)
-        agent.leader_gap = leader.gap if leader is not None else math.inf
-        agent.leader_speed = leader.speed if leader is not None else 0.0
-        agent.leader_uid = leader.vehicle.uid if leader is not None and leader.vehicle else None
-        agent.hold = stop is not None and stop.gap < 3.0 and speed < 0.5
-        if agent.hold:
-            accel = min(accel, 0.0)
+        has_leader, has_stop = leader is not None, stop is not None
+        leader_gap = leader.gap if has_leader else FREE_ROAD
+        leader_speed = leader.speed if has_leader else 0.0
+        stop_gap = stop.gap if has_stop else FREE_ROAD
+        free, follow, stopping, accel, hold = CPU.speed_plan(
+            speed, desired, leader_gap, leader_speed, has_stop, stop_gap, *driver.idm_terms,
+            cfg.max_decel, agent.controller.longitudinal.max_accel(speed),
+        )  # fmt: skip
+        agent.leader_gap = leader.gap if has_leader else math.inf
+        agent.leader_speed = leader_speed
+        agent.leader_uid = leader.vehicle.uid if has_leader and leader.vehicle else None
+        agent.hold = hold
         agent.planned_accel = accel
         agent.target_speed = desired
 
@@ -120,7 +110,10 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         if agent.lane_change is None and decide and not agent.driven_from_outside:
             self._consider_lane_change(agent, occupancy, leader, follow, t)
 
-        intent = self._intent(agent, leader, stop, free, follow, stopping, desired, speed, t)
+        intent = self._intent(
+            agent, leader_gap, leader_speed, has_stop, stop_gap, free, follow, stopping,
+            desired, speed, t,
+        )  # fmt: skip
         if intent != agent.intent:
             agent.intent = intent
             agent.intent_since = t
