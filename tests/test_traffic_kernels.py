@@ -244,3 +244,39 @@ def test_the_realistic_drivers_drift_and_vary_alike(situations):
         np.asarray(traffic.K.lane_change_nominal(*map(jnp.asarray, columns))), cpu, **TOLERANCE
     )
     assert np.all(np.abs(cpu / columns[0] - 1.0) <= 0.25 + 1e-12)
+
+
+_CACHE_PROBE = """
+import json
+from maya_mj.traffic.kernels import CPU
+CPU.idm(25.0, 30.0, 40.0, 20.0, 1.5, 2.5, 1.5, 2.0)  # calls idm_interaction
+CPU.steering(0.1, 0.0, 10.0, 0.0, 0.0, False, True, 0.05, 1.0, 0.1, 0.0, 1.0, 2.7, 0.6, 0.002, 20.0)
+stats = {name: getattr(CPU, name).stats for name in ("idm", "steering")}
+print(json.dumps({k: [len(v.cache_hits), len(v.cache_misses)] for k, v in stats.items()}))
+"""
+
+
+def test_a_new_process_reuses_the_compiled_kernels(tmp_path):
+    """A kernel that calls another is found in numba's cache by the next process (it was
+    compiled anew in every process, and its cache index grew by an entry each time)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [
+        json.loads(
+            subprocess.run(
+                [sys.executable, "-c", _CACHE_PROBE],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+                timeout=300,
+            ).stdout  # fmt: skip
+        )
+        for _ in range(2)
+    ]
+    assert runs[0] == {"idm": [0, 1], "steering": [0, 1]}  # compiled, into the new folder
+    assert runs[1] == {"idm": [1, 0], "steering": [1, 0]}  # found there

@@ -333,9 +333,24 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
 def _cpu_kernels():
     import numba
 
+    from maya_mj.numba_cache import cached_by_sources
     from maya_mj.vehicle import scalar_math
 
-    return make_traffic_kernels(scalar_math, jit=numba.njit(cache=True))
+    def compile_cached(function):
+        """numba's cached compile, under a name that is the same in every process.
+
+        A kernel that calls another holds that one's dispatcher in its closure, and numba
+        keys a closure's cache entry by a pickle of its cells, which holds the dispatcher's
+        random per-process UUID: every process missed the cache, compiled such a kernel
+        anew (0.6 s for ``idm``) and added an entry (hundreds of them). The UUID named after
+        the kernel makes the key the same from one process to the next."""
+        dispatcher = numba.njit(cache=True)(function)
+        dispatcher._set_uuid(f"maya_mj.traffic.kernels.CPU.{function.__name__}")
+        return dispatcher
+
+    # Built from this file and the scalar maths: a cache folder per digest of the two.
+    with cached_by_sources(__file__, scalar_math.__file__):
+        return make_traffic_kernels(scalar_math, jit=compile_cached)
 
 
 CPU = _cpu_kernels()  # the CPU backend's kernels, compiled by numba on first call

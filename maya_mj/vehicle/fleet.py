@@ -10,10 +10,9 @@ not per step.
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
+import functools
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +21,7 @@ import mujoco
 import numba
 import numpy as np
 
+from maya_mj.numba_cache import cached_by_sources
 from maya_mj.vehicle import dynamics, scalar_math
 from maya_mj.vehicle.dynamics import (
     GRAVITY,
@@ -39,27 +39,11 @@ from maya_mj.vehicle.dynamics import (
 from maya_mj.vehicle.mjcf import ROAD_GROUP, WHEEL_NAMES, suspension_site
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 
-# numba checks only a function's own file before reusing its cache, so ``run_substeps``
-# would keep an old kernel inlined after an edit of ``dynamics.py``. Naming the cache folder
-# after a digest of the physics sources makes any edit recompile.
-_PHYSICS_DIGEST = hashlib.sha1(
-    b"".join(
-        path.read_bytes()
-        for path in (Path(__file__), Path(dynamics.__file__), Path(scalar_math.__file__))
-    )
-).hexdigest()[:12]
-_CACHE_DIR = str(Path(__file__).parent / "__pycache__" / f"numba-{_PHYSICS_DIGEST}")
-
-
-@contextlib.contextmanager
-def _physics_cache() -> Iterator[None]:
-    """Route numba's cache to the physics folder while functions are decorated."""
-    previous = numba.config.CACHE_DIR
-    numba.config.CACHE_DIR = _CACHE_DIR
-    try:
-        yield
-    finally:
-        numba.config.CACHE_DIR = previous
+# numba checks only a function's own file before reusing its cache: ``run_substeps`` would
+# keep an old kernel inlined after an edit of ``dynamics.py`` without a folder per digest.
+_physics_cache = functools.partial(
+    cached_by_sources, __file__, dynamics.__file__, scalar_math.__file__
+)
 
 
 # How numba compiles the physics. ``error_model="numpy"`` lets a float division by zero give
