@@ -90,11 +90,6 @@ def test_bad_options_are_named():
         MayaVectorEnv(0)
     with pytest.raises(ValueError, match="reset_pool=0: must be at least 1"):
         MayaVectorEnv(2, reset_pool=0)
-    from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
-
-    for every in (0, -8):
-        with pytest.raises(ValueError, match=f"pool_redraw_every={every}: must be at least 1"):
-            DrivingEnv(cfg=EnvConfig(pool_redraw_every=every))
 
 
 def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs):
@@ -119,7 +114,7 @@ def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs
 def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     """The same-step reset gives the ended environments (here the first and the last, not
     the middle one) the pool's next entries in order, each a key of its own; the entries
-    taken stay as they were until the pool's next redraw (the next test)."""
+    taken are drawn anew."""
     env = envs.unwrapped.env
     assert env.pool_sizes(NUM_ENVS) == (16, 1)
     envs.reset(seed=3)
@@ -147,66 +142,10 @@ def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     assert not (keys[0] == keys[1]).all()
     assert int(after.cursor) == (before.cursor + 2) % 16
     assert int(after.clock) == before.clock + 2, "the batch's clock, which times respawns"
-    assert int(after.taken) == before.taken + 2, "counted for the next redraw"
-    assert not _changed_entries(before, after).any(), "step 4 is no redraw's step"
-
-
-def _changed_entries(before, after) -> np.ndarray:
-    """For each entry of the pool, whether any of its leaves (state or observation)
-    differs between the two batch states, bit for bit (a NaN kept is no change)."""
-
-    def rows(a) -> np.ndarray:
-        a = np.ascontiguousarray(a)
-        return a.view(np.uint8).reshape(len(a), -1)
-
-    pairs = zip(jax.tree.leaves((before.pool, before.pool_obs)),
-                jax.tree.leaves((after.pool, after.pool_obs)), strict=True)  # fmt: skip
-    return np.any([(rows(a) != rows(b)).any(axis=1) for a, b in pairs], axis=0)
-
-
-def test_the_pool_is_redrawn_only_every_pool_redraw_every_steps(envs):
-    """Ended episodes start from the pool in the step they end, but the pool changes only
-    at the batch's steps 8, 16, 24 (pool_redraw_every 8): there the first 8 entries
-    (pool_refresh 1 × 8) taken since the last redraw are drawn anew in one draw, the entries
-    after them where fewer were taken, none where none was. The same seed gives the same
-    episodes and the same redraws."""
-    batch, env = envs.unwrapped, envs.unwrapped.env
-    assert env.cfg.pool_redraw_every == 8 and env.pool_sizes(NUM_ENVS) == (16, 1)
-    # Endings forced (each at its step limit) at these steps, counted from 1 at the reset:
-    # none in the first 8 steps; 6 in steps 9-16, the last 3 in the redraw's own step; 12,
-    # more than a redraw draws, in steps 17-24.
-    forced = {10: [True, False, True], 13: [False, True, False], 16: [True, True, True]}
-    forced |= {n: [True, True, True] for n in (17, 19, 21, 24)}
-    # The entries each redraw renews: from the cursor at the last redraw (0, then 6).
-    redrawn = {8: [], 16: list(range(8)), 24: list(range(6, 14))}
-
-    def run(seed: int) -> list:
-        batch.reset(seed=seed)
-        seen = []
-        for n in range(1, 25):
-            state = batch._state  # noqa: SLF001
-            force = np.array(forced.get(n, [False] * NUM_ENVS))
-            steps = np.where(force, MAX_STEPS - 1, state.envs.steps).astype(np.int32)
-            batch._state = state._replace(envs=state.envs._replace(steps=steps))  # noqa: SLF001
-            before = jax.tree.map(np.asarray, batch._state)  # noqa: SLF001
-            obs, _, terminated, truncated, _ = envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
-            after = jax.tree.map(np.asarray, batch._state)  # noqa: SLF001
-            done = terminated | truncated
-            np.testing.assert_array_equal(done, force, err_msg=f"step {n}")
-            # The ended ones restart now, from the entries as they were before any redraw.
-            entry = (before.cursor + np.cumsum(done) - 1)[done] % 16
-            np.testing.assert_array_equal(obs["ego"][done], before.pool_obs["ego"][entry])
-            np.testing.assert_array_equal(after.envs.world.vehicles.x[done],
-                                          before.pool.world.vehicles.x[entry])  # fmt: skip
-            assert (after.envs.steps[done] == 0).all() and (after.envs.steps[~done] > 0).all()
-            changed = np.flatnonzero(_changed_entries(before, after))
-            np.testing.assert_array_equal(changed, redrawn.get(n, []), err_msg=f"step {n}")
-            taken = 0 if n % 8 == 0 else before.taken + done.sum()
-            assert int(after.taken) == taken, f"step {n}"
-            seen.append((obs, after))
-        return seen
-
-    jax.tree.map(np.testing.assert_array_equal, run(seed=6), run(seed=6))
+    # The first entry taken was drawn anew (pool_refresh 1), the others kept.
+    pool_x = np.asarray(after.pool.world.vehicles.x)
+    changed = ~np.all(pool_x == before.pool.world.vehicles.x, axis=1)
+    np.testing.assert_array_equal(np.flatnonzero(changed), [before.cursor])
 
 
 @pytest.mark.slow  # 33 s here with a cold compilation cache (placing the egos compiles)

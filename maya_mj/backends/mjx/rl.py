@@ -32,23 +32,15 @@ nearly every step, so drawing worlds anew (vehicles' types, places and drivers, 
 placed on the road) for the ended ones meant drawing for the whole batch nearly every step
 (a ``cond`` inside ``vmap`` runs both branches). :meth:`DrivingEnv.reset_batch` draws
 ``reset_pool`` first states beside the batch (:class:`BatchState`); an ended episode takes
-the next one in the step it ends, with a key of its own for the traffic's randomness, so two
-episodes from one entry part ways at the traffic's first random event (a driver's new cruise
-speed, which each draws about every 45 s, or a vehicle entering the road). The entries taken
-are drawn anew in batches, every ``pool_redraw_every`` steps of the batch's clock (its steps
-``pool_redraw_every``, twice that, ... since the batch's reset): the first ``pool_refresh``
-× ``pool_redraw_every`` of the entries taken since the last redraw (at most the whole pool;
-where fewer were taken, the entries after them too) are drawn in one call, and none where
-none was taken. Drawing a world is a chain of small sequential kernels, whose latency on a
-GPU most likely costs more than their work: steps where episodes ended took 3.3x the others
-there when a few entries were drawn at nearly every step (docs/BENCHMARKS.md); drawn in
-batches, it is paid once for ``pool_redraw_every`` steps. So an entry serves again before it
-is redrawn only where more episodes end between two redraws than ``pool_refresh`` ×
-``pool_redraw_every`` (the entries taken past those wait until the cursor comes round to
-them again), and serves several in one step where more end than the pool holds: at the first
-truncation of a batch reset all at once, every episode ends together. The worlds of a batch
-respawn on the batch's clock (:attr:`BatchState.clock`), not each on its own, so that the
-respawn runs on its ticks only and not, masked, on every tick of every world.
+the next one, with a key of its own for the traffic's randomness, so two episodes from one
+entry part ways at the traffic's first random event (a driver's new cruise speed, which each
+draws about every 45 s, or a vehicle entering the road). On a step where episodes ended, the
+first ``pool_refresh`` of the entries just taken are drawn anew. So an entry serves again
+before it is redrawn only where more episodes end in a step than ``pool_refresh``, and
+serves several in one step where more end than the pool holds: at the first truncation of a
+batch reset all at once, every episode ends together. The worlds of a batch respawn on the
+batch's clock (:attr:`BatchState.clock`), not each on its own, so that the respawn runs on
+its ticks only and not, masked, on every tick of every world.
 
 The ego keeps to its lane unless the agent steers it over: its driver's lane-change
 threshold is infinite, so the planner never decides a change for it, and its lane is the
@@ -89,11 +81,7 @@ class EnvConfig:
     # First states drawn ahead for the ended episodes (see the module's docstring); None:
     # a quarter of the batch, at least 16
     reset_pool: int | None = None
-    # Entries redrawn a step, on average; None: 1/32 of the pool, at least 1
-    pool_refresh: int | None = None
-    # Steps between the pool's redraws, each drawing that many steps' worth of entries at
-    # once: on a GPU a draw's latency, more than its work, is thought to be what it costs
-    pool_redraw_every: int = 8
+    pool_refresh: int | None = None  # entries redrawn a step; None: 1/32 of the pool, >= 1
 
 
 class EnvState(NamedTuple):
@@ -109,16 +97,13 @@ class EnvState(NamedTuple):
 class BatchState(NamedTuple):
     """A batch of environments (``envs``, batched :class:`EnvState`) and the pool of first
     states that their next episodes start from (``pool`` and its observations
-    ``pool_obs``); ``cursor`` is the pool's next entry to take; ``taken`` counts the
-    entries taken since the pool's last redraw, which the next one draws anew; ``key`` draws
-    the new entries; ``clock`` counts the batch's control ticks, which time the worlds'
-    respawns and the pool's redraws."""
+    ``pool_obs``); ``cursor`` is the pool's next entry to take; ``key`` draws the new
+    entries; ``clock`` counts the batch's control ticks, which time the worlds' respawns."""
 
     envs: EnvState
     pool: EnvState
     pool_obs: dict
     cursor: Any
-    taken: Any
     key: Any
     clock: Any
 
@@ -133,7 +118,7 @@ class DrivingEnv:
         self.cfg = cfg or EnvConfig()
         if self.cfg.vehicles < 1 or self.cfg.frame_skip < 1 or self.cfg.max_steps < 1:
             raise ValueError(f"{self.cfg}: vehicles, frame_skip and max_steps must be >= 1")
-        for name in ("reset_pool", "pool_refresh", "pool_redraw_every"):
+        for name in ("reset_pool", "pool_refresh"):
             value = getattr(self.cfg, name)
             if value is not None and value < 1:
                 raise ValueError(f"{name}={value}: must be at least 1")
@@ -261,7 +246,7 @@ class DrivingEnv:
         pool_key, key = jax.random.split(jax.random.fold_in(keys[0], POOL_STREAM))
         pool, pool_obs = jax.vmap(self.reset)(jax.random.split(pool_key, size))
         zero = jnp.zeros((), jnp.int32)
-        return BatchState(envs, pool, pool_obs, zero, zero, key, zero), obs
+        return BatchState(envs, pool, pool_obs, zero, key, zero), obs
 
     def _step_batch(self, batch: BatchState, actions):
         """:meth:`step` of every environment, the ended ones reset in the same step: the
@@ -271,39 +256,28 @@ class DrivingEnv:
         state, obs, reward, terminated, truncated, info = step(batch.envs, actions, batch.clock)
         done = terminated | truncated
         size, refresh = self.pool_sizes(done.shape[0])
-        every = self.cfg.pool_redraw_every
-        count = min(size, refresh * every)  # entries a redraw draws
         k_pool, key = jax.random.split(batch.key)
 
-        def take(carry):
-            """The ended ones take the pool's next entries, each with a key of its own."""
-            state, obs = carry
+        def renew(carry):
+            """The ended ones take the pool's next entries, each with a key of its own;
+            then the first ``refresh`` of the entries taken are drawn anew."""
+            state, obs, pool, pool_obs = carry
             entry = (batch.cursor + jnp.cumsum(done) - 1) % size
-            fresh, first = jax.tree.map(lambda a: a[entry], (batch.pool, batch.pool_obs))
+            fresh, first = jax.tree.map(lambda a: a[entry], (pool, pool_obs))
             k_world, k_next = jax.vmap(jax.random.split, out_axes=1)(state.key)
             fresh = fresh._replace(world=fresh.world._replace(key=k_world), key=k_next)
-            return _where(done, (fresh, first), (state, obs))
+            state, obs = _where(done, (fresh, first), (state, obs))
+            taken = (batch.cursor + jnp.arange(refresh)) % size
+            drawn = jax.vmap(self.reset)(jax.random.split(k_pool, refresh))
+            pool, pool_obs = jax.tree.map(lambda a, b: a.at[taken].set(b), (pool, pool_obs), drawn)
+            return state, obs, pool, pool_obs
 
         # Only on steps where an episode ended: a cond on the batch, outside vmap, skips.
-        new_state, new_obs = jax.lax.cond(done.any(), take, lambda c: c, (state, obs))
-        ended = done.sum().astype(batch.cursor.dtype)
-        cursor = (batch.cursor + ended) % size
-        taken = batch.taken + ended
-
-        def redraw(pools):
-            """The first ``count`` entries taken since the last redraw (the first of them
-            at ``cursor - taken``), drawn anew in one call."""
-            since = (cursor - taken + jnp.arange(count)) % size
-            drawn = jax.vmap(self.reset)(jax.random.split(k_pool, count))
-            return jax.tree.map(lambda a, b: a.at[since].set(b), pools, drawn)
-
-        # The batch's step number, counted from 1 at its reset, times the redraws.
-        due = (batch.clock // self.cfg.frame_skip + 1) % every == 0
-        pools = (batch.pool, batch.pool_obs)
-        pool, pool_obs = jax.lax.cond(due & (taken > 0), redraw, lambda p: p, pools)
-        taken = jnp.where(due, 0, taken).astype(batch.taken.dtype)
+        carry = (state, obs, batch.pool, batch.pool_obs)
+        new_state, new_obs, pool, pool_obs = jax.lax.cond(done.any(), renew, lambda c: c, carry)
+        cursor = ((batch.cursor + done.sum()) % size).astype(batch.cursor.dtype)
         clock = (batch.clock + self.cfg.frame_skip).astype(batch.clock.dtype)
-        batch = BatchState(new_state, pool, pool_obs, cursor, taken, key, clock)
+        batch = BatchState(new_state, pool, pool_obs, cursor, key, clock)
         return batch, new_obs, reward, terminated, truncated, {**info, "final_obs": obs}
 
 
