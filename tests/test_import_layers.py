@@ -31,6 +31,7 @@ CORE = (
     "maya_mj.realdata",
     "maya_mj.render",
     "maya_mj.paths",
+    "maya_mj.numba_cache",
     "maya_mj.observation",
     "maya_mj.runner",
     "maya_mj.dataset",
