@@ -1,7 +1,7 @@
 """Where the MJX backend's time goes: the device kernels of one rollout chunk, by time.
 
     python bench/mjx_profile.py [--worlds 16384] [--vehicles 20] [--readouts 5]
-        [--scene highway|urban] [--rl] [--json outputs/bench/mjx_profile.json]
+        [--scene highway|urban] [--rl [--rl-warmup STEPS]] [--json outputs/bench/mjx_profile.json]
 
 Prints XLA's cost analysis of one control tick as this device's build compiles it (FLOPs
 and bytes accessed after its fusion, per vehicle; XLA counts the body of the tick's
@@ -204,6 +204,9 @@ def profile_rl(args, device) -> dict:
         + ", ".join(f"{key} {value:,.0f}" for key, value in buffers.items())
     )
     state = {"batch": env.step_batch(batch, actions)[0]}  # warm up outside the trace
+    for _ in range(args.rl_warmup):  # into the steady state, where episodes end every step
+        state["batch"] = env.step_batch(state["batch"], actions)[0]
+    jax.block_until_ready(state["batch"])
 
     def steps():
         for _ in range(args.readouts):
@@ -215,6 +218,7 @@ def profile_rl(args, device) -> dict:
         "envs": args.worlds,
         "vehicles_per_world": args.vehicles,
         "steps": args.readouts,
+        "warmup_steps": args.rl_warmup,
         "step_cost_per_vehicle": counted,
         "step_buffers_per_vehicle": buffers,
     }
@@ -232,6 +236,10 @@ def main() -> None:
     )
     parser.add_argument("--scene", choices=("highway", "urban"), default="highway")
     parser.add_argument("--rl", action="store_true", help="profile the RL batch's step instead")
+    parser.add_argument(
+        "--rl-warmup", type=int, default=0,
+        help="--rl: steps run before the trace (a fresh batch's first steps end few episodes)",
+    )  # fmt: skip
     parser.add_argument("--top", type=int, default=15)
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_profile.json"))
     args = parser.parse_args()
