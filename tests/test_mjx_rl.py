@@ -88,8 +88,10 @@ def test_bad_options_are_named():
         MayaVectorEnv(2, observations=("ego", "map"))
     with pytest.raises(ValueError, match="num_envs=0"):
         MayaVectorEnv(0)
-    with pytest.raises(ValueError, match="reset_pool=0: must be at least 1"):
+    with pytest.raises(ValueError, match="reset_pool=0: must be a whole number, at least 1"):
         MayaVectorEnv(2, reset_pool=0)
+    with pytest.raises(ValueError, match="pool_refresh=2.5: must be a whole number"):
+        MayaVectorEnv(2, pool_refresh=2.5)
 
 
 def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs):

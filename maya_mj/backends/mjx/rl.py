@@ -49,6 +49,7 @@ lane under the car (:meth:`World.tick` with ``ego``).
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -120,8 +121,9 @@ class DrivingEnv:
             raise ValueError(f"{self.cfg}: vehicles, frame_skip and max_steps must be >= 1")
         for name in ("reset_pool", "pool_refresh"):
             value = getattr(self.cfg, name)
-            if value is not None and value < 1:
-                raise ValueError(f"{name}={value}: must be at least 1")
+            # Sizes of arrays: an integer (numpy's too), not a float that happens to be >= 1.
+            if value is not None and (not isinstance(value, numbers.Integral) or value < 1):
+                raise ValueError(f"{name}={value!r}: must be a whole number, at least 1")
         self.world = World(hd_map or build_highway(HighwayConfig()), WorldConfig(self.cfg.vehicles))
         self.step_seconds = self.cfg.frame_skip * self.world.control_dt
         self.step_batch = jax.jit(self._step_batch, donate_argnums=0)
