@@ -32,14 +32,18 @@ import math
 from collections.abc import Callable
 from types import ModuleType, SimpleNamespace
 
+from maya_mj.traffic.intents import Intent
+
 FREE_ROAD = 1e9  # m: a gap this long or longer (math.inf included) is a free road
 MIN_PACE_SPEED = 3.0  # m/s
 FULL_PACE_SPEED = 8.0  # m/s: below this (or a change's start speed) its clock slows
 ENVELOPE_STEP = 0.5  # m/s between the rows of the full-throttle force table
-# The intents' values (maya_mj.traffic.intents.Intent, DESIGN.md's table) as the kernels'
-# plain integers: an IntEnum is no type that numba or JAX computes with.
-INTENT_LANE_KEEP, INTENT_CHANGE_RIGHT, INTENT_CHANGE_LEFT = 0, 1, 2
-INTENT_DECELERATE, INTENT_ACCELERATE, INTENT_CAR_FOLLOW, INTENT_STOP = 3, 4, 5, 6
+# The intents' values (DESIGN.md's table) as the kernels' plain integers: an IntEnum is no
+# type that numba or JAX computes with.
+INTENT_LANE_KEEP, INTENT_CHANGE_RIGHT = int(Intent.LANE_KEEP), int(Intent.CHANGE_LANE_RIGHT)
+INTENT_CHANGE_LEFT, INTENT_DECELERATE = int(Intent.CHANGE_LANE_LEFT), int(Intent.DECELERATE)
+INTENT_ACCELERATE, INTENT_CAR_FOLLOW = int(Intent.ACCELERATE), int(Intent.CAR_FOLLOW)
+INTENT_STOP = int(Intent.STOP)
 
 
 def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | None = None):
