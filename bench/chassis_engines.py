@@ -49,7 +49,9 @@ def _wrench(mass: float) -> np.ndarray:
 
 
 def _jax_engine(engine: str, bodies: int, chunk: int, mass: float, inertia):
-    """``(step, state, qpos_of)`` for a JAX engine: ``step(state)`` runs a chunk."""
+    """``(run, state, qpos_of, wait, memory)`` for a JAX engine: ``run(state)`` runs a chunk,
+    ``qpos_of(state)`` is body 0's ``qpos``, ``wait(state)`` blocks until it is computed and
+    ``memory()`` is the device's peak bytes (None where JAX does not count them)."""
     import jax
     import jax.numpy as jnp
 

@@ -15,7 +15,7 @@ import jax.numpy as jnp  # noqa: E402
 from maya_mj.backends.mjx import configure_jax, traffic  # noqa: E402
 from maya_mj.traffic.control import LongitudinalModel, VehicleController, default_control  # noqa: E402
 from maya_mj.traffic.drivers import DriverConfig, profile_from_draws  # noqa: E402
-from maya_mj.traffic.idm import idm_acceleration, interaction_share  # noqa: E402
+from maya_mj.traffic.idm import idm_acceleration  # noqa: E402
 from maya_mj.traffic.kernels import CPU  # noqa: E402
 from maya_mj.vehicle.params import VEHICLE_TYPES, load_vehicle  # noqa: E402
 
@@ -85,14 +85,6 @@ def test_car_following_and_the_lane_change_rules_agree(situations):
         jnp.asarray(s["leader_speed"]),
     )
     np.testing.assert_allclose(np.asarray(mjx_idm), cpu_idm, **TOLERANCE)
-    share = [
-        interaction_share(_driver(s, i), s["speed"][i], s["gap"][i], s["leader_speed"][i])
-        for i in range(N)
-    ]
-    mjx_share = traffic.interaction(
-        profile, jnp.asarray(s["speed"]), jnp.asarray(gap), jnp.asarray(s["leader_speed"])
-    )
-    np.testing.assert_allclose(np.asarray(mjx_share), share, **TOLERANCE)
     assert (cpu_idm[np.isinf(s["gap"])] > -np.inf).all() and np.isfinite(cpu_idm).all()
 
 

@@ -25,17 +25,5 @@ def idm_acceleration(
     """IDM acceleration for ``speed`` toward ``desired_speed`` behind a leader ``gap`` m ahead
     (bumper to bumper) moving at ``leader_speed``."""
     return CPU.idm(
-        float(speed), float(desired_speed), float(gap), float(leader_speed),
-        driver.comfort_accel, driver.comfort_decel, driver.time_headway, driver.min_gap,
-    )  # fmt: skip
-
-
-def interaction_share(
-    driver: DriverProfile, speed: float, gap: float, leader_speed: float
-) -> float:
-    """How much of IDM's braking term the leader causes, 0 (free road) to 1 and beyond: the
-    planner's test for "car follow"."""
-    return CPU.idm_interaction(
-        float(speed), float(gap), float(leader_speed),
-        driver.comfort_accel, driver.comfort_decel, driver.time_headway, driver.min_gap,
-    )  # fmt: skip
+        float(speed), float(desired_speed), float(gap), float(leader_speed), *driver.idm_terms
+    )

@@ -132,23 +132,12 @@ class Drivers(NamedTuple):
 
 def idm(drivers: Drivers, speed, desired, gap=BIG, leader_speed=0.0):
     """:func:`maya_mj.traffic.idm.idm_acceleration`; ``gap`` >= BIG reads as a free road."""
-    return K.idm(
-        speed, desired, gap, leader_speed, drivers.comfort_accel, drivers.comfort_decel,
-        drivers.time_headway, drivers.min_gap,
-    )  # fmt: skip
+    return K.idm(speed, desired, gap, leader_speed, *_idm_terms(drivers))
 
 
 def _idm_terms(drivers: Drivers) -> tuple:
     """The drivers' IDM parameters in the kernels' order."""
     return drivers.comfort_accel, drivers.comfort_decel, drivers.time_headway, drivers.min_gap
-
-
-def interaction(drivers: Drivers, speed, gap, leader_speed):
-    """:func:`maya_mj.traffic.idm.interaction_share` (0 on a free road)."""
-    return K.idm_interaction(
-        speed, gap, leader_speed, drivers.comfort_accel, drivers.comfort_decel,
-        drivers.time_headway, drivers.min_gap,
-    )  # fmt: skip
 
 
 def drivers_of(drivers: Drivers, index) -> Drivers:
