@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from maya_mj.vehicle.fleet import PhysicsDiverged
 from maya_mj.vehicle.params import DrivingConditions, load_vehicle
 from maya_mj.vehicle.testdrive import endurance, park
 from maya_mj.vehicle.track import track_fleet
@@ -58,6 +59,23 @@ def test_nothing_goes_nan_over_a_ten_minute_drive(car):
     result, _ = endurance(car, DrivingConditions(), seconds=600.0)
     assert result["finite"]
     assert result["distance_m"] > 1000.0
+
+
+def test_a_diverged_vehicle_stops_the_fleet_by_name_instead_of_a_silent_reset(car):
+    """MuJoCo resets all of mjData on a NaN or huge acceleration and steps on: every vehicle
+    would carry on from its initial pose as if nothing had happened."""
+    fleet = track_fleet([("calm", car), ("wild", car)])
+    fleet.place(0, 0.0, 0.0, 0.0, speed=5.0)
+    fleet.place(1, 0.0, 10.0, 0.0, speed=5.0)
+    fleet.step(200)
+    placed = fleet.readout("calm").position[0]
+    a = fleet.dof_adr[1]
+    fleet.data.qvel[a + 3 : a + 6] = 1e9  # spun beyond anything a force could do
+    with pytest.raises(PhysicsDiverged, match=r"t=1\.000 s: vehicle 'wild'.*acceleration"):
+        fleet.step(10)
+    assert fleet.readout("calm").position[0] < placed - 1.0  # what was reset without the error
+    fleet.reset()
+    fleet.step(10)  # usable again after a reset
 
 
 def test_a_bump_compresses_the_suspension_and_the_car_drives_over_it(car):

@@ -21,6 +21,7 @@ from maya_mj.realdata.labels import LabelRules, trim_to_motion
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
 from maya_mj.record.sequence_example import encode_sequence_example
 from maya_mj.sim import Simulation
+from maya_mj.vehicle.fleet import PhysicsDiverged
 
 _FIELDS = list(FRAME_FEATURES)
 _INTENT = _FIELDS.index("intent")
@@ -91,6 +92,10 @@ def run_episode(
             kinds[frame.uid] = frame.kind
     simulator.join()
     if failure:
+        if isinstance(failure[0], PhysicsDiverged):  # named, to be rerun alone
+            raise PhysicsDiverged(
+                f"dataset {dataset} ({scene}, {variant}), episode seed {seed}: {failure[0]}"
+            ) from failure[0]
         raise failure[0]
 
     result = EpisodeResult(

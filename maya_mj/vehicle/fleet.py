@@ -94,6 +94,16 @@ def _mujoco_function(name: str) -> numba.types.ExternalFunction:
 _mj_step1 = _mujoco_function("mj_step1")
 _mj_step2 = _mujoco_function("mj_step2")
 
+# MuJoCo's checks of the state in mj_step1 (position, velocity) and mj_step2 (acceleration):
+# on a NaN, an inf or a value over 1e10 it warns and resets all of mjData to the model's
+# initial pose, every vehicle with it, and steps on.
+UNSTABLE_WARNINGS = {
+    int(mujoco.mjtWarning.mjWARN_BADQPOS): "position",
+    int(mujoco.mjtWarning.mjWARN_BADQVEL): "velocity",
+    int(mujoco.mjtWarning.mjWARN_BADQACC): "acceleration",
+}
+_FIRST_UNSTABLE, _LAST_UNSTABLE = min(UNSTABLE_WARNINGS), max(UNSTABLE_WARNINGS)
+
 # Control name -> (lowest, highest) accepted value.
 CONTROL_RANGES = {
     "throttle": (-1.0, 1.0),
@@ -197,6 +207,15 @@ def vehicle_step(kin, road, state, controls, p, curves, cond, dt, wrench, tel):
 
 
 @_cached
+def _unstable(warnings):
+    """Whether MuJoCo has counted an unstable position, velocity or acceleration."""
+    counted = 0
+    for w in range(_FIRST_UNSTABLE, _LAST_UNSTABLE + 1):
+        counted += warnings[w]
+    return counted > 0
+
+
+@_cached
 def run_substeps(
     substeps,
     model_ptr,
@@ -217,16 +236,26 @@ def run_substeps(
     dt,
     wrench,
     telemetry,
+    warnings,
 ):
-    """``substeps`` physics steps: mj_step1, the force kernels on mjData's arrays, mj_step2."""
-    for _ in range(substeps):
+    """``substeps`` physics steps: mj_step1, the force kernels on mjData's arrays, mj_step2.
+
+    Returns the number of the step in which MuJoCo found the state unstable (and reset it),
+    and stops there; -1 if none did. ``warnings`` is mjData's warning counts, the unstable
+    ones zero on entry."""
+    for k in range(substeps):
         _mj_step1(model_ptr, data_ptr)
+        if _unstable(warnings):
+            return k
         _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr, kin)
         vehicle_step(kin, road, state, controls, params, curves, conditions, dt, wrench, telemetry)
         for i in range(body_id.shape[0]):
             for r in range(6):
                 xfrc_applied[body_id[i], r] = wrench[i, r]
         _mj_step2(model_ptr, data_ptr)
+        if _unstable(warnings):
+            return k
+    return -1
 
 
 @_cached
@@ -435,6 +464,11 @@ class ControlError(ValueError):
     """A control input is NaN, infinite or out of its range; the message names it."""
 
 
+class PhysicsDiverged(FloatingPointError):
+    """MuJoCo found a vehicle's state NaN, infinite or huge and reset the whole model: every
+    figure after it would be of vehicles teleported back to their initial poses."""
+
+
 class DrivenVehicles:
     """The driving interface that the slip model's :class:`Fleet` and the multibody vehicles'
     (:class:`maya_mj.vehicle.multibody_fleet.MultibodyFleet`) share: the vehicles by name
@@ -534,6 +568,7 @@ class Fleet(DrivenVehicles):
             raise ValueError("the fleet steps with mj_step1/mj_step2, which RK4 does not allow")
         self.model = model
         self.data = mujoco.MjData(model)
+        self._warnings = self.data.warning.number  # a view of mjData's warning counts
         multibody = [name for name, p in vehicles if p.model != "slip"]
         if multibody:
             raise ValueError(
@@ -642,7 +677,9 @@ class Fleet(DrivenVehicles):
         if substeps < 1:
             return
         d = self.data
-        run_substeps(
+        start, warnings = d.time, self._warnings
+        warnings[_FIRST_UNSTABLE : _LAST_UNSTABLE + 1] = 0
+        unstable_at = run_substeps(
             substeps,
             self.model._address,
             d._address,
@@ -662,8 +699,24 @@ class Fleet(DrivenVehicles):
             self.timestep,
             self._wrench,
             self._telemetry,
+            warnings,
         )
         self.telemetry = self._telemetry
+        if unstable_at >= 0:
+            self._diverged(start + unstable_at * self.timestep)
+
+    def _diverged(self, time: float) -> None:
+        """Raise :class:`PhysicsDiverged`, naming what went bad and the vehicle it was in."""
+        d = self.data
+        kind = next(w for w in UNSTABLE_WARNINGS if d.warning[w].number)
+        dof = int(d.warning[kind].lastinfo)
+        owner = [i for i, a in enumerate(self.dof_adr) if a <= dof < a + 6]
+        where = f"vehicle {self.names[owner[0]]!r}" if owner else f"degree of freedom {dof}"
+        raise PhysicsDiverged(
+            f"physics diverged at t={time:.3f} s: {where} reached a NaN, infinite or huge "
+            f"{UNSTABLE_WARNINGS[kind]}, and MuJoCo reset every vehicle to its initial pose; "
+            "reset the fleet before stepping it again"
+        )
 
     # -- readout -------------------------------------------------------------------------
     def readout(self, vehicle: int | str) -> VehicleReadout:

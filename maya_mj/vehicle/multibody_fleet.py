@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from maya_mj.vehicle.fleet import DrivenVehicles, VehicleReadout
+from maya_mj.vehicle.fleet import UNSTABLE_WARNINGS, DrivenVehicles, PhysicsDiverged, VehicleReadout
 from maya_mj.vehicle.mjcf import WHEEL_NAMES
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 
@@ -116,13 +116,17 @@ class MultibodyFleet(DrivenVehicles):
             d.ctrl[self.actuators["throttle"]] = self.throttle
             # The hand brake acts through the same dampers: the model has no rear-only lever.
             d.ctrl[self.actuators["brake"]] = np.maximum(self.brake, self.handbrake)
+            start = d.time
+            for w in UNSTABLE_WARNINGS:
+                d.warning[w].number = 0
             mujoco.mj_step(self.model, d)
-            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
+            if any(d.warning[w].number for w in UNSTABLE_WARNINGS):
                 # MuJoCo has reset the data to the initial pose: every figure after it would
                 # be of a vehicle teleported back to its start.
-                raise FloatingPointError(
-                    f"the multibody vehicles went unstable at t={d.time:.3f} s (MuJoCo reset "
-                    "them after a bad acceleration): their contacts do not hold this manoeuvre"
+                raise PhysicsDiverged(
+                    f"the multibody vehicles went unstable at t={start:.3f} s (MuJoCo reset "
+                    "them after a NaN, infinite or huge state): their contacts do not hold "
+                    "this manoeuvre"
                 )
             blend = dt / (LOAD_FILTER_S + dt)
             self.load += blend * (self._normal_forces() - self.load)
