@@ -11,7 +11,8 @@ call (compilation) is not timed. The issue's target is 1 M env steps/s at 4,096
 environments on one H100. ``--breakdown`` also times, at each size, one control tick of
 every world alone, and the observation alone, each jitted by itself: what a step costs
 beyond the ticks it runs; and a step at which every episode ends (each at its step limit),
-so that all are renewed from the pool.
+so that all are renewed from the pool. The first call's seconds (compilation and one step)
+are printed too.
 """
 
 from __future__ import annotations
@@ -36,8 +37,10 @@ def measure(env: DrivingEnv, envs: int, steps: int) -> dict:
     state, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), envs))
     rng = np.random.default_rng(0)
     actions = jnp.asarray(rng.uniform(ACTION_LOW, ACTION_HIGH, (envs, len(ACTION_LOW))))
+    start = time.perf_counter()
     state, obs, *_ = env.step_batch(state, actions)  # compile and warm up
     jax.block_until_ready(obs)
+    first_call = time.perf_counter() - start
     ended = 0
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -51,6 +54,7 @@ def measure(env: DrivingEnv, envs: int, steps: int) -> dict:
         "env_steps_per_s": envs * steps / wall,
         "simulated_s_per_s": envs * steps * env.step_seconds / wall,
         "episodes_ended": int(np.asarray(ended).sum()),
+        "first_call_s": first_call,
     }
 
 
@@ -131,7 +135,8 @@ def main() -> None:
         print(
             f"  {n:>6} envs: {row['env_steps_per_s']:12,.0f} env steps/s, "
             f"{row['simulated_s_per_s']:12,.0f} simulated s/s, "
-            f"{row['episodes_ended']} episodes ended ({row['wall_s']:.2f} s wall)"
+            f"{row['episodes_ended']} episodes ended ({row['wall_s']:.2f} s wall; first call "
+            f"{row['first_call_s']:.1f} s)"
         )
         if args.breakdown:
             print(
