@@ -159,12 +159,14 @@ def import_config(cfg):
 
 
 def import_command(cfg) -> int:
+    from rich.console import Console
     from rich.progress import Progress
 
     from maya_mj.realdata.importer import import_commonroad
 
     cfg = import_config(cfg)
-    with Progress(transient=True) as bar:
+    # On stderr: stdout is the result's line alone.
+    with Progress(transient=True, console=Console(stderr=True)) as bar:
         task = bar.add_task("reading scenarios", total=None)
         manifest = import_commonroad(cfg, lambda k, n: bar.update(task, completed=k, total=n))
     tracks, events = manifest["tracks"], manifest["lane_changes"]
@@ -224,12 +226,14 @@ def _run(command: str, cfg) -> int:
             if report.repaired:
                 print(
                     f"repaired {len(report.repaired)} shard(s): skipped {report.skipped} bad "
-                    f"record(s), kept {report.records:,}"
+                    f"record(s), kept their {report.kept:,} good ones"
                 )
             status = "ok" if report.ok else "FAILED"
+            resolved = len(report.problems) - len(report.unresolved)
             print(
                 f"{status}: {report.files} shard(s), {report.records:,} good record(s), "
-                f"{len(report.problems)} problem(s)"
+                f"{len(report.unresolved)} problem(s)"
+                + (f" ({resolved} more repaired)" if resolved else "")
             )
             return 0 if report.ok else 1
         stats(folder, Path(str(cfg.plot)) if cfg.plot is not None else folder / "stats.png")
@@ -245,6 +249,9 @@ def _run(command: str, cfg) -> int:
     ) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{command}: interrupted; nothing was written or changed", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -49,6 +49,7 @@ def config_from(cfg: DictConfig | dict) -> GenerationConfig:
         density=float(traffic.get("density", 6.0)),
         backend=str(cfg.get("backend", "cpu")),
         ramp_traffic=_ramp_traffic(cfg),
+        overwrite=bool(cfg.get("overwrite", False)),
         # Only the realistic variant's shards depend on it (plain ones stay reusable).
         realism=(
             Realism.from_dict(cfg.get("realism")).to_dict() if _variant(cfg) == "realistic" else {}
@@ -77,6 +78,7 @@ def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     from maya_mj.record.manifest import build_manifest, write_manifest
 
     out = Path(generation.out)
+    _claim(out, generation)
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob("*/.shard-*.tmp"):
         stale.unlink()  # left by a run that was killed outright
@@ -119,6 +121,31 @@ def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     }
     write_manifest(out, manifest)
     return manifest
+
+
+def _claim(out: Path, generation: GenerationConfig) -> None:
+    """Refuse to write into another dataset. A generation of the same dataset (name, scene,
+    variant) resumes there, keeping the shards its config still makes; an imported
+    recording or another dataset is replaced only with ``overwrite=true``."""
+    manifest = out / "manifest.json"
+    if not manifest.is_file():
+        return
+    try:
+        old = json.loads(manifest.read_text())["config"]
+        identity = (old["name"], old["scene"], old["variant"])
+    except (OSError, ValueError, KeyError, TypeError):
+        old, identity = {}, None
+    if identity == (generation.name, generation.scene, generation.variant) and "source" not in old:
+        return
+    if not generation.overwrite:
+        what = "a dataset" if identity is None else "dataset {} ({}, {})".format(*identity)
+        raise FileExistsError(
+            f"out={out}: holds {what}, not this generation's {generation.name} "
+            f"({generation.scene}, {generation.variant}); overwrite=true replaces it"
+        )
+    manifest.unlink()
+    for path in [*out.glob("*/shard-*.tfrecord"), *out.glob("*/shard-*.json"), out / "stats.png"]:
+        path.unlink(missing_ok=True)
 
 
 def _ignore(_: int) -> None:
@@ -170,7 +197,7 @@ def main(cfg: DictConfig) -> None:
             file=sys.stderr,
         )
         sys.exit(130)
-    except (ValueError, RuntimeError) as error:
+    except (ValueError, RuntimeError, FileExistsError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
     summary = {

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import warnings
+import zipfile
 from collections.abc import Iterator
 
 import torch
@@ -35,10 +36,34 @@ def weights_digest(state: dict[str, torch.Tensor]) -> str:
     return digest.hexdigest()
 
 
+def archive_kind(path) -> str | None:
+    """``"model"`` for an exported model (a TorchScript archive with seer's ``meta.json``),
+    ``"checkpoint"`` for a pickled training checkpoint, None for neither: read from the zip's
+    entries, before a loader's own error would hide which of the two was given."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = archive.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return None
+    if any(name.endswith(f"/extra/{META_FILE}") for name in names):
+        return "model"
+    return "checkpoint" if any(name.endswith("/data.pkl") for name in names) else None
+
+
+def refuse_model_as_checkpoint(path) -> None:
+    """A one-line error for an exported model given where a checkpoint is wanted."""
+    if archive_kind(path) == "model":
+        raise SeerModelError(
+            f"{path}: an exported model, not a training checkpoint (seer.evaluate takes it "
+            "as model=PATH)"
+        )
+
+
 def read_checkpoint(path) -> dict:
     """A training checkpoint's contents, unpickled with ``weights_only=True``: tensors and
     plain types only, so that a crafted file cannot run code on load. Every load of a
     checkpoint (resume, fine-tuning, export) goes through a weights-only unpickler."""
+    refuse_model_as_checkpoint(path)
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:  # noqa: BLE001 - the unpickler's refusals come as several types

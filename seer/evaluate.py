@@ -23,12 +23,13 @@ import torch
 from maya_mj.record.cli import option, run_tool
 from maya_mj.record.files import save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest, whole_tracks
+from seer.contract import refuse_model_as_checkpoint
 from seer.data import IGNORE, ClassMap, load_split
 from seer.events import plot_detection_curves
 from seer.infer import Predictor
 from seer.metrics import binomial_error, majority_vote
 from seer.paths import TOOLS_DIR
-from seer.tracks import WARMUP_S, predict_tracks
+from seer.tracks import WARMUP_S, check_rate, predict_tracks
 
 
 def predict(net: torch.nn.Module, x: torch.Tensor, batch_size: int = 4096) -> torch.Tensor:
@@ -236,11 +237,14 @@ def evaluate(
     seq_len: int,
     min_hold: int = 1,
     threshold: float = 0.0,
+    rate_hz: float | None = None,
 ) -> dict:
     """Table 3's scores and, where the data has lane changes on whole tracks, the event
     scores (``result["events"]``, None otherwise) of any model given by its ``logits``;
     ``min_hold`` and ``threshold`` shape the online decisions
-    (:meth:`seer.tracks.TrackPredictions.scores`)."""
+    (:meth:`seer.tracks.TrackPredictions.scores`). ``rate_hz``, the model's frame rate if
+    known, must be the data's: a model of 5 Hz windows reads 10 Hz ones as half the speed."""
+    check_rate(data_dir, rate_hz)
     # A model trained on the last frames of longer windows is scored on the same frames.
     frames = load_seq_len(data_dir)
     cut = seq_len if seq_len < frames else None
@@ -273,11 +277,15 @@ def evaluate_checkpoint(
     ckpt = Path(ckpt)
     if not ckpt.is_file():
         raise FileNotFoundError(f"ckpt={ckpt}: no such checkpoint")
+    refuse_model_as_checkpoint(ckpt)
     module = IntentModule.load_from_checkpoint(ckpt, map_location="cpu", weights_only=True)
     module.net.eval()
     features, classes = list(module.hparams.features), list(module.hparams.classes)
     seq_len = int(module.hparams.get("seq_len") or load_seq_len(data_dir))
-    result = evaluate(module.net, data_dir, split, features, classes, seq_len, min_hold, threshold)
+    result = evaluate(
+        module.net, data_dir, split, features, classes, seq_len, min_hold, threshold,
+        module.hparams.get("rate_hz"),
+    )  # fmt: skip
     result.update({"checkpoint": str(ckpt), "cell": module.hparams.cell})
     title = f"{Path(data_dir).name} ({split}), {', '.join(features)}"
     stem = ckpt.with_suffix("")
@@ -305,6 +313,7 @@ def evaluate_exported(
         seq_len,
         min_hold,
         threshold,
+        predictor.meta.get("rate_hz"),
     )
     result.update(
         {

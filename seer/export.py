@@ -306,6 +306,10 @@ def export(
     archive."""
     if fmt not in FORMATS:
         raise ValueError(f"format={fmt!r} must be one of {', '.join(FORMATS)}")
+    if Path(out).is_dir():
+        raise ValueError(
+            f"out={out}: is a folder; give the model's file (say {Path(out)}/model.pt)"
+        )
     ckpts = [ckpt] if isinstance(ckpt, str | Path) else list(ckpt)
     if not ckpts:
         raise ValueError("ckpt: no checkpoint given")

@@ -4,6 +4,8 @@
   and the majority-vote intent of each window (the paper's sequence intent).
 - :class:`StreamingPredictor` keeps a ring buffer of the last T frames per vehicle id; each
   new frame of all vehicles gives every vehicle's current intent.
+- ``python -m seer.infer model=model.pt input=x.pt [out=logits.pt]``: a saved batch of
+  windows, as ``cpp/seer_infer`` runs it.
 - Whole datasets: ``python -m seer.evaluate model=model.pt data=DIR`` (this module loads
   torch alone: neither Lightning nor the dataset reader).
 """
@@ -11,6 +13,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from collections.abc import Hashable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -24,6 +27,7 @@ from seer.contract import (
     META_KEYS,
     WEIGHTS_KEY,
     SeerModelError,
+    archive_kind,
     majority_vote,
     quiet_jit,
     weights_digest,
@@ -40,6 +44,11 @@ def load_model(path: str | Path, device: str = "cpu") -> tuple[torch.jit.ScriptM
         with quiet_jit():
             model = torch.jit.load(str(path), map_location=device, _extra_files=extra)
     except RuntimeError as error:
+        if archive_kind(path) == "checkpoint":
+            raise SeerModelError(
+                f"{path}: a training checkpoint, not an exported model (seer.evaluate takes it "
+                "as ckpt=PATH; python -m seer.export ckpt=PATH exports it)"
+            ) from None
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise SeerModelError(f"{path}: not a TorchScript archive ({first})") from error
     if not extra[META_FILE]:
@@ -280,3 +289,52 @@ def _intra_op_threads(threads: int | None) -> Iterator[None]:
         yield
     finally:
         torch.set_num_threads(before)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m seer.infer``; its options are ``seer/conf/tools/infer.yaml``'s."""
+    from maya_mj.record.cli import run_tool
+    from seer.paths import TOOLS_DIR
+
+    return run_tool(TOOLS_DIR, "infer", _infer, argv)
+
+
+def _infer(cfg) -> int:
+    from maya_mj.record.files import atomic_path
+
+    try:
+        predictor = Predictor(str(cfg.model), str(cfg.device))
+        source = Path(str(cfg.input))
+        if not source.is_file():
+            raise FileNotFoundError(f"input={source}: no such file")
+        if archive_kind(source) == "model":
+            raise ValueError(f"input={source}: an exported model, not a tensor")
+        try:
+            x = torch.load(source, map_location="cpu", weights_only=True)
+        except Exception as error:  # noqa: BLE001 - the unpickler's refusals come as several types
+            first = (str(error).strip().splitlines() or [type(error).__name__])[0]
+            raise ValueError(
+                f"input={source}: not a tensor saved by torch.save ({first})"
+            ) from None
+        if not isinstance(x, torch.Tensor):
+            raise ValueError(f"input={source}: holds a {type(x).__name__}, not a tensor")
+        try:
+            logits = predictor.logits(x.float()).cpu()
+        except ValueError as error:
+            raise ValueError(f"input={source}: {error}") from None
+    except (FileNotFoundError, ValueError, RuntimeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    if cfg.out is not None:
+        with atomic_path(Path(str(cfg.out))) as tmp:
+            torch.save(logits, tmp)
+    frames = logits.argmax(-1)
+    votes = majority_vote(frames, len(predictor.classes))
+    names = predictor.classes
+    for b in range(frames.shape[0]):
+        print(f"{b} {names[int(votes[b])]} : " + " ".join(names[int(k)] for k in frames[b]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

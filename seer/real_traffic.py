@@ -32,7 +32,7 @@ from seer.infer import Predictor
 from seer.paths import TOOLS_DIR
 from seer.results import END, START
 from seer.rule import LaneOffsetRule
-from seer.tracks import WARMUP_S, TrackPredictions, predict_tracks
+from seer.tracks import WARMUP_S, TrackPredictions, check_rate, predict_tracks
 
 # The targets of the transfer (issue 21), per model and recording.
 TARGETS = {
@@ -61,6 +61,7 @@ def _pairs(key: str, value) -> dict[str, Path]:
 
 def _predict(model: Path, data: Path, split: str) -> TrackPredictions:
     predictor = Predictor(model)
+    check_rate(data, predictor.meta.get("rate_hz"))
     return predict_tracks(
         predictor.logits,
         data,

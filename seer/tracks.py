@@ -111,6 +111,17 @@ class TrackPredictions:
         return score_tracks(zip(truth, d, decisions, strict=True), self.rate_hz)
 
 
+def check_rate(folder: str | Path, rate_hz: float | None) -> None:
+    """Refuse data whose frames are not at a model's ``rate_hz`` (None: not known): a model
+    of 5 Hz windows reads 10 Hz ones as motion at half the speed, and scores them quietly."""
+    recorded = float(read_manifest(folder)["rate_hz"])
+    if rate_hz is not None and abs(float(rate_hz) - recorded) > 1e-6:
+        raise ValueError(
+            f"data={folder}: its frames are at {recorded:g} Hz, the model's at "
+            f"{float(rate_hz):g} Hz; generate or import the data at rate_hz={float(rate_hz):g}"
+        )
+
+
 def read_tracks(folder: str | Path, split: str, features: list[str]) -> tuple[list[Track], float]:
     """The whole tracks of a split (``all``: every split) and their rate in Hz, after
     checking that the dataset records ``features``."""

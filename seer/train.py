@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import logging
+import shutil
 import sys
 import warnings
 from collections.abc import Callable
@@ -282,15 +283,27 @@ def _fit(cfg: DictConfig, trainer, module, data, resume_from: str | None, best) 
 def main(cfg: DictConfig) -> float:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
+    from lightning.fabric.utilities.exceptions import MisconfigurationException
 
     try:
-        if HydraConfig.get().mode == RunMode.RUN and not _resuming(cfg.resume):
-            link_latest(Path(cfg.run_dir))  # before training: a killed run resumes as latest
         run = prepare(cfg)
-    except (FileNotFoundError, FileExistsError, ValueError) as error:  # bad input: one line
-        print(f"error: {error}", file=sys.stderr)
+        # After the checks, so that a run refused for bad input is never the newest; before
+        # training, so that a killed run resumes as latest.
+        if HydraConfig.get().mode == RunMode.RUN and not _resuming(cfg.resume):
+            link_latest(Path(cfg.run_dir))
+    except (FileNotFoundError, FileExistsError, ValueError, MisconfigurationException) as error:
+        print(f"error: {error}", file=sys.stderr)  # bad input: one line
+        if not _resuming(cfg.resume):
+            _discard_refused(Path(cfg.run_dir))
         sys.exit(2)
     return run()
+
+
+def _discard_refused(run_dir: Path) -> None:
+    """Remove the folder Hydra made for a new run that was refused, if it holds nothing but
+    the run's log: an empty run beside the real ones would look like one that trained."""
+    if run_dir.is_dir() and all(p.name in ("train.log", ".hydra") for p in run_dir.iterdir()):
+        shutil.rmtree(run_dir, ignore_errors=True)
 
 
 def _check_resume(argv: list[str]) -> None:

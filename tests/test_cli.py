@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from maya_mj.paths import CONF_DIR, TOOLS_DIR
-from maya_mj.record.cli import UsageError, check_overrides, option, tool_config
+from maya_mj.record.cli import UsageError, check_overrides, checked, option, tool_config
 from seer.paths import CONF_DIR as SEER_CONF_DIR
 from seer.paths import TOOLS_DIR as SEER_TOOLS
 
@@ -93,6 +93,25 @@ def test_help_prints_the_tools_yaml_and_cfg_the_composed_config(capsys):
     with pytest.raises(SystemExit):
         tool_config(SEER_TOOLS, "evaluate", ["--cfg", "data=d", "threshold=0.8"])
     assert "threshold: 0.8" in capsys.readouterr().out
+
+
+def test_an_entry_points_help_documents_its_keys_and_its_own_groups(capsys):
+    """The ``hydra.main`` entry points' ``--help`` is their yaml with its comments, and the
+    groups they compose, not Hydra's bare values with every group of the folder."""
+    with pytest.raises(SystemExit) as stop:
+        checked(str(CONF_DIR), "generate", ["--help"])
+    shown = capsys.readouterr().out
+    assert stop.value.code == 0 and shown.startswith("# python -m maya_mj.generate")
+    assert "scale: 1.0                 # 1: the paper's sizes" in shown
+    assert "#   dataset: A, B, C, D" in shown and "tools:" not in shown
+    with pytest.raises(SystemExit):
+        checked(str(SEER_CONF_DIR), "train", ["-h"])
+    assert "#   experiment: datasetA_gru," in capsys.readouterr().out  # named as +experiment=
+
+
+def test_a_dashed_key_with_a_value_is_told_its_spelling():
+    with pytest.raises(UsageError, match=r"--model=m.pt: options are KEY=VALUE, without dashes"):
+        tool_config(SEER_TOOLS, "evaluate", ["--model=m.pt", "data=d"])
 
 
 def test_the_importers_yaml_holds_the_labelling_rules_defaults():

@@ -33,6 +33,7 @@ from seer.export import (
 )
 from seer.export import main as export_main
 from seer.infer import Predictor, StreamingPredictor, load_model
+from seer.infer import main as infer_main
 from seer.model import SeerEnsemble
 from seer.train import train
 
@@ -455,6 +456,39 @@ def test_infer_prints_the_evaluation_table_of_the_exported_model(trained, capsys
     title = f"{trained['data']} (test)"
     assert out.startswith(table_markdown({"lstm": from_ckpt}, title))
     assert from_export["events"] == from_ckpt["events"]
+
+
+def test_the_infer_command_runs_a_saved_batch_as_the_cpp_program_does(trained, tmp_path, capsys):
+    x = grid_windows(4, 12, seed=5)
+    torch.save(x, tmp_path / "in.pt")
+    out = tmp_path / "logits.pt"
+    assert (
+        infer_main([f"model={trained['model']}", f"input={tmp_path / 'in.pt'}", f"out={out}"]) == 0
+    )
+    expected = Predictor(trained["model"])(x)
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [line.split()[1] for line in lines] == expected.intent_names
+    np.testing.assert_array_equal(torch.load(out).numpy(), Predictor(trained["model"]).logits(x))
+    torch.save(x[..., :2], tmp_path / "narrow.pt")
+    for given, why in (
+        (tmp_path / "narrow.pt", "expected windows of shape (batch >= 1, time >= 1, 3 features"),
+        (trained["model"], "an exported model, not a tensor"),
+        (tmp_path / "none.pt", "no such file"),
+    ):
+        assert infer_main([f"model={trained['model']}", f"input={given}"]) == 2
+        assert f"input={given}: {why}" in capsys.readouterr().err
+
+
+def test_a_checkpoint_and_an_exported_model_given_for_each_other_are_named(trained, capsys):
+    data = f"data={trained['data']}"
+    assert evaluate_main([f"model={trained['ckpt']}", data]) == 2
+    assert "a training checkpoint, not an exported model" in capsys.readouterr().err
+    assert evaluate_main([f"ckpt={trained['model']}", data]) == 2
+    assert "an exported model, not a training checkpoint" in capsys.readouterr().err
+    assert export_main([f"ckpt={trained['model']}", f"out={trained['model']}.again"]) == 2
+    assert "an exported model, not a training checkpoint" in capsys.readouterr().err
+    assert export_main([f"ckpt={trained['ckpt']}", f"out={trained['data']}"]) == 2
+    assert "is a folder" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -16,7 +17,7 @@ import pytest
 from repository import ROOT
 
 from maya_mj.dataset import main as dataset_main
-from maya_mj.generate import config_from, generate
+from maya_mj.generate import _claim, config_from, generate
 from maya_mj.generation.realism import Realism
 from maya_mj.record.dataset import read_split, verify
 from maya_mj.record.manifest import read_manifest
@@ -185,6 +186,29 @@ def test_generation_is_reproducible_and_resumes(tmp_path, dataset_a):
     assert resumed["shards"][0]["sha256"] == manifest["shards"][0]["sha256"]
 
 
+def test_a_generation_never_writes_into_another_dataset_unless_told(tmp_path, dataset_a):
+    """Into another dataset's folder (another preset, or an imported recording, which the
+    same name does not make ours) a generation writes only with ``overwrite=true``, and then
+    replaces it: no shard or picture of the old data is left to be taken for the new."""
+    cfg, _ = dataset_a
+    other = tmp_path / "other"
+    shutil.copytree(cfg.out, other)
+    (other / "stats.png").write_bytes(b"the old data's picture")
+    b = config(tmp_path, "B", out=str(other))
+    with pytest.raises(
+        FileExistsError, match=r"holds dataset A \(highway, realistic\).*overwrite=true"
+    ):
+        generate(b, progress=False)
+    manifest = json.loads((other / "manifest.json").read_text())
+    manifest["config"]["source"] = "recordings/"  # as an import writes it
+    (other / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(FileExistsError, match="holds dataset A"):
+        generate(config(tmp_path, out=str(other)), progress=False)
+    _claim(other, config(tmp_path, "B", out=str(other), overwrite=True))
+    assert not list(other.rglob("shard-*")) and not (other / "manifest.json").exists()
+    assert not (other / "stats.png").exists()
+
+
 def test_the_realistic_variant_randomises_lanes_and_adds_a_trackers_noise(tmp_path):
     cfg = config(tmp_path, variant="realistic")
     manifest = generate(cfg, progress=False)
@@ -291,10 +315,15 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path):
     deadline = time.time() + 300
     while time.time() < deadline and not list(out.glob("train/*.json")):
         time.sleep(0.2)
+    interrupted = time.time()
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130 and "resume" in err
     assert not list(out.glob("*/.*tmp")), "no partial shard is left"
+    # No shard is begun after the interrupt: a pool's worker took its exit for its task's
+    # result and went on to the next shard queued for it, many seconds of work.
+    finished_after = [p for p in out.glob("*/*.json") if p.stat().st_mtime > interrupted + 2.0]
+    assert not finished_after, f"shards written after Ctrl-C: {finished_after}"
     finished = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert finished.returncode == 0, finished.stderr
     summary = json.loads(finished.stdout.strip().splitlines()[-1])

@@ -328,6 +328,29 @@ def test_the_command_line_reports_bad_input_in_one_line_and_writes_nothing(tmp_p
     assert "1 tracks" in capsys.readouterr().out
     assert dataset_main(["import-commonroad", str(good), f"out={out}"]) == 2  # no overwrite
     assert "overwrite=true" in capsys.readouterr().err
+    assert out.stat().st_mode & 0o777 == 0o755  # readable by others, as its files are
+    assert dataset_main(["import-commonroad", str(good), f"out={out}", "overwrite=true"]) == 0
+    capsys.readouterr()
+
+
+def test_an_import_never_replaces_other_files_or_its_own_recordings(tmp_path, capsys):
+    """Replacing ``out`` whole is for a dataset that ``overwrite=true`` names: a folder of
+    other files, or the folder of the recordings themselves, is refused and kept."""
+    source = tmp_path / "in"
+    source.mkdir()
+    good = write_scenario(source / "ZAM_Good-1_1_T-1.xml", [straight_vehicle(101, 10.0)])
+    notes = tmp_path / "notes"
+    notes.mkdir()
+    (notes / "thesis.tex").write_text("months of work")
+    for out in (notes, source, tmp_path):
+        for overwrite in ("false", "true"):
+            args = ["import-commonroad", str(source), f"out={out}", f"overwrite={overwrite}"]
+            assert dataset_main(args) == 2
+            error = capsys.readouterr().err.strip()
+            assert len(error.splitlines()) == 1 and f"out={out}" in error
+    assert (notes / "thesis.tex").read_text() == "months of work" and good.exists()
+    assert dataset_main(["import-commonroad", str(source), f"out={good}"]) == 2
+    assert "is a file" in capsys.readouterr().err
 
 
 def test_seer_scores_events_on_an_imported_recording_and_refuses_absent_features(two_lane):
@@ -355,6 +378,9 @@ def test_seer_scores_events_on_an_imported_recording_and_refuses_absent_features
     # A lane change decided only from a probability it never reaches is never announced.
     unsure = evaluate(lateral_speed_rule, out, "all", ["d"], classes, 12, threshold=0.999999)
     assert unsure["events"]["detected"] == 0 and unsure["events"]["threshold"] == 0.999999
+    # A model of other frames than the data's is refused, not scored on motion it misreads.
+    with pytest.raises(ValueError, match=r"frames are at 5 Hz, the model's at 10 Hz"):
+        evaluate(lateral_speed_rule, out, "all", ["d"], classes, 12, rate_hz=10.0)
 
 
 def test_calibration_measures_a_recording_and_draws_a_picture_a_quantity(two_lane, tmp_path):

@@ -369,6 +369,12 @@ def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(da
     missing = seer_train(f"resume={tmp_path / 'no_such_run'}")
     assert missing.returncode == 2 and not (tmp_path / "no_such_run").exists()
     assert missing.stderr.strip().splitlines()[-1].startswith("error: resume=")
+    refused = seer_train("trainer.max_epochs=-5")  # Lightning's check, before any training
+    assert refused.returncode == 2 and refused.stderr.strip().splitlines()[-1].startswith(
+        "error: `max_epochs` must be"
+    )
+    assert (family / "latest").resolve() == runs[-1], "a refused run is never the newest"
+    assert len([p for p in family.iterdir() if not p.is_symlink()]) == 2, "nor leaves a folder"
 
 
 def _validation_losses(run_dir: Path) -> list[float]:

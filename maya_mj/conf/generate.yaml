@@ -7,6 +7,7 @@ defaults:
   - _self_
 
 out: data/${dataset.name}
+overwrite: false           # replace another dataset at out (the same dataset resumes there)
 scale: 1.0                 # 1: the paper's sizes; 0.01: a quick set
 variant: realistic         # roads, drivers and a tracker calibrated on real traffic
                            # (maya_mj/conf/realism/); plain: the paper's presets

@@ -42,6 +42,7 @@ class GenerationConfig:
     rate_hz: float = 5.0
     backend: str = "cpu"  # cpu: maya_mj.sim on a process pool; mjx: batched worlds in JAX
     ramp_traffic: bool = True  # highway traffic enters and leaves by the ramps too
+    overwrite: bool = False  # replace another dataset at ``out`` (see maya_mj.generate)
     # The realistic variant's ranges (maya_mj/conf/realism/calibrated.yaml); plain ignores them.
     realism: dict = field(default_factory=dict)  # empty: the calibrated defaults
 
@@ -113,6 +114,7 @@ class GenerationConfig:
             if k
             not in (
                 "out",
+                "overwrite",
                 "scale",
                 "executor",
                 "workers",

@@ -76,6 +76,16 @@ def _sigterm_exits() -> Iterator[None]:
         signal.signal(signal.SIGTERM, before)
 
 
+def _shard_in_worker(cfg: dict, shard: dict, progress) -> dict:
+    """:func:`generate_shard` as a pool's task. On SIGTERM the shard's own cleanup runs (its
+    temporary file is deleted), then the worker leaves: the pool's loop would catch the exit
+    as the task's result and start the next shard queued for it."""
+    try:
+        return generate_shard(cfg, shard, progress)
+    except SystemExit:
+        os._exit(1)
+
+
 def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
@@ -98,7 +108,7 @@ def run_local(
             max_workers=min(workers, len(shards)), mp_context=context, initializer=_worker_init
         )
         try:
-            pending = {pool.submit(generate_shard, cfg, shard, progress) for shard in shards}
+            pending = {pool.submit(_shard_in_worker, cfg, shard, progress) for shard in shards}
             while pending:
                 done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
                 while not progress.empty():

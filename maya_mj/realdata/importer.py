@@ -84,7 +84,27 @@ class ImportConfig:
             raise ValueError(f"workers={self.workers}: must be at least 1")
         if not self.source.exists():
             raise FileNotFoundError(f"{self.source}: no such file or folder")
-        if (self.out / "manifest.json").exists() and not self.overwrite:
+        self._check_out()
+
+    def _check_out(self) -> None:
+        """``out`` is new, empty, or a dataset that ``overwrite`` lets this import replace
+        whole: never a folder of other files, and never the recordings it reads."""
+        out, source = self.out.resolve(), self.source.resolve()
+        if out == source or out in source.parents:
+            raise ValueError(
+                f"out={self.out}: holds the recordings it would import ({self.source}), "
+                "which replacing it would delete; choose another folder"
+            )
+        if out.is_file():
+            raise FileExistsError(f"out={self.out}: is a file, not a folder")
+        if not out.is_dir() or not any(out.iterdir()):
+            return
+        if not (out / "manifest.json").exists():
+            raise FileExistsError(
+                f"out={self.out}: a folder of other files, not a dataset (no manifest.json); "
+                "choose a new or empty folder"
+            )
+        if not self.overwrite:
             raise FileExistsError(
                 f"out={self.out}: already holds a dataset (overwrite=true replaces it)"
             )
@@ -384,6 +404,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     name = cfg.name or cfg.source.stem
     cfg.out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{cfg.out.name}.partial-", dir=cfg.out.parent))
+    staging.chmod(0o755)  # mkdtemp's 0700 would hide the dataset from other users
     writers = {s: _SplitWriter(staging, s, cfg.shard_sequences) for s in ("train", "test")}
     changes, skipped_users, tracks_by_split = [], Counter(), Counter()
     frames, recorded, copies = 0, RecordedOnce(), 0

@@ -127,6 +127,9 @@ def checked(config_dir: str, config_name: str, argv: list[str] | None = None) ->
     ``hydra.main`` entry point runs; on a bad one print it in one line and exit 2. Hydra's
     own flags (``--help``, ``--cfg`` ...) pass through unchecked."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    if any(a in ("--help", "-h") for a in argv):
+        print(entry_point_help(config_dir, config_name))
+        raise SystemExit(0)
     if any(a in HYDRA_FLAGS or a.split("=")[0] in HYDRA_FLAGS for a in argv):
         return
     overrides = [a for a in argv if not a.startswith("-")]
@@ -135,6 +138,27 @@ def checked(config_dir: str, config_name: str, argv: list[str] | None = None) ->
     except UsageError as error:
         print(f"error: {error}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def entry_point_help(config_dir: str, config_name: str) -> str:
+    """A ``hydra.main`` entry point's ``--help``: its yaml, whose comments document every
+    key, and the choices of the config groups it uses (its defaults, or ``+GROUP=`` in its
+    usage lines). Hydra's own help prints the composed values without a word of what they
+    mean, and every group of the folder, other commands' too."""
+    from omegaconf import OmegaConf
+
+    root = Path(config_dir)
+    text = (root / f"{config_name}.yaml").read_text().rstrip()
+    defaults = OmegaConf.load(root / f"{config_name}.yaml").get("defaults") or []
+    named = [next(iter(d)) for d in defaults if hasattr(d, "keys")]
+    named += re.findall(r"\+(\w+)=", text)
+    lines = [text, "", "# config groups (GROUP=OPTION):"]
+    for group in dict.fromkeys(named):
+        options = sorted(p.stem for p in (root / group).glob("*.yaml"))
+        if options and not group.startswith("override"):
+            lines.append(f"#   {group}: {', '.join(options)}")
+    lines.append("# Hydra's flags: --cfg job (the composed config), -m (a sweep), --hydra-help")
+    return "\n".join(lines)
 
 
 def _quoted(value: str) -> str:
@@ -160,6 +184,11 @@ def tool_overrides(
     from hydra.errors import HydraException
     from omegaconf import ListConfig, OmegaConf
 
+    for arg in argv:
+        if arg.startswith("-") and "=" in arg:  # --model=m.pt
+            key, _, value = arg.partition("=")
+            name = key.lstrip("-").replace("-", "_")
+            raise UsageError(f"{arg}: options are KEY=VALUE, without dashes ({name}={value})")
     bare = [a for a in argv if "=" not in a and not a.startswith("~")]
     for arg in bare:
         if arg.startswith("-"):

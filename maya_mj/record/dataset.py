@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.record.manifest import (
+    MANIFEST,
     ManifestError,
     missing_features,
     read_manifest,
@@ -36,14 +37,22 @@ class Sequences:
 
 def shard_files(folder: str | os.PathLike, split: str) -> list[Path]:
     manifest = read_manifest(folder)
-    return [regular_shard(folder, s["file"]) for s in manifest["shards"] if s["split"] == split]
+    paths = [regular_shard(folder, s["file"]) for s in manifest["shards"] if s["split"] == split]
+    for path in paths:
+        if not path.exists():
+            raise ManifestError(
+                f"{path}: a shard that {MANIFEST} lists is missing (python -m maya_mj.dataset "
+                f"verify {folder} names every problem)"
+            )
+    return paths
 
 
 def read_split(folder: str | os.PathLike, split: str) -> Sequences:
     """Every sequence of ``split`` (``train`` or ``test``), CRC-checked, as arrays."""
     manifest = read_manifest(folder)
     if split not in manifest["splits"]:
-        raise KeyError(f"{folder}: no split {split!r}; have {sorted(manifest['splits'])}")
+        have = ", ".join([*sorted(manifest["splits"]), "all"])
+        raise ManifestError(f"{folder}: no split {split!r}; have {have}")
     frames: dict[str, list] = {name: [] for name in FRAME_FEATURES}
     context: dict[str, list] = {name: [] for name in CONTEXT_FEATURES}
     missing = missing_features(manifest)
@@ -142,6 +151,7 @@ class VerifyReport:
     problems: list[str] = field(default_factory=list)  # everything found
     unresolved: list[str] = field(default_factory=list)  # what is still wrong
     skipped: int = 0  # records dropped by repair=true
+    kept: int = 0  # the good records of the shards that repair=true rewrote
     repaired: list[str] = field(default_factory=list)
 
     @property
@@ -260,6 +270,7 @@ def verify(
         if repair and check.damaged:
             report.problems += check.problems
             report.skipped += _repair_shard(path, entry, missing)
+            report.kept += entry["sequences"]
             report.repaired.append(str(path))
             recount = True
             continue

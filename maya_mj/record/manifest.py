@@ -176,6 +176,8 @@ def write_manifest(folder: str | os.PathLike, manifest: dict) -> Path:
 
 def read_manifest(folder: str | os.PathLike) -> dict:
     path = Path(folder) / MANIFEST
+    if not Path(folder).is_dir():
+        raise ManifestError(f"{folder}: {'not a' if Path(folder).exists() else 'no such'} folder")
     if not path.exists():
         raise ManifestError(f"{folder}: no {MANIFEST}; not a dataset folder (or not finished)")
     if not path.is_file() or path.stat().st_size > MAX_MANIFEST_BYTES:

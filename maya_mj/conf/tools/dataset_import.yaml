@@ -10,7 +10,7 @@ test_fraction: 0.5     # share of the tracks in the test split
 name: ""               # the dataset's name (default: the source's)
 shard_sequences: 4000  # windows per shard file
 max_gap_s: 0.5         # a longer gap in a track's states splits it
-overwrite: false       # replace an existing dataset at OUT
+overwrite: false       # replace an existing dataset at OUT (never a folder of other files)
 workers: null          # processes that read the files and place the tracks (null: all cores)
 # The labelling rule's thresholds (maya_mj.realdata.labels.LabelRules; a test keeps them
 # in step with its defaults).
