@@ -5,8 +5,9 @@ environments (``maya_mj.bridge.envs``) and of the scoring suite (``maya_mj.bridg
   heading against the lane (rad), lane width, and the planner's intent for the situation;
 - ``vehicles``: the nearest others in the ego frame (x forward, y left): x, y, relative
   velocity along x and y, relative yaw, and 1 for a present row;
-- ``map``: points of the centre lines of the ego's lane and its left and right neighbours,
-  every ``MAP_SPACING`` m ahead, in the ego frame, with a mask;
+- ``map``: points of the centre lines of the ego's left neighbour, its lane and its right
+  neighbour (rows in that order), every ``MAP_SPACING`` m ahead, in the ego frame, with a
+  mask that is 1 where the lane is there beside and ahead of the ego;
 - ``lidar``: the range of every ray of the roof LIDAR; ``camera``: the dash camera image.
 """
 
@@ -53,8 +54,13 @@ def observe(
         for row, lane_id in enumerate([ego.lane.left, ego.lane.id, ego.lane.right]):
             if lane_id is None or lane_id not in lanes:
                 continue
-            centre = lanes[lane_id].centre
-            s0, _ = centre.project_near(ego.x, ego.y, ego.s, 30.0)
+            lane = lanes[lane_id]
+            centre = lane.centre
+            # Beside the ego by the road's stations: a neighbour may run along only part of
+            # the lane (the exit's deceleration lane), and its stations start where it does.
+            s0 = ego.s + ego.lane.road_station - lane.road_station
+            if 0.0 <= s0 <= lane.length:
+                s0, _ = centre.project_near(ego.x, ego.y, s0, 30.0)
             _lane_points(
                 centre.points, centre.direction, centre.stations, centre.length, s0,
                 MAP_SPACING, ego.x, ego.y, c, s, points[row],
@@ -105,7 +111,7 @@ def _lane_points(points, direction, stations, length, s0, spacing, x, y, c, s, o
     last = direction.shape[0] - 1
     for i in range(out.shape[0]):
         station = s0 + spacing * i
-        if station > length:
+        if station < 0.0 or station > length:  # before the lane begins or past its end
             continue
         k = min(max(np.searchsorted(stations, station, side="right") - 1, 0), last)
         along = station - stations[k]

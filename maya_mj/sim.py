@@ -474,6 +474,12 @@ class Simulation:
         if self.tick % 20 == 0:
             self._respawn()
 
+    def sense(self) -> None:
+        """Read every vehicle's state from the physics now. A tick senses at its start, so
+        after :meth:`step` the vehicles' fields are a tick old; an observer that looks
+        after a step (the RL environment) reads the state the step ended in."""
+        self._sense(0.0)
+
     def _sense(self, dt: float) -> None:
         data, fleet = self.fleet.data, self.fleet
         # Every body's pose read at once, as lists: a numpy scalar a field costs more than

@@ -6,6 +6,7 @@ render in a window."""
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 
@@ -76,6 +77,19 @@ def test_driving_straight_earns_progress():
     env.reset(seed=5)
     total = sum(env.step(STRAIGHT)[1] for _ in range(30))
     assert total > 5.0
+    env.close()
+
+
+def test_a_step_observes_the_state_it_ended_in():
+    """The first step after a reset moves the ego by its speed times the step, as every
+    later one does: the observation was a control tick old (the tick senses at its start),
+    so the first step showed half its progress."""
+    env = gymnasium.make("maya_mj/Highway-v0")
+    env.reset(seed=3)
+    step = env.unwrapped.step_seconds
+    for _ in range(3):
+        _, _, _, _, info = env.step(STRAIGHT)
+        assert info["progress"] == pytest.approx(info["speed"] * step, rel=0.1)
     env.close()
 
 
@@ -178,3 +192,69 @@ def test_human_rendering_shows_the_skeleton_view_or_says_why_not():
             SDL_VIDEODRIVER=None,
         )
         assert out.returncode != 0 and 'render_mode="human" found no display' in out.stderr
+
+
+def test_the_map_shows_a_neighbour_lane_only_where_it_runs_beside_the_ego():
+    """The exit's deceleration lane is east_0's right neighbour over 650-800 m only: the map
+    observation masks it out before, and shows it from where it begins, a lane to the right
+    (it once showed the lane 600 m away, as present)."""
+    from types import SimpleNamespace
+
+    from maya_mj.observation import MAP_SPACING, observe
+    from maya_mj.world.highway import HighwayConfig, build_highway
+
+    cfg = HighwayConfig()
+    hd_map = build_highway(cfg)
+    lane = hd_map.lanes["east_0"]
+
+    def right_row(station: float) -> np.ndarray:
+        x, y = lane.centre.position(station)
+        yaw = lane.centre.heading_near(station)
+        ego = SimpleNamespace(x=x, y=y, yaw=yaw, s=station, lane=lane)
+        return observe(SimpleNamespace(ego=ego, map=hd_map), observations=("map",))["map"][2]
+
+    assert not right_row(100.0).any()
+    ahead = right_row(cfg.exit_at - 2 * MAP_SPACING - 1.0)
+    assert not ahead[:3, 2].any() and ahead[3:, 2].all()  # from where the lane begins
+    np.testing.assert_allclose(ahead[3:, 1], -lane.width, atol=0.05)
+    beside = right_row(cfg.exit_at + 10.0)
+    assert beside[0, 2] == 1.0 and abs(beside[0, 0]) < 0.05
+    assert beside[0, 1] == pytest.approx(-lane.width, abs=0.05)
+
+
+def test_bad_arguments_and_actions_are_refused_by_name():
+    from maya_mj.bridge.envs import MayaDrivingEnv
+
+    for kwargs, name in (
+        ({"frame_skip": 0}, "frame_skip=0"),
+        ({"max_steps": -5}, "max_steps=-5"),
+        ({"num_vehicles": -1}, "num_vehicles=-1"),
+        ({"map_points": 2.5}, "map_points=2.5"),
+        ({"fleet_seed": -1}, "fleet_seed=-1"),
+        ({"camera_size": (-8, 16)}, "camera_size="),
+        ({"reward_fn": 3}, "reward_fn=3"),
+        ({"observations": "ego"}, "observations='ego'"),
+        ({"scene_options": {"lanez": 2}}, "scene_options ['lanez']"),
+    ):
+        with pytest.raises(ValueError, match=re.escape(name)):
+            MayaDrivingEnv(**kwargs)
+    env = MayaDrivingEnv()
+    with pytest.raises(gymnasium.error.ResetNeeded):
+        env.step(STRAIGHT)
+    env.reset(seed=0)
+    for action, why in (
+        (0.5, "shape ()"),
+        (np.zeros((1, 6)), "shape (1, 6)"),
+        (np.array([0.3, np.nan, 0, 0, 0, 0]), "NaN or infinite"),
+        (None, "shape ()"),
+    ):
+        with pytest.raises(ValueError, match=re.escape(why)):
+            env.step(action)
+    with pytest.raises(ValueError, match=r"reset options \['scene'\]"):
+        env.reset(options={"scene": "urban"})
+    env.close()
+    with pytest.raises(gymnasium.error.ResetNeeded):
+        env.step(STRAIGHT)
+    env.reset(seed=0)  # a closed environment builds its world again
+    env.step(STRAIGHT)
+    env.close()

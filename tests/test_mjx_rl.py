@@ -57,6 +57,7 @@ def test_an_episode_pays_progress_and_ends_in_the_same_step_reset(envs):
             np.testing.assert_allclose(info["progress"], obs["ego"][:, 0] * 0.1, rtol=0.1)
     assert truncated.all(), "truncated after max_steps"
     assert info["_final_obs"].all() and info["final_obs"]["ego"].shape == (NUM_ENVS, 6)
+    assert info["_final_info"].all() and set(info["final_info"]) >= {"collision", "progress"}
     assert not np.array_equal(info["final_obs"]["ego"], obs["ego"]), "a new episode's start"
     # On the lane's centre, the reward is the progress: speed × step over 30 m/s × step.
     speed = info["final_obs"]["ego"][:, 0]
@@ -87,11 +88,27 @@ def test_bad_options_are_named():
     with pytest.raises(ValueError, match=r"observations \['map'\]"):
         MayaVectorEnv(2, observations=("ego", "map"))
     with pytest.raises(ValueError, match="num_envs=0"):
-        MayaVectorEnv(0)
+        MayaVectorEnv(np.int64(0))
     with pytest.raises(ValueError, match="reset_pool=0: must be a whole number, at least 1"):
         MayaVectorEnv(2, reset_pool=0)
     with pytest.raises(ValueError, match="pool_refresh=2.5: must be a whole number"):
         MayaVectorEnv(2, pool_refresh=2.5)
+
+
+def test_a_nan_action_is_refused_and_each_environment_may_have_its_seed(envs):
+    envs.reset(seed=4)
+    actions = np.tile(STRAIGHT, (NUM_ENVS, 1))
+    actions[1, 3] = np.nan
+    with pytest.raises(ValueError, match=r"actions of environments \[1\]: NaN or infinite"):
+        envs.step(actions)
+    first, _ = envs.reset(seed=[7, 8, 9])
+    again, _ = envs.reset(seed=[7, 8, 9])
+    np.testing.assert_array_equal(first["ego"], again["ego"])
+    other, _ = envs.reset(seed=[7, 8, 10])  # an environment's episode is its own seed's
+    np.testing.assert_array_equal(other["ego"][:2], first["ego"][:2])
+    assert not np.array_equal(other["ego"][2], first["ego"][2])
+    with pytest.raises(ValueError, match="seed: 2 values, expected 3"):
+        envs.reset(seed=[1, 2])
 
 
 def test_every_ended_episode_says_why_and_driving_straight_runs_off_the_end(envs):

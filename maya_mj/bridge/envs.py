@@ -14,12 +14,12 @@ the module that registers an environment, and works in a fresh interpreter.
 
 **Episodes**: the world (HD map, compiled MuJoCo model, fleet) is built at the first
 ``reset`` and again only when the scene options change (``reset(options={"scene_options":
-{...}})``); each ``reset`` after that starts it again (:meth:`Simulation.reset`: about
-20 ms, against a second to build it). The traffic's vehicle types (car, SUV, truck in each
-slot) are what the compiled model holds: they are drawn once per environment, from
-``fleet_seed``. Everything else of an episode (where the vehicles start, their drivers,
-routes, the ego's start) comes from ``reset``'s seed, so a seed gives the same episode
-whatever ran before.
+{...}})``); each ``reset`` after that starts it again (:meth:`Simulation.reset`: 2 ms on
+the highway and 4 ms in town on a 2-vCPU VM, against a second to build it). The
+traffic's vehicle types (car, SUV, truck in each slot) are what the compiled model holds:
+they are drawn once per environment, from ``fleet_seed``. Everything else of an episode
+(where the vehicles start, their drivers, routes, the ego's start) comes from ``reset``'s
+seed, so a seed gives the same episode whatever ran before.
 
 **Action**: the ego's controls, ``Box(6)``: throttle in [-1, 1] (negative: reverse),
 brake, hand brake in [0, 1], steering in [-1, 1] (positive: left), and the left and right
@@ -32,8 +32,9 @@ signals (on above 0.5). One step holds them for ``frame_skip`` control ticks (de
   against the lane (rad), lane width, and the planner's intent for the ego's situation;
 - ``vehicles``: the ``num_vehicles`` nearest others in the ego frame (x forward, y left):
   x, y, relative velocity along x and y, relative yaw, and 1 for a present row;
-- ``map``: ``map_points`` points of the centre lines of the ego's lane and its left and
-  right neighbours, every 5 m ahead, in the ego frame (0 with a mask where there is none);
+- ``map``: ``map_points`` points of the centre lines of the ego's left neighbour, its lane
+  and its right neighbour (rows in that order), every 5 m ahead, in the ego frame (0 with a
+  mask where the lane is not there, beside or ahead of the ego);
 - ``lidar``: the range of every ray of the roof LIDAR (``range`` where nothing was hit);
 - ``camera``: the dash camera's RGB image.
 
@@ -56,6 +57,7 @@ driver), ``render_mode="human"`` is refused at construction with what to do; an 
 from __future__ import annotations
 
 import json
+import numbers
 import os
 from collections.abc import Callable
 
@@ -122,11 +124,30 @@ class MayaDrivingEnv(gym.Env):
         scene_options: dict | None = None,
         fleet_seed: int = 0,
     ) -> None:
+        if isinstance(observations, str):
+            raise ValueError(f"observations={observations!r}: a tuple of names, as ('ego',)")
         unknown = [o for o in observations if o not in OBSERVATIONS]
         if unknown or not observations:
             raise ValueError(f"observations {unknown or '()'}: choose from {list(OBSERVATIONS)}")
         if scene not in ("highway", "urban"):
             raise ValueError(f"scene={scene!r} must be highway or urban")
+        for name, value, least in (
+            ("num_vehicles", num_vehicles, 1),
+            ("map_points", map_points, 1),
+            ("frame_skip", frame_skip, 1),
+            ("max_steps", max_steps, 1),
+            ("lidar_rays", lidar_rays, 1),
+            ("fleet_seed", fleet_seed, 0),
+        ):
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
+                raise ValueError(f"{name}={value!r}: must be a whole number, at least {least}")
+        if len(tuple(camera_size)) != 2 or not all(
+            isinstance(v, numbers.Integral) and v >= 1 for v in camera_size
+        ):
+            raise ValueError(f"camera_size={camera_size!r}: must be (height, width) in pixels")
+        if reward_fn is not None and not callable(reward_fn):
+            raise ValueError(f"reward_fn={reward_fn!r}: must be a function (env, info) -> float")
+        _check_scene_options(scene, scene_options)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r}: choose from {self.metadata['render_modes']}"
@@ -183,7 +204,10 @@ class MayaDrivingEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        if unknown := sorted(set(options or {}) - {"scene_options"}):
+            raise ValueError(f"reset options {unknown}: the environment takes scene_options")
         if options and "scene_options" in options:
+            _check_scene_options(self.scene, options["scene_options"])
             self.scene_options = dict(options["scene_options"] or {})
         key = json.dumps([self.scene, self.scene_options], sort_keys=True, default=str)
         if self.sim is None or key != self._world_key:
@@ -208,9 +232,20 @@ class MayaDrivingEnv(gym.Env):
         return float(self.sim._road_station(ego) + ego.station_offset)  # noqa: SLF001
 
     def step(self, action):
-        action = np.clip(
-            np.asarray(action, dtype=np.float64), self.action_space.low, self.action_space.high
-        )
+        if self.sim is None:
+            raise gym.error.ResetNeeded("call reset() before step(), and after close()")
+        try:
+            action = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action {action!r}: not an array of 6 numbers") from None
+        if action.shape != self.action_space.shape:
+            raise ValueError(
+                f"action of shape {action.shape}: expected {self.action_space.shape} (throttle, "
+                "brake, hand brake, steering, left signal, right signal)"
+            )
+        if not np.isfinite(action).all():
+            raise ValueError(f"action {action.tolist()}: NaN or infinite")
+        action = np.clip(action, self.action_space.low, self.action_space.high)
         self.sim.ego_controls = Controls(
             throttle=float(action[0]),
             brake=float(action[1]),
@@ -223,6 +258,7 @@ class MayaDrivingEnv(gym.Env):
             self.sim.step()
             if self._ego_gone():
                 break
+        self.sim.sense()  # where the step ended, not where its last tick began
         self._steps += 1
         gone = self._ego_gone()
         station = self._station if gone else self._road_station()
@@ -296,11 +332,29 @@ class MayaDrivingEnv(gym.Env):
         if self.sensors is not None:
             self.sensors.close()
             self.sensors = None
+        self.sim, self._world_key = None, None  # a reset after this builds the world anew
         if self.render_mode == "human":
             import pygame
 
             pygame.display.quit()
             self._window = None
+
+
+def _check_scene_options(scene: str, options: dict | None) -> None:
+    """Refuse, by name, a scene option that the scene's config does not have: the map
+    builder reads only the keys it knows (a run's whole config may go to it), so a typo
+    here would build the default map in silence."""
+    from dataclasses import fields
+
+    from maya_mj.world.registry import scene_config_type
+
+    if options is None:
+        return
+    if not hasattr(options, "keys"):
+        raise ValueError(f"scene_options={options!r}: a dict of the scene's config")
+    known = [f.name for f in fields(scene_config_type(scene))]
+    if unknown := sorted(set(options) - set(known)):
+        raise ValueError(f"scene_options {unknown}: not options of scene {scene!r}; have {known}")
 
 
 def _open_display() -> None:

@@ -19,10 +19,15 @@ an episode ended) and ``progress`` (m along the road this step), each with Gymna
 ``_key`` mask. Ended episodes are reset in the same step (``metadata["autoreset_mode"]`` is
 ``SAME_STEP``): the observation returned for them is the new episode's first, and
 ``info["final_obs"]`` (with the mask ``info["_final_obs"]``) holds the last of the one
-that ended, as Gymnasium's same-step vector environments give it.
+that ended, and ``info["final_info"]`` its last step's ``info``, as Gymnasium's same-step
+vector environments give them. ``reset(seed=...)`` takes one seed for the batch or a list
+of one per environment; actions are checked on the host (shape, NaN), where a jitted step
+could not refuse them.
 """
 
 from __future__ import annotations
+
+import numbers
 
 import gymnasium as gym
 import numpy as np
@@ -48,7 +53,7 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         observations: tuple[str, ...] = OBSERVATIONS,
         num_vehicles: int = 8,
         frame_skip: int = 2,
-        max_steps: int = 500,
+        max_steps: int = 600,
         vehicles: int = 20,
         render_mode: str | None = None,
         reset_pool: int | None = None,
@@ -68,13 +73,13 @@ class MayaVectorEnv(gym.vector.VectorEnv):
             )
         if render_mode is not None:
             raise ValueError(f"render_mode={render_mode!r}: the MJX worlds draw nothing")
-        if not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs={num_envs!r} must be a whole number, at least 1")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) or num_envs < 1:
+            raise ValueError(f"num_envs={num_envs}: must be a whole number, at least 1")
         from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
 
         cfg = EnvConfig(vehicles, num_vehicles, frame_skip, max_steps, reset_pool, pool_refresh)
         self.env = DrivingEnv(cfg=cfg)
-        self.num_envs = num_envs
+        self.num_envs = int(num_envs)
         self.observations = tuple(observations)
         self.render_mode = None
         self.single_action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
@@ -83,16 +88,24 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self._state = None
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         """Every environment anew; the worlds' seeds come from ``seed`` (None: fresh
-        entropy)."""
+        entropy), or environment ``i``'s from ``seed[i]`` for a list of ``num_envs``."""
         import jax
+        import jax.numpy as jnp
 
-        super().reset(seed=seed)
-        base = int(self.np_random.integers(0, 2**31 - 1))
-        self._state, obs = self.env.reset_batch(
-            jax.random.split(jax.random.PRNGKey(base), self.num_envs)
-        )
+        if options:
+            raise ValueError(f"reset options {sorted(options)}: the MJX worlds take none")
+        if isinstance(seed, list | tuple):
+            if len(seed) != self.num_envs or not all(isinstance(x, numbers.Integral) for x in seed):
+                raise ValueError(f"seed: {len(seed)} values, expected {self.num_envs} integers")
+            super().reset(seed=int(seed[0]))
+            keys = jnp.stack([jax.random.PRNGKey(int(x)) for x in seed])
+        else:
+            super().reset(seed=seed)
+            base = int(self.np_random.integers(0, 2**31 - 1))
+            keys = jax.random.split(jax.random.PRNGKey(base), self.num_envs)
+        self._state, obs = self.env.reset_batch(keys)
         return self._numpy(obs), {}
 
     def step(self, actions):
@@ -103,6 +116,9 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         actions = np.asarray(actions, np.float64)
         if actions.shape != (self.num_envs, 6):
             raise ValueError(f"actions of shape {actions.shape}: expected ({self.num_envs}, 6)")
+        if not np.isfinite(actions).all():
+            bad = np.flatnonzero(~np.isfinite(actions).all(axis=1))
+            raise ValueError(f"actions of environments {bad[:8].tolist()}: NaN or infinite")
         self._state, obs, reward, terminated, truncated, out = self.env.step_batch(
             self._state, jnp.asarray(actions)
         )
@@ -113,6 +129,7 @@ class MayaVectorEnv(gym.vector.VectorEnv):
             info[key], info[f"_{key}"] = np.asarray(out[key]), every
         done = terminated | truncated
         if done.any():
+            info["final_info"], info["_final_info"] = dict(info), done  # the ended step's
             info["final_obs"], info["_final_obs"] = self._numpy(out["final_obs"]), done
         return self._numpy(obs), np.asarray(reward, np.float64), terminated, truncated, info
 

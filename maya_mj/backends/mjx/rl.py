@@ -15,7 +15,9 @@ with the ``ego`` and ``vehicles`` observations:
 
 - **action** ``(6,)``: throttle in [-1, 1], brake, hand brake in [0, 1], steering in
   [-1, 1] (positive: left), the signals (not modelled on MJX: ignored); held for
-  ``frame_skip`` control ticks;
+  ``frame_skip`` control ticks. Clipped into those ranges; a jitted step cannot refuse a
+  NaN, which makes the world's state NaN: check a policy's actions where it runs (the
+  Gymnasium wrapper, :mod:`maya_mj.bridge.vector_env`, refuses them by name);
 - **observation** ``ego`` ``(6,)``: speed, the planner's acceleration for the ego's
   situation, lane offset (left of the lane's centre), heading against the lane, lane width,
   the planner's intent; ``vehicles`` ``(num_vehicles, 6)``: the nearest others in the ego
@@ -41,6 +43,12 @@ serves several in one step where more end than the pool holds: at the first trun
 batch reset all at once, every episode ends together. The worlds of a batch respawn on the
 batch's clock (:attr:`BatchState.clock`), not each on its own, so that the respawn runs on
 its ticks only and not, masked, on every tick of every world.
+
+:meth:`DrivingEnv.step_batch` **consumes its state**: it is jitted with the state donated,
+so the device reuses its buffers for the next state, and a :class:`BatchState` passed to it
+cannot be passed again. To branch several rollouts from one state, copy it first
+(``jax.tree.map(jnp.copy, state)``); :meth:`DrivingEnv.step` of one environment donates
+nothing.
 
 The ego keeps to its lane unless the agent steers it over: its driver's lane-change
 threshold is infinite, so the planner never decides a change for it, and its lane is the
@@ -78,7 +86,7 @@ class EnvConfig:
     vehicles: int = 20  # per world, the ego included
     num_vehicles: int = 8  # rows of the ``vehicles`` observation
     frame_skip: int = 2  # control ticks per step: 10 Hz
-    max_steps: int = 500  # steps before an episode is truncated (50 s)
+    max_steps: int = 600  # steps before an episode is truncated (60 s, the CPU env's)
     # First states drawn ahead for the ended episodes (see the module's docstring); None:
     # a quarter of the batch, at least 16
     reset_pool: int | None = None
