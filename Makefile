@@ -39,10 +39,11 @@ bench: install
 
 # The paper's Table 3 at full scale (its plain presets): datasets A-D, every experiment, online prediction in
 # the loop, then docs/RESULTS.md.
-# About an hour on a 2-core machine; rerunning reuses finished shards.
+# About an hour on a 2-core machine; rerunning reuses finished shards. data/A-D become the
+# plain presets: a realistic dataset there is replaced (overwrite=true; keep one elsewhere).
 EXPERIMENTS := $(basename $(notdir $(wildcard seer/conf/experiment/*.yaml)))
 results: install
-	for d in A B C D; do $(PY) -m maya_mj.generate dataset=$$d variant=plain || exit 1; done
+	for d in A B C D; do $(PY) -m maya_mj.generate dataset=$$d variant=plain overwrite=true || exit 1; done
 	for e in $(EXPERIMENTS); do \
 		$(PY) -m seer.train +experiment=$$e trainer.enable_progress_bar=false || exit 1; done
 	$(PY) -m seer.export ckpt=outputs/train/A_lstm_xy_heading/latest/checkpoints/best.ckpt out=outputs/online/A_lstm.pt
