@@ -250,7 +250,12 @@ def _run(command: str, cfg) -> int:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"{command}: interrupted; nothing was written or changed", file=sys.stderr)
+        done = {
+            "import-commonroad": "nothing was written",
+            "verify": "the shards repaired so far are in the manifest",
+            "stats": "its picture is written whole or not at all",
+        }
+        print(f"{command}: interrupted; {done[command]}", file=sys.stderr)
         return 130
 
 

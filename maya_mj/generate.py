@@ -127,21 +127,28 @@ def _claim(out: Path, generation: GenerationConfig) -> None:
     """Refuse to write into another dataset. A generation of the same dataset (name, scene,
     variant) resumes there, keeping the shards its config still makes; an imported
     recording or another dataset is replaced only with ``overwrite=true``."""
+    from maya_mj.record.manifest import ManifestError, read_manifest
+
     manifest = out / "manifest.json"
     if not manifest.is_file():
         return
     try:
-        old = json.loads(manifest.read_text())["config"]
+        old = read_manifest(out)["config"]
         identity = (old["name"], old["scene"], old["variant"])
-    except (OSError, ValueError, KeyError, TypeError):
-        old, identity = {}, None
+    except (ManifestError, KeyError, TypeError) as error:
+        # Some other program's manifest.json, or a damaged one: not this tool's to replace.
+        raise FileExistsError(
+            f"out={out}: holds a manifest.json that is not a dataset's ({error}); choose "
+            "another folder"
+        ) from None
     if identity == (generation.name, generation.scene, generation.variant) and "source" not in old:
         return
     if not generation.overwrite:
-        what = "a dataset" if identity is None else "dataset {} ({}, {})".format(*identity)
         raise FileExistsError(
-            f"out={out}: holds {what}, not this generation's {generation.name} "
-            f"({generation.scene}, {generation.variant}); overwrite=true replaces it"
+            "out={}: holds dataset {} ({}, {}), not this generation's {} ({}, {}); "
+            "overwrite=true replaces it".format(
+                out, *identity, generation.name, generation.scene, generation.variant
+            )
         )
     manifest.unlink()
     for path in [*out.glob("*/shard-*.tfrecord"), *out.glob("*/shard-*.json"), out / "stats.png"]:
@@ -197,9 +204,17 @@ def main(cfg: DictConfig) -> None:
             file=sys.stderr,
         )
         sys.exit(130)
-    except (ValueError, RuntimeError, FileExistsError) as error:
+    except (ValueError, RuntimeError, FileExistsError, ArithmeticError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
+    diverged = [d for v in manifest["splits"].values() for d in v.get("diverged_episodes", [])]
+    if diverged:
+        seeds = ", ".join(str(d["seed"]) for d in diverged[:10])
+        print(
+            f"warning: {len(diverged)} episode(s) left out, their physics diverged (seeds "
+            f"{seeds}); manifest.json names each with its error",
+            file=sys.stderr,
+        )
     summary = {
         "out": generation.out,
         "splits": {k: v["sequences"] for k, v in manifest["splits"].items()},

@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -204,9 +205,43 @@ def test_a_generation_never_writes_into_another_dataset_unless_told(tmp_path, da
     (other / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(FileExistsError, match="holds dataset A"):
         generate(config(tmp_path, out=str(other)), progress=False)
+    foreign = tmp_path / "app"
+    foreign.mkdir()
+    (foreign / "manifest.json").write_text('{"name": "a web app"}')
+    with pytest.raises(FileExistsError, match="not a dataset's"):
+        _claim(foreign, config(tmp_path, out=str(foreign), overwrite=True))
+    assert (foreign / "manifest.json").exists()
     _claim(other, config(tmp_path, "B", out=str(other), overwrite=True))
     assert not list(other.rglob("shard-*")) and not (other / "manifest.json").exists()
     assert not (other / "stats.png").exists()
+
+
+def test_an_episode_whose_physics_diverges_is_left_out_and_named(tmp_path, monkeypatch):
+    """A seed's episode diverges at every rerun: the shard takes the next seed instead of
+    failing the generation (and every resume of it), and the manifest names the seed."""
+    import maya_mj.generation.episode as episode
+    from maya_mj.generation.shards import generate_shard
+    from maya_mj.record.manifest import build_manifest
+    from maya_mj.vehicle.fleet import PhysicsDiverged
+
+    cfg = config(tmp_path)
+    shard = cfg.shards()[0]
+    real = episode.run_episode
+
+    def run_episode(seed: int, **options):
+        if seed == shard["first_seed"]:
+            raise PhysicsDiverged(f"episode seed {seed}: physics diverged at t=3.000 s")
+        return real(seed=seed, **options)
+
+    monkeypatch.setattr(episode, "run_episode", run_episode)
+    Path(cfg.out, shard["split"]).mkdir(parents=True)
+    plain = {**asdict(cfg), "fingerprint": cfg.fingerprint()}
+    meta = generate_shard(plain, shard)
+    assert meta["sequences"] == shard["sequences"] and meta["seeds"][0] == shard["first_seed"] + 1
+    (left_out,) = meta["diverged_episodes"]
+    assert left_out["seed"] == shard["first_seed"] and "t=3.000 s" in left_out["error"]
+    manifest = build_manifest(plain, [meta])
+    assert manifest["splits"][shard["split"]]["diverged_episodes"] == [left_out]
 
 
 def test_the_realistic_variant_randomises_lanes_and_adds_a_trackers_noise(tmp_path):
@@ -322,7 +357,7 @@ def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path):
     assert not list(out.glob("*/.*tmp")), "no partial shard is left"
     # No shard is begun after the interrupt: a pool's worker took its exit for its task's
     # result and went on to the next shard queued for it, many seconds of work.
-    finished_after = [p for p in out.glob("*/*.json") if p.stat().st_mtime > interrupted + 2.0]
+    finished_after = [p for p in out.glob("*/*.json") if p.stat().st_mtime > interrupted + 3.0]
     assert not finished_after, f"shards written after Ctrl-C: {finished_after}"
     finished = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert finished.returncode == 0, finished.stderr

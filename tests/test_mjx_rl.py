@@ -102,7 +102,7 @@ def test_a_nan_action_is_refused_and_each_environment_may_have_its_seed(envs):
     with pytest.raises(ValueError, match=r"actions of environments \[1\]: NaN or infinite"):
         envs.step(actions)
     first, _ = envs.reset(seed=[7, 8, 9])
-    again, _ = envs.reset(seed=[7, 8, 9])
+    again, _ = envs.reset(seed=np.array([7, 8, 9]))
     np.testing.assert_array_equal(first["ego"], again["ego"])
     other, _ = envs.reset(seed=[7, 8, 10])  # an environment's episode is its own seed's
     np.testing.assert_array_equal(other["ego"][:2], first["ego"][:2])

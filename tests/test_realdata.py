@@ -342,6 +342,7 @@ def test_an_import_never_replaces_other_files_or_its_own_recordings(tmp_path, ca
     notes = tmp_path / "notes"
     notes.mkdir()
     (notes / "thesis.tex").write_text("months of work")
+    (notes / "manifest.json").write_text('{"name": "a web app"}')  # not a dataset's
     for out in (notes, source, tmp_path):
         for overwrite in ("false", "true"):
             args = ["import-commonroad", str(source), f"out={out}", f"overwrite={overwrite}"]

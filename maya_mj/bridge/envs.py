@@ -141,8 +141,10 @@ class MayaDrivingEnv(gym.Env):
         ):
             if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
                 raise ValueError(f"{name}={value!r}: must be a whole number, at least {least}")
-        if len(tuple(camera_size)) != 2 or not all(
-            isinstance(v, numbers.Integral) and v >= 1 for v in camera_size
+        if (
+            not isinstance(camera_size, tuple | list)
+            or len(camera_size) != 2
+            or not all(isinstance(v, numbers.Integral) and v >= 1 for v in camera_size)
         ):
             raise ValueError(f"camera_size={camera_size!r}: must be (height, width) in pixels")
         if reward_fn is not None and not callable(reward_fn):

@@ -20,9 +20,9 @@ an episode ended) and ``progress`` (m along the road this step), each with Gymna
 ``SAME_STEP``): the observation returned for them is the new episode's first, and
 ``info["final_obs"]`` (with the mask ``info["_final_obs"]``) holds the last of the one
 that ended, and ``info["final_info"]`` its last step's ``info``, as Gymnasium's same-step
-vector environments give them. ``reset(seed=...)`` takes one seed for the batch or a list
-of one per environment; actions are checked on the host (shape, NaN), where a jitted step
-could not refuse them.
+vector environments give them. ``reset(seed=...)`` takes one seed for the batch or one per
+environment (for its first episode); actions are checked on the host (shape, NaN), where a
+jitted step could not refuse them.
 """
 
 from __future__ import annotations
@@ -90,17 +90,24 @@ class MayaVectorEnv(gym.vector.VectorEnv):
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
         """Every environment anew; the worlds' seeds come from ``seed`` (None: fresh
-        entropy), or environment ``i``'s from ``seed[i]`` for a list of ``num_envs``."""
+        entropy), or environment ``i``'s first episode from ``seed[i]`` for a list of
+        ``num_envs``. Later episodes start from the batch's pool of first states, which
+        the first seed draws (:mod:`maya_mj.backends.mjx.rl`)."""
         import jax
         import jax.numpy as jnp
 
         if options:
             raise ValueError(f"reset options {sorted(options)}: the MJX worlds take none")
-        if isinstance(seed, list | tuple):
-            if len(seed) != self.num_envs or not all(isinstance(x, numbers.Integral) for x in seed):
-                raise ValueError(f"seed: {len(seed)} values, expected {self.num_envs} integers")
-            super().reset(seed=int(seed[0]))
-            keys = jnp.stack([jax.random.PRNGKey(int(x)) for x in seed])
+        if isinstance(seed, list | tuple | np.ndarray):
+            seeds = list(np.asarray(seed).ravel())
+            if len(seeds) != self.num_envs or not all(
+                isinstance(x, numbers.Integral) and 0 <= x < 2**31 for x in seeds
+            ):
+                raise ValueError(
+                    f"seed: {len(seeds)} values, expected {self.num_envs} integers in [0, 2**31)"
+                )
+            super().reset(seed=int(seeds[0]))
+            keys = jnp.stack([jax.random.PRNGKey(int(x)) for x in seeds])
         else:
             super().reset(seed=seed)
             base = int(self.np_random.integers(0, 2**31 - 1))

@@ -73,6 +73,7 @@ class ShardFiller:
         )
         self.durations: list[float] = []
         self.seeds: list[int] = []
+        self.diverged: list[dict] = []  # episodes whose physics diverged, left out
         self.candidates = self.collisions = self.written = 0
         self._reserved = 0  # seeds handed out by next_seed
         self.writer = RecordWriter(self.path)
@@ -138,6 +139,8 @@ class ShardFiller:
             "lane_change_durations": [round(d, 2) for d in self.durations],
             "collisions": self.collisions,
         }
+        if self.diverged:
+            meta["diverged_episodes"] = self.diverged
         write_json(sidecar_path(path), meta)
         return meta
 
@@ -170,12 +173,20 @@ def generate_shard(cfg: dict, shard: dict, progress=None) -> dict:
     ``progress``, if given, is a queue that receives the sequence count of each episode.
     """
     from maya_mj.generation.episode import run_episode
+    from maya_mj.vehicle.fleet import PhysicsDiverged
 
     filler = ShardFiller(cfg, shard)
     try:
         while not filler.done:
             seed = filler.next_seed()
-            taken = filler.add(seed, run_episode(seed=seed, **episode_options(cfg)))
+            try:
+                result = run_episode(seed=seed, **episode_options(cfg))
+            except PhysicsDiverged as error:
+                # A seed's episode is the same at every rerun: failing the generation on it
+                # would fail every resume too. It is left out, and the manifest says so.
+                filler.diverged.append({"seed": seed, "error": str(error)})
+                continue
+            taken = filler.add(seed, result)
             if progress is not None:
                 progress.put(taken)
     except BaseException:

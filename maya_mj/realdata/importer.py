@@ -26,7 +26,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import shutil
-import tempfile
+import uuid
 import zlib
 from collections import Counter
 from collections.abc import Callable, Iterator, Mapping
@@ -48,7 +48,14 @@ from maya_mj.realdata.scenario import (
     group_recordings,
     read_scenario,
 )
-from maya_mj.record.manifest import build_manifest, count_labels, sha256_of, write_manifest
+from maya_mj.record.manifest import (
+    ManifestError,
+    build_manifest,
+    count_labels,
+    read_manifest,
+    sha256_of,
+    write_manifest,
+)
 from maya_mj.record.schema import FRAME_FEATURES, INTENT_NAMES
 from maya_mj.record.sequence_example import encode_sequence_example
 from maya_mj.record.tfrecord import RecordWriter
@@ -99,11 +106,13 @@ class ImportConfig:
             raise FileExistsError(f"out={self.out}: is a file, not a folder")
         if not out.is_dir() or not any(out.iterdir()):
             return
-        if not (out / "manifest.json").exists():
+        try:
+            read_manifest(out)
+        except ManifestError:
             raise FileExistsError(
-                f"out={self.out}: a folder of other files, not a dataset (no manifest.json); "
-                "choose a new or empty folder"
-            )
+                f"out={self.out}: a folder of other files, not a dataset (no maya_mj "
+                "manifest.json); choose a new or empty folder"
+            ) from None
         if not self.overwrite:
             raise FileExistsError(
                 f"out={self.out}: already holds a dataset (overwrite=true replaces it)"
@@ -403,8 +412,9 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     recordings = group_recordings(windows)
     name = cfg.name or cfg.source.stem
     cfg.out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{cfg.out.name}.partial-", dir=cfg.out.parent))
-    staging.chmod(0o755)  # mkdtemp's 0700 would hide the dataset from other users
+    # A folder of the user's umask (mkdtemp's 0700 would hide the dataset from the others).
+    staging = cfg.out.parent / f".{cfg.out.name}.partial-{uuid.uuid4().hex[:12]}"
+    staging.mkdir()
     writers = {s: _SplitWriter(staging, s, cfg.shard_sequences) for s in ("train", "test")}
     changes, skipped_users, tracks_by_split = [], Counter(), Counter()
     frames, recorded, copies = 0, RecordedOnce(), 0

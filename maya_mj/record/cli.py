@@ -187,6 +187,8 @@ def tool_overrides(
     for arg in argv:
         if arg.startswith("-") and "=" in arg:  # --model=m.pt
             key, _, value = arg.partition("=")
+            if key in HYDRA_FLAGS:
+                raise UsageError(f"{arg}: {key} takes no value here; see --help")
             name = key.lstrip("-").replace("-", "_")
             raise UsageError(f"{arg}: options are KEY=VALUE, without dashes ({name}={value})")
     bare = [a for a in argv if "=" not in a and not a.startswith("~")]

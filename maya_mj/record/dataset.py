@@ -51,8 +51,9 @@ def read_split(folder: str | os.PathLike, split: str) -> Sequences:
     """Every sequence of ``split`` (``train`` or ``test``), CRC-checked, as arrays."""
     manifest = read_manifest(folder)
     if split not in manifest["splits"]:
-        have = ", ".join([*sorted(manifest["splits"]), "all"])
-        raise ManifestError(f"{folder}: no split {split!r}; have {have}")
+        raise ManifestError(
+            f"{folder}: no split {split!r}; have {', '.join(sorted(manifest['splits']))}"
+        )
     frames: dict[str, list] = {name: [] for name in FRAME_FEATURES}
     context: dict[str, list] = {name: [] for name in CONTEXT_FEATURES}
     missing = missing_features(manifest)
@@ -91,6 +92,10 @@ class Track:
 def read_splits(folder: str | os.PathLike, split: str) -> Sequences:
     """One split, or every split of the dataset for ``split="all"``."""
     if split != "all":
+        splits = read_manifest(folder)["splits"]
+        if split not in splits:
+            have = ", ".join([*sorted(splits), "all"])
+            raise ManifestError(f"{folder}: no split {split!r}; have {have}")
         return read_split(folder, split)
     parts = [read_split(folder, name) for name in read_manifest(folder)["splits"]]
     return Sequences(
@@ -262,6 +267,13 @@ def verify(
             usable.append(entry)
         except ManifestError as error:
             problem(str(error))
+
+    def save() -> None:
+        """The manifest with the shards' counts and checksums as they now are."""
+        for split, info in manifest["splits"].items():
+            info["sequences"] = sum(s["sequences"] for s in shards if s["split"] == split)
+        write_manifest(folder, manifest)
+
     missing = missing_features(manifest)
     checks = _check_shards(paths, usable, workers, missing)
     recount = False
@@ -272,6 +284,7 @@ def verify(
             report.skipped += _repair_shard(path, entry, missing)
             report.kept += entry["sequences"]
             report.repaired.append(str(path))
+            save()  # at once: stopped after this shard, the manifest still matches it
             recount = True
             continue
         for text in check.problems:
@@ -303,11 +316,9 @@ def verify(
         if not known:
             problem(f"{path}: a shard file that the manifest does not list")
     if recount:
-        for split, info in manifest["splits"].items():
-            info["sequences"] = sum(s["sequences"] for s in shards if s["split"] == split)
         if report.repaired:
             manifest.setdefault("repairs", []).append({"skipped_records": report.skipped})
-        write_manifest(folder, manifest)
+        save()
     return report
 
 

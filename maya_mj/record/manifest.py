@@ -46,7 +46,9 @@ def build_manifest(config: dict, shards: list[dict]) -> dict:
             for key, counter in totals.items():
                 counter.update(s.get(key, {}))
             durations += s.get("lane_change_durations", [])
+        diverged = [d for s in mine for d in s.get("diverged_episodes", [])]
         splits[split] = {
+            **({"diverged_episodes": diverged} if diverged else {}),
             "sequences": sum(s["sequences"] for s in mine),
             "shards": len(mine),
             "episodes": sum(s["episodes"] for s in mine),

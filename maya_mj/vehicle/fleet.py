@@ -102,7 +102,8 @@ UNSTABLE_WARNINGS = {
     int(mujoco.mjtWarning.mjWARN_BADQVEL): "velocity",
     int(mujoco.mjtWarning.mjWARN_BADQACC): "acceleration",
 }
-_FIRST_UNSTABLE, _LAST_UNSTABLE = min(UNSTABLE_WARNINGS), max(UNSTABLE_WARNINGS)
+_UNSTABLE = tuple(UNSTABLE_WARNINGS)  # their indices in mjData's warnings
+_UNSTABLE_INDEX = np.array(_UNSTABLE)
 
 # Control name -> (lowest, highest) accepted value.
 CONTROL_RANGES = {
@@ -210,7 +211,7 @@ def vehicle_step(kin, road, state, controls, p, curves, cond, dt, wrench, tel):
 def _unstable(warnings):
     """Whether MuJoCo has counted an unstable position, velocity or acceleration."""
     counted = 0
-    for w in range(_FIRST_UNSTABLE, _LAST_UNSTABLE + 1):
+    for w in _UNSTABLE:
         counted += warnings[w]
     return counted > 0
 
@@ -678,7 +679,7 @@ class Fleet(DrivenVehicles):
             return
         d = self.data
         start, warnings = d.time, self._warnings
-        warnings[_FIRST_UNSTABLE : _LAST_UNSTABLE + 1] = 0
+        warnings[_UNSTABLE_INDEX] = 0
         unstable_at = run_substeps(
             substeps,
             self.model._address,
