@@ -31,6 +31,10 @@ from maya_mj.world.traffic_lights import LightState
 
 TICK = 0.01  # s: the paper's unit of frequencies
 EGO_SLOT = 0
+# A vehicle whose up axis has tipped this far (the cosine of 60° of roll or pitch) lies on
+# its side or roof: it is taken off the map (the roads carry upright vehicles only, on
+# their suspension rays; one rolled over would fall through them). Both backends.
+OVERTURNED_UP = 0.5
 
 
 @dataclass
@@ -487,6 +491,7 @@ class Simulation:
         xpos, xmat, dof = data.xpos[fleet.body_id], data.xmat[fleet.body_id], fleet.dof_adr
         xs, ys = xpos[:, 0].tolist(), xpos[:, 1].tolist()
         cos_yaw, sin_yaw = xmat[:, 0].tolist(), xmat[:, 3].tolist()
+        up = xmat[:, 8].tolist()  # the body's z axis, upwards
         speeds = (data.qvel[dof] * xmat[:, 0] + data.qvel[dof + 1] * xmat[:, 3]).tolist()
         for agent in list(self.agents.values()):
             slot = agent.slot
@@ -509,6 +514,8 @@ class Simulation:
             if abs(agent.d) > 8.0 + agent.lane.width:
                 # Lost its lane (pushed off by a crash): take it off the map.
                 self._despawn(agent, "off_road")
+            elif up[slot] < OVERTURNED_UP:
+                self._despawn(agent, "overturned")
 
     def _follow_lane_under(self, agent: Agent) -> None:
         """Put a vehicle that an outside driver steers on the lane under it: it changes

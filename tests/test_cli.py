@@ -264,3 +264,10 @@ def test_a_dashed_word_that_names_no_option_is_one_line_and_exit_2(argv, message
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(message), lines
     assert not list(tmp_path.iterdir()), "nothing is written"
+
+
+def test_the_test_drives_help_names_every_manoeuvre():
+    from maya_mj.vehicle.testdrive import MANEUVERS
+
+    text = (CONF_DIR / "testdrive.yaml").read_text()
+    assert [m for m in MANEUVERS if m not in text] == []

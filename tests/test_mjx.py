@@ -645,3 +645,16 @@ def test_a_vehicle_past_a_lanes_end_is_handed_on_not_taken_off(plain_world):
     twice = world._sense(m, once)
     assert bool(twice.vehicles.active[0])
     assert world.lane_ids[int(twice.vehicles.lane[0])] == "ramp_out"
+
+
+def test_a_vehicle_on_its_side_is_taken_off_the_map(plain_world):
+    """The roads carry upright vehicles on their suspension rays: one rolled past 60° is
+    taken off the map, as the CPU backend does (it would fall through the road)."""
+    world = plain_world
+    m = world.map
+    state = world.init(0, m, 2)
+    q = np.array(state.body.qpos)
+    q[0, 3:7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]  # 90° of roll
+    state = state._replace(body=state.body.replace(qpos=jnp.asarray(q)))
+    sensed = world._sense(m, state)
+    assert not bool(sensed.vehicles.active[0]) and bool(sensed.vehicles.active[1])

@@ -85,3 +85,24 @@ def test_keep_fleet_gives_the_same_episode_whatever_ran_before(highway):
     b.reset(11, keep_fleet=True)
     assert a.kinds == b.kinds
     assert_same(trajectory(a), trajectory(b))
+
+
+def test_a_vehicle_on_its_side_is_taken_off_the_map():
+    """The roads carry upright vehicles on their suspension rays: one rolled past 60° (a
+    crash) is taken off the map, as the MJX backend does, before it falls through."""
+    import mujoco
+
+    from maya_mj.sim import SimConfig, Simulation, TrafficConfig
+    from maya_mj.world.registry import build_scene_map
+
+    sim = Simulation(
+        build_scene_map("highway"), SimConfig(seed=0, traffic=TrafficConfig(vehicles=6))
+    )
+    sim.run(1.0)
+    agent = next(a for a in sim.agents.values() if a.slot != 0)
+    fleet = sim.fleet
+    q = fleet.model.jnt_qposadr[fleet.model.body_jntadr[fleet.body_id[agent.slot]]]
+    fleet.data.qpos[q + 3 : q + 7] = [0.7071068, 0.7071068, 0.0, 0.0]  # 90° of roll
+    mujoco.mj_forward(fleet.model, fleet.data)
+    sim.sense()
+    assert agent.slot not in sim.agents and agent.left == "overturned"

@@ -78,6 +78,18 @@ def test_a_diverged_vehicle_stops_the_fleet_by_name_instead_of_a_silent_reset(ca
     fleet.step(10)  # usable again after a reset
 
 
+@pytest.mark.parametrize("vehicle", ["car", "truck"])
+def test_a_vehicle_on_its_roof_lies_on_the_test_track_instead_of_falling_through(vehicle):
+    """The suspension rays carry an upright vehicle; one rolled over (the endurance drive
+    tips a laden truck) rests on the pad on its body."""
+    fleet = track_fleet([("v", load_vehicle(vehicle))])
+    a = fleet.model.jnt_qposadr[fleet.model.body_jntadr[fleet.body_id[0]]]
+    fleet.data.qpos[a + 2] = 3.0
+    fleet.data.qpos[a + 3 : a + 7] = [0.0, 1.0, 0.0, 0.0]  # upside down
+    fleet.step(600)  # 3 s
+    assert 0.0 < fleet.data.qpos[a + 2] < 3.0 and abs(fleet.data.qvel[a + 2]) < 0.05
+
+
 def test_a_bump_compresses_the_suspension_and_the_car_drives_over_it(car):
     fleet = track_fleet([("car", car)], bumps=[(20.0, 0.06, 0.5)])
     fleet.place(0, 0.0, 0.0, 0.0, speed=8.0)

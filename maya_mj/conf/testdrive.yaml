@@ -5,7 +5,9 @@ defaults:
   - override hydra/hydra_logging: disabled
   - _self_
 
-# accel, brake, skidpad, step_steer, handbrake_turn, coast, park, endurance, or all
+# accel, brake, skidpad, limit_step_steer, handbrake_turn, coast, park, endurance (a laden
+# truck rolls over in it: rolled_over_at_s), steady_circle, step_steer, sine_with_dwell,
+# double_lane_change, tip_over, or all
 maneuver: accel
 # The paper's tire options (Table 4).
 traction: 0.5

@@ -238,17 +238,27 @@ def park(
     return figures, run.trace
 
 
+ROLLED_OVER = math.radians(60.0)  # rad of roll past which a vehicle is on its side
+
+
 def endurance(
     p: VehicleParams, conditions: DrivingConditions, seconds: float = 600.0
 ) -> tuple[dict, Trace]:
-    """Ten minutes of changing throttle, brake, steering and hand brake; all must stay finite."""
+    """Ten minutes of changing throttle, brake, steering and hand brake; all must stay finite.
+
+    The steering swings to half lock at any speed, which rolls a laden truck over (its
+    static stability factor is about a third of a car's): ``rolled_over_at_s`` says when,
+    and the truck then lies on the pad for the rest of the run."""
     run = new_run(p, conditions)
     fleet = run.fleet
     finite = [True]
+    rolled: list[float] = []
 
     def policy(r: VehicleReadout) -> dict:
         t = fleet.time
         finite[0] &= all(math.isfinite(v) for v in (*r.position, *r.velocity, r.engine_rpm))
+        if not rolled and abs(r.roll) > ROLLED_OVER:
+            rolled.append(t)
         phase = t % 60.0
         return {
             "throttle": float(np.clip(0.6 + 0.4 * math.sin(0.21 * t), 0, 1)) if phase < 40 else 0,
@@ -272,6 +282,7 @@ def endurance(
             np.sum(np.hypot(np.diff(run.trace.array("x")), np.diff(run.trace.array("y"))))
         ),
         "final_speed_kmh": r.speed / KMH,
+        "rolled_over_at_s": rolled[0] if rolled else None,
     }
     return figures, run.trace
 

@@ -8,12 +8,16 @@ from collections.abc import Sequence
 import mujoco
 
 from maya_mj.vehicle.fleet import Fleet
-from maya_mj.vehicle.mjcf import ROAD_GROUP, add_vehicle
+from maya_mj.vehicle.mjcf import ROAD_GROUP, VEHICLE_CONTYPE, add_vehicle
 from maya_mj.vehicle.multibody import WHEEL_CONTYPE, add_drivable_vehicle
 from maya_mj.vehicle.multibody_fleet import MultibodyFleet
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 
 PAD_HALF_SIZE = 5000.0
+# What touches the pad: MuJoCo's default geoms, the multibody tyres, and the vehicles'
+# bodies, so that one rolled over lies on it (the suspension rays carry an upright one; the
+# traffic's roads leave the bodies out, four box-road pairs a vehicle the solver skips).
+PAD_CONAFFINITY = 1 | WHEEL_CONTYPE | VEHICLE_CONTYPE
 # The multibody vehicles step at 2 ms, the step their contacts were tuned at.
 MULTIBODY_TIMESTEP = 0.002
 
@@ -43,7 +47,7 @@ def track_spec(
         quat=[math.cos(pitch / 2), 0.0, -math.sin(pitch / 2), 0.0],
         rgba=[0.3, 0.3, 0.32, 1.0],
         group=ROAD_GROUP,
-        conaffinity=1 | WHEEL_CONTYPE,
+        conaffinity=PAD_CONAFFINITY,
     )
     spec.worldbody.add_light(pos=[0, 0, 50], dir=[0, 0, -1])
     for k, (x, height, length) in enumerate(bumps):
@@ -54,7 +58,7 @@ def track_spec(
             pos=[x, 0, height / 2],
             rgba=[0.8, 0.7, 0.1, 1.0],
             group=ROAD_GROUP,
-            conaffinity=1 | WHEEL_CONTYPE,
+            conaffinity=PAD_CONAFFINITY,
         )
     for k, (name, params) in enumerate(vehicles):
         add = add_drivable_vehicle if params.model == "mjcf" else add_vehicle

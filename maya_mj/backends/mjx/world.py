@@ -32,7 +32,7 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from maya_mj.backends.mjx import configure_jax, physics, roads, traffic
-from maya_mj.sim import EGO_SLOT  # the slot an outside driver drives, on both backends
+from maya_mj.sim import EGO_SLOT, OVERTURNED_UP  # the outside driver's slot; both backends
 from maya_mj.traffic.control import LongitudinalModel, default_control
 from maya_mj.traffic.drivers import DriverConfig, profile_from_draws
 from maya_mj.traffic.intents import Intent
@@ -487,7 +487,8 @@ class World:
         # Past the end of a lane that leads on (the prediction fell short, braking or on a
         # bend's inside) it is handed on at the next tick, not taken off the map.
         past_end = (s > lanes.length[lane]) & (lanes.successor[lane] < 0)
-        gone = v.active & (past_end | (jnp.abs(d) > 8.0 + lanes.width[lane]))
+        overturned = rot[:, 2, 2] < OVERTURNED_UP  # on its side or roof
+        gone = v.active & (past_end | (jnp.abs(d) > 8.0 + lanes.width[lane]) | overturned)
         active = v.active & ~gone
         ended = hand_on & state.change.active
         # On a new link the driver picks the movement at its end.
