@@ -8,6 +8,7 @@ import contextlib
 import errno
 import json
 import logging
+import os
 import socket
 import struct
 import time
@@ -280,3 +281,21 @@ def test_a_frame_longer_than_its_slot_is_a_protocol_error():
         reader.close()
     finally:
         writer.close()
+
+
+def test_the_command_line_shows_the_transports_warnings_under_hydras_logging():
+    """Hydra's logging config (disabled: ``disable_existing_loggers`` and the root at ERROR)
+    switched off the transports' loggers, made at import: a refused control frame or a port
+    open beyond the loopback printed nothing, though STREAMS.md promises a warning."""
+    import subprocess
+    import sys
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    run = subprocess.run(
+        [sys.executable, "-m", "maya_mj", "duration=0.5", f"control_port=tcp://0.0.0.0:{port}"],
+        capture_output=True, text=True, timeout=300, env={**os.environ, "MUJOCO_GL": "egl"},
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert "beyond this machine's loopback" in run.stderr

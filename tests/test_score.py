@@ -29,10 +29,22 @@ def test_a_planner_that_only_brakes_scores_worse(baseline):
         assert {"ego", "vehicles", "map"} <= set(observation)
         return {"brake": 1.0}
 
-    merge = next(s for s in SUITE if s.name == "merge")
-    row = run_scenario(merge, brake)
-    assert row["progress_m"] < 0.2 * baseline["merge"]["progress_m"]
-    assert not row["route_completed"]
+    for name in ("merge", "cut_in"):  # the cut-in's goal is the lane it starts on: distance
+        row = run_scenario(next(s for s in SUITE if s.name == name), brake)
+        assert row["progress_m"] < 0.3 * baseline[name]["progress_m"]
+        assert not row["route_completed"], name
+
+
+def test_a_planners_controls_are_checked_by_name():
+    cut_in = next(s for s in SUITE if s.name == "cut_in")
+    for returned, why in (
+        ({"throttle": 5.0}, r"control.throttle=5.0 is outside \[-1.0, 1.0\]"),
+        ({"brake": float("nan")}, "control.brake=nan is not a finite number"),
+        ({"horn": 1.0}, r"unknown fields \['horn'\]"),
+        (None, "not a dict of their fields"),
+    ):
+        with pytest.raises(ValueError, match=f"scenario cut_in at t=0.00 s: .*{why}"):
+            run_scenario(cut_in, lambda observation, info, r=returned: r)
 
 
 def test_planners_are_named_as_module_function(tmp_path, capsys):

@@ -37,8 +37,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from maya_mj.io.client import Controls
+from maya_mj.io.client import checked_controls
 from maya_mj.io.lockstep import LockstepPlanner, RemotePlannerError
+from maya_mj.io.protocol import ProtocolError
 from maya_mj.observation import observe
 from maya_mj.paths import TOOLS_DIR
 from maya_mj.record.cli import run_tool
@@ -57,7 +58,8 @@ class Scenario:
     ego_lane: str
     ego_station: float  # m along ego_lane
     ego_speed: float  # m/s at the start
-    goal_lanes: tuple[str, ...]  # completed once the ego is on a lane whose id starts so
+    goal_lanes: tuple[str, ...]  # completed once the ego is on a lane whose id starts so,
+    goal_progress: float = 0.0  # m: with at least this much progress (on a road that goes on)
     density: float = 6.0  # vehicles per km of lane
     route: tuple[str, ...] = ()  # lanes the ego is to take (the basic planner follows them)
     script: Callable[[Simulation, dict], None] | None = field(default=None, compare=False)
@@ -98,7 +100,11 @@ def _red_light_start(hd_map, lane_id: str, approach_speed: float, distance: floa
 
 
 SUITE = (
-    Scenario("cut_in", "highway", 101, 20.0, "east_0", 200.0, 25.0, ("east_",), script=_cut_in),
+    # On the carriageway the ego starts on, completed by getting on past the cut-in (the
+    # basic planner drives 376 m; standing on the brake, 58 m).
+    Scenario(
+        "cut_in", "highway", 101, 20.0, "east_0", 200.0, 25.0, ("east_",), 250.0, script=_cut_in
+    ),
     Scenario("merge", "highway", 102, 30.0, "ramp_in", 20.0, 18.0, ("east_0", "east_1")),
     Scenario(
         "unprotected_left",
@@ -123,9 +129,18 @@ SUITE = (
         route=("h0_e0_1>h0_e1_1",),
         red_on_arrival=True,
     ),
-    Scenario(
-        "dense_highway", "highway", 105, 40.0, "east_1", 100.0, 22.0, ("east_",), density=18.0
-    ),
+    Scenario(  # the basic planner drives 900 m in it
+        "dense_highway",
+        "highway",
+        105,
+        40.0,
+        "east_1",
+        100.0,
+        22.0,
+        ("east_",),
+        600.0,
+        density=18.0,
+    ),  # fmt: skip
 )
 
 
@@ -180,7 +195,14 @@ def run_scenario(scenario: Scenario, planner: Callable | None) -> dict:
         if planner is not None:
             observation = observe(sim, num_vehicles=8, map_points=12)
             info = {"time": sim.time, "scenario": scenario.name, "sim": sim}
-            sim.ego_controls = Controls(**planner(observation, info))
+            asked = planner(observation, info)
+            try:
+                sim.ego_controls = checked_controls(asked)
+            except ProtocolError as error:
+                raise ValueError(
+                    f"scenario {scenario.name} at t={sim.time - start:.2f} s: the planner "
+                    f"returned {asked!r}: {error}"
+                ) from None
         sim.step()
         ego = sim.agents.get(EGO_SLOT)
         if ego is None or ego.uid != ego_uid:  # off the end of the map
@@ -193,7 +215,9 @@ def run_scenario(scenario: Scenario, planner: Callable | None) -> dict:
             lane_violation += dt
         if ego.lane_change is None and abs(ego.d) > ego.lane.width:
             off_road += dt
-        completed = completed or ego.lane.id.startswith(scenario.goal_lanes)
+        completed = completed or (
+            ego.lane.id.startswith(scenario.goal_lanes) and progress >= scenario.goal_progress
+        )
     mine = [c for c in sim.collisions if ego_uid in c[1:]]
     reds = [v for v in sim.red_light_violations if v[1] == ego_uid]
     # Jerk from the speed every COMFORT_STEP s: what a passenger feels, not wheel noise.

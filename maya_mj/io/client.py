@@ -12,6 +12,7 @@ Both take ``tcp://HOST:PORT`` or ``shm://NAME``, as the simulator's ``log_port*`
 from __future__ import annotations
 
 import math
+import numbers
 import socket
 import time
 from dataclasses import dataclass
@@ -151,7 +152,15 @@ def parse_control(message: Message) -> Controls:
     unknown is a ProtocolError naming it."""
     if message.type != MessageType.CONTROL:
         raise ProtocolError(f"the control port takes CONTROL messages, not {message.type.name}")
-    meta = message.meta
+    return checked_controls(message.meta)
+
+
+def checked_controls(meta: dict) -> Controls:
+    """:class:`Controls` from a dict of their fields (a CONTROL message's, or what an
+    in-process planner returns); a field missing, not a number, out of range or unknown is
+    a ProtocolError naming it."""
+    if not isinstance(meta, dict):
+        raise ProtocolError(f"controls: {meta!r} is not a dict of their fields")
     unknown = sorted(set(meta) - set(CONTROL_FIELDS) - set(SIGNAL_FIELDS) - {ADDRESS_FIELD})
     if unknown:
         raise ProtocolError(f"control: unknown fields {unknown}")
@@ -159,8 +168,8 @@ def parse_control(message: Message) -> Controls:
     for name, (low, high) in CONTROL_FIELDS.items():
         value = meta.get(name, 0.0)
         if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
+            isinstance(value, bool | np.bool_)
+            or not isinstance(value, numbers.Real)
             or not math.isfinite(value)
         ):
             raise ProtocolError(f"control.{name}={value!r} is not a finite number")
@@ -169,9 +178,9 @@ def parse_control(message: Message) -> Controls:
         values[name] = float(value)
     for name in SIGNAL_FIELDS:
         value = meta.get(name, False)
-        if not isinstance(value, bool):
+        if not isinstance(value, bool | np.bool_):
             raise ProtocolError(f"control.{name}={value!r} must be true or false")
-        values[name] = value
+        values[name] = bool(value)
     ego = meta.get(ADDRESS_FIELD)
     if ego is not None and (isinstance(ego, bool) or not isinstance(ego, int) or ego < 0):
         raise ProtocolError(f"control.{ADDRESS_FIELD}={ego!r} must be a vehicle's uid or null")

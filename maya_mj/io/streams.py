@@ -245,12 +245,19 @@ def show_transport_warnings() -> None:
     """Send the transports' warnings (a client dropped, and why) to stderr: the command
     line's logging config (Hydra's, disabled) would otherwise swallow them."""
     logger = logging.getLogger("maya_mj.io")
+    # A logging config with disable_existing_loggers (Hydra's, for example) switches off
+    # the transports' loggers, made at import: their records would never reach a handler.
+    for name, existing in logging.root.manager.loggerDict.items():
+        if isinstance(existing, logging.Logger) and (name + ".").startswith("maya_mj.io."):
+            existing.disabled = False
     if logger.handlers or logging.getLogger().handlers:
         return  # the application shows them already
     handler = logging.StreamHandler()
     handler.setLevel(logging.WARNING)
     handler.setFormatter(logging.Formatter("%(name)s: %(levelname)s: %(message)s"))
     logger.addHandler(handler)
+    if logger.getEffectiveLevel() > logging.WARNING:  # Hydra's disabled config: ERROR
+        logger.setLevel(logging.WARNING)
 
 
 class Streams:
