@@ -11,11 +11,13 @@ import json
 import math
 import time
 from dataclasses import fields
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
 from maya_mj.record.cli import UsageError, check_field_types
+from maya_mj.record.files import check_writable
 from maya_mj.sim import SimConfig, Simulation, TrafficConfig
 from maya_mj.traffic.control import ControlConfig, PIDGains, default_control
 from maya_mj.traffic.intents import Intent
@@ -111,8 +113,9 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
     function of the simulation that returns an overlay (``update()``, ``drawn_vehicles()``,
     ``zones``, ``metrics.summary()``), e.g. :func:`maya_mj.bridge.online.from_config`'s."""
     duration = float(cfg.get("duration", 60.0))
-    if not duration > 0:
-        raise RunConfigError(f"duration={duration} must be positive")
+    if not 0 < duration < math.inf:
+        raise RunConfigError(f"duration={duration} must be a positive number of seconds")
+    _check_outputs(cfg)
     if cfg.get("predict") and online is None:  # before the world is built
         raise RunConfigError(
             "predict=: seer in the loop is maya_mj.bridge.online.run (or python -m maya_mj)"
@@ -201,6 +204,33 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
             else None
         ),
     }
+
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def _check_outputs(cfg) -> None:
+    """Refuse, before any work, the outputs a run could not write at its end: a drawing
+    where ``nographics`` draws nothing, a format that is not one, a folder that cannot be
+    made, and a video rate that is no rate."""
+    frequency = cfg.get("video_frequency", 10)
+    if isinstance(frequency, bool) or not isinstance(frequency, int) or frequency < 1:
+        raise RunConfigError(
+            f"video_frequency={frequency!r}: a whole number of 10 ms ticks between frames, "
+            "at least 1"
+        )
+    for key, suffixes in (("video", (".mp4", ".avi")), ("frame", IMAGE_SUFFIXES)):
+        value = cfg.get(key)
+        if not value:
+            continue
+        if cfg.get("nographics", False):
+            raise RunConfigError(f"{key}={value}: nographics=true draws nothing; drop one")
+        if Path(str(value)).suffix.lower() not in suffixes:
+            raise RunConfigError(f"{key}={value}: the file must end in {', '.join(suffixes)}")
+        try:
+            check_writable(key, str(value))
+        except ValueError as error:
+            raise RunConfigError(str(error)) from None
 
 
 # s of wall time the paced world may fall behind the clock and catch up by running faster

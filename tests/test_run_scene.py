@@ -189,6 +189,26 @@ def test_predict_without_the_bridge_is_refused_before_the_world_is_built():
 
 
 @pytest.mark.parametrize(
+    ("options", "complaint"),
+    [
+        ({"frame": "shot.bmpx"}, r"^frame=shot.bmpx: the file must end in .png"),
+        ({"video": "clip.mkv"}, r"^video=clip.mkv: the file must end in .mp4, .avi"),
+        ({"video": "/proc/no/clip.mp4"}, r"^video=/proc/no/clip.mp4: cannot make its folder"),
+        ({"nographics": True, "frame": "a.png"}, "nographics=true draws nothing"),
+        ({"video_frequency": 0}, "^video_frequency=0: a whole number of 10 ms ticks"),
+        ({"duration": float("inf")}, "^duration=inf must be a positive number"),
+    ],
+)
+def test_outputs_a_run_could_not_write_are_refused_before_it(options, complaint):
+    """Checked before the world is built (a scene that does not exist would be the error
+    otherwise), not after the run's work: a bad frame path failed once the run was done."""
+    from maya_mj.runner import RunConfigError, run
+
+    with pytest.raises(RunConfigError, match=complaint):
+        run({"scene_name": "no-such-scene", "duration": 1.0, **options})
+
+
+@pytest.mark.parametrize(
     ("traffic", "complaint"),
     [
         ({"density": -5.0}, r"traffic.density=-5.0 must be in \(0, 1000\)"),

@@ -43,7 +43,7 @@ from maya_mj.io.protocol import ProtocolError
 from maya_mj.observation import observe
 from maya_mj.paths import TOOLS_DIR
 from maya_mj.record.cli import run_tool
-from maya_mj.record.files import write_atomic
+from maya_mj.record.files import check_writable, write_atomic
 from maya_mj.sim import EGO_SLOT, SimConfig, Simulation, TrafficConfig
 
 COMFORT_STEP = 0.25  # s between the speed samples that the jerk is taken from
@@ -316,6 +316,8 @@ def _score(cfg) -> int:
     names = None if scenarios is None else [str(n) for n in scenarios]
     ports = {k: str(cfg[k]) for k in ("log_port", "control_port") if cfg[k] is not None}
     try:
+        if cfg.out is not None:
+            check_writable("out", str(cfg.out))
         rows = score(planner, names, ports)
     except (ValueError, RemotePlannerError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -29,6 +29,22 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.unlink(tmp)
 
 
+def check_writable(key: str, path: str | os.PathLike) -> Path:
+    """``path`` as an output that can be written: its folder made, and writable, and the
+    path itself not a folder. A ValueError naming ``key`` otherwise, for a command to give
+    before its work rather than after it."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{key}={path}: is a folder; give a file's path")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"{key}={path}: cannot make its folder ({error})") from None
+    if not os.access(path.parent, os.W_OK):
+        raise ValueError(f"{key}={path}: its folder is not writable")
+    return path
+
+
 def write_atomic(path: str | os.PathLike, payload: bytes | str) -> Path:
     """Write ``payload`` (text as UTF-8) to ``path`` through a temporary file."""
     data = payload.encode() if isinstance(payload, str) else payload

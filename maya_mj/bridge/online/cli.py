@@ -23,11 +23,12 @@ def _online(cfg) -> int:
     import sys
 
     from maya_mj.record.cli import option
-    from maya_mj.record.files import write_atomic
+    from maya_mj.record.files import check_writable, write_atomic
 
     online = OnlineConfig(confirm=option(cfg, "confirm", int, least=1))
     rate = option(cfg, "cut_ins", float, least=0)
     try:
+        check_writable("out", str(cfg.out))
         result = evaluate(
             str(cfg.model),
             option(cfg, "episodes", int, least=1),
@@ -39,9 +40,7 @@ def _online(cfg) -> int:
     except (OSError, ValueError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    out = Path(str(cfg.out))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(out, json.dumps(result, indent=1))
+    write_atomic(Path(str(cfg.out)), json.dumps(result, indent=1))
     shown = {k: v for k, v in result.items() if k != "latencies_s"}
     print(json.dumps(shown, indent=1))
     return 0
