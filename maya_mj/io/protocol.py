@@ -33,7 +33,10 @@ SCHEMA_VERSION = 1
 LENGTH = struct.Struct("<I")
 HEADER = struct.Struct("<4sHHI")  # magic, version, type, meta_len
 MAX_MESSAGE_BYTES = 64 << 20  # a 1920x1080 RGB image is 6.2 MB; 64 MiB leaves room
-MAX_META_BYTES = 1 << 20  # the HD map travels as meta JSON (about 0.5 MB on the highway)
+# The HD map travels as meta JSON: 0.5 MB on the highway, 0.7 MB for the 2x2 town, 1.3 MB
+# for a 3x3 one; 16 MiB holds a town of some 10x10 junctions. The control port's own caps
+# (64 KiB a frame) keep a client from sending that much.
+MAX_META_BYTES = 16 << 20
 MAX_ARRAYS = 64
 MAX_DIMS = 6
 ALIGN = 8
