@@ -299,3 +299,27 @@ def test_the_command_line_shows_the_transports_warnings_under_hydras_logging():
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
     assert "beyond this machine's loopback" in run.stderr
+
+
+def test_a_slow_reader_that_asks_for_the_latest_frame_gets_a_recent_one():
+    """A reader slower than the stream, reading in order, gets frames ever older: the
+    connection's buffers hold a few dozen whatever the publisher's queue drops (before the
+    publisher kept its send buffer small they held hundreds, seconds of them).
+    ``receive_latest`` skips to the newest that has arrived."""
+    from maya_mj.io.client import Subscriber
+
+    publisher = TcpPublisher()
+    try:
+        with Subscriber(publisher.url) as reader:
+            assert wait_for(lambda: publisher.stats.clients == 1)
+            newest = 0
+            for k in range(600):  # 4 kB frames at 200 Hz for 3 s, read at 20 Hz
+                message = Message(MessageType.VEHICLES, meta={"k": k, "pad": "x" * 4000})
+                publisher.publish(encode(message))
+                if k % 10 == 9:
+                    newest = reader.receive_latest(timeout=5.0).meta["k"]
+                time.sleep(0.005)
+            assert newest > 600 - 60, f"read frame {newest} of 600: the stream fell behind"
+            assert reader.skipped > 300, reader.skipped
+    finally:
+        publisher.close()

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import select
 import socket
 import time
 from dataclasses import dataclass
@@ -53,6 +54,27 @@ def parse_url(url: str) -> Endpoint:
     raise ValueError(f"{url!r}: expected tcp://HOST:PORT or shm://NAME")
 
 
+# The receive buffer of a stream's socket. Linux grows it to megabytes, hundreds of frames
+# that a slow reader would get ever later; kept small, the publisher's queue drops the
+# oldest instead (docs/STREAMS.md, "A slow reader"). It bounds no stream's rate: the kernel
+# moves a frame of any size through it as the reader reads.
+RECEIVE_BUFFER = 32 << 10  # Linux doubles it
+
+
+def stream_socket(host: str, port: int, timeout: float) -> socket.socket:
+    """A socket connected to a stream, its receive buffer set before it connects (the
+    window it offers is fixed then)."""
+    sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
+    sock.settimeout(timeout)
+    try:
+        sock.connect((host, port))
+    except BaseException:
+        sock.close()
+        raise
+    return sock
+
+
 class Subscriber:
     """Receives the messages of one stream."""
 
@@ -61,10 +83,9 @@ class Subscriber:
         self.timeout = timeout
         self._sock: socket.socket | None = None
         self._ring: RingReader | None = None
+        self.skipped = 0  # messages receive_latest passed over
         if self.endpoint.scheme == "tcp":
-            self._sock = socket.create_connection(
-                (self.endpoint.host, self.endpoint.port), timeout=timeout
-            )
+            self._sock = stream_socket(self.endpoint.host, self.endpoint.port, timeout)
         else:
             deadline = time.monotonic() + timeout
             while True:
@@ -98,6 +119,25 @@ class Subscriber:
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{self.endpoint.url}: nothing within {timeout} s")
             time.sleep(0.0001)  # a wake-up every ~0.1 ms: latency over idle CPU
+
+    def receive_latest(self, timeout: float | None = None) -> Message:
+        """The newest message: the next one as :meth:`receive` waits for it, then every
+        one already arrived behind it, of which the last is returned (the others count in
+        :attr:`skipped`). For a reader slower than the stream: the connection's buffers
+        hold some frames whatever the publisher drops, and :meth:`receive` would return
+        them in order, ever later."""
+        message = self.receive(timeout)
+        while self._arrived():
+            message = self.receive(timeout)
+            self.skipped += 1
+        return message
+
+    def _arrived(self) -> bool:
+        """Whether another message has begun to arrive (it is then read whole)."""
+        if self._sock is not None:
+            readable, _, _ = select.select([self._sock], [], [], 0.0)
+            return bool(readable)
+        return self._ring.pending()
 
     def close(self) -> None:
         if self._sock is not None:

@@ -163,6 +163,10 @@ class RingReader:
     def _head(self) -> int:
         return struct.unpack_from("<Q", self._buf, NEXT_SEQ_OFFSET)[0]
 
+    def pending(self) -> bool:
+        """Whether a message the reader has not taken is in the ring."""
+        return self.next < self._head()
+
     def poll(self) -> tuple[Message, memoryview] | None:
         """The next message, or None if there is none yet. The message's arrays are views
         into the ring: check :meth:`valid` (or copy them) before trusting them later."""

@@ -31,6 +31,11 @@ log = logging.getLogger(__name__)
 
 MAX_READERS = 64  # a publisher's readers at once
 MAX_QUEUE_BYTES = 128 << 20  # bytes queued for one reader
+# The kernel's send buffer for one reader (Linux doubles what is asked). Its default grows
+# to megabytes, hundreds of vehicle frames that a slow reader would get seconds late, none
+# counted as dropped; kept small, its frames wait in the queue, which drops the oldest.
+# A frame of any size still goes through it as the reader reads.
+READER_SEND_BUFFER = 32 << 10
 MAX_WRITERS = 16  # the control port's clients at once
 MAX_CONTROL_FRAME = 64 << 10  # a control frame's bytes; the controls are a few numbers
 MAX_BUFFERED = 16 << 20  # bytes the control port holds for all its clients together
@@ -196,6 +201,7 @@ class TcpPublisher:
                 continue
             try:
                 sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, READER_SEND_BUFFER)
                 reader = _Reader(sock, self.queue_frames, self.stats, self.queue_bytes)
             except (OSError, RuntimeError) as error:  # no thread to spare, a reset socket
                 self._warn.warning("%s: dropped reader %s: %s", self.url, _peer(sock), error)
