@@ -303,8 +303,8 @@ def test_the_command_line_shows_the_transports_warnings_under_hydras_logging():
 
 def test_a_slow_reader_that_asks_for_the_latest_frame_gets_a_recent_one():
     """A reader slower than the stream, reading in order, gets frames ever older: the
-    connection's buffers hold a few dozen whatever the publisher's queue drops (before the
-    publisher kept its send buffer small they held hundreds, seconds of them).
+    connection's buffers hold some whatever the publisher's queue drops (before the
+    publisher kept its send buffer to two frames they held hundreds, seconds of them).
     ``receive_latest`` skips to the newest that has arrived."""
     from maya_mj.io.client import Subscriber
 

@@ -54,27 +54,6 @@ def parse_url(url: str) -> Endpoint:
     raise ValueError(f"{url!r}: expected tcp://HOST:PORT or shm://NAME")
 
 
-# The receive buffer of a stream's socket. Linux grows it to megabytes, hundreds of frames
-# that a slow reader would get ever later; kept small, the publisher's queue drops the
-# oldest instead (docs/STREAMS.md, "A slow reader"). It bounds no stream's rate: the kernel
-# moves a frame of any size through it as the reader reads.
-RECEIVE_BUFFER = 32 << 10  # Linux doubles it
-
-
-def stream_socket(host: str, port: int, timeout: float) -> socket.socket:
-    """A socket connected to a stream, its receive buffer set before it connects (the
-    window it offers is fixed then)."""
-    sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER)
-    sock.settimeout(timeout)
-    try:
-        sock.connect((host, port))
-    except BaseException:
-        sock.close()
-        raise
-    return sock
-
-
 class Subscriber:
     """Receives the messages of one stream."""
 
@@ -85,7 +64,9 @@ class Subscriber:
         self._ring: RingReader | None = None
         self.skipped = 0  # messages receive_latest passed over
         if self.endpoint.scheme == "tcp":
-            self._sock = stream_socket(self.endpoint.host, self.endpoint.port, timeout)
+            self._sock = socket.create_connection(
+                (self.endpoint.host, self.endpoint.port), timeout=timeout
+            )
         else:
             deadline = time.monotonic() + timeout
             while True:

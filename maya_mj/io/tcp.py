@@ -31,11 +31,12 @@ log = logging.getLogger(__name__)
 
 MAX_READERS = 64  # a publisher's readers at once
 MAX_QUEUE_BYTES = 128 << 20  # bytes queued for one reader
-# The kernel's send buffer for one reader (Linux doubles what is asked). Its default grows
-# to megabytes, hundreds of vehicle frames that a slow reader would get seconds late, none
-# counted as dropped; kept small, its frames wait in the queue, which drops the oldest.
-# A frame of any size still goes through it as the reader reads.
+# The kernel's send buffer for one reader: room for two of its frames, at least this
+# (Linux doubles what is asked). Its default grows to megabytes, hundreds of vehicle frames
+# that a slow reader would get seconds late, none counted as dropped; kept to two frames,
+# the rest wait in the queue, which drops the oldest. Two frames keep a fast reader fed.
 READER_SEND_BUFFER = 32 << 10
+MAX_SEND_BUFFER = 8 << 20
 MAX_WRITERS = 16  # the control port's clients at once
 MAX_CONTROL_FRAME = 64 << 10  # a control frame's bytes; the controls are a few numbers
 MAX_BUFFERED = 16 << 20  # bytes the control port holds for all its clients together
@@ -95,6 +96,7 @@ class _Reader:
         self.cond = threading.Condition()
         self.closed = False
         self.dropped = 0
+        self.send_buffer = READER_SEND_BUFFER  # set on the socket when it was accepted
         self.thread = threading.Thread(target=self._send, daemon=True, name="maya-tcp-send")
         self.thread.start()
 
@@ -120,6 +122,9 @@ class _Reader:
                         return
                     frame = self.queue.popleft()
                     self.queued -= len(frame)
+                if 2 * len(frame) > self.send_buffer:
+                    self.send_buffer = min(2 * len(frame), MAX_SEND_BUFFER)
+                    self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.send_buffer)
                 self.sock.sendall(frame)
                 self.stats.sent += 1
         except OSError as error:
