@@ -323,3 +323,43 @@ def test_a_slow_reader_that_asks_for_the_latest_frame_gets_a_recent_one():
             assert reader.skipped > 300, reader.skipped
     finally:
         publisher.close()
+
+
+def test_a_ring_of_another_live_writer_or_program_is_not_taken_over():
+    """A second simulator on the same shm:// name unlinked the first one's ring (its readers
+    lost it) and any other program's segment of that name went too."""
+    name = f"maya_test_{uuid.uuid4().hex[:8]}"
+    other = shared_memory.SharedMemory(name=f"{name}_other", create=True, size=4096)
+    try:
+        with pytest.raises(RingError, match="not a maya_mj ring holds the name"):
+            RingWriter(f"{name}_other", slots=2, slot_bytes=4096)
+        assert bytes(other.buf[:4]) == b"\0\0\0\0"  # left as it was
+    finally:
+        other.close()
+        other.unlink()
+    first = RingWriter(name, slots=2, slot_bytes=4096)
+    try:
+        import subprocess
+        import sys
+
+        code = (
+            "from maya_mj.io.shm import RingWriter, RingError\n"
+            f"try:\n    RingWriter({name!r}, slots=2, slot_bytes=4096)\n"
+            "except RingError as e:\n    print(e)\n"
+        )
+        second = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert f"process {os.getpid()} writes this ring" in second.stdout, second
+    finally:
+        first.close()
+    again = RingWriter(name, slots=2, slot_bytes=4096)  # a closed ring's name is free
+    again.close()
+
+
+def test_two_ports_on_one_endpoint_are_refused():
+    from maya_mj.io.streams import StreamConfig
+
+    with pytest.raises(ValueError, match="control_port=shm://same: log_port_lidar is there"):
+        StreamConfig(log_port_lidar="shm://same", control_port="shm://same")
+    with pytest.raises(ValueError, match="log_port_image=tcp://127.0.0.1:5557: log_port is"):
+        StreamConfig(log_port="tcp://127.0.0.1:5557", log_port_image="tcp://127.0.0.1:5557")
+    StreamConfig(log_port="tcp://127.0.0.1:0", log_port_image="tcp://127.0.0.1:0")

@@ -33,6 +33,7 @@ RING_HEADER = struct.Struct("<8sIIQQ")  # magic, version, slots, slot_bytes, nex
 HEADER_BYTES = 64
 SLOT_HEADER = struct.Struct("<QI4x")  # stamp, frame length
 NEXT_SEQ_OFFSET = 24
+WRITER_PID_OFFSET = 32  # in the header's spare bytes: the writing process, 0 once closed
 
 
 class RingError(RuntimeError):
@@ -83,6 +84,7 @@ class RingWriter:
         try:
             self._shm = shared_memory.SharedMemory(name=name, create=True, size=size)
         except FileExistsError:
+            _check_stale(name)
             stale = shared_memory.SharedMemory(name=name)  # tracked: unlink untracks it
             stale.close()
             stale.unlink()
@@ -90,6 +92,7 @@ class RingWriter:
         self._buf = self._shm.buf
         self._seq = 0
         RING_HEADER.pack_into(self._buf, 0, RING_MAGIC, RING_VERSION, slots, slot_bytes, 0)
+        struct.pack_into("<Q", self._buf, WRITER_PID_OFFSET, os.getpid())
         self.written = 0
 
     @property
@@ -115,10 +118,42 @@ class RingWriter:
         self.written += 1
 
     def close(self) -> None:
+        if self._buf is not None:
+            struct.pack_into("<Q", self._buf, WRITER_PID_OFFSET, 0)
         self._buf = None
         self._shm.close()
         with contextlib.suppress(FileNotFoundError):
             self._shm.unlink()
+
+
+def _check_stale(name: str) -> None:
+    """Refuse to replace the segment ``name`` unless it is a maya_mj ring whose writer is
+    gone: another simulator's live ring (its readers would lose it) and some other
+    program's segment are left alone."""
+    try:
+        segment = _ReadOnlySegment(name)
+    except (OSError, RingError):
+        return  # gone meanwhile, or an empty one that a crash left
+    try:
+        header = bytes(segment.buf[:HEADER_BYTES]) if segment.size >= HEADER_BYTES else b""
+    finally:
+        segment.close()
+    if header[: len(RING_MAGIC)] != RING_MAGIC:
+        raise RingError(f"shm://{name}: a shared-memory segment that is not a maya_mj ring "
+                        "holds the name; choose another")  # fmt: skip
+    (pid,) = struct.unpack_from("<Q", header, WRITER_PID_OFFSET)
+    if pid and pid != os.getpid() and _alive(pid):
+        raise RingError(f"shm://{name}: process {pid} writes this ring; choose another name")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's process
+    return True
 
 
 @dataclass

@@ -84,6 +84,19 @@ class StreamConfig:
     def __post_init__(self) -> None:
         if self.control_token is not None:  # Hydra reads control_token=1234 as a number
             self.control_token = str(self.control_token)
+        # Two ports on one endpoint: the second would take the first's address, or (a
+        # stream and the control port on one ring) the control port would read the stream.
+        seen: dict = {}
+        for key in ("log_port", "log_port_lidar", "log_port_image", "log_port_hd_map",
+                    "control_port"):  # fmt: skip
+            url = getattr(self, key)
+            if not url:
+                continue
+            endpoint = parse_url(url)
+            place = (endpoint.scheme, endpoint.host, endpoint.port, endpoint.name)
+            if (endpoint.scheme == "shm" or endpoint.port != 0) and place in seen:
+                raise ValueError(f"{key}={url}: {seen[place]} is there already")
+            seen[place] = key
 
     @property
     def any(self) -> bool:
