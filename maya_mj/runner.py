@@ -210,9 +210,21 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
 
 def _check_outputs(cfg) -> None:
-    """Refuse, before any work, the outputs a run could not write at its end: a drawing
+    """Refuse, before any work, what a run could not draw or write at its end: a drawing
     where ``nographics`` draws nothing, a format that is not one, a folder that cannot be
-    made, and a video rate that is no rate."""
+    made, a video rate that is no rate, a picture of no size, and a seed that is none."""
+    seed = cfg.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise RunConfigError(f"seed={seed!r}: must be a whole number, at least 0")
+    for key, least in (("width", 16), ("height", 16)):
+        value = cfg.get(key, least)
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise RunConfigError(
+                f"{key}={value!r}: must be a whole number of pixels, at least {least}"
+            )
+    scale = cfg.get("pixels_per_metre", 6.0)
+    if isinstance(scale, bool) or not isinstance(scale, int | float) or not 0 < scale < math.inf:
+        raise RunConfigError(f"pixels_per_metre={scale!r}: must be a positive number")
     frequency = cfg.get("video_frequency", 10)
     if isinstance(frequency, bool) or not isinstance(frequency, int) or frequency < 1:
         raise RunConfigError(

@@ -363,3 +363,11 @@ def test_two_ports_on_one_endpoint_are_refused():
     with pytest.raises(ValueError, match="log_port_image=tcp://127.0.0.1:5557: log_port is"):
         StreamConfig(log_port="tcp://127.0.0.1:5557", log_port_image="tcp://127.0.0.1:5557")
     StreamConfig(log_port="tcp://127.0.0.1:0", log_port_image="tcp://127.0.0.1:0")
+
+
+def test_a_control_token_without_a_tcp_control_port_is_refused():
+    from maya_mj.io.streams import StreamConfig
+
+    for port in (None, "shm://ctl"):
+        with pytest.raises(ValueError, match="control_token: only a tcp:// control_port"):
+            StreamConfig(control_port=port, control_token="secret")

@@ -197,6 +197,10 @@ def test_predict_without_the_bridge_is_refused_before_the_world_is_built():
         ({"nographics": True, "frame": "a.png"}, "nographics=true draws nothing"),
         ({"video_frequency": 0}, "^video_frequency=0: a whole number of 10 ms ticks"),
         ({"duration": float("inf")}, "^duration=inf must be a positive number"),
+        ({"seed": 1.5}, r"^seed=1.5: must be a whole number"),
+        ({"seed": -1}, r"^seed=-1: must be a whole number"),
+        ({"width": 0}, r"^width=0: must be a whole number of pixels"),
+        ({"pixels_per_metre": 0.0}, r"^pixels_per_metre=0.0: must be a positive number"),
     ],
 )
 def test_outputs_a_run_could_not_write_are_refused_before_it(options, complaint):

@@ -26,6 +26,7 @@ ahead; both count what was dropped. Nothing on any port can stall the simulation
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 from dataclasses import dataclass
 
@@ -84,6 +85,12 @@ class StreamConfig:
     def __post_init__(self) -> None:
         if self.control_token is not None:  # Hydra reads control_token=1234 as a number
             self.control_token = str(self.control_token)
+        if self.control_token is not None and not str(self.control_port or "").startswith("tcp://"):
+            raise ValueError(
+                f"control_token: only a tcp:// control_port asks its clients for a token "
+                f"(control_port={self.control_port}); a shm:// ring is open to this "
+                "machine's users alone"
+            )
         # Two ports on one endpoint: the second would take the first's address, or (a
         # stream and the control port on one ring) the control port would read the stream.
         seen: dict = {}
@@ -313,6 +320,19 @@ class Streams:
             else:
                 self.control = _ShmControl(endpoint.name, self._on_control)
         self._map_clients = 0
+        for key, url in self.urls.items():  # a port the system chose (:0) is said
+            if url != self._configured(key) and url.startswith("tcp://"):
+                print(f"streams: {key} on {url}", file=sys.stderr)
+
+    def _configured(self, kind: str) -> str | None:
+        cfg = self.cfg
+        return {
+            "vehicles": cfg.log_port,
+            "lidar": cfg.log_port_lidar,
+            "image": cfg.log_port_image,
+            "hd_map": cfg.log_port_hd_map,
+            "control": cfg.control_port,
+        }[kind]
 
     def _on_control(self, message: Message) -> None:
         controls = parse_control(message)
