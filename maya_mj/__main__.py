@@ -97,6 +97,12 @@ def main(cfg: DictConfig) -> None:
     except (RunConfigError, HDMapError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:
+        # The run's own cleanup has run: a video being written is dropped, ports closed.
+        print(
+            "stopped: its video and frame are not written (dumps so far are kept)", file=sys.stderr
+        )
+        sys.exit(130)
     print(summary_json(summary))
 
 

@@ -371,3 +371,23 @@ def test_a_control_token_without_a_tcp_control_port_is_refused():
     for port in (None, "shm://ctl"):
         with pytest.raises(ValueError, match="control_token: only a tcp:// control_port"):
             StreamConfig(control_port=port, control_token="secret")
+
+
+def test_idle_clients_give_their_places_to_a_new_one_on_a_full_control_port(monkeypatch):
+    """Without a token idle clients never time out: 16 of them locked the driver out."""
+    import maya_mj.io.tcp as tcp
+
+    monkeypatch.setattr(tcp, "IDLE_EVICT", 0.3)
+    got: list[Message] = []
+    receiver = TcpReceiver(got.append, max_clients=2)
+    try:
+        idle = [socket.create_connection(receiver.address) for _ in range(2)]
+        assert wait_for(lambda: receiver.stats.clients == 2)
+        time.sleep(0.5)
+        send_raw(receiver.address, good_frame(brake=1.0))  # the driver, late
+        assert wait_for(lambda: len(got) == 1), "the new client was served"
+        assert any("its place is taken" in r for r in receiver.stats.rejections)
+        for sock in idle:
+            sock.close()
+    finally:
+        receiver.close()

@@ -41,6 +41,9 @@ MAX_WRITERS = 16  # the control port's clients at once
 MAX_CONTROL_FRAME = 64 << 10  # a control frame's bytes; the controls are a few numbers
 MAX_BUFFERED = 16 << 20  # bytes the control port holds for all its clients together
 TOKEN_WAIT = 5.0  # s a client of a port with a control token has to send it
+# s without a frame after which, on a full control port, a client gives its place to a new
+# one: idle connections must not lock the driver out of a port that asks no token.
+IDLE_EVICT = 5.0
 
 
 class RateLimitedLog:
@@ -244,7 +247,7 @@ class ReceiverStats:
 class _Incoming:
     def __init__(self, sock: socket.socket, authorised: bool) -> None:
         self.sock = sock
-        self.since = time.monotonic()
+        self.since = self.last = time.monotonic()  # connected; its last whole frame
         self.buffer = bytearray()
         self.need: int | None = None  # the body length once the prefix is in
         self.authorised = authorised  # has shown the control token (or none is needed)
@@ -334,12 +337,16 @@ class TcpReceiver:
             time.sleep(0.05)
             return
         if len(self._clients) >= self.max_clients:
-            self._warn.warning(
-                "%s: refused client %s: already %d clients", self.url, _peer(sock),
-                self.max_clients,
-            )  # fmt: skip
-            sock.close()
-            return
+            now = time.monotonic()
+            idlest = min(self._clients, key=lambda c: c.last)
+            if now - idlest.last <= IDLE_EVICT:
+                self._warn.warning(
+                    "%s: refused client %s: already %d clients", self.url, _peer(sock),
+                    self.max_clients,
+                )  # fmt: skip
+                sock.close()
+                return
+            self._reject(idlest, f"no frame for {now - idlest.last:.0f} s; its place is taken")
         sock.setblocking(False)
         client = _Incoming(sock, authorised=self.token is None)
         self._selector.register(sock, selectors.EVENT_READ, client)
@@ -401,6 +408,7 @@ class TcpReceiver:
                     return
                 client.authorised = True
             self.stats.received += 1
+            client.last = time.monotonic()
             try:
                 self.on_message(message)
             except ProtocolError as error:  # a well-formed frame with bad contents

@@ -345,6 +345,11 @@ def main() -> None:
     def _drive(cfg: DictConfig) -> None:
         if cfg.maneuver != "all" and cfg.maneuver not in MANEUVERS:
             raise ValueError(f"maneuver={cfg.maneuver!r} is not one of all, {', '.join(MANEUVERS)}")
+        grade = cfg.grade
+        if isinstance(grade, bool) or not isinstance(grade, int | float) or not -1 <= grade <= 1:
+            raise ValueError(
+                f"grade={grade!r}: rise over run, within [-1, 1] (0.05 is 5 %; 1 is 45°)"
+            )
         params = vehicle_params(cfg.vehicle, source=f"vehicle={cfg.vehicle.name}")
         conditions = DrivingConditions(
             traction=cfg.traction,
