@@ -144,6 +144,12 @@ class _Reader:
             self.sock.close()
 
 
+def _refuse(warn: RateLimitedLog, url: str, sock: socket.socket, what: str, cap: int) -> None:
+    """Close a connection past a port's cap of ``what`` (readers, clients), and say so."""
+    warn.warning("%s: refused %s %s: already %d %ss", url, what, _peer(sock), cap, what)
+    sock.close()
+
+
 def _peer(sock: socket.socket) -> str:
     try:
         host, port = sock.getpeername()[:2]
@@ -201,11 +207,7 @@ class TcpPublisher:
                 self._readers = [r for r in self._readers if not r.closed]
                 full = len(self._readers) >= self.max_readers
             if full:
-                self._warn.warning(
-                    "%s: refused reader %s: already %d readers", self.url, _peer(sock),
-                    self.max_readers,
-                )  # fmt: skip
-                sock.close()
+                _refuse(self._warn, self.url, sock, "reader", self.max_readers)
                 continue
             try:
                 sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
@@ -340,11 +342,7 @@ class TcpReceiver:
             now = time.monotonic()
             idlest = min(self._clients, key=lambda c: c.last)
             if now - idlest.last <= IDLE_EVICT:
-                self._warn.warning(
-                    "%s: refused client %s: already %d clients", self.url, _peer(sock),
-                    self.max_clients,
-                )  # fmt: skip
-                sock.close()
+                _refuse(self._warn, self.url, sock, "client", self.max_clients)
                 return
             self._reject(idlest, f"no frame for {now - idlest.last:.0f} s; its place is taken")
         sock.setblocking(False)
