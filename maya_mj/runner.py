@@ -9,6 +9,7 @@ from __future__ import annotations
 import collections
 import json
 import math
+import numbers
 import time
 from dataclasses import fields
 from pathlib import Path
@@ -206,39 +207,53 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
     }
 
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+def _number(cfg, key: str, default, whole: bool = False) -> float | int | None:
+    """``cfg[key]`` as a number (numpy's and text that spells one too), None if it is none;
+    with ``whole``, None for one with a fraction (a seed of 1.5 ran as 1)."""
+    value = cfg.get(key, default)
+    if isinstance(value, bool):
+        return None
+    try:
+        number = float(value) if not isinstance(value, numbers.Real) else value
+    except (TypeError, ValueError):
+        return None
+    if whole:
+        return int(number) if math.isfinite(number) and number == int(number) else None
+    return float(number)
+
+
+def _writes_images(suffix: str) -> bool:
+    import cv2  # here: the core loads OpenCV only to draw
+
+    return bool(cv2.haveImageWriter(f"x{suffix}"))
 
 
 def _check_outputs(cfg) -> None:
     """Refuse, before any work, what a run could not draw or write at its end: a drawing
     where ``nographics`` draws nothing, a format that is not one, a folder that cannot be
     made, a video rate that is no rate, a picture of no size, and a seed that is none."""
-    seed = cfg.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise RunConfigError(f"seed={seed!r}: must be a whole number, at least 0")
-    for key, least in (("width", 16), ("height", 16)):
-        value = cfg.get(key, least)
-        if isinstance(value, bool) or not isinstance(value, int) or value < least:
-            raise RunConfigError(
-                f"{key}={value!r}: must be a whole number of pixels, at least {least}"
-            )
-    scale = cfg.get("pixels_per_metre", 6.0)
-    if isinstance(scale, bool) or not isinstance(scale, int | float) or not 0 < scale < math.inf:
-        raise RunConfigError(f"pixels_per_metre={scale!r}: must be a positive number")
-    frequency = cfg.get("video_frequency", 10)
-    if isinstance(frequency, bool) or not isinstance(frequency, int) or frequency < 1:
-        raise RunConfigError(
-            f"video_frequency={frequency!r}: a whole number of 10 ms ticks between frames, "
-            "at least 1"
-        )
-    for key, suffixes in (("video", (".mp4", ".avi")), ("frame", IMAGE_SUFFIXES)):
+    seed = _number(cfg, "seed", 0, whole=True)
+    if seed is None or seed < 0:
+        raise RunConfigError(f"seed={cfg.get('seed')!r}: must be a whole number, at least 0")
+    for key in ("width", "height"):
+        value = _number(cfg, key, 16, whole=True)
+        if value is None or value < 16:
+            raise RunConfigError(f"{key}={cfg.get(key)!r}: must be a whole number of pixels, >= 16")
+    for key, default in (("pixels_per_metre", 6.0), ("video_frequency", 10)):
+        value = _number(cfg, key, default)
+        if value is None or not 0 < value < math.inf:
+            raise RunConfigError(f"{key}={cfg.get(key)!r}: must be a positive number")
+    for key in ("video", "frame"):
         value = cfg.get(key)
         if not value:
             continue
         if cfg.get("nographics", False):
             raise RunConfigError(f"{key}={value}: nographics=true draws nothing; drop one")
-        if Path(str(value)).suffix.lower() not in suffixes:
-            raise RunConfigError(f"{key}={value}: the file must end in {', '.join(suffixes)}")
+        suffix = Path(str(value)).suffix.lower()
+        if key == "video" and suffix not in (".mp4", ".avi"):
+            raise RunConfigError(f"{key}={value}: the file must end in .mp4 or .avi")
+        if key == "frame" and suffix and not _writes_images(suffix):
+            raise RunConfigError(f"{key}={value}: OpenCV writes no {suffix} images")
         try:
             check_writable(key, str(value))
         except ValueError as error:

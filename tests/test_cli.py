@@ -4,6 +4,7 @@ the nearest valid one, instead of ignoring it or printing a traceback."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -269,5 +270,5 @@ def test_a_dashed_word_that_names_no_option_is_one_line_and_exit_2(argv, message
 def test_the_test_drives_help_names_every_manoeuvre():
     from maya_mj.vehicle.testdrive import MANEUVERS
 
-    text = (CONF_DIR / "testdrive.yaml").read_text()
-    assert [m for m in MANEUVERS if m not in text] == []
+    words = set(re.findall(r"\w+", (CONF_DIR / "testdrive.yaml").read_text()))
+    assert [m for m in MANEUVERS if m not in words] == []

@@ -258,3 +258,22 @@ def test_bad_arguments_and_actions_are_refused_by_name():
     env.reset(seed=0)  # a closed environment builds its world again
     env.step(STRAIGHT)
     env.close()
+
+
+def test_an_ego_taken_off_the_map_says_why_and_a_crash_is_leaving_the_road():
+    """An ego overturned or pushed off its lane leaves the road (-5), as the MJX batch
+    scores it; reset and step give the same info keys."""
+    import mujoco
+
+    env = gymnasium.make("maya_mj/Highway-v0")
+    _, info = env.reset(seed=0)
+    assert info["ego_left_map"] is False and info["ego_left"] is None
+    sim = env.unwrapped.sim
+    fleet = sim.fleet
+    q = fleet.model.jnt_qposadr[fleet.model.body_jntadr[fleet.body_id[0]]]
+    fleet.data.qpos[q + 3 : q + 7] = [0.7071068, 0.7071068, 0.0, 0.0]  # rolled onto its side
+    mujoco.mj_forward(fleet.model, fleet.data)
+    _, reward, terminated, _, info = env.step(IDLE)
+    assert terminated and info["ego_left"] == "overturned" and info["off_road"]
+    assert reward < -4.0
+    env.close()

@@ -391,3 +391,45 @@ def test_idle_clients_give_their_places_to_a_new_one_on_a_full_control_port(monk
             sock.close()
     finally:
         receiver.close()
+
+
+def test_behind_a_token_a_quiet_driver_keeps_its_place(monkeypatch):
+    """Clients without the token could take an authorised driver's place on a full port: a
+    driver that holds its controls sends nothing for long stretches."""
+    import maya_mj.io.tcp as tcp
+
+    monkeypatch.setattr(tcp, "IDLE_EVICT", 0.2)
+    receiver = TcpReceiver(lambda m: None, max_clients=2, token="secret")
+    try:
+        driver = ControlClient(receiver.url, token="secret")
+        driver.send(brake=1.0)
+        assert wait_for(lambda: receiver.stats.received == 1)
+        time.sleep(0.4)
+        others = [socket.create_connection(receiver.address) for _ in range(2)]
+        time.sleep(0.4)
+        driver.send(brake=0.5)
+        assert wait_for(lambda: receiver.stats.received == 2), "the driver was dropped"
+        for sock in others:
+            sock.close()
+        driver.close()
+    finally:
+        receiver.close()
+
+
+def test_the_latest_of_a_stream_never_waits_past_its_first_message():
+    """A frame still arriving, or the stream's end, is left to the next call: the message
+    in hand is not lost to it."""
+    from maya_mj.io.client import Subscriber
+
+    publisher = TcpPublisher()
+    try:
+        with Subscriber(publisher.url) as reader:
+            assert wait_for(lambda: publisher.stats.clients == 1)
+            publisher.publish(encode(Message(MessageType.VEHICLES, meta={"k": 1})))
+            assert reader.receive_latest(timeout=5.0).meta["k"] == 1
+            publisher.publish(encode(Message(MessageType.VEHICLES, meta={"k": 2})))
+            publisher.close()  # the last frame, then the end
+            time.sleep(0.2)
+            assert reader.receive_latest(timeout=5.0).meta["k"] == 2
+    finally:
+        publisher.close()

@@ -188,14 +188,24 @@ def test_predict_without_the_bridge_is_refused_before_the_world_is_built():
         run({"predict": "model.pt", "scene_name": "no-such-scene", "nographics": True})
 
 
+def test_values_that_spell_numbers_pass_the_checks():
+    """numpy's numbers and text that spells one (an ``${oc.env:...}``) ran before the checks
+    came; they still do (the world is then built, and its scene is the error here)."""
+    from maya_mj.runner import _check_outputs
+
+    _check_outputs({"seed": np.int64(3), "width": "320", "height": 240.0,
+                    "pixels_per_metre": np.float32(4.0), "video_frequency": 2.5,
+                    "frame": "last"})  # fmt: skip
+
+
 @pytest.mark.parametrize(
     ("options", "complaint"),
     [
-        ({"frame": "shot.bmpx"}, r"^frame=shot.bmpx: the file must end in .png"),
-        ({"video": "clip.mkv"}, r"^video=clip.mkv: the file must end in .mp4, .avi"),
+        ({"frame": "shot.bmpx"}, r"^frame=shot.bmpx: OpenCV writes no .bmpx images"),
+        ({"video": "clip.mkv"}, r"^video=clip.mkv: the file must end in .mp4 or .avi"),
         ({"video": "/proc/no/clip.mp4"}, r"^video=/proc/no/clip.mp4: cannot make its folder"),
         ({"nographics": True, "frame": "a.png"}, "nographics=true draws nothing"),
-        ({"video_frequency": 0}, "^video_frequency=0: a whole number of 10 ms ticks"),
+        ({"video_frequency": 0}, "^video_frequency=0: must be a positive number"),
         ({"duration": float("inf")}, "^duration=inf must be a positive number"),
         ({"seed": 1.5}, r"^seed=1.5: must be a whole number"),
         ({"seed": -1}, r"^seed=-1: must be a whole number"),

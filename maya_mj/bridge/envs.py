@@ -42,7 +42,9 @@ signals (on above 0.5). One step holds them for ``frame_skip`` control ticks (de
 along the road this step over 30 m/s × the step; minus 0.1 × (lane offset / half the lane
 width)², minus 10 for a collision, minus 5 for leaving the road. An episode **terminates**
 on a collision, on leaving the road (more than a lane width off any lane) or when the ego
-leaves the map, and is **truncated** after ``max_steps``.
+leaves the map, and is **truncated** after ``max_steps``. ``info["ego_left"]`` says why it
+left the map: at a road's end (``end_of_road``, no penalty), or pushed off its lane or
+overturned in a crash, which count as leaving the road, as the MJX batch scores them.
 
 **Rendering**: the skeleton view (:mod:`maya_mj.render.skeleton`, the map from above with
 every vehicle, its intent and planned path), 640 × 360, following the ego.
@@ -220,7 +222,8 @@ class MayaDrivingEnv(gym.Env):
         dressing = self.sensors.cameras.dressing if self.sensors and self.sensors.cameras else None
         if dressing is not None:
             dressing.spin = np.zeros_like(dressing.spin)  # the wheels as a new rig has them
-        self._ego_uid = self.sim.ego.uid
+        self._ego = self.sim.ego
+        self._ego_uid = self._ego.uid
         self._steps = 0
         self._collisions = 0
         self._station = self._road_station()
@@ -267,9 +270,18 @@ class MayaDrivingEnv(gym.Env):
         progress, self._station = station - self._station, station
         info = self._info(progress=progress)
         info["ego_left_map"] = gone
+        # Why it left: leaving the map at a road's end pays nothing; pushed off its lane or
+        # overturned in a crash is leaving the road, as the MJX environment scores it.
+        info["ego_left"] = self._ego.left if gone else None
+        if gone and self._ego.left in ("off_road", "overturned"):
+            info["off_road"] = True
         terminated = bool(gone or info["collision"] or info["off_road"])
         truncated = self._steps >= self.max_steps and not terminated
-        observation = self._observe() if not gone else self._last_observation
+        observation = (
+            self._observe()
+            if not gone  # the last one seen, as a copy: a caller may hold the earlier one
+            else {k: v.copy() for k, v in self._last_observation.items()}
+        )
         if self.render_mode == "human":
             self.render()
         return observation, self.reward_fn(self, info), terminated, truncated, info
@@ -293,6 +305,8 @@ class MayaDrivingEnv(gym.Env):
             "off_road": bool(ego is not None and abs(offset) > width),
             "speed": float(ego.speed) if ego is not None else 0.0,
             "time": sim.time,
+            "ego_left_map": False,  # the same keys at reset as at a step
+            "ego_left": None,
         }
 
     def _observe(self) -> dict:

@@ -11,16 +11,18 @@ Both take ``tcp://HOST:PORT`` or ``shm://NAME``, as the simulator's ``log_port*`
 
 from __future__ import annotations
 
+import fcntl
 import math
 import numbers
-import select
 import socket
+import struct
+import termios
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from maya_mj.io.protocol import Message, MessageType, ProtocolError, encode
+from maya_mj.io.protocol import LENGTH, Message, MessageType, ProtocolError, encode
 from maya_mj.io.shm import RingError, RingReader, RingWriter
 from maya_mj.io.tcp import read_frame
 
@@ -101,24 +103,49 @@ class Subscriber:
                 raise TimeoutError(f"{self.endpoint.url}: nothing within {timeout} s")
             time.sleep(0.0001)  # a wake-up every ~0.1 ms: latency over idle CPU
 
-    def receive_latest(self, timeout: float | None = None) -> Message:
+    def receive_latest(self, timeout: float | None = None, most: int = 10_000) -> Message:
         """The newest message: the next one as :meth:`receive` waits for it, then every
-        one already arrived behind it, of which the last is returned (the others count in
-        :attr:`skipped`). For a reader slower than the stream: the connection's buffers
-        hold some frames whatever the publisher drops, and :meth:`receive` would return
-        them in order, ever later."""
+        one already arrived whole behind it, of which the last is returned (the others,
+        at most ``most``, count in :attr:`skipped`). For a reader slower than the stream:
+        the connection's buffers hold some frames whatever the publisher drops, and
+        :meth:`receive` would return them in order, ever later. It never waits past the
+        first message: a frame still arriving, or the stream's end, is left to the next
+        call."""
         message = self.receive(timeout)
-        while self._arrived():
-            message = self.receive(timeout)
+        for _ in range(most):
+            newer = self._arrived_message()
+            if newer is None:
+                break
+            message = newer
             self.skipped += 1
         return message
 
-    def _arrived(self) -> bool:
-        """Whether another message has begun to arrive (it is then read whole)."""
+    def _arrived_message(self) -> Message | None:
+        """The next message if it has arrived whole, else None (without waiting)."""
         if self._sock is not None:
-            readable, _, _ = select.select([self._sock], [], [], 0.0)
-            return bool(readable)
-        return self._ring.pending()
+            waited = self._sock.gettimeout()
+            self._sock.settimeout(0.0)  # a socket with a timeout waits for data, flags or not
+            try:
+                prefix = self._sock.recv(LENGTH.size, socket.MSG_PEEK)
+            except (BlockingIOError, InterruptedError):
+                return None
+            finally:
+                self._sock.settimeout(waited)
+            if len(prefix) < LENGTH.size:
+                return None  # nothing, part of a prefix, or the end of the stream
+            (length,) = LENGTH.unpack(prefix)
+            waiting = struct.unpack("i", fcntl.ioctl(self._sock, termios.FIONREAD, b"\0" * 4))
+            if waiting[0] < LENGTH.size + length:
+                return None
+            return read_frame(self._sock)
+        while self._ring.pending():
+            got = self._ring.poll()
+            if got is not None:
+                message, _ = got
+                message.arrays = {k: v.copy() for k, v in message.arrays.items()}
+                if self._ring.valid():
+                    return message
+        return None
 
     def close(self) -> None:
         if self._sock is not None:

@@ -143,7 +143,10 @@ def _check_stale(name: str) -> None:
                         "holds the name; choose another")  # fmt: skip
     (pid,) = struct.unpack_from("<Q", header, WRITER_PID_OFFSET)
     if pid and pid != os.getpid() and _alive(pid):
-        raise RingError(f"shm://{name}: process {pid} writes this ring; choose another name")
+        raise RingError(
+            f"shm://{name}: process {pid} writes this ring; choose another name (if no "
+            f"simulator runs, the ring is stale: rm /dev/shm/{name})"
+        )
 
 
 def _alive(pid: int) -> bool:

@@ -31,10 +31,11 @@ log = logging.getLogger(__name__)
 
 MAX_READERS = 64  # a publisher's readers at once
 MAX_QUEUE_BYTES = 128 << 20  # bytes queued for one reader
-# The kernel's send buffer for one reader: room for two of its frames, at least this
-# (Linux doubles what is asked). Its default grows to megabytes, hundreds of vehicle frames
-# that a slow reader would get seconds late, none counted as dropped; kept to two frames,
-# the rest wait in the queue, which drops the oldest. Two frames keep a fast reader fed.
+# The kernel's send buffer for one reader: room for two of its frames, at least twice this
+# (Linux doubles what is asked, and caps it at net.core.wmem_max). Its default grows to
+# megabytes, hundreds of vehicle frames that a slow reader would get seconds late, none
+# counted as dropped; kept to two frames, the rest wait in the queue, which drops the
+# oldest. Two frames keep a fast reader fed.
 READER_SEND_BUFFER = 32 << 10
 MAX_SEND_BUFFER = 8 << 20
 MAX_WRITERS = 16  # the control port's clients at once
@@ -125,8 +126,8 @@ class _Reader:
                         return
                     frame = self.queue.popleft()
                     self.queued -= len(frame)
-                if 2 * len(frame) > self.send_buffer:
-                    self.send_buffer = min(2 * len(frame), MAX_SEND_BUFFER)
+                if len(frame) > self.send_buffer:  # the kernel doubles it: two frames
+                    self.send_buffer = min(len(frame), MAX_SEND_BUFFER)
                     self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, self.send_buffer)
                 self.sock.sendall(frame)
                 self.stats.sent += 1
@@ -339,9 +340,11 @@ class TcpReceiver:
             time.sleep(0.05)
             return
         if len(self._clients) >= self.max_clients:
+            # Only where no token is asked: behind one, a driver that holds its controls
+            # and sends nothing keeps its place (the ones without the token leave in 5 s).
             now = time.monotonic()
             idlest = min(self._clients, key=lambda c: c.last)
-            if now - idlest.last <= IDLE_EVICT:
+            if self.token is not None or now - idlest.last <= IDLE_EVICT:
                 _refuse(self._warn, self.url, sock, "client", self.max_clients)
                 return
             self._reject(idlest, f"no frame for {now - idlest.last:.0f} s; its place is taken")

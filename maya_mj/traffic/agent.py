@@ -96,8 +96,8 @@ class Agent:
     # An outside driver (the control port, a scoring planner, an RL agent) steers it: the
     # planner starts no lane change for it, and its lane is the one under it.
     driven_from_outside: bool = False
-    # Why it was taken off the map (Simulation._despawn): "end_of_road", "off_road" or
-    # "replaced"; None while it is on the map.
+    # Why it was taken off the map (Simulation._despawn): "end_of_road", "off_road",
+    # "overturned" or "replaced"; None while it is on the map.
     left: str | None = None
 
     @property
