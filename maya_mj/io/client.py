@@ -91,17 +91,24 @@ class Subscriber:
                 raise TimeoutError(f"{self.endpoint.url}: nothing within {timeout} s") from None
         deadline = time.monotonic() + timeout
         while True:
-            got = self._ring.poll()
-            if got is not None:
-                message, _ = got
-                # Copy out of the ring: a caller may keep the message as long as it likes.
-                message.arrays = {k: v.copy() for k, v in message.arrays.items()}
-                if self._ring.valid():
-                    return message
+            taken, message = self._from_ring()
+            if message is not None:
+                return message
+            if taken:
                 continue
             if time.monotonic() > deadline:
                 raise TimeoutError(f"{self.endpoint.url}: nothing within {timeout} s")
             time.sleep(0.0001)  # a wake-up every ~0.1 ms: latency over idle CPU
+
+    def _from_ring(self) -> tuple[bool, Message | None]:
+        """Whether the ring gave a frame, and its message if it stayed whole while copied
+        out (a caller may keep a message as long as it likes; the ring's slot will not)."""
+        got = self._ring.poll()
+        if got is None:
+            return False, None
+        message, _ = got
+        message.arrays = {k: v.copy() for k, v in message.arrays.items()}
+        return True, message if self._ring.valid() else None
 
     def receive_latest(self, timeout: float | None = None, most: int = 10_000) -> Message:
         """The newest message: the next one as :meth:`receive` waits for it, then every
@@ -139,12 +146,9 @@ class Subscriber:
                 return None
             return read_frame(self._sock)
         while self._ring.pending():
-            got = self._ring.poll()
-            if got is not None:
-                message, _ = got
-                message.arrays = {k: v.copy() for k, v in message.arrays.items()}
-                if self._ring.valid():
-                    return message
+            _, message = self._from_ring()
+            if message is not None:
+                return message
         return None
 
     def close(self) -> None:
