@@ -428,7 +428,8 @@ def test_the_latest_of_a_stream_never_waits_past_its_first_message():
             publisher.publish(encode(Message(MessageType.VEHICLES, meta={"k": 1})))
             assert reader.receive_latest(timeout=5.0).meta["k"] == 1
             publisher.publish(encode(Message(MessageType.VEHICLES, meta={"k": 2})))
-            publisher.close()  # the last frame, then the end
+            assert wait_for(lambda: publisher.stats.sent == 2)
+            publisher.close()  # the last frame sent, then the end
             time.sleep(0.2)
             assert reader.receive_latest(timeout=5.0).meta["k"] == 2
     finally:
