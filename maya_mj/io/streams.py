@@ -63,6 +63,15 @@ VEHICLE_FIELDS = {
     "intent": np.int8,
 }
 
+# Each port's kind (the key of Streams.urls) and the StreamConfig option that names it.
+PORT_OPTIONS = {
+    "vehicles": "log_port",
+    "lidar": "log_port_lidar",
+    "image": "log_port_image",
+    "hd_map": "log_port_hd_map",
+    "control": "control_port",
+}
+
 
 @dataclass
 class StreamConfig:
@@ -94,8 +103,7 @@ class StreamConfig:
         # Two ports on one endpoint: the second would take the first's address, or (a
         # stream and the control port on one ring) the control port would read the stream.
         seen: dict = {}
-        for key in ("log_port", "log_port_lidar", "log_port_image", "log_port_hd_map",
-                    "control_port"):  # fmt: skip
+        for key in PORT_OPTIONS.values():
             url = getattr(self, key)
             if not url:
                 continue
@@ -107,15 +115,7 @@ class StreamConfig:
 
     @property
     def any(self) -> bool:
-        return any(
-            (
-                self.log_port,
-                self.log_port_lidar,
-                self.log_port_image,
-                self.log_port_hd_map,
-                self.control_port,
-            )
-        )
+        return any(getattr(self, key) for key in PORT_OPTIONS.values())
 
 
 class EgoWatch:
@@ -288,13 +288,9 @@ class Streams:
         show_transport_warnings()
         self.sim, self.cfg, self.sensors = sim, cfg, sensors
         self.publishers = {}
-        for kind, url in (
-            ("vehicles", cfg.log_port),
-            ("lidar", cfg.log_port_lidar),
-            ("image", cfg.log_port_image),
-            ("hd_map", cfg.log_port_hd_map),
-        ):
-            if url:
+        for kind, key in PORT_OPTIONS.items():
+            url = getattr(cfg, key)
+            if kind != "control" and url:
                 self.publishers[kind] = open_publisher(url, cfg)
         if ("lidar" in self.publishers or "image" in self.publishers) and sensors is None:
             raise ValueError("streams: the LIDAR and image ports need the ego's sensors")
@@ -320,19 +316,9 @@ class Streams:
             else:
                 self.control = _ShmControl(endpoint.name, self._on_control)
         self._map_clients = 0
-        for key, url in self.urls.items():  # a port the system chose (:0) is said
-            if url != self._configured(key) and url.startswith("tcp://"):
-                print(f"streams: {key} on {url}", file=sys.stderr)
-
-    def _configured(self, kind: str) -> str | None:
-        cfg = self.cfg
-        return {
-            "vehicles": cfg.log_port,
-            "lidar": cfg.log_port_lidar,
-            "image": cfg.log_port_image,
-            "hd_map": cfg.log_port_hd_map,
-            "control": cfg.control_port,
-        }[kind]
+        for kind, url in self.urls.items():  # a port the system chose (:0) is said
+            if url != getattr(cfg, PORT_OPTIONS[kind]) and url.startswith("tcp://"):
+                print(f"streams: {kind} on {url}", file=sys.stderr)
 
     def _on_control(self, message: Message) -> None:
         controls = parse_control(message)
