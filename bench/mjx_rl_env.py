@@ -1,6 +1,7 @@
 """The vectorised RL environment on the MJX backend: env steps per second as the batch grows.
 
     python bench/mjx_rl_env.py [--envs 1,64,1024,4096] [--steps 50] [--vehicles 20]
+        [--pool-refresh N]
         [--breakdown]
 
 Each environment is a highway world of ``--vehicles`` vehicles whose ego takes the actions
@@ -111,11 +112,15 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=50)
     parser.add_argument("--vehicles", type=int, default=20)
     parser.add_argument(
+        "--pool-refresh", type=int, default=None,
+        help="pool entries redrawn in a step where episodes end (EnvConfig.pool_refresh)",
+    )  # fmt: skip
+    parser.add_argument(
         "--breakdown", action="store_true", help="time a tick and the observation alone too"
     )
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rl_env.json"))
     args = parser.parse_args()
-    env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles))
+    env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles, pool_refresh=args.pool_refresh))
     device = jax.devices()[0]
     print(
         f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; JAX "
@@ -130,7 +135,14 @@ def main() -> None:
         rows.append(row)
         write_atomic(
             args.json,
-            json.dumps({"device": device.device_kind, "vehicles": args.vehicles, "rows": rows}),
+            json.dumps(
+                {
+                    "device": device.device_kind,
+                    "vehicles": args.vehicles,
+                    "pool_refresh": args.pool_refresh,
+                    "rows": rows,
+                }
+            ),
         )
         print(
             f"  {n:>6} envs: {row['env_steps_per_s']:12,.0f} env steps/s, "

@@ -93,6 +93,8 @@ def test_bad_options_are_named():
         MayaVectorEnv(2, reset_pool=0)
     with pytest.raises(ValueError, match="pool_refresh=2.5: must be a whole number"):
         MayaVectorEnv(2, pool_refresh=2.5)
+    with pytest.raises(ValueError, match="pool_refresh=-1: must be a whole number, at least 0"):
+        MayaVectorEnv(2, pool_refresh=-1)
 
 
 def test_a_nan_action_is_refused_and_each_environment_may_have_its_seed(envs):
@@ -165,6 +167,26 @@ def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     pool_x = np.asarray(after.pool.world.vehicles.x)
     changed = ~np.all(pool_x == before.pool.world.vehicles.x, axis=1)
     np.testing.assert_array_equal(np.flatnonzero(changed), [before.cursor])
+
+
+@pytest.mark.slow  # its own batch: its step compiles anew (about a minute here)
+def test_with_pool_refresh_0_ended_episodes_take_entries_and_the_pool_stays_as_drawn():
+    envs = MayaVectorEnv(3, vehicles=8, max_steps=MAX_STEPS, pool_refresh=0)
+    envs.reset(seed=2)
+    state = envs._state  # noqa: SLF001
+    ending = np.array([True, True, False])
+    steps = np.where(ending, MAX_STEPS - 1, 3).astype(np.int32)
+    envs._state = state._replace(envs=state.envs._replace(steps=steps))  # noqa: SLF001
+    before = jax.tree.map(np.asarray, envs._state)  # noqa: SLF001
+    obs, _, _, truncated, _ = envs.step(np.tile(STRAIGHT, (3, 1)))
+    after = jax.tree.map(np.asarray, envs._state)  # noqa: SLF001
+    np.testing.assert_array_equal(truncated, ending)
+    taken = (before.cursor + np.arange(2)) % 16
+    np.testing.assert_array_equal(obs["ego"][ending], before.pool_obs["ego"][taken])
+    for drawn, kept in zip(jax.tree.leaves(before.pool), jax.tree.leaves(after.pool), strict=True):
+        np.testing.assert_array_equal(drawn, kept)
+    assert int(after.cursor) == (before.cursor + 2) % 16
+    envs.close()
 
 
 @pytest.mark.slow  # 33 s here with a cold compilation cache (placing the egos compiles)

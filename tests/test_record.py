@@ -169,6 +169,19 @@ def test_a_sequence_example_round_trips():
         assert np.array_equal(decoded[name], expected), name
 
 
+def test_values_and_lengths_past_the_encoders_lookup_tables_round_trip():
+    """Varints of 14 bits and under are looked up; wider ones (big ids, negative int64s,
+    a window of thousands of frames, whose lists run past 16 kB) take the general path."""
+    context = {**CONTEXT, "seed": 2**40 + 7, "episode": -3, "vehicle_id": 16384}
+    frames = window(length=2000, seed=5)
+    frames["lane_index"] = np.full(2000, -(2**40))
+    decoded_context, decoded = decode_sequence_example(encode_sequence_example(context, frames))
+    assert decoded_context == context
+    for name, kind in FRAME_FEATURES.items():
+        expected = frames[name].astype(np.float32 if kind == "float" else np.int64)
+        assert np.array_equal(decoded[name], expected), name
+
+
 def test_bad_input_names_the_feature():
     frames = window()
     with pytest.raises(KeyError, match="'intent'"):

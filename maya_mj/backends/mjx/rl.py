@@ -90,7 +90,9 @@ class EnvConfig:
     # First states drawn ahead for the ended episodes (see the module's docstring); None:
     # a quarter of the batch, at least 16
     reset_pool: int | None = None
-    pool_refresh: int | None = None  # entries redrawn a step; None: 1/32 of the pool, >= 1
+    # Entries redrawn in a step where episodes ended; None: 1/32 of the pool, at least 1;
+    # 0: none in the step (the pool stays as drawn, or :meth:`DrivingEnv.refresh_pool`)
+    pool_refresh: int | None = None
 
 
 class EnvState(NamedTuple):
@@ -127,11 +129,11 @@ class DrivingEnv:
         self.cfg = cfg or EnvConfig()
         if self.cfg.vehicles < 1 or self.cfg.frame_skip < 1 or self.cfg.max_steps < 1:
             raise ValueError(f"{self.cfg}: vehicles, frame_skip and max_steps must be >= 1")
-        for name in ("reset_pool", "pool_refresh"):
+        for name, least in (("reset_pool", 1), ("pool_refresh", 0)):
             value = getattr(self.cfg, name)
             # Sizes of arrays: an integer (numpy's too), not a float that happens to be >= 1.
-            if value is not None and (not isinstance(value, numbers.Integral) or value < 1):
-                raise ValueError(f"{name}={value!r}: must be a whole number, at least 1")
+            if value is not None and (not isinstance(value, numbers.Integral) or value < least):
+                raise ValueError(f"{name}={value!r}: must be a whole number, at least {least}")
         self.world = World(hd_map or build_highway(HighwayConfig()), WorldConfig(self.cfg.vehicles))
         self.step_seconds = self.cfg.frame_skip * self.world.control_dt
         self.step_batch = jax.jit(self._step_batch, donate_argnums=0)
@@ -246,7 +248,8 @@ class DrivingEnv:
         """``(reset_pool, pool_refresh)`` for a batch of ``num_envs``."""
         size = self.cfg.reset_pool
         size = max(16, num_envs // 4) if size is None else size
-        refresh = self.cfg.pool_refresh or max(1, size // 32)
+        refresh = self.cfg.pool_refresh
+        refresh = max(1, size // 32) if refresh is None else refresh
         return size, min(refresh, size)
 
     def _reset_batch(self, keys) -> tuple[BatchState, dict]:
@@ -277,6 +280,8 @@ class DrivingEnv:
             k_world, k_next = jax.vmap(jax.random.split, out_axes=1)(state.key)
             fresh = fresh._replace(world=fresh.world._replace(key=k_world), key=k_next)
             state, obs = _where(done, (fresh, first), (state, obs))
+            if refresh == 0:
+                return state, obs, pool, pool_obs
             taken = (batch.cursor + jnp.arange(refresh)) % size
             drawn = jax.vmap(self.reset)(jax.random.split(k_pool, refresh))
             pool, pool_obs = jax.tree.map(lambda a, b: a.at[taken].set(b), (pool, pool_obs), drawn)
