@@ -22,7 +22,7 @@ import math
 import multiprocessing
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 
 import numpy as np
@@ -147,11 +147,13 @@ def episode_setups(
 
 def run_episodes(
     world: World, cfg: dict, seeds: list[int], pool=None, timings: dict | None = None
-) -> list[EpisodeResult]:
+) -> Iterator[EpisodeResult]:
     """One episode per seed, all as one batch of worlds; ``pool`` (an executor) draws the
     realistic episodes and records the worlds in parallel once their readouts are in.
-    ``timings`` (if given) adds up the seconds spent on the rollout (compilation and the
-    episodes' draws included) and on recording."""
+    Yields each seed's result in order as soon as it is recorded, so that the caller writes
+    its shards while the other worlds are still recording. ``timings`` (if given) adds up
+    the seconds spent on the rollout (compilation and the episodes' draws included) and on
+    recording (with the caller's shard writes beside it), once all are taken."""
     start = time.perf_counter()
     setups = episode_setups(world, cfg, seeds, pool) if cfg["variant"] == "realistic" else None
     maps = world.world_maps([s.road for s in setups]) if setups else None
@@ -166,16 +168,13 @@ def run_episodes(
          world.readout_dt, world.types, noises[w])
         for w, seed in enumerate(seeds)
     ]  # fmt: skip
-    if pool is None:
-        results = [record_world(*job) for job in jobs]
-    else:
-        results = list(pool.map(record_world, *zip(*jobs, strict=True)))
+    record = map if pool is None else pool.map
+    yield from record(record_world, *zip(*jobs, strict=True))
     if timings is not None:
         spent = {"rounds": 1, "worlds": len(seeds), "rollout_seconds": rolled - start,
                  "recording_seconds": time.perf_counter() - rolled}  # fmt: skip
         for key, value in spent.items():
             timings[key] = timings.get(key, 0) + value
-    return results
 
 
 def generate_shards(
