@@ -180,17 +180,20 @@ class DrivingEnv:
             gone = (v.uid[EGO_SLOT] == state.uid) & ~v.active[EGO_SLOT]
             return gone & (v.s[EGO_SLOT] > m.lanes.length[v.lane[EGO_SLOT]])
 
-        def tick(k, carry):
+        def tick(_, carry):
             w, ended = carry
             w = self.world.tick(m, w, ego)  # its sensing takes a vehicle off the map
-            ended = ended | ran_off_the_end(w)
-            due = (clock + k + 1) % RESPAWN_TICKS == 0
-            w = jax.lax.cond(due, lambda x: self.world._respawn(m, x), lambda x: x, w)
-            return w, ended
+            return w, ended | ran_off_the_end(w)
 
         world, end_of_road = jax.lax.fori_loop(
             0, self.cfg.frame_skip, tick, (world, jnp.zeros((), bool))
         )
+        # The respawn falls due every RESPAWN_TICKS ticks; it runs after the step's last
+        # tick, where it falls with the default frame_skip (2, a divisor), and otherwise up
+        # to frame_skip - 1 ticks late. Outside the tick loop, a step pays one branch, not
+        # one a tick (on a GPU, a wait for its predicate and a copy of the world each).
+        due = (clock + self.cfg.frame_skip) // RESPAWN_TICKS > clock // RESPAWN_TICKS
+        world = jax.lax.cond(due, lambda x: self.world._respawn(m, x), lambda x: x, world)
         # Where the ego ended the step, on the lane under it.
         world = self.world._ego_on_the_lane_under_it(m, self.world._sense(m, world))
         end_of_road = end_of_road | ran_off_the_end(world)
