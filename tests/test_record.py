@@ -189,6 +189,10 @@ def test_bad_input_names_the_feature():
     frames["speed"] = frames["speed"][:5]
     with pytest.raises(ValueError, match="'speed' has 5 frames"):
         encode_sequence_example(CONTEXT, frames)
+    frames = window()
+    frames["d"] = np.stack([frames["d"], frames["d"]], axis=1)  # two values a frame
+    with pytest.raises(ValueError, match="'d' has 24 values for 12 frames"):
+        encode_sequence_example(CONTEXT, frames)
     with pytest.raises(SchemaError, match="not a SequenceExample|missing"):
         decode_sequence_example(b"\x0a\xff\xff")
 

@@ -123,7 +123,7 @@ def encode_sequence_example(
         context_entries.append(_context_entry(name, kind, context[name]))
     length = None
     columns = {}
-    for name in FRAME_FEATURES:
+    for name, kind in FRAME_FEATURES.items():
         if name not in frames:
             raise KeyError(f"frame feature {name!r} is missing")
         values = np.asarray(frames[name])
@@ -131,10 +131,19 @@ def encode_sequence_example(
             length = len(values)
         elif len(values) != length:
             raise ValueError(f"frame feature {name!r} has {len(values)} frames, not {length}")
+        # A float column other than a flat float array goes to float32 on its own, flat,
+        # as the list alone would (an int64 column stacked with float64 ones would round
+        # twice); flat float arrays stack exactly, and are cast together below.
+        if kind == "float" and not (values.ndim == 1 and values.dtype.kind == "f"):
+            values = np.asarray(values, dtype="<f4").reshape(-1)
+            if len(values) != length:
+                raise ValueError(
+                    f"frame feature {name!r} has {len(values)} values for {length} frames, "
+                    "not one a frame"
+                )
         columns[name] = values
     # All float lists in one array operation: a window's features are many and short.
-    stacked = np.stack([columns[name] for name in _FLOAT_LISTS])
-    floats = _float_frames(stacked.reshape(len(_FLOAT_LISTS), length))
+    floats = _float_frames(np.stack([columns[name] for name in _FLOAT_LISTS]))
     float_body = dict(zip(_FLOAT_LISTS, floats, strict=True))
     lists = []
     for name, kind in FRAME_FEATURES.items():
