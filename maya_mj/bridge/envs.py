@@ -223,7 +223,6 @@ class MayaDrivingEnv(gym.Env):
         if dressing is not None:
             dressing.spin = np.zeros_like(dressing.spin)  # the wheels as a new rig has them
         self._ego = self.sim.ego
-        self._ego_uid = self._ego.uid
         self._steps = 0
         self._collisions = 0
         self._station = self._road_station()
@@ -288,12 +287,12 @@ class MayaDrivingEnv(gym.Env):
 
     def _ego_gone(self) -> bool:
         ego = self.sim.agents.get(EGO_SLOT)
-        return ego is None or ego.uid != self._ego_uid
+        return ego is None or ego.uid != self._ego.uid
 
     def _info(self, progress: float) -> dict:
         sim = self.sim
         ego = sim.agents.get(EGO_SLOT)
-        collided = any(self._ego_uid in pair[1:] for pair in sim.collisions[self._collisions :])
+        collided = any(self._ego.uid in pair[1:] for pair in sim.collisions[self._collisions :])
         self._collisions = len(sim.collisions)
         offset = float(ego.d) if ego is not None else 0.0
         width = float(ego.lane.width) if ego is not None else 3.5

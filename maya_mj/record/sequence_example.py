@@ -105,9 +105,6 @@ def _int64_context_entry(name: str, value: int) -> bytes:
 def _context_entry(name: str, kind: str, value) -> bytes:
     if kind == "int64" and isinstance(value, int | np.integer):
         return _int64_context_entry(name, int(value))
-    if kind == "float" and isinstance(value, float | np.floating):
-        packed = np.float32(value).astype("<f4").tobytes()  # FloatList.value (1), packed
-        return _field(1, _map_entry(name, _field(2, _field(1, packed))))
     return _field(1, _map_entry(name, _feature(kind, [value])))
 
 

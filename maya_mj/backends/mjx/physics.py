@@ -283,15 +283,18 @@ def carry_packing(example: Any) -> tuple[Callable[[Any], Any], Callable[[Any], A
     drive state) cost ten copies a substep. One packed array is one."""
     leaves, treedef = jax.tree.flatten(example)
     dtype = next(leaf.dtype for leaf in leaves if jnp.issubdtype(leaf.dtype, jnp.floating))
-    packed = [i for i, leaf in enumerate(leaves) if leaf.dtype == dtype]
-    shapes = [leaves[i].shape for i in packed]
-    widths = [math.prod(shape[1:]) for shape in shapes]
-    ends = np.cumsum(widths).tolist()
+    layout = {}  # a packed leaf's index -> its columns (start, end) and its shape
+    start = 0
+    for i, leaf in enumerate(leaves):
+        if leaf.dtype == dtype:
+            end = start + math.prod(leaf.shape[1:])
+            layout[i] = (start, end, leaf.shape)
+            start = end
 
     def pack(tree):
         leaves = jax.tree.leaves(tree)
-        columns = [leaves[i].reshape(leaves[i].shape[0], -1) for i in packed]
-        rest = [leaf for i, leaf in enumerate(leaves) if i not in packed]
+        columns = [leaves[i].reshape(leaves[i].shape[0], -1) for i in layout]
+        rest = [leaf for i, leaf in enumerate(leaves) if i not in layout]
         return jnp.concatenate(columns, axis=1), rest
 
     def unpack(carry):
@@ -299,10 +302,9 @@ def carry_packing(example: Any) -> tuple[Callable[[Any], Any], Callable[[Any], A
         rest = iter(rest)
         out = []
         for i in range(len(leaves)):
-            if i in packed:
-                k = packed.index(i)
-                start = ends[k] - widths[k]
-                out.append(columns[:, start : ends[k]].reshape(shapes[k]))
+            if i in layout:
+                start, end, shape = layout[i]
+                out.append(columns[:, start:end].reshape(shape))
             else:
                 out.append(next(rest))
         return jax.tree.unflatten(treedef, out)
