@@ -74,14 +74,13 @@ def _ramp_traffic(cfg) -> bool:
 def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     """Write the dataset; returns its manifest."""
     from maya_mj.generation.executors import run_local, run_ray
-    from maya_mj.generation.shards import completed
+    from maya_mj.generation.shards import completed, remove_partial_shards
     from maya_mj.record.manifest import build_manifest, write_manifest
 
     out = Path(generation.out)
     _claim(out, generation)
     out.mkdir(parents=True, exist_ok=True)
-    for stale in out.glob("*/.shard-*.tmp"):
-        stale.unlink()  # left by a run that was killed outright
+    remove_partial_shards(out)  # left by a run that was killed outright
     cfg = {
         **asdict(generation),
         "fingerprint": generation.fingerprint(),

@@ -244,6 +244,25 @@ def test_an_episode_whose_physics_diverges_is_left_out_and_named(tmp_path, monke
     assert manifest["splits"][shard["split"]]["diverged_episodes"] == [left_out]
 
 
+def test_a_stop_while_a_shard_is_closed_leaves_no_partial_file(tmp_path, monkeypatch):
+    """Closing a shard syncs it to disk, a wait long enough for a Ctrl-C (a worker's
+    SIGTERM) to land in: neither the temporary file nor the shard's name may be left."""
+    import maya_mj.record.tfrecord as tfrecord
+    from maya_mj.generation.shards import generate_shard
+
+    cfg = config(tmp_path)
+    shard = cfg.shards()[0]
+
+    def interrupted_sync(_fd: int) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(tfrecord.os, "fsync", interrupted_sync)
+    Path(cfg.out, shard["split"]).mkdir(parents=True)
+    with pytest.raises(KeyboardInterrupt):
+        generate_shard({**asdict(cfg), "fingerprint": cfg.fingerprint()}, shard)
+    assert not list(Path(cfg.out, shard["split"]).iterdir())
+
+
 def test_the_realistic_variant_randomises_lanes_and_adds_a_trackers_noise(tmp_path):
     cfg = config(tmp_path, variant="realistic")
     manifest = generate(cfg, progress=False)

@@ -25,7 +25,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from multiprocessing.managers import SyncManager
 
-from maya_mj.generation.shards import generate_shard
+from maya_mj.generation.shards import generate_shard, remove_partial_shards
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 ORPHAN_GRACE = 10.0  # s an orphaned worker gets to clean up before it leaves regardless
@@ -126,6 +126,12 @@ def run_local(
                 process.terminate()
             for process in processes:
                 process.join(timeout=30)
+                if process.is_alive():  # stuck past its cleanup: its file goes below
+                    process.kill()
+                    process.join()
+            # A worker stopped at a point its own cleanup does not cover (between creating
+            # its temporary file and guarding it) must not leave a partial shard either.
+            remove_partial_shards(cfg["out"])
             raise
         pool.shutdown(wait=True)
 

@@ -30,6 +30,13 @@ def sidecar_path(path: Path) -> Path:
     return path.with_suffix(".json")
 
 
+def remove_partial_shards(out: str | os.PathLike) -> None:
+    """Delete the temporary files of shards that were being written (by a run that was
+    killed, or by workers stopped since); only complete shards keep a name."""
+    for partial in Path(out).glob("*/.shard-*.tmp"):
+        partial.unlink(missing_ok=True)
+
+
 def write_json(path: Path, data: dict) -> None:
     write_atomic(path, json.dumps(data, indent=1, sort_keys=True))
 
@@ -189,7 +196,9 @@ def generate_shard(cfg: dict, shard: dict, progress=None) -> dict:
             taken = filler.add(seed, result)
             if progress is not None:
                 progress.put(taken)
+        # Inside the guard: closing syncs the file to disk, which takes a while, and a
+        # SIGTERM then (a Ctrl-C as the shard ends) left the temporary file behind.
+        return filler.finish()
     except BaseException:
         filler.abort()
         raise
-    return filler.finish()

@@ -183,7 +183,7 @@ def generate_shards(
     """Write ``shards`` (the generation plan's) on the MJX backend; their sidecars.
     ``timings`` (if given) gets the rounds, worlds and seconds of :func:`run_episodes`."""
     world = scene_world(cfg)
-    fillers = [ShardFiller(cfg, shard) for shard in shards]
+    fillers: list[ShardFiller] = []
     # Recording is Python; it runs on every core, in fresh processes (JAX does not fork).
     # They start now, so that they are ready by the time the first round's readouts are.
     workers = min(os.cpu_count() or 1, 16)
@@ -192,16 +192,18 @@ def generate_shards(
         pool.submit(ready)
     per_round = max(2, math.ceil(1.25 * cfg["min_episodes_per_shard"]))
     try:
+        fillers += [ShardFiller(cfg, shard) for shard in shards]
         while unfinished := [f for f in fillers if not f.done]:
             batch = [(f, f.next_seed()) for f in unfinished for _ in range(per_round)]
             results = run_episodes(world, cfg, [seed for _, seed in batch], pool, timings)
             for (filler, seed), result in zip(batch, results, strict=True):
                 if not filler.done:  # a shard that is full leaves the rest unused
                     advance(filler.add(seed, result))
+        # Inside the guard: a Ctrl-C between two shards' renames leaves no temporary file.
+        return [filler.finish() for filler in fillers]
     except BaseException:
         for filler in fillers:
             filler.abort()
         raise
     finally:
         pool.shutdown(cancel_futures=True)
-    return [filler.finish() for filler in fillers]
