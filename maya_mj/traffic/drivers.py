@@ -37,6 +37,16 @@ class DriverProfile:
         traffic kernels' order (:mod:`maya_mj.traffic.kernels`), read once a driver."""
         return self.comfort_accel, self.comfort_decel, self.time_headway, self.min_gap
 
+    @cached_property
+    def planner_terms(self) -> tuple[float, ...]:
+        """What the compiled planner reads of a driver, in its columns' order
+        (:mod:`maya_mj.traffic.planner.plan`): the speed factor, the comfortable braking,
+        the accepted gap at a junction, the drift's spread and line, then :attr:`idm_terms`."""
+        return (
+            self.speed_factor, self.comfort_decel, self.gap_acceptance, self.lateral_wander,
+            self.lane_position, *self.idm_terms,
+        )  # fmt: skip
+
 
 @dataclass
 class DriverConfig:

@@ -9,10 +9,16 @@ or project every vehicle onto its lane.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numba
 import numpy as np
 
-from maya_mj.world.lanes import Lane
+from maya_mj.world.lanes import Lane, LaneKind, Turn
+from maya_mj.world.traffic_lights import LightState
+
+if TYPE_CHECKING:
+    from maya_mj.world.hd_map import HDMap
 
 
 class PackedCentres:
@@ -39,6 +45,72 @@ class PackedCentres:
             np.int64
         )
         self.curvature = np.concatenate(tables)
+
+
+# The light states as the compiled planner's integers.
+LIGHT_NONE, LIGHT_GREEN, LIGHT_YELLOW, LIGHT_RED = -1, 0, 1, 2
+_LIGHT_CODES = {LightState.GREEN: LIGHT_GREEN, LightState.YELLOW: LIGHT_YELLOW,
+                LightState.RED: LIGHT_RED}  # fmt: skip
+
+# The columns of :attr:`PackedLanes.numbers` (floats) and :attr:`PackedLanes.links` (ints).
+LENGTH, SPEED_LIMIT, WIDTH = range(3)
+(SINK, STOP_LINE, TURNS_LEFT, LIGHT, APPROACH, SUCCESSORS, PREDECESSORS, CONFLICTS,
+ YIELDS_TO) = range(9)  # fmt: skip
+
+
+def _csr(lists: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
+    """(start, items): list ``k`` is ``items[start[k]:start[k + 1]]``."""
+    start = np.concatenate([[0], np.cumsum([len(items) for items in lists])]).astype(np.int64)
+    items = np.array([i for items in lists for i in items], dtype=np.int64)
+    return start, items
+
+
+class PackedLanes:
+    """How the lanes of a map connect, their limits and their lights, in flat arrays for
+    the compiled planner (:mod:`maya_mj.traffic.planner.perception`); rows in the order of
+    :class:`PackedCentres`.
+
+    ``numbers[k]`` holds lane ``k``'s length, speed limit and width; ``lists[k]`` whether
+    its end leaves the map (a sink), whether it has a stop line, whether it turns left, its
+    light's row (-1: none), the lane its approach comes from (a connector's first
+    predecessor, -1: none) and the row in ``starts`` of each of its lists: successors,
+    predecessors, connectors that conflict with it and those it yields to, each
+    ``items[starts[r]:starts[r + 1]]``. A light's phases are rows ``phase_start[j]`` on of
+    ``phases`` (duration, state code), with its ``light_offset`` and ``light_cycle``.
+    """
+
+    def __init__(self, hd_map: HDMap, conflicts: dict[str, list[str]]) -> None:
+        lanes = list(hd_map.lanes.values())
+        index = {lane.id: k for k, lane in enumerate(lanes)}
+        lights = list(hd_map.traffic_lights)
+        light_index = {light_id: k for k, light_id in enumerate(lights)}
+        self.numbers = np.array([[lane.length, lane.speed_limit, lane.width] for lane in lanes])
+        kinds = (LaneKind.DRIVING, LaneKind.EXIT_RAMP)
+        groups: list[list[int]] = []
+        rows = []
+        for lane in lanes:
+            lists = (lane.successors, lane.predecessors, conflicts.get(lane.id, ()), lane.yields_to)
+            first = len(groups)
+            groups += [[index[i] for i in ids] for ids in lists]
+            rows.append([
+                not lane.successors and lane.kind in kinds,
+                lane.stop_line is not None,
+                lane.turn == Turn.LEFT,
+                light_index[lane.traffic_light] if lane.traffic_light is not None else -1,
+                index[lane.predecessors[0]] if lane.predecessors else -1,
+                first, first + 1, first + 2, first + 3,
+            ])  # fmt: skip
+        self.lists = np.array(rows, dtype=np.int64)
+        self.starts, self.items = _csr(groups)
+        phases = [hd_map.traffic_lights[light_id].phases for light_id in lights]
+        self.phase_start = np.concatenate([[0], np.cumsum([len(p) for p in phases])]).astype(
+            np.int64
+        )
+        self.phases = np.array(
+            [[p.duration, _LIGHT_CODES[p.state]] for group in phases for p in group]
+        ).reshape(-1, 2)
+        self.light_offset = np.array([hd_map.traffic_lights[i].offset for i in lights])
+        self.light_cycle = np.array([hd_map.traffic_lights[i].cycle for i in lights])
 
 
 @numba.njit(cache=True)

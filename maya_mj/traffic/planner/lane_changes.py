@@ -70,7 +70,7 @@ class LaneChangeDecisions:
             if target.kind == LaneKind.ENTRANCE_RAMP:
                 continue
             # Gaps on the target lane.
-            ahead = self._leader_on(agent, target, s_target, occupancy)
+            ahead = self.leader_on(agent, target, s_target, occupancy)
             behind = self.follower(agent, target, s_target, occupancy)
             # Gap acceptance in time: a discretionary change leaves a full time gap to both
             # new neighbours; a mandatory one (a merge, an exit) accepts half of it.

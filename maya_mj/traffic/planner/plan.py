@@ -1,22 +1,178 @@
-"""The plan of every vehicle each control tick, from the planner's layers."""
+"""The plan of every vehicle each control tick, from the planner's layers.
+
+A tick has three parts. In Python, for each vehicle in turn: its events (a new cruise
+speed, the route's next junction, a lane change's end or abort) and its draws, in one
+fixed order so that a seed gives one world. Then one compiled call (:func:`_plan_all`) for
+all vehicles at once: the lanes' occupants, the leader and the stops ahead, the desired
+speed, IDM's speed plan, the drift in the lane and the intent label. Then, in Python again,
+the lane-change decisions of the vehicles whose turn it is (a tenth of them a tick): MOBIL
+with gap acceptance, which may start a lane change and with it a new label.
+"""
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from maya_mj.traffic.agent import Agent
+from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.kernels import CPU, FREE_ROAD
-from maya_mj.traffic.planner.config import PATH_HORIZON, PATH_POINTS, PlannerConfig
+from maya_mj.traffic.planner.config import (
+    LOOKAHEAD,
+    PATH_HORIZON,
+    PATH_POINTS,
+    Obstacle,
+    PlannerConfig,
+)
 from maya_mj.traffic.planner.labels import IntentLabels
 from maya_mj.traffic.planner.lane_changes import LaneChangeDecisions
-from maya_mj.traffic.planner.perception import Perception
+from maya_mj.traffic.planner.perception import (
+    SEEN,
+    SEEN_LENGTH,
+    SEEN_SPEED,
+    SEEN_WIDTH,
+    Occupancy,
+    Perception,
+    leader_along,
+    occupancy_entries,
+    sort_by_lane,
+    stop_ahead,
+)
 from maya_mj.traffic.planner.routing import Routing, planned_travel
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.junctions import connector_conflicts
-from maya_mj.world.lanes import Lane
-from maya_mj.world.packed import PackedCentres, route_points
+from maya_mj.world.packed import (
+    LENGTH,
+    SPEED_LIMIT,
+    WIDTH,
+    PackedCentres,
+    PackedLanes,
+    route_points,
+)
+
+_speed_plan, _max_accel, _wander = CPU.speed_plan, CPU.max_accel, CPU.wander
+_intent_label = CPU.intent_label
+_LEFT, _RIGHT = float(Intent.CHANGE_LANE_LEFT), float(Intent.CHANGE_LANE_RIGHT)
+
+# The columns of a vehicle's row for :func:`_plan_all`: where it is after this tick's
+# events, its lane change, its drift, its label and its driver, and how long its route is.
+(LANE, S, D, CRUISE, CHANGING, SOURCE, S_SOURCE, WANDER, DRIFTS, NOISE, INTENT, INTENT_SINCE,
+ LABEL_CHANGING, LABEL_CODE, TABLE, ROUTE_COUNT) = range(16)  # fmt: skip
+# then the driver's :attr:`~maya_mj.traffic.drivers.DriverProfile.planner_terms`:
+(SPEED_FACTOR, COMFORT_DECEL, GAP_ACCEPTANCE, LATERAL_WANDER, LANE_POSITION, IDM_ACCEL,
+ IDM_DECEL, IDM_HEADWAY, IDM_MIN_GAP) = range(16, 25)  # fmt: skip
+PLAN = 25
+# The columns of its plan (:func:`_plan_all`'s result).
+(LEADER_GAP, LEADER_SPEED, LEADER, DESIRED, HAS_STOP, STOP_GAP, FREE, FOLLOW, STOPPING,
+ ACCEL, HOLD, NEW_WANDER, LABEL) = range(13)  # fmt: skip
+PLANNED = 13
+
+
+@numba.njit(cache=True)
+def _plan_all(
+    seen, plans, routes, options, t, dt, vehicle_numbers, best_force, best_count,
+    numbers, lists, starts, items, phases, phase_start, light_offset, light_cycle, notice_body,
+):  # fmt: skip
+    """Every vehicle's speed plan, drift and intent label for one control tick; and the
+    lanes' occupants (``seen`` as sensed, :data:`~maya_mj.traffic.planner.perception.SEEN`
+    columns) these came from. ``options``: the planner's max_decel, wander_time,
+    wander_margin, min_intent_time, stop_decel, follow_enter, follow_exit,
+    speed_change_accel and speed_change_exit."""
+    n = seen.shape[0]
+    length, speed = seen[:, SEEN_LENGTH].copy(), seen[:, SEEN_SPEED].copy()
+    lane_e, station_e, vehicle_e = occupancy_entries(seen, numbers[:, WIDTH], notice_body)
+    start, station, occupant = sort_by_lane(lane_e, station_e, vehicle_e, numbers.shape[0])
+    lane_of = plans[:, LANE].astype(np.int64)
+    next_of = np.full(n, -1, dtype=np.int64)
+    for v in range(n):
+        if plans[v, ROUTE_COUNT] > 0:
+            next_of[v] = routes[v, 0]
+    out = np.empty((n, PLANNED))
+    width = routes.shape[1] + 1
+    route, offsets = np.empty(width, dtype=np.int64), np.empty(width)
+    source_route, source_offsets = np.empty(1, dtype=np.int64), np.empty(1)
+    for v in range(n):
+        p = plans[v]
+        own = lane_of[v]
+        route[0], offsets[0], count = own, -p[S], 1
+        offset = numbers[own, LENGTH] - p[S]
+        for q in range(int(p[ROUTE_COUNT])):
+            if offset > LOOKAHEAD:
+                break
+            lane = routes[v, q]
+            route[count], offsets[count] = lane, offset
+            count += 1
+            offset += numbers[lane, LENGTH]
+        # The desired speed: the limit scaled by the driver, lowered ahead of slower lanes
+        # (turns, ramps) so that the vehicle arrives at their limit.
+        factor = p[SPEED_FACTOR] * p[CRUISE]
+        table = int(p[TABLE])
+        desired = min(numbers[own, SPEED_LIMIT] * p[SPEED_FACTOR] * p[CRUISE],
+                      vehicle_numbers[table, 0] - 1.0)  # fmt: skip
+        for k in range(1, count):
+            limit = numbers[route[k], SPEED_LIMIT] * min(factor, 1.0)
+            if limit < desired:
+                reach = max(offsets[k], 0.0)
+                desired = min(
+                    desired, math.sqrt(limit * limit + 2.0 * p[COMFORT_DECEL] * 0.8 * reach)
+                )
+        gap, leader_speed, leader = leader_along(
+            v, length[v], route, offsets, count, length, speed, start, station, occupant,
+            lists, starts, items,
+        )  # fmt: skip
+        if p[CHANGING] != 0.0 and abs(p[D]) > 0.5 * numbers[own, WIDTH]:
+            # Until its centre is over the marking, also keep clear of the source lane's
+            # leader; past it, what is left behind in that lane is no longer in the way.
+            source_route[0], source_offsets[0] = int(p[SOURCE]), -p[S_SOURCE]
+            other_gap, other_speed, other = leader_along(
+                v, length[v], source_route, source_offsets, 1, length, speed, start, station,
+                occupant, lists, starts, items,
+            )  # fmt: skip
+            if other >= 0 and other_gap > 0 and (leader < 0 or other_gap < gap):
+                gap, leader_speed, leader = other_gap, other_speed, other
+        stop_gap, has_stop = stop_ahead(
+            v, route, offsets, count, p[COMFORT_DECEL], p[GAP_ACCEPTANCE], t, lane_of,
+            next_of, length, speed, start, station, occupant, numbers, lists, starts, items,
+            phases, phase_start, light_offset, light_cycle,
+        )  # fmt: skip
+        moving = max(speed[v], 0.0)
+        vn = vehicle_numbers[table]
+        capability = _max_accel(
+            moving, best_force[table, : best_count[table]], vn[0], vn[1], vn[2], vn[3]
+        )
+        leader_gap = gap if leader >= 0 else FREE_ROAD
+        stop_gap = stop_gap if has_stop else FREE_ROAD
+        free, follow, stopping, accel, hold = _speed_plan(
+            moving, desired, leader_gap, leader_speed, has_stop, stop_gap, p[IDM_ACCEL],
+            p[IDM_DECEL], p[IDM_HEADWAY], p[IDM_MIN_GAP], options[0], capability,
+        )  # fmt: skip
+        wander = p[WANDER]
+        if p[DRIFTS] != 0.0:
+            wander = _wander(
+                wander, p[LANE_POSITION], p[LATERAL_WANDER], p[NOISE], dt, options[1],
+                numbers[own, WIDTH], seen[v, SEEN_WIDTH], options[2],
+            )  # fmt: skip
+        label = _intent_label(
+            int(p[INTENT]), p[INTENT_SINCE], t, p[LABEL_CHANGING] != 0.0, int(p[LABEL_CODE]),
+            has_stop, hold, stop_gap, free, follow, stopping, moving, desired, accel,
+            leader_gap, leader_speed, p[IDM_ACCEL], p[IDM_DECEL], p[IDM_HEADWAY],
+            p[IDM_MIN_GAP], options[3], options[4], options[5], options[6], options[7],
+            options[8],
+        )  # fmt: skip
+        o = out[v]
+        o[LEADER_GAP] = gap if leader >= 0 else math.inf
+        o[LEADER_SPEED], o[LEADER], o[DESIRED] = leader_speed, leader, desired
+        o[HAS_STOP], o[STOP_GAP], o[FREE], o[FOLLOW] = has_stop, stop_gap, free, follow
+        o[STOPPING], o[ACCEL], o[HOLD], o[NEW_WANDER], o[LABEL] = (
+            stopping,
+            accel,
+            hold,
+            wander,
+            label,
+        )
+    return out, start, station, occupant
 
 
 class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
@@ -31,91 +187,130 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         self.rng = rng
         self._conflicts = connector_conflicts(hd_map)
         self.centres = PackedCentres(hd_map.lanes)  # for the compiled paths and tracking
+        self.index = self.centres.index
+        self.lanes = PackedLanes(hd_map, self._conflicts)
         self.completed_lane_changes: list[dict] = []
+        self._options = np.array(
+            [cfg.max_decel, cfg.wander_time, cfg.wander_margin, cfg.min_intent_time,
+             cfg.stop_decel, cfg.follow_enter, cfg.follow_exit, cfg.speed_change_accel,
+             cfg.speed_change_exit]
+        )  # fmt: skip
+        # The vehicles' longitudinal models, one row each (max speed, mass, drag, rolling
+        # resistance, and the full-throttle force table), kept for as long as the planner.
+        self._models: list = []
+        self._model_rows: dict[int, int] = {}
+        self._vehicle_numbers = np.zeros((0, 4))
+        self._best_force = np.zeros((0, 1))
+        self._best_count = np.zeros(0, dtype=np.int64)
 
-    def desired_speed(self, agent: Agent, lanes: list[tuple[Lane, float]]) -> float:
-        """The speed limit scaled by the driver, lowered ahead of slower lanes (turns,
-        ramps) so that the vehicle arrives at their limit."""
-        own = min(
-            agent.lane.speed_limit * agent.driver.speed_factor * agent.cruise,
-            agent.controller.longitudinal.max_speed - 1.0,
-        )
-        desired = own
-        for lane, offset in lanes[1:]:
-            limit = lane.speed_limit * min(agent.driver.speed_factor * agent.cruise, 1.0)
-            if limit < desired:
-                reach = max(offset, 0.0)
-                desired = min(
-                    desired,
-                    math.sqrt(limit * limit + 2.0 * agent.driver.comfort_decel * 0.8 * reach),
-                )
-        return desired
+    def _model_row(self, agent: Agent) -> int:
+        model = agent.controller.longitudinal
+        row = self._model_rows.get(id(model))
+        if row is None:
+            row = self._model_rows[id(model)] = len(self._models)
+            self._models.append(model)  # held, so that its id stays its own
+            force = np.asarray(model.best_force, dtype=np.float64)
+            width = max(self._best_force.shape[1], len(force))
+            table = np.zeros((row + 1, width))
+            table[:row, : self._best_force.shape[1]] = self._best_force
+            table[row, : len(force)] = force
+            self._best_force = table
+            self._best_count = np.append(self._best_count, len(force))
+            numbers = [model.max_speed, model.mass, model.drag_coefficient, model.rolling_force]
+            self._vehicle_numbers = np.vstack([self._vehicle_numbers, numbers])
+        return row
 
     def plan(self, agents: list[Agent], t: float, dt: float) -> None:
-        occupancy = self.occupancy(agents)
+        if not agents:
+            return
+        cfg, index = self.cfg, self.index
+        rows: list = []  # each vehicle's SEEN columns (as sensed), then its PLAN columns
+        routes = []
         for agent in agents:
-            self._plan_one(agent, occupancy, t, dt)
-
-    def _plan_one(self, agent: Agent, occupancy: dict, t: float, dt: float) -> None:
-        cfg = self.cfg
-        self._maybe_new_cruise_speed(agent, dt)
-        self._update_route(agent)
-        change = agent.lane_change
-        if change is not None:
-            change.advance(dt, agent.speed)
-            if change.abort_at is not None and change.progress() >= change.abort_at:
-                self._abort_lane_change(agent, t)
-            elif change.progress() >= 1.0:
-                self.finish_lane_change(agent, t)
-        driver = agent.driver
-        if agent.lane_change is None and (driver.lateral_wander > 0 or driver.lane_position):
+            rows += self.seen_row(agent)  # before this tick's events
+            self._maybe_new_cruise_speed(agent, dt)
+            self._update_route(agent)
+            change = agent.lane_change
+            if change is not None:
+                change.advance(dt, agent.speed)
+                if change.abort_at is not None and change.progress() >= change.abort_at:
+                    self._abort_lane_change(agent, t)
+                elif change.progress() >= 1.0:
+                    self.finish_lane_change(agent, t)
+                change = agent.lane_change
+            driver = agent.driver
             # An Ornstein-Uhlenbeck drift about the driver's line: real drivers hold neither
             # the centre nor any line exactly.
-            agent.wander = CPU.wander(
-                agent.wander, driver.lane_position, driver.lateral_wander,
-                float(self.rng.normal()), dt, cfg.wander_time, agent.lane.width, agent.width,
-                cfg.wander_margin,
-            )  # fmt: skip
-        lanes = self.route_lanes(agent)
-        desired = self.desired_speed(agent, lanes)
-        leader = self.leader(agent, occupancy, lanes)
-        if agent.lane_change is not None and agent.physical_lane()[0] == agent.lane_change.source:
-            # Until its centre is over the marking, also keep clear of the source lane's
-            # leader; past it, what is left behind in that lane is no longer in the way.
-            source = self.map.lanes[agent.lane_change.source]
-            hint = agent.s + agent.lane.road_station - source.road_station
-            s_source, _ = source.centre.project_near(agent.x, agent.y, hint, 30.0)
-            other = self.leader(agent, occupancy, [(source, -s_source)])
-            if other is not None and other.gap > 0 and (leader is None or other.gap < leader.gap):
-                leader = other
-        stop = self.stop_ahead(agent, lanes, occupancy, t)
-        speed = max(agent.speed, 0.0)
-        has_leader, has_stop = leader is not None, stop is not None
-        leader_gap = leader.gap if has_leader else FREE_ROAD
-        leader_speed = leader.speed if has_leader else 0.0
-        stop_gap = stop.gap if has_stop else FREE_ROAD
-        free, follow, stopping, accel, hold = CPU.speed_plan(
-            speed, desired, leader_gap, leader_speed, has_stop, stop_gap, *driver.idm_terms,
-            cfg.max_decel, agent.controller.longitudinal.max_accel(speed),
+            drifts = change is None and (driver.lateral_wander > 0 or driver.lane_position != 0)
+            noise = float(self.rng.normal()) if drifts else 0.0
+            route = [index[lane_id] for lane_id in agent.route]
+            row = [
+                index[agent.lane.id], agent.s, agent.d, agent.cruise, 0.0, 0.0, 0.0,
+                agent.wander, drifts, noise, agent.intent, agent.intent_since, 0.0, _RIGHT,
+                self._model_row(agent), len(route), *driver.planner_terms,
+            ]  # fmt: skip
+            if change is not None:
+                row[CHANGING], row[SOURCE] = 1.0, index[change.source]
+                if abs(agent.d) > 0.5 * agent.lane.width:
+                    row[S_SOURCE] = self.station_on(agent, change.source, 30.0)[0]
+                # An attempt given up before the marking, and the way back, are lane keeping
+                # to the labels, as to a recording's (which need a crossing).
+                row[LABEL_CHANGING] = not change.returning and change.abort_at is None
+                row[LABEL_CODE] = _LEFT if change.direction > 0 else _RIGHT
+            rows += row
+            routes.append(route)
+        n = len(agents)
+        # One flat list read at once: a list of rows would cost more than the compiled call.
+        table = np.fromiter(rows, np.float64, n * (SEEN + PLAN)).reshape(n, SEEN + PLAN)
+        seen, plans = table[:, :SEEN], table[:, SEEN:]
+        width = max(1, max(len(route) for route in routes))
+        padded = [lane for route in routes for lane in (*route, *[-1] * (width - len(route)))]
+        packed = self.lanes
+        out, start, station, occupant = _plan_all(
+            seen, plans, np.array(padded, dtype=np.int64).reshape(n, width), self._options, t,
+            dt, self._vehicle_numbers, self._best_force, self._best_count, packed.numbers,
+            packed.lists, packed.starts, packed.items, packed.phases, packed.phase_start,
+            packed.light_offset, packed.light_cycle, cfg.lane_change_notice == "body",
         )  # fmt: skip
-        agent.leader_gap = leader.gap if has_leader else math.inf
-        agent.leader_speed = leader_speed
-        agent.leader_uid = leader.vehicle.uid if has_leader and leader.vehicle else None
-        agent.hold = hold
-        agent.planned_accel = accel
-        agent.target_speed = desired
-
+        occupancy = Occupancy(agents, seen, start, station, occupant, index)
         # Lane changes are considered twice a second, staggered over the vehicles.
-        decide = int(round(t / dt)) % self.cfg.decision_ticks == agent.uid % self.cfg.decision_ticks
-        if agent.lane_change is None and decide and not agent.driven_from_outside:
-            self._consider_lane_change(agent, occupancy, leader, follow, t)
+        turn = int(round(t / dt)) % cfg.decision_ticks
+        deciding = []
+        for agent, planned in zip(agents, out.tolist(), strict=True):
+            leader = int(planned[LEADER])
+            agent.leader_gap, agent.leader_speed = planned[LEADER_GAP], planned[LEADER_SPEED]
+            agent.leader_uid = agents[leader].uid if leader >= 0 else None
+            agent.hold = planned[HOLD] != 0.0
+            agent.planned_accel, agent.target_speed = planned[ACCEL], planned[DESIRED]
+            agent.wander = planned[NEW_WANDER]
+            if (
+                agent.lane_change is None
+                and turn == agent.uid % cfg.decision_ticks
+                and not agent.driven_from_outside
+            ):
+                deciding.append((agent, planned))
+            else:
+                self._label(agent, int(planned[LABEL]), t)
+        for agent, planned in deciding:
+            leader = int(planned[LEADER])
+            obstacle = None
+            if leader >= 0:
+                obstacle = Obstacle(planned[LEADER_GAP], planned[LEADER_SPEED], agents[leader])
+            self._consider_lane_change(agent, occupancy, obstacle, planned[FOLLOW], t)
+            label = int(planned[LABEL])
+            if agent.lane_change is not None:  # it began one: the label says so
+                leader_gap = planned[LEADER_GAP] if leader >= 0 else FREE_ROAD
+                label = int(self._intent(
+                    agent, leader_gap, planned[LEADER_SPEED], planned[HAS_STOP] != 0.0,
+                    planned[STOP_GAP], planned[FREE], planned[FOLLOW], planned[STOPPING],
+                    planned[DESIRED], max(agent.speed, 0.0), t,
+                ))  # fmt: skip
+            self._label(agent, label, t)
 
-        intent = self._intent(
-            agent, leader_gap, leader_speed, has_stop, stop_gap, free, follow, stopping,
-            desired, speed, t,
-        )  # fmt: skip
-        if intent != agent.intent:
-            agent.intent = intent
+    @staticmethod
+    def _label(agent: Agent, label: int, t: float) -> None:
+        if label != agent.intent:
+            agent.intent = Intent(label)
             agent.intent_since = t
 
     def _maybe_new_cruise_speed(self, agent: Agent, dt: float) -> None:
