@@ -1,7 +1,7 @@
 """Traffic speed against peers, in one run on one core: our highway beside SUMO's sublane
 model (libsumo) and highway-env, each with the same number of vehicles.
 
-    python bench/traffic_peers.py [--vehicles 20] [--seconds 60]
+    python bench/traffic_peers.py [--vehicles 20] [--seconds 60] [--rounds 1]
 
 Prints simulated vehicle-seconds per wall-clock second for each, and each one's ratio to
 ours, all measured in this process on the same pinned core (figures differ 2-4x between
@@ -19,6 +19,7 @@ machines; ratios taken in one run do not). The peers install from the registry:
 from __future__ import annotations
 
 import argparse
+import statistics
 import subprocess
 import tempfile
 import time
@@ -112,8 +113,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vehicles", type=int, default=20)
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument(
+        "--rounds", type=int, default=1,
+        help="measure ours and SUMO this many times, alternating, and give each round's "
+        "ratio and their median: a VM whose speed drifts over a minute skews one long run",
+    )  # fmt: skip
     args = parser.parse_args()
     print(f"# {pin_to_one_core()}; {args.vehicles} vehicles, {args.seconds:g} s simulated each")
+    if args.rounds > 1:
+        ratios = []
+        print(f"{'round':>5} {'ours':>8} {'SUMO':>8} {'ours / SUMO':>12}")
+        for k in range(args.rounds):
+            mine, theirs = ours(args.vehicles, args.seconds), sumo(args.vehicles, args.seconds)
+            ratios.append(mine / theirs)
+            print(f"{k + 1:>5} {mine:>8,.0f} {theirs:>8,.0f} {ratios[-1]:>12.2f}")
+        print(f"median ours / SUMO over {args.rounds} rounds: {statistics.median(ratios):.2f}")
+        return
     rates = {}
     for name, run in (("ours", ours), ("SUMO sublane, dt 0.01 s", sumo),
                       ("highway-env, 15 Hz", highway_env)):  # fmt: skip

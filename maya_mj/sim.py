@@ -19,7 +19,7 @@ from maya_mj.traffic.agent import Agent
 from maya_mj.traffic.control import MEMORY, ControlConfig, VehicleController, default_control
 from maya_mj.traffic.drivers import DriverConfig, sample_driver
 from maya_mj.traffic.planner import Planner, PlannerConfig
-from maya_mj.traffic.tracking import VehicleTables, track
+from maya_mj.traffic.tracking import COLUMNS, VehicleTables, track
 from maya_mj.traffic.tracking import gains as tracking_gains
 from maya_mj.vehicle.fleet import Fleet
 from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
@@ -564,7 +564,7 @@ class Simulation:
         one compiled call), and its turn signals: with a lane change (an attempt given up
         too), not on the way back."""
         index = self.planner.centres.index
-        rows = []
+        rows: list = []  # COLUMNS a vehicle
         for agent in agents:
             if agent.slot == EGO_SLOT and self.ego_controls is not None:
                 self._apply_ego_controls()
@@ -578,11 +578,11 @@ class Simulation:
             if change is not None:
                 row[10:14] = 1.0, change.start_offset, change.elapsed, change.duration
                 row[15] = 0.0 if change.returning else change.direction
-            rows.append(row)
+            rows += row  # one flat list, read at once: a list of rows costs more
         if rows:
             track(
-                np.array(rows), self.planner.centres, self._memory, self._tracking, self._gains,
-                dt, self.fleet,
+                np.fromiter(rows, np.float64, len(rows)).reshape(-1, COLUMNS),
+                self.planner.centres, self._memory, self._tracking, self._gains, dt, self.fleet,
             )  # fmt: skip
 
     def _apply_ego_controls(self) -> None:
