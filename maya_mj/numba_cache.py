@@ -33,3 +33,15 @@ def cached_by_sources(*sources: str | Path) -> Iterator[None]:
         yield
     finally:
         numba.config.CACHE_DIR = previous
+
+
+def njit_cached_by_sources(*sources: str | Path):
+    """A decorator: ``numba.njit(cache=True)`` with its cache in :func:`cached_by_sources`'s
+    folder, for a compiled function that inlines compiled code or reads constants of other
+    files (name them all, its own first): an edit of any of them recompiles it."""
+
+    def decorate(function):
+        with cached_by_sources(*sources):
+            return numba.njit(cache=True)(function)
+
+    return decorate

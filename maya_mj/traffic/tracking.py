@@ -17,11 +17,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import numba
 import numpy as np
 
+from maya_mj.numba_cache import njit_cached_by_sources
+from maya_mj.traffic import kernels
 from maya_mj.traffic.control import ControlConfig, LongitudinalModel, VehicleController
 from maya_mj.traffic.kernels import CPU, MIN_PACE_SPEED
+from maya_mj.vehicle import scalar_math
+from maya_mj.world import lanes
 from maya_mj.world.lanes import _project_near
 from maya_mj.world.packed import PackedCentres
 
@@ -69,7 +72,8 @@ def gains(cfg: ControlConfig) -> np.ndarray:
     )  # fmt: skip
 
 
-@numba.njit(cache=True)
+# It inlines the traffic kernels, the scalar maths under them and the lanes' projection.
+@njit_cached_by_sources(__file__, kernels.__file__, scalar_math.__file__, lanes.__file__)
 def _track(
     agents, points, stations, direction, segment_length, point_start, lane_length,
     curvature, curvature_start, memory, geometry, scalars, gears, curve_points, ratios, curve,

@@ -15,7 +15,7 @@ import numba
 import numpy as np
 
 from maya_mj.world.lanes import Lane, LaneKind, Turn
-from maya_mj.world.traffic_lights import LightState
+from maya_mj.world.road_tables import pack_lights
 
 if TYPE_CHECKING:
     from maya_mj.world.hd_map import HDMap
@@ -47,12 +47,7 @@ class PackedCentres:
         self.curvature = np.concatenate(tables)
 
 
-# The light states as the compiled planner's integers.
-LIGHT_NONE, LIGHT_GREEN, LIGHT_YELLOW, LIGHT_RED = -1, 0, 1, 2
-_LIGHT_CODES = {LightState.GREEN: LIGHT_GREEN, LightState.YELLOW: LIGHT_YELLOW,
-                LightState.RED: LIGHT_RED}  # fmt: skip
-
-# The columns of :attr:`PackedLanes.numbers` (floats) and :attr:`PackedLanes.links` (ints).
+# The columns of :attr:`PackedLanes.numbers` (floats) and :attr:`PackedLanes.lists` (ints).
 LENGTH, SPEED_LIMIT, WIDTH = range(3)
 (SINK, STOP_LINE, TURNS_LEFT, LIGHT, APPROACH, SUCCESSORS, PREDECESSORS, CONFLICTS,
  YIELDS_TO) = range(9)  # fmt: skip
@@ -67,25 +62,25 @@ def _csr(lists: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
 
 class PackedLanes:
     """How the lanes of a map connect, their limits and their lights, in flat arrays for
-    the compiled planner (:mod:`maya_mj.traffic.planner.perception`); rows in the order of
-    :class:`PackedCentres`.
+    the compiled planner (:mod:`maya_mj.traffic.planner.perception`); lane ``k`` is row
+    ``index[lane.id]``, as in :class:`PackedCentres`.
 
     ``numbers[k]`` holds lane ``k``'s length, speed limit and width; ``lists[k]`` whether
     its end leaves the map (a sink), whether it has a stop line, whether it turns left, its
-    light's row (-1: none), the lane its approach comes from (a connector's first
-    predecessor, -1: none) and the row in ``starts`` of each of its lists: successors,
-    predecessors, connectors that conflict with it and those it yields to, each
-    ``items[starts[r]:starts[r + 1]]``. A light's phases are rows ``phase_start[j]`` on of
-    ``phases`` (duration, state code), with its ``light_offset`` and ``light_cycle``.
+    light's row in ``lights`` (-1: none; :func:`~maya_mj.world.road_tables.pack_lights`,
+    the MJX backend's table of them), its first predecessor (-1: none: a yielding left
+    turn's oncoming traffic comes from there) and the row in ``starts`` of each of its
+    lists: successors, predecessors, the connectors that cross it and those it yields to,
+    each ``items[starts[r]:starts[r + 1]]``.
     """
 
-    def __init__(self, hd_map: HDMap, conflicts: dict[str, list[str]]) -> None:
-        lanes = list(hd_map.lanes.values())
-        index = {lane.id: k for k, lane in enumerate(lanes)}
-        lights = list(hd_map.traffic_lights)
-        light_index = {light_id: k for k, light_id in enumerate(lights)}
+    def __init__(
+        self, hd_map: HDMap, index: dict[str, int], conflicts: dict[str, list[str]]
+    ) -> None:
+        lanes = sorted(hd_map.lanes.values(), key=lambda lane: index[lane.id])
+        light_index = {light_id: k for k, light_id in enumerate(hd_map.traffic_lights)}
         self.numbers = np.array([[lane.length, lane.speed_limit, lane.width] for lane in lanes])
-        kinds = (LaneKind.DRIVING, LaneKind.EXIT_RAMP)
+        sinks = (LaneKind.DRIVING, LaneKind.EXIT_RAMP)
         groups: list[list[int]] = []
         rows = []
         for lane in lanes:
@@ -93,7 +88,7 @@ class PackedLanes:
             first = len(groups)
             groups += [[index[i] for i in ids] for ids in lists]
             rows.append([
-                not lane.successors and lane.kind in kinds,
+                not lane.successors and lane.kind in sinks,
                 lane.stop_line is not None,
                 lane.turn == Turn.LEFT,
                 light_index[lane.traffic_light] if lane.traffic_light is not None else -1,
@@ -102,15 +97,10 @@ class PackedLanes:
             ])  # fmt: skip
         self.lists = np.array(rows, dtype=np.int64)
         self.starts, self.items = _csr(groups)
-        phases = [hd_map.traffic_lights[light_id].phases for light_id in lights]
-        self.phase_start = np.concatenate([[0], np.cumsum([len(p) for p in phases])]).astype(
-            np.int64
-        )
-        self.phases = np.array(
-            [[p.duration, _LIGHT_CODES[p.state]] for group in phases for p in group]
-        ).reshape(-1, 2)
-        self.light_offset = np.array([hd_map.traffic_lights[i].offset for i in lights])
-        self.light_cycle = np.array([hd_map.traffic_lights[i].cycle for i in lights])
+        lights = pack_lights(hd_map)
+        self.light_offset = np.asarray(lights.offset, dtype=np.float64)
+        self.phase_duration = np.asarray(lights.duration, dtype=np.float64)
+        self.phase_state = np.asarray(lights.state, dtype=np.int64)
 
 
 @numba.njit(cache=True)

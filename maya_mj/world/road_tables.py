@@ -255,16 +255,17 @@ def pack_map(
         raise ValueError(f"a road of {hd_map.name!r} has more than points={p} way points")
     rows = [_road_rows(line, p, c) for line in lines]
     roads = Roads(*(np.stack([row[k] for row in rows]) for k in range(len(Roads._fields))))
-    return WorldMap(lanes, roads, _pack_lights(hd_map))
+    return WorldMap(lanes, roads, pack_lights(hd_map))
 
 
 def _turns_to(hd_map: HDMap, lane, turn: Turn) -> bool:
     return any(hd_map.lanes[c].turn == turn for c in lane.successors)
 
 
-def _pack_lights(hd_map: HDMap) -> Lights:
-    """The map's traffic lights as a :class:`Lights` (one that never shows red where the
-    map has none, so that the tables keep their shapes)."""
+def pack_lights(hd_map: HDMap) -> Lights:
+    """The map's traffic lights as a :class:`Lights`, in the map's order (one that never
+    shows red where the map has none, so that the tables keep their shapes). Both backends'
+    planners read them: the MJX one on the device, the CPU one compiled."""
     lights = list(hd_map.traffic_lights.values())
     if not lights:
         return Lights(np.zeros(1), np.ones((1, 1)), np.zeros((1, 1), dtype=np.int64))

@@ -638,7 +638,7 @@ def _stop_line_closed(lanes: Lanes, lights: Lights, lane, following, end, speed,
 
 def _junction_blocked(lanes: Lanes, occupied, v: Vehicles, nxt, gap_acceptance):
     """``crossing(connector) -> (V,) bool``: whether entering each vehicle's ``connector``
-    now would cross a vehicle with right of way (the CPU planner's ``_junction_blocked``):
+    now would cross a vehicle with right of way (the CPU planner's ``junction_blocked``):
     one on a connector that crosses it, or, for a left turn, one on the oncoming
     connectors or on their approach, bound for them and due within the driver's
     ``gap_acceptance``. ``occupied`` (L,) says which lanes hold a vehicle; ``nxt`` (V,) is

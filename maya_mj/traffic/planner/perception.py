@@ -15,11 +15,13 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from maya_mj.numba_cache import njit_cached_by_sources
 from maya_mj.traffic.agent import Agent
+from maya_mj.traffic.planner import config
 from maya_mj.traffic.planner.config import FORK_LENGTH, STOP_LINE_MARGIN, Obstacle, PlannerConfig
+from maya_mj.world import packed as packed_module
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane
 from maya_mj.world.packed import (
@@ -27,8 +29,6 @@ from maya_mj.world.packed import (
     CONFLICTS,
     LENGTH,
     LIGHT,
-    LIGHT_RED,
-    LIGHT_YELLOW,
     PREDECESSORS,
     SINK,
     STOP_LINE,
@@ -38,6 +38,11 @@ from maya_mj.world.packed import (
     YIELDS_TO,
     PackedLanes,
 )  # fmt: skip
+from maya_mj.world.road_tables import RED, YELLOW
+
+# Compiled with the constants of the planner's options and the packed lanes inlined: an edit
+# of either file recompiles these too.
+_compiled = njit_cached_by_sources(__file__, config.__file__, packed_module.__file__)
 
 # The columns of the rows of vehicles as sensed (:func:`occupancy_entries`): the lane's row,
 # the station and offset on it, the chassis's length and width, the speed, whether a lane
@@ -47,7 +52,7 @@ from maya_mj.world.packed import (
 SEEN = 9
 
 
-@numba.njit(cache=True)
+@_compiled
 def occupancy_entries(seen, lane_width, notice_body):
     """(lane, station, vehicle) of every vehicle on every lane it occupies, as the
     vehicles come (each one's own lane first)."""
@@ -71,7 +76,7 @@ def occupancy_entries(seen, lane_width, notice_body):
     return lane[:count], station[:count], vehicle[:count]
 
 
-@numba.njit(cache=True)
+@_compiled
 def sort_by_lane(lane, station, vehicle, lanes):
     """(start, station, vehicle): lane ``k``'s occupants are ``start[k]:start[k + 1]``,
     by station, in the order given where stations are equal (a stable sort, as Python's)."""
@@ -91,18 +96,25 @@ def sort_by_lane(lane, station, vehicle, lanes):
     return start, sorted_station, sorted_vehicle
 
 
-@numba.njit(cache=True)
-def light_state(light, t, phases, phase_start, light_offset, light_cycle):
-    """:meth:`~maya_mj.world.traffic_lights.TrafficLight.phase_at`'s state, as its code."""
-    into = (t + light_offset[light]) % light_cycle[light]
-    for p in range(phase_start[light], phase_start[light + 1]):
-        if into < phases[p, 0]:
-            return int(phases[p, 1])
-        into -= phases[p, 0]
-    return int(phases[phase_start[light + 1] - 1, 1])
+@_compiled
+def light_state(light, t, offset, duration, state):
+    """:meth:`~maya_mj.world.traffic_lights.TrafficLight.phase_at`'s state of light row
+    ``light`` at ``t``, as a :mod:`~maya_mj.world.road_tables` code, from its padded plan
+    (phases of no duration never show)."""
+    cycle, last = 0.0, 0
+    for k in range(duration.shape[1]):
+        cycle += duration[light, k]
+        if duration[light, k] > 0.0:
+            last = k
+    into = (t + offset[light]) % cycle
+    for k in range(last + 1):
+        if into < duration[light, k]:
+            return state[light, k]
+        into -= duration[light, k]
+    return state[light, last]
 
 
-@numba.njit(cache=True)
+@_compiled
 def leader_along(v, own_length, route, offsets, count, length, speed, start, station,
                  occupant, lists, starts, items):  # fmt: skip
     """(gap, speed, vehicle) of the nearest vehicle ahead of vehicle ``v`` (``own_length``
@@ -139,7 +151,7 @@ def leader_along(v, own_length, route, offsets, count, length, speed, start, sta
     return math.inf, 0.0, -1
 
 
-@numba.njit(cache=True)
+@_compiled
 def follower_at(v, own_length, lane, s, length, speed, start, station, occupant, numbers,
                 lists, starts, items):  # fmt: skip
     """(gap, speed, vehicle) of the nearest vehicle behind station ``s`` of ``lane`` (and on
@@ -172,7 +184,7 @@ def follower_at(v, own_length, lane, s, length, speed, start, station, occupant,
     return best_gap, best_speed, best
 
 
-@numba.njit(cache=True)
+@_compiled
 def junction_blocked(connector, gap_acceptance, lane_of, next_of, speed, start, station,
                      occupant, numbers, lists, starts, items):  # fmt: skip
     """Whether entering ``connector`` now would cross a vehicle with right of way: one on a
@@ -200,10 +212,10 @@ def junction_blocked(connector, gap_acceptance, lane_of, next_of, speed, start, 
     return False
 
 
-@numba.njit(cache=True)
+@_compiled
 def stop_ahead(v, route, offsets, count, comfort_decel, gap_acceptance, t, lane_of, next_of,
-               length, speed, start, station, occupant, numbers, lists, starts, items, phases,
-               phase_start, light_offset, light_cycle):  # fmt: skip
+               length, speed, start, station, occupant, numbers, lists, starts, items,
+               light_offset, phase_duration, phase_state):  # fmt: skip
     """(gap, True) to a stop line vehicle ``v`` must not pass (a red or stoppable yellow
     light, an unprotected left turn without a gap, a busy junction) or a lane end it must
     stop at, along ``route[:count]``; ``(0, False)`` where there is none. A lane that ends
@@ -221,13 +233,11 @@ def stop_ahead(v, route, offsets, count, comfort_decel, gap_acceptance, t, lane_
             must_stop = False
             light = lists[lane, LIGHT]
             if light >= 0:
-                state = light_state(light, t, phases, phase_start, light_offset, light_cycle)
+                state = light_state(light, t, light_offset, phase_duration, phase_state)
                 comfortable = own * own / (2.0 * comfort_decel * 1.5)
-                if state == LIGHT_RED and end > -0.5:
+                if state == RED and end > -0.5:
                     must_stop = True
-                elif state == LIGHT_YELLOW and (
-                    end > comfortable or lists[following, TURNS_LEFT] != 0
-                ):
+                elif state == YELLOW and (end > comfortable or lists[following, TURNS_LEFT] != 0):
                     must_stop = end > -0.5
             if not must_stop and end > -0.5 and end < 40.0:
                 must_stop = junction_blocked(
@@ -260,7 +270,9 @@ class Occupancy:
 
     def __getitem__(self, lane_id: str) -> list[tuple[float, Agent]]:
         """The occupants of lane ``lane_id`` as (station, agent), by station: one list a
-        lane, which a caller may add to (a spawn), as to a dict of lists."""
+        lane, which a caller may add to (a spawn), as to a dict of lists. What is added
+        there is for that caller's reading only: the compiled queries
+        (:meth:`Perception.follower`, :meth:`Perception.leader_on`) read the arrays."""
         entries = self._lists.get(lane_id)
         if entries is None:
             k = self._index[lane_id]
@@ -281,6 +293,7 @@ class Occupancy:
         return self._rows.get(id(agent), -1)
 
     def obstacle(self, found: tuple[float, float, int]) -> Obstacle | None:
+        """A compiled query's (gap, speed, vehicle row) as an :class:`Obstacle`, or None."""
         gap, speed, other = found
         return Obstacle(gap, speed, self.agents[other]) if other >= 0 else None
 
@@ -318,6 +331,7 @@ class Perception:
         return self.occupancy_of(agents, seen)
 
     def occupancy_of(self, agents: list[Agent], seen: np.ndarray) -> Occupancy:
+        """:meth:`occupancy` of ``agents`` given as sensed, one :data:`SEEN` row each."""
         notice_body = self.cfg.lane_change_notice == "body"
         lane, station, vehicle = occupancy_entries(seen, self.lanes.numbers[:, WIDTH], notice_body)
         start, station, occupant = sort_by_lane(lane, station, vehicle, len(self.index))
@@ -336,8 +350,8 @@ class Perception:
     def leader_on(
         self, agent: Agent, lane: Lane, s: float, occupancy: Occupancy
     ) -> Obstacle | None:
-        """The nearest vehicle ahead of station ``s`` of ``lane`` (and on its first
-        successor)."""
+        """The nearest vehicle ahead of station ``s`` of ``lane`` and on its first
+        successor (with :func:`leader_along`'s rule for a fork's other branch)."""
         packed = self.lanes
         k = self.index[lane.id]
         route, offsets, count = np.array([k, -1]), np.array([-s, lane.length - s]), 1

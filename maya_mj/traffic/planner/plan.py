@@ -12,13 +12,16 @@ with gap acceptance, which may start a lane change and with it a new label.
 from __future__ import annotations
 
 import math
+import weakref
 
-import numba
 import numpy as np
 
+from maya_mj.numba_cache import njit_cached_by_sources
+from maya_mj.traffic import kernels
 from maya_mj.traffic.agent import Agent
 from maya_mj.traffic.intents import Intent
 from maya_mj.traffic.kernels import CPU, FREE_ROAD
+from maya_mj.traffic.planner import config, perception
 from maya_mj.traffic.planner.config import (
     LOOKAHEAD,
     PATH_HORIZON,
@@ -41,6 +44,8 @@ from maya_mj.traffic.planner.perception import (
     stop_ahead,
 )
 from maya_mj.traffic.planner.routing import Routing, planned_travel
+from maya_mj.vehicle import scalar_math
+from maya_mj.world import packed as packed_module
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.junctions import connector_conflicts
 from maya_mj.world.packed import (
@@ -70,10 +75,22 @@ PLAN = 25
 PLANNED = 13
 
 
-@numba.njit(cache=True)
+# It inlines the perception's functions, the traffic kernels and the scalar maths under them,
+# and the options' and packed lanes' constants: an edit of any of those files recompiles it.
+_compiled = njit_cached_by_sources(
+    __file__,
+    perception.__file__,
+    config.__file__,
+    packed_module.__file__,
+    kernels.__file__,
+    scalar_math.__file__,
+)
+
+
+@_compiled
 def _plan_all(
     seen, plans, routes, options, t, dt, vehicle_numbers, best_force, best_count,
-    numbers, lists, starts, items, phases, phase_start, light_offset, light_cycle, notice_body,
+    numbers, lists, starts, items, light_offset, phase_duration, phase_state, notice_body,
 ):  # fmt: skip
     """Every vehicle's speed plan, drift and intent label for one control tick; and the
     lanes' occupants (``seen`` as sensed, :data:`~maya_mj.traffic.planner.perception.SEEN`
@@ -135,7 +152,7 @@ def _plan_all(
         stop_gap, has_stop = stop_ahead(
             v, route, offsets, count, p[COMFORT_DECEL], p[GAP_ACCEPTANCE], t, lane_of,
             next_of, length, speed, start, station, occupant, numbers, lists, starts, items,
-            phases, phase_start, light_offset, light_cycle,
+            light_offset, phase_duration, phase_state,
         )  # fmt: skip
         moving = max(speed[v], 0.0)
         vn = vehicle_numbers[table]
@@ -188,17 +205,13 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         self._conflicts = connector_conflicts(hd_map)
         self.centres = PackedCentres(hd_map.lanes)  # for the compiled paths and tracking
         self.index = self.centres.index
-        self.lanes = PackedLanes(hd_map, self._conflicts)
+        self.lanes = PackedLanes(hd_map, self.index, self._conflicts)
         self.completed_lane_changes: list[dict] = []
-        self._options = np.array(
-            [cfg.max_decel, cfg.wander_time, cfg.wander_margin, cfg.min_intent_time,
-             cfg.stop_decel, cfg.follow_enter, cfg.follow_exit, cfg.speed_change_accel,
-             cfg.speed_change_exit]
-        )  # fmt: skip
         # The vehicles' longitudinal models, one row each (max speed, mass, drag, rolling
-        # resistance, and the full-throttle force table), kept for as long as the planner.
-        self._models: list = []
-        self._model_rows: dict[int, int] = {}
+        # resistance, and the full-throttle force table); a model equal to one seen before
+        # (a fleet rebuilt by a reset) shares its row.
+        self._model_rows: dict[int, int] = {}  # by id, while the model lives
+        self._rows_of_models: dict = {}  # by value
         self._vehicle_numbers = np.zeros((0, 4))
         self._best_force = np.zeros((0, 1))
         self._best_count = np.zeros(0, dtype=np.int64)
@@ -207,17 +220,26 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         model = agent.controller.longitudinal
         row = self._model_rows.get(id(model))
         if row is None:
-            row = self._model_rows[id(model)] = len(self._models)
-            self._models.append(model)  # held, so that its id stays its own
-            force = np.asarray(model.best_force, dtype=np.float64)
-            width = max(self._best_force.shape[1], len(force))
-            table = np.zeros((row + 1, width))
-            table[:row, : self._best_force.shape[1]] = self._best_force
-            table[row, : len(force)] = force
-            self._best_force = table
-            self._best_count = np.append(self._best_count, len(force))
-            numbers = [model.max_speed, model.mass, model.drag_coefficient, model.rolling_force]
-            self._vehicle_numbers = np.vstack([self._vehicle_numbers, numbers])
+            row = self._rows_of_models.get(model)
+            if row is None:
+                row = self._rows_of_models[model] = self._add_model(model)
+            self._model_rows[id(model)] = row
+            weakref.finalize(model, self._model_rows.pop, id(model), None)  # ids are reused
+        return row
+
+    def _add_model(self, model) -> int:
+        """A new row of the longitudinal models' tables (padded to the longest force
+        table; each row's count kept, so that the compiled tick reads the model's own)."""
+        row = len(self._best_count)
+        force = np.asarray(model.best_force, dtype=np.float64)
+        width = max(self._best_force.shape[1], len(force))
+        table = np.zeros((row + 1, width))
+        table[:row, : self._best_force.shape[1]] = self._best_force
+        table[row, : len(force)] = force
+        self._best_force = table
+        self._best_count = np.append(self._best_count, len(force))
+        numbers = [model.max_speed, model.mass, model.drag_coefficient, model.rolling_force]
+        self._vehicle_numbers = np.vstack([self._vehicle_numbers, numbers])
         return row
 
     def plan(self, agents: list[Agent], t: float, dt: float) -> None:
@@ -267,10 +289,10 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         padded = [lane for route in routes for lane in (*route, *[-1] * (width - len(route)))]
         packed = self.lanes
         out, start, station, occupant = _plan_all(
-            seen, plans, np.array(padded, dtype=np.int64).reshape(n, width), self._options, t,
+            seen, plans, np.array(padded, dtype=np.int64).reshape(n, width), self._options(), t,
             dt, self._vehicle_numbers, self._best_force, self._best_count, packed.numbers,
-            packed.lists, packed.starts, packed.items, packed.phases, packed.phase_start,
-            packed.light_offset, packed.light_cycle, cfg.lane_change_notice == "body",
+            packed.lists, packed.starts, packed.items, packed.light_offset, packed.phase_duration,
+            packed.phase_state, cfg.lane_change_notice == "body",
         )  # fmt: skip
         occupancy = Occupancy(agents, seen, start, station, occupant, index)
         # Lane changes are considered twice a second, staggered over the vehicles.
@@ -306,6 +328,16 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
                     planned[DESIRED], max(agent.speed, 0.0), t,
                 ))  # fmt: skip
             self._label(agent, label, t)
+
+    def _options(self) -> np.ndarray:
+        """:func:`_plan_all`'s ``options``, read from the config at each tick (a caller may
+        change the config between ticks)."""
+        cfg = self.cfg
+        return np.array(
+            [cfg.max_decel, cfg.wander_time, cfg.wander_margin, cfg.min_intent_time,
+             cfg.stop_decel, cfg.follow_enter, cfg.follow_exit, cfg.speed_change_accel,
+             cfg.speed_change_exit]
+        )  # fmt: skip
 
     @staticmethod
     def _label(agent: Agent, label: int, t: float) -> None:

@@ -3,12 +3,14 @@ lanes its route needs it in, and positions along a route."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from maya_mj.numba_cache import njit_cached_by_sources
+from maya_mj.traffic import kernels
 from maya_mj.traffic.agent import Agent
 from maya_mj.traffic.kernels import CPU, MIN_PACE_SPEED
 from maya_mj.traffic.planner.config import LOOKAHEAD
+from maya_mj.vehicle import scalar_math
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane, LaneKind
 
@@ -123,7 +125,7 @@ def moves_toward(hd_map: HDMap, lane: Lane, target: Lane, wanted: set[str]) -> b
 _quintic = CPU.quintic
 
 
-@numba.njit(cache=True)
+@njit_cached_by_sources(__file__, kernels.__file__, scalar_math.__file__)  # the quintic inlined
 def planned_travel(times, speed, accel, changing, start_offset, elapsed, duration, wander):
     """(distances, offsets), each (vehicles, len(times)): how far each vehicle gets in
     ``times`` at its planned acceleration (:func:`distance_ahead`), and its planned offset
