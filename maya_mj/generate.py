@@ -73,7 +73,7 @@ def _ramp_traffic(cfg) -> bool:
 
 def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     """Write the dataset; returns its manifest."""
-    from maya_mj.generation.executors import run_local, run_ray
+    from maya_mj.generation.executors import run_local, run_ray, sigterm_exits
     from maya_mj.generation.shards import completed, remove_partial_shards
     from maya_mj.record.manifest import build_manifest, write_manifest
 
@@ -94,23 +94,28 @@ def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     bar = _Progress(total, sum(m["sequences"] for m in done)) if progress else None
     start = time.perf_counter()
     timings: dict = {}
-    try:
-        if todo:
-            if generation.backend == "mjx":
-                from maya_mj.backends.mjx.generate import generate_shards
+    # SIGTERM (a kill, a scheduler's preemption) exits through Python, so that every
+    # backend's shards delete their temporary files as on Ctrl-C.
+    with sigterm_exits():
+        try:
+            if todo:
+                if generation.backend == "mjx":
+                    from maya_mj.backends.mjx.generate import generate_shards
 
-                results = generate_shards(cfg, todo, bar.advance if bar else _ignore, timings)
-            elif generation.executor == "ray":
-                results = run_ray(
-                    cfg, todo, generation.ray_address, bar.advance if bar else _ignore
-                )
-            else:
-                results = run_local(cfg, todo, generation.workers, bar.advance if bar else _ignore)
-            for meta in results:
-                done.append(meta)
-    finally:
-        if bar is not None:
-            bar.close()
+                    results = generate_shards(cfg, todo, bar.advance if bar else _ignore, timings)
+                elif generation.executor == "ray":
+                    results = run_ray(
+                        cfg, todo, generation.ray_address, bar.advance if bar else _ignore
+                    )
+                else:
+                    results = run_local(
+                        cfg, todo, generation.workers, bar.advance if bar else _ignore
+                    )
+                for meta in results:
+                    done.append(meta)
+        finally:
+            if bar is not None:
+                bar.close()
     manifest = build_manifest(cfg, done)
     manifest["generation"] = {
         "shards_reused": len(plan) - len(todo),

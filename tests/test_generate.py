@@ -246,7 +246,8 @@ def test_an_episode_whose_physics_diverges_is_left_out_and_named(tmp_path, monke
 
 def test_a_stop_while_a_shard_is_closed_leaves_no_partial_file(tmp_path, monkeypatch):
     """Closing a shard syncs it to disk, a wait long enough for a Ctrl-C (a worker's
-    SIGTERM) to land in: neither the temporary file nor the shard's name may be left."""
+    SIGTERM) to land in: a stop there leaves no temporary file (and no shard under its name,
+    whose rename had not come)."""
     import maya_mj.record.tfrecord as tfrecord
     from maya_mj.generation.shards import generate_shard
 
@@ -261,6 +262,24 @@ def test_a_stop_while_a_shard_is_closed_leaves_no_partial_file(tmp_path, monkeyp
     with pytest.raises(KeyboardInterrupt):
         generate_shard({**asdict(cfg), "fingerprint": cfg.fingerprint()}, shard)
     assert not list(Path(cfg.out, shard["split"]).iterdir())
+
+
+def test_an_aborted_shard_leaves_no_file_when_its_last_flush_fails(tmp_path, monkeypatch):
+    """A full disk fails the buffer's last flush again as the half-written shard is closed
+    to be dropped: the partial file must go all the same."""
+    from maya_mj.record.tfrecord import RecordWriter
+
+    writer = RecordWriter(tmp_path / "shard-00000.tfrecord")
+    writer.write(b"x" * 100)
+    real_close = writer._file.close
+
+    def full_disk() -> None:
+        real_close()
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(writer._file, "close", full_disk)
+    writer.abort()
+    assert not list(tmp_path.iterdir())
 
 
 def test_the_realistic_variant_randomises_lanes_and_adds_a_trackers_noise(tmp_path):

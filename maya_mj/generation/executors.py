@@ -63,7 +63,7 @@ def _exit_on_sigterm(signum, frame) -> None:
 
 
 @contextmanager
-def _sigterm_exits() -> Iterator[None]:
+def sigterm_exits() -> Iterator[None]:
     """SIGTERM as an exception in the main thread while the block runs (Python's default
     ends the process on the spot, past every ``finally``)."""
     if threading.current_thread() is not threading.main_thread():
@@ -86,11 +86,34 @@ def _shard_in_worker(cfg: dict, shard: dict, progress) -> dict:
         os._exit(1)
 
 
+def _exit_once(signum, frame) -> None:
+    """A worker's SIGTERM: leave through Python's exit path, once. The pool signals every
+    worker again when the first one leaves, and a second exit raised inside the shard's
+    cleanup would leave its temporary file."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    sys.exit(1)
+
+
 def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
+    signal.signal(signal.SIGTERM, _exit_once)
     os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     _follow_parent()
+
+
+@contextmanager
+def _signals_held() -> Iterator[None]:
+    """Ctrl-C and SIGTERM ignored while the block runs (the parent's cleanup after the
+    first of them: a second, pressed in impatience, must not cut it short)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = {n: signal.signal(n, signal.SIG_IGN) for n in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for number, handler in before.items():
+            signal.signal(number, handler)
 
 
 def run_local(
@@ -102,7 +125,7 @@ def run_local(
     # The manager carries the workers' progress; it, too, must outlive a Ctrl-C.
     manager = SyncManager(ctx=context)
     manager.start(_ignore_interrupts)
-    with manager, _sigterm_exits():
+    with manager, sigterm_exits():
         progress = manager.Queue()
         pool = ProcessPoolExecutor(
             max_workers=min(workers, len(shards)), mp_context=context, initializer=_worker_init
@@ -118,22 +141,31 @@ def run_local(
             while not progress.empty():
                 on_sequences(progress.get())
         except BaseException:
-            # Stop the running shards too: SIGTERM makes each worker exit through Python,
-            # so that its shard's temporary file is deleted.
-            processes = list((pool._processes or {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                process.terminate()
-            for process in processes:
-                process.join(timeout=30)
-                if process.is_alive():  # stuck past its cleanup: its file goes below
-                    process.kill()
-                    process.join()
-            # A worker stopped at a point its own cleanup does not cover (between creating
-            # its temporary file and guarding it) must not leave a partial shard either.
-            remove_partial_shards(cfg["out"])
+            with _signals_held():
+                _stop_workers(pool)
+                # A worker stopped at a point its own cleanup does not cover (between
+                # creating its temporary file and guarding it) leaves no partial shard.
+                remove_partial_shards(cfg["out"])
             raise
         pool.shutdown(wait=True)
+
+
+def _stop_workers(pool: ProcessPoolExecutor, grace: float = 30.0) -> None:
+    """Stop the pool's running shards: SIGTERM makes each worker exit through Python, so
+    that its shard's temporary file is deleted; one still there after ``grace`` s (all
+    of them together) is killed, and not waited for past a few seconds more (a write
+    stuck on a stalled disk)."""
+    processes = list((pool._processes or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    deadline = time.monotonic() + grace
+    for process in processes:
+        process.join(timeout=max(deadline - time.monotonic(), 0.0))
+    for process in processes:
+        if process.is_alive():
+            process.kill()
+            process.join(timeout=5.0)
 
 
 def run_ray(
@@ -156,8 +188,19 @@ def run_ray(
             on_sequences(meta["sequences"])
             yield meta
     except BaseException:
-        for ref in locals().get("pending", []):
+        # A cancelled task gets a KeyboardInterrupt and deletes its shard's temporary file
+        # (a forced cancel kills its worker past that); those that do not end in time are
+        # forced.
+        pending = locals().get("pending", [])
+        for ref in pending:
+            ray.cancel(ref)
+        _, stuck = (
+            ray.wait(pending, num_returns=len(pending), timeout=10.0) if pending else ([], [])
+        )
+        for ref in stuck:
             ray.cancel(ref, force=True)
+        if started:  # a local Ray writes where this process does
+            remove_partial_shards(cfg["out"])
         raise
     finally:
         if started:

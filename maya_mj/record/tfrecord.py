@@ -157,8 +157,14 @@ class RecordWriter:
         return self.path
 
     def abort(self) -> None:
-        self._file.close()
-        self._temp.unlink(missing_ok=True)
+        """Delete the temporary file, whatever closing it says (a full disk fails the
+        buffer's last flush again: the partial file must go all the same)."""
+        try:
+            self._file.close()
+        except OSError:
+            pass
+        finally:
+            self._temp.unlink(missing_ok=True)
 
     def __enter__(self) -> RecordWriter:
         return self

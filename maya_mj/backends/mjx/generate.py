@@ -192,7 +192,8 @@ def generate_shards(
         pool.submit(ready)
     per_round = max(2, math.ceil(1.25 * cfg["min_episodes_per_shard"]))
     try:
-        fillers += [ShardFiller(cfg, shard) for shard in shards]
+        for shard in shards:  # one by one: each, once made, is in the list that aborts
+            fillers.append(ShardFiller(cfg, shard))
         while unfinished := [f for f in fillers if not f.done]:
             batch = [(f, f.next_seed()) for f in unfinished for _ in range(per_round)]
             results = run_episodes(world, cfg, [seed for _, seed in batch], pool, timings)
