@@ -526,8 +526,7 @@ class Simulation:
             if abs(agent.d) <= 0.5 * lane.width or neighbour is None:
                 return
             other = self.map.lanes[neighbour]
-            hint = agent.s + lane.road_station - other.road_station
-            s, d = other.centre.project_near(agent.x, agent.y, hint, 30.0)
+            s, d = agent.frenet_on(other, 30.0)
             if abs(d) >= abs(agent.d):
                 return
             agent.lane, agent.s, agent.d, agent.route = other, s, d, []

@@ -108,6 +108,12 @@ class Agent:
     def width(self) -> float:
         return self.params.chassis.width
 
+    def frenet_on(self, lane: Lane, window: float) -> tuple[float, float]:
+        """Its ``(s, d)`` on ``lane``, another lane of the road it is on, searched within
+        ``window`` m of where it is abreast (the road's stations line the lanes up)."""
+        hint = self.s + self.lane.road_station - lane.road_station
+        return lane.centre.project_near(self.x, self.y, hint, window)
+
     def physical_lane(self) -> tuple[str, float]:
         """The lane the vehicle is in by where it is (its nearest lane centre), with that
         centre's offset from the planner's lane. The planner moves a vehicle onto its

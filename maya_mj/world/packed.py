@@ -21,14 +21,19 @@ if TYPE_CHECKING:
     from maya_mj.world.hd_map import HDMap
 
 
+def starts(counts) -> np.ndarray:
+    """Where each of consecutive runs of ``counts`` rows begins, and past the last: run
+    ``k`` is rows ``starts[k]:starts[k + 1]``."""
+    return np.concatenate([[0], np.cumsum(counts, dtype=np.int64)]).astype(np.int64)
+
+
 class PackedCentres:
     """The centre lines of ``lanes`` in flat arrays; :attr:`index` maps a lane id to its row."""
 
     def __init__(self, lanes: dict[str, Lane]) -> None:
         self.index = {lane_id: k for k, lane_id in enumerate(lanes)}
         lines = [lane.centre for lane in lanes.values()]
-        counts = np.array([len(line.points) for line in lines], dtype=np.int64)
-        self.point_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.point_start = starts([len(line.points) for line in lines])
         self.points = np.concatenate([line.points for line in lines])
         self.stations = np.concatenate([line.stations for line in lines])
         # A segment row per point (the lane's last point's row is never read).
@@ -41,9 +46,7 @@ class PackedCentres:
         self.lane_length = np.array([line.length for line in lines])
         # Each lane's curvature every metre (:meth:`Polyline.curvature_near`'s table).
         tables = [line.curvature_table() for line in lines]
-        self.curvature_start = np.concatenate([[0], np.cumsum([len(t) for t in tables])]).astype(
-            np.int64
-        )
+        self.curvature_start = starts([len(t) for t in tables])
         self.curvature = np.concatenate(tables)
 
 
@@ -55,9 +58,8 @@ LENGTH, SPEED_LIMIT, WIDTH = range(3)
 
 def _csr(lists: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
     """(start, items): list ``k`` is ``items[start[k]:start[k + 1]]``."""
-    start = np.concatenate([[0], np.cumsum([len(items) for items in lists])]).astype(np.int64)
     items = np.array([i for items in lists for i in items], dtype=np.int64)
-    return start, items
+    return starts([len(items) for items in lists]), items
 
 
 class PackedLanes:
@@ -67,11 +69,11 @@ class PackedLanes:
 
     ``numbers[k]`` holds lane ``k``'s length, speed limit and width; ``lists[k]`` whether
     its end leaves the map (a sink), whether it has a stop line, whether it turns left, its
-    light's row in ``lights`` (-1: none; :func:`~maya_mj.world.road_tables.pack_lights`,
-    the MJX backend's table of them), its first predecessor (-1: none: a yielding left
-    turn's oncoming traffic comes from there) and the row in ``starts`` of each of its
-    lists: successors, predecessors, the connectors that cross it and those it yields to,
-    each ``items[starts[r]:starts[r + 1]]``.
+    light's row (-1: none) in ``light_offset``, ``phase_duration`` and ``phase_state``
+    (:func:`~maya_mj.world.road_tables.pack_lights`, the MJX backend's table of them),
+    its first predecessor (-1: none: a yielding left turn's oncoming traffic comes from
+    there) and the row in ``starts`` of each of its lists: successors, predecessors, the
+    connectors that cross it and those it yields to, each ``items[starts[r]:starts[r + 1]]``.
     """
 
     def __init__(

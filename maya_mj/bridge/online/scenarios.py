@@ -46,8 +46,7 @@ def _inattentive_cut_in(sim, stress: StressTraffic, rng: np.random.Generator) ->
             if neighbour is None or sim.map.lanes[neighbour].kind != LaneKind.DRIVING:
                 continue
             lane = sim.map.lanes[neighbour]
-            hint = agent.s + agent.lane.road_station - lane.road_station
-            s_lane, _ = lane.centre.project_near(agent.x, agent.y, hint, 10.0)
+            s_lane, _ = agent.frenet_on(lane, 10.0)
             behind = sim.planner.follower(agent, lane, s_lane, occupancy)
             if (
                 behind is not None

@@ -52,9 +52,7 @@ class LaneChangeDecisions:
                 continue
             if wanted is not None and not mandatory and target.id not in wanted:
                 continue  # a lane the route can go on from, for an overtake; no other
-            s_target, d_target = target.centre.project_near(
-                agent.x, agent.y, agent.s + lane.road_station - target.road_station, 10.0
-            )
+            s_target, d_target = agent.frenet_on(target, 10.0)
             allowed = (
                 target.change_from <= s_target <= target.change_to and agent.s >= lane.change_from
             )
@@ -140,8 +138,7 @@ class LaneChangeDecisions:
         """Give the lane change up and steer back to the centre of the lane it left."""
         change = agent.lane_change
         source = self.map.lanes[change.source]
-        hint = agent.s + agent.lane.road_station - source.road_station
-        s_source, d_source = source.centre.project_near(agent.x, agent.y, hint, 30.0)
+        s_source, d_source = agent.frenet_on(source, 30.0)
         self.finish_lane_change(agent, t)
         self._start_lane_change(
             agent, -change.direction, source, s_source, d_source, t, returning=True
@@ -154,8 +151,7 @@ class LaneChangeDecisions:
         if agent.lane_change is not None or neighbour is None:
             return False
         target = self.map.lanes[neighbour]
-        hint = agent.s + agent.lane.road_station - target.road_station
-        s_target, d_target = target.centre.project_near(agent.x, agent.y, hint, 10.0)
+        s_target, d_target = agent.frenet_on(target, 10.0)
         self._start_lane_change(agent, direction, target, s_target, d_target, t)
         agent.intent = Intent.CHANGE_LANE_LEFT if direction > 0 else Intent.CHANGE_LANE_RIGHT
         agent.intent_since = t

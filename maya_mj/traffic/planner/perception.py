@@ -316,22 +316,12 @@ class Perception:
         if change is not None:
             row[SEEN_CHANGING], row[SEEN_SOURCE] = 1.0, self.index[change.source]
             if abs(agent.d) > 0.5 * chassis.width:
-                row[SEEN_S_SOURCE] = self.station_on(agent, change.source, 30.0)[0]
+                row[SEEN_S_SOURCE] = agent.frenet_on(self.map.lanes[change.source], 30.0)[0]
         return row
-
-    def station_on(self, agent: Agent, lane_id: str, window: float) -> tuple[float, float]:
-        """``agent``'s (s, d) on lane ``lane_id`` of its road (near where it is on its own)."""
-        other = self.map.lanes[lane_id]
-        hint = agent.s + agent.lane.road_station - other.road_station
-        return other.centre.project_near(agent.x, agent.y, hint, window)
 
     def occupancy(self, agents: list[Agent]) -> Occupancy:
         """Which agents are on which lane, at which station (see the module's notes)."""
         seen = np.array([self.seen_row(agent) for agent in agents]).reshape(-1, SEEN)
-        return self.occupancy_of(agents, seen)
-
-    def occupancy_of(self, agents: list[Agent], seen: np.ndarray) -> Occupancy:
-        """:meth:`occupancy` of ``agents`` given as sensed, one :data:`SEEN` row each."""
         notice_body = self.cfg.lane_change_notice == "body"
         lane, station, vehicle = occupancy_entries(seen, self.lanes.numbers[:, WIDTH], notice_body)
         start, station, occupant = sort_by_lane(lane, station, vehicle, len(self.index))

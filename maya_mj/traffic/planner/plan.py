@@ -34,6 +34,7 @@ from maya_mj.traffic.planner.lane_changes import LaneChangeDecisions
 from maya_mj.traffic.planner.perception import (
     SEEN,
     SEEN_LENGTH,
+    SEEN_S_SOURCE,
     SEEN_SPEED,
     SEEN_WIDTH,
     Occupancy,
@@ -249,7 +250,9 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         rows: list = []  # each vehicle's SEEN columns (as sensed), then its PLAN columns
         routes = []
         for agent in agents:
-            rows += self.seen_row(agent)  # before this tick's events
+            seen = self.seen_row(agent)  # before this tick's events
+            rows += seen
+            sensed_change = agent.lane_change
             self._maybe_new_cruise_speed(agent, dt)
             self._update_route(agent)
             change = agent.lane_change
@@ -273,8 +276,15 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
             ]  # fmt: skip
             if change is not None:
                 row[CHANGING], row[SOURCE] = 1.0, index[change.source]
-                if abs(agent.d) > 0.5 * agent.lane.width:
-                    row[S_SOURCE] = self.station_on(agent, change.source, 30.0)[0]
+                if abs(agent.d) > 0.5 * agent.lane.width:  # its body over the source lane
+                    # The station there as sensed (seen_row's), unless an event began
+                    # another change since.
+                    sensed = change is sensed_change and abs(agent.d) > 0.5 * agent.width
+                    row[S_SOURCE] = (
+                        seen[SEEN_S_SOURCE]
+                        if sensed
+                        else agent.frenet_on(self.map.lanes[change.source], 30.0)[0]
+                    )
                 # An attempt given up before the marking, and the way back, are lane keeping
                 # to the labels, as to a recording's (which need a crossing).
                 row[LABEL_CHANGING] = not change.returning and change.abort_at is None
