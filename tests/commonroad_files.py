@@ -18,7 +18,7 @@ class Vehicle:
     x: np.ndarray
     y: np.ndarray  # the right lane's centre is y = 0, the left lane's y = LANE_WIDTH
     speed: np.ndarray
-    first_step: int = 0
+    first_step: int = 0  # the time step of its first state
 
 
 def quintic_lane_change(
@@ -53,26 +53,34 @@ def _lanelet(
     )
 
 
-def _state(tag: str, step: int, x: float, y: float, yaw: float, speed: float) -> str:
+def _state(
+    tag: str, step: int, x: float, y: float, yaw: float, speed: float, orientation: bool = True
+) -> str:
+    heading = f"<orientation><exact>{yaw:.5f}</exact></orientation>" if orientation else ""
     return (
         f"<{tag}><time><exact>{step}</exact></time>"
         f"<position><point><x>{x:.4f}</x><y>{y:.4f}</y></point></position>"
-        f"<orientation><exact>{yaw:.5f}</exact></orientation>"
-        f"<velocity><exact>{speed:.4f}</exact></velocity></{tag}>"
+        f"{heading}<velocity><exact>{speed:.4f}</exact></velocity></{tag}>"
     )
 
 
-def _obstacle(vehicle: Vehicle, dt: float, origin: tuple[float, float] = (0.0, 0.0)) -> str:
+def _obstacle(
+    vehicle: Vehicle,
+    dt: float,
+    origin: tuple[float, float] = (0.0, 0.0),
+    orientation: bool = True,
+) -> str:
     # Heading from the motion, as a tracker would give it.
     yaw = np.arctan2(np.gradient(vehicle.y), np.gradient(vehicle.x))
     states = [
         _state(
             "initialState" if k == 0 else "state",
-            k,
+            vehicle.first_step + k,
             vehicle.x[k] + origin[0],
             vehicle.y[k] + origin[1],
             yaw[k],
             vehicle.speed[k],
+            orientation,
         )
         for k in range(len(vehicle.x))
     ]
@@ -90,18 +98,27 @@ def write_scenario(
     benchmark_id: str = "ZAM_Test-1_1_T-1",
     missing_successor: bool = False,
     origin: tuple[float, float] = (0.0, 0.0),
+    orientation: bool = True,
+    left_named_by: str = "both",
 ) -> Path:
     """A two-lane road (lanelet 1 on the right, 2 on the left, same direction) with
     ``vehicles``; positions are given with the right lane's centre at y = 0. ``origin``
-    moves everything in the file, as files of one recording in frames of their own do."""
+    moves everything in the file, as files of one recording in frames of their own do.
+    ``orientation=False`` leaves the states' orientation out; ``left_named_by`` says which
+    lanelet names the other its neighbour: "both", "right" (only 1 names 2) or "left"."""
     lanes = _lanelet(
         1,
         -LANE_WIDTH / 2,
-        '<adjacentLeft ref="2" drivingDir="same"/>',
+        '<adjacentLeft ref="2" drivingDir="same"/>' if left_named_by != "left" else "",
         successor=99 if missing_successor else None,
         origin=origin,
-    ) + _lanelet(2, LANE_WIDTH / 2, '<adjacentRight ref="1" drivingDir="same"/>', origin=origin)
-    obstacles = "".join(_obstacle(v, dt, origin) for v in vehicles)
+    ) + _lanelet(
+        2,
+        LANE_WIDTH / 2,
+        '<adjacentRight ref="1" drivingDir="same"/>' if left_named_by != "right" else "",
+        origin=origin,
+    )
+    obstacles = "".join(_obstacle(v, dt, origin, orientation) for v in vehicles)
     path.write_text(
         "<?xml version='1.0' encoding='UTF-8'?>"
         f'<commonRoad timeStepSize="{dt}" commonRoadVersion="2020a" author="test" '

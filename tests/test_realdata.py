@@ -150,7 +150,10 @@ def test_an_imported_dataset_has_the_generators_manifest_and_verifies(two_lane):
     assert all(t["throttle"].max() == 0 for t in imported.values())
 
 
-def test_consecutive_windows_of_a_recording_stitch_into_one_track(tmp_path):
+@pytest.mark.parametrize("clock", ["window", "session"])
+def test_consecutive_windows_of_a_recording_stitch_into_one_track(tmp_path, clock):
+    """MONA's windows count their time steps from their start; commonroad-dataset-converter
+    keeps the recording's by default: both stitch, no step lost or doubled."""
     source = tmp_path / "site"
     source.mkdir()
     dt = 0.2
@@ -158,7 +161,8 @@ def test_consecutive_windows_of_a_recording_stitch_into_one_track(tmp_path):
     # Named as MONA names them: the first window holds steps 0 to 79 but is called 1 to 79.
     for first, name in ((0, "DEU_Site-2_1_T-79"), (80, "DEU_Site-2_80_T-159")):
         part = slice(first, first + 80)
-        piece = Vehicle(107, whole.x[part], whole.y[part], whole.speed[part])
+        step = first if clock == "session" else 0
+        piece = Vehicle(107, whole.x[part], whole.y[part], whole.speed[part], first_step=step)
         write_scenario(source / f"{name}.xml", [piece], dt=dt, benchmark_id=name)
     manifest = import_commonroad(ImportConfig(source, tmp_path / "out"))
     assert [r["files"] for r in manifest["source"]["recordings"]] == [2]
@@ -420,3 +424,69 @@ def test_the_import_is_the_same_in_one_process_and_in_several(tmp_path):
     assert alone["shards"] == shared["shards"] and alone["tracks"] == shared["tracks"]
     with pytest.raises(ValueError, match="workers=0: must be at least 1"):
         import_commonroad(ImportConfig(folder, tmp_path / "none", workers=0))
+
+
+def test_ids_whose_numbers_are_no_step_range_of_the_file_keep_their_files_apart(tmp_path):
+    """``_1_T-5`` and ``_2_T-5`` over 20 s each are a configuration and a prediction id, not
+    steps 1 to 5: two recordings (stitched, the second file's vehicle would be lost); and
+    an interactive benchmark's id (``_I-1-1``, whose numbers commonroad-io reads as lists)
+    is a recording of its own."""
+    source = tmp_path / "in"
+    source.mkdir()
+    for k, name in enumerate(("ZAM_Test-1_1_T-5", "ZAM_Test-1_2_T-5", "ZAM_Test-1_3_I-1-1")):
+        vehicle = straight_vehicle(101, 20.0, speed=15.0 + 5 * k)  # one id, three vehicles
+        write_scenario(source / f"{name}.xml", [vehicle], benchmark_id=name)
+    manifest = import_commonroad(ImportConfig(source, tmp_path / "out"))
+    assert [r["files"] for r in manifest["source"]["recordings"]] == [1, 1, 1]
+    assert manifest["tracks"]["count"] == 3
+
+
+@pytest.mark.parametrize("named_by", ["left", "right"])
+def test_a_neighbour_named_from_one_side_only_still_gives_its_lane_changes(tmp_path, named_by):
+    """Hand-drawn and converted maps name a neighbour from one of the two lanelets; a
+    lane change either way between them is found all the same."""
+    source = tmp_path / "in"
+    source.mkdir()
+    left = straight_vehicle(101, 20.0, y=lambda t: quintic_lane_change(t, 6.0, 5.0))
+    right = straight_vehicle(
+        102, 20.0, x0=80.0, y=lambda t: LANE_WIDTH - quintic_lane_change(t, 6.0, 5.0)
+    )
+    write_scenario(source / "a.xml", [left, right], left_named_by=named_by)
+    manifest = import_commonroad(ImportConfig(source, tmp_path / "out"))
+    assert manifest["lane_changes"]["change_lane_left"]["count"] == 1
+    assert manifest["lane_changes"]["change_lane_right"]["count"] == 1
+
+
+def test_states_without_an_orientation_take_the_heading_of_the_motion(tmp_path):
+    source = tmp_path / "in"
+    source.mkdir()
+    changer = straight_vehicle(101, 20.0, y=lambda t: quintic_lane_change(t, 6.0, 5.0))
+    write_scenario(source / "a.xml", [changer], orientation=False)
+    window = read_scenario(source / "a.xml")
+    yaw = window.tracks[0].yaw
+    peak = np.arctan2(1.875 * LANE_WIDTH / 5.0, 20.0)  # the quintic's peak lateral speed
+    assert yaw.max() == pytest.approx(peak, abs=0.01) and abs(yaw[0]) < 1e-3
+    import_commonroad(ImportConfig(source, tmp_path / "out"))
+    assert np.abs(tracks(tmp_path / "out")[101]["heading"]).max() < 0.1
+
+
+def test_a_file_of_a_folder_with_no_moving_vehicle_is_passed_over_and_named(tmp_path):
+    """Windows with only pedestrians or parked cars (inD-style folders have them) do not
+    stop the import of the rest; a folder of nothing but such files is refused."""
+    source = tmp_path / "in"
+    source.mkdir()
+    write_scenario(source / "a.xml", [straight_vehicle(101, 20.0)])
+    write_scenario(source / "b.xml", [straight_vehicle(102, 5.0, speed=0.0)])
+    manifest = import_commonroad(ImportConfig(source, tmp_path / "out"))
+    assert manifest["tracks"]["count"] == 1
+    assert "parked" in manifest["source"]["skipped_files"]["b.xml"]
+    (source / "a.xml").unlink()
+    write_scenario(source / "c.xml", [straight_vehicle(103, 5.0, speed=0.0)])
+    with pytest.raises(ScenarioError, match="in: none of its 2 files holds a moving vehicle"):
+        import_commonroad(ImportConfig(source, tmp_path / "out2"))
+
+
+def test_a_time_step_that_is_not_positive_is_refused_naming_the_file(tmp_path):
+    bad = write_scenario(tmp_path / "zero.xml", [straight_vehicle(101, 5.0)], dt=0.0)
+    with pytest.raises(ScenarioError, match=r"zero.xml: timeStepSize=0.0: must be a positive"):
+        read_scenario(bad)

@@ -41,6 +41,7 @@ from maya_mj.realdata.labels import LabelRules, LaneChange, label_track
 from maya_mj.realdata.lanes import LaneGraph, wrap_angle
 from maya_mj.realdata.scenario import (
     Lanelet,
+    NoMovingVehiclesError,
     NoTrajectoriesError,
     Recording,
     ScenarioError,
@@ -221,7 +222,7 @@ def recording_tracks(recording: Recording, index: int, cfg: ImportConfig) -> lis
 
 
 def _source_files(source: Path) -> list[Path]:
-    files = sorted(source.rglob("*.xml")) if source.is_dir() else [source]
+    files = sorted(p for p in source.rglob("*.xml") if p.is_file()) if source.is_dir() else [source]
     if not files:
         raise ScenarioError(f"{source}: no CommonRoad files (*.xml) in it")
     return files
@@ -358,12 +359,17 @@ class RecordedOnce:
         return False
 
 
-def _read(path: Path) -> ScenarioWindow | NoTrajectoriesError:
-    """One file's window, or the error that says it has no trajectories (a file to skip,
-    returned so that the files after it are still read)."""
+# What makes a file of a folder one to pass over (named in the manifest), not a failure.
+_NOTHING_TO_IMPORT = (NoTrajectoriesError, NoMovingVehiclesError)
+
+
+def _read(path: Path) -> ScenarioWindow | ScenarioError:
+    """One file's window, or the error that says it holds nothing to import (no recorded
+    trajectories, no moving vehicle: a file to skip, returned so that the files after it
+    are still read)."""
     try:
         return read_scenario(path)
-    except NoTrajectoriesError as error:
+    except _NOTHING_TO_IMPORT as error:
         return error
 
 
@@ -401,7 +407,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
     windows, skipped_files = [], {}
     read = _in_order(_read, files, workers)
     for k, (path, window) in enumerate(zip(files, read, strict=True)):
-        if isinstance(window, NoTrajectoriesError):
+        if isinstance(window, _NOTHING_TO_IMPORT):
             if len(files) == 1:
                 raise window
             skipped_files[str(path.relative_to(cfg.source))] = str(window).split(": ", 1)[1]
@@ -409,6 +415,11 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
             windows.append(window)
         if progress is not None:
             progress(k + 1, len(files))
+    if not windows:
+        raise ScenarioError(
+            f"{cfg.source}: none of its {len(files)} files holds a moving vehicle's "
+            f"trajectory (the first: {next(iter(skipped_files.values()))})"
+        )
     recordings = group_recordings(windows)
     name = cfg.name or cfg.source.stem
     cfg.out.parent.mkdir(parents=True, exist_ok=True)

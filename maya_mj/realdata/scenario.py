@@ -16,9 +16,10 @@ carries no step range (NGSIM's ``USA_Lanker-1_10_T-1``) are recordings of their 
 from __future__ import annotations
 
 import logging
+import math
 import os
 from collections import Counter, defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -44,6 +45,11 @@ class ScenarioError(ValueError):
 class NoTrajectoriesError(ScenarioError):
     """The file's vehicles carry occupancy sets, not recorded trajectories (CommonRoad's
     set-based prediction benchmarks, the ``_S-`` twins of ``_T-`` files)."""
+
+
+class NoMovingVehiclesError(ScenarioError):
+    """The file records no vehicle that moves (only parked cars, or only pedestrians and
+    bicycles): a window of a folder that an import passes over, naming it."""
 
 
 @dataclass(frozen=True)
@@ -134,9 +140,15 @@ def _lanelets(path: Path, network) -> dict[int, Lanelet]:
     for lanelet in network.lanelets:
         left = lanelet.adj_left if lanelet.adj_left_same_direction else None
         right = lanelet.adj_right if lanelet.adj_right_same_direction else None
+        centre = np.asarray(lanelet.center_vertices, dtype=float)
+        if len(centre) < 2 or np.linalg.norm(np.diff(centre, axis=0), axis=1).max() <= 1e-6:
+            raise ScenarioError(
+                f"{path}: lanelet {lanelet.lanelet_id} has fewer than two distinct centre "
+                "points: no line to measure positions along"
+            )
         lanelets[lanelet.lanelet_id] = Lanelet(
             id=lanelet.lanelet_id,
-            centre=np.asarray(lanelet.center_vertices, dtype=float),
+            centre=centre,
             left_bound=np.asarray(lanelet.left_vertices, dtype=float),
             right_bound=np.asarray(lanelet.right_vertices, dtype=float),
             successors=tuple(lanelet.successor or ()),
@@ -160,7 +172,31 @@ def _lanelets(path: Path, network) -> dict[int, Lanelet]:
                         f"{path}: lanelet {lanelet.id} names {relation} {other}, "
                         "which the file does not define"
                     )
-    return lanelets
+    return _symmetric(lanelets)
+
+
+def _symmetric(lanelets: dict[int, Lanelet]) -> dict[int, Lanelet]:
+    """The same-direction neighbours named from either side: a map that names lanelet 2
+    the left neighbour of 1 but not 1 the right of 2 (hand-drawn and converted maps do)
+    would otherwise hide the lane changes from 2 into 1."""
+    out = dict(lanelets)
+    for lanelet in lanelets.values():
+        for other, side in ((lanelet.left, "right"), (lanelet.right, "left")):
+            if other is not None and getattr(out[other], side) is None:
+                out[other] = replace(out[other], **{side: lanelet.id})
+    return out
+
+
+class _NotPoints(ValueError):
+    """A vehicle's states are not a trajectory of points (positions given as shapes or
+    lanelets, times as intervals): the reason it is left out."""
+
+
+def _exact(value, what: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise _NotPoints(f"{what} not exact ({type(value).__name__})") from None
 
 
 def _track(obstacle, dt: float) -> VehicleTrack | None:
@@ -168,28 +204,68 @@ def _track(obstacle, dt: float) -> VehicleTrack | None:
     states = [s for s in states if getattr(s, "position", None) is not None]
     if len(states) < 2:
         return None
+    xy = np.array([_exact(s.position, "positions").reshape(-1)[:2] for s in states])
+    steps = np.array([_exact(s.time_step, "time steps") for s in states])
+    if xy.shape[1] != 2 or steps.ndim != 1 or not np.all(steps == np.round(steps)):
+        raise _NotPoints("positions or time steps not exact")
     # MONA gives many vehicles that enter mid-window an initial state off their trajectory
     # (a first step of 1.4 m, then 3.4 m a step at a steady 17 m/s): dropped when its step
     # disagrees with the speed.
-    first, second = states[0], states[1]
-    speed = getattr(second, "velocity", None)
+    speed = _exact_or_none(getattr(states[1], "velocity", None))
     if speed is not None and len(states) > 2:
-        step = np.linalg.norm(np.asarray(second.position) - np.asarray(first.position))
-        expected = abs(float(speed)) * dt * (second.time_step - first.time_step)
+        step = np.linalg.norm(xy[1] - xy[0])
+        expected = abs(float(speed)) * dt * (steps[1] - steps[0])
         if abs(step - expected) > max(0.5, 0.25 * expected):
-            states = states[1:]
-    speeds = [getattr(s, "velocity", None) for s in states]
+            states, xy, steps = states[1:], xy[1:], steps[1:]
+    speeds = [_exact_or_none(getattr(s, "velocity", None)) for s in states]
+    yaws = [_exact_or_none(getattr(s, "orientation", None)) for s in states]
+    if any(y is None for y in yaws):
+        # No orientation recorded (or only an interval): the direction of motion, which a
+        # vehicle's heading follows but for its slip angle.
+        motion = np.gradient(xy, axis=0)
+        yaws = np.arctan2(motion[:, 1], motion[:, 0])
     shape = obstacle.obstacle_shape
     return VehicleTrack(
         vehicle_id=int(obstacle.obstacle_id),
         kind=MOTOR_VEHICLES[obstacle.obstacle_type.value],
         length=float(getattr(shape, "length", 4.5)),
         width=float(getattr(shape, "width", 1.8)),
-        steps=np.array([int(s.time_step) for s in states]),
-        xy=np.array([np.asarray(s.position, dtype=float)[:2] for s in states]),
-        yaw=np.array([float(s.orientation) for s in states]),
+        steps=steps.astype(np.int64),
+        xy=xy,
+        yaw=np.asarray(yaws, dtype=float),
         speed=None if any(v is None for v in speeds) else np.array(speeds, dtype=float),
     )
+
+
+def _exact_or_none(value) -> float | None:
+    """A state's scalar as a float; None where it is missing or a set (an interval)."""
+    try:
+        return None if value is None else float(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def _step_range(scenario_id, tracks: list[VehicleTrack]) -> int | None:
+    """The window's first step in its session, where the benchmark id's numbers are the
+    steps it spans (``_1040_T-1119``: 1040 to 1119); None where they are not.
+
+    The steps in the file are either counted from the window's start (MONA's: 0 to 79;
+    the session's first, ``_1_T-79``, holds steps 0 to 79) or already the session's (as
+    commonroad-dataset-converter writes by default): those are inside the id's range and
+    shift by nothing. A pair of numbers that does not fit the file's steps either way
+    (``_1_T-5`` over 100 steps: a configuration and a prediction id) is no range, and the
+    file a recording of its own."""
+    first, last = scenario_id.configuration_id, scenario_id.prediction_id
+    if not isinstance(first, int) or not isinstance(last, int) or last <= first:
+        return None  # also the interactive and cooperative ids (_I-1-1, _T-1-2): lists
+    low = min(int(t.steps.min()) for t in tracks)
+    high = max(int(t.steps.max()) for t in tracks)
+    if low >= first - 1 and high <= last:
+        return 0  # the session's own steps
+    if high <= last - first + 1:  # counted from the window's start
+        start = last - high  # by its last step: the first is off by one in the first window
+        return first if abs(start - first) > 1 else start  # no vehicle at the window's end
+    return None
 
 
 def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
@@ -210,20 +286,37 @@ def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
     try:
         scenario, _ = reader(str(path)).open()
     except Exception as error:  # commonroad-io's own failures, whatever their type
-        raise ScenarioError(f"{path}: commonroad-io could not read it: {error}") from error
+        # Some are bare (an obstacle's position given as lanelets raises Exception()).
+        detail = str(error) or f"{type(error).__name__} with no message"
+        raise ScenarioError(f"{path}: commonroad-io could not read it: {detail}") from error
     finally:
         log.setLevel(level)
+    dt = _exact_or_none(scenario.dt)
+    if dt is None or not math.isfinite(dt) or dt <= 0:
+        raise ScenarioError(f"{path}: timeStepSize={scenario.dt}: must be a positive number of s")
     lanelets = _lanelets(path, scenario.lanelet_network)
     tracks, skipped, set_based = [], Counter(), 0
     for obstacle in scenario.dynamic_obstacles:
         kind = obstacle.obstacle_type.value
+        if obstacle.prediction is None:
+            skipped["initial state only"] += 1
+            continue
         if not hasattr(obstacle.prediction, "trajectory"):
             set_based += 1
             continue
         if kind not in MOTOR_VEHICLES:
             skipped[f"not a motor vehicle ({kind})"] += 1
             continue
-        track = _track(obstacle, float(scenario.dt))
+        try:
+            track = _track(obstacle, dt)
+        except _NotPoints as reason:
+            skipped[f"not a trajectory of points ({reason})"] += 1
+            continue
+        except (AttributeError, TypeError, ValueError) as error:  # a state of another form
+            raise ScenarioError(
+                f"{path}: obstacle {obstacle.obstacle_id}: its states cannot be read as a "
+                f"recorded trajectory ({type(error).__name__}: {error})"
+            ) from error
         if track is None:
             skipped["fewer than two recorded states"] += 1
         elif np.ptp(track.xy, axis=0).max() < PARKED_SPREAD:
@@ -236,23 +329,15 @@ def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
                 f"{path}: its {set_based} vehicles carry set-based predictions, "
                 "not recorded trajectories"
             )
-        raise ScenarioError(f"{path}: no moving vehicles ({sum(skipped.values())} left out)")
+        left_out = ", ".join(f"{n} {why}" for why, n in sorted(skipped.items()))
+        raise NoMovingVehiclesError(f"{path}: no moving vehicles ({left_out or 'none at all'})")
     sid = scenario.scenario_id
-    ranged = sid.prediction_id is not None and int(sid.prediction_id) > int(sid.configuration_id)
-    first_step = None
-    if ranged:
-        # The id names the window's first and last step; the first is off by one in the
-        # session's first window (``_1_T-79`` holds steps 0 to 79), so the last step decides.
-        last = max(int(t.steps.max()) for t in tracks)
-        first_step = int(sid.prediction_id) - last
-        if abs(first_step - int(sid.configuration_id)) > 1:
-            first_step = int(sid.configuration_id)  # no vehicle at the window's end
     return ScenarioWindow(
         path=path,
         benchmark_id=str(sid),
         session=(str(sid.country_id), str(sid.map_name), str(sid.map_id)),
-        first_step=first_step,
-        dt=float(scenario.dt),
+        first_step=_step_range(sid, tracks),
+        dt=dt,
         lanelets=lanelets,
         tracks=tracks,
         skipped=skipped,
