@@ -658,25 +658,3 @@ def test_a_vehicle_on_its_side_is_taken_off_the_map(plain_world):
     state = state._replace(body=state.body.replace(qpos=jnp.asarray(q)))
     sensed = world._sense(m, state)
     assert not bool(sensed.vehicles.active[0]) and bool(sensed.vehicles.active[1])
-
-
-def test_the_physics_carry_packs_into_one_array_and_unpacks_exactly():
-    """The substeps' loop carries the chassis and drive state as one float array (one copy
-    a substep on a GPU, not one per field); unpacking gives back every field bit for bit."""
-    from maya_mj.backends.mjx.physics import Chassis, carry_packing
-    from maya_mj.vehicle.dynamics import DriveState
-
-    rng = np.random.default_rng(0)
-    n = 5
-    body = Chassis(*(jnp.asarray(rng.normal(size=(n, k))) for k in (7, 6, 6)))
-    wheels = [jnp.asarray(rng.normal(size=(n, 4))) for _ in range(6)]
-    drive = DriveState(*wheels[:4], jnp.asarray(rng.normal(size=n)),
-                       jnp.asarray(rng.integers(-1, 7, n)), jnp.asarray(rng.normal(size=n)),
-                       *wheels[4:])  # fmt: skip
-    pack, unpack = carry_packing((body, drive))
-    columns, rest = pack((body, drive))
-    assert columns.shape == (n, 7 + 6 + 6 + 6 * 4 + 2) and len(rest) == 1  # the gear: int
-    back = unpack((columns, rest))
-    for a, b in zip(jax.tree.leaves((body, drive)), jax.tree.leaves(back), strict=True):
-        assert a.dtype == b.dtype and a.shape == b.shape
-        np.testing.assert_array_equal(a, b)

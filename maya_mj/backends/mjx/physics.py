@@ -31,8 +31,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-import math
-from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import jax
@@ -272,44 +270,6 @@ def make_substep(body: BodyModel, road: RoadSurfaces, cond: Conditions, curves: 
         return step(model, data), state, telemetry
 
     return substep
-
-
-def carry_packing(example: Any) -> tuple[Callable[[Any], Any], Callable[[Any], Any]]:
-    """``(pack, unpack)`` of a pytree of per-vehicle arrays (leading axis the vehicles): its
-    leaves of the first floating dtype as one ``(n, k)`` array, the rest as they are.
-
-    A loop that carries many small arrays pays, on a GPU, a copy kernel for each that its
-    body's fused kernels cannot write in place: the physics substeps' carry (chassis and
-    drive state) cost ten copies a substep. One packed array is one."""
-    leaves, treedef = jax.tree.flatten(example)
-    dtype = next(leaf.dtype for leaf in leaves if jnp.issubdtype(leaf.dtype, jnp.floating))
-    layout = {}  # a packed leaf's index -> its columns (start, end) and its shape
-    start = 0
-    for i, leaf in enumerate(leaves):
-        if leaf.dtype == dtype:
-            end = start + math.prod(leaf.shape[1:])
-            layout[i] = (start, end, leaf.shape)
-            start = end
-
-    def pack(tree):
-        leaves = jax.tree.leaves(tree)
-        columns = [leaves[i].reshape(leaves[i].shape[0], -1) for i in layout]
-        rest = [leaf for i, leaf in enumerate(leaves) if i not in layout]
-        return jnp.concatenate(columns, axis=1), rest
-
-    def unpack(carry):
-        columns, rest = carry
-        rest = iter(rest)
-        out = []
-        for i in range(len(leaves)):
-            if i in layout:
-                start, end, shape = layout[i]
-                out.append(columns[:, start:end].reshape(shape))
-            else:
-                out.append(next(rest))
-        return jax.tree.unflatten(treedef, out)
-
-    return pack, unpack
 
 
 def scene_road(hd_map, params: VehicleParams, timestep: float) -> RoadSurfaces:

@@ -180,29 +180,18 @@ class DrivingEnv:
             gone = (v.uid[EGO_SLOT] == state.uid) & ~v.active[EGO_SLOT]
             return gone & (v.s[EGO_SLOT] > m.lanes.length[v.lane[EGO_SLOT]])
 
-        skip = self.cfg.frame_skip
-        # The respawn falls due every RESPAWN_TICKS ticks of the clock, which a step moves
-        # on by frame_skip. Where frame_skip divides RESPAWN_TICKS it falls on a step's last
-        # tick, so it runs once after the ticks: one branch a step, not one a tick (on a
-        # GPU, each a wait for its predicate and a copy of the world). (A clock set by hand
-        # to no multiple of frame_skip has it up to frame_skip - 1 ticks late.) Otherwise
-        # each tick asks.
-        once_a_step = RESPAWN_TICKS % skip == 0
-
-        def respawn_if(w, due):
-            return jax.lax.cond(due, lambda x: self.world._respawn(m, x), lambda x: x, w)
-
         def tick(k, carry):
             w, ended = carry
             w = self.world.tick(m, w, ego)  # its sensing takes a vehicle off the map
             ended = ended | ran_off_the_end(w)
-            if not once_a_step:
-                w = respawn_if(w, (clock + k + 1) % RESPAWN_TICKS == 0)
+            # A branch a tick: one after the step's ticks ran 6 % slower on an H100.
+            due = (clock + k + 1) % RESPAWN_TICKS == 0
+            w = jax.lax.cond(due, lambda x: self.world._respawn(m, x), lambda x: x, w)
             return w, ended
 
-        world, end_of_road = jax.lax.fori_loop(0, skip, tick, (world, jnp.zeros((), bool)))
-        if once_a_step:
-            world = respawn_if(world, (clock + skip) // RESPAWN_TICKS > clock // RESPAWN_TICKS)
+        world, end_of_road = jax.lax.fori_loop(
+            0, self.cfg.frame_skip, tick, (world, jnp.zeros((), bool))
+        )
         # Where the ego ended the step, on the lane under it.
         world = self.world._ego_on_the_lane_under_it(m, self.world._sense(m, world))
         end_of_road = end_of_road | ran_off_the_end(world)

@@ -586,20 +586,18 @@ class World:
                 *(jnp.where(driven, e, c) for e, c in zip(ego, controls, strict=True))
             )
 
-        pack, unpack = physics.carry_packing((state.body, state.drive))
-
+        # The carry stays a tuple of fields: packed as one array it ran 11 % slower on an H100.
         def physics_step(carry, _):
-            body, drive = unpack(carry)
+            body, drive = carry
             # Gathered here, in the loop, for XLA to fuse into the kernels that read it.
             arrays = jax.tree.map(lambda a: a[state.kind], self.arrays)
             model = self._chassis_of(state.kind)
             body, drive, telemetry = self.substep(body, drive, controls, arrays, model)
-            return pack((body, drive)), telemetry.skid.any(axis=1)
+            return (body, drive), telemetry.skid.any(axis=1)
 
-        carry, skid = jax.lax.scan(
-            physics_step, pack((state.body, state.drive)), None, length=cfg.substeps
+        (body, drive), skid = jax.lax.scan(
+            physics_step, (state.body, state.drive), None, length=cfg.substeps
         )
-        body, drive = unpack(carry)
         colliding = physics.footprint_overlaps(
             v.x, v.y, v.yaw, table.length, table.vehicle_width, active
         )
