@@ -23,8 +23,10 @@ demo: install
 docs: install  # the pictures docs/ commits, from the same run as make demo
 	MUJOCO_GL=egl $(PY) -m maya_mj.bridge.demo pictures=docs
 
+# Two workers or more (pytest-xdist): the suite's heavy tests are single-threaded, and CI has
+# two cores and 20 minutes.
 test: install
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --maxprocesses=4
 
 lint: install
 	$(PY) -m ruff check .
