@@ -12,7 +12,6 @@ time before the crossing. Markdown, JSON and PNGs go next to the checkpoint (or 
 
 from __future__ import annotations
 
-import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -21,7 +20,7 @@ import numpy as np
 import torch
 
 from maya_mj.record.cli import option, run_tool
-from maya_mj.record.files import save_figure, write_atomic
+from maya_mj.record.files import check_writable, json_text, save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest, whole_tracks
 from seer.contract import refuse_model_as_checkpoint
 from seer.data import IGNORE, ClassMap, load_split
@@ -141,10 +140,11 @@ def table_markdown(results: dict[str, dict], title: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def events_markdown(events: dict | None) -> str:
-    """The lane-change event scores as a few lines (empty when there are none)."""
+def events_markdown(events: dict | None, why_none: str | None = None) -> str:
+    """The lane-change event scores as a few lines; without them, ``why_none`` as a line
+    (or nothing)."""
     if not events:
-        return ""
+        return f"No lane-change event scores: {why_none}.\n" if why_none else ""
     q = events["anticipation_quantiles_s"]
 
     def seconds(value) -> str:
@@ -163,9 +163,8 @@ def events_markdown(events: dict | None) -> str:
     return (
         f"Lane-change events ({events['lane_changes']} lane changes, "
         f"{events['lane_keep_hours']:.2f} vehicle-hours of lane keeping; decisions held "
-        f"{events.get('min_hold', 1)} frame(s), lane changes from a probability of "
-        f"{events.get('threshold', 0.0):g} after {events.get('warmup_s', 0.0):g} s of a "
-        "track):\n\n"
+        f"{events.get('min_hold', 1)} frame(s), {_decision(events.get('threshold', 0.0))} "
+        f"after {events.get('warmup_s', 0.0):g} s of a track):\n\n"
         f"- detected in the right direction before the crossing: "
         f"{share(events['detection_rate'])} ({per_direction})\n"
         f"- anticipation: median {seconds(events['anticipation_median_s'])} "
@@ -177,14 +176,22 @@ def events_markdown(events: dict | None) -> str:
     )
 
 
+def _decision(threshold: float) -> str:
+    if threshold == 0:
+        return "each frame's most likely class"
+    return f"lane changes from a probability of {threshold:g}"
+
+
 def write_evaluation(result: dict, json_path: Path, title: str) -> None:
     """The JSON, Markdown and PNGs of one evaluation: ``X.evaluation.json`` beside
     ``X.evaluation.md``, ``X.confusion.png`` and, with events, ``X.detection.png``."""
     stem = json_path.parent / json_path.name.removesuffix(".json").removesuffix(".evaluation")
-    write_atomic(json_path, json.dumps(result, indent=1))
+    write_atomic(json_path, json_text(result))
     write_atomic(
         stem.parent / f"{stem.name}.evaluation.md",
-        table_markdown({result["cell"]: result}, title) + "\n" + events_markdown(result["events"]),
+        table_markdown({result["cell"]: result}, title)
+        + "\n"
+        + events_markdown(result["events"], result.get("no_events")),
     )
     confusion_png(result, stem.parent / f"{stem.name}.confusion.png", title)
     if result["events"]:
@@ -254,12 +261,13 @@ def evaluate(
             [logits(x[k : k + 8192]).argmax(-1).cpu() for k in range(0, len(x), 8192)]
         )
     result = scores(predicted, y, classes)
-    events = None
-    if whole_tracks(read_manifest(data_dir)):  # sampled windows leave tracks in pieces
+    events, why = None, "its windows were sampled, which leaves its tracks in pieces"
+    if whole_tracks(read_manifest(data_dir)):
         tracks = predict_tracks(logits, data_dir, split, features, classes, seq_len)
-        events = tracks.scores(min_hold, threshold)
+        events, why = tracks.scores(min_hold, threshold), "its tracks hold no lane change"
     decision = {"min_hold": min_hold, "threshold": threshold, "warmup_s": WARMUP_S}
     result["events"] = None if events is None else {**events.to_dict(), **decision}
+    result["no_events"] = None if events is not None else why
     result.update({"data": str(data_dir), "split": split, "features": features})
     return result
 
@@ -334,11 +342,11 @@ def print_table(evaluation: Callable[[], dict], data: str) -> int:
     input is one line on stderr and code 2, not a traceback."""
     try:
         result = evaluation()
-    except (FileNotFoundError, ValueError, KeyError, RuntimeError) as error:
+    except (OSError, ValueError, KeyError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     print(table_markdown({result["cell"]: result}, f"{data} ({result['split']})"))
-    print(events_markdown(result.get("events")))
+    print(events_markdown(result.get("events"), result.get("no_events")))
     return 0
 
 
@@ -355,6 +363,12 @@ def _evaluate(cfg) -> int:
     data, split, out = str(cfg.data), str(cfg.split), cfg.out
     min_hold = option(cfg, "min_hold", int, least=1)
     threshold = option(cfg, "threshold", float, least=0.0, most=1.0)
+    if out is not None:
+        try:  # before the work, not after it
+            check_writable("out", str(out))
+        except ValueError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
     if cfg.model is not None:
         model = str(cfg.model)
 

@@ -17,7 +17,6 @@ alarms over the threshold) and the section of ``out/RESULTS.md`` between its mar
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from collections.abc import Callable
@@ -25,8 +24,8 @@ from functools import partial
 from pathlib import Path
 
 from maya_mj.record.cli import run_tool
-from maya_mj.record.files import save_figure, write_atomic
-from maya_mj.record.manifest import read_manifest
+from maya_mj.record.files import json_text, save_figure, write_atomic
+from maya_mj.record.manifest import read_manifest, whole_tracks
 from seer.events import plot_detection_curves
 from seer.infer import Predictor
 from seer.paths import TOOLS_DIR
@@ -181,6 +180,8 @@ def _tradeoff_png(curves: dict[str, list[tuple[float, float]]], path: Path) -> N
 
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     for label, points in curves.items():
+        if not points:  # a recording without a lane change to score
+            continue
         alarms, detected = zip(*points, strict=True)
         ax.plot(alarms, detected, "o-", ms=3, label=label)
     ax.axvline(5.0, color="gray", ls=":", lw=1)
@@ -193,7 +194,8 @@ def _tradeoff_png(curves: dict[str, list[tuple[float, float]]], path: Path) -> N
         f"over the lane-change threshold {THRESHOLDS[0]:g}-{THRESHOLDS[-1]:g} "
         f"(held {CAUTIOUS[1]} frames)"
     )
-    ax.legend(fontsize=7)
+    if any(curves.values()):
+        ax.legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, path)
     plt.close(fig)
@@ -206,6 +208,14 @@ def report(
     out: Path,
     about: str = "",
 ) -> dict:
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out={out}: is a file; give a folder for the report")
+    for label, folder in data.items():  # before any scoring
+        if not whole_tracks(read_manifest(folder)):
+            raise ValueError(
+                f"data={label}:{folder}: its windows were sampled, so its tracks are in pieces; "
+                "event scores need whole tracks (an import of recordings)"
+            )
     scores, curves, detection = [], {}, {}
 
     def model(path: Path, folder: Path, split: str) -> Callable[[], TrackPredictions]:
@@ -260,7 +270,7 @@ def report(
         "tradeoff": curves,
         "about": about,
     }
-    write_atomic(out / "real_traffic.json", json.dumps(results, indent=1))
+    write_atomic(out / "real_traffic.json", json_text(results))
     plot_detection_curves(detection, out / "real_detection.png")
     _tradeoff_png(curves, out / "real_tradeoff.png")
     page = out / "RESULTS.md"

@@ -70,8 +70,12 @@ def collect(runs: Path) -> dict:
 
 
 def _rate(m: dict, key: str) -> str:
-    value = m[key]
-    return "–" if value != value else f"{value:.2f} ± {m[key + '_error']:.2f}"
+    value = m[key]  # nan, or null in strict JSON, where nothing was predicted or labelled
+    return "–" if value is None or value != value else f"{value:.2f} ± {m[key + '_error']:.2f}"
+
+
+def _plain(value: float | None) -> str:
+    return "–" if value is None or value != value else f"{value:.2f}"
 
 
 def _shown(path: Path) -> Path:
@@ -115,7 +119,7 @@ def render(cells: dict) -> str:
                 f"{'' if p_paper is None else f'{p_paper:.2f}'} | "
                 f"{_rate(m, 'recall')} | "
                 f"{'' if r_paper is None else f'{r_paper:.2f}'} | "
-                + (f"{later['precision']:.2f} / {later['recall']:.2f} |" if later else " |")
+                + (f"{_plain(later['precision'])} / {_plain(later['recall'])} |" if later else " |")
             )
         out.append("")
     return "\n".join(out) + "\n"

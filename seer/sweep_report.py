@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 from maya_mj.record.cli import run_tool
-from maya_mj.record.files import write_atomic
+from maya_mj.record.files import json_text, write_atomic
 from seer.paths import TOOLS_DIR
 
 
@@ -21,7 +21,16 @@ def collect(folder: Path) -> list[dict]:
         summary = json.loads(path.read_text())
         summary["run"] = str(path.parent.relative_to(folder))
         runs.append(summary)
-    return sorted(runs, key=lambda r: -(r["value"] if r["value"] == r["value"] else -1e9))
+    return sorted(runs, key=lambda r: -(r["value"] if _known(r["value"]) else -1e9))
+
+
+def _known(value: float | None) -> bool:
+    """Not missing: a nan, or null in strict JSON, is a metric that was never logged."""
+    return value is not None and value == value
+
+
+def _fixed(value: float | None, digits: int) -> str:
+    return f"{value:.{digits}f}" if _known(value) else "–"
 
 
 def report(runs: list[dict]) -> str:
@@ -41,12 +50,12 @@ def report(runs: list[dict]) -> str:
             str(r["seq_len"]),
             r["cell"],
             r["features"],
-            f"{r['value']:.4f}",
+            _fixed(r["value"], 4),
             f"{test['sequence_accuracy']:.2f}" if test else "–",
         ]
         for name in classes:
             m = test.get("per_class", {}).get(name)
-            row.append(f"{m['precision']:.1f} / {m['recall']:.1f}" if m else "–")
+            row.append(f"{_fixed(m['precision'], 1)} / {_fixed(m['recall'], 1)}" if m else "–")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 
@@ -66,7 +75,7 @@ def _sweep_report(cfg) -> int:
     table = report(runs)
     print(table)
     write_atomic(folder / "sweep_report.md", table)
-    write_atomic(folder / "sweep_report.json", json.dumps(runs, indent=1))
+    write_atomic(folder / "sweep_report.json", json_text(runs))
     return 0
 
 

@@ -12,7 +12,6 @@ checkpoints. ``resume=true`` continues the newest run of the same data, cell and
 
 from __future__ import annotations
 
-import json
 import logging
 import shutil
 import sys
@@ -24,7 +23,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from maya_mj.record.files import write_atomic
+from maya_mj.record.files import json_text, write_atomic
 from seer.paths import CONF_DIR
 
 LATEST = "latest"  # the link, in a run family's folder, to its newest run
@@ -275,7 +274,7 @@ def _fit(cfg: DictConfig, trainer, module, data, resume_from: str | None, best) 
                 {cfg.model.cell: result}, f"dataset {cfg.data.name}, {cfg.features.name}"
             )
         )
-    write_atomic(Path(cfg.run_dir) / "summary.json", json.dumps(summary, indent=1))
+    write_atomic(Path(cfg.run_dir) / "summary.json", json_text(summary))
     return metric
 
 

@@ -491,6 +491,25 @@ def test_a_checkpoint_and_an_exported_model_given_for_each_other_are_named(train
     assert "is a folder" in capsys.readouterr().err
 
 
+def test_scoring_refuses_an_output_it_cannot_write_and_sampled_windows_before_any_work(
+    trained, tmp_path, capsys
+):
+    from seer.real_traffic import main as real_traffic_main
+
+    model, data = f"model={trained['model']}", f"data={trained['data']}"
+    assert evaluate_main([model, data, f"out={tmp_path}"]) == 2
+    assert f"out={tmp_path}: is a folder" in capsys.readouterr().err
+    assert evaluate_main([model, data, f"out={tmp_path / 'e.json'}"]) == 0
+    assert "No lane-change event scores: its windows were sampled" in capsys.readouterr().out
+    assert "NaN" not in (tmp_path / "e.json").read_text()  # strict JSON: null
+    # Event scores of windows sampled from tracks would be of pieces, not of lane changes.
+    report = tmp_path / "report"
+    given = [f"models=A:{trained['model']}", f"data=GEN:{trained['data']}", f"out={report}"]
+    assert real_traffic_main(given) == 2
+    assert "data=GEN:" in (err := capsys.readouterr().err) and "were sampled" in err
+    assert not report.exists()
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="needs cmake and a C++17 compiler")
 def test_cpp_program_matches_python(trained, tmp_path):

@@ -3,7 +3,12 @@ section replaced in place on the results page."""
 
 from __future__ import annotations
 
-from seer.real_traffic import END, START, meets, section, with_section
+import json
+import math
+
+from maya_mj.record.files import json_text
+from maya_mj.record.manifest import whole_tracks
+from seer.real_traffic import END, START, _tradeoff_png, meets, section, with_section
 
 
 def scores(detection=0.9, anticipation=1.5, wrong=0.02, alarms=3.0) -> dict:
@@ -66,3 +71,26 @@ def test_the_section_lists_every_shortfall_and_replaces_itself_in_place():
     again = with_section(once + "\n## after\n", section({"scores": []}))
     assert again.count(START) == 1 and "- none" in again and again.endswith("## after\n")
     assert "92 against" not in again
+
+
+def test_reports_are_strict_json():
+    text = json_text({"rate": math.nan, "curve": [(math.inf, 0.5)], "n": 3})
+    assert json.loads(text) == {"rate": None, "curve": [[None, 0.5]], "n": 3}
+    assert "NaN" not in text and "Infinity" not in text
+
+
+def test_the_tradeoff_picture_skips_a_recording_without_lane_changes(tmp_path):
+    _tradeoff_png({"A on NONE": [], "A on MONA": [(40.0, 0.9), (3.0, 0.7)]}, tmp_path / "t.png")
+    _tradeoff_png({"A on NONE": []}, tmp_path / "empty.png")
+    assert (tmp_path / "t.png").stat().st_size > 0 and (tmp_path / "empty.png").exists()
+
+
+def test_whole_tracks_need_every_window_the_episodes_gave():
+    manifest = {
+        "sampling": {"window_stride": 1, "sample_fraction": 1.0},
+        "drop_intents": [],
+        "splits": {"train": {"sequences": 100, "candidate_windows": 100}},
+    }
+    assert whole_tracks(manifest)
+    manifest["splits"]["test"] = {"sequences": 66, "candidate_windows": 48_707}  # a quota
+    assert not whole_tracks(manifest)

@@ -6,6 +6,8 @@ seer as well (DESIGN: seer imports only ``maya_mj.record``)."""
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
@@ -43,6 +45,22 @@ def check_writable(key: str, path: str | os.PathLike) -> Path:
     if not os.access(path.parent, os.W_OK):
         raise ValueError(f"{key}={path}: its folder is not writable")
     return path
+
+
+def json_text(value) -> str:
+    """``value`` as strict JSON (indented): a nan or infinite float becomes ``null``, which
+    every JSON reader takes (``NaN`` is Python's extension, refused by strict parsers)."""
+
+    def strict(v):
+        if isinstance(v, dict):
+            return {k: strict(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [strict(x) for x in v]
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        return v
+
+    return json.dumps(strict(value), indent=1, allow_nan=False)
 
 
 def write_atomic(path: str | os.PathLike, payload: bytes | str) -> Path:

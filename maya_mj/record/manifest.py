@@ -112,11 +112,14 @@ def check_features(folder: str | os.PathLike, features: list[str]) -> None:
 def whole_tracks(manifest: dict) -> bool:
     """Whether every window of every track was kept, so that tracks chain back whole: what
     event scores need (an import of recordings, or a generation with window_stride=1,
-    sample_fraction=1 and no dropped intents)."""
+    sample_fraction=1 and no dropped intents whose splits' sizes took every window the
+    episodes gave: a quota that fills mid-episode cuts its tracks short)."""
+    splits = manifest.get("splits", {}).values()
     return (
         manifest.get("sampling", {}).get("window_stride") == 1
         and manifest.get("sampling", {}).get("sample_fraction") == 1.0
         and not manifest.get("drop_intents")
+        and all(s.get("sequences") == s.get("candidate_windows") for s in splits)
     )
 
 
