@@ -23,10 +23,10 @@ demo: install
 docs: install  # the pictures docs/ commits, from the same run as make demo
 	MUJOCO_GL=egl $(PY) -m maya_mj.bridge.demo pictures=docs
 
-# Two workers or more (pytest-xdist): the suite's heavy tests are single-threaded, and CI has
-# two cores and 20 minutes.
+# Two workers or more (pytest-xdist), each file's tests on one (its fixtures built once): the
+# suite's heavy tests are single-threaded, and CI has two cores and 20 minutes.
 test: install
-	$(PY) -m pytest -q -n auto --maxprocesses=4
+	$(PY) -m pytest -q -n auto --maxprocesses=4 --dist loadfile
 
 lint: install
 	$(PY) -m ruff check .

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, TensorDataset
 
-from maya_mj.record.files import write_atomic
+from maya_mj.record.files import json_text, write_atomic
 from seer.data import IntentDataModule
 from seer.evaluate import predict, scores
 from seer.module import IntentModule
@@ -154,7 +154,7 @@ def main() -> None:
         }
     )
     out = Path("outputs/train") / f"bench_{Path(args.data).name}_{args.cell}_xy_heading"
-    write_atomic(out / "final.evaluation.json", json.dumps(result, indent=1))
+    write_atomic(out / "final.evaluation.json", json_text(result))
     print(f"scores written to {out / 'final.evaluation.json'}")
 
 

@@ -363,7 +363,7 @@ def _evaluate(cfg) -> int:
     data, split, out = str(cfg.data), str(cfg.split), cfg.out
     min_hold = option(cfg, "min_hold", int, least=1)
     threshold = option(cfg, "threshold", float, least=0.0, most=1.0)
-    if out is not None:
+    if out:
         try:  # before the work, not after it
             check_writable("out", str(out))
         except ValueError as error:

@@ -104,7 +104,7 @@ def render(cells: dict) -> str:
             "",
             f"From `{_shown(path)}`: "
             f"{result['frames']:,} test frames, {result['sequences']:,} sequences; "
-            f"majority-vote sequence accuracy {result['sequence_accuracy']:.2f} %.",
+            f"majority-vote sequence accuracy {_plain(result['sequence_accuracy'])} %.",
             "",
             "| intent | precision (ours) | precision (paper) | recall (ours) | recall (paper) "
             f"| P / R from frame {result.get('settled_frame', 2) + 1} on |",
@@ -180,12 +180,13 @@ def shortfalls(cells: dict) -> str:
                 continue
             ours = result["per_class"][name]
             for key, theirs in zip(("precision", "recall"), paper_cells[cell], strict=True):
-                if ours[key] >= theirs:
+                value = ours[key]  # none where the class was never predicted (or labelled)
+                if value is not None and value >= theirs:
                     met += 1
                 else:
                     short.append(
                         f"{dataset} {features} {cell.upper()} {name} {key}: "
-                        f"{ours[key]:.2f} < {theirs:.2f}"
+                        f"{_plain(value)} < {theirs:.2f}"
                     )
     lines = [
         "## Against the paper",

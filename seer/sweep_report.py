@@ -51,7 +51,7 @@ def report(runs: list[dict]) -> str:
             r["cell"],
             r["features"],
             _fixed(r["value"], 4),
-            f"{test['sequence_accuracy']:.2f}" if test else "–",
+            _fixed(test["sequence_accuracy"], 2) if test else "–",
         ]
         for name in classes:
             m = test.get("per_class", {}).get(name)

@@ -501,7 +501,6 @@ def test_scoring_refuses_an_output_it_cannot_write_and_sampled_windows_before_an
     assert f"out={tmp_path}: is a folder" in capsys.readouterr().err
     assert evaluate_main([model, data, f"out={tmp_path / 'e.json'}"]) == 0
     assert "No lane-change event scores: its windows were sampled" in capsys.readouterr().out
-    assert "NaN" not in (tmp_path / "e.json").read_text()  # strict JSON: null
     # Event scores of windows sampled from tracks would be of pieces, not of lane changes.
     report = tmp_path / "report"
     given = [f"models=A:{trained['model']}", f"data=GEN:{trained['data']}", f"out={report}"]

@@ -433,12 +433,34 @@ def test_ids_whose_numbers_are_no_step_range_of_the_file_keep_their_files_apart(
     is a recording of its own."""
     source = tmp_path / "in"
     source.mkdir()
-    for k, name in enumerate(("ZAM_Test-1_1_T-5", "ZAM_Test-1_2_T-5", "ZAM_Test-1_3_I-1-1")):
-        vehicle = straight_vehicle(101, 20.0, speed=15.0 + 5 * k)  # one id, three vehicles
+    # _1_T-200 and _2_T-200 over 100 steps each fit as ranges, but overlap: no session.
+    names = ("ZAM_Test-1_1_T-5", "ZAM_Test-1_2_T-5", "ZAM_Test-1_3_I-1-1")
+    names += ("ZAM_Site-2_1_T-200", "ZAM_Site-2_2_T-200")
+    for k, name in enumerate(names):
+        vehicle = straight_vehicle(101, 9.9, speed=15.0 + 2 * k)  # one id, five vehicles
         write_scenario(source / f"{name}.xml", [vehicle], benchmark_id=name)
     manifest = import_commonroad(ImportConfig(source, tmp_path / "out"))
-    assert [r["files"] for r in manifest["source"]["recordings"]] == [1, 1, 1]
-    assert manifest["tracks"]["count"] == 3
+    assert [r["files"] for r in manifest["source"]["recordings"]] == [1] * 5
+    assert manifest["tracks"]["count"] == 5
+
+
+def test_a_window_counted_from_its_start_whose_vehicles_come_late_is_placed_by_its_end():
+    """``_40_T-119`` with steps 45 to 79: counted from its start (its last step is its
+    end's, 79), not the session's own steps 45 to 79, though those fit the range too."""
+    from types import SimpleNamespace
+
+    from maya_mj.realdata.scenario import _session_offset
+
+    def track(steps):
+        return SimpleNamespace(steps=np.asarray(steps))
+
+    window = SimpleNamespace(configuration_id=40, prediction_id=119)
+    assert _session_offset(window, [track(range(45, 80))]) == 40
+    own = SimpleNamespace(configuration_id=201, prediction_id=399)
+    assert _session_offset(own, [track(range(201, 390))]) == 0
+    mona = SimpleNamespace(configuration_id=1040, prediction_id=1119)
+    assert _session_offset(mona, [track(range(0, 80))]) == 1040
+    assert _session_offset(mona, [track(range(0, 70))]) == 1040  # none at its end
 
 
 @pytest.mark.parametrize("named_by", ["left", "right"])
@@ -461,11 +483,17 @@ def test_states_without_an_orientation_take_the_heading_of_the_motion(tmp_path):
     source = tmp_path / "in"
     source.mkdir()
     changer = straight_vehicle(101, 20.0, y=lambda t: quintic_lane_change(t, 6.0, 5.0))
-    write_scenario(source / "a.xml", [changer], orientation=False)
+    # Westward, then standing (a light): it keeps heading west, not the 0 of no motion.
+    times = np.arange(0.0, 20.0, 0.1)
+    x = 700.0 - 15.0 * np.minimum(times, 10.0)
+    stander = Vehicle(102, x, np.full_like(x, LANE_WIDTH), np.where(times < 10.0, 15.0, 0.0))
+    write_scenario(source / "a.xml", [changer, stander], orientation=False)
     window = read_scenario(source / "a.xml")
     yaw = window.tracks[0].yaw
     peak = np.arctan2(1.875 * LANE_WIDTH / 5.0, 20.0)  # the quintic's peak lateral speed
     assert yaw.max() == pytest.approx(peak, abs=0.01) and abs(yaw[0]) < 1e-3
+    west = np.abs(np.abs(window.tracks[1].yaw) - np.pi)
+    assert west.max() < 1e-3
     import_commonroad(ImportConfig(source, tmp_path / "out"))
     assert np.abs(tracks(tmp_path / "out")[101]["heading"]).max() < 0.1
 
@@ -490,3 +518,18 @@ def test_a_time_step_that_is_not_positive_is_refused_naming_the_file(tmp_path):
     bad = write_scenario(tmp_path / "zero.xml", [straight_vehicle(101, 5.0)], dt=0.0)
     with pytest.raises(ScenarioError, match=r"zero.xml: timeStepSize=0.0: must be a positive"):
         read_scenario(bad)
+
+
+def test_a_map_that_names_its_neighbours_inconsistently_still_gives_the_change():
+    """Lanelet 1 names 2 its left; 2 names 3 its right: the change from 2 into 1 is to the
+    right all the same, whichever of the two lanelets the map asked."""
+    from maya_mj.realdata.lanes import LaneGraph
+    from maya_mj.realdata.scenario import Lanelet
+
+    def lane(lid, y, **neighbours):
+        xs = np.array([0.0, 100.0])
+        centre, left, right = (np.c_[xs, np.full(2, y + dy)] for dy in (0, 1.75, -1.75))
+        return Lanelet(lid, centre, left, right, **neighbours)
+
+    graph = LaneGraph({1: lane(1, 0.0, left=2), 2: lane(2, 3.5, right=3), 3: lane(3, -3.5)})
+    assert graph.side_of(2, 1) == -1 and graph.side_of(1, 2) == 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from seer_data import tiny_dataset
 
+from maya_mj.record.files import json_text
 from seer.evaluate import evaluate_checkpoint
 from seer.model import SeerNet
 from seer.paths import CONF_DIR
@@ -193,6 +195,11 @@ def test_results_page_puts_our_runs_beside_the_paper(tmp_path):
     summary = shortfalls(collect(tmp_path))
     assert "2 of 6 of the paper's cells met or beaten" in summary
     assert "- A xy_heading LSTM lane_keep precision: 95.00 < 99.36" in summary
+    # A class never predicted has no precision: null in the strict JSON evaluations write.
+    result["per_class"]["change_lane_left"]["precision"] = math.nan
+    (run / "best.evaluation.json").write_text(json_text(result))
+    assert "| change_lane_left | – |" in render(collect(tmp_path))
+    assert "change_lane_left precision: – < 91.65" in shortfalls(collect(tmp_path))
 
 
 def test_scores_split_the_window_by_frame():

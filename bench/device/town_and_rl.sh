@@ -5,8 +5,10 @@
 # 4,096 environments, this tree and, when BASE names one, a baseline tree beside it (a
 # `git archive` of another commit's maya_mj/ and bench/, carried too).
 #   OUT=... BASE=.rlbase/base bash bench/device/town_and_rl.sh
-# RL only, at other sizes (each size compiles for about 50 s):
-#   OUT=... BASE=.rlbase/base SKIP_C=1 ENVS=4096 STEPS=100 RL_TIMEOUT=250 bash bench/device/town_and_rl.sh
+# RL only, at other sizes (each size compiles for about 50 s), of any trees in one call
+# (LABEL:PATH, each PATH a carried `git archive`; figures compare only within a call):
+#   OUT=... SKIP_C=1 TREES="base:.rlbase/base new:." ENVS=4096 STEPS=200 RL_TIMEOUT=130 \
+#     bash bench/device/town_and_rl.sh
 set -u
 ENVS=${ENVS:-1024,4096} STEPS=${STEPS:-50} RL_TIMEOUT=${RL_TIMEOUT:-110}
 O=$(mkdir -p "${OUT:-/tmp/out}" && cd "${OUT:-/tmp/out}" && pwd)
@@ -22,8 +24,7 @@ PYTHONPATH=$PWD:/tmp/site timeout 80 python3 -m maya_mj.dataset verify /tmp/C 2>
 python3 -c "import time; print(f\"dataset C start to verified: {time.time() - $start:.1f} s\")"
 cp /tmp/C/manifest.json "$O/C_manifest.json" 2>/dev/null
 fi
-trees="new:. ${BASE:+base:$BASE}"; [ -n "${BASE_FIRST:-}" ] && trees="${BASE:+base:$BASE} new:."  # BASE_FIRST=1: the baseline first
-for t in $trees; do l=${t%%:*}; r=${t#*:}; echo "== rl $l ($r) $(date +%T)"
+for t in ${TREES:-new:. ${BASE:+base:$BASE}}; do l=${t%%:*}; r=${t#*:}; echo "== rl $l ($r) $(date +%T)"
   ( cd "$r" && PYTHONPATH=$PWD:/tmp/site timeout $RL_TIMEOUT python3 bench/mjx_rl_env.py --envs $ENVS --steps $STEPS --json "$O/rl_$l.json" ) 2>&1 | grep -v -i warp | tail -5
 done
 echo "== end $(date +%T)"

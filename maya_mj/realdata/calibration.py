@@ -37,7 +37,6 @@ quantity, one picture (``out/NAME.png``) and one line of percentiles in ``out/su
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -48,7 +47,7 @@ from maya_mj.paths import TOOLS_DIR
 from maya_mj.realdata.labels import LabelRules, lane_changes, runs, smooth
 from maya_mj.record.cli import run_tool
 from maya_mj.record.dataset import chain_windows, read_splits
-from maya_mj.record.files import save_figure, write_atomic
+from maya_mj.record.files import json_text, save_figure, write_atomic
 from maya_mj.record.manifest import read_manifest
 
 WANDER_SECONDS = 10.0
@@ -222,7 +221,7 @@ def compare(real: list[Path], sim: list[Path], out: Path) -> dict:
         per_set = {label: stats[name] for label, stats in samples.items()}
         plot_quantity(name, per_set, out / f"{name}.png")
         result[name] = {label: summary(v) for label, v in per_set.items()}
-    write_atomic(out / "summary.json", json.dumps(result, indent=1))
+    write_atomic(out / "summary.json", json_text(result))
     return result
 
 

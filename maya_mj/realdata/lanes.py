@@ -119,7 +119,9 @@ class LaneGraph:
         """How ``target`` lies from ``source``: 0 along the lane (the same lanelet, a
         successor or a predecessor), +1 a left neighbour, -1 a right one, also where the
         switch happens at a lanelet's end (the neighbour's successor, the successor's
-        neighbour); None if unrelated (a jump across an intersection, say)."""
+        neighbour); None if unrelated (a jump across an intersection, say). A neighbour
+        counts whichever of the two names the other: maps that contradict themselves (1
+        names 2 its left, 2 names 3 its right) still give the change from 2 into 1."""
         a, b = self.lanelets[source], self.lanelets[target]
         if source == target or target in a.successors or target in a.predecessors:
             return 0
@@ -130,6 +132,10 @@ class LaneGraph:
             for k in beside:
                 reach |= set(self.lanelets[k].successors) | set(self.lanelets[k].predecessors)
             if b.id in reach:
+                return direction
+        ids = {x.id for x in along}
+        for direction, attribute in ((1, "right"), (-1, "left")):  # the target names the source
+            if getattr(b, attribute) in ids:
                 return direction
         return None
 

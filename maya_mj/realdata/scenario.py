@@ -20,6 +20,7 @@ import math
 import os
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field, replace
+from itertools import pairwise
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -36,6 +37,9 @@ MOTOR_VEHICLES = {
 }
 # A vehicle whose recorded positions never spread more than this (m) is parked.
 PARKED_SPREAD = 1.0
+# Below this speed (m/s) the motion gives no heading (a tracker's jitter at a crawl points
+# anywhere): a state without an orientation keeps the heading of the last motion.
+HEADING_MIN_SPEED = 1.0
 
 
 class ScenarioError(ValueError):
@@ -92,7 +96,7 @@ class ScenarioWindow:
     path: Path
     benchmark_id: str
     session: tuple[str, ...]  # country, map and map id: the windows of one site share it
-    first_step: int | None  # the window's first step in its session, if the id carries one
+    first_step: int | None  # what its steps add up to the session's, if the id carries a range
     dt: float
     lanelets: dict[int, Lanelet]
     tracks: list[VehicleTrack]
@@ -218,12 +222,13 @@ def _track(obstacle, dt: float) -> VehicleTrack | None:
         if abs(step - expected) > max(0.5, 0.25 * expected):
             states, xy, steps = states[1:], xy[1:], steps[1:]
     speeds = [_exact_or_none(getattr(s, "velocity", None)) for s in states]
-    yaws = [_exact_or_none(getattr(s, "orientation", None)) for s in states]
-    if any(y is None for y in yaws):
-        # No orientation recorded (or only an interval): the direction of motion, which a
-        # vehicle's heading follows but for its slip angle.
-        motion = np.gradient(xy, axis=0)
-        yaws = np.arctan2(motion[:, 1], motion[:, 0])
+    yaws = np.array([_exact_or_none(getattr(s, "orientation", None)) for s in states], float)
+    missing = np.isnan(yaws)  # none recorded, or only an interval
+    # commonroad-io fills an initial state's missing fields with 0: where the trajectory has
+    # no orientation, the initial state's is that filler, not a measurement.
+    missing[0] |= bool(missing[1:].any())
+    if missing.any():
+        yaws[missing] = _headings_of_motion(xy, steps * dt)[missing]
     shape = obstacle.obstacle_shape
     return VehicleTrack(
         vehicle_id=int(obstacle.obstacle_id),
@@ -232,9 +237,23 @@ def _track(obstacle, dt: float) -> VehicleTrack | None:
         width=float(getattr(shape, "width", 1.8)),
         steps=steps.astype(np.int64),
         xy=xy,
-        yaw=np.asarray(yaws, dtype=float),
+        yaw=yaws,
         speed=None if any(v is None for v in speeds) else np.array(speeds, dtype=float),
     )
+
+
+def _headings_of_motion(xy: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Each state's direction of motion, which a vehicle's heading follows but for its slip
+    angle; where it moves slower than ``HEADING_MIN_SPEED`` (standing at a light), the
+    heading of its last motion, and before any, of its first."""
+    motion = np.gradient(xy, times, axis=0)
+    heading = np.arctan2(motion[:, 1], motion[:, 0])
+    moving = np.hypot(motion[:, 0], motion[:, 1]) >= HEADING_MIN_SPEED
+    if not moving.any():
+        return np.zeros(len(xy))
+    last = np.maximum.accumulate(np.where(moving, np.arange(len(xy)), -1))
+    last[last < 0] = np.flatnonzero(moving)[0]
+    return heading[last]
 
 
 def _exact_or_none(value) -> float | None:
@@ -245,27 +264,31 @@ def _exact_or_none(value) -> float | None:
         return None
 
 
-def _step_range(scenario_id, tracks: list[VehicleTrack]) -> int | None:
-    """The window's first step in its session, where the benchmark id's numbers are the
-    steps it spans (``_1040_T-1119``: 1040 to 1119); None where they are not.
+def _session_offset(scenario_id, tracks: list[VehicleTrack]) -> int | None:
+    """What the window's time steps add up to the session's, where the benchmark id's
+    numbers are the steps the window spans (``_1040_T-1119``: 1040 to 1119); None where
+    they are not.
 
-    The steps in the file are either counted from the window's start (MONA's: 0 to 79;
-    the session's first, ``_1_T-79``, holds steps 0 to 79) or already the session's (as
-    commonroad-dataset-converter writes by default): those are inside the id's range and
-    shift by nothing. A pair of numbers that does not fit the file's steps either way
-    (``_1_T-5`` over 100 steps: a configuration and a prediction id) is no range, and the
-    file a recording of its own."""
+    The steps in a file are either counted from the window's start (MONA's: 0 to 79; the
+    session's first, ``_1_T-79``, holds steps 0 to 79), or already the session's own, which
+    fall inside the id's range and add nothing. Where both readings fit, the one whose last
+    step lies nearer the window's end is taken (a window's last vehicles leave at its end).
+    A pair of numbers that fits the file's steps in neither reading (``_1_T-5`` over 100
+    steps: a configuration and a prediction id) is no range, and the file a recording of
+    its own; so are windows whose ranges overlap (:func:`group_recordings`)."""
     first, last = scenario_id.configuration_id, scenario_id.prediction_id
     if not isinstance(first, int) or not isinstance(last, int) or last <= first:
         return None  # also the interactive and cooperative ids (_I-1-1, _T-1-2): lists
     low = min(int(t.steps.min()) for t in tracks)
     high = max(int(t.steps.max()) for t in tracks)
+    readings = []  # (how far the last step falls short of the window's end, the offset)
     if low >= first - 1 and high <= last:
-        return 0  # the session's own steps
+        readings.append((last - high, 0))  # the session's own steps
     if high <= last - first + 1:  # counted from the window's start
         start = last - high  # by its last step: the first is off by one in the first window
-        return first if abs(start - first) > 1 else start  # no vehicle at the window's end
-    return None
+        offset = first if abs(start - first) > 1 else start  # no vehicle at the window's end
+        readings.append((abs(last - first - high), offset))
+    return min(readings)[1] if readings else None
 
 
 def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
@@ -336,7 +359,7 @@ def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
         path=path,
         benchmark_id=str(sid),
         session=(str(sid.country_id), str(sid.map_name), str(sid.map_id)),
-        first_step=_step_range(sid, tracks),
+        first_step=_session_offset(sid, tracks),
         dt=dt,
         lanelets=lanelets,
         tracks=tracks,
@@ -373,27 +396,23 @@ def group_recordings(windows: list[ScenarioWindow]) -> list[Recording]:
     """Stitch the windows of each session into one recording; the rest stand alone.
 
     Windows stitch when their ids carry step ranges, they share the site and the time step,
-    and their lanelet graphs name the same lanelets.
+    their lanelet graphs name the same lanelets, and no two of them cover the same steps
+    (consecutive windows meet; ids whose numbers only look like ranges, ``_1_T-200`` and
+    ``_2_T-200`` over 100 steps each, overlap, and stitched they would lose the second's
+    vehicles under the first's ids).
     """
     sessions: dict[tuple, list[ScenarioWindow]] = defaultdict(list)
-    recordings = []
+    alone = [w for w in windows if w.first_step is None]
     for window in windows:
-        if window.first_step is None:
-            recordings.append(
-                Recording(
-                    window.benchmark_id,
-                    [window.path],
-                    window.dt,
-                    window.lanelets,
-                    window.tracks,
-                    window.skipped,
-                )
-            )
-        else:
+        if window.first_step is not None:
             key = (*window.session, window.dt, tuple(sorted(window.lanelets)))
             sessions[key].append(window)
+    recordings = []
     for key, members in sessions.items():
         members.sort(key=lambda w: w.first_step)
+        if _overlap(members):
+            alone += members
+            continue
         pieces: dict[int, list[VehicleTrack]] = defaultdict(list)
         skipped = Counter()
         for window in members:
@@ -414,4 +433,17 @@ def group_recordings(windows: list[ScenarioWindow]) -> list[Recording]:
                 skipped,
             )
         )
+    recordings += [
+        Recording(w.benchmark_id, [w.path], w.dt, w.lanelets, w.tracks, w.skipped) for w in alone
+    ]
     return sorted(recordings, key=lambda r: r.name)
+
+
+def _overlap(members: list[ScenarioWindow]) -> bool:
+    """Whether two of a session's windows (in order) cover more than one common step."""
+    spans = [
+        (w.first_step + min(int(t.steps.min()) for t in w.tracks),
+         w.first_step + max(int(t.steps.max()) for t in w.tracks))
+        for w in members
+    ]  # fmt: skip
+    return any(later[0] < earlier[1] for earlier, later in pairwise(spans))
