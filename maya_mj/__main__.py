@@ -92,17 +92,20 @@ def main(cfg: DictConfig) -> None:
         from maya_mj.bridge.online import from_config
 
         online = from_config(cfg)
+    from maya_mj.generation.executors import sigterm_exits
+
     try:
-        summary = run(cfg, online)
+        with sigterm_exits():  # a SIGTERM, as a Ctrl-C, runs the run's cleanup first
+            summary = run(cfg, online)
     except (RunConfigError, HDMapError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemExit) as stop:
         # The run's own cleanup has run: a video being written is dropped, ports closed.
         print(
             "stopped: its video and frame are not written (dumps so far are kept)", file=sys.stderr
         )
-        sys.exit(130)
+        sys.exit(130 if isinstance(stop, KeyboardInterrupt) else stop.code)
     print(summary_json(summary))
 
 

@@ -113,7 +113,10 @@ def run(cfg: DictConfig | dict, online=None) -> dict[str, Any]:
     """Run the configured scene; returns the summary that the CLI prints. ``online``: a
     function of the simulation that returns an overlay (``update()``, ``drawn_vehicles()``,
     ``zones``, ``metrics.summary()``), e.g. :func:`maya_mj.bridge.online.from_config`'s."""
-    duration = float(cfg.get("duration", 60.0))
+    try:
+        duration = float(cfg.get("duration", 60.0))
+    except (TypeError, ValueError):
+        raise RunConfigError(f"duration={cfg.get('duration')!r}: not a number of seconds") from None
     if not 0 < duration < math.inf:
         raise RunConfigError(f"duration={duration} must be a positive number of seconds")
     _check_outputs(cfg)
@@ -362,6 +365,7 @@ def _make_dumper(cfg, sensors):
 
 def _make_streams(cfg, sim: Simulation, sensors):
     """The streaming ports and the control port, if any is configured."""
+    from maya_mj.io.shm import RingError
     from maya_mj.io.streams import StreamConfig, Streams
 
     options = {key: cfg[key] for key in STREAM_OPTIONS if cfg.get(key) is not None}
@@ -370,7 +374,7 @@ def _make_streams(cfg, sim: Simulation, sensors):
         return None
     try:
         return Streams(sim, streams, sensors)
-    except (ValueError, OSError) as error:
+    except (ValueError, OSError, RingError) as error:  # a shm name another simulator holds
         raise RunConfigError(f"streams: {error}") from error
 
 

@@ -138,6 +138,12 @@ class Simulation:
         count = tc.vehicles if tc.vehicles is not None else self._count_from_density()
         if count < 1:
             raise ValueError(f"traffic.vehicles={count} must be at least 1")
+        room = len(self._spawn_places())
+        if count > room:  # said before the fleet's model is built: that takes a while
+            raise ValueError(
+                f"traffic.vehicles={count} do not fit on the map {hd_map.name!r} "
+                f"at spawn_spacing={tc.spawn_spacing} m (room for {room})"
+            )
         # Loaded once: a reset that changes the fleet's vehicle types builds from these.
         self._types = {kind: load_vehicle(kind) for kind in VEHICLE_TYPES}
         unknown = [k for k in tc.mix if k not in self._types]
@@ -281,12 +287,18 @@ class Simulation:
                     stack.append((nxt, iter(lanes[nxt].successors)))
         return ahead
 
-    def _spawn_initial(self) -> None:
-        candidates = []
+    def _spawn_places(self) -> list[tuple[Lane, float]]:
+        """Where vehicles may start: every ``spawn_spacing`` m of the driving lanes, clear
+        of their ends."""
+        places = []
         for lane in self._spawn_lanes():
             end = lane.length - (30.0 if lane.stop_line is not None else 60.0)
             for s in np.arange(15.0, end, self.cfg.traffic.spawn_spacing):
-                candidates.append((lane, float(s)))
+                places.append((lane, float(s)))
+        return places
+
+    def _spawn_initial(self) -> None:
+        candidates = self._spawn_places()
         order = self.rng.permutation(len(candidates))
         if candidates:
             # The ego takes the first place in the shuffled order with the most road ahead
@@ -299,19 +311,10 @@ class Simulation:
             most = max(room)
             pick = next(i for i, k in enumerate(order) if room[k] >= most - 1.0)
             order[[0, pick]] = order[[pick, 0]]
-        slots = list(range(len(self.kinds)))
-        placed = 0
-        for k in order:
-            if placed == len(slots):
-                break
+        # Every slot has a place: __init__ counted them.
+        for slot, k in enumerate(order[: len(self.kinds)]):
             lane, s = candidates[k]
-            self._spawn(slots[placed], lane, s)
-            placed += 1
-        if placed < len(slots):
-            raise ValueError(
-                f"traffic.vehicles={len(slots)} do not fit on the map {self.map.name!r} "
-                f"at spawn_spacing={self.cfg.traffic.spawn_spacing} m (room for {placed})"
-            )
+            self._spawn(slot, lane, s)
 
     def _spawn(self, slot: int, lane: Lane, s: float, speed: float | None = None) -> Agent:
         params = self.fleet.params[slot]

@@ -246,6 +246,30 @@ def test_the_ring_survives_a_reader_that_dies():
     writer.close()
 
 
+def test_the_shm_control_port_follows_a_client_that_comes_after_another():
+    """A new client of the name makes a new ring (the old one is unlinked): the port lets
+    go of the one its first client left and reads the next."""
+    from maya_mj.io.streams import _ShmControl
+
+    name, got = ring_name(), []
+    port = _ShmControl(name, got.append)
+
+    def send(writer: RingWriter, k: int) -> None:
+        writer.publish(encode(Message(MessageType.CONTROL, {}, {"k": k})))
+
+    first = RingWriter(name, slots=4, slot_bytes=1 << 12)
+    send(first, 1)
+    port.poll()
+    first.close()
+    second = RingWriter(name, slots=4, slot_bytes=1 << 12)
+    send(second, 2)
+    for _ in range(2):  # the first poll lets go of the old ring, the next reads the new
+        port.poll()
+    assert [m.meta["k"] for m in got] == [1, 2]
+    port.close()
+    second.close()
+
+
 # -- the simulator's streams -----------------------------------------------------------------
 @pytest.fixture
 def streamed():

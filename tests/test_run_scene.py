@@ -130,6 +130,42 @@ def test_skeleton_mode_writes_a_video(tmp_path):
         assert container.streams.video[0].codec_context.name == "h264", "browsers play it"
 
 
+def test_a_sigterm_runs_the_runs_cleanup_as_a_ctrl_c_does(tmp_path):
+    """A video being written is dropped and a shared-memory port unlinked: a SIGTERM had
+    ended the process past every cleanup, leaving the partial file and the segment."""
+    import signal
+    import time
+    import uuid
+
+    video, ring = tmp_path / "term.mp4", f"maya_test_{uuid.uuid4().hex[:10]}"
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    run = subprocess.Popen(
+        [sys.executable, "-m", "maya_mj", "progress=false", "duration=120", "skeleton=true",
+         f"video={video}", "width=160", "height=96", f"log_port=shm://{ring}"],
+        cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".*partial*")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert list(tmp_path.glob(".*partial*")), "the video had begun"
+    run.send_signal(signal.SIGTERM)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 128 + signal.SIGTERM, err
+    assert "stopped" in err
+    assert list(tmp_path.iterdir()) == [] and not os.path.exists(f"/dev/shm/{ring}")
+
+
+def test_more_vehicles_than_the_map_has_room_for_are_refused_before_the_fleet_is_built(
+    monkeypatch,
+):
+    def built(self) -> None:
+        raise AssertionError("the fleet was built first")
+
+    monkeypatch.setattr(Simulation, "_build_fleet", built)
+    with pytest.raises(ValueError, match=r"traffic.vehicles=100000 do not fit .* \(room for"):
+        Simulation(build_highway(HighwayConfig()), SimConfig(traffic=TrafficConfig(vehicles=10**5)))
+
+
 def _probe(path) -> tuple[str, str, int, int, int]:
     """Codec, pixel format, width, height and decoded frames, as PyAV reads them."""
     with av.open(str(path)) as container:

@@ -201,6 +201,12 @@ class RingReader:
     def _head(self) -> int:
         return struct.unpack_from("<Q", self._buf, NEXT_SEQ_OFFSET)[0]
 
+    def abandoned(self) -> bool:
+        """Whether this ring's writer let go of it (closed it, writing pid 0, or died): a
+        new writer of the name makes a new segment, which this reader does not see."""
+        (pid,) = struct.unpack_from("<Q", self._buf, WRITER_PID_OFFSET)
+        return pid == 0 or not _alive(pid)
+
     def pending(self) -> bool:
         """Whether a message the reader has not taken is in the ring."""
         return self.next < self._head()

@@ -248,6 +248,9 @@ class _ShmControl:
                 self.reader = None
                 return
             if got is None:
+                if self.reader.abandoned():  # its client left: attach to the next one's ring
+                    self.reader.close()
+                    self.reader = None
                 return
             try:
                 got[0].meta.pop("token", None)  # the token is the TCP port's; a ring is local
