@@ -74,7 +74,7 @@ def _ramp_traffic(cfg) -> bool:
 def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     """Write the dataset; returns its manifest."""
     from maya_mj.generation.executors import run_local, run_ray, sigterm_exits
-    from maya_mj.generation.shards import completed, remove_partial_shards
+    from maya_mj.generation.shards import completed, remove_partial_shards, remove_shards_outside
     from maya_mj.record.manifest import build_manifest, write_manifest
 
     out = Path(generation.out)
@@ -87,6 +87,7 @@ def generate(generation: GenerationConfig, progress: bool = True) -> dict:
         "simulator": simulator_digest(),  # the code that wrote the shards
     }
     plan = generation.shards()
+    remove_shards_outside(out, plan)
     done = [meta for shard in plan if (meta := completed(out, shard, cfg["fingerprint"]))]
     finished = {(m["split"], m["index"]) for m in done}
     todo = [s for s in plan if (s["split"], s["index"]) not in finished]
@@ -210,6 +211,9 @@ def main(cfg: DictConfig) -> None:
         sys.exit(130)
     except (ValueError, RuntimeError, FileExistsError, ArithmeticError) as error:
         print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
+    except OSError as error:  # an out= that cannot be made (a read-only place, a file's path)
+        print(f"error: out={cfg['out']}: {error}", file=sys.stderr)
         sys.exit(2)
     diverged = [d for v in manifest["splits"].values() for d in v.get("diverged_episodes", [])]
     if diverged:

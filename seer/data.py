@@ -134,6 +134,10 @@ class IntentDataModule(L.LightningDataModule):
         seq_len: int | None = None,
     ) -> None:
         super().__init__()
+        if not isinstance(batch_size, int) or batch_size < 1:
+            raise ValueError(f"data.batch_size={batch_size!r}: must be a whole number, at least 1")
+        if not 0 <= val_fraction < 1:
+            raise ValueError(f"data.val_fraction={val_fraction}: must be in [0, 1)")
         self.data_dir = str(data_dir)
         self.features = list(features)
         self.class_map = ClassMap.from_config(classes)

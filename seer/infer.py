@@ -318,6 +318,9 @@ def _infer(cfg) -> int:
             ) from None
         if not isinstance(x, torch.Tensor):
             raise ValueError(f"input={source}: holds a {type(x).__name__}, not a tensor")
+        if x.is_floating_point() and not bool(torch.isfinite(x).all()):
+            # The net gives nan logits, whose argmax would read as a confident lane keep.
+            raise ValueError(f"input={source}: holds nan or infinite values")
         try:
             logits = predictor.logits(x.float()).cpu()
         except ValueError as error:

@@ -238,7 +238,14 @@ def prepare(cfg: DictConfig, callbacks: list | None = None) -> Callable[[], floa
     resume_from = str(resumed) if resumed else None
     resume_step = None
     if resume_from:
-        resume_step = int(read_checkpoint(resume_from)["global_step"])
+        state = read_checkpoint(resume_from)
+        resume_step = int(state["global_step"])
+        done, wanted = int(state.get("epoch", 0)) + 1, cfg.trainer.get("max_epochs")
+        if wanted is not None and 0 <= wanted < done:
+            raise ValueError(
+                f"resume={cfg.resume}: its run has done {done} epoch(s), more than "
+                f"trainer.max_epochs={wanted}; ask for more to go on"
+            )
     trainer_cfg = OmegaConf.to_container(cfg.trainer)
     trainer = L.Trainer(
         **{k: v for k, v in trainer_cfg.items() if v is not None},

@@ -470,8 +470,10 @@ def test_the_infer_command_runs_a_saved_batch_as_the_cpp_program_does(trained, t
     assert [line.split()[1] for line in lines] == expected.intent_names
     np.testing.assert_array_equal(torch.load(out).numpy(), Predictor(trained["model"]).logits(x))
     torch.save(x[..., :2], tmp_path / "narrow.pt")
+    torch.save(torch.full_like(x, float("nan")), tmp_path / "nan.pt")
     for given, why in (
         (tmp_path / "narrow.pt", "expected windows of shape (batch >= 1, time >= 1, 3 features"),
+        (tmp_path / "nan.pt", "holds nan or infinite values"),  # not a confident lane keep
         (trained["model"], "an exported model, not a tensor"),
         (tmp_path / "none.pt", "no such file"),
     ):

@@ -185,6 +185,13 @@ def test_generation_is_reproducible_and_resumes(tmp_path, dataset_a):
     assert resumed["generation"]["shards_written"] == 1
     assert resumed["generation"]["shards_reused"] == len(resumed["shards"]) - 1
     assert resumed["shards"][0]["sha256"] == manifest["shards"][0]["sha256"]
+    # Rerun with larger shards: the old plan's extra shard goes, and the folder verifies.
+    larger = generate(config(tmp_path, shard_sequences=600), progress=False)
+    assert sorted(p.name for p in (tmp_path / "A" / "train").iterdir()) == [
+        "shard-00000.json",
+        "shard-00000.tfrecord",
+    ]
+    assert larger["splits"]["train"]["shards"] == 1 and verify(tmp_path / "A").ok
 
 
 def test_a_generation_never_writes_into_another_dataset_unless_told(tmp_path, dataset_a):
@@ -359,6 +366,13 @@ def test_bad_options_are_refused_by_name(tmp_path):
         config(tmp_path, variant="fancy")
     with pytest.raises(ValueError, match=r"traffic.density=-1.0 must be in \(0, 1000\)"):
         config(tmp_path, traffic={"density": -1})
+    # Caught here, not deep in a worker pool or numpy (a traceback, or a folder left).
+    for key, value in (("workers", "abc"), ("workers", 1.5), ("workers", 0), ("seed", -1)):
+        with pytest.raises(ValueError, match=f"{key}={value!r}: must be a whole number"):
+            config(tmp_path, **{key: value})
+    with pytest.raises(ValueError, match=r"warmup_seconds=-1.0 must not be negative"):
+        config(tmp_path, warmup_seconds=-1.0)
+    assert not (tmp_path / "A").exists()
 
 
 def test_ctrl_c_stops_cleanly_and_the_same_command_resumes(tmp_path):

@@ -330,6 +330,11 @@ def test_a_run_resumes_with_more_epochs_than_it_began_with(data_root, tmp_path):
     assert done["optimizer_states"][0]["param_groups"][0]["lr"] == pytest.approx(
         schedule["_last_lr"][0]
     )
+    # Fewer epochs than the run has done: refused by name before training (Lightning's
+    # refusal came from inside the fit, as a traceback).
+    fewer = compose_train(root, tmp_path, *options, "trainer.max_epochs=1", "resume=true")
+    with pytest.raises(ValueError, match=r"has done 3 epoch\(s\), more than trainer.max_epochs=1"):
+        run(fewer, tmp_path)
 
 
 def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(data_root, tmp_path):
@@ -457,3 +462,14 @@ def test_a_sweep_over_seq_len_names_each_folder_by_its_window(data_root, tmp_pat
     assert swept.returncode == 0, swept.stderr[-2000:]
     names = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
     assert names == ["0_A_lstm_xy_heading_T12", "1_A_lstm_xy_heading_T6"]
+
+
+def test_a_batch_size_or_validation_share_out_of_range_is_refused_by_name(data_root):
+    from seer.data import IntentDataModule
+
+    root = tiny_dataset(data_root, "A")
+    classes = ["lane_keep", "change_lane_right", "change_lane_left"]
+    with pytest.raises(ValueError, match=r"data.batch_size=0: must be a whole number"):
+        IntentDataModule(f"{root}/A", ["s", "d"], classes, batch_size=0)
+    with pytest.raises(ValueError, match=r"data.val_fraction=1.5: must be in \[0, 1\)"):
+        IntentDataModule(f"{root}/A", ["s", "d"], classes, val_fraction=1.5)

@@ -58,6 +58,12 @@ class GenerationConfig:
             raise ValueError(f"executor={self.executor!r} must be local or ray")
         if not self.scale > 0:
             raise ValueError(f"scale={self.scale} must be positive")
+        for key, least in (("workers", 1), ("seed", 0)):
+            value = getattr(self, key)
+            if (key != "workers" or value is not None) and not _whole(value, least):
+                raise ValueError(f"{key}={value!r}: must be a whole number, at least {least}")
+        if not self.warmup_seconds >= 0:
+            raise ValueError(f"warmup_seconds={self.warmup_seconds} must not be negative")
         if not 0 < self.density < 1000:
             raise ValueError(f"traffic.density={self.density} must be in (0, 1000) per km-lane")
         if self.seq_len < 1:
@@ -157,3 +163,7 @@ def simulator_digest() -> str:
         digest.update(path.relative_to(PACKAGE_DIR).as_posix().encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
+
+
+def _whole(value, least: int) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= least

@@ -37,6 +37,17 @@ def remove_partial_shards(out: str | os.PathLike) -> None:
         partial.unlink(missing_ok=True)
 
 
+def remove_shards_outside(out: str | os.PathLike, plan: list[dict]) -> None:
+    """Delete the shards (and sidecars) of ``out`` that ``plan`` does not hold: a rerun
+    with another shard size leaves fewer shards, and the old ones would fail verify."""
+    keep = {shard_path(out, shard) for shard in plan}
+    keep |= {sidecar_path(path) for path in keep}
+    for split in {shard["split"] for shard in plan}:
+        for path in (Path(out) / split).glob("shard-*"):
+            if path.suffix in (".tfrecord", ".json") and path not in keep:
+                path.unlink(missing_ok=True)
+
+
 def write_json(path: Path, data: dict) -> None:
     write_atomic(path, json.dumps(data, indent=1, sort_keys=True))
 
