@@ -106,11 +106,16 @@ class IntentModule(L.LightningModule):
         # caller's RNG alone.
         if self._trainer is not None and "torch_rng_state" in checkpoint:
             torch.set_rng_state(checkpoint["torch_rng_state"])
+        # A run that began too short for a schedule goes on without one: a schedule made
+        # now would find the restored optimizer without the state it keeps (a crash).
+        self._unscheduled = self._trainer is not None and not checkpoint.get("lr_schedulers")
 
     def configure_optimizers(self):
         optimizer = torch.optim.AdamW(
             self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
         )
+        if getattr(self, "_unscheduled", False):
+            return optimizer
         total = int(self.trainer.estimated_stepping_batches)
         epochs = max(self.trainer.max_epochs or 1, 1)
         warmup = max(2, int(total * self.hparams.warmup_epochs / epochs))

@@ -337,6 +337,21 @@ def test_a_run_resumes_with_more_epochs_than_it_began_with(data_root, tmp_path):
         run(fewer, tmp_path)
 
 
+def test_a_run_too_short_for_a_schedule_resumes_with_more_epochs(data_root, tmp_path):
+    """It goes on without a schedule: one made at the resume crashed on the restored
+    optimizer (KeyError: 'initial_lr')."""
+    root = tiny_dataset(data_root, "A")
+    options = ["+experiment=datasetA_gru", "logger=csv", "trainer.enable_progress_bar=false",
+               "evaluate=false", "data.batch_size=4096"]  # fmt: skip
+    train(compose_train(root, tmp_path, *options, "trainer.max_epochs=1"))
+    first = torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=True)
+    assert not first["lr_schedulers"], "too few steps for a schedule"
+    # Ten epochs' steps are enough for a schedule, had the run begun with them.
+    run(compose_train(root, tmp_path, *options, "trainer.max_epochs=10", "resume=true"), tmp_path)
+    done = torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=True)
+    assert done["global_step"] == 10 * first["global_step"] and not done["lr_schedulers"]
+
+
 def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(data_root, tmp_path):
     root = tiny_dataset(data_root, "A")
     base = [
