@@ -323,7 +323,11 @@ def _check_resume(argv: list[str]) -> None:
             from hydra import compose, initialize_config_dir
 
             # The run folder train.yaml's hydra.run.dir gives (run_folder: the newest run).
-            overrides = [a for a in argv if not a.startswith(("-", "hydra"))]
+            # Hydra's own options are left out, but for where the runs go.
+            overrides = [
+                a for a in argv
+                if not a.startswith(("-", "hydra")) or a.startswith("hydra.run.dir=")
+            ]  # fmt: skip
             with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
                 cfg = compose("train", overrides=overrides, return_hydra_config=True)
             resume_checkpoint(value, Path(cfg.hydra.run.dir))

@@ -389,6 +389,12 @@ def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(da
     assert seer_train("trainer.max_epochs=2", f"resume={last}").returncode == 0
     assert steps(runs[0]) == 2 * first, "a checkpoint path continues its own run"
     assert len([p for p in family.iterdir() if not p.is_symlink()]) == 2, "no new folders"
+    # A run folder given (of a family with no run under outputs/): resume=true goes on there.
+    elsewhere = [f"hydra.run.dir={tmp_path / 'elsewhere'}", "features=xy"]
+    assert seer_train("trainer.max_epochs=1", *elsewhere).returncode == 0
+    again = seer_train("trainer.max_epochs=2", *elsewhere, "resume=true")
+    assert again.returncode == 0, again.stderr
+    assert steps(tmp_path / "elsewhere") == 2 * first
     loose = tmp_path / "copy.ckpt"
     loose.write_bytes(last.read_bytes())
     outside = seer_train(f"resume={loose}")  # its run folder would be tmp_path itself
