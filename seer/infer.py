@@ -49,6 +49,11 @@ def load_model(path: str | Path, device: str = "cpu") -> tuple[torch.jit.ScriptM
                 f"{path}: a training checkpoint, not an exported model (seer.evaluate takes it "
                 "as ckpt=PATH; python -m seer.export ckpt=PATH exports it)"
             ) from None
+        if path.suffix == ".onnx":
+            raise SeerModelError(
+                f"{path}: an ONNX file; this takes the TorchScript archive that seer.export "
+                "writes beside it (model.pt), or run the .onnx with onnxruntime"
+            ) from None
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise SeerModelError(f"{path}: not a TorchScript archive ({first})") from error
     if not extra[META_FILE]:

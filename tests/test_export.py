@@ -483,6 +483,8 @@ def test_the_infer_command_runs_a_saved_batch_as_the_cpp_program_does(trained, t
 
 def test_a_checkpoint_and_an_exported_model_given_for_each_other_are_named(trained, capsys):
     data = f"data={trained['data']}"
+    assert evaluate_main([f"model={trained['onnx']}", data]) == 2
+    assert "an ONNX file; this takes the TorchScript archive" in capsys.readouterr().err
     assert evaluate_main([f"model={trained['ckpt']}", data]) == 2
     assert "a training checkpoint, not an exported model" in capsys.readouterr().err
     assert evaluate_main([f"ckpt={trained['model']}", data]) == 2
