@@ -37,6 +37,7 @@ class IntentModule(L.LightningModule):
         checkpoint for the exported model."""
         super().__init__()
         self.save_hyperparameters()
+        self._unscheduled = False  # a resumed run that began without a schedule
         self.classes = list(classes)
         self.net = SeerNet(
             features, len(classes), cell, hidden_size, embedding_size, num_layers, dropout
@@ -114,7 +115,7 @@ class IntentModule(L.LightningModule):
         optimizer = torch.optim.AdamW(
             self.parameters(), lr=self.hparams.lr, weight_decay=self.hparams.weight_decay
         )
-        if getattr(self, "_unscheduled", False):
+        if self._unscheduled:
             return optimizer
         total = int(self.trainer.estimated_stepping_batches)
         epochs = max(self.trainer.max_epochs or 1, 1)

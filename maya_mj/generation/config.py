@@ -58,10 +58,10 @@ class GenerationConfig:
             raise ValueError(f"executor={self.executor!r} must be local or ray")
         if not self.scale > 0:
             raise ValueError(f"scale={self.scale} must be positive")
-        for key, least in (("workers", 1), ("seed", 0)):
-            value = getattr(self, key)
-            if (key != "workers" or value is not None) and not _whole(value, least):
-                raise ValueError(f"{key}={value!r}: must be a whole number, at least {least}")
+        if self.workers is not None and not _whole(self.workers, 1):
+            raise ValueError(f"workers={self.workers!r}: must be a whole number, at least 1")
+        if not _whole(self.seed, 0):
+            raise ValueError(f"seed={self.seed!r}: must be a whole number, at least 0")
         if not self.warmup_seconds >= 0:
             raise ValueError(f"warmup_seconds={self.warmup_seconds} must not be negative")
         if not 0 < self.density < 1000:

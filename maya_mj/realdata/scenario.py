@@ -218,7 +218,7 @@ def _track(obstacle, dt: float) -> VehicleTrack | None:
     speed = _exact_or_none(getattr(states[1], "velocity", None))
     if speed is not None and len(states) > 2:
         step = np.linalg.norm(xy[1] - xy[0])
-        expected = abs(float(speed)) * dt * (steps[1] - steps[0])
+        expected = abs(speed) * dt * (steps[1] - steps[0])
         if abs(step - expected) > max(0.5, 0.25 * expected):
             states, xy, steps = states[1:], xy[1:], steps[1:]
     speeds = [_exact_or_none(getattr(s, "velocity", None)) for s in states]
