@@ -73,6 +73,9 @@ def test_realistic_traffic_stays_in_the_calibrated_ranges(realistic_tracks):
     assert 0.01 <= np.median(stats["tracking_noise"]) <= 0.04
     # The tracker's heading bias is within +-0.04 rad; a few stretches on curves add more.
     assert np.percentile(np.abs(stats["heading_bias"]), 90) <= 0.045
+    # Time headways in moving traffic, medians: MONA 1.77 s, NGSIM 2.09 s; the realistic
+    # highway 1.93 s with the IIDM's drivers (2.14 s with plain IDM's) when calibrated.
+    assert 1.5 <= np.median(stats["time_headway"]) <= 2.3
 
 
 def test_the_tracker_moves_a_track_as_one_and_leaves_plain_data_alone():
@@ -221,6 +224,25 @@ def test_headways_are_measured_to_the_vehicle_ahead_in_the_same_lane():
     crawling = track(4, -60.0, 0.0, 3.0)  # under 5 m/s: a queue, not measured
     headways = time_headways([follower, leader, beside, crawling], 5.0)
     assert headways == pytest.approx(np.full(n, 2.5))
+
+
+def test_realistic_drivers_follow_by_the_iidm_and_the_paper_s_by_idm():
+    """The realistic variant's drivers close up to their time headway near their desired
+    speed (the IIDM); the plain presets keep the paper's IDM, so they reproduce."""
+    from maya_mj.generation.scenes import episode_world
+    from maya_mj.sim import Simulation
+
+    for scene in ("highway", "urban"):
+        realistic = episode_world(scene, "realistic", seed=1, density=0.02)
+        plain = episode_world(scene, "plain", seed=1, density=0.02)
+        assert realistic.sim_config.drivers.car_following == Realism().car_following == "iidm"
+        assert plain.sim_config.drivers.car_following == DriverConfig().car_following == "idm"
+    sim = Simulation(realistic.hd_map, realistic.sim_config)
+    assert sim.agents and all(agent.driver.improved_idm for agent in sim.agents.values())
+    with pytest.raises(ValueError, match="realism.car_following='gipps'"):
+        Realism.from_dict({"car_following": "gipps"})
+    with pytest.raises(ValueError, match="drivers.car_following: 'gipps'"):
+        DriverConfig(car_following="gipps")
 
 
 def test_town_lane_changes_may_be_quicker_than_the_highway_s():

@@ -43,6 +43,7 @@ def situations() -> dict[str, np.ndarray]:
         "u": rng.uniform(-0.2, 1.2, N),
         "start_speed": rng.uniform(0.0, 30.0, N),
         "accel": rng.uniform(-9.0, 4.0, N),
+        "improved_idm": (rng.random(N) < 0.5).astype(float),  # half follow by the IIDM
     }
 
 
@@ -55,7 +56,11 @@ def test_car_following_and_the_lane_change_rules_agree(situations):
     driver = [s[k] for k in ("comfort_accel", "comfort_decel", "time_headway", "min_gap")]
     gap = np.where(np.isinf(s["gap"]), traffic.BIG, s["gap"])
     for name, columns, jax_columns in (
-        ("idm", [s["speed"], s["desired"], s["gap"], s["leader_speed"], *driver], None),
+        (
+            "idm",
+            [s["speed"], s["desired"], s["gap"], s["leader_speed"], *driver, s["improved_idm"]],
+            None,
+        ),
         ("idm_interaction", [s["speed"], s["gap"], s["leader_speed"], *driver], None),
         ("mobil_incentive", [s["accel"], s["desired"] * 0.1, s["politeness"], s["after"]], None),
         ("lane_change_pace", [s["speed"], s["start_speed"]], None),
@@ -88,6 +93,43 @@ def test_car_following_and_the_lane_change_rules_agree(situations):
     assert (cpu_idm[np.isinf(s["gap"])] > -np.inf).all() and np.isfinite(cpu_idm).all()
 
 
+def _equilibrium_gap(speed: float, desired: float, improved: float) -> float:
+    """The gap (bumper to bumper) at which a follower at ``speed`` behind a leader at the
+    same speed neither speeds up nor slows down."""
+    terms = (1.5, 2.5, 1.2, 2.0, improved)  # accel, decel, T, s0
+    low, high = 0.5, 1e5
+    for _ in range(200):  # the acceleration grows with the gap: bisect its root
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if CPU.idm(speed, desired, mid, speed, *terms) < 0 else (low, mid)
+    return 0.5 * (low + high)
+
+
+@pytest.mark.parametrize("share_of_desired", [0.5, 0.9, 0.97, 0.995])
+def test_the_iidm_holds_the_time_headway_up_to_the_desired_speed(share_of_desired):
+    """Plain IDM's follower hangs back behind a leader near its own desired speed (the
+    equilibrium gap s*/sqrt(1 - (v/v0)^4) grows without bound); the IIDM's holds s* =
+    s0 + v T at every speed below the desired one (Treiber and Kesting 2013, 11.3.7)."""
+    desired = 20.0
+    speed = share_of_desired * desired
+    wanted = 2.0 + speed * 1.2
+    plain, improved = (_equilibrium_gap(speed, desired, flag) for flag in (0.0, 1.0))
+    assert improved == pytest.approx(wanted, rel=1e-6)
+    assert plain == pytest.approx(wanted / math.sqrt(1.0 - share_of_desired**4), rel=1e-6)
+
+
+def test_the_iidm_above_the_desired_speed_brakes_gently_toward_it():
+    """Above v0 on a free road the IIDM brakes at -decel (1 - (v0/v)^(4 a/decel)): gently
+    near v0, never harder than the comfortable decel; plain IDM's term is cut at -decel."""
+    terms = (1.5, 2.5, 1.2, 2.0)
+    near, far = (CPU.idm(v, 20.0, math.inf, 0.0, *terms, 1.0) for v in (20.2, 40.0))
+    assert -0.1 < near < 0.0 and -2.5 < far < near
+    assert far == pytest.approx(-2.5 * (1.0 - 0.5 ** (4 * 1.5 / 2.5)))
+    assert CPU.idm(40.0, 20.0, math.inf, 0.0, *terms, 0.0) == pytest.approx(-2.5)
+    # Below v0 with a leader far off, both are IDM's free-road acceleration.
+    for flag in (0.0, 1.0):
+        assert CPU.idm(10.0, 20.0, math.inf, 0.0, *terms, flag) == pytest.approx(1.5 * 15 / 16)
+
+
 def test_the_speed_plan_and_its_intent_label_agree(situations):
     """The plan and the label, written once, on both backends: the terms, the plan and the
     hold to 1e-9, the label exactly, every intent among the labels."""
@@ -100,7 +142,7 @@ def test_the_speed_plan_and_its_intent_label_agree(situations):
     speed = np.maximum(s["speed"], 0.0)
     capability = rng.uniform(0.5, 4.0, N)
     plan_in = [speed, s["desired"], gap, s["leader_speed"], stop, stop_gap, *driver,
-               np.full(N, 7.0), capability]  # fmt: skip
+               s["improved_idm"], np.full(N, 7.0), capability]  # fmt: skip
     cpu_plan = [CPU.speed_plan(*(c[i].item() for c in plan_in)) for i in range(N)]
     jax_plan = traffic.K.speed_plan(*map(jnp.asarray, plan_in))
     for k, name in enumerate(("free", "follow", "stopping", "planned", "hold")):
@@ -212,7 +254,8 @@ def _driver(s: dict, i: int):
     from maya_mj.traffic.drivers import DriverProfile
 
     fields = DriverProfile.__dataclass_fields__
-    return DriverProfile(**{k: float(s[k][i]) for k in fields if k in s})
+    profile = {k: float(s[k][i]) for k in fields if k in s}
+    return DriverProfile(**profile | {"improved_idm": bool(profile["improved_idm"])})
 
 
 def test_the_realistic_drivers_drift_and_vary_alike(situations):
@@ -241,7 +284,7 @@ def test_the_realistic_drivers_drift_and_vary_alike(situations):
 _CACHE_PROBE = """
 import json
 from maya_mj.traffic.kernels import CPU
-CPU.idm(25.0, 30.0, 40.0, 20.0, 1.5, 2.5, 1.5, 2.0)  # calls idm_interaction
+CPU.idm(25.0, 30.0, 40.0, 20.0, 1.5, 2.5, 1.5, 2.0, 0.0)  # calls idm_interaction
 CPU.steering(0.1, 0.0, 10.0, 0.0, 0.0, False, True, 0.05, 1.0, 0.1, 0.0, 1.0, 2.7, 0.6, 0.002, 20.0)
 stats = {name: getattr(CPU, name).stats for name in ("idm", "steering")}
 print(json.dumps({k: [len(v.cache_hits), len(v.cache_misses)] for k, v in stats.items()}))

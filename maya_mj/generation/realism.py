@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from maya_mj.record.schema import FRAME_FEATURES
+from maya_mj.traffic.drivers import CAR_FOLLOWING_MODELS
 
 _FIELDS = list(FRAME_FEATURES)
 
@@ -31,6 +32,9 @@ class Realism:
     density_factor: tuple[float, float] = (0.7, 2.0)  # of traffic.density: free to congested
     speed_factor: tuple[float, float] = (0.8, 1.15)  # drivers' desired speed / the limit
     time_headway: tuple[float, float] = (0.6, 1.8)  # s, aggressive to calm drivers
+    # The drivers' car following: the improved IDM, which holds their time headway up to
+    # their desired speed (plain IDM's followers hang back there; the plain presets keep it).
+    car_following: str = "iidm"
     lane_change_duration: tuple[float, float] = (4.0, 11.0)  # s, aggressive to calm
     urban_lane_change_duration: tuple[float, float] = (3.0, 9.0)  # s, in town
     urban_lane_change_accel: float = 2.0  # m/s², the town's cap on a change's lateral accel
@@ -61,7 +65,11 @@ class Realism:
         if unknown:
             raise ValueError(f"realism: unknown keys {unknown}; have {sorted(names)}")
         typed = {
-            k: tuple(float(x) for x in v) if isinstance(v, list | tuple) else float(v)
+            k: tuple(float(x) for x in v)
+            if isinstance(v, list | tuple)
+            else v
+            if isinstance(v, str)
+            else float(v)
             for k, v in values.items()
         }
         realism = cls(**typed)
@@ -69,8 +77,15 @@ class Realism:
         return realism
 
     def check(self) -> None:
+        if self.car_following not in CAR_FOLLOWING_MODELS:
+            raise ValueError(
+                f"realism.car_following={self.car_following!r}: must be one of "
+                f"{', '.join(CAR_FOLLOWING_MODELS)}"
+            )
         for f in fields(self):
             value = getattr(self, f.name)
+            if isinstance(value, str):
+                continue
             pair = value if isinstance(value, tuple) else (value, value)
             if len(pair) != 2 or not all(np.isfinite(pair)) or min(pair) < 0 or pair[0] > pair[1]:
                 raise ValueError(

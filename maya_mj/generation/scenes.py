@@ -89,6 +89,7 @@ def episode_world(
             lane_change_duration=(quick, slow),
             lateral_wander=realism.lateral_wander,
             lane_position=realism.lane_position,
+            car_following=realism.car_following,
         ),
         planner=PlannerConfig(
             max_lateral_accel=(

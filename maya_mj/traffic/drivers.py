@@ -7,6 +7,8 @@ from functools import cached_property
 
 import numpy as np
 
+CAR_FOLLOWING_MODELS = ("idm", "iidm")
+
 
 @dataclass(frozen=True)
 class DriverProfile:
@@ -30,6 +32,9 @@ class DriverProfile:
     # m, the line the driver holds, off the lane's centre (left positive): drivers keep to
     # one side of their lane, and the drift wanders about that line, not the centre.
     lane_position: float = 0.0
+    # Car following by the improved IDM (IIDM), which holds the time headway up to the
+    # desired speed, not plain IDM (:func:`maya_mj.traffic.kernels.make_traffic_kernels`).
+    improved_idm: bool = False
 
     @cached_property
     def idm_terms(self) -> tuple[float, float, float, float]:
@@ -41,10 +46,11 @@ class DriverProfile:
     def planner_terms(self) -> tuple[float, ...]:
         """What the compiled planner reads of a driver, in its columns' order
         (:mod:`maya_mj.traffic.planner.plan`): the speed factor, the comfortable braking,
-        the accepted gap at a junction, the drift's spread and line, then :attr:`idm_terms`."""
+        the accepted gap at a junction, the drift's spread and line, then :attr:`idm_terms`
+        and whether the IIDM is the car following."""
         return (
             self.speed_factor, self.comfort_decel, self.gap_acceptance, self.lateral_wander,
-            self.lane_position, *self.idm_terms,
+            self.lane_position, *self.idm_terms, float(self.improved_idm),
         )  # fmt: skip
 
 
@@ -56,6 +62,21 @@ class DriverConfig:
     lane_change_duration: tuple[float, float] = (3.5, 5.5)  # at aggressiveness 1 and 0
     lateral_wander: tuple[float, float] = (0.0, 0.0)  # m, uniform per driver
     lane_position: float = 0.0  # m, std of the drivers' lines about the centre (normal)
+    # "idm" (the paper's drivers) or "iidm", the improved IDM (Treiber and Kesting), whose
+    # followers close up to their time headway near their desired speed, as real ones do.
+    car_following: str = "idm"
+
+    def __post_init__(self) -> None:
+        if self.car_following not in CAR_FOLLOWING_MODELS:
+            raise ValueError(
+                f"drivers.car_following: {self.car_following!r} is not one of "
+                f"{', '.join(CAR_FOLLOWING_MODELS)}"
+            )
+
+    @property
+    def improved_idm(self) -> bool:
+        """Whether the drivers follow by the IIDM."""
+        return self.car_following == "iidm"
 
 
 def sample_driver(rng: np.random.Generator, cfg: DriverConfig | None = None) -> DriverProfile:
@@ -70,6 +91,7 @@ def sample_driver(rng: np.random.Generator, cfg: DriverConfig | None = None) -> 
         **{k: float(v) for k, v in profile_from_draws(a, speed_draw, politeness, cfg).items()},
         lateral_wander=wander,
         lane_position=line,
+        improved_idm=cfg.improved_idm,
     )
 
 

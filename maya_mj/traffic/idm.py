@@ -2,7 +2,8 @@
 :mod:`maya_mj.traffic.kernels`, which the MJX backend maps over its vehicles.
 
 Treiber, Hennecke and Helbing, "Congested traffic states in empirical observations and
-microscopic simulations", Phys. Rev. E 62 (2000).
+microscopic simulations", Phys. Rev. E 62 (2000); Treiber and Kesting, "Traffic Flow
+Dynamics" (2013), 11.3.7, for the improved IDM.
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ def idm_acceleration(
     gap: float = FREE_ROAD_GAP,
     leader_speed: float = 0.0,
 ) -> float:
-    """IDM acceleration for ``speed`` toward ``desired_speed`` behind a leader ``gap`` m ahead
-    (bumper to bumper) moving at ``leader_speed``."""
+    """IDM acceleration (the IIDM's, for a driver who follows by it) for ``speed`` toward
+    ``desired_speed`` behind a leader ``gap`` m ahead (bumper to bumper) moving at
+    ``leader_speed``."""
     return CPU.idm(
-        float(speed), float(desired_speed), float(gap), float(leader_speed), *driver.idm_terms
-    )
+        float(speed), float(desired_speed), float(gap), float(leader_speed), *driver.idm_terms,
+        float(driver.improved_idm),
+    )  # fmt: skip

@@ -63,19 +63,39 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         return xp.where(gap >= FREE_ROAD, 0.0, ratio * ratio)
 
     @compiled
-    def idm(speed, desired, gap, leader_speed, accel, decel, time_headway, min_gap):
+    def idm(speed, desired, gap, leader_speed, accel, decel, time_headway, min_gap, improved):
         """IDM's acceleration toward ``desired`` behind a leader ``gap`` m ahead moving at
-        ``leader_speed``. Above the desired speed (a lower limit ahead) it brakes
-        comfortably, not at minus infinity."""
-        free = 1.0 - (xp.maximum(speed, 0.0) / xp.maximum(desired, 0.1)) ** 4
-        free = xp.where(desired < speed, xp.maximum(free, -decel / accel), free)
+        ``leader_speed``; with ``improved`` (1.0) the improved IDM's (IIDM).
+
+        Plain IDM adds its free-road and its braking terms, so a follower whose leader
+        drives near the follower's own desired speed hangs far back: its equilibrium gap
+        ``s* / sqrt(1 - (v/v0)^4)`` grows without bound as ``v`` nears ``v0``. Real drivers
+        close up to their time headway whatever their own desired speed (the recordings'
+        followers hold 1-3.5 s). The IIDM (Treiber and Kesting, "Traffic Flow Dynamics",
+        2013, 11.3.7) keeps the equilibrium gap at ``s*`` below the desired speed, and above
+        it brakes gently toward it (``-decel (1 - (v0/v)^(4 accel/decel))``) where plain
+        IDM's free term is cut at ``-decel`` (a lower limit ahead: comfortable braking, not
+        minus infinity)."""
+        v0 = xp.maximum(desired, 0.1)
         share = idm_interaction(speed, gap, leader_speed, accel, decel, time_headway, min_gap)
-        return accel * (free - share)
+        free = 1.0 - (xp.maximum(speed, 0.0) / v0) ** 4
+        free = xp.where(desired < speed, xp.maximum(free, -decel / accel), free)
+        plain = accel * (free - share)
+        # The IIDM: z = s*/s is sqrt(share); below v0 and short of s* (z < 1), the free
+        # acceleration fades as z^(2 a / a_free), so the follower closes to s* and holds it.
+        z = xp.sqrt(share)
+        free_below = accel * (1.0 - (xp.maximum(speed, 0.0) / v0) ** 4)
+        fading = 1.0 - z ** (2.0 * accel / xp.maximum(free_below, 1e-9))
+        below = xp.where(z >= 1.0, accel * (1.0 - share), free_below * fading)
+        free_above = -decel * (1.0 - (v0 / xp.maximum(speed, 0.1)) ** (4.0 * accel / decel))
+        above = free_above + xp.where(z >= 1.0, accel * (1.0 - share), 0.0)
+        iidm = xp.where(speed <= v0, below, above)
+        return xp.where(improved > 0.5, iidm, plain)
 
     @compiled
     def speed_plan(
         speed, desired, leader_gap, leader_speed, stop, stop_gap,
-        accel, decel, time_headway, min_gap, max_decel, capability,
+        accel, decel, time_headway, min_gap, improved, max_decel, capability,
     ):  # fmt: skip
         """(free, follow, stopping, planned, hold): IDM's free-road term, its term behind the
         leader (``leader_gap`` :data:`FREE_ROAD` where there is none: then the free one), its
@@ -84,11 +104,15 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         throttle gives at ``speed`` (``capability``: a plan the vehicle cannot follow would
         carry an ``accelerate`` label that its motion does not show). A vehicle standing at
         its stop (``hold``) plans no more than 0."""
-        free = idm(speed, desired, FREE_ROAD, 0.0, accel, decel, time_headway, min_gap)
-        follow = idm(speed, desired, leader_gap, leader_speed, accel, decel, time_headway, min_gap)
+        free = idm(speed, desired, FREE_ROAD, 0.0, accel, decel, time_headway, min_gap, improved)
+        follow = idm(
+            speed, desired, leader_gap, leader_speed, accel, decel, time_headway, min_gap,
+            improved,
+        )  # fmt: skip
         at_stop = idm(
-            speed, desired, xp.maximum(stop_gap, 0.0), 0.0, accel, decel, time_headway, min_gap
-        )
+            speed, desired, xp.maximum(stop_gap, 0.0), 0.0, accel, decel, time_headway,
+            min_gap, improved,
+        )  # fmt: skip
         stopping = xp.where(stop, at_stop, free)
         least = xp.minimum(xp.minimum(free, follow), stopping)
         planned = xp.minimum(xp.maximum(least, -max_decel), capability)

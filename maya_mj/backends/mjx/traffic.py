@@ -128,11 +128,12 @@ class Drivers(NamedTuple):
     lateral_wander: Any  # m, std of the driver's drift off their line in the lane
     lane_position: Any  # m, the line the driver holds, off the lane's centre (left positive)
     gap_acceptance: Any  # s of oncoming time gap an unprotected left turn needs
+    improved_idm: Any  # 1.0 where the driver follows by the IIDM, 0.0 by plain IDM
 
 
 def idm(drivers: Drivers, speed, desired, gap=BIG, leader_speed=0.0):
     """:func:`maya_mj.traffic.idm.idm_acceleration`; ``gap`` >= BIG reads as a free road."""
-    return K.idm(speed, desired, gap, leader_speed, *_idm_terms(drivers))
+    return K.idm(speed, desired, gap, leader_speed, *_idm_terms(drivers), drivers.improved_idm)
 
 
 def _idm_terms(drivers: Drivers) -> tuple:
@@ -478,8 +479,8 @@ def plan(
             stop_gap = jnp.where(closed, jnp.minimum(stop_gap, line_gap), stop_gap)
             stop = stop | closed
     free, follow, stopping, accel, hold = K.speed_plan(
-        speed, desired, gap, leader_speed, stop, stop_gap, *_idm_terms(drivers), cfg.max_decel,
-        max_accel(lon, speed),
+        speed, desired, gap, leader_speed, stop, stop_gap, *_idm_terms(drivers),
+        drivers.improved_idm, cfg.max_decel, max_accel(lon, speed),
     )  # fmt: skip
 
     # Lane changes, considered twice a second, staggered over the vehicles. The route's

@@ -259,6 +259,7 @@ class World:
         low, high = cfg.lateral_wander
         fields["lateral_wander"] = jax.random.uniform(k_wander, (n,), minval=low, maxval=high)
         fields["lane_position"] = cfg.lane_position * jax.random.normal(k_line, (n,))
+        fields["improved_idm"] = jnp.full((n,), float(cfg.improved_idm))
         return traffic.Drivers(**{k: fields[k] for k in traffic.Drivers._fields})
 
     def _place(self, m: WorldMap, state: WorldState, slot_mask, lane, s, speed):

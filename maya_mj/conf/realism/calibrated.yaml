@@ -14,10 +14,18 @@ density_factor: [0.7, 2.0]
 # T). Measured as traffic engineering does, front to front over the follower's speed, of
 # vehicles moving at over 5 m/s with one ahead in their lane within 80 m: MONA 0.98 / 1.77
 # / 3.45 s, NGSIM 1.37 / 2.09 / 3.72 s. T of 1.0-2.5 s gave the realistic highway 2.00 /
-# 2.66 / 3.78 s; these give 1.56 / 2.17 / 3.26 s (the town 2.19 / 3.58 / 6.90 s, its
-# platoons opening up as they leave the signals: too loose still, see docs/calibration).
+# 2.66 / 3.78 s; these gave 1.50 / 2.14 / 3.23 s by plain IDM (the town 2.08 / 3.45 /
+# 6.68 s), and give 1.32 / 1.93 / 3.14 s by the IIDM below (the town 1.78 / 2.96 / 6.19 s:
+# its platoons open up as they leave the signals, still looser than the recordings').
 speed_factor: [0.8, 1.15]
 time_headway: [0.6, 1.8]
+# Car following by the improved IDM (Treiber and Kesting 2013, 11.3.7), not plain IDM:
+# IDM's followers hang back behind a leader near their own desired speed (its equilibrium
+# gap grows as s* / sqrt(1 - (v/v0)^4)): with plain IDM the town's followers at v/v0 over
+# 0.95, a third of them, held a median headway of 5.8 s, and doubling the traffic moved the
+# town's median only from 3.91 to 3.55 s. The IIDM holds s* up to the desired speed.
+# (Realistic A and C at scale 0.05 with whole tracks, 2026-12-25.)
+car_following: iidm
 # Lane-change duration of aggressive to calm drivers, varied by +-jitter per manoeuvre.
 # Peak lateral speed of real lane changes: MONA 0.51 / 0.68 / 1.07 m/s, NGSIM 0.77 / 1.23 /
 # 1.78 m/s; the quintic's peak is 1.875 w / T, so T of 4-11 s on 3.6 m lanes gives

@@ -68,8 +68,8 @@ _LEFT, _RIGHT = float(Intent.CHANGE_LANE_LEFT), float(Intent.CHANGE_LANE_RIGHT)
  LABEL_CHANGING, LABEL_CODE, TABLE, ROUTE_COUNT) = range(16)  # fmt: skip
 # then the driver's :attr:`~maya_mj.traffic.drivers.DriverProfile.planner_terms`:
 (SPEED_FACTOR, COMFORT_DECEL, GAP_ACCEPTANCE, LATERAL_WANDER, LANE_POSITION, IDM_ACCEL,
- IDM_DECEL, IDM_HEADWAY, IDM_MIN_GAP) = range(16, 25)  # fmt: skip
-PLAN = 25
+ IDM_DECEL, IDM_HEADWAY, IDM_MIN_GAP, IDM_IMPROVED) = range(16, 26)  # fmt: skip
+PLAN = 26
 # The columns of its plan (:func:`_plan_all`'s result).
 (LEADER_GAP, LEADER_SPEED, LEADER, DESIRED, HAS_STOP, STOP_GAP, FREE, FOLLOW, STOPPING,
  ACCEL, HOLD, NEW_WANDER, LABEL) = range(13)  # fmt: skip
@@ -164,7 +164,8 @@ def _plan_all(
         stop_gap = stop_gap if has_stop else FREE_ROAD
         free, follow, stopping, accel, hold = _speed_plan(
             moving, desired, leader_gap, leader_speed, has_stop, stop_gap, p[IDM_ACCEL],
-            p[IDM_DECEL], p[IDM_HEADWAY], p[IDM_MIN_GAP], options[0], capability,
+            p[IDM_DECEL], p[IDM_HEADWAY], p[IDM_MIN_GAP], p[IDM_IMPROVED], options[0],
+            capability,
         )  # fmt: skip
         wander = p[WANDER]
         if p[DRIFTS] != 0.0:
