@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo docs test lint assets bench results clean
+.PHONY: install demo docs test lint assets bench results real-traffic clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -51,6 +51,40 @@ results: install
 	$(PY) -m seer.export ckpt=outputs/train/A_lstm_xy_heading/latest/checkpoints/best.ckpt out=outputs/online/A_lstm.pt
 	$(PY) -m maya_mj.bridge.online model=outputs/online/A_lstm.pt episodes=10 out=outputs/online/highway.json
 	MUJOCO_GL=egl $(PY) -m maya_mj.bridge.report
+
+# The "real traffic" section of docs/RESULTS.md: realistic datasets A and C at full size, the
+# paper's LSTM on s, d and lane_offset trained three times on each (seeds 0-2) and exported as
+# one ensemble, the A trainings fine-tuned on MONA's train split, all scored on both archives
+# of ../shared/realdata. About an hour and a half on a 2-core machine; rerunning reuses
+# finished shards. REAL_ABOUT is the section's account of how the models were made.
+REAL := outputs/real
+REALDATA := ../shared/realdata
+REAL_ABOUT := docs/real_traffic_about.md
+SEEDS := 0 1 2
+real-traffic: install
+	for d in A C; do $(PY) -m maya_mj.generate dataset=$$d out=data/realistic_$$d progress=false || exit 1; done
+	mkdir -p $(REAL)/src/mona $(REAL)/src/ngsim
+	tar xzf $(REALDATA)/mona-west-merge.tar.gz -C $(REAL)/src/mona
+	tar xzf $(REALDATA)/ngsim-lankershim-peachtree.tar.gz -C $(REAL)/src/ngsim
+	for r in mona ngsim; do \
+		$(PY) -m maya_mj.dataset import-commonroad $(REAL)/src/$$r out=data/real_$$r overwrite=true || exit 1; done
+	for d in A C; do for s in $(SEEDS); do \
+		$(PY) -m seer.train +experiment=dataset$${d}_lstm features=xy_lane data.name=realistic_$$d \
+			seed=$$s hydra.run.dir=$(REAL)/$${d}_seed$$s trainer.enable_progress_bar=false || exit 1; \
+		done; \
+		$(PY) -m seer.export out=$(REAL)/$$d.pt \
+			ckpt=$$(echo $(foreach s,$(SEEDS),$(REAL)/$${d}_seed$(s)/checkpoints/best.ckpt) | tr ' ' ,) || exit 1; \
+	done
+	for s in $(SEEDS); do \
+		$(PY) -m seer.train +experiment=datasetA_lstm features=xy_lane data.name=real_mona \
+			init_from=$(REAL)/A_seed$$s/checkpoints/best.ckpt seed=$$((s + 10)) model.lr=1e-3 \
+			trainer.max_epochs=4 hydra.run.dir=$(REAL)/A_mona_seed$$s \
+			trainer.enable_progress_bar=false || exit 1; done
+	$(PY) -m seer.export out=$(REAL)/A_mona.pt \
+		ckpt=$$(echo $(foreach s,$(SEEDS),$(REAL)/A_mona_seed$(s)/checkpoints/best.ckpt) | tr ' ' ,)
+	$(PY) -m seer.real_traffic models=A:$(REAL)/A.pt,C:$(REAL)/C.pt \
+		data=MONA:data/real_mona,NGSIM:data/real_ngsim finetuned=MONA:$(REAL)/A_mona.pt \
+		about_file=$(REAL_ABOUT) out=docs
 
 clean:
 	rm -rf $(VENV) .pytest_cache
