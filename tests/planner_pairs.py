@@ -5,7 +5,8 @@ agents) and the MJX one (:func:`maya_mj.backends.mjx.traffic.plan`).
 A vehicle is a dict: ``lane`` (an id), ``s`` (m along the lane), ``speed``, and optionally
 ``turn`` (a Turn's value), ``exiting`` (bound for the highway's exit), ``uid``,
 ``target_speed`` and ``draw`` (the MJX route's draw, where the turn leaves the successor
-open: give such a vehicle a turn its lane makes)."""
+open: give such a vehicle a turn its lane makes). Every vehicle has the driver ``DRIVER``,
+or the fields of :class:`~maya_mj.traffic.drivers.DriverProfile` given as ``driver``."""
 
 from __future__ import annotations
 
@@ -37,7 +38,9 @@ def _world(hd_map: HDMap, n: int) -> World:
     return _WORLDS[key]
 
 
-def mjx_plan(hd_map: HDMap, vehicles: list[dict], t: float, tick: int = 0) -> list[dict]:
+def mjx_plan(
+    hd_map: HDMap, vehicles: list[dict], t: float, tick: int = 0, driver: dict = DRIVER
+) -> list[dict]:
     world = _world(hd_map, len(vehicles))
     start = world.map_np.lanes.start
     placed = [
@@ -53,8 +56,8 @@ def mjx_plan(hd_map: HDMap, vehicles: list[dict], t: float, tick: int = 0) -> li
         }
         for i, v in enumerate(vehicles)
     ]
-    same = {k: DRIVER[k] for k in traffic.Drivers._fields if k in DRIVER}
-    same.update(lateral_wander=0.0, lane_position=0.0)  # as DriverProfile's defaults
+    same = {k: float(driver[k]) for k in traffic.Drivers._fields if k in driver}
+    same = {"lateral_wander": 0.0, "lane_position": 0.0, "improved_idm": 0.0} | same
     plan, _, _ = plan_tick(world, placed, t, tick, drivers=same)
     ids = world.lane_ids
     return [
@@ -69,7 +72,7 @@ def mjx_plan(hd_map: HDMap, vehicles: list[dict], t: float, tick: int = 0) -> li
     ]
 
 
-def cpu_plan(hd_map: HDMap, vehicles: list[dict], t: float) -> list[dict]:
+def cpu_plan(hd_map: HDMap, vehicles: list[dict], t: float, driver: dict = DRIVER) -> list[dict]:
     n = len(vehicles)
     cfg = SimConfig(seed=0, traffic=TrafficConfig(vehicles=n, mix={"car": 1.0}))
     sim = Simulation(hd_map, cfg)
@@ -79,7 +82,7 @@ def cpu_plan(hd_map: HDMap, vehicles: list[dict], t: float) -> list[dict]:
     for slot, v in enumerate(vehicles):
         agent = sim._spawn(slot, hd_map.lanes[v["lane"]], float(v["s"]), float(v["speed"]))
         agent.uid = v.get("uid", slot)
-        agent.driver = DriverProfile(**DRIVER)
+        agent.driver = DriverProfile(**driver)
         agent.turn = v.get("turn")
         agent.target_speed = float(v.get("target_speed", 13.9))
         agent.last_lane_change = -100.0

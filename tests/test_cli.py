@@ -115,6 +115,29 @@ def test_a_dashed_key_with_a_value_is_told_its_spelling():
         tool_config(SEER_TOOLS, "evaluate", ["--model=m.pt", "data=d"])
 
 
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["dataset=A", "--scale=0.1"],
+         "error: --scale=0.1: options are KEY=VALUE, without dashes (scale=0.1)"),
+        (["--scal"], "error: --scal: options are KEY=VALUE (did you mean scal=...?)"),
+        (["--out-dir=x"], "error: --out-dir=x: options are KEY=VALUE, without dashes (out_dir=x)"),
+    ],
+)  # fmt: skip
+def test_a_dashed_option_to_a_hydra_entry_point_is_told_its_spelling(argv, message, capsys):
+    """Hydra's own parser answers ``--scale=0.1`` with a lexer error that names neither the
+    option nor the fix."""
+    with pytest.raises(SystemExit) as stop:
+        checked(str(CONF_DIR), "generate", argv)
+    assert stop.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(message), lines
+
+
+def test_hydras_run_modes_pass_the_dashed_check():
+    checked(str(SEER_CONF_DIR), "train", ["-m", "+experiment=datasetA_lstm", "seed=0,1"])
+
+
 def test_the_importers_yaml_holds_the_labelling_rules_defaults():
     from dataclasses import asdict
 

@@ -12,7 +12,7 @@ import pytest
 pytest.importorskip("jax")
 pytest.importorskip("mujoco.mjx")
 
-from planner_pairs import cpu_plan, mjx_plan  # noqa: E402
+from planner_pairs import DRIVER, cpu_plan, mjx_plan  # noqa: E402
 
 from maya_mj.traffic.intents import Intent  # noqa: E402
 from maya_mj.world.highway import HighwayConfig, build_highway  # noqa: E402
@@ -79,9 +79,9 @@ SITUATIONS = [
     ("behind a slower car 30 m ahead", HIGHWAY,
      [{"lane": "east_1", "s": 300.0, "speed": 28.0, "target_speed": 30.0, "uid": 1},
       {"lane": "east_1", "s": 330.0, "speed": 22.0, "target_speed": 22.0, "uid": 2}], 50.0),
-    ("a slow car close ahead, the lane to the left free", HIGHWAY,
+    ("a slower car ahead, the lane to the left free", HIGHWAY,
      [{"lane": "east_0", "s": 300.0, "speed": 28.0, "target_speed": 30.0},
-      {"lane": "east_0", "s": 330.0, "speed": 18.0, "target_speed": 18.0, "uid": 2}], 50.0),
+      {"lane": "east_0", "s": 370.0, "speed": 24.0, "target_speed": 24.0, "uid": 2}], 50.0),
     ("on the acceleration lane, the carriageway free", HIGHWAY,
      [{"lane": "east_accel", "s": 60.0, "speed": 22.0, "target_speed": 30.0}], 50.0),
     ("at the acceleration lane's end, the carriageway taken", HIGHWAY,
@@ -106,6 +106,34 @@ def test_both_planners_plan_the_same(hd_map, vehicles, t):
         assert (a["intent"], a["lane"], a["change"], a["hold"]) == (
             b["intent"], b["lane"], b["change"], b["hold"]
         ), (k, a, b)  # fmt: skip
+
+
+IIDM_SITUATIONS = [
+    ("a leader 40 m ahead near the follower's desired speed", HIGHWAY,
+     [{"lane": "east_1", "s": 300.0, "speed": 28.5, "target_speed": 29.0, "uid": 1},
+      {"lane": "east_1", "s": 340.0, "speed": 28.5, "target_speed": 28.5, "uid": 2}], 50.0),
+    ("a slower car ahead, the lane to the left free", HIGHWAY,
+     [{"lane": "east_0", "s": 300.0, "speed": 28.0, "target_speed": 30.0},
+      {"lane": "east_0", "s": 370.0, "speed": 24.0, "target_speed": 24.0, "uid": 2}], 50.0),
+    ("closing on a queue in town", TOWN,
+     [{"lane": "h0_e0_1", "s": 30.0, "speed": 10.0, "turn": "straight"},
+      {"lane": "h0_e0_1", "s": 55.0, "speed": 9.0, "turn": "straight", "uid": 3}], 10.0),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("hd_map", "vehicles", "t"), [s[1:] for s in IIDM_SITUATIONS],
+                         ids=[s[0] for s in IIDM_SITUATIONS])  # fmt: skip
+def test_both_planners_plan_the_same_for_drivers_of_the_iidm(hd_map, vehicles, t):
+    """The realistic drivers' car following (the improved IDM) reaches both planners: they
+    agree with each other, and plan otherwise than plain IDM's drivers."""
+    vehicles = [*vehicles, ONCOMING if hd_map is HIGHWAY else FAR_AWAY]
+    improved = DRIVER | {"improved_idm": True}
+    cpu, mjx = (plan(hd_map, vehicles, t, driver=improved) for plan in (cpu_plan, mjx_plan))
+    for k, (a, b) in enumerate(zip(cpu, mjx, strict=True)):
+        assert a["accel"] == pytest.approx(b["accel"], abs=1e-9), (k, a, b)
+        assert (a["intent"], a["lane"], a["change"]) == (b["intent"], b["lane"], b["change"])
+    plain = cpu_plan(hd_map, vehicles, t)
+    assert abs(cpu[0]["accel"] - plain[0]["accel"]) > 0.05
 
 
 def test_the_situations_exercise_the_rules():

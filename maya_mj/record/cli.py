@@ -28,8 +28,26 @@ HYDRA_FLAGS = {"--help", "-h", "--hydra-help", "--cfg", "-c", "--info", "-i", "-
                "--config-name", "-cn", "--config-dir", "-cd", "--version"}  # fmt: skip
 
 
+# Hydra's run modes, which a hydra.main entry point takes besides its KEY=VALUE options.
+HYDRA_MODES = {"-m", "--multirun", "-r", "--run", "--experimental-rerun"}
+
+
 class UsageError(ValueError):
     """A command line that names an option the command does not take, in one line."""
+
+
+def refuse_dashed(argv: list[str], flags: Collection[str] = ()) -> None:
+    """Raise :class:`UsageError` for a ``--key[=value]`` that is none of ``flags``: options
+    are ``key=value``, and Hydra's own parser answers a dashed one with a lexer error that
+    names neither the option nor its spelling."""
+    for arg in argv:
+        key, has_value, value = arg.partition("=")
+        if not key.startswith("-") or key in flags:
+            continue
+        name = key.lstrip("-").replace("-", "_")
+        if has_value:
+            raise UsageError(f"{arg}: options are KEY=VALUE, without dashes ({name}={value})")
+        raise UsageError(f"{arg}: options are KEY=VALUE (did you mean {name}=...?); see --help")
 
 
 def nearest(word: str, choices: Collection[str]) -> str:
@@ -134,6 +152,7 @@ def checked(config_dir: str, config_name: str, argv: list[str] | None = None) ->
         return
     overrides = [a for a in argv if not a.startswith("-")]
     try:
+        refuse_dashed(argv, HYDRA_MODES)
         check_overrides(config_dir, config_name, overrides)
     except UsageError as error:
         print(f"error: {error}", file=sys.stderr)
@@ -185,17 +204,11 @@ def tool_overrides(
     from omegaconf import ListConfig, OmegaConf
 
     for arg in argv:
-        if arg.startswith("-") and "=" in arg:  # --model=m.pt
-            key, _, value = arg.partition("=")
-            if key in HYDRA_FLAGS:
-                raise UsageError(f"{arg}: {key} takes no value here; see --help")
-            name = key.lstrip("-").replace("-", "_")
-            raise UsageError(f"{arg}: options are KEY=VALUE, without dashes ({name}={value})")
+        key = arg.partition("=")[0]
+        if key in HYDRA_FLAGS and key != arg:
+            raise UsageError(f"{arg}: {key} takes no value here; see --help")
+    refuse_dashed(argv)
     bare = [a for a in argv if "=" not in a and not a.startswith("~")]
-    for arg in bare:
-        if arg.startswith("-"):
-            name = arg.lstrip("-").replace("-", "_")
-            raise UsageError(f"{arg}: options are KEY=VALUE (did you mean {name}=...?); see --help")
     if len(bare) > (positional is not None):
         raise UsageError(f"{bare[-1]!r}: expected KEY=VALUE; see --help")
     overrides = [f"{positional}={_quoted(bare[0])}"] if bare else []

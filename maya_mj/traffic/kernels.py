@@ -3,8 +3,9 @@
 :func:`make_traffic_kernels` builds, for an ``xp`` with numpy's names, the element kernels
 of the basic planner and its controllers:
 
-- car following: the Intelligent Driver Model and the share of its braking term that the
-  leader causes (the "car follow" test);
+- car following: the Intelligent Driver Model, or for the realistic drivers the improved
+  IDM (IIDM), and the share of its braking term that the leader causes (the "car follow"
+  test);
 - lane changes: MOBIL's incentive and gap acceptance, the duration within the kinematic
   limits and its variation from one manoeuvre to the next, the quintic lateral profile and
   the clock that slows it at low speed;
@@ -22,7 +23,8 @@ where they are elementwise). ``tests/test_traffic_kernels.py`` runs both on the 
 situations and holds them to 1e-9.
 
 Treiber, Hennecke and Helbing, "Congested traffic states in empirical observations and
-microscopic simulations", Phys. Rev. E 62 (2000); Kesting, Treiber and Helbing, "General
+microscopic simulations", Phys. Rev. E 62 (2000); Treiber and Kesting, "Traffic Flow
+Dynamics", Springer 2013, section 11.3.7 (the IIDM); Kesting, Treiber and Helbing, "General
 lane-changing model MOBIL for car-following models", TRR 1999 (2007).
 """
 
@@ -85,7 +87,8 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         # acceleration fades as z^(2 a / a_free), so the follower closes to s* and holds it.
         z = xp.sqrt(share)
         free_below = accel * (1.0 - (xp.maximum(speed, 0.0) / v0) ** 4)
-        fading = 1.0 - z ** (2.0 * accel / xp.maximum(free_below, 1e-9))
+        # (z capped at 1, where the branch is not taken, so its power cannot overflow)
+        fading = 1.0 - xp.minimum(z, 1.0) ** (2.0 * accel / xp.maximum(free_below, 1e-9))
         below = xp.where(z >= 1.0, accel * (1.0 - share), free_below * fading)
         free_above = -decel * (1.0 - (v0 / xp.maximum(speed, 0.1)) ** (4.0 * accel / decel))
         above = free_above + xp.where(z >= 1.0, accel * (1.0 - share), 0.0)

@@ -12,11 +12,12 @@ lane_width: [3.5, 3.75]
 density_factor: [0.7, 2.0]
 # Desired speed over the limit, and the time headway of aggressive to calm drivers (IDM's
 # T). Measured as traffic engineering does, front to front over the follower's speed, of
-# vehicles moving at over 5 m/s with one ahead in their lane within 80 m: MONA 0.98 / 1.77
-# / 3.45 s, NGSIM 1.37 / 2.09 / 3.72 s. T of 1.0-2.5 s gave the realistic highway 2.00 /
-# 2.66 / 3.78 s; these gave 1.50 / 2.14 / 3.23 s by plain IDM (the town 2.08 / 3.45 /
-# 6.68 s), and give 1.32 / 1.93 / 3.14 s by the IIDM below (the town 1.78 / 2.96 / 6.19 s:
-# its platoons open up as they leave the signals, still looser than the recordings').
+# vehicles moving at over 5 m/s with one ahead in their lane within 80 m: MONA 0.98 / 1.77 /
+# 3.45 s, NGSIM 1.37 / 2.09 / 3.72 s. T of 1.0-2.5 s gave the realistic highway 2.00 / 2.66
+# / 3.78 s; these gave 1.50 / 2.14 / 3.23 s by plain IDM (the town 2.08 / 3.45 / 6.68 s; the
+# same run with realism.car_following=idm), and give 1.32 / 1.93 / 3.14 s by the IIDM below
+# (the town 1.78 / 2.96 / 6.19 s: its platoons open up as they leave the signals, still
+# looser than the recordings').
 speed_factor: [0.8, 1.15]
 time_headway: [0.6, 1.8]
 # Car following by the improved IDM (Treiber and Kesting 2013, 11.3.7), not plain IDM:
@@ -26,14 +27,14 @@ time_headway: [0.6, 1.8]
 # town's median only from 3.91 to 3.55 s. The IIDM holds s* up to the desired speed.
 # (Realistic A and C at scale 0.05 with whole tracks, 2026-12-25.)
 car_following: iidm
-# Lane-change duration of aggressive to calm drivers, varied by +-jitter per manoeuvre.
-# Peak lateral speed of real lane changes: MONA 0.51 / 0.68 / 1.07 m/s, NGSIM 0.77 / 1.23 /
-# 1.78 m/s; the quintic's peak is 1.875 w / T, so T of 4-11 s on 3.6 m lanes gives
-# 0.61-1.7 m/s (the realistic highway: 0.70 / 1.05 / 1.43). Duration of the lateral motion
+# Lane-change duration of aggressive to calm drivers, varied by +-jitter per manoeuvre. Peak
+# lateral speed of real lane changes: MONA 0.51 / 0.68 / 1.07 m/s, NGSIM 0.77 / 1.23 / 1.78
+# m/s; the quintic's peak is 1.875 w / T, so T of 4-11 s on 3.6 m lanes gives 0.61-1.7 m/s
+# (the realistic highway, 2026-12-25: 0.79 / 1.02 / 1.27). Duration of the lateral motion
 # (0.25 m/s onset): MONA 3.8 / 5.0 / 7.6 s, NGSIM 1.6 / 2.8 / 4.4 s (its narrower town
-# lanes); the realistic highway 3.8 / 4.8 / 6.0 s. Only lane changes whole inside a track
-# count: 131 of MONA's 351 (its tracks are short), which favours the quicker ones. The
-# plain presets' quintic: 5.55 s.
+# lanes); the realistic highway 4.0 / 4.9 / 6.2 s (2026-12-25). Only lane changes whole
+# inside a track count: 131 of MONA's 351 (its tracks are short), which favours the quicker
+# ones. The plain presets' quintic: 5.55 s.
 lane_change_duration: [4.0, 11.0]
 # In town lane changes come quick and slow: NGSIM's motion lasts 1.96 / 3.0 / 4.4 s, but
 # MONA's West arterial, a town road too, takes 3.8 / 5.2 / 8.0 s (both with the labels'
@@ -86,8 +87,8 @@ wander_time: 10.0
 lane_position: 0.2
 # The tracker, on the recorded features only (not the physics), per track (log-uniform):
 # jitter of d about its 1 s average in lane keeping: MONA 0.006 / 0.009 / 0.016 m, NGSIM
-# 0.003 / 0.021 / 0.064 m (this includes the drivers' own small corrections); the
-# realistic highway 0.012 / 0.023 / 0.045 m, between the drone and the video tracker.
+# 0.003 / 0.021 / 0.064 m (this includes the drivers' own small corrections); the realistic
+# highway 0.012 / 0.024 / 0.047 m (2026-12-25), between the drone and the video tracker.
 position_jitter: [0.004, 0.06]
 heading_jitter: [0.001, 0.01]
 # Per episode, the recorded heading is off the direction of motion by a bias in +-this:
@@ -103,14 +104,14 @@ heading_bias: 0.04
 map_offset: 0.45
 # The town as an arterial grid. The recordings are arterials between signals: MONA's West
 # arterial and Merge sites move at 12.8 / 15.9 / 18.9 m/s (lane changes at 12.4 / 15.2 /
-# 18.0), NGSIM's Lankershim and Peachtree, with their signals, at 0.1 / 7.1 / 13.2 m/s
-# (lane changes at 5.3 / 7.9 / 13.2). The 160 m blocks of one 22 s green that the urban
-# scene had kept a third of the town's traffic standing, at 0.0 / 4.0 / 10.2 m/s, and its
-# lane changes at 5.1 / 7.6 / 10.4 m/s. Arterial signals stand 150-400 m apart, with greens
-# of 20-45 s, and are often coordinated; the speed limit is one of 40-70 km/h. With these
-# (and drivers going straight free to overtake) the town moves at 0.0 / 4.8 / 12.9 m/s and
-# changes lanes at 7.2 / 10.0 / 14.0 m/s: a town of signals at every block still stands
-# more than the recordings' roads between them.
+# 18.0), NGSIM's Lankershim and Peachtree, with their signals, at 0.1 / 7.1 / 13.2 m/s (lane
+# changes at 5.3 / 7.9 / 13.2). The 160 m blocks of one 22 s green that the urban scene had
+# kept a third of the town's traffic standing, at 0.0 / 4.0 / 10.2 m/s, and its lane changes
+# at 5.1 / 7.6 / 10.4 m/s. Arterial signals stand 150-400 m apart, with greens of 20-45 s,
+# and are often coordinated; the speed limit is one of 40-70 km/h. With these (and drivers
+# going straight free to overtake) the town moves at 0.0 / 5.3 / 13.4 m/s (2026-12-25) and
+# changes lanes at 7.2 / 10.0 / 14.0 m/s: a town of signals at every block still stands more
+# than the recordings' roads between them.
 urban_block_length: [160.0, 400.0]
 urban_approach_length: [120.0, 400.0]
 urban_green: [20.0, 45.0]
