@@ -92,7 +92,7 @@ def main(cfg: DictConfig) -> None:
         from maya_mj.bridge.online import from_config
 
         online = from_config(cfg)
-    from maya_mj.generation.executors import sigterm_exits
+    from maya_mj.record.cli import sigterm_exits
 
     try:
         with sigterm_exits():  # a SIGTERM, as a Ctrl-C, runs the run's cleanup first

@@ -73,8 +73,9 @@ def _ramp_traffic(cfg) -> bool:
 
 def generate(generation: GenerationConfig, progress: bool = True) -> dict:
     """Write the dataset; returns its manifest."""
-    from maya_mj.generation.executors import run_local, run_ray, sigterm_exits
+    from maya_mj.generation.executors import run_local, run_ray
     from maya_mj.generation.shards import completed, remove_partial_shards, remove_shards_outside
+    from maya_mj.record.cli import sigterm_exits
     from maya_mj.record.manifest import build_manifest, write_manifest
 
     out = Path(generation.out)

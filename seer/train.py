@@ -12,6 +12,7 @@ checkpoints. ``resume=true`` continues the newest run of the same data, cell and
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import shutil
 import sys
@@ -307,9 +308,12 @@ def main(cfg: DictConfig) -> float:
 
 def _discard_refused(run_dir: Path) -> None:
     """Remove the folder Hydra made for a new run that was refused, if it holds nothing but
-    the run's log: an empty run beside the real ones would look like one that trained."""
+    the run's log: an empty run beside the real ones would look like one that trained. Its
+    family's folder goes too where the refused run was its only one."""
     if run_dir.is_dir() and all(p.name in ("train.log", ".hydra") for p in run_dir.iterdir()):
         shutil.rmtree(run_dir, ignore_errors=True)
+        with contextlib.suppress(OSError):  # not empty: the family has other runs
+            run_dir.parent.rmdir()
 
 
 def _check_resume(argv: list[str]) -> None:

@@ -41,14 +41,17 @@ def _lanelet(
     extra: str,
     successor: int | None = None,
     origin: tuple[float, float] = (0.0, 0.0),
+    span: tuple[float, float] = (0.0, ROAD_LENGTH),
+    predecessor: int | None = None,
 ) -> str:
-    xs = np.linspace(0.0, ROAD_LENGTH, 9) + origin[0]
+    xs = np.linspace(*span, 9) + origin[0]
     left = _points(xs, np.full_like(xs, y_right + LANE_WIDTH + origin[1]))
     right = _points(xs, np.full_like(xs, y_right + origin[1]))
-    successor_xml = f'<successor ref="{successor}"/>' if successor is not None else ""
+    links = f'<predecessor ref="{predecessor}"/>' if predecessor is not None else ""
+    links += f'<successor ref="{successor}"/>' if successor is not None else ""
     return (
         f'<lanelet id="{lanelet_id}"><leftBound>{left}</leftBound>'
-        f"<rightBound>{right}</rightBound>{successor_xml}{extra}"
+        f"<rightBound>{right}</rightBound>{links}{extra}"
         "<laneletType>highway</laneletType></lanelet>"
     )
 
@@ -100,19 +103,29 @@ def write_scenario(
     origin: tuple[float, float] = (0.0, 0.0),
     orientation: bool = True,
     left_named_by: str = "both",
+    stub: bool = False,
 ) -> Path:
     """A two-lane road (lanelet 1 on the right, 2 on the left, same direction) with
     ``vehicles``; positions are given with the right lane's centre at y = 0. ``origin``
     moves everything in the file, as files of one recording in frames of their own do.
     ``orientation=False`` leaves the states' orientation out; ``left_named_by`` says which
-    lanelet names the other its neighbour: "both", "right" (only 1 names 2) or "left"."""
+    lanelet names the other its neighbour: "both", "right" (only 1 names 2) or "left".
+    ``stub`` ends lanelet 1 halfway, at a lanelet of no length (3) that leads on to the
+    right lane's second half (4), as converted maps have them where roads join."""
+    half = ROAD_LENGTH / 2
+    neighbour = '<adjacentLeft ref="2" drivingDir="same"/>' if left_named_by != "left" else ""
     lanes = _lanelet(
         1,
         -LANE_WIDTH / 2,
-        '<adjacentLeft ref="2" drivingDir="same"/>' if left_named_by != "left" else "",
-        successor=99 if missing_successor else None,
+        neighbour,
+        successor=99 if missing_successor else (3 if stub else None),
         origin=origin,
-    ) + _lanelet(
+        span=(0.0, half) if stub else (0.0, ROAD_LENGTH),
+    )
+    if stub:
+        lanes += _lanelet(3, -LANE_WIDTH / 2, "", 4, origin, (half, half), predecessor=1)
+        lanes += _lanelet(4, -LANE_WIDTH / 2, neighbour, None, origin, (half, ROAD_LENGTH), 3)
+    lanes += _lanelet(
         2,
         LANE_WIDTH / 2,
         '<adjacentRight ref="1" drivingDir="same"/>' if left_named_by != "right" else "",

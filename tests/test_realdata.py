@@ -309,6 +309,24 @@ def test_a_scenario_without_moving_vehicles_or_with_a_missing_lanelet_is_refused
         read_scenario(broken)
 
 
+def test_a_lanelet_with_no_length_is_left_out_and_the_lane_runs_on_through_it(tmp_path):
+    """Converted maps carry lanelets of no length where roads join; one is no reason to
+    lose the recording: its predecessor leads on to its successor, and the manifest names
+    it."""
+    keeper = straight_vehicle(101, 30.0)  # 10 m to 610 m on the right lane, past its stub
+    path = write_scenario(tmp_path / "ZAM_Stub-1_1_T-1.xml", [keeper], stub=True)
+    window = read_scenario(path)
+    assert window.lanelets_without_length == (3,)
+    assert 3 not in window.lanelets
+    assert window.lanelets[1].successors == (4,) and window.lanelets[4].predecessors == (1,)
+    manifest = import_commonroad(ImportConfig(tmp_path, tmp_path / "out"))
+    assert manifest["source"]["lanelets_without_length"] == {path.name: [3]}
+    track = tracks(tmp_path / "out")[101]
+    assert track["x"].max() > 600.0
+    assert np.all(np.diff(track["s"]) == pytest.approx(20.0 / 5, abs=0.05))  # one line on
+    assert set(track["intent"]) == {0} and set(track["lane_index"]) == {0}
+
+
 def test_the_command_line_reports_bad_input_in_one_line_and_writes_nothing(tmp_path, capsys):
     source = tmp_path / "in"
     source.mkdir()

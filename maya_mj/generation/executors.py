@@ -26,6 +26,7 @@ from contextlib import contextmanager
 from multiprocessing.managers import SyncManager
 
 from maya_mj.generation.shards import generate_shard, remove_partial_shards
+from maya_mj.record.cli import sigterm_exits
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 ORPHAN_GRACE = 10.0  # s an orphaned worker gets to clean up before it leaves regardless
@@ -56,24 +57,6 @@ def _follow_parent() -> None:
 def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _follow_parent()
-
-
-def _exit_on_sigterm(signum, frame) -> None:
-    raise SystemExit(128 + signum)  # through the pool's cleanup below, not around it
-
-
-@contextmanager
-def sigterm_exits() -> Iterator[None]:
-    """SIGTERM as an exception in the main thread while the block runs (Python's default
-    ends the process on the spot, past every ``finally``)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    before = signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, before)
 
 
 def _shard_in_worker(cfg: dict, shard: dict, progress) -> dict:

@@ -228,6 +228,11 @@ def _source_files(source: Path) -> list[Path]:
     return files
 
 
+def _file_name(path: Path, source: Path) -> str:
+    """How the manifest names one of ``source``'s files: by its path in the folder."""
+    return str(path.relative_to(source)) if source.is_dir() else path.name
+
+
 class _SplitWriter:
     """One split's shards, each closed (renamed into place) when full."""
 
@@ -410,7 +415,7 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
         if isinstance(window, _NOTHING_TO_IMPORT):
             if len(files) == 1:
                 raise window
-            skipped_files[str(path.relative_to(cfg.source))] = str(window).split(": ", 1)[1]
+            skipped_files[_file_name(path, cfg.source)] = str(window).split(": ", 1)[1]
         else:
             windows.append(window)
         if progress is not None:
@@ -498,6 +503,11 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
                 for k, r in enumerate(recordings)
             ],
             "road_users_left_out": dict(skipped_users),
+            "lanelets_without_length": {  # left out of the lane graph
+                _file_name(w.path, cfg.source): list(w.lanelets_without_length)
+                for w in windows
+                if w.lanelets_without_length
+            },
             "tracks_recorded_twice": copies,
         }
         manifest["tracks"] = {

@@ -101,6 +101,7 @@ class ScenarioWindow:
     lanelets: dict[int, Lanelet]
     tracks: list[VehicleTrack]
     skipped: Counter = field(default_factory=Counter)  # road users left out, by reason
+    lanelets_without_length: tuple[int, ...] = ()  # dropped from ``lanelets``'s graph
 
 
 @dataclass
@@ -139,20 +140,17 @@ def _check_root(path: Path) -> None:
     raise ScenarioError(f"{path}: not a CommonRoad scenario (empty file)")
 
 
-def _lanelets(path: Path, network) -> dict[int, Lanelet]:
+def _lanelets(path: Path, network) -> tuple[dict[int, Lanelet], tuple[int, ...]]:
+    """The file's lanelets, and the ids of those dropped for having no length (fewer than
+    two distinct centre points: converted maps carry such stubs where roads join, and
+    there is no line to measure a position along)."""
     lanelets = {}
     for lanelet in network.lanelets:
         left = lanelet.adj_left if lanelet.adj_left_same_direction else None
         right = lanelet.adj_right if lanelet.adj_right_same_direction else None
-        centre = np.asarray(lanelet.center_vertices, dtype=float)
-        if len(centre) < 2 or np.linalg.norm(np.diff(centre, axis=0), axis=1).max() <= 1e-6:
-            raise ScenarioError(
-                f"{path}: lanelet {lanelet.lanelet_id} has fewer than two distinct centre "
-                "points: no line to measure positions along"
-            )
         lanelets[lanelet.lanelet_id] = Lanelet(
             id=lanelet.lanelet_id,
-            centre=centre,
+            centre=np.asarray(lanelet.center_vertices, dtype=float),
             left_bound=np.asarray(lanelet.left_vertices, dtype=float),
             right_bound=np.asarray(lanelet.right_vertices, dtype=float),
             successors=tuple(lanelet.successor or ()),
@@ -176,7 +174,43 @@ def _lanelets(path: Path, network) -> dict[int, Lanelet]:
                         f"{path}: lanelet {lanelet.id} names {relation} {other}, "
                         "which the file does not define"
                     )
-    return _symmetric(lanelets)
+    stubs = tuple(k for k, lanelet in lanelets.items() if _has_no_length(lanelet.centre))
+    if len(stubs) == len(lanelets):
+        raise ScenarioError(
+            f"{path}: none of its {len(stubs)} lanelets has two distinct centre points: "
+            "no line to measure positions along"
+        )
+    for stub in stubs:
+        lanelets = _contracted(lanelets, stub)
+    return _symmetric(lanelets), stubs
+
+
+def _has_no_length(centre: np.ndarray) -> bool:
+    return len(centre) < 2 or np.linalg.norm(np.diff(centre, axis=0), axis=1).max() <= 1e-6
+
+
+def _contracted(lanelets: dict[int, Lanelet], stub: int) -> dict[int, Lanelet]:
+    """The graph without lanelet ``stub``: its predecessors lead on to its successors, as
+    the road does through a point, and no lanelet keeps it as a neighbour."""
+    gone = lanelets[stub]
+
+    def joined(ids: tuple[int, ...], through: tuple[int, ...]) -> tuple[int, ...]:
+        if stub not in ids:
+            return ids
+        kept = [k for k in ids if k != stub]
+        return tuple(dict.fromkeys([*kept, *(k for k in through if k != stub)]))
+
+    return {
+        k: replace(
+            lanelet,
+            successors=joined(lanelet.successors, gone.successors),
+            predecessors=joined(lanelet.predecessors, gone.predecessors),
+            left=None if lanelet.left == stub else lanelet.left,
+            right=None if lanelet.right == stub else lanelet.right,
+        )
+        for k, lanelet in lanelets.items()
+        if k != stub
+    }
 
 
 def _symmetric(lanelets: dict[int, Lanelet]) -> dict[int, Lanelet]:
@@ -296,6 +330,7 @@ def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
 
     Raises :class:`ScenarioError`, naming the file, for a file that is not CommonRoad, a
     lanelet graph that refers to a lanelet it lacks, or a scenario with no moving vehicle.
+    A lanelet with no length is left out of the graph and named in the window.
     """
     path = Path(path)
     if not path.is_file():
@@ -317,7 +352,7 @@ def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
     dt = _exact_or_none(scenario.dt)
     if dt is None or not math.isfinite(dt) or dt <= 0:
         raise ScenarioError(f"{path}: timeStepSize={scenario.dt}: must be a positive number of s")
-    lanelets = _lanelets(path, scenario.lanelet_network)
+    lanelets, stubs = _lanelets(path, scenario.lanelet_network)
     tracks, skipped, set_based = [], Counter(), 0
     for obstacle in scenario.dynamic_obstacles:
         kind = obstacle.obstacle_type.value
@@ -364,6 +399,7 @@ def read_scenario(path: str | os.PathLike) -> ScenarioWindow:
         lanelets=lanelets,
         tracks=tracks,
         skipped=skipped,
+        lanelets_without_length=stubs,
     )
 
 

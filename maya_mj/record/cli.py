@@ -4,6 +4,7 @@ it and the nearest valid one, never a silent default.
 - :func:`check_overrides` looks at a Hydra entry point's overrides before ``hydra.main``
   runs them: a key the composed config lacks (``+key`` included: ``++key`` is the way to
   add one on purpose), a group option that does not exist, a value of the wrong type.
+- :func:`sigterm_exits` lets an entry point's cleanup run on SIGTERM, as on Ctrl-C.
 - :func:`tool_config` composes a smaller tool's config (its yaml under a ``conf/tools/``,
   whose comments are its ``--help``) with the command line's overrides, in Hydra's grammar,
   and :func:`run_tool` runs the tool on it: the same options, errors and help as the
@@ -18,8 +19,11 @@ from __future__ import annotations
 import difflib
 import math
 import re
+import signal
 import sys
-from collections.abc import Callable, Collection
+import threading
+from collections.abc import Callable, Collection, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -357,3 +361,21 @@ def check_field_types(config_type: type, options: dict, prefix: str = "") -> Non
         )
         if not ok:
             raise UsageError(f"{prefix}{field.name}={value!r}: must be {_KIND_WORDS[kind]}")
+
+
+def _exit_on_sigterm(signum, frame) -> None:
+    raise SystemExit(128 + signum)  # through the block's cleanup (a pool's, a run's), not around it
+
+
+@contextmanager
+def sigterm_exits() -> Iterator[None]:
+    """SIGTERM as an exception in the main thread while the block runs (Python's default
+    ends the process on the spot, past every ``finally``)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
