@@ -27,6 +27,15 @@ def test_gymnasium_checker_passes(env_id):
     env.close()
 
 
+@pytest.mark.parametrize("env_id", ["maya_mj/Highway-v0", "maya_mj/Urban-v0"])
+def test_gymnasium_checker_passes_with_the_camera(env_id):
+    """The checker resets twice with one seed and compares the observations: with shadows,
+    the town's frames at the horizon differed by a few pixels from render to render."""
+    env = gymnasium.make(env_id, observations=("ego", "camera"))
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
 def test_sensor_observations_have_their_shapes():
     env = gymnasium.make(
         "maya_mj/Highway-v0", observations=("ego", "lidar", "camera"), lidar_rays=500

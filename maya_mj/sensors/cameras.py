@@ -27,7 +27,11 @@ if TYPE_CHECKING:
 @dataclass
 class CameraConfig:
     """A camera on the vehicle: position (m, body frame: x forward, y left, z up from the
-    centre of mass), heading and pitch (degrees; heading 90 looks left), resolution, fovy."""
+    centre of mass), heading and pitch (degrees; heading 90 looks left), resolution, fovy,
+    and whether it draws the sun's shadows. Without them a frame is the same at every
+    render of the same state: on Mesa's CPU rasteriser (``MUJOCO_GL=egl`` with no GPU) a
+    shadowed frame comes out a few pixels otherwise from one render to the next, as the
+    shadow's edge on the far ground at the horizon falls."""
 
     name: str
     position: tuple[float, float, float]
@@ -36,6 +40,7 @@ class CameraConfig:
     width: int = 640
     height: int = 480
     fovy: float = 60.0
+    shadows: bool = True
 
     def check(self) -> None:
         if self.width < 8 or self.height < 8 or self.width > 4096 or self.height > 4096:
@@ -47,7 +52,11 @@ class CameraConfig:
 
 
 def default_cameras(
-    model: mujoco.MjModel, vehicle: str, width: int = 640, height: int = 480
+    model: mujoco.MjModel,
+    vehicle: str,
+    width: int = 640,
+    height: int = 480,
+    shadows: bool = True,
 ) -> list[CameraConfig]:
     """The paper's three, placed on ``vehicle``'s own body: the dash camera just ahead of
     the windscreen at its middle (the vehicle's dash-mount site), the side cameras where the
@@ -61,10 +70,11 @@ def default_cameras(
         )
     x, _, z = model.site_pos[mount]
     half_width = model.geom_size[body][1]
+    side = x - 0.15, half_width + 0.12, z
     return [
-        CameraConfig("dash", (x + 0.05, 0.0, z), 0.0, -3.0, width, height, 60.0),
-        CameraConfig("left", (x - 0.15, half_width + 0.12, z), 90.0, -8.0, width, height, 80.0),
-        CameraConfig("right", (x - 0.15, -half_width - 0.12, z), -90.0, -8.0, width, height, 80.0),
+        CameraConfig("dash", (x + 0.05, 0.0, z), 0.0, -3.0, width, height, 60.0, shadows),
+        CameraConfig("left", side, 90.0, -8.0, width, height, 80.0, shadows),
+        CameraConfig("right", (side[0], -side[1], z), -90.0, -8.0, width, height, 80.0, shadows),
     ]
 
 
@@ -159,6 +169,7 @@ class CameraRig:
             self.model.vis.global_.fovy = c.fovy
             renderer = self._renderers[c.name]
             renderer.update_scene(data, camera=cam)
+            renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = c.shadows
             if self.dressing is not None:
                 self.dressing.dress(renderer.scene, data)
             images[c.name] = renderer.render()

@@ -33,6 +33,7 @@ class SensorConfig:
     cameras: bool = True  # False: LIDAR, ground truth and map only (no GL context)
     no_bbox: bool = False  # the paper's options: leave the boxes or names off the images
     no_vehicle_name: bool = False
+    camera_shadows: bool = True  # False: the same image at every render of a state
 
 
 def map_snapshot(sim, t: float | None = None) -> dict:
@@ -71,7 +72,7 @@ class EgoSensors:
         self.cameras: CameraRig | None = None
         if self.cfg.cameras:
             configs: list[CameraConfig] = default_cameras(
-                model, name, self.cfg.camera_width, self.cfg.camera_height
+                model, name, self.cfg.camera_width, self.cfg.camera_height, self.cfg.camera_shadows
             )
             self.cameras = CameraRig(model, name, configs, VehicleDressing(fleet, model, bodies))
 
