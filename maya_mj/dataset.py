@@ -172,6 +172,8 @@ def import_command(cfg) -> int:
     tracks, events = manifest["tracks"], manifest["lane_changes"]
     for path, why in manifest["source"]["skipped_files"].items():
         print(f"skipped {path}: {why}", file=sys.stderr)
+    for site, ids in manifest["source"]["lanelets_without_length"].items():
+        print(f"left out of {site}'s lane graph, having no length: lanelets {ids}", file=sys.stderr)
     splits = ", ".join(f"{k} {v['sequences']:,}" for k, v in manifest["splits"].items())
     if manifest["source"]["tracks_recorded_twice"]:
         print(

@@ -301,19 +301,26 @@ def main(cfg: DictConfig) -> float:
     except (FileNotFoundError, FileExistsError, ValueError, MisconfigurationException) as error:
         print(f"error: {error}", file=sys.stderr)  # bad input: one line
         if not _resuming(cfg.resume):
-            _discard_refused(Path(cfg.run_dir))
+            # The family's folder is ours to remove where train.yaml's pattern made it, not
+            # where a hydra.run.dir of the user's own put the run.
+            ours = HydraConfig.get().mode == RunMode.RUN and not any(
+                o.startswith("hydra.run.dir=") for o in HydraConfig.get().overrides.hydra
+            )
+            _discard_refused(Path(cfg.run_dir), family=ours)
         sys.exit(2)
     return run()
 
 
-def _discard_refused(run_dir: Path) -> None:
+def _discard_refused(run_dir: Path, family: bool = False) -> None:
     """Remove the folder Hydra made for a new run that was refused, if it holds nothing but
-    the run's log: an empty run beside the real ones would look like one that trained. Its
-    family's folder goes too where the refused run was its only one."""
+    the run's log: an empty run beside the real ones would look like one that trained.
+    With ``family`` (the run's parent is its family's folder, made for it) that folder goes
+    too where the refused run was its only one."""
     if run_dir.is_dir() and all(p.name in ("train.log", ".hydra") for p in run_dir.iterdir()):
         shutil.rmtree(run_dir, ignore_errors=True)
-        with contextlib.suppress(OSError):  # not empty: the family has other runs
-            run_dir.parent.rmdir()
+        if family and run_dir.parent.resolve() != Path.cwd().resolve():
+            with contextlib.suppress(OSError):  # not empty: the family has other runs
+                run_dir.parent.rmdir()
 
 
 def _check_resume(argv: list[str]) -> None:

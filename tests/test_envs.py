@@ -30,7 +30,8 @@ def test_gymnasium_checker_passes(env_id):
 @pytest.mark.parametrize("env_id", ["maya_mj/Highway-v0", "maya_mj/Urban-v0"])
 def test_gymnasium_checker_passes_with_the_camera(env_id):
     """The checker resets twice with one seed and compares the observations: with shadows,
-    the town's frames at the horizon differed by a few pixels from render to render."""
+    the town's first frame at the horizon differed by a few pixels from the same state's
+    frame after a reset (on Mesa, a shadowed frame depends on the frame drawn before it)."""
     env = gymnasium.make(env_id, observations=("ego", "camera"))
     check_env(env.unwrapped, skip_render_check=True)
     env.close()

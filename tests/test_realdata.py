@@ -21,7 +21,12 @@ from commonroad_files import (  # noqa: E402
 from maya_mj.dataset import main as dataset_main  # noqa: E402
 from maya_mj.realdata.importer import ImportConfig, import_commonroad  # noqa: E402
 from maya_mj.realdata.labels import LabelRules, label_track  # noqa: E402
-from maya_mj.realdata.scenario import ScenarioError, read_scenario  # noqa: E402
+from maya_mj.realdata.scenario import (  # noqa: E402
+    Lanelet,
+    ScenarioError,
+    _contracted,
+    read_scenario,
+)
 from maya_mj.record.dataset import read_split, verify  # noqa: E402
 from maya_mj.record.schema import INTENT_NAMES  # noqa: E402
 
@@ -314,17 +319,38 @@ def test_a_lanelet_with_no_length_is_left_out_and_the_lane_runs_on_through_it(tm
     lose the recording: its predecessor leads on to its successor, and the manifest names
     it."""
     keeper = straight_vehicle(101, 30.0)  # 10 m to 610 m on the right lane, past its stub
-    path = write_scenario(tmp_path / "ZAM_Stub-1_1_T-1.xml", [keeper], stub=True)
+    path = write_scenario(
+        tmp_path / "stub.xml", [keeper], benchmark_id="ZAM_Stub-1_1_T-1", stub=True
+    )
     window = read_scenario(path)
     assert window.lanelets_without_length == (3,)
     assert 3 not in window.lanelets
     assert window.lanelets[1].successors == (4,) and window.lanelets[4].predecessors == (1,)
     manifest = import_commonroad(ImportConfig(tmp_path, tmp_path / "out"))
-    assert manifest["source"]["lanelets_without_length"] == {path.name: [3]}
+    assert manifest["source"]["lanelets_without_length"] == {"ZAM_Stub-1": [3]}
     track = tracks(tmp_path / "out")[101]
     assert track["x"].max() > 600.0
     assert np.all(np.diff(track["s"]) == pytest.approx(20.0 / 5, abs=0.05))  # one line on
     assert set(track["intent"]) == {0} and set(track["lane_index"]) == {0}
+
+
+def test_stubs_in_a_row_and_links_named_from_one_end_are_contracted_away():
+    """1 -> 5 -> 6 -> 4 with 5 and 6 of no length, where 6 names 4 its successor but 4 does
+    not name 6 (and 1 names 5 but 5 not 1), and 2 names 5 its right neighbour."""
+    line = np.array([[0.0, 0.0], [10.0, 0.0]])
+    point = np.array([[10.0, 0.0], [10.0, 0.0]])
+    graph = {
+        1: Lanelet(1, line, line, line, successors=(5,)),
+        5: Lanelet(5, point, point, point, successors=(6,)),
+        6: Lanelet(6, point, point, point, successors=(4,), predecessors=(5,)),
+        4: Lanelet(4, line + 10.0, line, line),
+        2: Lanelet(2, line, line, line, right=5),
+    }
+    for stub in (5, 6):
+        graph = _contracted(graph, stub)
+    assert set(graph) == {1, 4, 2}
+    assert graph[1].successors == (4,) and graph[4].predecessors == (1,)
+    assert graph[2].right is None
 
 
 def test_the_command_line_reports_bad_input_in_one_line_and_writes_nothing(tmp_path, capsys):

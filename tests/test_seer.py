@@ -410,6 +410,10 @@ def test_every_run_gets_its_own_folder_and_resume_takes_a_run_or_a_checkpoint(da
     assert len([p for p in family.iterdir() if not p.is_symlink()]) == 2, "nor leaves a folder"
     alone = seer_train("features=xy", "trainer.max_epochs=-5")  # the first of its family
     assert alone.returncode == 2 and not (family.parent / "A_lstm_xy").exists()
+    mine = tmp_path / "mine"  # a folder of the user's, empty: it stays
+    mine.mkdir()
+    placed = seer_train(f"hydra.run.dir={mine / 'run'}", "trainer.max_epochs=-5")
+    assert placed.returncode == 2 and mine.is_dir() and not (mine / "run").exists()
 
 
 def _validation_losses(run_dir: Path) -> list[float]:

@@ -36,9 +36,9 @@ signals (on above 0.5). One step holds them for ``frame_skip`` control ticks (de
   and its right neighbour (rows in that order), every 5 m ahead, in the ego frame (0 with a
   mask where the lane is not there, beside or ahead of the ego);
 - ``lidar``: the range of every ray of the roof LIDAR (``range`` where nothing was hit);
-- ``camera``: the dash camera's RGB image, without shadows (with them, Mesa's CPU
-  rasteriser draws a frame a few pixels otherwise at each render, and a seed would not
-  give the same observations).
+- ``camera``: the dash camera's RGB image, without shadows (with them, on Mesa's CPU
+  rasteriser a frame also depends on the one drawn before it, so a seed's first
+  observation in a new environment and after a reset would differ).
 
 **Reward** (replace it with ``reward_fn(env, info) -> float``): progress, the distance
 along the road this step over 30 m/s × the step; minus 0.1 × (lane offset / half the lane

@@ -503,8 +503,8 @@ def import_commonroad(cfg: ImportConfig, progress=None) -> dict:
                 for k, r in enumerate(recordings)
             ],
             "road_users_left_out": dict(skipped_users),
-            "lanelets_without_length": {  # left out of the lane graph
-                _file_name(w.path, cfg.source): list(w.lanelets_without_length)
+            "lanelets_without_length": {  # left out of the lane graph, by map
+                "{}_{}-{}".format(*w.session): list(w.lanelets_without_length)
                 for w in windows
                 if w.lanelets_without_length
             },

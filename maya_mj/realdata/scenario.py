@@ -190,27 +190,34 @@ def _has_no_length(centre: np.ndarray) -> bool:
 
 
 def _contracted(lanelets: dict[int, Lanelet], stub: int) -> dict[int, Lanelet]:
-    """The graph without lanelet ``stub``: its predecessors lead on to its successors, as
-    the road does through a point, and no lanelet keeps it as a neighbour."""
-    gone = lanelets[stub]
+    """The graph without lanelet ``stub``: what leads into it leads on to what it leads to,
+    as the road does through a point, and no lanelet keeps it as a neighbour. A link named
+    from one side only counts (converted maps name some from one end)."""
+    into = {k for k, x in lanelets.items() if stub in x.successors} | {*lanelets[stub].predecessors}
+    onto = {k for k, x in lanelets.items() if stub in x.predecessors} | {*lanelets[stub].successors}
+    into.discard(stub)
+    onto.discard(stub)
 
-    def joined(ids: tuple[int, ...], through: tuple[int, ...]) -> tuple[int, ...]:
-        if stub not in ids:
-            return ids
+    def joined(ids: tuple[int, ...], through: set[int]) -> tuple[int, ...]:
         kept = [k for k in ids if k != stub]
-        return tuple(dict.fromkeys([*kept, *(k for k in through if k != stub)]))
+        return tuple(dict.fromkeys([*kept, *sorted(through)]))
 
-    return {
-        k: replace(
-            lanelet,
-            successors=joined(lanelet.successors, gone.successors),
-            predecessors=joined(lanelet.predecessors, gone.predecessors),
-            left=None if lanelet.left == stub else lanelet.left,
-            right=None if lanelet.right == stub else lanelet.right,
-        )
-        for k, lanelet in lanelets.items()
-        if k != stub
-    }
+    out = {}
+    for k, lanelet in lanelets.items():
+        if k == stub:
+            continue
+        if k in into or k in onto or stub in (lanelet.left, lanelet.right):
+            lanelet = replace(
+                lanelet,
+                successors=joined(lanelet.successors, onto) if k in into else lanelet.successors,
+                predecessors=(
+                    joined(lanelet.predecessors, into) if k in onto else lanelet.predecessors
+                ),
+                left=None if lanelet.left == stub else lanelet.left,
+                right=None if lanelet.right == stub else lanelet.right,
+            )
+        out[k] = lanelet
+    return out
 
 
 def _symmetric(lanelets: dict[int, Lanelet]) -> dict[int, Lanelet]:

@@ -28,10 +28,10 @@ if TYPE_CHECKING:
 class CameraConfig:
     """A camera on the vehicle: position (m, body frame: x forward, y left, z up from the
     centre of mass), heading and pitch (degrees; heading 90 looks left), resolution, fovy,
-    and whether it draws the sun's shadows. Without them a frame is the same at every
-    render of the same state: on Mesa's CPU rasteriser (``MUJOCO_GL=egl`` with no GPU) a
-    shadowed frame comes out a few pixels otherwise from one render to the next, as the
-    shadow's edge on the far ground at the horizon falls."""
+    and whether it draws the sun's shadows. Without them a frame depends on the state
+    alone: on Mesa's CPU rasteriser (``MUJOCO_GL=egl`` with no GPU) a shadowed frame also
+    depends on the frame its renderer drew before (a few pixels of the far ground at the
+    horizon), so a state drawn first by a new renderer and again later differs."""
 
     name: str
     position: tuple[float, float, float]
