@@ -21,6 +21,17 @@ import jax
 
 MAX_BYTES = 2 << 30
 
+# How the batched programs compile: XLA's command buffers (CUDA graphs) over their loops and
+# branches as well as over their fusions, so that a control tick's kernels launch as one
+# graph. The RL batch's step at 4,096 environments on an H100 ran 1.14x with them (377,239
+# against 331,710 and 328,025 env steps/s, JAX 0.11.2, 2026-12-25) and 0.68x with no command
+# buffers at all. Given to ``jax.jit`` (``compiler_options``), they hold for that program
+# alone; XLA's CPU build ignores them.
+GRAPHED = {
+    "xla_gpu_enable_command_buffer": "FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL",
+    "xla_gpu_graph_min_graph_size": 1,
+}
+
 
 def default_cache_dir() -> Path:
     """Where compiled rollouts are kept unless JAX is told otherwise."""

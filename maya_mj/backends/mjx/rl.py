@@ -65,6 +65,7 @@ import jax
 import jax.numpy as jnp
 
 from maya_mj.backends.mjx import physics, roads
+from maya_mj.backends.mjx.compile_cache import GRAPHED
 from maya_mj.backends.mjx.world import RESPAWN_TICKS, World, WorldConfig, WorldState
 from maya_mj.io.client import ACTION_HIGH, ACTION_LOW
 from maya_mj.sim import EGO_SLOT
@@ -136,7 +137,7 @@ class DrivingEnv:
                 raise ValueError(f"{name}={value!r}: must be a whole number, at least {least}")
         self.world = World(hd_map or build_highway(HighwayConfig()), WorldConfig(self.cfg.vehicles))
         self.step_seconds = self.cfg.frame_skip * self.world.control_dt
-        self.step_batch = jax.jit(self._step_batch, donate_argnums=0)
+        self.step_batch = jax.jit(self._step_batch, donate_argnums=0, compiler_options=GRAPHED)
         self.reset_batch = jax.jit(self._reset_batch)
 
     # -- one environment -------------------------------------------------------------------
