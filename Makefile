@@ -55,11 +55,13 @@ results: install
 # The "real traffic" section of docs/RESULTS.md: realistic datasets A and C at full size, the
 # paper's LSTM on s, d and lane_offset trained three times on each (seeds 0-2) and exported as
 # one ensemble, the A trainings fine-tuned on MONA's train split, all scored on both archives
-# of ../shared/realdata. About an hour and a half on a 2-core machine; rerunning reuses
-# finished shards. REAL_ABOUT is the section's account of how the models were made.
+# of ../shared/realdata. About an hour on a 2-core machine (52 min on 2026-12-25); rerunning
+# reuses finished shards. REAL_ABOUT is the section's account of how the models were made,
+# REAL_NOTES what its shortfalls come from (measured by hand on the models it names).
 REAL := outputs/real
 REALDATA := ../shared/realdata
 REAL_ABOUT := docs/real_traffic_about.md
+REAL_NOTES := docs/real_traffic_notes.md
 SEEDS := 0 1 2
 real-traffic: install
 	for d in A C; do $(PY) -m maya_mj.generate dataset=$$d out=data/realistic_$$d progress=false || exit 1; done
@@ -84,7 +86,7 @@ real-traffic: install
 		ckpt=$$(echo $(foreach s,$(SEEDS),$(REAL)/A_mona_seed$(s)/checkpoints/best.ckpt) | tr ' ' ,)
 	$(PY) -m seer.real_traffic models=A:$(REAL)/A.pt,C:$(REAL)/C.pt \
 		data=MONA:data/real_mona,NGSIM:data/real_ngsim finetuned=MONA:$(REAL)/A_mona.pt \
-		about_file=$(REAL_ABOUT) out=docs
+		about_file=$(REAL_ABOUT) notes_file=$(REAL_NOTES) out=docs
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -2,7 +2,7 @@
 recordings, into the "real traffic" section of ``docs/RESULTS.md``.
 
     python -m seer.real_traffic models=A:a.pt,C:c.pt data=MONA:data/mona,NGSIM:data/ngsim \\
-        [finetuned=MONA:tuned.pt] [about_file=about.txt] [out=docs]
+        [finetuned=MONA:tuned.pt] [about_file=about.md] [notes_file=notes.md] [out=docs]
 
 Every model is scored on every recording's tracks (all splits: none of them was trained
 on) with the lane-change event scores of :mod:`seer.events`, at two decision rules: the
@@ -167,6 +167,7 @@ def section(results: dict) -> str:
         f"four are met by {', '.join(met) if met else 'none of them'}. The shortfalls:",
         "",
         *(misses or ["- none"]),
+        *(["", results["notes"]] if results.get("notes") else []),
         END,
     ]
     return "\n".join(lines) + "\n"
@@ -207,6 +208,7 @@ def report(
     finetuned: dict[str, Path],
     out: Path,
     about: str = "",
+    notes: str = "",
 ) -> dict:
     if out.exists() and not out.is_dir():
         raise ValueError(f"out={out}: is a file; give a folder for the report")
@@ -269,6 +271,7 @@ def report(
         "scores": scores,
         "tradeoff": curves,
         "about": about,
+        "notes": notes,
     }
     write_atomic(out / "real_traffic.json", json_text(results))
     plot_detection_curves(detection, out / "real_detection.png")
@@ -297,10 +300,11 @@ def _report(cfg) -> int:
         unknown = sorted(set(finetuned) - set(data))
         if unknown:
             raise ValueError(f"finetuned names recordings {unknown} that data= does not")
-        about = str(cfg.about)
-        if cfg.about_file is not None:
-            about = Path(str(cfg.about_file)).read_text().strip()
-        results = report(models, data, finetuned, Path(str(cfg.out)), about)
+        about, notes = (
+            Path(str(file)).read_text().strip() if file is not None else str(text)
+            for text, file in ((cfg.about, cfg.about_file), (cfg.notes, cfg.notes_file))
+        )
+        results = report(models, data, finetuned, Path(str(cfg.out)), about, notes)
     except (OSError, ValueError, KeyError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -65,6 +65,11 @@ def test_the_section_lists_every_shortfall_and_replaces_itself_in_place():
     assert "all four are met by none of them" in text
     results["scores"][1]["events"] = scores()
     assert "all four are met by A on MONA (all) (argmax)." in section(results)
+    # The notes, in words, follow the list inside the markers (a report rebuilt from its
+    # runs carries the section over as it stands, and nothing beyond it).
+    noted = section(results | {"notes": "### Why the shortfalls\n\nThe tracks' ends."})
+    assert noted.index("- A on MONA (all) (cautious)") < noted.index("### Why the shortfalls")
+    assert noted.index("The tracks' ends.") < noted.index(END)
     page = "# Results\n\nthe paper's table\n"
     once = with_section(page, text)
     assert once.startswith(page.rstrip("\n")) and once.count(START) == 1
