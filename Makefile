@@ -57,7 +57,8 @@ results: install
 # one ensemble, the A trainings fine-tuned on MONA's train split, all scored on both archives
 # of ../shared/realdata. About an hour on a 2-core machine (52 min on 2026-12-25); rerunning
 # reuses finished shards. REAL_ABOUT is the section's account of how the models were made,
-# REAL_NOTES what its shortfalls come from (measured by hand on the models it names).
+# REAL_NOTES what its shortfalls come from (measured by hand on the models it names: measure
+# them again after a retraining).
 REAL := outputs/real
 REALDATA := ../shared/realdata
 REAL_ABOUT := docs/real_traffic_about.md

@@ -8,7 +8,7 @@ import math
 
 from maya_mj.record.files import json_text
 from maya_mj.record.manifest import whole_tracks
-from seer.real_traffic import END, START, _tradeoff_png, meets, section, with_section
+from seer.real_traffic import END, START, _tradeoff_png, main, meets, section, with_section
 
 
 def scores(detection=0.9, anticipation=1.5, wrong=0.02, alarms=3.0) -> dict:
@@ -99,3 +99,13 @@ def test_whole_tracks_need_every_window_the_episodes_gave():
     assert whole_tracks(manifest)
     manifest["splits"]["test"] = {"sequences": 66, "candidate_windows": 48_707}  # a quota
     assert not whole_tracks(manifest)
+
+
+def test_a_missing_about_or_notes_file_is_one_line_before_any_scoring(tmp_path, capsys):
+    for key in ("about_file", "notes_file"):
+        missing = tmp_path / f"{key}.md"
+        argv = ["models=A:a.pt", f"data=MONA:{tmp_path}", f"{key}={missing}", f"out={tmp_path}"]
+        assert main(argv) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and str(missing) in lines[0], lines
+    assert not (tmp_path / "RESULTS.md").exists()

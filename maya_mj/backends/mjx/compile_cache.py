@@ -21,12 +21,13 @@ import jax
 
 MAX_BYTES = 2 << 30
 
-# How the batched programs compile: XLA's command buffers (CUDA graphs) over their loops and
-# branches as well as over their fusions, so that a control tick's kernels launch as one
-# graph. The RL batch's step at 4,096 environments on an H100 ran 1.14x with them (377,239
-# against 331,710 and 328,025 env steps/s, JAX 0.11.2, 2026-12-25) and 0.68x with no command
-# buffers at all. Given to ``jax.jit`` (``compiler_options``), they hold for that program
-# alone; XLA's CPU build ignores them.
+# How the RL batch's step compiles: XLA's command buffers (CUDA graphs) over its loops and
+# branches as well as over its fusions (and graphs of any size), so that a control tick's
+# kernels launch as one graph. At 4,096 environments (JAX 0.11.2, 2026-12-25) the step ran
+# 1.60-1.85x with them on an H200 (467,665 and 405,866 env steps/s against 253,356), and on
+# an H100, given as XLA_FLAGS, 1.14x (377,239 against 331,710 and 328,025); with no command
+# buffers at all 0.68x. Given to ``jax.jit`` (``compiler_options``), they hold for that
+# program alone and win over XLA_FLAGS; XLA's CPU build checks them and runs without.
 GRAPHED = {
     "xla_gpu_enable_command_buffer": "FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CUDNN,WHILE,CONDITIONAL",
     "xla_gpu_graph_min_graph_size": 1,
