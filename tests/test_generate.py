@@ -21,7 +21,7 @@ from maya_mj.dataset import main as dataset_main
 from maya_mj.generate import _claim, config_from, generate
 from maya_mj.generation.realism import Realism
 from maya_mj.record.dataset import read_split, verify
-from maya_mj.record.manifest import read_manifest
+from maya_mj.record.manifest import read_manifest, sha256_of
 from maya_mj.record.schema import INTENT_NAMES
 
 TINY = {"scale": 0.002, "shard_sequences": 300, "episode_seconds": 40.0, "progress": False}
@@ -342,6 +342,12 @@ def test_verify_names_a_corrupt_record_and_repair_keeps_the_rest(tmp_path, capsy
     assert dataset_main(["verify", cfg.out]) == 0
     after = read_manifest(cfg.out)
     assert after["splits"]["train"]["sequences"] + after["splits"]["test"]["sequences"] == total - 1
+    # The generator's account of the shard as written no longer holds: gone, and a rerun
+    # writes the shard anew, as it was.
+    assert not shard.with_suffix(".json").exists()
+    again = generate(cfg, progress=False)
+    assert again["shards"][0]["sha256"] == manifest["shards"][0]["sha256"] == sha256_of(shard)
+    assert again["splits"] == manifest["splits"]
 
 
 def test_stats_prints_the_histograms_and_writes_a_plot(dataset_a, tmp_path, capsys):
