@@ -1,15 +1,15 @@
-"""Traffic speed against peers, in one run on one core: our highway beside SUMO's sublane
-model (libsumo) and highway-env, each with the same number of vehicles.
+"""Traffic speed against peers, in one run on one core: our highway (or town) beside SUMO's
+sublane model (libsumo) and highway-env, each with the same number of vehicles.
 
-    python bench/traffic_peers.py [--vehicles 20] [--seconds 60] [--rounds 1]
+    python bench/traffic_peers.py [--vehicles 20] [--seconds 60] [--rounds 1] [--scene urban]
 
 Prints simulated vehicle-seconds per wall-clock second for each, and each one's ratio to
 ours, all measured in this process on the same pinned core (figures differ 2-4x between
 machines; ratios taken in one run do not). The peers install from the registry:
 ``pip install eclipse-sumo libsumo highway-env``.
 
-- ours: the highway scene, planning and control at 20 Hz, physics at 200 Hz, readouts at
-  5 Hz (as ``bench/traffic.py``);
+- ours: the highway scene (``--scene urban``: the town), planning and control at 20 Hz,
+  physics at 200 Hz, readouts at 5 Hz (as ``bench/traffic.py``);
 - SUMO: a straight 3-lane, 30 km road, the sublane lane-change model (0.8 m resolution),
   step 0.01 s, vehicles inserted at the start in a platoon, Krauss car following;
 - highway-env: ``highway-v0`` with its IDM/MOBIL traffic, simulation at 15 Hz (its
@@ -28,8 +28,8 @@ from pathlib import Path
 from traffic import measure, pin_to_one_core  # bench/traffic.py: ours, measured the same way
 
 
-def ours(vehicles: int, seconds: float) -> float:
-    return measure("highway", vehicles, seconds)["vehicle_seconds_per_s"]
+def ours(vehicles: int, seconds: float, scene: str = "highway") -> float:
+    return measure(scene, vehicles, seconds)["vehicle_seconds_per_s"]
 
 
 def _sumo_network(folder: Path) -> Path:
@@ -113,25 +113,30 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--vehicles", type=int, default=20)
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--scene", choices=("highway", "urban"), default="highway")
     parser.add_argument(
         "--rounds", type=int, default=1,
         help="measure ours and SUMO this many times, alternating, and give each round's "
         "ratio and their median: a VM whose speed drifts over a minute skews one long run",
     )  # fmt: skip
     args = parser.parse_args()
-    print(f"# {pin_to_one_core()}; {args.vehicles} vehicles, {args.seconds:g} s simulated each")
+    print(
+        f"# {pin_to_one_core()}; ours: {args.scene}; {args.vehicles} vehicles, "
+        f"{args.seconds:g} s simulated each"
+    )
     if args.rounds > 1:
         ratios = []
         print(f"{'round':>5} {'ours':>8} {'SUMO':>8} {'ours / SUMO':>12}")
         for k in range(args.rounds):
-            mine, theirs = ours(args.vehicles, args.seconds), sumo(args.vehicles, args.seconds)
+            mine = ours(args.vehicles, args.seconds, args.scene)
+            theirs = sumo(args.vehicles, args.seconds)
             ratios.append(mine / theirs)
             print(f"{k + 1:>5} {mine:>8,.0f} {theirs:>8,.0f} {ratios[-1]:>12.2f}")
         print(f"median ours / SUMO over {args.rounds} rounds: {statistics.median(ratios):.2f}")
         return
     rates = {}
-    for name, run in (("ours", ours), ("SUMO sublane, dt 0.01 s", sumo),
-                      ("highway-env, 15 Hz", highway_env)):  # fmt: skip
+    rates["ours"] = ours(args.vehicles, args.seconds, args.scene)
+    for name, run in (("SUMO sublane, dt 0.01 s", sumo), ("highway-env, 15 Hz", highway_env)):
         rates[name] = run(args.vehicles, args.seconds)
     print(f"{'simulator':<26} {'vehicle-s/s':>12} {'ratio to ours':>14}")
     for name, rate in rates.items():
