@@ -100,7 +100,11 @@ SITUATIONS = [
                          ids=[s[0] for s in SITUATIONS])  # fmt: skip
 def test_both_planners_plan_the_same(hd_map, vehicles, t):
     vehicles = [*vehicles, ONCOMING if hd_map is HIGHWAY else FAR_AWAY]
-    cpu, mjx = cpu_plan(hd_map, vehicles, t), mjx_plan(hd_map, vehicles, t)
+    assert_same_plans(cpu_plan(hd_map, vehicles, t), mjx_plan(hd_map, vehicles, t))
+
+
+def assert_same_plans(cpu: list[dict], mjx: list[dict]) -> None:
+    """Each vehicle's acceleration to 1e-9, and the same intent, lane, change and hold."""
     for k, (a, b) in enumerate(zip(cpu, mjx, strict=True)):
         assert a["accel"] == pytest.approx(b["accel"], abs=1e-9), (k, a, b)
         assert (a["intent"], a["lane"], a["change"], a["hold"]) == (
@@ -128,10 +132,8 @@ def test_both_planners_plan_the_same_for_drivers_of_the_iidm(hd_map, vehicles, t
     agree with each other, and plan otherwise than plain IDM's drivers."""
     vehicles = [*vehicles, ONCOMING if hd_map is HIGHWAY else FAR_AWAY]
     improved = DRIVER | {"improved_idm": True}
-    cpu, mjx = (plan(hd_map, vehicles, t, driver=improved) for plan in (cpu_plan, mjx_plan))
-    for k, (a, b) in enumerate(zip(cpu, mjx, strict=True)):
-        assert a["accel"] == pytest.approx(b["accel"], abs=1e-9), (k, a, b)
-        assert (a["intent"], a["lane"], a["change"]) == (b["intent"], b["lane"], b["change"])
+    cpu = cpu_plan(hd_map, vehicles, t, driver=improved)
+    assert_same_plans(cpu, mjx_plan(hd_map, vehicles, t, driver=improved))
     plain = cpu_plan(hd_map, vehicles, t)
     assert abs(cpu[0]["accel"] - plain[0]["accel"]) > 0.05
 

@@ -64,15 +64,7 @@ class Realism:
         unknown = sorted(set(values) - names)
         if unknown:
             raise ValueError(f"realism: unknown keys {unknown}; have {sorted(names)}")
-        typed = {
-            k: tuple(float(x) for x in v)
-            if isinstance(v, list | tuple)
-            else v
-            if isinstance(v, str)
-            else float(v)
-            for k, v in values.items()
-        }
-        realism = cls(**typed)
+        realism = cls(**{k: _typed(v) for k, v in values.items()})
         realism.check()
         return realism
 
@@ -162,3 +154,11 @@ def episode_noise(realism: Realism, rng: np.random.Generator) -> MeasurementNois
         heading_jitter=realism.heading_jitter,
         map_offset=tuple(offsets),
     )
+
+
+def _typed(value):
+    """A config value as :class:`Realism` holds it: a range as a tuple of floats, a name
+    (``car_following``) as it is, a number as a float."""
+    if isinstance(value, list | tuple):
+        return tuple(float(x) for x in value)
+    return value if isinstance(value, str) else float(value)

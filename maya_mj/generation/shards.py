@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from maya_mj.record.files import write_atomic
-from maya_mj.record.manifest import count_labels, sha256_of
+from maya_mj.record.manifest import count_labels, sha256_of, sidecar_path
 from maya_mj.record.tfrecord import RecordWriter
 
 MAX_EPISODES_PER_SHARD = 10_000
@@ -24,10 +24,6 @@ MAX_EPISODES_PER_SHARD = 10_000
 
 def shard_path(out: str | os.PathLike, shard: dict) -> Path:
     return Path(out) / shard["split"] / f"shard-{shard['index']:05d}.tfrecord"
-
-
-def sidecar_path(path: Path) -> Path:
-    return path.with_suffix(".json")
 
 
 def remove_partial_shards(out: str | os.PathLike) -> None:

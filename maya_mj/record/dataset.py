@@ -17,6 +17,7 @@ from maya_mj.record.manifest import (
     missing_features,
     read_manifest,
     regular_shard,
+    sidecar_path,
     write_manifest,
 )
 from maya_mj.record.schema import CONTEXT_FEATURES, FRAME_FEATURES
@@ -223,16 +224,15 @@ def _check_shards(
 def _repair_shard(path: Path, entry: dict, missing: tuple[str, ...]) -> int:
     """Rewrite the shard with its good records only (through a temporary file) and update
     its manifest entry; returns how many records were dropped. The generator's sidecar
-    beside it (``shard-NNNNN.json``, its account of the shard as written, which a resumed
-    run reuses the shard by) no longer holds, and goes: a resumed run writes the shard
-    anew."""
+    (:func:`~maya_mj.record.manifest.sidecar_path`, which a resumed run reuses the shard
+    by) no longer holds, and goes: a resumed run writes the shard anew."""
     good, _ = scan(path)
     bad = {k for k, _ in _schema_errors(good, missing)}
     keep = [data for k, data in enumerate(good) if k not in bad]
     with RecordWriter(path) as writer:
         for data in keep:
             writer.write(data)
-    path.with_suffix(".json").unlink(missing_ok=True)
+    sidecar_path(path).unlink(missing_ok=True)
     lost = entry["sequences"] - len(keep)
     entry["sequences"] = len(keep)
     entry["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()

@@ -22,6 +22,12 @@ from maya_mj.record.schema import (
 MANIFEST = "manifest.json"
 
 
+def sidecar_path(shard: Path) -> Path:
+    """Where the generator keeps its account of a shard as written (``shard-NNNNN.json``
+    beside it), which :func:`build_manifest` aggregates."""
+    return shard.with_suffix(".json")
+
+
 class ManifestError(ValueError):
     """The manifest is missing, malformed or disagrees with the files."""
 

@@ -81,12 +81,11 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         v0 = xp.maximum(desired, 0.1)
         share = idm_interaction(speed, gap, leader_speed, accel, decel, time_headway, min_gap)
         free = 1.0 - (xp.maximum(speed, 0.0) / v0) ** 4
-        free = xp.where(desired < speed, xp.maximum(free, -decel / accel), free)
-        plain = accel * (free - share)
+        plain = accel * (xp.where(desired < speed, xp.maximum(free, -decel / accel), free) - share)
         # The IIDM: z = s*/s is sqrt(share); below v0 and short of s* (z < 1), the free
         # acceleration fades as z^(2 a / a_free), so the follower closes to s* and holds it.
         z = xp.sqrt(share)
-        free_below = accel * (1.0 - (xp.maximum(speed, 0.0) / v0) ** 4)
+        free_below = accel * free
         # (z capped at 1, where the branch is not taken, so its power cannot overflow)
         fading = 1.0 - xp.minimum(z, 1.0) ** (2.0 * accel / xp.maximum(free_below, 1e-9))
         below = xp.where(z >= 1.0, accel * (1.0 - share), free_below * fading)
