@@ -183,10 +183,11 @@ def profile_rl(args, device) -> dict:
     env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles))
     batch, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), args.worlds))
     rng = np.random.default_rng(0)
-    actions = jax.numpy.asarray(
-        rng.uniform(ACTION_LOW, ACTION_HIGH, (args.worlds, len(ACTION_LOW)))
-    )
-    compiled = env.step_batch.lower(batch, actions).compile()
+    with env.precision():  # the batch's actions and its step in its precision
+        actions = jax.numpy.asarray(
+            rng.uniform(ACTION_LOW, ACTION_HIGH, (args.worlds, len(ACTION_LOW)))
+        )
+        compiled = env.jit_step_batch.lower(batch, actions).compile()
     vehicles = args.worlds * args.vehicles
     counted = {key: value / vehicles for key, value in cost(compiled).items()}
     ticks = env.cfg.frame_skip

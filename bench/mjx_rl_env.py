@@ -1,7 +1,7 @@
 """The vectorised RL environment on the MJX backend: env steps per second as the batch grows.
 
     python bench/mjx_rl_env.py [--envs 1,64,1024,4096] [--steps 50] [--vehicles 20]
-        [--pool-refresh N]
+        [--pool-refresh N] [--precision float32,float64]
         [--breakdown]
 
 Each environment is a highway world of ``--vehicles`` vehicles whose ego takes the actions
@@ -37,7 +37,8 @@ from maya_mj.record.files import write_atomic
 def measure(env: DrivingEnv, envs: int, steps: int) -> dict:
     state, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), envs))
     rng = np.random.default_rng(0)
-    actions = jnp.asarray(rng.uniform(ACTION_LOW, ACTION_HIGH, (envs, len(ACTION_LOW))))
+    with env.precision():  # on the device, in the environment's precision
+        actions = jnp.asarray(rng.uniform(ACTION_LOW, ACTION_HIGH, (envs, len(ACTION_LOW))))
     start = time.perf_counter()
     state, obs, *_ = env.step_batch(state, actions)  # compile and warm up
     jax.block_until_ready(obs)
@@ -118,20 +119,34 @@ def main() -> None:
     parser.add_argument(
         "--breakdown", action="store_true", help="time a tick and the observation alone too"
     )
+    parser.add_argument(
+        "--precision", default="float32",
+        help="comma-separated: float32 (the environment's default) and/or float64 (EnvConfig.x64)",
+    )  # fmt: skip
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rl_env.json"))
     args = parser.parse_args()
-    env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles, pool_refresh=args.pool_refresh))
+    precisions = args.precision.split(",")
+    unknown = sorted(set(precisions) - {"float32", "float64"})
+    if unknown:
+        parser.error(f"--precision: {unknown} unknown; float32, float64")
+    refresh = args.pool_refresh
+    envs = {
+        p: DrivingEnv(cfg=EnvConfig(args.vehicles, pool_refresh=refresh, x64=p == "float64"))
+        for p in precisions
+    }
     device = jax.devices()[0]
     print(
         f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; JAX "
         f"{jax.__version__} on {device.device_kind}; {args.vehicles} vehicles a world, "
-        f"{args.steps} steps of {env.step_seconds:.2f} s"
+        f"{args.steps} steps of {envs[precisions[0]].step_seconds:.2f} s"
     )
     rows = []
-    for n in [int(e) for e in args.envs.split(",")]:
-        row = measure(env, n, args.steps)
+    for n, precision in [(int(e), p) for e in args.envs.split(",") for p in precisions]:
+        env = envs[precision]
+        row = {"precision": precision, **measure(env, n, args.steps)}
         if args.breakdown:
-            row.update(breakdown(env, n))
+            with env.precision():  # the jitted parts alone, traced as the batch's
+                row.update(breakdown(env, n))
         rows.append(row)
         write_atomic(
             args.json,
@@ -145,7 +160,7 @@ def main() -> None:
             ),
         )
         print(
-            f"  {n:>6} envs: {row['env_steps_per_s']:12,.0f} env steps/s, "
+            f"  {n:>6} envs, {precision}: {row['env_steps_per_s']:12,.0f} env steps/s, "
             f"{row['simulated_s_per_s']:12,.0f} simulated s/s, "
             f"{row['episodes_ended']} episodes ended ({row['wall_s']:.2f} s wall; first call "
             f"{row['first_call_s']:.1f} s)"

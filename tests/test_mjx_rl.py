@@ -68,14 +68,21 @@ def test_an_episode_pays_progress_and_ends_in_the_same_step_reset(envs):
 
 
 def test_the_ego_steered_over_the_marking_is_on_the_lane_under_it(envs):
+    from maya_mj.sim import EGO_SLOT
+
     obs, _ = envs.reset(seed=2)
+    world = envs.unwrapped._state.envs.world  # noqa: SLF001
+    lanes = envs.unwrapped.env.world.map.lanes
+    # Egos with a lane to their left (the leftmost one's marking has none beyond it).
+    has_left = np.asarray(lanes.left_lane)[np.asarray(world.vehicles.lane[:, EGO_SLOT])] >= 0
+    assert has_left.any(), "no ego of this seed has a lane to its left"
     left = np.tile(np.array([0.3, 0, 0, 0.02, 0, 0], np.float32), (NUM_ENVS, 1))
     offsets = []
     for _ in range(MAX_STEPS - 1):
         obs, _, terminated, truncated, _ = envs.step(left)
         offsets.append(obs["ego"][:, 2])
-    offsets = np.array(offsets)
-    width = obs["ego"][:, 4]
+    offsets = np.array(offsets)[:, has_left]
+    width = obs["ego"][has_left, 4]
     # The offset never reads more than half a lane: past the marking it is the next lane's.
     assert (np.abs(offsets) <= 0.5 * width + 0.2).all(), offsets
     crossed = (np.diff(offsets, axis=0) < -0.5 * width).any(axis=0)
@@ -140,10 +147,10 @@ def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     assert env.pool_sizes(NUM_ENVS) == (16, 1)
     envs.reset(seed=3)
     envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
-    compiled = env.step_batch._cache_size()
+    compiled = env.jit_step_batch._cache_size()
     for _ in range(2):
         envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
-    assert env.step_batch._cache_size() == compiled, "the batch's types are stable: no retrace"
+    assert env.jit_step_batch._cache_size() == compiled, "the batch's types are stable: no retrace"
     state = envs.unwrapped._state  # noqa: SLF001
     ending = np.array([True, False, True])
     steps = np.where(ending, MAX_STEPS - 1, 3).astype(np.int32)
@@ -167,6 +174,39 @@ def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     pool_x = np.asarray(after.pool.world.vehicles.x)
     changed = ~np.all(pool_x == before.pool.world.vehicles.x, axis=1)
     np.testing.assert_array_equal(np.flatnonzero(changed), [before.cursor])
+
+
+def _float_types(tree) -> set[str]:
+    return {str(a.dtype) for a in jax.tree.leaves(tree) if np.issubdtype(a.dtype, np.floating)}
+
+
+def test_the_batch_computes_in_single_precision_whatever_the_process_set(envs):
+    """As RL environments on accelerators do (half the bytes, the GPU's fast path): the
+    batch's state is float32 and its step holds no float64 operation, though a data
+    backend's World switches this process's JAX to double precision (configure_jax); with
+    ``x64=True`` the environment is float64 as the data backend is."""
+    import jax.numpy as jnp
+
+    from maya_mj.backends.mjx import configure_jax
+    from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
+
+    configure_jax()  # what a data World does
+    assert jax.config.jax_enable_x64
+    env = envs.unwrapped.env
+    assert env.dtype == jnp.float32
+    envs.reset(seed=0)
+    envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
+    state = envs.unwrapped._state  # noqa: SLF001
+    assert _float_types(state) == {"float32"}
+    actions = np.tile(STRAIGHT.astype(np.float64), (NUM_ENVS, 1))
+    with env.precision():
+        step = str(jax.make_jaxpr(env._step_batch)(state, actions))  # noqa: SLF001
+    assert "f32[" in step and "f64" not in step
+    double = DrivingEnv(cfg=EnvConfig(vehicles=8, x64=True))
+    with double.precision():
+        shapes = jax.eval_shape(double._reset_batch, jax.random.split(jax.random.PRNGKey(0), 2))  # noqa: SLF001
+    assert double.dtype == jnp.float64
+    assert "float64" in _float_types(shapes[0].envs.world)
 
 
 @pytest.mark.slow  # its own batch: its step compiles anew (about a minute here)
@@ -214,9 +254,10 @@ def test_progress_runs_on_across_the_joint_onto_the_exit_ramp(envs):
         return ws._replace(body=body, drive=drive, vehicles=v)
 
     envs_now = batch._state.envs
-    placed = envs_now._replace(
-        world=jax.vmap(onto_the_exit)(envs_now.world), station=jnp.full(NUM_ENVS, 790.0)
-    )
+    with batch.env.precision():  # the state in the environment's precision
+        placed = envs_now._replace(
+            world=jax.vmap(onto_the_exit)(envs_now.world), station=jnp.full(NUM_ENVS, 790.0)
+        )
     batch._state = batch._state._replace(envs=placed)
     progress, lanes = [], []
     for _ in range(8):

@@ -22,7 +22,8 @@ an episode ended) and ``progress`` (m along the road this step), each with Gymna
 that ended, and ``info["final_info"]`` its last step's ``info``, as Gymnasium's same-step
 vector environments give them. ``reset(seed=...)`` takes one seed for the batch or one per
 environment (for its first episode); actions are checked on the host (shape, NaN), where a
-jitted step could not refuse them.
+jitted step could not refuse them. The worlds compute in single precision (``x64=True``:
+double, as the data backend's), see :class:`maya_mj.backends.mjx.rl.EnvConfig`.
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         render_mode: str | None = None,
         reset_pool: int | None = None,
         pool_refresh: int | None = None,
+        x64: bool = False,
     ) -> None:
         if scene != "highway":
             raise ValueError(
@@ -77,7 +79,9 @@ class MayaVectorEnv(gym.vector.VectorEnv):
             raise ValueError(f"num_envs={num_envs}: must be a whole number, at least 1")
         from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
 
-        cfg = EnvConfig(vehicles, num_vehicles, frame_skip, max_steps, reset_pool, pool_refresh)
+        cfg = EnvConfig(
+            vehicles, num_vehicles, frame_skip, max_steps, reset_pool, pool_refresh, x64
+        )
         self.env = DrivingEnv(cfg=cfg)
         self.num_envs = int(num_envs)
         self.observations = tuple(observations)
@@ -116,8 +120,6 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         return self._numpy(obs), {}
 
     def step(self, actions):
-        import jax.numpy as jnp
-
         if self._state is None:
             raise gym.error.ResetNeeded("call reset before step")
         actions = np.asarray(actions, np.float64)
@@ -126,8 +128,9 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         if not np.isfinite(actions).all():
             bad = np.flatnonzero(~np.isfinite(actions).all(axis=1))
             raise ValueError(f"actions of environments {bad[:8].tolist()}: NaN or infinite")
+        # As numpy: the jitted step takes them in the environment's precision.
         self._state, obs, reward, terminated, truncated, out = self.env.step_batch(
-            self._state, jnp.asarray(actions)
+            self._state, actions
         )
         terminated, truncated = np.asarray(terminated), np.asarray(truncated)
         every = np.ones(self.num_envs, bool)

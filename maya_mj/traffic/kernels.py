@@ -299,7 +299,7 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         """m/s² that full throttle gives at ``speed`` on the level after the kick-down to
         the best gear (``best_force`` every ENVELOPE_STEP m/s), 0 near the limiter."""
         x = xp.maximum(speed, 0.0) / ENVELOPE_STEP
-        k = xp.int64(xp.minimum(xp.floor(x), best_force.shape[0] - 2))
+        k = xp.int32(xp.minimum(xp.floor(x), best_force.shape[0] - 2))
         best = best_force[k] + (x - k) * (best_force[k + 1] - best_force[k])
         accel = xp.maximum(best - resistance(speed, drag, rolling), 0.0) / mass
         return xp.where(speed >= max_speed - 1.0, 0.0, accel)

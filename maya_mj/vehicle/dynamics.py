@@ -319,7 +319,7 @@ def make_vehicle_step(xp: ModuleType, jit: Callable[[Callable], Callable] | None
         q = a / (1.0 + a) * points
         # Clamped both ways: a NaN slip makes q NaN, whose int is the most negative one, and
         # numba does not check bounds; the NaN still reaches the force through q - i.
-        i = xp.minimum(xp.maximum(xp.int64(q), 0), points - 1)
+        i = xp.minimum(xp.maximum(xp.int32(q), 0), points - 1)
         below = curves[row, i]
         y = below + (q - i) * (curves[row, i + 1] - below)
         return d * xp.where(u < 0.0, -y, y)

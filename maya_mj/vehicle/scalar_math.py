@@ -48,9 +48,11 @@ sin = math.sin
 cos = math.cos
 tan = math.tan
 arctan = math.atan
-floor = math.floor  # an integer under numba, as int64 below makes one for JAX
+floor = math.floor  # an integer under numba, as int32 below makes one for JAX
 
 
 @numba.njit(inline="always")
-def int64(x):
+def int32(x):
+    """The index of a float into a small table (numpy's name, as the kernels call it on
+    ``jax.numpy`` too, where int32 is an integer in either of JAX's precisions)."""
     return int(x)

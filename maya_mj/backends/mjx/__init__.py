@@ -17,10 +17,13 @@ import jax
 from maya_mj.backends.mjx.compile_cache import use_compile_cache
 
 
-def configure_jax() -> None:
-    """Double precision and the persistent compile cache, for this process's JAX. JAX's
-    settings are process-wide, so the backend sets them when it is first used, not when it
-    is imported; a program that needs JAX in single precision beside it should run MJX in
-    a process of its own."""
-    jax.config.update("jax_enable_x64", True)
+def configure_jax(x64: bool = True) -> None:
+    """Double precision (unless ``x64`` is False) and the persistent compile cache, for
+    this process's JAX. JAX's settings are process-wide, so the backend sets them when it
+    is first used, not when it is imported; a program that needs JAX in single precision
+    beside it should run MJX in a process of its own. With ``x64=False`` JAX's precision
+    is left as it is: the RL environment's way (:class:`~maya_mj.backends.mjx.rl.EnvConfig`),
+    which runs its own calls in single precision whatever the process's setting."""
+    if x64:
+        jax.config.update("jax_enable_x64", True)
     use_compile_cache()

@@ -50,6 +50,11 @@ cannot be passed again. To branch several rollouts from one state, copy it first
 (``jax.tree.map(jnp.copy, state)``); :meth:`DrivingEnv.step` of one environment donates
 nothing.
 
+**Single precision** by default (:attr:`EnvConfig.x64`), as RL environments on
+accelerators run: the batch methods compute in float32 inside :meth:`DrivingEnv.precision`,
+whatever the process's JAX setting (a data backend's World switches it to float64, which it
+needs to agree with the CPU backend to the backends' tolerance; an RL environment does not).
+
 The ego keeps to its lane unless the agent steers it over: its driver's lane-change
 threshold is infinite, so the planner never decides a change for it, and its lane is the
 lane under the car (:meth:`World.tick` with ``ego``).
@@ -94,6 +99,10 @@ class EnvConfig:
     # Entries redrawn in a step where episodes ended; None: 1/32 of the pool, at least 1;
     # 0: none (the pool stays as drawn: a little faster, fewer distinct first states)
     pool_refresh: int | None = None
+    # False: the worlds compute in single precision, as RL environments on accelerators do
+    # (Brax's, Playground's): half the bytes, and the GPU's fast float path. True: in double
+    # precision, as the data backend computes to agree with the CPU backend.
+    x64: bool = False
 
 
 class EnvState(NamedTuple):
@@ -135,10 +144,43 @@ class DrivingEnv:
             # Sizes of arrays: an integer (numpy's too), not a float that happens to be >= 1.
             if value is not None and (not isinstance(value, numbers.Integral) or value < least):
                 raise ValueError(f"{name}={value!r}: must be a whole number, at least {least}")
-        self.world = World(hd_map or build_highway(HighwayConfig()), WorldConfig(self.cfg.vehicles))
+        with self.precision():  # its tables in the environment's precision
+            self.world = World(
+                hd_map or build_highway(HighwayConfig()),
+                WorldConfig(vehicles=self.cfg.vehicles, x64=self.cfg.x64),
+            )
         self.step_seconds = self.cfg.frame_skip * self.world.control_dt
-        self.step_batch = jax.jit(self._step_batch, donate_argnums=0, compiler_options=GRAPHED)
-        self.reset_batch = jax.jit(self._reset_batch)
+        # The jitted batch functions, to be called inside precision() (the methods
+        # step_batch and reset_batch do): under another precision they would trace anew.
+        self.jit_step_batch = jax.jit(self._step_batch, donate_argnums=0, compiler_options=GRAPHED)
+        self.jit_reset_batch = jax.jit(self._reset_batch)
+
+    # -- precision -------------------------------------------------------------------------
+    def precision(self):
+        """A context in which JAX computes in this environment's precision (``cfg.x64``),
+        whatever the process's setting: the batch methods run in it. Call the pure
+        :meth:`reset` and :meth:`step` inside it too, where a training loop jits them
+        itself, or they compute in the precision the process has (double, once a data
+        backend's World has been made in it)."""
+        return jax.enable_x64(self.cfg.x64)
+
+    @property
+    def dtype(self) -> Any:
+        """The floating-point type of the environments' state."""
+        return jnp.float64 if self.cfg.x64 else jnp.float32
+
+    def reset_batch(self, keys) -> tuple[BatchState, dict]:
+        """Every environment of the batch anew, one per key (``jax.random.split``), and the
+        pool of first states beside: ``(batch, observations)``."""
+        with self.precision():
+            return self.jit_reset_batch(keys)
+
+    def step_batch(self, batch: BatchState, actions) -> tuple:
+        """:meth:`step` of every environment, the ended ones reset in the same step:
+        ``(batch, observation, reward, terminated, truncated, info)``. Consumes ``batch``
+        (see the module's docstring)."""
+        with self.precision():
+            return self.jit_step_batch(batch, actions)
 
     # -- one environment -------------------------------------------------------------------
     def reset(self, key) -> tuple[EnvState, dict]:
@@ -169,7 +211,7 @@ class DrivingEnv:
         clock of each world's own, ``vmap`` would run the respawn (masked) on every tick of
         every world. The worlds of a batch then respawn at the same ticks, each still once a
         second."""
-        a = jnp.clip(jnp.asarray(action, jnp.float64), ACTION_LOW, ACTION_HIGH)
+        a = jnp.clip(jnp.asarray(action, float), ACTION_LOW, ACTION_HIGH)
         ego = Controls(a[0], a[1], a[2], a[3])
         m, world = self.world.map, state.world
         before = world.collisions

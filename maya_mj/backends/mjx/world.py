@@ -120,6 +120,10 @@ class WorldConfig:
     # "diagonal" (the closed-form free body), "dense" or "sparse" (mjx.step's layouts,
     # physics.MASS_MATRIX_LAYOUTS); None: diagonal
     mass_matrix: str | None = None
+    # True: the world switches JAX to double precision (configure_jax), which the data
+    # backend needs to agree with the CPU backend; False: JAX's precision is left as the
+    # caller set it (the RL environment runs its worlds in single precision)
+    x64: bool = True
 
 
 # Planner and driver options that this backend does not model, each with the one value it
@@ -172,7 +176,7 @@ class World:
         lines' segments from below (it sizes the projection's search)."""
         self.cfg = cfg or WorldConfig()
         check_supported(self.cfg)
-        configure_jax()
+        configure_jax(self.cfg.x64)
         self.map_np = road_tables.pack_map(hd_map, *(map_size or ()))
         self.map_size = road_tables.map_size(self.map_np)
         self.map = jax.tree.map(jnp.asarray, self.map_np)
@@ -393,15 +397,15 @@ class World:
         false = jnp.zeros(n, bool)
         state = WorldState(
             kind=kind,
-            capacity=jnp.asarray(capacity, jnp.int64),
+            capacity=jnp.asarray(capacity, int),
             time=jnp.zeros(()),
-            tick=jnp.zeros((), jnp.int64),
-            next_uid=jnp.zeros((), jnp.int64),
-            collisions=jnp.zeros((), jnp.int64),
+            tick=jnp.zeros((), int),
+            next_uid=jnp.zeros((), int),
+            collisions=jnp.zeros((), int),
             key=key,
             vehicles=traffic.Vehicles(
                 active=false,
-                uid=jnp.zeros(n, jnp.int64),
+                uid=jnp.zeros(n, int),
                 lane=lane,
                 s=s,
                 d=zeros,
@@ -410,7 +414,7 @@ class World:
                 yaw=zeros,
                 speed=zeros,
                 cruise=zeros + 1,
-                intent=jnp.zeros(n, jnp.int64),
+                intent=jnp.zeros(n, int),
                 intent_since=zeros,
                 last_change=zeros + NEVER,
                 target_speed=zeros,
@@ -420,13 +424,13 @@ class World:
                 wander=zeros,
                 exiting=false,
                 station_offset=zeros,
-                turn=jnp.full(n, traffic.NO_TURN, jnp.int64),
+                turn=jnp.full(n, traffic.NO_TURN, int),
                 route_draw=zeros,
             ),
             change=traffic.LaneChangeState(
                 active=false,
-                source=jnp.zeros(n, jnp.int64),
-                direction=jnp.zeros(n, jnp.int64),
+                source=jnp.zeros(n, int),
+                direction=jnp.zeros(n, int),
                 start=zeros,
                 duration=zeros + 1.0,
                 start_offset=zeros,
@@ -452,7 +456,7 @@ class World:
                 jnp.zeros((n, 4)),
                 jnp.zeros((n, 4)),
                 zeros,
-                jnp.ones(n, jnp.int64),
+                jnp.ones(n, int),
                 zeros,
                 jnp.zeros((n, 4)),
                 jnp.zeros((n, 4)),
