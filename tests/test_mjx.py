@@ -149,6 +149,62 @@ def test_the_closed_form_free_body_moves_the_chassis_as_mjx_step_does():
         )
 
 
+def test_footprints_overlap_where_their_rectangles_intersect():
+    """The separating-axis test written out per pair gives shapely's intersections of the
+    vehicles' rectangles: random poses of cars to trucks on a stretch of road where about
+    half of them touch another, an inactive vehicle overlapping none, and pairs a
+    centimetre apart or into each other at every relative heading."""
+    from shapely.geometry import Polygon
+
+    def rectangle(x, y, yaw, length, width):
+        c, s = np.cos(yaw), np.sin(yaw)
+        corners = [(0.5, 0.5), (-0.5, 0.5), (-0.5, -0.5), (0.5, -0.5)]
+        return Polygon(
+            [(x + c * u * length - s * v * width, y + s * u * length + c * v * width)
+             for u, v in corners]
+        )  # fmt: skip
+
+    def expected(x, y, yaw, length, width, active):
+        shapes = [rectangle(*pose) for pose in zip(x, y, yaw, length, width, strict=True)]
+        n = len(shapes)
+        return [
+            bool(active[i])
+            and any(active[j] and shapes[i].intersects(shapes[j]) for j in range(n) if j != i)
+            for i in range(n)
+        ]
+
+    rng = np.random.default_rng(0)
+    overlaps = jax.jit(physics.footprint_overlaps)
+    touching = 0
+    for _ in range(40):
+        n = 12
+        x, y = rng.uniform(0, 60, n), rng.uniform(0, 12, n)
+        yaw = rng.uniform(-np.pi, np.pi, n)
+        length, width = rng.uniform(3.5, 12, n), rng.uniform(1.6, 2.6, n)
+        active = rng.random(n) < 0.9
+        want = expected(x, y, yaw, length, width, active)
+        np.testing.assert_array_equal(overlaps(x, y, yaw, length, width, active), want)
+        touching += sum(want)
+    assert 0.2 < touching / (40 * 12) < 0.8, touching  # both answers well tried
+    # A car beside a truck turned by each heading, moved along the line between them until
+    # its corner is 1 cm short of the truck's footprint, then 1 cm into it.
+    size = np.array([4.5, 12.0]), np.array([1.8, 2.5])
+    for turn in np.linspace(0.0, np.pi, 13):
+        yaw = np.array([turn, 0.3])
+        truck = rectangle(0.0, 0.0, 0.3, 12.0, 2.5)
+        direction = np.array([np.cos(1.1), np.sin(1.1)])
+        for gap, touch in ((0.01, False), (-0.01, True)):
+            lo, hi = 0.0, 20.0  # bisect the distance at which the two just touch
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                car = rectangle(*(mid * direction), turn, 4.5, 1.8)
+                lo, hi = (mid, hi) if car.intersects(truck) else (lo, mid)
+            at = (hi + gap) * direction
+            x, y = np.array([at[0], 0.0]), np.array([at[1], 0.0])
+            got = overlaps(x, y, yaw, *size, np.ones(2, bool))
+            assert list(np.asarray(got)) == [touch, touch], (turn, gap)
+
+
 def test_the_diagonal_layout_refuses_an_integrator_it_does_not_integrate_as():
     params = [load_vehicle("car")]
     with pytest.raises(ValueError, match="integrator=1: the diagonal layout"):

@@ -182,9 +182,10 @@ def _float_types(tree) -> set[str]:
 
 def test_the_batch_computes_in_single_precision_whatever_the_process_set(envs):
     """As RL environments on accelerators do (half the bytes, the GPU's fast path): the
-    batch's state is float32 and its step holds no float64 operation, though a data
-    backend's World switches this process's JAX to double precision (configure_jax); with
-    ``x64=True`` the environment is float64 as the data backend is."""
+    batch's state is float32 though a data backend's World switched this process's JAX to
+    double precision (configure_jax); actions in JAX's float64 do not compile the step
+    anew; the pure step traced outside the environment's precision is refused by name; with
+    ``x64=True`` the environment is float64, as the data backend is."""
     import jax.numpy as jnp
 
     from maya_mj.backends.mjx import configure_jax
@@ -196,17 +197,22 @@ def test_the_batch_computes_in_single_precision_whatever_the_process_set(envs):
     assert env.dtype == jnp.float32
     envs.reset(seed=0)
     envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
-    state = envs.unwrapped._state  # noqa: SLF001
+    assert _float_types(envs.unwrapped._state) == {"float32"}  # noqa: SLF001
+    compiled = env.jit_step_batch._cache_size()
+    double_actions = jnp.asarray(np.tile(STRAIGHT, (NUM_ENVS, 1)), jnp.float64)
+    state, *_ = env.step_batch(envs.unwrapped._state, double_actions)  # noqa: SLF001
+    assert env.jit_step_batch._cache_size() == compiled, "float64 actions compiled anew"
     assert _float_types(state) == {"float32"}
-    actions = np.tile(STRAIGHT.astype(np.float64), (NUM_ENVS, 1))
-    with env.precision():
-        step = str(jax.make_jaxpr(env._step_batch)(state, actions))  # noqa: SLF001
-    assert "f32[" in step and "f64" not in step
+    envs.unwrapped._state = state  # noqa: SLF001
+    one = jax.tree.map(lambda a: a[0], state.envs)
+    with pytest.raises(RuntimeError, match=r"env\.precision\(\)"):
+        jax.make_jaxpr(env.step)(one, STRAIGHT)
     double = DrivingEnv(cfg=EnvConfig(vehicles=8, x64=True))
-    with double.precision():
-        shapes = jax.eval_shape(double._reset_batch, jax.random.split(jax.random.PRNGKey(0), 2))  # noqa: SLF001
     assert double.dtype == jnp.float64
-    assert "float64" in _float_types(shapes[0].envs.world)
+    keys = jax.random.split(jax.random.PRNGKey(0), 2)
+    with double.precision():
+        shapes = jax.eval_shape(double._reset_batch, keys)  # noqa: SLF001
+    assert _float_types(shapes[0].envs.world) == {"float64"}
 
 
 @pytest.mark.slow  # its own batch: its step compiles anew (about a minute here)

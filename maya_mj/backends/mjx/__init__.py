@@ -7,7 +7,8 @@
 
 JAX runs in double precision here, as MuJoCo's C engine does: in single precision the
 positions of vehicles hundreds of metres from the origin drift from the CPU backend's by
-about 10 cm in 5 s, twice the agreement that the backends promise. Importing the backend
+about 10 cm in 5 s, twice the agreement that the backends promise. The RL environment
+(:mod:`.rl`), which promises no such agreement, runs in single. Importing the backend
 changes none of JAX's settings: :func:`configure_jax` does, when a
 :class:`~maya_mj.backends.mjx.world.World` is made (or by hand, for the kernels alone).
 """
@@ -20,10 +21,10 @@ from maya_mj.backends.mjx.compile_cache import use_compile_cache
 def configure_jax(x64: bool = True) -> None:
     """Double precision (unless ``x64`` is False) and the persistent compile cache, for
     this process's JAX. JAX's settings are process-wide, so the backend sets them when it
-    is first used, not when it is imported; a program that needs JAX in single precision
-    beside it should run MJX in a process of its own. With ``x64=False`` JAX's precision
-    is left as it is: the RL environment's way (:class:`~maya_mj.backends.mjx.rl.EnvConfig`),
-    which runs its own calls in single precision whatever the process's setting."""
+    is first used, not when it is imported; code beside it that needs single precision
+    runs inside ``jax.enable_x64(False)``, as the RL environment
+    (:class:`~maya_mj.backends.mjx.rl.DrivingEnv`) does, whose worlds pass ``x64=False``:
+    JAX's precision is then left as it is."""
     if x64:
         jax.config.update("jax_enable_x64", True)
     use_compile_cache()

@@ -300,25 +300,24 @@ def pose_compression(kernels, kin: Kinematics, road: RoadSurfaces, p: VehicleArr
 
 def footprint_overlaps(x, y, yaw, length, width, active) -> jnp.ndarray:
     """(V,) bool per world: whether each vehicle's footprint (an oriented rectangle)
-    overlaps another active one's, by the separating-axis test on the four edge normals."""
+    overlaps another active one's, by the separating-axis test on the four edge normals.
+
+    Written out per pair in scalars: as ``einsum``s over the (V, V) pairs, XLA made the
+    test a batched matrix product, 13 % of an RL step's kernel time on an H200. On the axes
+    of footprint ``i`` its own reach is its half length or width; the other's comes from the
+    pair's relative heading (``cos`` and ``sin`` of yaw_j - yaw_i), and alike for ``j``'s."""
     c, s = jnp.cos(yaw), jnp.sin(yaw)
-    axes = jnp.stack([jnp.stack([c, s], -1), jnp.stack([-s, c], -1)], axis=1)  # (V,2,2)
-    centre = jnp.stack([x, y], -1)
-    half = jnp.stack([0.5 * length, 0.5 * width], -1)  # (V,2)
-    delta = centre[None, :, :] - centre[:, None, :]  # (V,V,2) from i to j
-
-    def separated_on(u):  # u (V,V,2,2): two candidate axes for each pair
-        distance = jnp.abs(jnp.einsum("ijk,ijak->ija", delta, u))
-        reach_i = jnp.abs(jnp.einsum("iak,ijbk->ijab", axes, u))
-        reach_j = jnp.abs(jnp.einsum("jak,ijbk->ijab", axes, u))
-        radius = jnp.einsum("ia,ijab->ijb", half, reach_i) + jnp.einsum(
-            "ja,ijab->ijb", half, reach_j
-        )
-        return jnp.any(distance > radius, axis=-1)
-
-    n = x.shape[0]
-    own = jnp.broadcast_to(axes[:, None], (n, n, 2, 2))
-    other = jnp.broadcast_to(axes[None, :], (n, n, 2, 2))
-    apart = separated_on(own) | separated_on(other)
+    half_l, half_w = 0.5 * length, 0.5 * width
+    dx, dy = x[None, :] - x[:, None], y[None, :] - y[:, None]  # (V, V) from i to j
+    ci, si, cj, sj = c[:, None], s[:, None], c[None, :], s[None, :]
+    li, wi, lj, wj = half_l[:, None], half_w[:, None], half_l[None, :], half_w[None, :]
+    cos_rel = jnp.abs(ci * cj + si * sj)
+    sin_rel = jnp.abs(ci * sj - si * cj)
+    apart = (
+        (jnp.abs(dx * ci + dy * si) > li + lj * cos_rel + wj * sin_rel)  # i's length axis
+        | (jnp.abs(dy * ci - dx * si) > wi + lj * sin_rel + wj * cos_rel)  # i's width axis
+        | (jnp.abs(dx * cj + dy * sj) > lj + li * cos_rel + wi * sin_rel)  # j's length axis
+        | (jnp.abs(dy * cj - dx * sj) > wj + li * sin_rel + wi * cos_rel)  # j's width axis
+    )
     pair = active[:, None] & active[None, :] & ~jnp.eye(x.shape[0], dtype=bool)
     return jnp.any(pair & ~apart, axis=1)

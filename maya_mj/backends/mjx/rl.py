@@ -144,25 +144,36 @@ class DrivingEnv:
             # Sizes of arrays: an integer (numpy's too), not a float that happens to be >= 1.
             if value is not None and (not isinstance(value, numbers.Integral) or value < least):
                 raise ValueError(f"{name}={value!r}: must be a whole number, at least {least}")
-        with self.precision():  # its tables in the environment's precision
+        # Its tables in the environment's precision; the World leaves the process's JAX
+        # setting as it is (precision() scopes the environment's, double or single).
+        with self.precision():
             self.world = World(
                 hd_map or build_highway(HighwayConfig()),
-                WorldConfig(vehicles=self.cfg.vehicles, x64=self.cfg.x64),
+                WorldConfig(vehicles=self.cfg.vehicles, x64=False),
             )
         self.step_seconds = self.cfg.frame_skip * self.world.control_dt
         # The jitted batch functions, to be called inside precision() (the methods
-        # step_batch and reset_batch do): under another precision they would trace anew.
+        # step_batch and reset_batch do): under the other precision they refuse to trace.
         self.jit_step_batch = jax.jit(self._step_batch, donate_argnums=0, compiler_options=GRAPHED)
         self.jit_reset_batch = jax.jit(self._reset_batch)
 
     # -- precision -------------------------------------------------------------------------
     def precision(self):
         """A context in which JAX computes in this environment's precision (``cfg.x64``),
-        whatever the process's setting: the batch methods run in it. Call the pure
+        whatever the process's setting: the batch methods run in it. Trace the pure
         :meth:`reset` and :meth:`step` inside it too, where a training loop jits them
-        itself, or they compute in the precision the process has (double, once a data
-        backend's World has been made in it)."""
+        itself (they refuse to be traced in the other precision), and edit a state there."""
         return jax.enable_x64(self.cfg.x64)
+
+    def _check_precision(self, name: str) -> None:
+        """Refuse to trace ``name`` in the other precision: a state of one precision stepped
+        in the other fails deep inside the step's loops, or mixes the two."""
+        if jax.config.jax_enable_x64 != self.cfg.x64:
+            have = "double" if jax.config.jax_enable_x64 else "single"
+            raise RuntimeError(
+                f"DrivingEnv.{name} traced in {have} precision, but EnvConfig.x64="
+                f"{self.cfg.x64}: call it inside env.precision()"
+            )
 
     @property
     def dtype(self) -> Any:
@@ -179,12 +190,13 @@ class DrivingEnv:
         """:meth:`step` of every environment, the ended ones reset in the same step:
         ``(batch, observation, reward, terminated, truncated, info)``. Consumes ``batch``
         (see the module's docstring)."""
-        with self.precision():
-            return self.jit_step_batch(batch, actions)
+        with self.precision():  # actions of JAX's other precision would compile anew
+            return self.jit_step_batch(batch, jnp.asarray(actions, self.dtype))
 
     # -- one environment -------------------------------------------------------------------
     def reset(self, key) -> tuple[EnvState, dict]:
         """A new episode: a world drawn from ``key``, the ego in slot EGO_SLOT."""
+        self._check_precision("reset")
         k_world, key = jax.random.split(key)
         seed = jax.random.randint(k_world, (), 0, 2**31 - 1)
         m = self.world.map
@@ -211,6 +223,7 @@ class DrivingEnv:
         clock of each world's own, ``vmap`` would run the respawn (masked) on every tick of
         every world. The worlds of a batch then respawn at the same ticks, each still once a
         second."""
+        self._check_precision("step")
         a = jnp.clip(jnp.asarray(action, float), ACTION_LOW, ACTION_HIGH)
         ego = Controls(a[0], a[1], a[2], a[3])
         m, world = self.world.map, state.world
