@@ -1,7 +1,7 @@
 """The vectorised RL environment on the MJX backend: env steps per second as the batch grows.
 
     python bench/mjx_rl_env.py [--envs 1,64,1024,4096] [--steps 50] [--vehicles 20]
-        [--pool-refresh N] [--precision float32,float64]
+        [--pool-refresh N] [--precision float32,float64] [--devices N]
         [--breakdown]
 
 Each environment is a highway world of ``--vehicles`` vehicles whose ego takes the actions
@@ -123,21 +123,28 @@ def main() -> None:
         "--precision", default="float32",
         help="comma-separated: float32 (the environment's default) and/or float64 (EnvConfig.x64)",
     )  # fmt: skip
+    parser.add_argument(
+        "--devices", type=int, default=None, help="share each batch over the first N devices"
+    )
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rl_env.json"))
     args = parser.parse_args()
+    devices = jax.devices()[: args.devices] if args.devices else None
     precisions = args.precision.split(",")
     unknown = sorted(set(precisions) - {"float32", "float64"})
     if unknown:
         parser.error(f"--precision: {unknown} unknown; float32, float64")
     refresh = args.pool_refresh
     envs = {
-        p: DrivingEnv(cfg=EnvConfig(args.vehicles, pool_refresh=refresh, x64=p == "float64"))
+        p: DrivingEnv(
+            cfg=EnvConfig(args.vehicles, pool_refresh=refresh, x64=p == "float64"), devices=devices
+        )
         for p in precisions
     }
     device = jax.devices()[0]
     print(
         f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; JAX "
-        f"{jax.__version__} on {device.device_kind}; {args.vehicles} vehicles a world, "
+        f"{jax.__version__} on {device.device_kind} x{len(devices or jax.devices())}; "
+        f"{args.vehicles} vehicles a world, "
         f"{args.steps} steps of {envs[precisions[0]].step_seconds:.2f} s"
     )
     rows = []
@@ -153,6 +160,7 @@ def main() -> None:
             json.dumps(
                 {
                     "device": device.device_kind,
+                    "devices": len(devices or jax.devices()),
                     "vehicles": args.vehicles,
                     "pool_refresh": args.pool_refresh,
                     "rows": rows,

@@ -1,5 +1,6 @@
-"""The MJX rollout shares its worlds out over every device JAX sees: on CPU JAX with four
-virtual devices, the worlds are split among them and step exactly as on one device."""
+"""The MJX rollout and the RL batch share their worlds out over every device JAX sees: on
+CPU JAX with four virtual devices, the worlds are split among them and step exactly as on
+one device."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from repository import ROOT
 pytest.importorskip("jax")
 pytest.importorskip("mujoco.mjx")
 
+from maya_mj.backends.mjx.rl import DrivingEnv  # noqa: E402
 from maya_mj.backends.mjx.world import _world_groups  # noqa: E402
 
 PROBE = """
@@ -44,16 +46,20 @@ print(json.dumps({
 """
 
 
-@pytest.mark.slow
-def test_four_devices_share_the_worlds_and_step_them_as_one_device_does():
+def _four_devices(probe: str) -> dict:
     environ = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "XLA_"))}
     environ |= {"JAX_PLATFORMS": "cpu", "XLA_FLAGS": "--xla_force_host_platform_device_count=4"}
     run = subprocess.run(
-        [sys.executable, "-c", PROBE], cwd=ROOT, env=environ,
-        capture_output=True, text=True, timeout=900,
+        [sys.executable, "-c", probe], cwd=ROOT, env=environ,
+        capture_output=True, text=True, timeout=1200,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr[-3000:]
-    out = json.loads(run.stdout.strip().splitlines()[-1])
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.slow
+def test_four_devices_share_the_worlds_and_step_them_as_one_device_does():
+    out = _four_devices(PROBE)
     assert out["devices"] == 4
     assert out["state_devices"] == 4 and out["shard_rows"] == [1], "a world on each device"
     # Five worlds on four devices: padded to eight, the three copies left out.
@@ -69,3 +75,51 @@ def test_each_call_is_padded_to_a_multiple_of_the_devices():
     assert [len(g) for g, _ in groups] == [36, 36] and [n for _, n in groups] == [35, 35]
     assert sorted(set().union(*(set(g.tolist()) for g, _ in groups))) == list(range(70))
     assert _world_groups(3, 1, None)[0][0].tolist() == [0, 1, 2]
+
+
+RL_PROBE = """
+import json
+import jax
+import numpy as np
+from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
+
+cfg = EnvConfig(vehicles=6, max_steps=4)
+keys = jax.random.split(jax.random.PRNGKey(0), 8)
+actions = np.tile(np.array([0.3, 0, 0, 0.01, 0, 0]), (8, 1))
+out = {}
+for name, devices in (("one", jax.devices()[:1]), ("four", None)):
+    env = DrivingEnv(cfg=cfg, devices=devices)
+    batch, obs = env.reset_batch(keys)
+    rows = [obs["ego"]]
+    for _ in range(6):  # past max_steps: ended episodes take the pool's entries
+        batch, obs, reward, _, _, info = env.step_batch(batch, actions)
+        rows += [obs["ego"], reward[:, None], info["final_obs"]["ego"]]
+    out[name] = np.concatenate([np.asarray(r).reshape(8, -1) for r in rows], axis=1)
+    out[name + "_devices"] = len(batch.envs.world.vehicles.s.sharding.device_set)
+    out[name + "_pool_devices"] = len(batch.pool.world.vehicles.s.sharding.device_set)
+print(json.dumps({
+    "devices": [out["one_devices"], out["four_devices"]],
+    "pool_devices": out["four_pool_devices"],
+    "equal": bool(np.array_equal(out["one"], out["four"])),
+    "worst": float(np.abs(out["one"] - out["four"]).max()),
+}))
+"""
+
+
+@pytest.mark.slow  # three compilations of the RL step, one of them sharded (minutes here)
+def test_four_devices_share_the_rl_batch_and_step_it_as_one_device_does():
+    """Eight environments on four devices, two each, through resets, steps and the pool's
+    renewal of ended episodes: the observations, rewards and final observations are one
+    device's to the bit, and the batch stays split over the four (no resharding)."""
+    out = _four_devices(RL_PROBE)
+    assert out["devices"] == [1, 4] and out["pool_devices"] == 4
+    assert out["equal"], out
+
+
+def test_a_batch_takes_as_many_devices_as_share_it_equally():
+    env = DrivingEnv.__new__(DrivingEnv)  # the rule alone: no world to build
+    env.devices = ["a", "b", "c", "d"]
+    assert env.batch_devices(8) == ["a", "b", "c", "d"]
+    assert env.batch_devices(6) == ["a", "b", "c"]
+    assert env.batch_devices(7) == ["a"]
+    assert env.batch_devices(4096) == ["a", "b", "c", "d"]

@@ -23,7 +23,9 @@ that ended, and ``info["final_info"]`` its last step's ``info``, as Gymnasium's 
 vector environments give them. ``reset(seed=...)`` takes one seed for the batch or one per
 environment (for its first episode); actions are checked on the host (shape, NaN), where a
 jitted step could not refuse them. The worlds compute in single precision (``x64=True``:
-double, as the data backend's), see :class:`maya_mj.backends.mjx.rl.EnvConfig`.
+double, as the data backend's), see :class:`maya_mj.backends.mjx.rl.EnvConfig`, shared out
+over every device JAX sees (``devices``: those to use), as
+:meth:`~maya_mj.backends.mjx.rl.DrivingEnv.batch_devices` says.
 """
 
 from __future__ import annotations
@@ -60,6 +62,7 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         reset_pool: int | None = None,
         pool_refresh: int | None = None,
         x64: bool = False,
+        devices: list | None = None,
     ) -> None:
         if scene != "highway":
             raise ValueError(
@@ -82,7 +85,7 @@ class MayaVectorEnv(gym.vector.VectorEnv):
         cfg = EnvConfig(
             vehicles, num_vehicles, frame_skip, max_steps, reset_pool, pool_refresh, x64
         )
-        self.env = DrivingEnv(cfg=cfg)
+        self.env = DrivingEnv(cfg=cfg, devices=devices)
         self.num_envs = int(num_envs)
         self.observations = tuple(observations)
         self.render_mode = None

@@ -50,6 +50,11 @@ cannot be passed again. To branch several rollouts from one state, copy it first
 (``jax.tree.map(jnp.copy, state)``); :meth:`DrivingEnv.step` of one environment donates
 nothing.
 
+**Several devices**: a batch's environments are shared out over every device JAX sees (or
+the ``devices`` given), along their first axis, as the rollout shares its worlds
+(:meth:`DrivingEnv.batch_devices`: as many devices as divide the batch equally); the same
+code steps one GPU or a host of them.
+
 **Single precision** by default (:attr:`EnvConfig.x64`), as RL environments on
 accelerators run: the batch methods compute in float32 inside :meth:`DrivingEnv.precision`,
 whatever the process's JAX setting (a data backend's World switches it to float64, which it
@@ -68,6 +73,8 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from maya_mj.backends.mjx import physics, roads
 from maya_mj.backends.mjx.compile_cache import GRAPHED
@@ -133,10 +140,17 @@ class DrivingEnv:
     """Pure ``reset(key)`` and ``step(state, action)`` of one environment, and their
     batched, jitted forms with the same-step reset of ended episodes."""
 
-    def __init__(self, hd_map: HDMap | None = None, cfg: EnvConfig | None = None) -> None:
+    def __init__(
+        self, hd_map: HDMap | None = None, cfg: EnvConfig | None = None, devices: list | None = None
+    ) -> None:
+        """``devices``: those a batch's environments are shared out over (None: every
+        device JAX sees; :meth:`batch_devices` says how many a batch takes)."""
         from maya_mj.world.highway import HighwayConfig, build_highway
 
         self.cfg = cfg or EnvConfig()
+        self.devices = list(jax.devices() if devices is None else devices)
+        if not self.devices:
+            raise ValueError("devices=[]: a batch needs at least one device")
         if self.cfg.vehicles < 1 or self.cfg.frame_skip < 1 or self.cfg.max_steps < 1:
             raise ValueError(f"{self.cfg}: vehicles, frame_skip and max_steps must be >= 1")
         for name, least in (("reset_pool", 1), ("pool_refresh", 0)):
@@ -156,6 +170,7 @@ class DrivingEnv:
         # step_batch and reset_batch do): under the other precision they refuse to trace.
         self.jit_step_batch = jax.jit(self._step_batch, donate_argnums=0, compiler_options=GRAPHED)
         self.jit_reset_batch = jax.jit(self._reset_batch)
+        self._shared: dict[int, tuple] = {}  # by batch size: (reset, step) over its devices
 
     # -- precision -------------------------------------------------------------------------
     def precision(self):
@@ -184,14 +199,76 @@ class DrivingEnv:
         """Every environment of the batch anew, one per key (``jax.random.split``), and the
         pool of first states beside: ``(batch, observations)``."""
         with self.precision():
-            return self.jit_reset_batch(keys)
+            reset, _ = self._batch_functions(keys.shape[0])
+            return reset(keys)
 
     def step_batch(self, batch: BatchState, actions) -> tuple:
         """:meth:`step` of every environment, the ended ones reset in the same step:
         ``(batch, observation, reward, terminated, truncated, info)``. Consumes ``batch``
         (see the module's docstring)."""
         with self.precision():  # actions of JAX's other precision would compile anew
-            return self.jit_step_batch(batch, jnp.asarray(actions, self.dtype))
+            _, step = self._batch_functions(batch.envs.steps.shape[0])
+            return step(batch, jnp.asarray(actions, self.dtype))
+
+    # -- several devices -------------------------------------------------------------------
+    def batch_devices(self, num_envs: int) -> list:
+        """The devices a batch of ``num_envs`` runs on: the most of :attr:`devices` that
+        share it out equally (all of them where ``num_envs`` is a multiple of their count),
+        each stepping its share of the environments, which exchange nothing but the pool's
+        first states."""
+        count = max(k for k in range(1, len(self.devices) + 1) if num_envs % k == 0)
+        return self.devices[:count]
+
+    def _batch_functions(self, num_envs: int) -> tuple:
+        """``(reset_batch, step_batch)`` jitted for a batch of ``num_envs``: the plain ones
+        on JAX's default device, else the ones sharded over :meth:`batch_devices`."""
+        devices = self.batch_devices(num_envs)
+        if devices == jax.devices()[:1]:
+            return self.jit_reset_batch, self.jit_step_batch
+        if num_envs not in self._shared:
+            self._shared[num_envs] = self._sharded(num_envs, devices)
+        return self._shared[num_envs]
+
+    def _sharded(self, num_envs: int, devices: list) -> tuple:
+        """The batch functions with the environments split along their first axis over
+        ``devices`` (the pool too, where its size divides among them; else a copy on each),
+        the batch's counters and key on every device. The shardings are given for the
+        outputs as for the inputs, so a step's batch comes back as it went in: no
+        resharding, no second compilation."""
+        mesh = Mesh(np.array(devices), ("envs",))
+        split, whole = (
+            NamedSharding(mesh, PartitionSpec("envs")),
+            NamedSharding(mesh, PartitionSpec()),
+        )
+        size, _ = self.pool_sizes(num_envs)
+        pooled = split if size % len(devices) == 0 else whole
+        batch, obs = jax.eval_shape(
+            self._reset_batch, jax.random.split(jax.random.PRNGKey(0), num_envs)
+        )
+
+        def every(tree, sharding):
+            return jax.tree.map(lambda _: sharding, tree)
+
+        batch_sharding = BatchState(
+            every(batch.envs, split), every(batch.pool, pooled), every(batch.pool_obs, pooled),
+            whole, whole, whole,
+        )  # fmt: skip
+        obs_sharding = every(obs, split)
+        info = {key: split for key in ("collision", "off_road", "end_of_road", "progress")}
+        reset = jax.jit(
+            self._reset_batch, in_shardings=split, out_shardings=(batch_sharding, obs_sharding)
+        )
+        step = jax.jit(
+            self._step_batch,
+            in_shardings=(batch_sharding, split),
+            out_shardings=(
+                batch_sharding, obs_sharding, split, split, split,
+                {**info, "final_obs": obs_sharding},
+            ),
+            donate_argnums=0,
+            compiler_options=GRAPHED,
+        )  # fmt: skip
+        return reset, step
 
     # -- one environment -------------------------------------------------------------------
     def reset(self, key) -> tuple[EnvState, dict]:
