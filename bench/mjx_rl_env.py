@@ -128,7 +128,7 @@ def main() -> None:
     )
     parser.add_argument("--json", type=Path, default=Path("outputs/bench/mjx_rl_env.json"))
     args = parser.parse_args()
-    devices = jax.devices()[: args.devices] if args.devices else None
+    devices = jax.devices()[: args.devices] if args.devices is not None else None
     precisions = args.precision.split(",")
     unknown = sorted(set(precisions) - {"float32", "float64"})
     if unknown:
@@ -150,7 +150,8 @@ def main() -> None:
     rows = []
     for n, precision in [(int(e), p) for e in args.envs.split(",") for p in precisions]:
         env = envs[precision]
-        row = {"precision": precision, **measure(env, n, args.steps)}
+        row = {"precision": precision, "devices": len(env.batch_devices(n))}
+        row.update(measure(env, n, args.steps))
         if args.breakdown:
             with env.precision():  # the jitted parts alone, traced as the batch's
                 row.update(breakdown(env, n))
@@ -160,7 +161,6 @@ def main() -> None:
             json.dumps(
                 {
                     "device": device.device_kind,
-                    "devices": len(devices or jax.devices()),
                     "vehicles": args.vehicles,
                     "pool_refresh": args.pool_refresh,
                     "rows": rows,

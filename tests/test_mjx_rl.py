@@ -147,10 +147,11 @@ def test_ended_episodes_start_from_the_pool_with_keys_of_their_own(envs):
     assert env.pool_sizes(NUM_ENVS) == (16, 1)
     envs.reset(seed=3)
     envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
-    compiled = env.jit_step_batch._cache_size()
+    compiled = env.batch_functions(NUM_ENVS).step._cache_size()
     for _ in range(2):
         envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
-    assert env.jit_step_batch._cache_size() == compiled, "the batch's types are stable: no retrace"
+    step = env.batch_functions(NUM_ENVS).step
+    assert step._cache_size() == compiled, "the batch's types are stable: no retrace"
     state = envs.unwrapped._state  # noqa: SLF001
     ending = np.array([True, False, True])
     steps = np.where(ending, MAX_STEPS - 1, 3).astype(np.int32)
@@ -198,10 +199,11 @@ def test_the_batch_computes_in_single_precision_whatever_the_process_set(envs):
     envs.reset(seed=0)
     envs.step(np.tile(STRAIGHT, (NUM_ENVS, 1)))
     assert _float_types(envs.unwrapped._state) == {"float32"}  # noqa: SLF001
-    compiled = env.jit_step_batch._cache_size()
+    compiled = env.batch_functions(NUM_ENVS).step._cache_size()
     double_actions = jnp.asarray(np.tile(STRAIGHT, (NUM_ENVS, 1)), jnp.float64)
     state, *_ = env.step_batch(envs.unwrapped._state, double_actions)  # noqa: SLF001
-    assert env.jit_step_batch._cache_size() == compiled, "float64 actions compiled anew"
+    step = env.batch_functions(NUM_ENVS).step
+    assert step._cache_size() == compiled, "float64 actions compiled anew"
     assert _float_types(state) == {"float32"}
     envs.unwrapped._state = state  # noqa: SLF001
     one = jax.tree.map(lambda a: a[0], state.envs)

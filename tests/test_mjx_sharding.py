@@ -12,7 +12,7 @@ import sys
 import pytest
 from repository import ROOT
 
-pytest.importorskip("jax")
+jax = pytest.importorskip("jax")
 pytest.importorskip("mujoco.mjx")
 
 from maya_mj.backends.mjx.rl import DrivingEnv  # noqa: E402
@@ -80,6 +80,7 @@ def test_each_call_is_padded_to_a_multiple_of_the_devices():
 RL_PROBE = """
 import json
 import jax
+import jax.numpy as jnp
 import numpy as np
 from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
 
@@ -91,15 +92,23 @@ for name, devices in (("one", jax.devices()[:1]), ("four", None)):
     env = DrivingEnv(cfg=cfg, devices=devices)
     batch, obs = env.reset_batch(keys)
     rows = [obs["ego"]]
-    for _ in range(6):  # past max_steps: ended episodes take the pool's entries
+    for k in range(6):  # past max_steps: ended episodes take the pool's entries
+        if k == 2:  # edited outside, as a training loop may: copied, a counter replaced
+            batch = jax.tree.map(jnp.copy, batch)._replace(clock=jnp.int32(int(batch.clock)))
         batch, obs, reward, _, _, info = env.step_batch(batch, actions)
         rows += [obs["ego"], reward[:, None], info["final_obs"]["ego"]]
     out[name] = np.concatenate([np.asarray(r).reshape(8, -1) for r in rows], axis=1)
-    out[name + "_devices"] = len(batch.envs.world.vehicles.s.sharding.device_set)
-    out[name + "_pool_devices"] = len(batch.pool.world.vehicles.s.sharding.device_set)
+    s, pool = batch.envs.world.vehicles.s, batch.pool.world.vehicles.s
+    out[name + "_rows"] = sorted({shard.data.shape[0] for shard in s.addressable_shards})
+    out[name + "_pool_rows"] = sorted({shard.data.shape[0] for shard in pool.addressable_shards})
+    out[name + "_devices"] = len(s.sharding.device_set)
+    out[name + "_whole"] = bool(batch.clock.sharding.is_fully_replicated)
+    out[name + "_compiled"] = env.batch_functions(8).step._cache_size()
 print(json.dumps({
     "devices": [out["one_devices"], out["four_devices"]],
-    "pool_devices": out["four_pool_devices"],
+    "rows": out["four_rows"], "pool_rows": out["four_pool_rows"],
+    "counters_whole": out["four_whole"],
+    "compiled": [out["one_compiled"], out["four_compiled"]],
     "equal": bool(np.array_equal(out["one"], out["four"])),
     "worst": float(np.abs(out["one"] - out["four"]).max()),
 }))
@@ -110,9 +119,13 @@ print(json.dumps({
 def test_four_devices_share_the_rl_batch_and_step_it_as_one_device_does():
     """Eight environments on four devices, two each, through resets, steps and the pool's
     renewal of ended episodes: the observations, rewards and final observations are one
-    device's to the bit, and the batch stays split over the four (no resharding)."""
+    device's to the bit, the batch stays split over the four, and a batch copied and
+    edited outside the step is put back where the step takes it, not compiled for anew."""
     out = _four_devices(RL_PROBE)
-    assert out["devices"] == [1, 4] and out["pool_devices"] == 4
+    assert out["devices"] == [1, 4]
+    # Split, not copied: two environments and four of the pool's 16 entries a device.
+    assert out["rows"] == [2] and out["pool_rows"] == [4] and out["counters_whole"], out
+    assert out["compiled"] == [1, 1], "a batch edited outside compiled the step anew"
     assert out["equal"], out
 
 
@@ -123,3 +136,10 @@ def test_a_batch_takes_as_many_devices_as_share_it_equally():
     assert env.batch_devices(6) == ["a", "b", "c"]
     assert env.batch_devices(7) == ["a"]
     assert env.batch_devices(4096) == ["a", "b", "c", "d"]
+
+
+def test_devices_are_one_at_least_each_at_most_once():
+    device = jax.devices()[0]
+    for devices in ([], [device, device]):
+        with pytest.raises(ValueError, match="one device at least, each at most once"):
+            DrivingEnv(devices=devices)

@@ -24,9 +24,12 @@ def main() -> None:
     args = parser.parse_args()
     env = DrivingEnv(cfg=EnvConfig(x64=args.x64))
     batch, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), args.envs))
+    run = env.batch_functions(args.envs)  # the step the batch runs, on its devices
     with env.precision():
         actions = jnp.zeros((args.envs, 6))
-        text = env.jit_step_batch.lower(batch, actions).compile().as_text()
+        if run.keys is not None:
+            actions = jax.device_put(actions, run.keys)
+        text = run.step.lower(batch, actions).compile().as_text()
     write_atomic(args.out, text)
     print(f"{args.out}: {len(text):,} characters of HLO on {jax.devices()[0].device_kind}")
 

@@ -68,6 +68,7 @@ lane under the car (:meth:`World.tick` with ``ego``).
 from __future__ import annotations
 
 import numbers
+import warnings
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -136,6 +137,17 @@ class BatchState(NamedTuple):
     clock: Any
 
 
+class BatchFunctions(NamedTuple):
+    """A batch size's jitted ``reset`` and ``step``, and for a batch shared over several
+    devices the shardings they take (None: JAX's default device): ``keys`` for the keys,
+    and the actions, per environment; ``batch`` for the batch."""
+
+    reset: Any
+    step: Any
+    keys: Any
+    batch: Any
+
+
 class DrivingEnv:
     """Pure ``reset(key)`` and ``step(state, action)`` of one environment, and their
     batched, jitted forms with the same-step reset of ended episodes."""
@@ -149,8 +161,8 @@ class DrivingEnv:
 
         self.cfg = cfg or EnvConfig()
         self.devices = list(jax.devices() if devices is None else devices)
-        if not self.devices:
-            raise ValueError("devices=[]: a batch needs at least one device")
+        if not self.devices or len(set(self.devices)) != len(self.devices):
+            raise ValueError(f"devices={self.devices}: one device at least, each at most once")
         if self.cfg.vehicles < 1 or self.cfg.frame_skip < 1 or self.cfg.max_steps < 1:
             raise ValueError(f"{self.cfg}: vehicles, frame_skip and max_steps must be >= 1")
         for name, least in (("reset_pool", 1), ("pool_refresh", 0)):
@@ -170,7 +182,7 @@ class DrivingEnv:
         # step_batch and reset_batch do): under the other precision they refuse to trace.
         self.jit_step_batch = jax.jit(self._step_batch, donate_argnums=0, compiler_options=GRAPHED)
         self.jit_reset_batch = jax.jit(self._reset_batch)
-        self._shared: dict[int, tuple] = {}  # by batch size: (reset, step) over its devices
+        self._functions: dict[int, BatchFunctions] = {}  # by batch size
 
     # -- precision -------------------------------------------------------------------------
     def precision(self):
@@ -199,37 +211,53 @@ class DrivingEnv:
         """Every environment of the batch anew, one per key (``jax.random.split``), and the
         pool of first states beside: ``(batch, observations)``."""
         with self.precision():
-            reset, _ = self._batch_functions(keys.shape[0])
-            return reset(keys)
+            run = self.batch_functions(keys.shape[0])
+            if run.keys is not None:
+                keys = jax.device_put(keys, run.keys)
+            return run.reset(keys)
 
     def step_batch(self, batch: BatchState, actions) -> tuple:
         """:meth:`step` of every environment, the ended ones reset in the same step:
         ``(batch, observation, reward, terminated, truncated, info)``. Consumes ``batch``
         (see the module's docstring)."""
         with self.precision():  # actions of JAX's other precision would compile anew
-            _, step = self._batch_functions(batch.envs.steps.shape[0])
-            return step(batch, jnp.asarray(actions, self.dtype))
+            run = self.batch_functions(batch.envs.steps.shape[0])
+            actions = jnp.asarray(actions, self.dtype)
+            if run.batch is not None:  # where the step takes them (a no-op where they are)
+                batch, actions = jax.device_put((batch, actions), (run.batch, run.keys))
+            return run.step(batch, actions)
 
     # -- several devices -------------------------------------------------------------------
     def batch_devices(self, num_envs: int) -> list:
         """The devices a batch of ``num_envs`` runs on: the most of :attr:`devices` that
         share it out equally (all of them where ``num_envs`` is a multiple of their count),
-        each stepping its share of the environments, which exchange nothing but the pool's
-        first states."""
+        each stepping its share of the environments. They exchange only the pool's
+        renewal: the first states that ended episodes take, and the batch's counts."""
         count = max(k for k in range(1, len(self.devices) + 1) if num_envs % k == 0)
         return self.devices[:count]
 
-    def _batch_functions(self, num_envs: int) -> tuple:
-        """``(reset_batch, step_batch)`` jitted for a batch of ``num_envs``: the plain ones
-        on JAX's default device, else the ones sharded over :meth:`batch_devices`."""
+    def batch_functions(self, num_envs: int) -> BatchFunctions:
+        """The jitted reset and step of a batch of ``num_envs`` (call them inside
+        :meth:`precision`): the plain ones on JAX's default device, else the ones sharded
+        over :meth:`batch_devices`, with the shardings they take."""
+        if num_envs in self._functions:
+            return self._functions[num_envs]
         devices = self.batch_devices(num_envs)
-        if devices == jax.devices()[:1]:
-            return self.jit_reset_batch, self.jit_step_batch
-        if num_envs not in self._shared:
-            self._shared[num_envs] = self._sharded(num_envs, devices)
-        return self._shared[num_envs]
+        if len(devices) < len(self.devices):
+            warnings.warn(
+                f"a batch of {num_envs} environments does not divide among the "
+                f"{len(self.devices)} devices: it runs on {len(devices)} (a multiple of "
+                f"{len(self.devices)} would use them all)",
+                stacklevel=3,
+            )
+        if devices == jax.devices()[:1] and jax.config.jax_default_device is None:
+            run = BatchFunctions(self.jit_reset_batch, self.jit_step_batch, None, None)
+        else:
+            run = self._sharded(num_envs, devices)
+        self._functions[num_envs] = run
+        return run
 
-    def _sharded(self, num_envs: int, devices: list) -> tuple:
+    def _sharded(self, num_envs: int, devices: list) -> BatchFunctions:
         """The batch functions with the environments split along their first axis over
         ``devices`` (the pool too, where its size divides among them; else a copy on each),
         the batch's counters and key on every device. The shardings are given for the
@@ -268,7 +296,7 @@ class DrivingEnv:
             donate_argnums=0,
             compiler_options=GRAPHED,
         )  # fmt: skip
-        return reset, step
+        return BatchFunctions(reset, step, split, batch_sharding)
 
     # -- one environment -------------------------------------------------------------------
     def reset(self, key) -> tuple[EnvState, dict]:
