@@ -85,6 +85,8 @@ real-traffic: install
 			trainer.enable_progress_bar=false || exit 1; done
 	$(PY) -m seer.export out=$(REAL)/A_mona.pt \
 		ckpt=$$(echo $(foreach s,$(SEEDS),$(REAL)/A_mona_seed$(s)/checkpoints/best.ckpt) | tr ' ' ,)
+	for d in A C; do $(PY) -m seer.drift_response model=$(REAL)/$$d.pt out=docs/real_drift_$$d.png \
+		|| exit 1; done
 	$(PY) -m seer.real_traffic models=A:$(REAL)/A.pt,C:$(REAL)/C.pt \
 		data=MONA:data/real_mona,NGSIM:data/real_ngsim finetuned=MONA:$(REAL)/A_mona.pt \
 		about_file=$(REAL_ABOUT) notes_file=$(REAL_NOTES) out=docs
