@@ -183,14 +183,9 @@ def profile_rl(args, device) -> dict:
     env = DrivingEnv(cfg=EnvConfig(vehicles=args.vehicles))
     batch, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), args.worlds))
     rng = np.random.default_rng(0)
-    run = env.batch_functions(args.worlds)  # the step the batch runs, on its devices
-    with env.precision():  # the batch's actions and its step in its precision
-        actions = jax.numpy.asarray(
-            rng.uniform(ACTION_LOW, ACTION_HIGH, (args.worlds, len(ACTION_LOW)))
-        )
-        if run.keys is not None:
-            actions = jax.device_put(actions, run.keys)
-        compiled = run.step.lower(batch, actions).compile()
+    drawn = rng.uniform(ACTION_LOW, ACTION_HIGH, (args.worlds, len(ACTION_LOW)))
+    actions = env.actions_for(args.worlds, drawn)  # on the device once, as the batch's
+    compiled = env.lower_step(batch, actions).compile()  # the step the batch runs
     vehicles = args.worlds * args.vehicles
     counted = {key: value / vehicles for key, value in cost(compiled).items()}
     ticks = env.cfg.frame_skip

@@ -37,8 +37,7 @@ from maya_mj.record.files import write_atomic
 def measure(env: DrivingEnv, envs: int, steps: int) -> dict:
     state, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), envs))
     rng = np.random.default_rng(0)
-    with env.precision():  # on the device, in the environment's precision
-        actions = jnp.asarray(rng.uniform(ACTION_LOW, ACTION_HIGH, (envs, len(ACTION_LOW))))
+    actions = env.actions_for(envs, rng.uniform(ACTION_LOW, ACTION_HIGH, (envs, len(ACTION_LOW))))
     start = time.perf_counter()
     state, obs, *_ = env.step_batch(state, actions)  # compile and warm up
     jax.block_until_ready(obs)

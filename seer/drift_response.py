@@ -35,7 +35,7 @@ def drift_windows(features: Sequence[str], seq_len: int, rate_hz: float, speed: 
     order (the dataset schema's names and units)."""
     t = np.arange(seq_len) / rate_hz
     s, d = 100.0 + speed * t, drift * t
-    heading = math.atan2(drift, speed) if speed > 0 or drift else 0.0
+    heading = math.atan2(drift, speed)
     columns = {
         "s": s, "d": d, "lane_offset": d, "x": s, "y": d,
         "heading": np.full(seq_len, heading), "yaw": np.full(seq_len, heading),
@@ -133,7 +133,11 @@ def _drift_response(cfg) -> int:
     from seer.infer import Predictor
 
     speeds, drifts = _numbers(cfg, "speeds", 0.0), _numbers(cfg, "drifts", 0.0)
-    predictor = Predictor(str(cfg.model))
+    try:
+        predictor = Predictor(str(cfg.model))
+    except (FileNotFoundError, ValueError) as error:  # SeerModelError is a ValueError
+        print(f"error: model={cfg.model}: {error}", file=sys.stderr)
+        return 2
     meta = predictor.meta
 
     def probabilities(x: np.ndarray) -> np.ndarray:
@@ -146,7 +150,7 @@ def _drift_response(cfg) -> int:
         )  # fmt: skip
     except ValueError as error:
         print(f"error: model={cfg.model}: {error}", file=sys.stderr)
-        return 1
+        return 2
     print(f"# {cfg.model}: P(lane change toward a steady drift) at the last of "
           f"{meta['seq_len']} frames at {meta['rate_hz']} Hz")  # fmt: skip
     print("drift  side  " + " ".join(f"{v:>6g}" for v in speeds) + "   (speed, m/s)")

@@ -75,3 +75,5 @@ def test_the_command_line_measures_an_exported_model(tmp_path, capsys):
     assert "0.50  right" in capsys.readouterr().out
     assert main([f"model={model}", "speeds=[fast]"]) == 2
     assert "speeds=" in capsys.readouterr().err
+    assert main([f"model={tmp_path / 'none.pt'}"]) == 2
+    assert "no such model file" in capsys.readouterr().err

@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
+import numpy as np
 
 from maya_mj.backends.mjx.rl import DrivingEnv, EnvConfig
 from maya_mj.record.files import write_atomic
@@ -24,12 +24,8 @@ def main() -> None:
     args = parser.parse_args()
     env = DrivingEnv(cfg=EnvConfig(x64=args.x64))
     batch, _ = env.reset_batch(jax.random.split(jax.random.PRNGKey(0), args.envs))
-    run = env.batch_functions(args.envs)  # the step the batch runs, on its devices
-    with env.precision():
-        actions = jnp.zeros((args.envs, 6))
-        if run.keys is not None:
-            actions = jax.device_put(actions, run.keys)
-        text = run.step.lower(batch, actions).compile().as_text()
+    actions = np.zeros((args.envs, 6))
+    text = env.lower_step(batch, actions).compile().as_text()  # the step the batch runs
     write_atomic(args.out, text)
     print(f"{args.out}: {len(text):,} characters of HLO on {jax.devices()[0].device_kind}")
 

@@ -139,12 +139,12 @@ class BatchState(NamedTuple):
 
 class BatchFunctions(NamedTuple):
     """A batch size's jitted ``reset`` and ``step``, and for a batch shared over several
-    devices the shardings they take (None: JAX's default device): ``keys`` for the keys,
-    and the actions, per environment; ``batch`` for the batch."""
+    devices the shardings they take (None: JAX's default device): ``per_env`` for what has
+    a row an environment (the keys, the actions), ``batch`` for the batch."""
 
     reset: Any
     step: Any
-    keys: Any
+    per_env: Any
     batch: Any
 
 
@@ -178,10 +178,14 @@ class DrivingEnv:
                 WorldConfig(vehicles=self.cfg.vehicles, x64=False),
             )
         self.step_seconds = self.cfg.frame_skip * self.world.control_dt
-        # The jitted batch functions, to be called inside precision() (the methods
-        # step_batch and reset_batch do): under the other precision they refuse to trace.
-        self.jit_step_batch = jax.jit(self._step_batch, donate_argnums=0, compiler_options=GRAPHED)
-        self.jit_reset_batch = jax.jit(self._reset_batch)
+        # A batch on JAX's default device alone (any size): the jitted functions, called
+        # inside precision() (under the other precision they refuse to trace).
+        self._plain = BatchFunctions(
+            jax.jit(self._reset_batch),
+            jax.jit(self._step_batch, donate_argnums=0, compiler_options=GRAPHED),
+            None,
+            None,
+        )
         self._functions: dict[int, BatchFunctions] = {}  # by batch size
 
     # -- precision -------------------------------------------------------------------------
@@ -212,20 +216,44 @@ class DrivingEnv:
         pool of first states beside: ``(batch, observations)``."""
         with self.precision():
             run = self.batch_functions(keys.shape[0])
-            if run.keys is not None:
-                keys = jax.device_put(keys, run.keys)
+            if run.per_env is not None:
+                keys = jax.device_put(keys, run.per_env)
             return run.reset(keys)
 
     def step_batch(self, batch: BatchState, actions) -> tuple:
         """:meth:`step` of every environment, the ended ones reset in the same step:
         ``(batch, observation, reward, terminated, truncated, info)``. Consumes ``batch``
         (see the module's docstring)."""
-        with self.precision():  # actions of JAX's other precision would compile anew
-            run = self.batch_functions(batch.envs.steps.shape[0])
-            actions = jnp.asarray(actions, self.dtype)
-            if run.batch is not None:  # where the step takes them (a no-op where they are)
-                batch, actions = jax.device_put((batch, actions), (run.batch, run.keys))
+        with self.precision():
+            run, batch, actions = self._placed(batch, actions)
             return run.step(batch, actions)
+
+    def lower_step(self, batch: BatchState, actions) -> Any:
+        """The step :meth:`step_batch` runs for ``batch``, lowered (``.compile()`` gives
+        XLA's program: its cost analysis, its HLO), without running it."""
+        with self.precision():
+            run, batch, actions = self._placed(batch, actions)
+            return run.step.lower(batch, actions)
+
+    def _placed(self, batch: BatchState, actions) -> tuple[BatchFunctions, BatchState, Any]:
+        """The batch functions of ``batch``'s size, and the batch and actions where their
+        step takes them: the actions in the environment's precision (JAX arrays of the
+        other would compile the step anew), both on the batch's devices (a no-op for what
+        is there already; a batch edited outside would otherwise compile anew or fail)."""
+        run = self.batch_functions(batch.envs.steps.shape[0])
+        actions = self.actions_for(batch.envs.steps.shape[0], actions)
+        if run.batch is not None:
+            batch = jax.device_put(batch, run.batch)
+        return run, batch, actions
+
+    def actions_for(self, num_envs: int, actions) -> Any:
+        """``actions`` as the step of a batch of ``num_envs`` takes them: in the
+        environment's precision, on the batch's devices. A loop that reuses them moves
+        nothing at each step."""
+        with self.precision():
+            actions = jnp.asarray(actions, self.dtype)
+            per_env = self.batch_functions(num_envs).per_env
+            return actions if per_env is None else jax.device_put(actions, per_env)
 
     # -- several devices -------------------------------------------------------------------
     def batch_devices(self, num_envs: int) -> list:
@@ -251,7 +279,7 @@ class DrivingEnv:
                 stacklevel=3,
             )
         if devices == jax.devices()[:1] and jax.config.jax_default_device is None:
-            run = BatchFunctions(self.jit_reset_batch, self.jit_step_batch, None, None)
+            run = self._plain
         else:
             run = self._sharded(num_envs, devices)
         self._functions[num_envs] = run
