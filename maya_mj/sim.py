@@ -18,6 +18,7 @@ import numpy as np
 from maya_mj.traffic.agent import Agent
 from maya_mj.traffic.control import MEMORY, ControlConfig, VehicleController, default_control
 from maya_mj.traffic.drivers import DriverConfig, sample_driver
+from maya_mj.traffic.kernels import CPU
 from maya_mj.traffic.planner import Planner, PlannerConfig
 from maya_mj.traffic.tracking import COLUMNS, VehicleTables, track
 from maya_mj.traffic.tracking import gains as tracking_gains
@@ -35,6 +36,7 @@ EGO_SLOT = 0
 # its side or roof: it is taken off the map (the roads carry upright vehicles only, on
 # their suspension rays; one rolled over would fall through them). Both backends.
 OVERTURNED_UP = 0.5
+SPAWN_SPEEDS = ("cruise", "flow")  # TrafficConfig.spawn_speed's rules
 
 
 @dataclass
@@ -43,6 +45,11 @@ class TrafficConfig:
     density: float = 6.0  # vehicles per km per lane at the start
     mix: dict[str, float] = field(default_factory=lambda: {"car": 0.7, "suv": 0.2, "truck": 0.1})
     spawn_spacing: float = 35.0  # m kept free around a new vehicle
+    # How fast a new vehicle starts: "cruise", at its cruise speed (a respawn no faster than
+    # the traffic within 120 m ahead), as the paper's presets have it; "flow", no faster
+    # than its gap to the vehicle ahead lets it flow either (the realistic variant, whose
+    # congested episodes start vehicles metres apart)
+    spawn_speed: str = "cruise"
     ramp_share: float = 0.2  # of highway respawns that enter by the ramp
     turn_shares: dict[str, float] = field(
         default_factory=lambda: {"straight": 0.5, "left": 0.25, "right": 0.25}
@@ -57,6 +64,10 @@ class TrafficConfig:
             raise ValueError(f"traffic.density={self.density!r} must be in (0, 1000) per km-lane")
         if not self.spawn_spacing > 0:
             raise ValueError(f"traffic.spawn_spacing={self.spawn_spacing} must be positive")
+        if self.spawn_speed not in SPAWN_SPEEDS:
+            raise ValueError(
+                f"traffic.spawn_speed={self.spawn_speed!r} must be one of {', '.join(SPAWN_SPEEDS)}"
+            )
         for key in ("mix", "turn_shares"):
             shares = getattr(self, key)
             if any(not v >= 0 for v in shares.values()) or not sum(shares.values()) > 0:
@@ -315,8 +326,44 @@ class Simulation:
         for slot, k in enumerate(order[: len(self.kinds)]):
             lane, s = candidates[k]
             self._spawn(slot, lane, s)
+        if self.cfg.traffic.spawn_speed == "flow":
+            self._settle_queues()
 
-    def _spawn(self, slot: int, lane: Lane, s: float, speed: float | None = None) -> Agent:
+    def _settle_queues(self) -> None:
+        """The first spawn's vehicles no faster than their place in the queue lets them
+        flow: each lane's from its front to its back, so that every vehicle's leader has
+        its speed already (the traffic kernels' ``spawn_speed``). Vehicles on the lane that
+        a lane leads onto are not looked at: no vehicle starts in a lane's last 30-60 m,
+        so they are that far ahead at least."""
+        lanes: dict[str, list[Agent]] = {}
+        for agent in self.agents.values():
+            lanes.setdefault(agent.lane.id, []).append(agent)
+        for queue in lanes.values():
+            queue.sort(key=lambda a: -a.s)
+            for leader, agent in zip(queue, queue[1:], strict=False):
+                gap = leader.s - agent.s - 0.5 * (leader.length + agent.length)
+                d = agent.driver
+                speed = CPU.spawn_speed(
+                    agent.speed, gap, leader.speed, d.min_gap, d.time_headway, d.comfort_decel
+                )
+                if speed < agent.speed:
+                    agent.speed = speed
+                    self.fleet.place(agent.slot, agent.x, agent.y, agent.yaw, speed=speed)
+
+    def _spawn(
+        self,
+        slot: int,
+        lane: Lane,
+        s: float,
+        speed: float | None = None,
+        cap: float = math.inf,
+        gap: float = math.inf,
+        leader_speed: float = math.inf,
+    ) -> Agent:
+        """A new vehicle in ``slot`` at station ``s`` of ``lane``: at ``speed`` if given (a
+        scripted one), else at its driver's cruise on the lane, no faster than ``cap`` nor
+        than its ``gap`` (m, bumper to bumper) to the vehicle ahead at ``leader_speed``
+        lets it flow (the traffic kernels' ``spawn_speed``)."""
         params = self.fleet.params[slot]
         driver = sample_driver(self.rng, self.cfg.drivers)
         controller = self._controllers[slot]
@@ -324,7 +371,11 @@ class Simulation:
         x, y = lane.position(s)
         yaw = float(lane.heading_at(s))
         if speed is None:
-            speed = lane.speed_limit * driver.speed_factor * 0.85
+            cruise = min(lane.speed_limit * driver.speed_factor * 0.85, cap)
+            speed = CPU.spawn_speed(
+                cruise, gap, leader_speed, driver.min_gap, driver.time_headway,
+                driver.comfort_decel,
+            )  # fmt: skip
         agent = Agent(
             uid=self._next_uid,
             slot=slot,
@@ -399,14 +450,17 @@ class Simulation:
                     break
             else:
                 continue
-            leader_speed = min(
-                (a.speed for other_s, a in occupancy.get(lane.id, ()) if other_s < 120.0),
-                default=None,
+            occupants = occupancy.get(lane.id, ())
+            leader_speed = min((a.speed for at, a in occupants if at < 120.0), default=math.inf)
+            length = self._types[self.kinds[slot]].chassis.length
+            nearest = min(((at, a) for at, a in occupants if at > s), default=None,
+                          key=lambda entry: entry[0])  # fmt: skip
+            gap, speed = (
+                (nearest[0] - s - 0.5 * (length + nearest[1].length), nearest[1].speed)
+                if nearest and self.cfg.traffic.spawn_speed == "flow"
+                else (math.inf, math.inf)
             )
-            agent = self._spawn(slot, lane, s)
-            if leader_speed is not None:
-                agent.speed = min(agent.speed, leader_speed)
-                self.fleet.place(slot, agent.x, agent.y, agent.yaw, speed=agent.speed)
+            agent = self._spawn(slot, lane, s, cap=leader_speed, gap=gap, leader_speed=speed)
             occupancy[lane.id].append((s, agent))
 
     def _ego_entries(self, mains: list[Lane], drawn: Lane) -> list[Lane]:

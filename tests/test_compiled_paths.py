@@ -61,9 +61,10 @@ def _reference_controls(sim: Simulation, agent, memory: np.ndarray, dt: float) -
     s_p, d_p = lane.centre.project_near(px, py, hint, 6.0)
     lead = c.cfg.curvature_lead * max(agent.speed, 0.0)
     curvature = lane.centre.curvature_near(s_p) + agent.planned_curvature(lead)
+    changing = agent.lane_change is not None
     steer = c.steering(
         agent.planned_offset(preview) - d_p, curvature, agent.speed, dt,
-        transient=agent.lane_change is not None,
+        transient=changing, drift=0.0 if changing else agent.wander,
     )  # fmt: skip
     throttle, brake = c.pedals(agent.planned_accel, agent.speed, agent.hold, dt)
     return (steer, throttle, brake), c.memory

@@ -296,7 +296,7 @@ def test_the_realistic_variant_randomises_lanes_and_adds_a_trackers_noise(tmp_pa
     widths = np.unique(train.context["lane_width"])
     assert widths.min() >= 3.5 and widths.max() <= 3.75 and len(widths) > 1
     assert manifest["variant"] == "realistic"
-    assert manifest["config"]["realism"]["lateral_wander"] == [0.25, 0.75]
+    assert manifest["config"]["realism"]["lateral_wander"] == [0.35, 1.05]
     # The tracker's jitter: d no longer moves smoothly frame to frame, but only by
     # centimetres (tests/test_realism.py checks it against the real recordings).
     jerk = np.diff(train.frames["d"], n=2, axis=1)

@@ -237,6 +237,83 @@ def test_a_world_carries_its_state_alone_and_reads_out_in_the_recorded_precision
     assert f["active"].dtype == bool
 
 
+def test_each_world_starts_at_its_own_spacing_as_fast_as_its_queues_flow():
+    """A congested world's first vehicles start closer than a free-flowing one's (each
+    world its own spacing, none closer than the World's places allow), and, as on the CPU
+    backend, none faster than its gap to the one ahead on its lane lets it flow, nor than
+    it could brake to that one's speed in the gap."""
+    cfg = WorldConfig(vehicles=60, spawn_spacing=15.0, spawn_speed="flow")
+    world = World(build_highway(HighwayConfig()), cfg)
+    states = world.init_many([0, 1], capacity=[60, 20], spacing=[15.0, 35.0])
+    lanes, length = world.map_np.lanes, np.asarray(world.length)
+    capped = 0
+    for w, spacing in enumerate((15.0, 35.0)):
+        v = jax.tree.map(lambda a, w=w: np.asarray(a)[w], states.vehicles)
+        d = jax.tree.map(lambda a, w=w: np.asarray(a)[w], states.drivers)
+        kind = np.asarray(states.kind)[w]
+        on = np.flatnonzero(v.active)
+        assert len(on) == (60, 20)[w]
+        steps = (v.s[on] - lanes.start[v.lane[on]] - 15.0) / spacing
+        np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
+        for lane in np.unique(v.lane[on]):
+            queue = sorted(on[v.lane[on] == lane], key=lambda k: -v.s[k])
+            for i, k in enumerate(queue):
+                expected = lanes.speed_limit[lane] * d.speed_factor[k] * 0.85
+                if i:
+                    ahead = queue[i - 1]
+                    gap = v.s[ahead] - v.s[k] - 0.5 * (length[kind[ahead]] + length[kind[k]])
+                    room = max(gap - d.min_gap[k], 0.0)
+                    bound = min(
+                        room / d.time_headway[k],
+                        v.speed[ahead] + np.sqrt(2.0 * d.comfort_decel[k] * room),
+                    )
+                    capped += bound < expected
+                    expected = min(expected, bound)
+                # The speed as the body moves (sensed from its velocity after the spawn).
+                assert v.speed[k] == pytest.approx(expected, abs=1e-6)
+    assert capped > 5, "the tight world's queues hold some of its vehicles back"
+    with pytest.raises(ValueError, match="spacing=10.0 m: no world's vehicles start closer"):
+        world.init_many([0], capacity=[10], spacing=[10.0])
+
+
+def test_a_vehicle_entering_behind_a_slow_one_starts_as_its_gap_lets_it_flow_on_mjx():
+    """The CPU backend's rule (tests/test_realism.py, which also holds the paper's presets'
+    to the traffic's speed): a slot refilled at a carriageway's start 11 m behind a car at
+    10 m/s starts as its 6.4 m gap lets it flow."""
+    from maya_mj.backends.mjx import traffic
+    from maya_mj.world.road_tables import MAIN_ENTRY
+
+    cfg = WorldConfig(vehicles=7, spawn_spacing=10.0, spawn_speed="flow", ramp_share=0.0,
+                      mix={"car": 1.0})  # fmt: skip
+    world = World(build_highway(HighwayConfig()), cfg)
+    m, lanes = world.map, world.map_np.lanes
+    entries = np.flatnonzero(lanes.entry == MAIN_ENTRY)
+    assert len(entries) == 6
+    state = jax.tree.map(lambda a: a[0], world.init_many([0], capacity=[7]))
+    lane = jnp.asarray(np.concatenate([[entries[0]], entries]))
+    s = jnp.asarray(lanes.start[np.asarray(lane)] + 16.0)
+    slow = jnp.arange(7) > 0  # every entry has a slow car ahead, slot 0 is free
+    body, drive, (x, y, yaw) = world._place(m, state, slow, lane, s, jnp.full(7, 10.0))
+    v = state.vehicles._replace(lane=lane, s=s, x=x, y=y, yaw=yaw, speed=jnp.full(7, 10.0),
+                                active=slow)  # fmt: skip
+    state = jax.jit(world._respawn)(m, state._replace(body=body, drive=drive, vehicles=v))
+    v, d = state.vehicles, state.drivers
+    assert bool(v.active[0])
+    here = int(v.lane[0])
+    assert float(v.s[0]) == pytest.approx(float(lanes.start[here]) + 5.0)
+    cruise = min(float(lanes.speed_limit[here] * d.speed_factor[0] * 0.85), 10.0)
+    gap = 16.0 - 5.0 - float(world.length[0])
+    flowing = float(
+        traffic.K.spawn_speed(
+            cruise, gap, 10.0, d.min_gap[0], d.time_headway[0], d.comfort_decel[0]
+        )
+    )
+    assert flowing < cruise
+    assert float(v.speed[0]) == pytest.approx(flowing, abs=1e-9)
+    with pytest.raises(ValueError, match="spawn_speed='fast' must be one of cruise"):
+        World(build_highway(HighwayConfig()), WorldConfig(spawn_speed="fast"))
+
+
 def test_a_world_is_its_seed(frames):
     f, _ = frames
     for key, values in f.items():

@@ -211,8 +211,8 @@ def test_a_queue_at_red_moves_off_at_green_as_on_the_cpu_backend():
     state = world.init(0, world.map, n)
     state = world._spawn(
         world.map, state._replace(next_uid=jnp.asarray(0)), jnp.ones(n, bool), jnp.full(n, k),
-        jnp.asarray([world.map_np.lanes.start[k] + s for s in spots]), jnp.zeros(n),
-        jax.random.PRNGKey(1),
+        jnp.asarray([world.map_np.lanes.start[k] + s for s in spots]), jax.random.PRNGKey(1),
+        jnp.zeros(n),  # at most standing
     )  # fmt: skip
     same = {f: jnp.full(n, DRIVER[f]) for f in traffic.Drivers._fields if f in DRIVER}
     state = state._replace(

@@ -31,6 +31,8 @@ def test_bad_realism_values_are_refused_by_name():
         Realism.from_dict({"wobble": 1.0})
     with pytest.raises(ValueError, match="realism.lane_width=\\[3.75, 3.5\\]"):
         Realism.from_dict({"lane_width": [3.75, 3.5]})
+    with pytest.raises(ValueError, match="realism.congested_share=1.5: must be in"):
+        Realism.from_dict({"congested_share": 1.5})
 
 
 @pytest.fixture(scope="module")
@@ -256,3 +258,126 @@ def test_town_lane_changes_may_be_quicker_than_the_highway_s():
     assert highway.sim_config.planner.max_lateral_accel == PlannerConfig().max_lateral_accel
     plain = episode_world("urban", "plain", seed=1, density=0.02)
     assert plain.sim_config.planner.max_lateral_accel == PlannerConfig().max_lateral_accel
+
+
+def _starts_as_its_queue_flows(sim) -> None:
+    """Every vehicle of the first spawn at its cruise on the lane, but no faster than its
+    gap to the one ahead on its lane lets it flow, nor than it could brake to that one's
+    speed in the gap (and no slower)."""
+    lanes: dict[str, list] = {}
+    for agent in sim.agents.values():
+        lanes.setdefault(agent.lane.id, []).append(agent)
+    held = 0
+    for queue in lanes.values():
+        queue.sort(key=lambda a: -a.s)
+        for k, agent in enumerate(queue):
+            d = agent.driver
+            expected = agent.lane.speed_limit * d.speed_factor * 0.85
+            if k:
+                leader = queue[k - 1]
+                gap = leader.s - agent.s - 0.5 * (leader.length + agent.length)
+                room = max(gap - d.min_gap, 0.0)
+                flowing = room / d.time_headway
+                braking = leader.speed + np.sqrt(2.0 * d.comfort_decel * room)
+                held += min(flowing, braking) < expected
+                expected = min(expected, flowing, braking)
+            assert agent.speed == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    assert held > 0.3 * len(sim.agents), "a congested road holds most of its queues back"
+
+
+def test_a_share_of_the_highway_s_episodes_is_congested():
+    """Drawn from a stream of their own: the other episodes are drawn as before, and the
+    town never is; a congested one holds its density and starts its vehicles closer."""
+    from maya_mj.generation.scenes import CONGESTED_FILL, episode_world
+
+    realism = Realism()
+    congested = []
+    for seed in range(24):
+        world = episode_world("highway", "realistic", seed, 6.0, True, realism)
+        free = episode_world("highway", "realistic", seed, 6.0, True, Realism(congested_share=0.0))
+        traffic = world.sim_config.traffic
+        if traffic.density >= realism.congested_density[0]:
+            congested.append(seed)
+            assert traffic.density <= realism.congested_density[1]
+            assert traffic.spawn_spacing == pytest.approx(1000.0 * CONGESTED_FILL / traffic.density)
+        else:
+            assert world.sim_config == free.sim_config
+        if seed < 6:
+            town = episode_world("urban", "realistic", seed, 12.0, True, realism)
+            assert town.sim_config.traffic.spawn_spacing == 35.0
+            assert town.sim_config.traffic.density < realism.congested_density[0]
+    assert 0.15 <= len(congested) / 24 <= 0.45  # of a share of 0.3
+
+
+def test_a_congested_highway_crawls_without_crashes_and_changes_lanes_both_ways():
+    """At 50-55 vehicles a km-lane the main road moves at town speeds. Its first vehicles
+    start no faster than their queue lets them flow (spawned at the cruise speed, they ran
+    into the slower ones ahead), and nobody crashes (before the steering's derivative left
+    the drift out, lane keepers whose wheel it threw from lock to lock swiped the ones beside
+    them: 51 crashes in a minute of this episode, all 29 of its first 30 s such)."""
+    from maya_mj.generation.scenes import episode_world
+
+    realism = Realism(congested_share=1.0, congested_density=(50.0, 55.0))
+    world = episode_world("highway", "realistic", 2, 6.0, True, realism)
+    planner = world.sim_config.planner
+    assert planner.keep_right_bias > 0 and planner.keep_right_speed == realism.keep_right_speed
+    assert world.sim_config.traffic.spawn_speed == "flow"
+    sim = Simulation(world.hd_map, world.sim_config)
+    assert len(sim.agents) > 250
+    _starts_as_its_queue_flows(sim)
+    speeds = []
+    while sim.time < 30.0:
+        sim.run(1.0)
+        speeds += [a.speed for a in sim.agents.values() if a.lane.kind.name == "DRIVING"]
+    assert 6.0 <= np.median(speeds) <= 16.0
+    assert sim.collisions == []
+    changes = [c for c in sim.completed_lane_changes if not c["returning"]]
+    assert {c["direction"] for c in changes} == {-1, 1} and len(changes) >= 15
+
+
+@pytest.mark.parametrize(("keep_right_speed", "lefts"), [(0.0, False), (1e9, True)])
+def test_the_bias_to_the_right_holds_at_and_above_its_speed_only(keep_right_speed, lefts):
+    """With a bias no gain outweighs, nobody moves left by choice where it holds (from 0
+    m/s: every speed), and drivers still do where it never does."""
+    planner = PlannerConfig(
+        exit_share=0.0, keep_right_bias=100.0, keep_right_speed=keep_right_speed
+    )
+    cfg = SimConfig(seed=3, traffic=TrafficConfig(ramp_share=0.0, density=12.0), planner=planner)
+    sim = Simulation(build_highway(HighwayConfig()), cfg)
+    sim.run(30.0)
+    directions = [c["direction"] for c in sim.completed_lane_changes]
+    assert -1 in directions
+    assert (1 in directions) == lefts
+
+
+@pytest.mark.parametrize("rule", ["flow", "cruise"])
+def test_a_vehicle_entering_behind_a_slow_one_starts_as_its_gap_lets_it_flow(rule):
+    """A slot refilled at a carriageway's start 11 m behind a car at 10 m/s: the realistic
+    rule starts it at what the 6.4 m gap lets it flow at; the paper's presets at the speed
+    of the traffic ahead, as before."""
+    from maya_mj.traffic.kernels import CPU
+    from maya_mj.world.lanes import LaneKind
+
+    hd_map = build_highway(HighwayConfig())
+    traffic = TrafficConfig(
+        vehicles=7, spawn_spacing=10.0, spawn_speed=rule, ramp_share=0.0, mix={"car": 1.0}
+    )
+    sim = Simulation(hd_map, SimConfig(seed=0, traffic=traffic))
+    for agent in list(sim.agents.values()):
+        sim._despawn(agent, "replaced")
+    entries = [
+        lane for lane in hd_map.lanes.values()
+        if not lane.predecessors and lane.kind == LaneKind.DRIVING
+    ]  # fmt: skip
+    for slot, lane in enumerate(entries, start=1):  # every entry has a slow car ahead
+        sim._spawn(slot, lane, 16.0, speed=10.0)
+    sim._respawn()
+    new, d = sim.agents[0], sim.agents[0].driver
+    assert new.s == 5.0
+    cruise = min(new.lane.speed_limit * d.speed_factor * 0.85, 10.0)
+    gap = 16.0 - 5.0 - new.length
+    flowing = CPU.spawn_speed(cruise, gap, 10.0, d.min_gap, d.time_headway, d.comfort_decel)
+    assert flowing < cruise
+    assert new.speed == (flowing if rule == "flow" else cruise)
+    with pytest.raises(ValueError, match="traffic.spawn_speed='fast' must be one of cruise"):
+        TrafficConfig(spawn_speed="fast").check()

@@ -17,6 +17,7 @@ from maya_mj.traffic.control import LongitudinalModel, VehicleController, defaul
 from maya_mj.traffic.drivers import DriverConfig, profile_from_draws  # noqa: E402
 from maya_mj.traffic.idm import idm_acceleration  # noqa: E402
 from maya_mj.traffic.kernels import CPU  # noqa: E402
+from maya_mj.vehicle import scalar_math  # noqa: E402
 from maya_mj.vehicle.params import VEHICLE_TYPES, load_vehicle  # noqa: E402
 
 configure_jax()
@@ -188,6 +189,89 @@ def test_gap_acceptance_and_the_duration_agree_exactly(situations):
     assert cpu.min() >= 3.0 and cpu.max() <= 6.0
 
 
+def test_the_spawn_speed_and_the_keep_right_bias_agree_exactly(situations):
+    """A new vehicle enters no faster than its gap's IDM equilibrium (cruise where the gap
+    is long, standing where it is shorter than the standstill gap); the keep-right bias
+    asks more of a change to the left and less of one to the right at speed, and nothing of
+    either in congested traffic."""
+    s = situations
+    cruise = np.abs(s["desired"])
+    leader = np.where(np.isinf(s["gap"]), math.inf, s["leader_speed"])
+    columns = [cruise, s["gap"], leader, s["min_gap"], s["time_headway"], s["comfort_decel"]]
+    cpu = np.array([CPU.spawn_speed(*(float(c[i]) for c in columns)) for i in range(N)])
+    np.testing.assert_allclose(
+        np.asarray(traffic.K.spawn_speed(*map(jnp.asarray, columns))), cpu, **TOLERANCE
+    )
+    room = np.maximum(s["gap"] - s["min_gap"], 0.0)
+    flowing = room / s["time_headway"]
+    braking = leader + np.sqrt(2.0 * s["comfort_decel"] * room)
+    np.testing.assert_allclose(cpu, np.minimum(cruise, np.minimum(flowing, braking)))
+    assert (cpu == cruise).any() and (cpu == 0.0).any()
+    assert ((cpu < cruise) & (flowing < braking)).any() and (
+        (cpu < cruise) & (braking < flowing)
+    ).any()
+    direction = np.where(np.arange(N) % 2 == 0, 1, -1)
+    speed = np.abs(s["speed"])
+    columns = [direction, speed, np.full(N, 0.15), np.full(N, 16.7)]
+    cpu = np.array([CPU.keep_right_bias(*(c[i].item() for c in columns)) for i in range(N)])
+    np.testing.assert_array_equal(
+        np.asarray(traffic.K.keep_right_bias(*map(jnp.asarray, columns))), cpu
+    )
+    fast = speed >= 16.7
+    np.testing.assert_array_equal(cpu, np.where(fast, 0.15 * direction, 0.0))
+    assert fast.any() and not fast.all()
+
+
+def test_a_lane_keeper_s_drift_does_not_throw_the_wheel_from_lock_to_lock():
+    """A truck at 6 m/s on its lane's centre, its driver drifting as the realistic ones do
+    (the Ornstein-Uhlenbeck drift of 0.5 m over 10 s, 5 cm a tick, in a 3.6 m lane): the
+    wheel follows the drift without chatter. Differentiated with the error, the drift's
+    noise saturated it."""
+    truck = VehicleController(default_control(), load_vehicle("truck"))
+    g, dt, speed = truck.cfg.steer, 0.05, 6.0
+    drift, offset = [], 0.0
+    for noise in np.random.default_rng(0).normal(size=400):
+        offset = CPU.wander(offset, 0.0, 0.5, noise, dt, 10.0, 3.6, 2.5, 0.1)
+        drift.append(offset)
+
+    def steer_of(derivative_sees_drift: bool) -> np.ndarray:
+        integral = previous = 0.0
+        out = []
+        for k, offset in enumerate(drift):
+            steer, integral, previous = CPU.steering(
+                offset, 0.0 if derivative_sees_drift else offset, 0.0,
+                truck.preview_distance(speed), integral, previous, k > 0, True, dt, g.kp, g.ki,
+                g.kd, g.integral_limit, truck.wheelbase, truck.max_steer, truck.understeer,
+                speed,
+            )  # fmt: skip
+            out.append(steer)
+        return np.array(out)
+
+    calm, chattering = steer_of(False), steer_of(True)
+    jumps = np.abs(np.diff(calm))  # of the wheel's range a tick (2 is lock to lock)
+    assert np.median(jumps) < 0.1 and np.percentile(jumps, 99) < 0.25
+    assert np.abs(calm).max() < 0.9
+    # The old derivative, for contrast: a median jump of 0.7, a third of the ticks at lock.
+    assert np.median(np.abs(np.diff(chattering))) > 0.5
+    assert np.mean(np.abs(chattering) >= 1.0) > 0.2
+    # Where the driver does not drift, the steering is the PID's on the whole error, as it
+    # was (the paper's presets have no drift), to the bit.
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        ct, bend, integral, previous = rng.normal(0.0, [0.5, 0.01, 0.5, 0.5])
+        preview, moving = rng.uniform(4.0, 20.0), rng.uniform(0.0, 30.0)
+        has_previous, integrate = rng.random(2) < 0.5
+        common = (dt, g.kp, g.ki, g.kd, g.integral_limit)
+        got = CPU.steering(ct, 0.0, bend, preview, integral, previous, has_previous,
+                           integrate, *common, 5.0, 0.6, 0.002, moving)  # fmt: skip
+        error = ct - 0.5 * preview * preview * bend
+        out, kept = CPU.pid(error, integral, previous, has_previous, dt, g.kp, g.ki, g.kd,
+                            g.integral_limit, integrate)  # fmt: skip
+        commanded = bend + out * 2.0 / (preview * preview)
+        angle = scalar_math.arctan(5.0 * commanded) + 0.002 * moving * moving * bend
+        assert got == (min(max(angle / 0.6, -1.0), 1.0), kept, error)
+
+
 def test_the_inverted_longitudinal_model_agrees_for_every_vehicle_type(situations):
     """The CPU's model of each type beside MJX's packed table of all three (its torque
     curves padded to one length)."""
@@ -229,10 +313,11 @@ def test_the_steering_and_speed_controllers_agree_over_a_drive():
         error, curvature = rng.normal(0.0, 0.4), rng.normal(0.0, 0.002)
         speed, planned = 15.0 + rng.normal(0.0, 3.0), rng.normal(0.0, 1.0)
         changing = 30 <= tick < 60
-        steer = cpu.steering(error, curvature, speed, 0.05, transient=changing)
+        drift = 0.0 if changing else rng.normal(0.0, 0.3)
+        steer = cpu.steering(error, curvature, speed, 0.05, transient=changing, drift=drift)
         pedals = cpu.pedals(planned, speed, False, 0.05)
         jax_steer, integral, previous = steering(
-            error, curvature, cpu.preview_distance(speed), integral, previous, has_previous,
+            error, drift, curvature, cpu.preview_distance(speed), integral, previous, has_previous,
             not changing, 0.05, g.kp, g.ki, g.kd, g.integral_limit, cpu.wheelbase, cpu.max_steer,
             cpu.understeer, speed,
         )  # fmt: skip
@@ -285,7 +370,9 @@ _CACHE_PROBE = """
 import json
 from maya_mj.traffic.kernels import CPU
 CPU.idm(25.0, 30.0, 40.0, 20.0, 1.5, 2.5, 1.5, 2.0, 0.0)  # calls idm_interaction
-CPU.steering(0.1, 0.0, 10.0, 0.0, 0.0, False, True, 0.05, 1.0, 0.1, 0.0, 1.0, 2.7, 0.6, 0.002, 20.0)
+CPU.steering(
+    0.1, 0.0, 0.0, 10.0, 0.0, 0.0, False, True, 0.05, 1.0, 0.1, 0.0, 1.0, 2.7, 0.6, 0.002, 20.0
+)
 stats = {name: getattr(CPU, name).stats for name in ("idm", "steering")}
 print(json.dumps({k: [len(v.cache_hits), len(v.cache_misses)] for k, v in stats.items()}))
 """

@@ -61,6 +61,7 @@ class EpisodeSetup:
 
     road: WorldMap
     vehicles: int
+    spawn_spacing: float  # m between the first vehicles' places
     noise: MeasurementNoise
     drivers: DriverConfig
     planner: PlannerConfig
@@ -77,8 +78,9 @@ def episode_setup(cfg: dict, seed: int, map_size: tuple[int, int]) -> EpisodeSet
     sim = world.sim_config
     vehicles = max(1, int(round(sim.traffic.density * lane_km(world.hd_map))))
     return EpisodeSetup(
-        pack_map(world.hd_map, *map_size), vehicles, world.noise, sim.drivers, sim.planner
-    )
+        pack_map(world.hd_map, *map_size), vehicles, sim.traffic.spawn_spacing, world.noise,
+        sim.drivers, sim.planner,
+    )  # fmt: skip
 
 
 def record_world(

@@ -29,7 +29,14 @@ _FIELDS = list(FRAME_FEATURES)
 @dataclass(frozen=True)
 class Realism:
     lane_width: tuple[float, float] = (3.5, 3.75)  # m
-    density_factor: tuple[float, float] = (0.7, 2.0)  # of traffic.density: free to congested
+    density_factor: tuple[float, float] = (0.7, 2.0)  # of traffic.density: free flow
+    # The share of highway episodes in congested traffic, and their density (vehicles a
+    # km-lane, in place of the free flow's): the main road at a crawl to stop-and-go.
+    congested_share: float = 0.3
+    congested_density: tuple[float, float] = (25.0, 55.0)
+    # m/s: below it highway drivers overtake on either side (MOBIL symmetric), as congested
+    # traffic may (StVO §7(2)); in town at every speed (§7(3): free choice of lane)
+    keep_right_speed: float = 16.7
     speed_factor: tuple[float, float] = (0.8, 1.15)  # drivers' desired speed / the limit
     time_headway: tuple[float, float] = (0.6, 1.8)  # s, aggressive to calm drivers
     # The drivers' car following: the improved IDM, which holds their time headway up to
@@ -41,7 +48,7 @@ class Realism:
     lane_change_jitter: float = 0.25  # ± share of a driver's duration, per manoeuvre
     max_lane_change_time: float = 12.0  # s
     lane_change_abort_share: float = 0.04  # of lane changes given up before the marking
-    lateral_wander: tuple[float, float] = (0.25, 0.75)  # m, per driver: std of their drift
+    lateral_wander: tuple[float, float] = (0.35, 1.05)  # m, per driver: std of their drift
     lane_position: float = 0.2  # m, std of the drivers' lines about the lane's centre
     wander_time: float = 10.0  # s, how long a driver's drift from the centre lasts
     position_jitter: tuple[float, float] = (0.004, 0.06)  # m, per track, log-uniform
@@ -73,6 +80,13 @@ class Realism:
             raise ValueError(
                 f"realism.car_following={self.car_following!r}: must be one of "
                 f"{', '.join(CAR_FOLLOWING_MODELS)}"
+            )
+        if self.congested_share > 1:
+            raise ValueError(f"realism.congested_share={self.congested_share}: must be in [0, 1]")
+        if self.congested_share > 0 and not self.congested_density[0] > 0:
+            raise ValueError(
+                f"realism.congested_density={list(self.congested_density)}: must be above 0 "
+                "where congested_share is"
             )
         for f in fields(self):
             value = getattr(self, f.name)

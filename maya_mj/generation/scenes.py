@@ -10,7 +10,7 @@ the tracker's noise on the recorded features (not on the physics).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,6 +25,10 @@ from maya_mj.world.urban import UrbanConfig, build_urban
 
 HIGHWAY_LIMITS = (27.8, 30.6, 33.3, 36.1)  # m/s: 100, 110, 120, 130 km/h
 URBAN_LIMITS = (11.1, 13.9, 16.7, 19.4)  # 40, 50, 60, 70 km/h
+# In a congested episode the places the first vehicles may start at lie 1000 *
+# CONGESTED_FILL / density m apart (12.7 m at 55 a km-lane): a place a vehicle were the
+# lanes endless, and their last 30-60 m hold none (331 of 438 places filled at 55).
+CONGESTED_FILL = 0.7
 
 
 @dataclass
@@ -75,7 +79,10 @@ def episode_world(
     traffic = TrafficConfig(
         density=density * float(rng.uniform(*realism.density_factor)),
         ramp_share=traffic.ramp_share,
+        spawn_speed="flow",
     )
+    if scene == "highway":
+        traffic = _congested(traffic, seed, realism)
     fast, calm = realism.time_headway
     quick, slow = (
         realism.lane_change_duration if scene == "highway" else realism.urban_lane_change_duration
@@ -103,9 +110,36 @@ def episode_world(
             lane_change_jitter=realism.lane_change_jitter,
             lane_change_abort_share=realism.lane_change_abort_share,
             wander_time=realism.wander_time,
+            # In town drivers choose their lane freely (StVO §7(3)); on the highway they
+            # keep right while they drive at keep_right_speed or faster.
+            keep_right_bias=PlannerConfig.keep_right_bias if scene == "highway" else 0.0,
+            keep_right_speed=realism.keep_right_speed,
         ),
     )
     return EpisodeWorld(hd_map, sim_config, width, episode_noise(realism, rng))
+
+
+def _congested(traffic: TrafficConfig, seed: int, realism: Realism) -> TrafficConfig:
+    """``traffic``, or for ``congested_share`` of the seeds a congested main road: its
+    density drawn from ``congested_density`` and the first spawn's places close enough to
+    hold it (:data:`CONGESTED_FILL`). Drawn from a stream of its own, so that the other
+    episodes draw everything else as before."""
+    draws = np.random.default_rng([seed, 8])
+    if not draws.random() < realism.congested_share:
+        return traffic
+    density = float(draws.uniform(*realism.congested_density))
+    return replace(
+        traffic, density=density, spawn_spacing=congested_spacing(traffic, realism, density)
+    )
+
+
+def congested_spacing(
+    traffic: TrafficConfig, realism: Realism, density: float | None = None
+) -> float:
+    """m between the first spawn's places in a congested episode of ``density`` (None:
+    the densest ``realism`` draws, whose places lie closest)."""
+    density = realism.congested_density[1] if density is None else density
+    return min(traffic.spawn_spacing, 1000.0 * CONGESTED_FILL / density)
 
 
 def urban_config(width: float, realism: Realism, rng: np.random.Generator) -> UrbanConfig:

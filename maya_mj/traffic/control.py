@@ -253,8 +253,10 @@ class VehicleController:
         speed: float,
         dt: float,
         transient: bool = False,
+        drift: float = 0.0,
     ) -> float:
-        """Normalised steering in [-1, 1]; ``cross_track_error`` > 0 when the path lies left.
+        """Normalised steering in [-1, 1]; ``cross_track_error`` > 0 when the path lies left,
+        ``drift`` m of it the lane keeper's own drift (which the derivative leaves out).
 
         The PID's output is a curvature: with ``kp = 1`` its proportional term is pure
         pursuit's 2 e / L² for an error ``e`` at preview distance ``L``, which keeps the loop
@@ -265,8 +267,9 @@ class VehicleController:
         """
         pid, g = self.steer_pid, self.cfg.steer
         steer, pid.integral, pid.previous = CPU.steering(
-            float(cross_track_error), float(path_curvature), self.preview_distance(speed),
-            pid.integral, pid.previous or 0.0, pid.previous is not None, not transient, dt,
+            float(cross_track_error), float(drift), float(path_curvature),
+            self.preview_distance(speed), pid.integral, pid.previous or 0.0,
+            pid.previous is not None, not transient, dt,
             g.kp, g.ki, g.kd, g.integral_limit, self.wheelbase, self.max_steer, self.understeer,
             float(speed),
         )  # fmt: skip

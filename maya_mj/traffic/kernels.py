@@ -161,7 +161,29 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         kept = xp.where(held & (intent != INTENT_STOP), intent, rule)
         return xp.where(changing, change_intent, xp.where(stopping_rule, INTENT_STOP, kept))
 
+    @compiled
+    def spawn_speed(cruise, gap, leader_speed, min_gap, time_headway, comfort_decel):
+        """The speed a vehicle enters the road at: its ``cruise``, but no faster than the
+        gap to the vehicle ahead lets it flow (``gap`` = ``min_gap`` + ``time_headway`` s of
+        it: the IDM's equilibrium), nor than it could brake to the leader's speed in that
+        gap at its ``comfort_decel`` (``leader_speed`` inf: none). Dense traffic starts as
+        it would flow, not at the cruise speed a few metres behind a slower bumper."""
+        room = xp.maximum(gap - min_gap, 0.0)
+        settled = xp.minimum(
+            room / time_headway, leader_speed + xp.sqrt(2.0 * comfort_decel * room)
+        )
+        return xp.minimum(cruise, settled)
+
     # -- lane changes -------------------------------------------------------------------
+    @compiled
+    def keep_right_bias(direction, speed, bias, symmetric_below):
+        """The extra MOBIL incentive a change to the left (``direction`` 1) needs, and a
+        change to the right (-1) is given: ``bias`` at ``symmetric_below`` m/s and over,
+        none below, where congested traffic overtakes on either side (the StVO's §7(2),
+        Treiber and Kesting's symmetric MOBIL for congestion)."""
+        keeps_right = xp.where(speed >= symmetric_below, bias, 0.0)
+        return xp.where(direction > 0, keeps_right, -keeps_right)
+
     @compiled
     def gap_accepted(gap, min_gap, time_gap, speed):
         """A gap to a new neighbour is long enough: ``min_gap`` plus ``time_gap`` s at the
@@ -235,11 +257,18 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
 
     @compiled
     def steering(
-        cross_track, curvature, preview, integral, previous, has_previous, integrate, dt,
-        kp, ki, kd, limit, wheelbase, max_steer, understeer, speed,
+        cross_track, drift, curvature, preview, integral, previous, has_previous, integrate,
+        dt, kp, ki, kd, limit, wheelbase, max_steer, understeer, speed,
     ):  # fmt: skip
-        """(steering in [-1, 1], the PID's integral, its error) for a ``cross_track`` error
-        (m, > 0 when the path lies left) at ``preview`` m and the path's ``curvature``.
+        """(steering in [-1, 1], the PID's integral, what its derivative acts on) for a
+        ``cross_track`` error (m, > 0 when the path lies left) at ``preview`` m and the
+        path's ``curvature``, of which ``drift`` m is the lane keeper's own drift off the
+        lane's centre.
+
+        The derivative acts on the error less the drift: a driver's drift is a random walk
+        whose rate is noise at the tick's frequency, and differentiated it threw a truck's
+        wheel from lock to lock each tick at town speeds (in the realistic town 22 % of its
+        lane-keeping ticks at 3-10 m/s were at full lock, its heading swinging ±15°).
 
         The PID's output is a curvature: with ``kp = 1`` its proportional term is pure
         pursuit's 2 e / L², which keeps the loop gain the same at every speed. On a curve
@@ -252,12 +281,14 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         grips before the understeer builds, and the doubled gain would weave.
         """
         error = cross_track - 0.5 * preview * preview * curvature
-        out, integral = pid(
-            error, integral, previous, has_previous, dt, kp, ki, kd, limit, integrate
-        )
+        steady = error - drift  # the error itself where there is no drift, to the bit
+        summed = xp.minimum(xp.maximum(integral + error * dt, -limit), limit)
+        integral = xp.where(integrate, summed, integral)
+        rate = xp.where(has_previous, (steady - previous) / dt, 0.0)
+        out = kp * error + ki * integral + kd * rate
         commanded = curvature + out * 2.0 / (preview * preview)
         angle = xp.arctan(wheelbase * commanded) + understeer * speed * speed * curvature
-        return xp.minimum(xp.maximum(angle / max_steer, -1.0), 1.0), integral, error
+        return xp.minimum(xp.maximum(angle / max_steer, -1.0), 1.0), integral, steady
 
     @compiled
     def speed_reference(reference, has_reference, planned_accel, speed, dt, window):
@@ -339,6 +370,8 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
     return SimpleNamespace(
         idm_interaction=idm_interaction,
         idm=idm,
+        spawn_speed=spawn_speed,
+        keep_right_bias=keep_right_bias,
         gap_accepted=gap_accepted,
         mobil_incentive=mobil_incentive,
         lane_change_duration=lane_change_duration,

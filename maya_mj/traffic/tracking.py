@@ -97,9 +97,9 @@ def _track(
         changing = row[CHANGING] != 0.0
         if changing:
             u = (row[ELAPSED] + preview / max(speed, MIN_PACE_SPEED)) / row[DURATION]
-            offset = row[START_OFFSET] * (1.0 - _quintic(u))
+            offset, drift = row[START_OFFSET] * (1.0 - _quintic(u)), 0.0
         else:
-            offset = row[WANDER]
+            offset = drift = row[WANDER]
         cross_track = offset - d_p
         lead = gain[11] * max(speed, 0.0)
         c0 = curvature_start[lane]
@@ -113,7 +113,7 @@ def _track(
         bend = curvature[c0 + k] + path_curvature
         m = memory[v]
         steering[v], m[0], m[1] = _steering(
-            cross_track, bend, preview, m[0], m[1], m[2] != 0.0, not changing, dt,
+            cross_track, drift, bend, preview, m[0], m[1], m[2] != 0.0, not changing, dt,
             gain[0], gain[1], gain[2], gain[3], geometry[v, 0], geometry[v, 1], geometry[v, 2],
             speed,
         )  # fmt: skip

@@ -31,7 +31,7 @@ from maya_mj.backends.mjx.world import World, WorldConfig, rollout
 from maya_mj.generation.batched import EpisodeSetup, episode_setup, ready, record_world
 from maya_mj.generation.episode import EpisodeResult
 from maya_mj.generation.realism import Realism
-from maya_mj.generation.scenes import episode_world
+from maya_mj.generation.scenes import congested_spacing, episode_world
 from maya_mj.generation.shards import ShardFiller
 from maya_mj.world import road_tables
 from maya_mj.world.highway import SAMPLE_SPACING, HighwayConfig, build_highway
@@ -53,10 +53,13 @@ def scene_world(cfg: dict) -> World:
     return town_world(cfg) if cfg["scene"] == "urban" else highway_world(cfg)
 
 
-def _world_config(cfg: dict, sim, vehicles: int) -> WorldConfig:
-    """The CPU backend's traffic, planner and drivers of an episode's ``sim`` config."""
+def _world_config(cfg: dict, sim, vehicles: int, spawn_spacing: float | None = None) -> WorldConfig:
+    """The CPU backend's traffic, planner and drivers of an episode's ``sim`` config, with
+    room for ``vehicles`` spawned no closer than ``spawn_spacing`` m (None: ``sim``'s)."""
     return WorldConfig(
         vehicles=vehicles,
+        spawn_spacing=sim.traffic.spawn_spacing if spawn_spacing is None else spawn_spacing,
+        spawn_speed=sim.traffic.spawn_speed,
         ramp_share=sim.traffic.ramp_share,
         turn_shares=dict(sim.traffic.turn_shares),
         ticks_per_readout=round(100.0 / cfg["rate_hz"] / 5.0),
@@ -106,7 +109,7 @@ def highway_world(cfg: dict) -> World:
     ``ramp_traffic=false``). Plain: the paper's highway, the CPU backend's vehicle count
     for the density. Realistic: a straight template of the realistic roads, every world's
     own road and density coming with its episode (:func:`episode_setups`), and room for
-    the densest."""
+    the densest, congested ones included."""
     ramps = cfg["ramp_traffic"]
     if cfg["variant"] == "plain":
         episode = episode_world("highway", "plain", 0, cfg["density"], ramps)
@@ -119,10 +122,19 @@ def highway_world(cfg: dict) -> World:
     template = build_highway(HighwayConfig(lane_width=width, road_width=6 * width + 4.0))
     # The drivers and planner of every episode (episode_setups checks that they are).
     sample = episode_world("highway", "realistic", 0, cfg["density"], ramps, realism).sim_config
-    most = cfg["density"] * realism.density_factor[1] * lane_km(template) * ROAD_ROOM
+    densest = max(
+        cfg["density"] * realism.density_factor[1],
+        realism.congested_density[1] if realism.congested_share > 0 else 0.0,
+    )
+    most = densest * lane_km(template) * ROAD_ROOM
     points = len(template.roads["east"].reference.points)
     entries = math.ceil(template.roads["east"].reference.length * ROAD_ROOM) + 2
-    config = _world_config(cfg, sample, math.ceil(most))
+    closest = (
+        congested_spacing(sample.traffic, realism)
+        if realism.congested_share > 0
+        else sample.traffic.spawn_spacing
+    )
+    config = _world_config(cfg, sample, math.ceil(most), closest)
     shortest = SEGMENT_ROOM * SAMPLE_SPACING
     return World(template, config, map_size=(points, entries), shortest_segment=shortest)
 
@@ -158,7 +170,12 @@ def run_episodes(
     setups = episode_setups(world, cfg, seeds, pool) if cfg["variant"] == "realistic" else None
     maps = world.world_maps([s.road for s in setups]) if setups else None
     capacity = np.array([s.vehicles for s in setups]) if setups else None
-    chunks = list(rollout(world, np.asarray(seeds), cfg["episode_seconds"], 25, maps, capacity))
+    spacing = np.array([s.spawn_spacing for s in setups]) if setups else None
+    chunks = list(
+        rollout(
+            world, np.asarray(seeds), cfg["episode_seconds"], 25, maps, capacity, spacing=spacing
+        )  # fmt: skip
+    )
     rolled = time.perf_counter()
     frames = {k: np.concatenate([c[1][k] for c in chunks]) for k in chunks[0][1]}
     collisions = world.last_collisions

@@ -565,7 +565,7 @@ def plan(
         new_accel = idm(drivers, speed, v.target_speed, ahead_gap, ahead_speed)
         safe = (after >= -limit) & (new_accel >= -limit)
         incentive = K.mobil_incentive(new_accel, follow, drivers.politeness, after)
-        bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
+        bias = K.keep_right_bias(direction, speed, cfg.keep_right_bias, cfg.keep_right_speed)
         wanted_here = toward & (mandatory | (incentive > drivers.lane_change_threshold + bias))
         score = incentive + jnp.where(mandatory, 100.0, 0.0)
         ok = (
@@ -715,8 +715,9 @@ def control(
     curvature = bend + planned_lateral_accel(change, lead / pace) / (pace * pace)
 
     g = cfg.steer
+    drift = jnp.where(change.active, 0.0, v.wander)  # the lane keeper's own, in cross_track
     steering, integral, error = K.steering(
-        cross_track, curvature, preview, state.steer_integral, state.steer_previous,
+        cross_track, drift, curvature, preview, state.steer_integral, state.steer_previous,
         state.steer_has_previous, ~change.active, dt, g.kp, g.ki, g.kd, g.integral_limit,
         wheelbase, max_steer, understeer, speed,
     )  # fmt: skip

@@ -32,7 +32,11 @@ import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from maya_mj.backends.mjx import configure_jax, physics, roads, traffic
-from maya_mj.sim import EGO_SLOT, OVERTURNED_UP  # the outside driver's slot; both backends
+from maya_mj.sim import (  # the outside driver's slot, and rules of both backends
+    EGO_SLOT,
+    OVERTURNED_UP,
+    SPAWN_SPEEDS,
+)
 from maya_mj.traffic.control import LongitudinalModel, default_control
 from maya_mj.traffic.drivers import DriverConfig, profile_from_draws
 from maya_mj.traffic.intents import Intent
@@ -87,6 +91,7 @@ class WorldState(NamedTuple):
 
     kind: Any  # (V,) int, each slot's vehicle type (index into World.types)
     capacity: Any  # the slots this world fills (its traffic density), the first ones
+    spawn_spacing: Any  # m between its first vehicles' places, and kept free by a new one
     time: Any  # s
     tick: Any  # control ticks so far
     next_uid: Any
@@ -106,7 +111,8 @@ class WorldState(NamedTuple):
 class WorldConfig:
     vehicles: int = 36  # per world: the CPU backend's count at density 6 on the highway
     mix: dict[str, float] = field(default_factory=lambda: {"car": 0.7, "suv": 0.2, "truck": 0.1})
-    spawn_spacing: float = 35.0
+    spawn_spacing: float = 35.0  # the closest any world's first vehicles start at
+    spawn_speed: str = "cruise"  # or "flow" (TrafficConfig's)
     ramp_share: float = 0.2  # of new vehicles that enter by the ramp (TrafficConfig's)
     # the movements drivers pick at a town's junctions (TrafficConfig's)
     turn_shares: dict[str, float] = field(
@@ -138,6 +144,10 @@ FIXED_OPTIONS = {
 def check_supported(cfg: WorldConfig) -> None:
     """Refuse, by name, an option of ``cfg`` that the MJX backend would ignore, or a share
     out of [0, 1]."""
+    if cfg.spawn_speed not in SPAWN_SPEEDS:
+        raise ValueError(
+            f"spawn_speed={cfg.spawn_speed!r} must be one of {', '.join(SPAWN_SPEEDS)}"
+        )
     shares = {"ramp_share": cfg.ramp_share, "planner.exit_share": cfg.planner.exit_share}
     for name, share in shares.items():
         if not 0.0 <= share <= 1.0:
@@ -290,21 +300,25 @@ class World:
         )
         return body, drive, (x, y, yaw)
 
-    def _spawn(self, m: WorldMap, state: WorldState, slot_mask, lane, s, speed, key, cap=jnp.inf):
-        """New vehicles (new uids, drivers, plans) in the slots of ``slot_mask``, at
-        ``speed`` (NaN: their drivers' cruise on the lane), at most ``cap``."""
+    def _spawn(
+        self, m: WorldMap, state: WorldState, slot_mask, lane, s, key, cap=jnp.inf,
+        gap=jnp.inf, leader_speed=jnp.inf,
+    ):  # fmt: skip
+        """New vehicles (new uids, drivers, plans) in the slots of ``slot_mask``, at their
+        drivers' cruise on the lane, no faster than ``cap`` nor than their ``gap`` (m,
+        bumper to bumper) to the vehicle ahead at ``leader_speed`` lets them flow (the CPU
+        backend's rule, the traffic kernels' ``spawn_speed``)."""
         n = slot_mask.shape[0]
         v = state.vehicles
         # Streams of their own: fold_in(key, 1) is split(key, 5)[1], one of the drivers'
         # draws, which made those bound for the exit the drivers of one kind.
         k_drivers, k_exit, k_turn = jax.random.split(key, 3)
         drivers = self._drivers(k_drivers, n)
-        speed = jnp.where(
-            jnp.isnan(speed),
-            m.lanes.speed_limit[lane] * drivers.speed_factor * 0.85,
-            speed,
-        )
-        speed = jnp.minimum(speed, cap)
+        cruise = jnp.minimum(m.lanes.speed_limit[lane] * drivers.speed_factor * 0.85, cap)
+        speed = traffic.K.spawn_speed(
+            cruise, gap, leader_speed, drivers.min_gap, drivers.time_headway,
+            drivers.comfort_decel,
+        )  # fmt: skip
         # Its pose too: a readout on the tick of a spawn must not show the depot.
         body, drive, (x, y, yaw) = self._place(m, state, slot_mask, lane, s, speed)
         order = jnp.cumsum(slot_mask) - 1
@@ -376,10 +390,14 @@ class World:
             "route_draw": jax.random.uniform(k_draw, (n,)),
         }
 
-    def init(self, seed, m: WorldMap, capacity) -> WorldState:
+    def init(self, seed, m: WorldMap, capacity, spacing=None) -> WorldState:
         """One world's state on map ``m``: vehicle types from the mix, ``capacity`` of the
         slots (at most ``cfg.vehicles``) spawned over all lanes as the CPU backend does
-        (random candidates every ``spawn_spacing`` m), the rest kept empty."""
+        (random candidates every ``spacing`` m; None: ``cfg.spawn_spacing``, the closest
+        any world may have, which :meth:`init_many` holds it to), the rest kept empty; with
+        ``cfg.spawn_speed`` "flow", each no faster than its place in its lane's queue lets
+        it flow."""
+        spacing = jnp.asarray(self.cfg.spawn_spacing if spacing is None else spacing, float)
         key = jax.random.PRNGKey(seed)
         k_kind, k_pos, k_drv, key = jax.random.split(key, 4)
         n = self.cfg.vehicles
@@ -387,7 +405,7 @@ class World:
         kind = jax.random.choice(k_kind, len(self.types), (n,), p=shares / shares.sum())
         table = self.vehicle_table(kind)
         # A random order of the map's spawn places, those of this world's map first.
-        lane_of, offset, fits = self._spawn_places(m.lanes, jnp)
+        lane_of, offset, fits = self._spawn_places(m.lanes, jnp, spacing)
         order = jax.random.permutation(k_pos, lane_of.shape[0])
         chosen = order[jnp.argsort(~fits[order], stable=True)][:n]
         lane = lane_of[chosen]
@@ -398,6 +416,7 @@ class World:
         state = WorldState(
             kind=kind,
             capacity=jnp.asarray(capacity, int),
+            spawn_spacing=spacing,
             time=jnp.zeros(()),
             tick=jnp.zeros((), int),
             next_uid=jnp.zeros((), int),
@@ -465,8 +484,38 @@ class World:
             skid=false,
         )
         used = jnp.arange(n) < capacity
-        state = self._spawn(m, state, used, lane, s, jnp.full(n, jnp.nan), k_drv)
+        state = self._spawn(m, state, used, lane, s, k_drv)
+        if self.cfg.spawn_speed == "flow":
+            state = self._settle_queues(m, state, used)
         return self._sense(m, self._park(state, ~used))
+
+    def _settle_queues(self, m: WorldMap, state: WorldState, used) -> WorldState:
+        """The first spawn's vehicles (``used``) no faster than their place in the queue
+        lets them flow: each lane's from its front to its back, so that every vehicle's
+        leader has its speed already (the CPU backend's ``Simulation._settle_queues``;
+        vehicles on the lane that a lane leads onto are not looked at: no vehicle starts in
+        a lane's last 30-60 m, so they are that far ahead at least)."""
+        v, d = state.vehicles, state.drivers
+        length = self.vehicle_table(state.kind).length
+        order = jnp.lexsort((-v.s, jnp.where(used, v.lane, jnp.iinfo(v.lane.dtype).max)))
+
+        def settle(ahead, k):
+            lane, s, speed, long = ahead
+            same = used[k] & (v.lane[k] == lane)
+            gap = jnp.where(same, s - v.s[k] - 0.5 * (long + length[k]), jnp.inf)
+            settled = traffic.K.spawn_speed(
+                v.speed[k], gap, jnp.where(same, speed, jnp.inf), d.min_gap[k],
+                d.time_headway[k], d.comfort_decel[k],
+            )  # fmt: skip
+            return (v.lane[k], v.s[k], settled, length[k]), settled
+
+        start = (jnp.asarray(-1, v.lane.dtype), jnp.zeros(()), jnp.asarray(jnp.inf), jnp.zeros(()))
+        _, settled = jax.lax.scan(settle, start, order)
+        speed = jnp.zeros_like(v.speed).at[order].set(settled)
+        slower = used & (speed < v.speed)
+        body, drive, _ = self._place(m, state, slower, v.lane, v.s, speed)
+        vehicles = v._replace(speed=jnp.where(slower, speed, v.speed))
+        return state._replace(vehicles=vehicles, body=body, drive=drive)
 
     # -- one control tick ----------------------------------------------------------------
     def _sense(self, m: WorldMap, state: WorldState) -> WorldState:
@@ -647,15 +696,26 @@ class World:
         along = v.s[None, :] - lanes.start[:, None]  # m from each lane's start
         nearest = jnp.min(jnp.where(on, jnp.abs(along - 5.0), jnp.inf), axis=1)
         leader_speed = jnp.min(jnp.where(on & (along < 120.0), v.speed, jnp.inf), axis=1)
-        candidate = ~v.active & (slot < state.capacity) & (nearest[lane] >= self.cfg.spawn_spacing)
+        candidate = ~v.active & (slot < state.capacity) & (nearest[lane] >= state.spawn_spacing)
         earlier = (
             candidate[None, :] & (lane[None, :] == lane[:, None]) & (slot[None, :] < slot[:, None])
         )
         go = candidate & ~earlier.any(axis=1)
-        return self._spawn(
-            m, state, go, lane, lanes.start[lane] + 5.0, jnp.full(n, jnp.nan), k_drv,
-            leader_speed[lane],
-        )  # fmt: skip
+        entry = lanes.start[lane] + 5.0
+        if self.cfg.spawn_speed != "flow":
+            return self._spawn(m, state, go, lane, entry, k_drv, leader_speed[lane])
+        # Bumper to bumper to the nearest vehicle ahead of the entry on each slot's lane.
+        ahead = on[lane] & (along[lane] > 5.0)  # (V, V): slot's lane, each other vehicle
+        nearest_ahead = jnp.argmin(jnp.where(ahead, along[lane], jnp.inf), axis=1)
+        found = ahead.any(axis=1)
+        length = self.vehicle_table(state.kind).length
+        gap = jnp.where(
+            found,
+            along[lane, nearest_ahead] - 5.0 - 0.5 * (length[nearest_ahead] + length),
+            jnp.inf,
+        )
+        speed_ahead = jnp.where(found, v.speed[nearest_ahead], jnp.inf)
+        return self._spawn(m, state, go, lane, entry, k_drv, leader_speed[lane], gap, speed_ahead)
 
     # -- readouts --------------------------------------------------------------------------
     def readout(self, m: WorldMap, state: WorldState) -> dict:
@@ -741,47 +801,59 @@ class World:
 
         return jax.jit(rollout, donate_argnums=0)
 
-    def _spawn_places(self, lanes, xp):
-        """The first spawn's places, as the CPU backend's: every ``spawn_spacing`` m of the
+    def _spawn_places(self, lanes, xp, spacing):
+        """The first spawn's places, as the CPU backend's: every ``spacing`` m of the
         carriageways and links over 40 m, from 15 m to 60 m before the end (30 m before a
         stop line). As (lane, m from its start, whether it lies on ``lanes``) over every
-        lane and offset that a map of this World's size may have, so that each world draws
-        from its own map's (``xp``: numpy or jax.numpy)."""
+        lane and offset that a map of this World's size may have at ``cfg.spawn_spacing``,
+        the closest, so that each world draws from its own map's at its own ``spacing``
+        (``xp``: numpy or jax.numpy; [...]: one world's, or a batch's (W,))."""
         kind = self.map_np.lanes.kind
-        offsets = np.arange(15.0, self.map_size[1] * road_tables.CURVATURE_STEP,
-                            self.cfg.spawn_spacing)  # fmt: skip
+        end = self.map_size[1] * road_tables.CURVATURE_STEP
+        steps = np.arange(len(np.arange(15.0, end, self.cfg.spawn_spacing)))
         drivable = np.flatnonzero(kind == DRIVING)
-        lane_of = xp.asarray(np.repeat(drivable, len(offsets)))
-        offset = xp.asarray(np.tile(offsets, len(drivable)))
+        lane_of = xp.asarray(np.repeat(drivable, len(steps)))
+        offset = 15.0 + xp.asarray(spacing)[..., None] * xp.asarray(np.tile(steps, len(drivable)))
         # [..., lane]: one world's lanes (L,), or a batch's (W, L)
         room = lanes.length[..., lane_of] - lanes.start[..., lane_of]
         margin = xp.where(lanes.light[..., lane_of] >= 0, 30.0, 60.0)
-        return lane_of, offset, (room > 40.0) & (offset < room - margin)
+        return lane_of, offset, (room > 40.0) & (offset < room - margin) & (offset < end)
 
-    def init_many(self, seeds, maps: WorldMap | None = None, capacity=None) -> Any:
+    def init_many(self, seeds, maps: WorldMap | None = None, capacity=None, spacing=None) -> Any:
         """The states of the worlds ``seeds``, on ``maps`` (None: this World's) with
         ``capacity`` vehicles each (None: ``cfg.vehicles``; at most that, and no more
-        than a world's map has places for)."""
+        than a world's map has places for) spawned ``spacing`` m apart (None:
+        ``cfg.spawn_spacing``; no closer than that)."""
         seeds = jnp.asarray(seeds)
         capacity = np.full(len(seeds), self.cfg.vehicles) if capacity is None else capacity
         capacity = np.asarray(capacity)
+        spacing = np.broadcast_to(
+            np.asarray(self.cfg.spawn_spacing if spacing is None else spacing, float),
+            capacity.shape,
+        )
         if capacity.max(initial=0) > self.cfg.vehicles or capacity.min(initial=1) < 1:
             raise ValueError(
                 f"capacity={capacity.tolist()}: each world holds 1 to vehicles="
                 f"{self.cfg.vehicles} vehicles"
             )
+        if not (spacing >= self.cfg.spawn_spacing).all():
+            raise ValueError(
+                f"spacing={spacing.min()} m: no world's vehicles start closer than "
+                f"spawn_spacing={self.cfg.spawn_spacing} m, which the World's places are for"
+            )
         lanes = self.map_np.lanes if maps is None else jax.tree.map(np.asarray, maps.lanes)
-        room = np.broadcast_to(self._spawn_places(lanes, np)[2].sum(axis=-1), capacity.shape)
+        room = self._spawn_places(lanes, np, spacing)[2].sum(axis=-1)
         if (capacity > room).any():
             w = int(np.argmax(capacity > room))
             raise ValueError(
                 f"vehicles={capacity[w]} do not fit on world {w}'s map at spawn_spacing="
-                f"{self.cfg.spawn_spacing} m (room for {room[w]})"
+                f"{spacing[w]} m (room for {room[w]})"
             )
         if maps is None:
-            init = jax.vmap(lambda seed, c: self.init(seed, self.map, c))
-            return jax.jit(init)(seeds, jnp.asarray(capacity))
-        return jax.jit(jax.vmap(self.init))(seeds, maps, jnp.asarray(capacity))
+            init = jax.vmap(lambda seed, c, gap: self.init(seed, self.map, c, gap))
+            return jax.jit(init)(seeds, jnp.asarray(capacity), jnp.asarray(spacing))
+        arrays = (jnp.asarray(capacity), jnp.asarray(spacing))
+        return jax.jit(jax.vmap(self.init))(seeds, maps, *arrays)
 
     def world_maps(self, maps: list[HDMap | WorldMap]) -> WorldMap:
         """One map per world, stacked for :meth:`make_rollout`: each a variant of this
@@ -864,10 +936,11 @@ def rollout(
     maps: WorldMap | None = None,
     capacity=None,
     devices: list | None = None,
+    spacing=None,
 ):
     """Yield ``(first readout index, frames)`` chunks of numpy arrays for every world of
-    ``seeds``, over ``seconds`` of simulated time; ``maps`` and ``capacity``, per world, as
-    :meth:`World.init_many` takes them.
+    ``seeds``, over ``seconds`` of simulated time; ``maps``, ``capacity`` and ``spacing``,
+    per world, as :meth:`World.init_many` takes them.
 
     The worlds are shared out over ``devices`` (None: every device JAX sees;
     :func:`world_sharding`), a number of worlds that does not divide among them padded
@@ -895,7 +968,9 @@ def rollout(
     ]
     states = [
         jax.device_put(
-            world.init_many(seeds[g], m, None if capacity is None else np.asarray(capacity)[g]),
+            world.init_many(
+                seeds[g], m, *(None if a is None else np.asarray(a)[g] for a in (capacity, spacing))
+            ),
             sharding,
         )
         for g, m in zip(groups, group_maps, strict=True)

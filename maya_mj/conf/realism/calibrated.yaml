@@ -8,8 +8,24 @@
 
 # Lanes of 3.5-3.75 m, as on motorways and arterials.
 lane_width: [3.5, 3.75]
-# Free flow to congested: traffic.density times this.
+# Free flow: traffic.density times this.
 density_factor: [0.7, 2.0]
+# Congested highway episodes: this share of them holds 25-55 vehicles a km-lane (a stream
+# of draws of its own: the other episodes are drawn as before; the town is never). Free
+# flow alone (4-12 a km-lane) kept the main road at 28 m/s at the median, and below 16 m/s
+# its lane changes were merges, 941 to the left against 8 to the right, so that a model of
+# it took a slow drift to the left for a change (137 false alarms an hour on NGSIM, whose
+# arterials move at 0.1 / 7.1 / 13.2 m/s). At 50-55 a km-lane the main road moves at 7 /
+# 11 / 18 m/s (p10 / median / p90, 2026-12-25), in synchronized flow and stop-and-go.
+# Its first vehicles start at places 700 m / density apart, as fast as their queue lets
+# them flow.
+congested_share: 0.3
+congested_density: [25.0, 55.0]
+# Below this speed (m/s, 60 km/h) highway drivers overtake on either side, as congested
+# traffic may (StVO §7(2)): MOBIL without the bias to the right; in town, where drivers
+# choose their lane freely (§7(3)), at every speed. With the bias at every speed, 106 of
+# the congested highway's 127 slow changes went right.
+keep_right_speed: 16.7
 # Desired speed over the limit, and the time headway of aggressive to calm drivers (IDM's
 # T). Measured as traffic engineering does, front to front over the follower's speed, of
 # vehicles moving at over 5 m/s with one ahead in their lane within 80 m: MONA 0.98 / 1.77 /
@@ -72,7 +88,14 @@ lane_change_abort_share: 0.04
 # at p90 but put cars into the oncoming lane at junctions, 20 crashes in four town
 # episodes. A real p90 of 0.85 m has cars over the marking, or lanelet centres off the
 # lanes' by tenths of a metre.
-lateral_wander: [0.25, 0.75]
+# Since 2026-12-25 the steering's derivative leaves the drift out (it had thrown the wheel
+# from lock to lock at town speeds, which added lateral motion): the drivers of [0.25,
+# 0.75] then gave the realistic highway 0.013 / 0.072 / 0.198 m/s of lateral speed in lane
+# keeping and a 10 s spread of 0.07 / 0.14 / 0.26 m, under MONA's (measured again: 0.017 /
+# 0.092 / 0.230 m/s, 0.12 / 0.24 / 0.37 m; docs/calibration/), and a model of them raised
+# more false alarms on the recordings (54 against 45 on NGSIM). 1.4 times the spread gives
+# 0.013 / 0.091 / 0.254 m/s and 0.09 / 0.18 / 0.32 m (scale 0.05, whole tracks).
+lateral_wander: [0.35, 1.05]
 wander_time: 10.0
 # The line each driver holds (normal per driver, about the lane's centre; the drift wanders
 # about it, and the markings still bound it). Measured with map_offset below as the mean

@@ -23,6 +23,9 @@ class PlannerConfig:
     accepted_time_gap: float = 1.2  # s to each new neighbour that a lane change needs
     safe_decel: float = 3.0  # m/s² MOBIL's safety limit for the new follower
     keep_right_bias: float = 0.15  # m/s² extra incentive needed to move left
+    # m/s: below it a driver's MOBIL is symmetric, as congested traffic overtakes on either
+    # side (German StVO §7(2)); 0: keep right at every speed (the plain presets)
+    keep_right_speed: float = 0.0
     min_intent_time: float = 1.0  # s
     follow_enter: float = 0.35  # IDM interaction share that starts car following
     follow_exit: float = 0.15

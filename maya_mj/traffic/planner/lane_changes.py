@@ -101,7 +101,7 @@ class LaneChangeDecisions:
             incentive = CPU.mobil_incentive(
                 new_accel, current_accel, agent.driver.politeness, after
             )
-            bias = cfg.keep_right_bias if direction > 0 else -cfg.keep_right_bias
+            bias = CPU.keep_right_bias(direction, speed, cfg.keep_right_bias, cfg.keep_right_speed)
             if mandatory or incentive > agent.driver.lane_change_threshold + bias:
                 score = incentive + (100.0 if mandatory else 0.0)
                 if best is None or score > best[0]:
