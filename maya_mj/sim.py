@@ -11,6 +11,7 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -107,9 +108,13 @@ class SimConfig:
         self.traffic.check()
 
 
-@dataclass(frozen=True)
-class VehicleFrame:
-    """One vehicle at one readout: the dataset schema's per-frame values and the label."""
+class VehicleFrame(NamedTuple):
+    """One vehicle at one readout: the dataset schema's per-frame values and the label.
+
+    A named tuple, not a frozen dataclass: a frozen dataclass sets each of its 24 fields
+    through ``object.__setattr__``, which took 6 µs a frame, over half of a readout's time;
+    a tuple is made at once (0.8 µs). Read its fields by name.
+    """
 
     uid: int
     kind: str
@@ -740,6 +745,7 @@ class Simulation:
         tel = fleet.telemetry
         skid = tel.skid.any(axis=1).tolist() if tel is not None else [False] * len(steer)
         lanes = self.map.lanes
+        now = self.time
         frames = []
         for agent in self.agents.values():
             # The dataset's Frenet coordinates: s along the road's reference line, run on
@@ -748,34 +754,19 @@ class Simulation:
             heading = math.remainder(agent.yaw - lane.centre.heading_near(agent.s), 2 * math.pi)
             lane_here, centre = agent.physical_lane()
             slot = agent.slot
+            # In VehicleFrame's order (positional: a tuple's keywords cost what they save).
             frames.append(
                 VehicleFrame(
-                    uid=agent.uid,
-                    kind=agent.kind,
-                    time=self.time,
-                    s=self._road_station(agent) + agent.station_offset,
-                    d=lane.road_offset + agent.d,
-                    heading=heading,
-                    x=agent.x,
-                    y=agent.y,
-                    yaw=agent.yaw,
-                    speed=agent.speed,
-                    accel=accel[slot],
-                    steer=steer[slot],
-                    throttle=throttle[slot],
-                    brake=brake[slot],
-                    handbrake=handbrake[slot],
-                    signal_left=left[slot],
-                    signal_right=right[slot],
-                    lane_id=lane_here,
-                    lane_index=lanes[lane_here].index,
-                    road=lane.road,
-                    skid=skid[slot],
-                    intent=int(agent.intent),
-                    lane_width=lane.width,
-                    lane_offset=agent.d - centre,
+                    agent.uid, agent.kind, now,
+                    self._road_station(agent) + agent.station_offset,  # s
+                    lane.road_offset + agent.d,  # d
+                    heading, agent.x, agent.y, agent.yaw, agent.speed, accel[slot],
+                    steer[slot], throttle[slot], brake[slot], handbrake[slot], left[slot],
+                    right[slot], lane_here, lanes[lane_here].index, lane.road, skid[slot],
+                    int(agent.intent), lane.width,
+                    agent.d - centre,  # lane_offset
                 )
-            )
+            )  # fmt: skip
         return frames
 
     def run(

@@ -32,6 +32,7 @@ CORE = (
     "maya_mj.render",
     "maya_mj.paths",
     "maya_mj.numba_cache",
+    "maya_mj.typed_call",
     "maya_mj.observation",
     "maya_mj.runner",
     "maya_mj.dataset",

@@ -162,6 +162,31 @@ def test_the_same_seed_gives_the_same_episode():
     assert first != other
 
 
+def test_a_readout_gives_each_vehicle_its_own_values_under_their_names():
+    sim = Simulation(build_highway(HighwayConfig()), SimConfig(seed=3))
+    sim.run(30.0)
+    frames = {frame.uid: frame for frame in sim.readout()}
+    fleet, changing = sim.fleet, 0
+    assert sorted(frames) == sorted(agent.uid for agent in sim.agents.values())
+    for agent in sim.agents.values():
+        f, k = frames[agent.uid], agent.slot
+        lane_here, centre = agent.physical_lane()
+        changing += lane_here != agent.lane.id
+        expected = {
+            "kind": agent.kind, "time": sim.time, "x": agent.x, "y": agent.y,
+            "yaw": agent.yaw, "speed": agent.speed, "steer": fleet.state.steer[k],
+            "throttle": fleet.throttle[k], "brake": fleet.brake[k],
+            "handbrake": fleet.handbrake[k], "signal_left": fleet.signal_left[k],
+            "signal_right": fleet.signal_right[k], "lane_id": lane_here,
+            "lane_index": sim.map.lanes[lane_here].index, "road": agent.lane.road,
+            "intent": int(agent.intent), "lane_width": agent.lane.width,
+            "lane_offset": agent.d - centre, "d": agent.lane.road_offset + agent.d,
+        }  # fmt: skip
+        assert {name: getattr(f, name) for name in expected} == expected
+        assert abs(f.heading) < 0.3 and f.s > 0 and isinstance(f.skid, bool)
+    assert changing, "a vehicle in a lane change reads its lane by where it is"
+
+
 def _realised_accelerations(e, intent: Intent, span: float = 0.4) -> np.ndarray:
     """Speed change over ``2 span`` seconds around each control tick labelled ``intent``."""
     out = []

@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from maya_mj.numba_cache import cached_by_sources
+from maya_mj.typed_call import TypedCall
 from maya_mj.vehicle import dynamics, scalar_math
 from maya_mj.vehicle.dynamics import (
     GRAVITY,
@@ -596,6 +597,9 @@ class Fleet(DrivenVehicles):
         self.arrays = pack_params(self.params)
         self.tyre_curves = pack_tyre_curves(self.params)
         self.packed_conditions = pack_conditions(self.conditions)
+        # The physics driver without numba's typing of its 80 arrays at every call (13.5
+        # against 3.8 µs a call: maya_mj.typed_call), this fleet's own buffers remembered.
+        self._run_substeps = TypedCall(run_substeps)
         self.reset()
 
     # -- set-up --------------------------------------------------------------------------
@@ -680,7 +684,7 @@ class Fleet(DrivenVehicles):
         d = self.data
         start, warnings = d.time, self._warnings
         warnings[_UNSTABLE_INDEX] = 0
-        unstable_at = run_substeps(
+        unstable_at = self._run_substeps(
             substeps,
             self.model._address,
             d._address,

@@ -194,6 +194,10 @@ def _plan_all(
     return out, start, station, occupant
 
 
+# The way points' times (s ahead): made once, not at every readout.
+_PATH_TIMES = np.linspace(0.0, PATH_HORIZON, PATH_POINTS + 1)[1:]
+
+
 class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
     """Plans every vehicle of a traffic world each control tick: perception
     (:class:`Perception`), the route (:class:`Routing`), lane changes
@@ -368,7 +372,7 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         calls for all agents."""
         if not agents:
             return
-        times = np.linspace(0.0, PATH_HORIZON, PATH_POINTS + 1)[1:]
+        times = _PATH_TIMES
         n = len(agents)
         state = np.zeros((6, n))
         changing = np.zeros(n, dtype=np.bool_)
