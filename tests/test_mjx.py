@@ -582,7 +582,13 @@ def test_a_share_out_of_range_is_refused_by_name(cfg):
 def test_the_backends_make_alike_realistic_data(tmp_path):
     """Realistic dataset A with the ramps' traffic, from each backend (same seeds, each
     world its episode's road, density and tracker): the same intent frequencies, lane
-    change durations and speeds, within what a hundred episodes' sampling allows."""
+    change durations and speeds, within what 22 episodes' sampling allows.
+
+    Its speeds are a mixture, free flow near 28 m/s and a third of the episodes congested
+    at 7-18 m/s, whose low quantiles lie in the gap between the two: there a point of the
+    congested share moves them by a metre a second (p10 13.5 m/s on CPU, 14.5 on MJX,
+    with 12.7 and 11.4 % of the frames under 16 m/s). So the shares under fixed speeds are
+    compared there, as the intents' shares are, and the quantiles within the free flow."""
     from test_generate import config
 
     from maya_mj.generate import generate
@@ -597,18 +603,22 @@ def test_the_backends_make_alike_realistic_data(tmp_path):
             for intent, count in split["frames_by_intent_recorded"].items():
                 recorded[intent] = recorded.get(intent, 0) + count
         total = sum(recorded.values())
-        speeds = read_split(cfg.out, "train").frames["speed"]
+        speeds = read_split(cfg.out, "train").frames["speed"].ravel()
         made[backend] = (
             {k: v / total for k, v in recorded.items()},
             manifest["splits"]["train"]["lane_change_durations"],
-            np.percentile(speeds, [10, 50, 90]),
+            speeds,
         )
     (cpu_shares, cpu_changes, cpu_speed), (mjx_shares, mjx_changes, mjx_speed) = made.values()
     for intent in set(cpu_shares) | set(mjx_shares):
         assert mjx_shares.get(intent, 0) == pytest.approx(cpu_shares.get(intent, 0), abs=0.03)
     for key in ("p10", "median", "p90"):
         assert mjx_changes[key] == pytest.approx(cpu_changes[key], abs=1.0), key
-    np.testing.assert_allclose(mjx_speed, cpu_speed, rtol=0.05)
+    for limit in (10.0, 16.0, 25.0):  # m/s: congested, its edge, the free flow's tail
+        shares = np.mean(mjx_speed < limit), np.mean(cpu_speed < limit)
+        assert shares[0] == pytest.approx(shares[1], abs=0.03), limit
+    quantiles = [np.percentile(speeds, [50, 90]) for speeds in (mjx_speed, cpu_speed)]
+    np.testing.assert_allclose(*quantiles, rtol=0.05)
 
 
 @pytest.mark.parametrize(("gap", "changes"), [(8.0, False), (70.0, True)])
