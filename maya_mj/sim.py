@@ -457,14 +457,13 @@ class Simulation:
                 continue
             occupants = occupancy.get(lane.id, ())
             leader_speed = min((a.speed for at, a in occupants if at < 120.0), default=math.inf)
-            length = self._types[self.kinds[slot]].chassis.length
-            nearest = min(((at, a) for at, a in occupants if at > s), default=None,
-                          key=lambda entry: entry[0])  # fmt: skip
-            gap, speed = (
-                (nearest[0] - s - 0.5 * (length + nearest[1].length), nearest[1].speed)
-                if nearest and self.cfg.traffic.spawn_speed == "flow"
-                else (math.inf, math.inf)
-            )
+            gap = speed = math.inf
+            flows = self.cfg.traffic.spawn_speed == "flow"
+            ahead = [(at, a) for at, a in occupants if at > s] if flows else []
+            if ahead:
+                at, nearest = min(ahead, key=lambda entry: entry[0])
+                length = self._types[self.kinds[slot]].chassis.length
+                gap, speed = at - s - 0.5 * (length + nearest.length), nearest.speed
             agent = self._spawn(slot, lane, s, cap=leader_speed, gap=gap, leader_speed=speed)
             occupancy[lane.id].append((s, agent))
 

@@ -246,14 +246,22 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
 
     # -- control ------------------------------------------------------------------------
     @compiled
-    def pid(error, integral, previous, has_previous, dt, kp, ki, kd, limit, integrate):
+    def pid_on(error, watched, integral, previous, has_previous, dt, kp, ki, kd, limit,
+               integrate):  # fmt: skip
         """(output, integral) of a PID with its integral clamped to ±``limit`` (anti
-        wind-up), held where ``integrate`` is false, and the derivative on the error (0 on
-        the first call, ``has_previous`` false)."""
+        wind-up), held where ``integrate`` is false, and the derivative on ``watched`` (the
+        error, or the part of it that the loop should damp; ``previous`` its last value; 0
+        on the first call, ``has_previous`` false)."""
         summed = xp.minimum(xp.maximum(integral + error * dt, -limit), limit)
         integral = xp.where(integrate, summed, integral)
-        rate = xp.where(has_previous, (error - previous) / dt, 0.0)
+        rate = xp.where(has_previous, (watched - previous) / dt, 0.0)
         return kp * error + ki * integral + kd * rate, integral
+
+    @compiled
+    def pid(error, integral, previous, has_previous, dt, kp, ki, kd, limit, integrate):
+        """:func:`pid_on` with the derivative on the error itself."""
+        return pid_on(error, error, integral, previous, has_previous, dt, kp, ki, kd, limit,
+                      integrate)  # fmt: skip
 
     @compiled
     def steering(
@@ -282,10 +290,9 @@ def make_traffic_kernels(xp: ModuleType, jit: Callable[[Callable], Callable] | N
         """
         error = cross_track - 0.5 * preview * preview * curvature
         steady = error - drift  # the error itself where there is no drift, to the bit
-        summed = xp.minimum(xp.maximum(integral + error * dt, -limit), limit)
-        integral = xp.where(integrate, summed, integral)
-        rate = xp.where(has_previous, (steady - previous) / dt, 0.0)
-        out = kp * error + ki * integral + kd * rate
+        out, integral = pid_on(
+            error, steady, integral, previous, has_previous, dt, kp, ki, kd, limit, integrate
+        )
         commanded = curvature + out * 2.0 / (preview * preview)
         angle = xp.arctan(wheelbase * commanded) + understeer * speed * speed * curvature
         return xp.minimum(xp.maximum(angle / max_steer, -1.0), 1.0), integral, steady
