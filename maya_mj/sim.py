@@ -16,6 +16,7 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
+from maya_mj.traffic import sensing
 from maya_mj.traffic.agent import Agent
 from maya_mj.traffic.control import MEMORY, ControlConfig, VehicleController, default_control
 from maya_mj.traffic.drivers import DriverConfig, sample_driver
@@ -547,35 +548,32 @@ class Simulation:
 
     def _sense(self, dt: float) -> None:
         data, fleet = self.fleet.data, self.fleet
-        # Every body's pose read at once, as lists: a numpy scalar a field costs more than
-        # the projection.
-        xpos, xmat, dof = data.xpos[fleet.body_id], data.xmat[fleet.body_id], fleet.dof_adr
-        xs, ys = xpos[:, 0].tolist(), xpos[:, 1].tolist()
-        cos_yaw, sin_yaw = xmat[:, 0].tolist(), xmat[:, 3].tolist()
-        up = xmat[:, 8].tolist()  # the body's z axis, upwards
-        speeds = (data.qvel[dof] * xmat[:, 0] + data.qvel[dof + 1] * xmat[:, 3]).tolist()
-        for agent in list(self.agents.values()):
-            slot = agent.slot
-            agent.x, agent.y = xs[slot], ys[slot]
-            agent.yaw = math.atan2(sin_yaw[slot], cos_yaw[slot])
-            agent.speed = speeds[slot]
-            agent.s, agent.d = agent.lane.centre.project_near(
-                agent.x, agent.y, agent.s + agent.speed * dt, 6.0
-            )
+        agents = list(self.agents.values())
+        if not agents:
+            return
+        index = self.planner.centres.index
+        # One flat list read at once (a list of rows would cost more than the compiled call).
+        rows = [v for agent in agents for v in (agent.slot, index[agent.lane.id], agent.s)]
+        sensed = sensing.sense(
+            np.fromiter(rows, np.float64, len(rows)).reshape(-1, 3), dt, data.xpos,
+            data.xmat, data.qvel, fleet.body_id, fleet.dof_adr, self.planner.centres,
+        ).tolist()  # fmt: skip
+        for agent, (x, y, yaw, speed, s, d, up) in zip(agents, sensed, strict=True):
+            agent.x, agent.y, agent.yaw, agent.speed, agent.s, agent.d = x, y, yaw, speed, s, d
             while agent.s > agent.lane.length:
                 if not agent.route:
                     if not agent.lane.successors:
                         self._despawn(agent, "end_of_road")
                     break
                 self._enter(agent, self.map.lanes[agent.route.pop(0)])
-            if slot not in self.agents:  # left the map: its last state stays as it was
+            if agent.slot not in self.agents:  # left the map: its last state stays as it was
                 continue
             if agent.driven_from_outside:
                 self._follow_lane_under(agent)
             if abs(agent.d) > 8.0 + agent.lane.width:
                 # Lost its lane (pushed off by a crash): take it off the map.
                 self._despawn(agent, "off_road")
-            elif up[slot] < OVERTURNED_UP:
+            elif up < OVERTURNED_UP:
                 self._despawn(agent, "overturned")
 
     def _follow_lane_under(self, agent: Agent) -> None:

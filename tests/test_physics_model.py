@@ -80,3 +80,33 @@ def test_skipping_them_leaves_every_bit_of_the_motion(traffic):
     model.opt.disableflags |= PASSIVE
     for without, with_ in zip(*runs, strict=True):
         np.testing.assert_array_equal(without, with_)
+
+
+def test_a_chassis_wrench_moves_its_free_joint_as_mujocos_xfrc_applied_would():
+    """The fleet writes each chassis' wrench as its free joint's generalized force: the
+    same as MuJoCo's Jacobian of the body (``mj_applyFT``, what ``xfrc_applied`` goes
+    through), for bodies turned any way and a centre of mass off the body's origin."""
+    from maya_mj.vehicle.fleet import _apply_wrenches
+
+    model = mujoco.MjModel.from_xml_string(
+        """<mujoco><worldbody>
+        <body name="a" pos="1 2 0.5" euler="10 -20 130"><freejoint/>
+          <geom size="0.5" mass="1"/></body>
+        <body name="b" pos="-3 1 0.4" euler="-5 8 -60"><freejoint/>
+          <inertial pos="0.4 -0.2 0.3" mass="1500" diaginertia="500 2000 2200"/></body>
+        </worldbody></mujoco>"""
+    )
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(7)
+    data.qvel[:] = rng.normal(size=model.nv)
+    mujoco.mj_forward(model, data)
+    bodies = np.array([1, 2], dtype=np.int64)
+    dofs = np.array([model.jnt_dofadr[model.body_jntadr[b]] for b in bodies], dtype=np.int64)
+    assert np.abs(data.xipos[2] - data.xpos[2]).max() > 0.1  # the offset centre of mass
+    wrench = rng.normal(size=(2, 6)) * 1000.0
+    ours = np.zeros(model.nv)
+    _apply_wrenches(wrench, data.xpos, data.xipos, data.xmat, bodies, dofs, ours)
+    mujocos = np.zeros(model.nv)
+    for i, b in enumerate(bodies):
+        mujoco.mj_applyFT(model, data, wrench[i, :3], wrench[i, 3:], data.xipos[b], b, mujocos)
+    np.testing.assert_allclose(ours, mujocos, rtol=1e-12, atol=1e-9)

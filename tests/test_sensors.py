@@ -233,3 +233,35 @@ def test_runner_dump_options(tmp_path):
                 "progress": False,
             }
         )
+
+
+def test_the_broad_phase_keeps_a_barrier_below_the_lidar_in_every_sector_it_spans():
+    """A long barrier beside and below a roof LIDAR spans wider azimuths than its bounding
+    sphere's angle from the LIDAR: the culling must keep it wherever one brute-force
+    ``mj_multiRay`` finds it, for the LIDAR at every spot along it."""
+    from maya_mj.sensors.lidar import Lidar
+
+    model = mujoco.MjModel.from_xml_string(
+        """<mujoco><worldbody>
+        <geom name="barrier" type="box" pos="0 -3 0.3" size="2.4 0.2 0.3"/>
+        <body name="car" pos="0 0 3.3"><freejoint/><geom size="0.2" mass="1"/>
+          <site name="lidar"/></body>
+        </worldbody></mujoco>"""
+    )
+    data = mujoco.MjData(model)
+    kinds = np.full(model.ngeom, HitKind.ROADSIDE)
+    lidar = Lidar(model, 0, 1, kinds, np.full(model.ngeom, -1),
+                  LidarConfig(rays=3600, channels=10, vertical_fov=(-60.0, 0.0)))  # fmt: skip
+    n = len(lidar.directions)
+    for x in np.linspace(-4.0, 4.0, 17):
+        data.qpos[:3] = x, 0.0, 3.3
+        mujoco.mj_kinematics(model, data)
+        scan = lidar.scan(data)
+        geomid, dist = np.zeros(n, np.int32), np.zeros(n)
+        world = lidar.directions @ scan.rotation.T
+        mujoco.mj_multiRay(model, data, scan.origin, world.reshape(-1), CAST_GROUPS, True, 1,
+                           geomid, dist, None, n, lidar.cfg.range)  # fmt: skip
+        got = np.full(n, -1)
+        got[scan.ray] = scan.geom
+        assert (got == geomid).all(), f"LIDAR at x={x}: {np.sum(got != geomid)} rays differ"
+        assert (geomid == 0).sum() > 20  # the barrier is in view

@@ -133,9 +133,14 @@ class Lidar:
         )
         local = offset @ rotation  # into the LIDAR frame
         azimuth = np.arctan2(local[:, 1], local[:, 0])
+        # The azimuths a bounding sphere spans are those of its shadow on the LIDAR's
+        # horizontal plane, a disc of its radius about the centre's foot: as seen from the
+        # origin, wider than the sphere itself wherever it lies above or below the plane
+        # (a roadside barrier below a roof-mounted LIDAR).
+        flat = np.hypot(local[:, 0], local[:, 1])
         with np.errstate(invalid="ignore", divide="ignore"):
             spread = np.where(
-                reach > rbound, np.arcsin(np.clip(rbound / np.maximum(reach, 1e-9), 0, 1)), np.pi
+                flat > rbound, np.arcsin(np.clip(rbound / np.maximum(flat, 1e-9), 0, 1)), np.pi
             )
         masks = []
         for low, high in self._sector_azimuth:

@@ -3,9 +3,9 @@
 Each physics step is ``mj_step1`` (kinematics and collisions), the shared element kernels
 (:func:`maya_mj.vehicle.dynamics.make_vehicle_step` on numba scalar math: wheel rays, tires,
 powertrain), looped over vehicles and wheels, reading ``mjData`` and writing the chassis
-wrenches into ``xfrc_applied``, then ``mj_step2``. The loop over substeps runs in compiled
-code that calls MuJoCo's C API directly, so Python is entered once per :meth:`Fleet.step`,
-not per step.
+wrenches as their free joints' generalized forces into ``qfrc_applied``, then
+``mj_step2``. The loop over substeps runs in compiled code that calls MuJoCo's C API
+directly, so Python is entered once per :meth:`Fleet.step`, not per step.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from maya_mj.vehicle.dynamics import (
     make_vehicle_step,
     tyre_curve_table,
 )
-from maya_mj.vehicle.mjcf import ROAD_GROUP, WHEEL_NAMES, suspension_site
+from maya_mj.vehicle.mjcf import ROAD_GROUP
 from maya_mj.vehicle.params import DrivingConditions, VehicleParams
 
 # numba checks only a function's own file before reusing its cache: ``run_substeps`` would
@@ -134,6 +134,29 @@ def _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr, kin):
             )
 
 
+@_cached
+def _apply_wrenches(wrench, xpos, xipos, xmat, body_id, dof_adr, qfrc_applied):
+    """Each chassis' wrench (world force and torque at its centre of mass) as the generalized
+    force on its free joint: the force on the translational degrees of freedom, and on the
+    rotational ones (body axes) the torque about the body's origin. This is what MuJoCo makes
+    of ``xfrc_applied`` (``mj_xfrcAccumulate``), without its Jacobian of each body over all
+    degrees of freedom: that cost a fifth of a traffic step's instructions at 20 vehicles."""
+    for i in range(body_id.shape[0]):
+        b, a = body_id[i], dof_adr[i]
+        fx, fy, fz = wrench[i, 0], wrench[i, 1], wrench[i, 2]
+        rx, ry, rz = xipos[b, 0] - xpos[b, 0], xipos[b, 1] - xpos[b, 1], xipos[b, 2] - xpos[b, 2]
+        moment = (
+            wrench[i, 3] + (ry * fz - rz * fy),
+            wrench[i, 4] + (rz * fx - rx * fz),
+            wrench[i, 5] + (rx * fy - ry * fx),
+        )
+        qfrc_applied[a], qfrc_applied[a + 1], qfrc_applied[a + 2] = fx, fy, fz
+        for c in range(3):  # the moment in the body's axes: R^T m
+            qfrc_applied[a + 3 + c] = (
+                xmat[b, c] * moment[0] + xmat[b, 3 + c] * moment[1] + xmat[b, 6 + c] * moment[2]
+            )
+
+
 def empty_kinematics(n: int) -> Kinematics:
     return Kinematics(np.zeros((n, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3)), np.zeros((n, 3)))
 
@@ -224,8 +247,9 @@ def run_substeps(
     data_ptr,
     xpos,
     xmat,
+    xipos,
     qvel,
-    xfrc_applied,
+    qfrc_applied,
     body_id,
     dof_adr,
     kin,
@@ -251,9 +275,7 @@ def run_substeps(
             return k
         _gather_kinematics(xpos, xmat, qvel, body_id, dof_adr, kin)
         vehicle_step(kin, road, state, controls, params, curves, conditions, dt, wrench, telemetry)
-        for i in range(body_id.shape[0]):
-            for r in range(6):
-                xfrc_applied[body_id[i], r] = wrench[i, r]
+        _apply_wrenches(wrench, xpos, xipos, xmat, body_id, dof_adr, qfrc_applied)
         _mj_step2(model_ptr, data_ptr)
         if _unstable(warnings):
             return k
@@ -584,16 +606,14 @@ class Fleet(DrivenVehicles):
         self.dof_adr = np.array(
             [model.jnt_dofadr[model.body_jntadr[b]] for b in self.body_id], dtype=np.int64
         )
-        for name in self.names:
-            for wheel in WHEEL_NAMES:
-                if (
-                    mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, suspension_site(name, wheel))
-                    < 0
-                ):
-                    raise KeyError(
-                        f"vehicle {name!r} has no suspension site for wheel {wheel}: "
-                        "build it with maya_mj.vehicle.mjcf.add_vehicle"
-                    )
+        for name, b in zip(self.names, self.body_id, strict=True):
+            # The wrenches go onto the chassis' free joint (_apply_wrenches).
+            joint = model.body_jntadr[b]
+            if model.body_jntnum[b] != 1 or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
+                raise ValueError(
+                    f"vehicle body {name!r} must have one free joint, and only that: build it "
+                    "with maya_mj.vehicle.mjcf.add_vehicle"
+                )
         self.arrays = pack_params(self.params)
         self.tyre_curves = pack_tyre_curves(self.params)
         self.packed_conditions = pack_conditions(self.conditions)
@@ -690,8 +710,9 @@ class Fleet(DrivenVehicles):
             d._address,
             d.xpos,
             d.xmat,
+            d.xipos,
             d.qvel,
-            d.xfrc_applied,
+            d.qfrc_applied,
             self.body_id,
             self.dof_adr,
             self._kinematics,

@@ -122,10 +122,14 @@ def add_vehicle(
     r, wheel_z = p.wheels.radius, p.wheels.radius - p.chassis.com_height
     top = p.suspension_top()
     for wheel, (mx, my) in zip(WHEEL_NAMES, p.wheel_mounts(), strict=True):
-        if drawn:
-            add_wheel_shape(shell, f"{name}/wheel_{wheel}", p, (mx, my, wheel_z))
-        # Where the suspension ray starts; its z axis points down the suspension (a half
-        # turn about x). The force kernel casts the ray itself, against the road only.
+        if not drawn:
+            # No site either: the force kernel casts the ray itself, from the parameters'
+            # mounts, and MuJoCo would place each site at every step (a fifth of the
+            # kinematics of a traffic model).
+            continue
+        add_wheel_shape(shell, f"{name}/wheel_{wheel}", p, (mx, my, wheel_z))
+        # Where the suspension ray starts, drawn; its z axis points down the suspension (a
+        # half turn about x). The force kernel casts the ray itself, against the road only.
         body.add_site(
             name=suspension_site(name, wheel),
             pos=[mx, my, top],

@@ -1,8 +1,9 @@
 """The plan of every vehicle each control tick, from the planner's layers.
 
-A tick has three parts. In Python, for each vehicle in turn: its events (a new cruise
-speed, the route's next junction, a lane change's end or abort) and its draws, in one
-fixed order so that a seed gives one world. Then one compiled call (:func:`_plan_all`) for
+A tick has three parts. In Python: the tick's draws (whether each vehicle's driver picks a
+new cruise speed, and its drift's noise), then for each vehicle in turn its events (a new
+cruise speed, the route's next junction, a lane change's end or abort), in one fixed order
+so that a seed gives one world. Then one compiled call (:func:`_plan_all`) for
 all vehicles at once: the lanes' occupants, the leader and the stops ahead, the desired
 speed, IDM's speed plan, the drift in the lane and the intent label. Then, in Python again,
 the lane-change decisions of the vehicles whose turn it is (a tenth of them a tick): MOBIL
@@ -252,14 +253,23 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         if not agents:
             return
         cfg, index = self.cfg, self.index
+        lane_row, model_rows = index.__getitem__, self._model_rows
         rows: list = []  # each vehicle's SEEN columns (as sensed), then its PLAN columns
         routes = []
-        for agent in agents:
+        # The tick's draws, one of each a vehicle (a draw a call costs more than the row).
+        n = len(agents)
+        new_cruise = (self.rng.random(n) < cfg.speed_change_rate * dt).tolist()
+        noises = self.rng.standard_normal(n).tolist()
+        for agent, new_cruise_speed, noise in zip(agents, new_cruise, noises, strict=True):
             seen = self.seen_row(agent)  # before this tick's events
             rows += seen
             sensed_change = agent.lane_change
-            self._maybe_new_cruise_speed(agent, dt)
-            self._update_route(agent)
+            if new_cruise_speed:
+                self._new_cruise_speed(agent)
+            route = agent.route
+            if len(route) < 2 or route[0] not in agent.lane.successors:  # else it holds
+                self._update_route(agent)
+                route = agent.route
             change = agent.lane_change
             if change is not None:
                 change.advance(dt, agent.speed)
@@ -272,12 +282,14 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
             # An Ornstein-Uhlenbeck drift about the driver's line: real drivers hold neither
             # the centre nor any line exactly.
             drifts = change is None and (driver.lateral_wander > 0 or driver.lane_position != 0)
-            noise = float(self.rng.normal()) if drifts else 0.0
-            route = [index[lane_id] for lane_id in agent.route]
+            noise = noise if drifts else 0.0
+            route = list(map(lane_row, route))
+            model_row = model_rows.get(id(agent.controller.longitudinal))
             row = [
                 index[agent.lane.id], agent.s, agent.d, agent.cruise, 0.0, 0.0, 0.0,
                 agent.wander, drifts, noise, agent.intent, agent.intent_since, 0.0, _RIGHT,
-                self._model_row(agent), len(route), *driver.planner_terms,
+                self._model_row(agent) if model_row is None else model_row, len(route),
+                *driver.planner_terms,
             ]  # fmt: skip
             if change is not None:
                 row[CHANGING], row[SOURCE] = 1.0, index[change.source]
@@ -296,7 +308,6 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
                 row[LABEL_CODE] = _LEFT if change.direction > 0 else _RIGHT
             rows += row
             routes.append(route)
-        n = len(agents)
         # One flat list read at once: a list of rows would cost more than the compiled call.
         table = np.fromiter(rows, np.float64, n * (SEEN + PLAN)).reshape(n, SEEN + PLAN)
         seen, plans = table[:, :SEEN], table[:, SEEN:]
@@ -326,8 +337,8 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
                 and not agent.driven_from_outside
             ):
                 deciding.append((agent, planned))
-            else:
-                self._label(agent, int(planned[LABEL]), t)
+            elif planned[LABEL] != agent.intent:
+                agent.intent, agent.intent_since = Intent(int(planned[LABEL])), t
         for agent, planned in deciding:
             leader = int(planned[LEADER])
             obstacle = None
@@ -360,10 +371,10 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
             agent.intent = Intent(label)
             agent.intent_since = t
 
-    def _maybe_new_cruise_speed(self, agent: Agent, dt: float) -> None:
-        if self.rng.random() < self.cfg.speed_change_rate * dt:
-            step = self.rng.uniform(0.12, 0.25) * self.rng.choice([-1.0, 1.0])
-            agent.cruise = float(np.clip(agent.cruise + step, 0.7, 1.15))
+    def _new_cruise_speed(self, agent: Agent) -> None:
+        """A driver's new cruise speed, 12-25 % faster or slower, within 0.7-1.15 of usual."""
+        step = self.rng.uniform(0.12, 0.25) * self.rng.choice([-1.0, 1.0])
+        agent.cruise = float(np.clip(agent.cruise + step, 0.7, 1.15))
 
     def plan_paths(self, agents: list[Agent], t: float) -> None:
         """Way points of the next ``PATH_HORIZON`` s for each agent: along its route at the
