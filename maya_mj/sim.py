@@ -28,6 +28,7 @@ from maya_mj.vehicle.fleet import Fleet
 from maya_mj.vehicle.params import VEHICLE_TYPES, DrivingConditions, load_vehicle
 from maya_mj.world.hd_map import HDMap
 from maya_mj.world.lanes import Lane, LaneKind, Turn
+from maya_mj.world.packed import PackedLines, heading_near_all, project_near_all
 from maya_mj.world.road_tables import lane_km
 from maya_mj.world.scene import SceneModel, build_scene, depot_position
 from maya_mj.world.traffic_lights import LightState
@@ -171,6 +172,9 @@ class Simulation:
         self.kinds = self._draw_kinds(count)
         self._build_fleet()
         self.planner = Planner(hd_map, self.cfg.planner, self.rng)
+        # The roads' reference lines, for the readouts' Frenet s (one compiled call a readout).
+        self._road_row = {road_id: k for k, road_id in enumerate(hd_map.roads)}
+        self._references = PackedLines([road.reference for road in hd_map.roads.values()])
         self._gains = tracking_gains(self.cfg.control)
         self.substeps = round(self.cfg.control_frequency * TICK / self.cfg.physics_timestep)
         self.control_dt = self.substeps * self.cfg.physics_timestep
@@ -743,19 +747,21 @@ class Simulation:
         skid = tel.skid.any(axis=1).tolist() if tel is not None else [False] * len(steer)
         lanes = self.map.lanes
         now = self.time
+        agents = list(self.agents.values())
+        stations, headings = self._frenet_readout(agents)
         frames = []
-        for agent in self.agents.values():
+        for agent, station, lane_heading in zip(agents, stations, headings, strict=True):
             # The dataset's Frenet coordinates: s along the road's reference line, run on
             # across junctions; d the lane's offset on the road plus the offset in the lane.
             lane = agent.lane
-            heading = math.remainder(agent.yaw - lane.centre.heading_near(agent.s), 2 * math.pi)
+            heading = math.remainder(agent.yaw - lane_heading, 2 * math.pi)
             lane_here, centre = agent.physical_lane()
             slot = agent.slot
             # In VehicleFrame's order (positional: a tuple's keywords cost what they save).
             frames.append(
                 VehicleFrame(
                     agent.uid, agent.kind, now,
-                    self._road_station(agent) + agent.station_offset,  # s
+                    station + agent.station_offset,  # s
                     lane.road_offset + agent.d,  # d
                     heading, agent.x, agent.y, agent.yaw, agent.speed, accel[slot],
                     steer[slot], throttle[slot], brake[slot], handbrake[slot], left[slot],
@@ -765,6 +771,30 @@ class Simulation:
                 )
             )  # fmt: skip
         return frames
+
+    def _frenet_readout(self, agents: list[Agent]) -> tuple[list[float], list[float]]:
+        """Each agent's station on its road's reference line (:meth:`_road_station`) and
+        its lane's heading where it is, in two compiled calls for all."""
+        n = len(agents)
+        if n == 0:
+            return [], []
+        index, roads = self.planner.centres.index, self._road_row
+        flat = []
+        for a in agents:
+            lane = a.lane
+            flat += index[lane.id], roads[lane.road], a.x, a.y, lane.road_station + a.s, a.s
+        lane, road, x, y, hint, s = np.fromiter(flat, np.float64, 6 * n).reshape(n, 6).T.copy()
+        lane, road = lane.astype(np.int64), road.astype(np.int64)
+        stations, offsets, headings = np.empty(n), np.empty(n), np.empty(n)
+        lines, centres = self._references, self.planner.centres
+        project_near_all(
+            lines.points, lines.stations, lines.direction, lines.segment_length,
+            lines.point_start, road, x, y, hint, 30.0, stations, offsets,
+        )  # fmt: skip
+        heading_near_all(
+            centres.stations, centres.point_heading, centres.point_start, lane, s, headings
+        )
+        return stations.tolist(), headings.tolist()
 
     def run(
         self,

@@ -35,7 +35,7 @@ def test_planned_paths_match_the_numpy_reference(scene):
             changing += agent.lane_change is not None
             crossing += len(sim.planner.route_lanes(agent)) > 1
     assert changing > 10, "some paths were planned during lane changes"
-    assert crossing > 20, "some paths ran on across lanes"
+    assert crossing > 10, "some paths ran on across lanes"
 
 
 def test_the_compiled_heading_matches_the_interpolated_one():

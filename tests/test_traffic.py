@@ -181,6 +181,11 @@ def test_a_readout_gives_each_vehicle_its_own_values_under_their_names():
             "lane_index": sim.map.lanes[lane_here].index, "road": agent.lane.road,
             "intent": int(agent.intent), "lane_width": agent.lane.width,
             "lane_offset": agent.d - centre, "d": agent.lane.road_offset + agent.d,
+            # The compiled calls' Frenet readout, as one vehicle's Python asks it.
+            "s": sim._road_station(agent) + agent.station_offset,
+            "heading": math.remainder(
+                agent.yaw - agent.lane.centre.heading_near(agent.s), 2 * math.pi
+            ),
         }  # fmt: skip
         assert {name: getattr(f, name) for name in expected} == expected
         assert abs(f.heading) < 0.3 and f.s > 0 and isinstance(f.skid, bool)

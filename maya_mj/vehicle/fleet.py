@@ -592,6 +592,7 @@ class Fleet(DrivenVehicles):
             raise ValueError("the fleet steps with mj_step1/mj_step2, which RK4 does not allow")
         self.model = model
         self.data = mujoco.MjData(model)
+        self._model_address, self._data_address = model._address, self.data._address
         self._warnings = self.data.warning.number  # a view of mjData's warning counts
         multibody = [name for name, p in vehicles if p.model != "slip"]
         if multibody:
@@ -601,6 +602,7 @@ class Fleet(DrivenVehicles):
                 "this fleet and the traffic run the slip model"
             )
         self._init_vehicles(vehicles, conditions)
+        self._held_controls = self.controls()
 
         self.body_id = np.array([self._body(name) for name in self.names], dtype=np.int64)
         self.dof_adr = np.array(
@@ -697,6 +699,19 @@ class Fleet(DrivenVehicles):
     def time(self) -> float:
         return float(self.data.time)
 
+    def _controls(self) -> Controls:
+        """:meth:`controls`, the same tuple while its arrays are the fleet's: the physics
+        driver's :class:`~maya_mj.typed_call.TypedCall` then knows it by identity."""
+        held = self._held_controls
+        if (
+            held.throttle is not self.throttle
+            or held.brake is not self.brake
+            or held.handbrake is not self.handbrake
+            or held.steering is not self.steering
+        ):
+            held = self._held_controls = self.controls()
+        return held
+
     def step(self, substeps: int = 1) -> None:
         """Advance ``substeps`` physics steps with the current controls."""
         if substeps < 1:
@@ -706,8 +721,8 @@ class Fleet(DrivenVehicles):
         warnings[_UNSTABLE_INDEX] = 0
         unstable_at = self._run_substeps(
             substeps,
-            self.model._address,
-            d._address,
+            self._model_address,
+            self._data_address,
             d.xpos,
             d.xmat,
             d.xipos,
@@ -718,7 +733,7 @@ class Fleet(DrivenVehicles):
             self._kinematics,
             self.road,
             self.state,
-            self.controls(),
+            self._controls(),
             self.arrays,
             self.tyre_curves,
             self.packed_conditions,

@@ -9,12 +9,15 @@ or project every vehicle onto its lane.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
 
-from maya_mj.world.lanes import Lane, LaneKind, Turn
+from maya_mj.numba_cache import njit_cached_by_sources
+from maya_mj.world import lanes as lanes_module
+from maya_mj.world.lanes import Lane, LaneKind, Polyline, Turn, _heading_near, _project_near
 from maya_mj.world.road_tables import pack_lights
 
 if TYPE_CHECKING:
@@ -27,27 +30,59 @@ def starts(counts) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(counts, dtype=np.int64)]).astype(np.int64)
 
 
-class PackedCentres:
-    """The centre lines of ``lanes`` in flat arrays; :attr:`index` maps a lane id to its row."""
+class PackedLines:
+    """Polylines laid end to end in flat arrays: line ``k``'s way points are rows
+    ``point_start[k]:point_start[k + 1]``, its segments the same rows less the last (a
+    segment row per point: the last point's row is never read)."""
 
-    def __init__(self, lanes: dict[str, Lane]) -> None:
-        self.index = {lane_id: k for k, lane_id in enumerate(lanes)}
-        lines = [lane.centre for lane in lanes.values()]
+    def __init__(self, lines: Sequence[Polyline]) -> None:
         self.point_start = starts([len(line.points) for line in lines])
         self.points = np.concatenate([line.points for line in lines])
         self.stations = np.concatenate([line.stations for line in lines])
-        # A segment row per point (the lane's last point's row is never read).
         self.direction = np.concatenate(
             [np.vstack([line.direction, line.direction[-1:]]) for line in lines]
         )
         self.segment_length = np.concatenate(
             [np.append(line.segment_length, 0.0) for line in lines]
         )
-        self.lane_length = np.array([line.length for line in lines])
+        self.point_heading = np.concatenate([line._point_heading for line in lines])
+        self.line_length = np.array([line.length for line in lines])
+
+
+class PackedCentres(PackedLines):
+    """The centre lines of ``lanes`` in flat arrays; :attr:`index` maps a lane id to its row."""
+
+    def __init__(self, lanes: dict[str, Lane]) -> None:
+        super().__init__([lane.centre for lane in lanes.values()])
+        self.index = {lane_id: k for k, lane_id in enumerate(lanes)}
+        self.lane_length = self.line_length
         # Each lane's curvature every metre (:meth:`Polyline.curvature_near`'s table).
-        tables = [line.curvature_table() for line in lines]
+        tables = [lane.centre.curvature_table() for lane in lanes.values()]
         self.curvature_start = starts([len(t) for t in tables])
         self.curvature = np.concatenate(tables)
+
+
+@njit_cached_by_sources(__file__, lanes_module.__file__)
+def project_near_all(points, stations, direction, segment_length, point_start, line, x, y,
+                     hint, window, s_out, d_out):  # fmt: skip
+    """:meth:`Polyline.project_near` of point ``i`` (``x[i]``, ``y[i]``) onto line
+    ``line[i]`` of packed lines (:class:`PackedLines`' arrays) near station ``hint[i]``,
+    into ``s_out[i]`` and ``d_out[i]``."""
+    for i in range(line.shape[0]):
+        a, b = point_start[line[i]], point_start[line[i] + 1]
+        s_out[i], d_out[i] = _project_near(
+            stations[a:b], points[a:b], direction[a : b - 1], segment_length[a : b - 1],
+            x[i], y[i], hint[i], window,
+        )  # fmt: skip
+
+
+@njit_cached_by_sources(__file__, lanes_module.__file__)
+def heading_near_all(stations, point_heading, point_start, line, s, out):
+    """:meth:`Polyline.heading_near` of station ``s[i]`` of packed line ``line[i]``, into
+    ``out[i]``."""
+    for i in range(line.shape[0]):
+        a, b = point_start[line[i]], point_start[line[i] + 1]
+        out[i] = _heading_near(stations[a:b], point_heading[a:b], s[i])
 
 
 # The columns of :attr:`PackedLanes.numbers` (floats) and :attr:`PackedLanes.lists` (ints).
