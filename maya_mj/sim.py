@@ -39,6 +39,9 @@ EGO_SLOT = 0
 # its side or roof: it is taken off the map (the roads carry upright vehicles only, on
 # their suspension rays; one rolled over would fall through them). Both backends.
 OVERTURNED_UP = 0.5
+# How far from where its lane puts it a vehicle's station on its road's reference line is
+# searched (m): a lane's and its road's stations part on curves.
+ROAD_STATION_WINDOW = 30.0
 SPAWN_SPEEDS = ("cruise", "flow")  # TrafficConfig.spawn_speed's rules
 
 
@@ -619,7 +622,8 @@ class Simulation:
     def _road_station(self, agent: Agent) -> float:
         """The agent's s on its road's reference line, without the continuity offset."""
         reference = self.map.roads[agent.lane.road].reference
-        return reference.project_near(agent.x, agent.y, agent.lane.road_station + agent.s, 30.0)[0]
+        hint = agent.lane.road_station + agent.s
+        return reference.project_near(agent.x, agent.y, hint, ROAD_STATION_WINDOW)[0]
 
     def _control(self, agents: list[Agent], dt: float) -> None:
         """Every vehicle's steering and pedals for its plan (:mod:`maya_mj.traffic.tracking`,
@@ -789,7 +793,7 @@ class Simulation:
         lines, centres = self._references, self.planner.centres
         project_near_all(
             lines.points, lines.stations, lines.direction, lines.segment_length,
-            lines.point_start, road, x, y, hint, 30.0, stations, offsets,
+            lines.point_start, road, x, y, hint, ROAD_STATION_WINDOW, stations, offsets,
         )  # fmt: skip
         heading_near_all(
             centres.stations, centres.point_heading, centres.point_start, lane, s, headings

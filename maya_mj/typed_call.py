@@ -19,7 +19,6 @@ or given another dtype in place (``a.shape = ...``), which no code of the simula
 from __future__ import annotations
 
 from collections.abc import Callable
-from operator import is_
 from typing import Any
 
 import numpy as np
@@ -74,10 +73,7 @@ class TypedCall:
         last = self.last
         if last is not None:
             entry, typed = last
-            if len(args) == len(typed) and (
-                all(map(is_, args, typed))  # the usual call: the very objects, checked in C
-                or all(map(_same_kind, args, typed))
-            ):
+            if len(args) == len(typed) and all(map(_same_kind, args, typed)):
                 self.last = entry, args  # this call's objects, checked by identity next
                 return entry(*args)
         result = self.dispatcher(*args)

@@ -14,9 +14,8 @@ import math
 import numpy as np
 
 from maya_mj.numba_cache import njit_cached_by_sources
-from maya_mj.world import lanes
-from maya_mj.world.lanes import _project_near
-from maya_mj.world.packed import PackedCentres
+from maya_mj.world import lanes, packed
+from maya_mj.world.packed import PackedCentres, project_on_line
 
 # The columns of :func:`sense`'s rows in (slot, lane row, last station) and out.
 SLOT, LANE, LAST_S = range(3)
@@ -27,7 +26,7 @@ SENSED = 7
 WINDOW = 6.0
 
 
-@njit_cached_by_sources(__file__, lanes.__file__)
+@njit_cached_by_sources(__file__, packed.__file__, lanes.__file__)
 def _sense(
     vehicles, dt, xpos, xmat, qvel, body_id, dof_adr, points, stations, direction,
     segment_length, point_start, out,
@@ -38,10 +37,8 @@ def _sense(
         x, y = xpos[body, 0], xpos[body, 1]
         cos_yaw, sin_yaw = xmat[body, 0], xmat[body, 3]
         speed = qvel[dof] * cos_yaw + qvel[dof + 1] * sin_yaw
-        lane = int(vehicles[i, LANE])
-        a, b = point_start[lane], point_start[lane + 1]
-        s, d = _project_near(
-            stations[a:b], points[a:b], direction[a : b - 1], segment_length[a : b - 1],
+        s, d = project_on_line(
+            points, stations, direction, segment_length, point_start, int(vehicles[i, LANE]),
             x, y, vehicles[i, LAST_S] + speed * dt, WINDOW,
         )  # fmt: skip
         out[i, X], out[i, Y], out[i, YAW] = x, y, math.atan2(sin_yaw, cos_yaw)

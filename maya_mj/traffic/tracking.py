@@ -24,9 +24,8 @@ from maya_mj.traffic import kernels
 from maya_mj.traffic.control import ControlConfig, LongitudinalModel, VehicleController
 from maya_mj.traffic.kernels import CPU, MIN_PACE_SPEED
 from maya_mj.vehicle import scalar_math
-from maya_mj.world import lanes
-from maya_mj.world.lanes import _project_near
-from maya_mj.world.packed import PackedCentres
+from maya_mj.world import lanes, packed
+from maya_mj.world.packed import PackedCentres, project_on_line
 
 _quintic, _quintic_curvature = CPU.quintic, CPU.quintic_curvature
 _steering, _speed_reference, _pid, _pedals = CPU.steering, CPU.speed_reference, CPU.pid, CPU.pedals
@@ -73,7 +72,9 @@ def gains(cfg: ControlConfig) -> np.ndarray:
 
 
 # It inlines the traffic kernels, the scalar maths under them and the lanes' projection.
-@njit_cached_by_sources(__file__, kernels.__file__, scalar_math.__file__, lanes.__file__)
+@njit_cached_by_sources(
+    __file__, kernels.__file__, scalar_math.__file__, packed.__file__, lanes.__file__
+)
 def _track(
     agents, points, stations, direction, segment_length, point_start, lane_length,
     curvature, curvature_start, memory, geometry, scalars, gears, curve_points, ratios, curve,
@@ -89,11 +90,9 @@ def _track(
         lane, hint = int(row[LANE]), row[S] + preview
         if hint > lane_length[lane] and row[NEXT_LANE] >= 0:
             lane, hint = int(row[NEXT_LANE]), hint - lane_length[lane]
-        a, b = point_start[lane], point_start[lane + 1]
-        s_p, d_p = _project_near(
-            stations[a:b], points[a:b], direction[a : b - 1], segment_length[a : b - 1],
-            px, py, hint, 6.0,
-        )  # fmt: skip
+        s_p, d_p = project_on_line(
+            points, stations, direction, segment_length, point_start, lane, px, py, hint, 6.0
+        )
         changing = row[CHANGING] != 0.0
         if changing:
             u = (row[ELAPSED] + preview / max(speed, MIN_PACE_SPEED)) / row[DURATION]
@@ -152,7 +151,7 @@ def track(
     control and signal arrays, stepping the controllers' ``memory`` rows."""
     _track(
         agents, centres.points, centres.stations, centres.direction, centres.segment_length,
-        centres.point_start, centres.lane_length, centres.curvature, centres.curvature_start,
+        centres.point_start, centres.line_length, centres.curvature, centres.curvature_start,
         memory, tables.geometry, tables.scalars, tables.gears, tables.curve_points,
         tables.ratios, tables.curve, tables.shifts, gain, dt, fleet.steering, fleet.throttle,
         fleet.brake, fleet.signal_left, fleet.signal_right,

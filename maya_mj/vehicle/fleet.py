@@ -140,7 +140,8 @@ def _apply_wrenches(wrench, xpos, xipos, xmat, body_id, dof_adr, qfrc_applied):
     force on its free joint: the force on the translational degrees of freedom, and on the
     rotational ones (body axes) the torque about the body's origin. This is what MuJoCo makes
     of ``xfrc_applied`` (``mj_xfrcAccumulate``), without its Jacobian of each body over all
-    degrees of freedom: that cost a fifth of a traffic step's instructions at 20 vehicles."""
+    degrees of freedom: that cost a tenth (9.7 %) of a 20-vehicle traffic tick's
+    instructions (``bench/tick_instructions.py``)."""
     for i in range(body_id.shape[0]):
         b, a = body_id[i], dof_adr[i]
         fx, fy, fz = wrench[i, 0], wrench[i, 1], wrench[i, 2]
@@ -592,7 +593,6 @@ class Fleet(DrivenVehicles):
             raise ValueError("the fleet steps with mj_step1/mj_step2, which RK4 does not allow")
         self.model = model
         self.data = mujoco.MjData(model)
-        self._model_address, self._data_address = model._address, self.data._address
         self._warnings = self.data.warning.number  # a view of mjData's warning counts
         multibody = [name for name, p in vehicles if p.model != "slip"]
         if multibody:
@@ -602,7 +602,6 @@ class Fleet(DrivenVehicles):
                 "this fleet and the traffic run the slip model"
             )
         self._init_vehicles(vehicles, conditions)
-        self._held_controls = self.controls()
 
         self.body_id = np.array([self._body(name) for name in self.names], dtype=np.int64)
         self.dof_adr = np.array(
@@ -699,19 +698,6 @@ class Fleet(DrivenVehicles):
     def time(self) -> float:
         return float(self.data.time)
 
-    def _controls(self) -> Controls:
-        """:meth:`controls`, the same tuple while its arrays are the fleet's: the physics
-        driver's :class:`~maya_mj.typed_call.TypedCall` then knows it by identity."""
-        held = self._held_controls
-        if (
-            held.throttle is not self.throttle
-            or held.brake is not self.brake
-            or held.handbrake is not self.handbrake
-            or held.steering is not self.steering
-        ):
-            held = self._held_controls = self.controls()
-        return held
-
     def step(self, substeps: int = 1) -> None:
         """Advance ``substeps`` physics steps with the current controls."""
         if substeps < 1:
@@ -721,8 +707,8 @@ class Fleet(DrivenVehicles):
         warnings[_UNSTABLE_INDEX] = 0
         unstable_at = self._run_substeps(
             substeps,
-            self._model_address,
-            self._data_address,
+            self.model._address,
+            d._address,
             d.xpos,
             d.xmat,
             d.xipos,
@@ -733,7 +719,7 @@ class Fleet(DrivenVehicles):
             self._kinematics,
             self.road,
             self.state,
-            self._controls(),
+            self.controls(),
             self.arrays,
             self.tyre_curves,
             self.packed_conditions,

@@ -124,8 +124,8 @@ def add_vehicle(
     for wheel, (mx, my) in zip(WHEEL_NAMES, p.wheel_mounts(), strict=True):
         if not drawn:
             # No site either: the force kernel casts the ray itself, from the parameters'
-            # mounts, and MuJoCo would place each site at every step (a fifth of the
-            # kinematics of a traffic model).
+            # mounts, and MuJoCo would place each site at every step (``mj_local2GlobalQuat``
+            # was 4.6 % of a 20-vehicle traffic tick's instructions, mostly these sites).
             continue
         add_wheel_shape(shell, f"{name}/wheel_{wheel}", p, (mx, my, wheel_z))
         # Where the suspension ray starts, drawn; its z axis points down the suspension (a

@@ -55,7 +55,6 @@ class PackedCentres(PackedLines):
     def __init__(self, lanes: dict[str, Lane]) -> None:
         super().__init__([lane.centre for lane in lanes.values()])
         self.index = {lane_id: k for k, lane_id in enumerate(lanes)}
-        self.lane_length = self.line_length
         # Each lane's curvature every metre (:meth:`Polyline.curvature_near`'s table).
         tables = [lane.centre.curvature_table() for lane in lanes.values()]
         self.curvature_start = starts([len(t) for t in tables])
@@ -63,16 +62,26 @@ class PackedCentres(PackedLines):
 
 
 @njit_cached_by_sources(__file__, lanes_module.__file__)
+def project_on_line(points, stations, direction, segment_length, point_start, line, x, y,
+                    hint, window):  # fmt: skip
+    """:meth:`Polyline.project_near` of ``(x, y)`` onto line ``line`` of packed lines
+    (:class:`PackedLines`' arrays): its ``(s, d)`` near station ``hint``."""
+    a, b = point_start[line], point_start[line + 1]
+    return _project_near(
+        stations[a:b], points[a:b], direction[a : b - 1], segment_length[a : b - 1],
+        x, y, hint, window,
+    )  # fmt: skip
+
+
+@njit_cached_by_sources(__file__, lanes_module.__file__)
 def project_near_all(points, stations, direction, segment_length, point_start, line, x, y,
                      hint, window, s_out, d_out):  # fmt: skip
-    """:meth:`Polyline.project_near` of point ``i`` (``x[i]``, ``y[i]``) onto line
-    ``line[i]`` of packed lines (:class:`PackedLines`' arrays) near station ``hint[i]``,
-    into ``s_out[i]`` and ``d_out[i]``."""
+    """:func:`project_on_line` of point ``i`` (``x[i]``, ``y[i]``) onto line ``line[i]``
+    near station ``hint[i]``, into ``s_out[i]`` and ``d_out[i]``."""
     for i in range(line.shape[0]):
-        a, b = point_start[line[i]], point_start[line[i] + 1]
-        s_out[i], d_out[i] = _project_near(
-            stations[a:b], points[a:b], direction[a : b - 1], segment_length[a : b - 1],
-            x[i], y[i], hint[i], window,
+        s_out[i], d_out[i] = project_on_line(
+            points, stations, direction, segment_length, point_start, line[i], x[i], y[i],
+            hint[i], window,
         )  # fmt: skip
 
 

@@ -253,7 +253,6 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
         if not agents:
             return
         cfg, index = self.cfg, self.index
-        lane_row, model_rows = index.__getitem__, self._model_rows
         rows: list = []  # each vehicle's SEEN columns (as sensed), then its PLAN columns
         routes = []
         # The tick's draws, one of each a vehicle (a draw a call costs more than the row).
@@ -266,10 +265,7 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
             sensed_change = agent.lane_change
             if new_cruise_speed:
                 self._new_cruise_speed(agent)
-            route = agent.route
-            if len(route) < 2 or route[0] not in agent.lane.successors:  # else it holds
-                self._update_route(agent)
-                route = agent.route
+            self._update_route(agent)
             change = agent.lane_change
             if change is not None:
                 change.advance(dt, agent.speed)
@@ -283,13 +279,11 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
             # the centre nor any line exactly.
             drifts = change is None and (driver.lateral_wander > 0 or driver.lane_position != 0)
             noise = noise if drifts else 0.0
-            route = list(map(lane_row, route))
-            model_row = model_rows.get(id(agent.controller.longitudinal))
+            route = [index[lane_id] for lane_id in agent.route]
             row = [
                 index[agent.lane.id], agent.s, agent.d, agent.cruise, 0.0, 0.0, 0.0,
                 agent.wander, drifts, noise, agent.intent, agent.intent_since, 0.0, _RIGHT,
-                self._model_row(agent) if model_row is None else model_row, len(route),
-                *driver.planner_terms,
+                self._model_row(agent), len(route), *driver.planner_terms,
             ]  # fmt: skip
             if change is not None:
                 row[CHANGING], row[SOURCE] = 1.0, index[change.source]
@@ -337,8 +331,8 @@ class Planner(Perception, Routing, LaneChangeDecisions, IntentLabels):
                 and not agent.driven_from_outside
             ):
                 deciding.append((agent, planned))
-            elif planned[LABEL] != agent.intent:
-                agent.intent, agent.intent_since = Intent(int(planned[LABEL])), t
+            else:
+                self._label(agent, int(planned[LABEL]), t)
         for agent, planned in deciding:
             leader = int(planned[LEADER])
             obstacle = None
